@@ -1,0 +1,89 @@
+"""Independent reference implementations used only by the tests.
+
+Written directly from Newton's law as stated in the developers' brief, in
+numpy, sharing no code with tmdopt.
+"""
+
+import numpy as np
+from hypothesis import strategies as st
+
+
+def qc_mck(mb, mw, ks, cb, kt, ct=0.0, mt=None, kd=None, cd=None):
+    """M, C, K and road vectors (Kr, Cr) for x = [x_b, x_w, (x_t)]:
+    M x'' + C x' + K x = Kr x0 + Cr x0'."""
+    if mt is None:
+        M = np.diag([mb, mw])
+        K = np.array([[ks, -ks], [-ks, ks + kt]])
+        C = np.array([[cb, -cb], [-cb, cb + ct]])
+        return M, C, K, np.array([0.0, kt]), np.array([0.0, ct])
+    M = np.diag([mb, mw, mt])
+    K = np.array([[ks + kd, -ks, -kd], [-ks, ks + kt, 0.0], [-kd, 0.0, kd]])
+    C = np.array([[cb + cd, -cb, -cd], [-cb, cb + ct, 0.0], [-cd, 0.0, cd]])
+    return M, C, K, np.array([0.0, kt, 0.0]), np.array([0.0, ct, 0.0])
+
+
+def qc_relative_ss(mb, mw, ks, cb, kt, ct=0.0, mt=None, kd=None, cd=None):
+    """State space in road-relative coordinates, input road velocity,
+    outputs [acc_b, sws, dtl]. Written out equation by equation."""
+    tmd = mt is not None
+    n = 3 if tmd else 2
+    A = np.zeros((2 * n, 2 * n))
+    B = np.zeros((2 * n, 1))
+    # z_i' = v_i - v0
+    for i in range(n):
+        A[i, n + i] = 1.0
+        B[i, 0] = -1.0
+    zb, zw, vb, vw = 0, 1, n, n + 1
+    # body: mb vb' = -ks (zb - zw) - cb (vb - vw) - kd (zb - zt) - cd (vb - vt)
+    rowb = np.zeros(2 * n)
+    rowb[zb] += -ks; rowb[zw] += ks; rowb[vb] += -cb; rowb[vw] += cb
+    roww = np.zeros(2 * n)
+    roww[zb] += ks; roww[zw] += -ks - kt; roww[vb] += cb; roww[vw] += -cb - ct
+    bw = ct / mw  # - ct (vw - v0)
+    if tmd:
+        zt, vt = 2, 5
+        rowb[zb] += -kd; rowb[zt] += kd; rowb[vb] += -cd; rowb[vt] += cd
+        rowt = np.zeros(2 * n)
+        rowt[zb] += kd; rowt[zt] += -kd; rowt[vb] += cd; rowt[vt] += -cd
+        A[vt] = rowt / mt
+    A[vb] = rowb / mb
+    A[vw] = roww / mw
+    B[vw, 0] = bw
+    C = np.zeros((3, 2 * n))
+    C[0] = A[vb]
+    C[1, zb] = 1.0; C[1, zw] = -1.0
+    C[2, zw] = kt
+    return A, B, C
+
+
+def qc_road_response(freqs_hz, **kw):
+    """Complex response from road displacement to [acc_b, sws, dtl] by solving
+    (K - w² M + j w C) X = Kr + j w Cr at each frequency."""
+    M, C, K, Kr, Cr = qc_mck(**kw)
+    kt = kw["kt"]
+    out = []
+    for f in np.atleast_1d(freqs_hz):
+        w = 2 * np.pi * f
+        X = np.linalg.solve(K - w**2 * M + 1j * w * C, Kr + 1j * w * Cr)
+        out.append([-(w**2) * X[0], X[0] - X[1], kt * (X[1] - 1.0)])
+    return np.array(out)
+
+
+# --- hypothesis strategies over physically sensible quarter cars and TMDs
+cars = st.fixed_dictionaries(
+    dict(
+        mb=st.floats(200.0, 600.0),
+        mw=st.floats(25.0, 70.0),
+        ks=st.floats(1.0e4, 6.0e4),
+        cb=st.floats(500.0, 4000.0),
+        kt=st.floats(1.0e5, 4.0e5),
+    )
+)
+tmd_ratios = st.tuples(st.floats(0.01, 0.3), st.floats(0.5, 1.6), st.floats(0.03, 0.4))  # mu, f, zeta
+
+
+def tmd_from(car, ratios):
+    mu, f, zeta = ratios
+    m = mu * car["mb"]
+    k = m * f**2 * car["ks"] / car["mb"]
+    return dict(mt=m, kd=k, cd=2 * zeta * np.sqrt(k * m))

@@ -1,0 +1,38 @@
+"""The first main job, python -m tmdopt."""
+
+import subprocess
+import sys
+
+import numpy as np
+
+import tmdopt
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "tmdopt", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_main_job_prints_table_matching_api():
+    r = run()
+    assert r.returncode == 0, r.stderr
+    lines = [l.split() for l in r.stdout.splitlines() if l[:5].strip() in ("0.02", "0.05", "0.10", "0.20")]
+    assert len(lines) == 4
+    road = tmdopt.ISO8608("C", 20.0)
+    passive = tmdopt.h2_metrics(tmdopt.QuarterCar.paper(), None, road)
+    for row in lines:
+        mu = float(row[0])
+        tmd = tmdopt.paper_tmd(mu)
+        m = tmdopt.h2_metrics(tmdopt.QuarterCar.paper(), tmd, road)
+        imp = tmdopt.improvement(passive, m)
+        # printed with 1, 4 and 2 decimals
+        assert abs(float(row[2]) - float(tmd.k)) <= 0.051
+        assert abs(float(row[5]) - float(m.acc)) <= 0.000051
+        assert abs(float(row[6]) - float(imp.acc)) <= 0.0051
+
+
+def test_main_job_bad_option_exit_2():
+    r = run("--road-class", "Q")
+    assert r.returncode == 2
+    assert "road_class" in r.stderr and "Traceback" not in r.stderr
+    r = run("--speed", "-2")
+    assert r.returncode == 2 and "speed" in r.stderr and "Traceback" not in r.stderr

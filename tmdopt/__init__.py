@@ -1,0 +1,55 @@
+"""tmdopt: differentiable quarter-car + tuned-mass-damper analysis and tuning in JAX.
+
+Importing tmdopt enables float64 in JAX (see :mod:`tmdopt._config`, the one
+place where that is set).
+
+Quick start::
+
+    import tmdopt
+    car = tmdopt.QuarterCar.paper()
+    tmd = tmdopt.paper_tmd(0.2, car)          # TMD(m=66.4, k≈3819, c≈100.7)
+    road = tmdopt.ISO8608("C", speed=20.0)    # Gd(n0) = 256e-6 m³
+    m = tmdopt.h2_metrics(car, tmd, road)     # Metrics(acc, sws, dtl): RMS in m/s², m, N
+    p = tmdopt.h2_metrics(car, None, road)    # passive car
+"""
+
+from tmdopt import _config  # noqa: F401  (must come first: enables float64)
+from tmdopt.analysis import (
+    Metrics,
+    broadcast_map,
+    freq_response,
+    h2_metrics,
+    improvement,
+    output_psd,
+    road_response,
+    sine_metrics,
+    spectral_metrics,
+)
+from tmdopt.builder import GROUND, ROAD, Damper, Force, Mass, Model, Output, Spring, StateSpace, acc, disp, force, rel, vel
+from tmdopt.h2 import h2_squared, is_stable, solve_lyapunov
+from tmdopt.models import (
+    SDOF,
+    TMD,
+    QuarterCar,
+    attach_tmd,
+    quarter_car_model,
+    quarter_car_outputs,
+    quarter_car_params,
+    quarter_car_state_space,
+    sdof_model,
+    sdof_params,
+)
+from tmdopt.roads import ISO8608, ISO8608_GD0, RoadPSD, Sine
+from tmdopt.tuning import den_hartog, paper_k_tmd, paper_tmd, tmd_from_ratios, warburton_h2_force
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "GROUND", "ISO8608", "ISO8608_GD0", "ROAD", "SDOF", "TMD", "Damper", "Force", "Mass", "Metrics",
+    "Model", "Output", "QuarterCar", "RoadPSD", "Sine", "Spring", "StateSpace", "acc", "attach_tmd",
+    "broadcast_map", "den_hartog", "disp", "force", "freq_response", "h2_metrics", "h2_squared",
+    "improvement", "is_stable", "output_psd", "paper_k_tmd", "paper_tmd", "quarter_car_model",
+    "quarter_car_outputs", "quarter_car_params", "quarter_car_state_space", "rel", "road_response",
+    "sdof_model", "sdof_params", "sine_metrics", "solve_lyapunov", "spectral_metrics",
+    "tmd_from_ratios", "vel", "warburton_h2_force",
+]

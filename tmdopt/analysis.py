@@ -1,0 +1,199 @@
+"""Analytic ride metrics of the quarter car: H2 RMS, frequency responses, PSDs, sine RMS.
+
+All functions take the same ``car`` (:class:`~tmdopt.models.QuarterCar`),
+``tmd`` (:class:`~tmdopt.models.TMD` or ``None`` for the passive car) and road
+objects, and broadcast over batched fields: give any field an array and the
+result gets that batch shape (internally one ``vmap``). They are pure and
+``jit``/``grad``-compatible.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from tmdopt import _checks
+from tmdopt.builder import StateSpace
+from tmdopt.h2 import h2_squared, is_stable, safe_sqrt
+from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
+from tmdopt.roads import RoadPSD, Sine
+
+
+class Metrics(NamedTuple):
+    """Ride metrics. RMS values unless stated otherwise.
+
+    Attributes:
+        acc: body (sprung-mass) acceleration, m/s².
+        sws: suspension working space x_b - x_w, m.
+        dtl: dynamic tire load K_t (x_w - x_0), N.
+    """
+
+    acc: jnp.ndarray
+    sws: jnp.ndarray
+    dtl: jnp.ndarray
+
+
+def improvement(reference: Metrics, other: Metrics) -> Metrics:
+    """Percent reduction of each metric from ``reference`` to ``other``: 100 (1 - other/reference)."""
+    return Metrics(*(100.0 * (1.0 - o / r) for r, o in zip(reference, other)))
+
+
+def _check(car, tmd, road=None):
+    car.check()
+    if tmd is not None:
+        tmd.check()
+    if road is not None:
+        road.check()
+
+
+def broadcast_map(fn, *trees):
+    """Apply ``fn`` to pytrees whose leaves broadcast to a common batch shape.
+
+    Scalars go straight to ``fn``; otherwise leaves are broadcast, flattened,
+    ``vmap``-ed, and results reshaped to the batch shape (+ fn's own shape).
+    """
+    leaves = [jnp.asarray(x) for x in jax.tree_util.tree_leaves(trees)]
+    batch = jnp.broadcast_shapes(*(x.shape for x in leaves)) if leaves else ()
+    if batch == ():
+        return fn(*trees)
+    size = 1
+    for d in batch:
+        size *= d
+    flat = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(jnp.asarray(x, jnp.float64), batch).reshape(size), trees)
+    out = jax.vmap(fn)(*flat)
+    return jax.tree_util.tree_map(lambda y: y.reshape(batch + y.shape[1:]), out)
+
+
+def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "astrom") -> Metrics:
+    """RMS of acc / SWS / DTL on an ISO 8608 (w = 2) random road, exactly.
+
+    The road velocity is white noise of intensity ``q = 2π² Gd(n0) n0² V``, so
+    each output's variance is ``q ‖H_v‖₂²`` (see :mod:`tmdopt.h2`). This is the
+    steady-state RMS of the stationary response over the whole frequency axis.
+
+    Args:
+        car: quarter car; fields scalars or arrays (broadcast together).
+        tmd: TMD on the body, or ``None`` for the passive car.
+        road: :class:`~tmdopt.roads.RoadPSD` with waviness 2.
+        method: ``"astrom"`` (fast, default) or ``"lyapunov"`` (Kronecker).
+
+    Returns:
+        :class:`Metrics` of RMS values (m/s², m, N), batch-shaped; ``inf`` for an
+        unstable design.
+
+    Raises:
+        ValueError: non-physical concrete parameters, or a waviness other than 2
+            (use :func:`spectral_metrics` for those).
+    """
+    _check(car, tmd, road)
+    w = _checks._concrete(road.waviness)
+    if w is not None and not (w == 2.0).all():
+        raise ValueError(
+            f"h2_metrics needs road waviness 2 (white road velocity), got {road.waviness!r}; "
+            "use tmdopt.spectral_metrics for other waviness"
+        )
+
+    return _h2_metrics(car, tmd, road, method)
+
+
+@functools.partial(jax.jit, static_argnames="method")
+def _h2_metrics(car, tmd, road, method):
+    def one(car, tmd, road):
+        var = h2_squared(quarter_car_state_space(car, tmd), 0, method)[:3] * road.velocity_intensity
+        return Metrics(*safe_sqrt(var))
+
+    return broadcast_map(one, car, tmd, road)
+
+
+def freq_response(ss: StateSpace, freqs_hz) -> jnp.ndarray:
+    """Frequency response ``C (jωI - A)^-1 B + D`` at ``freqs_hz``.
+
+    Args:
+        ss: state space (unbatched). freqs_hz: (nf,) frequencies, Hz.
+
+    Returns:
+        complex (nf, q, p) array.
+    """
+    A, B, C, D = ss
+    n = A.shape[0]
+    w = 2j * jnp.pi * jnp.asarray(freqs_hz, dtype=jnp.float64)
+
+    def at(s):
+        return C @ jnp.linalg.solve(s * jnp.eye(n) - A, B.astype(jnp.complex128)) + D
+
+    return jax.vmap(at)(w)
+
+
+def road_response(car: QuarterCar, tmd: TMD | None, freqs_hz) -> Metrics:
+    """Complex frequency responses from road *displacement* x_0 to acc / SWS / DTL.
+
+    Args:
+        car, tmd: as in :func:`h2_metrics` (unbatched or broadcastable).
+        freqs_hz: (nf,) Hz.
+
+    Returns:
+        :class:`Metrics` of complex (…, nf) arrays (units per metre of road).
+    """
+    _check(car, tmd)
+    return _road_response(car, tmd, jnp.asarray(freqs_hz, dtype=jnp.float64))
+
+
+@jax.jit
+def _road_response(car, tmd, f):
+    def one(car, tmd):
+        H = freq_response(quarter_car_state_space(car, tmd), f)[:, :3, 0]  # per road velocity
+        H = H * (2j * jnp.pi * f)[:, None]  # x0 = v0 / s
+        return Metrics(H[:, 0], H[:, 1], H[:, 2])
+
+    return broadcast_map(one, car, tmd)
+
+
+def output_psd(car: QuarterCar, tmd: TMD | None, road: RoadPSD, freqs_hz) -> Metrics:
+    """One-sided output PSDs ``|H_x0(j2πf)|² G(f)`` on a random road.
+
+    Returns:
+        :class:`Metrics` of (…, nf) arrays in (m/s²)²/Hz, m²/Hz, N²/Hz.
+    """
+    road.check()
+    H = road_response(car, tmd, freqs_hz)
+    G = road.temporal_psd(jnp.asarray(freqs_hz))
+    return Metrics(*(jnp.abs(h) ** 2 * G for h in H))
+
+
+def spectral_metrics(car, tmd, road: RoadPSD, f_min: float = 0.1, f_max: float = 100.0, num: int = 4001) -> Metrics:
+    """Band-limited RMS ``sqrt(∫_{f_min}^{f_max} PSD df)`` by quadrature (any waviness).
+
+    Uses the trapezoid rule on a log-spaced grid. Use it for w ≠ 2 and to compare
+    with band-limited simulated roads; for w = 2 over the whole axis
+    :func:`h2_metrics` is exact.
+    """
+    _checks.positive("f_min", f_min)
+    if not f_max > f_min:
+        raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
+    f = jnp.logspace(jnp.log10(f_min), jnp.log10(f_max), num)
+    S = output_psd(car, tmd, road, f)
+    return Metrics(*(jnp.sqrt(jnp.trapezoid(s, f, axis=-1)) for s in S))
+
+
+def sine_metrics(car: QuarterCar, tmd: TMD | None, sine: Sine) -> Metrics:
+    """Steady-state RMS under ``x0 = a sin(2π f t)``: ``a |H_x0(j2πf)| / sqrt(2)``.
+
+    Returns ``inf`` for an unstable design (no steady state exists).
+    """
+    _check(car, tmd, sine)
+    return _sine_metrics(car, tmd, sine)
+
+
+@jax.jit
+def _sine_metrics(car, tmd, sine):
+    def one(car, tmd, sine):
+        ss = quarter_car_state_space(car, tmd)
+        H = freq_response(ss, jnp.reshape(sine.freq, (1,)))[0, :3, 0] * (2j * jnp.pi * sine.freq)
+        rms = sine.amplitude * jnp.abs(H) / jnp.sqrt(2.0)
+        rms = jnp.where(is_stable(ss.A), rms, jnp.inf)
+        return Metrics(*rms)
+
+    return broadcast_map(one, car, tmd, sine)
