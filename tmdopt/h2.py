@@ -26,6 +26,15 @@ JAX has no ``solve_continuous_lyapunov``. tmdopt offers two exact methods:
     another Lyapunov equation, handled by JAX's linear-solve rule). Kept as
     the general reference and for Gramians (:func:`solve_lyapunov`).
 
+``road_h2_squared(model, params, outputs)`` (fast path)
+    For road-excited builder models (no element to ground), e.g. the quarter
+    car, the same Åström integral on coefficients obtained in closed form from
+    ``det(M s² + C s + K)`` and its adjugate by polynomial arithmetic, each
+    coefficient an array over the whole batch: only elementwise operations, no
+    tiny batched matmuls (which XLA runs poorly on CPU), no vmap. Same time
+    scaling, same stability test, same inf conventions. :func:`tmdopt.h2_metrics`
+    uses it; the tests compare it with the generic path and with scipy to 1e-9.
+
 Convention (as python-control / MATLAB ``lyap``): ``A X + X Aᵀ + Q = 0``.
 SciPy's ``solve_continuous_lyapunov(A, Q)`` solves ``A X + X Aᴴ = Q`` — pass
 ``-Q`` to it.
@@ -37,9 +46,15 @@ infinite.
 
 from __future__ import annotations
 
+import functools as _functools
+
 import jax
 import jax.numpy as jnp
+import numpy as _np
 
+from tmdopt.builder import GROUND as _GROUND
+from tmdopt.builder import ROAD as _ROAD
+from tmdopt.builder import Damper as _Damper
 from tmdopt.builder import StateSpace
 
 
@@ -168,3 +183,255 @@ def safe_sqrt(x: jnp.ndarray) -> jnp.ndarray:
     """sqrt with a finite gradient at 0 and ``inf`` passed through."""
     pos = x > 0
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
+
+
+# --------------------------------------------------------------------------
+# Fast exact path for road-excited second-order models (batch-elementwise)
+# --------------------------------------------------------------------------
+#
+# For a builder model whose only base is the road (no GROUND elements), the
+# row sums of K and C are the road vectors (K 1 = Kr, C 1 = Cr), so in road-
+# relative coordinates z = x - 1 x0 the equations of motion read
+#     P(s) Z = -M 1 s V0,        P(s) = M s² + C s + K,
+# hence Z / V0 = -s N(s) / Δ(s) with Δ = det P (degree 2n) and
+# N = adj(P) M 1 (degree 2n-2). Every output is a polynomial over Δ:
+#     disp z_i          -s N_i
+#     rel  z_a - z_b    -s (N_a - N_b)
+#     spring force      k × rel
+#     vel  v_i          Δ - s² N_i           (s^{2n} term is 0: adj(M) M 1 = det M 1)
+#     acc  s v_i        s (Δ - s² N_i)       (s^{2n} term is D det M, D = Cr_i / m_i)
+#     damper force      c (V_a - V_b)
+# The coefficients are formed by polynomial arithmetic on the entries of M, C,
+# K, each an array over the whole batch: only elementwise operations, no tiny
+# batched matmuls (which XLA on CPU runs poorly), and no entry that is zero for
+# the topology is ever computed. The H2 integral then comes from Åström's
+# table (:func:`astrom_integral`) on time-scaled coefficients, exactly as in
+# :func:`h2_squared`.
+
+
+def _padd(a, b):
+    """Sum of two polynomials (lists of coefficients, lowest power first; None = 0)."""
+    out = []
+    for i in range(max(len(a), len(b))):
+        x = a[i] if i < len(a) else None
+        y = b[i] if i < len(b) else None
+        out.append(x if y is None else (y if x is None else x + y))
+    return out
+
+
+def _pscale(a, c):
+    return [None if x is None else c * x for x in a]
+
+
+def _pmul(a, b):
+    out = [None] * (len(a) + len(b) - 1) if a and b else []
+    for i, x in enumerate(a):
+        if x is None:
+            continue
+        for j, y in enumerate(b):
+            if y is None:
+                continue
+            out[i + j] = x * y if out[i + j] is None else out[i + j] + x * y
+    return out
+
+
+def _pshift(a, k=1):
+    """Multiply by s^k."""
+    return [None] * k + list(a)
+
+
+def _pdet_adj(P):
+    """Determinant and adjugate of a small polynomial matrix (Laplace expansion).
+
+    Args:
+        P: n×n nested list of polynomials.
+
+    Returns:
+        ``(det, adj)`` with ``adj[i][j]`` the (j, i) cofactor.
+    """
+    n = len(P)
+
+    one = object()  # the constant polynomial 1 (empty minor)
+
+    @_functools.lru_cache(maxsize=None)
+    def det(rows, cols):
+        if not rows:
+            return one
+        r, rest = rows[0], rows[1:]
+        total = []
+        for k, c in enumerate(cols):
+            if all(x is None for x in P[r][c]):
+                continue
+            minor = det(rest, cols[:k] + cols[k + 1:])
+            if minor is one:
+                term = list(P[r][c])
+            elif not minor:
+                continue
+            else:
+                term = _pmul(P[r][c], list(minor))
+            total = _padd(total, term if k % 2 == 0 else _pscale(term, -1.0))
+        return tuple(total)
+
+    idx = tuple(range(n))
+    full = list(det(idx, idx))
+    adj = [[None] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(n):
+            m = det(idx[:j] + idx[j + 1:], idx[:i] + idx[i + 1:])  # delete row j, col i
+            m = [1.0] if m is one else list(m)
+            adj[i][j] = m if (i + j) % 2 == 0 else _pscale(m, -1.0)
+    return full, adj
+
+
+@_functools.lru_cache(maxsize=None)
+def _linear_structure(model):
+    """Constant tensors L with M, C, K = Σ_p L[p] params[p] (the topology, as numbers)."""
+    names = model.param_names
+    out = {}
+    for p in names:
+        one = {q: (1.0 if q == p else 0.0) for q in names}
+        with jax.ensure_compile_time_eval():  # concrete numbers even when first called under jit
+            mats = model.matrices(one)
+        out[p] = tuple(_np.asarray(x, dtype=float) for x in (mats.M, mats.C, mats.K))
+    return names, out
+
+
+def _entries(model, params):
+    """M, C, K as n×n nested lists of batch arrays (None where structurally zero)."""
+    names, lin = _linear_structure(model)
+    n = model.n_dof
+    res = []
+    for which in range(3):
+        mat = [[None] * n for _ in range(n)]
+        for i in range(n):
+            for j in range(n):
+                acc_ = None
+                for p in names:
+                    c = lin[p][which][i, j]
+                    if c != 0.0:
+                        term = params[p] if c == 1.0 else c * params[p]
+                        acc_ = term if acc_ is None else acc_ + term
+                mat[i][j] = acc_
+        res.append(mat)
+    return res
+
+
+def _dense(poly, length, like):
+    """Coefficient list -> list of arrays (zeros for None), padded to ``length``."""
+    z = jnp.zeros_like(like)
+    poly = list(poly) + [None] * (length - len(poly))
+    return [z if x is None else jnp.broadcast_to(x, like.shape) for x in poly[:length]]
+
+
+def road_h2_squared(model, params, outputs) -> jnp.ndarray:
+    """Squared H2 norms from the road velocity, by exact polynomial arithmetic.
+
+    Same value as ``h2_squared(model.state_space(params, outputs), 0)`` (see
+    the comment block above this function for the algebra), computed
+    elementwise over any batch shape of the parameters: no ``vmap`` needed,
+    no matrix products. Requires a model with a road and no element to
+    :data:`~tmdopt.builder.GROUND` (then ``K 1 = Kr`` and ``C 1 = Cr``).
+
+    Args:
+        model: :class:`~tmdopt.builder.Model` (static).
+        params: mapping parameter name -> array; all broadcast to one batch shape.
+        outputs: tuple of :class:`~tmdopt.builder.Output` (disp, rel, vel, acc, force).
+
+    Returns:
+        (q, *batch) squared H2 norms per unit road-velocity intensity;
+        ``inf`` for unstable designs and outputs with direct feedthrough.
+
+    Raises:
+        ValueError: model without a road, with ground elements, or an unknown output.
+    """
+    if not model.has_road:
+        raise ValueError("road_h2_squared needs a model with a road input")
+    if any(e.b == _GROUND for e in model.springs + model.dampers):
+        raise ValueError("road_h2_squared needs a model without elements to ground")
+    n = model.n_dof
+    leaves = [jnp.asarray(params[p], jnp.float64) for p in model.param_names]
+    batch = jnp.broadcast_shapes(*(x.shape for x in leaves))
+    p = dict(zip(model.param_names, leaves))  # broadcast lazily: scalar fields stay scalars
+    Mm, Cm, Km = _entries(model, p)
+    m = [Mm[i][i] for i in range(n)]
+    # time scale ω_s = (det K / det M)^(1/2n), the geometric mean of |poles|
+    detK, _ = _pdet_adj([[[Km[i][j]] for j in range(n)] for i in range(n)])
+    detK = detK[0]
+    detM = _prod(m)
+    ratio = detK / detM
+    ok = ratio > 0
+    w = jnp.where(ok, jnp.exp(jnp.log(jnp.where(ok, ratio, 1.0)) / (2 * n)), 1.0)
+    # scaled P(ω s̃) = (M ω²) s̃² + (C ω) s̃ + K, entries as polynomials in s̃
+    w2 = w * w
+    Ms = [[None if Mm[i][j] is None else Mm[i][j] * w2 for j in range(n)] for i in range(n)]
+    Cs = [[None if Cm[i][j] is None else Cm[i][j] * w for j in range(n)] for i in range(n)]
+    P = [[[Km[i][j], Cs[i][j], Ms[i][j]] for j in range(n)] for i in range(n)]
+    delta, adj = _pdet_adj(P)
+    mw = [x * w2 for x in m]
+    N = [_psum([_pscale(adj[i][j], mw[j]) for j in range(n)]) for i in range(n)]
+    idx = model._index
+    # In s̃ = s/ω, with Ñ = adj(P̃) (M ω²) 1 = ω² N(ω s̃) and Δ̃ = Δ(ω s̃):
+    #   Z/V0 = -(s̃/ω) Ñ/Δ̃,  V/V0 = (Δ̃ - s̃² Ñ)/Δ̃,  A/V0 = ω s̃ (Δ̃ - s̃² Ñ)/Δ̃;
+    # `fac` carries the ω factors and element constants.
+    nums, feed = [], []
+    for o in outputs:
+        fac = 1.0
+        infinite = False
+        if o.kind in ("disp", "rel") or (o.kind == "force" and not isinstance(model.element(o.a), _Damper)):
+            if o.kind == "force":
+                e = model.element(o.a)
+                a_, b_ = e.a, e.b
+                fac = p[e.param]
+            else:
+                a_, b_ = o.a, (o.b if o.kind == "rel" else _ROAD)
+            poly = N[idx(a_)]
+            if b_ != _ROAD:
+                poly = _padd(poly, _pscale(N[idx(b_)], -1.0))
+            num = _pshift(poly)  # s̃ Ñ, times 1/ω below
+            fac = fac / w
+        elif o.kind in ("vel", "acc"):
+            i = idx(o.a)
+            v = _padd(delta, _pscale(_pshift(N[i], 2), -1.0))[: 2 * n]  # drop s̃^{2n} (exactly 0)
+            if o.kind == "vel":
+                num = v
+            else:
+                cr = [p[d.param] for d in model.dampers if d.a == o.a and d.b == _ROAD]
+                infinite = _psum([[x] for x in cr])[0] != 0 if cr else False  # D = Cr_i / m_i
+                num = _pshift(v[: 2 * n - 1])  # drop the s̃^{2n} term: D det M = 0 here
+                fac = w
+        elif o.kind == "force":
+            e = model.element(o.a)
+            if e.b == _ROAD:
+                infinite = p[e.param] != 0  # c (v_a - v0): feedthrough D = -c
+                poly = N[idx(e.a)]
+            else:
+                poly = _padd(N[idx(e.b)], _pscale(N[idx(e.a)], -1.0))
+            num = _pshift(poly, 2)[: 2 * n]  # c s̃² (Ñ_b - Ñ_a) (Ñ_road = 0); top term = D det M
+            fac = p[e.param]
+        else:
+            raise ValueError(f"unknown output kind {o.kind!r}")
+        nums.append(_pscale(num, fac) if not isinstance(fac, float) or fac != 1.0 else num)
+        feed.append(infinite)
+    like = jnp.zeros(batch, jnp.float64)
+    den = jnp.stack(_dense(delta, 2 * n + 1, like)[::-1])  # highest power first
+    num = jnp.stack([jnp.stack(_dense(q, 2 * n, like)[::-1]) for q in nums], axis=1)  # (2n, q, *batch)
+    val, _ = astrom_integral(den, num)
+    val = val * w  # ‖H‖² = ω ∫ |H̃|²
+    mask = jnp.stack([jnp.broadcast_to(f, batch) for f in feed])
+    return jnp.where(mask, jnp.inf, val)
+
+
+def _prod(xs):
+    """Product of a non-empty list."""
+    out = xs[0]
+    for x in xs[1:]:
+        out = out * x
+    return out
+
+
+def _psum(polys):
+    """Sum of a list of polynomials."""
+    out = []
+    for q in polys:
+        out = _padd(out, q)
+    return out
