@@ -1,0 +1,98 @@
+"""CLI contract of ``python -m tmdopt.optimize``: JSON layout, stdout JSON, plot, exit codes."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from tmdopt.optimize import main
+
+S = "8"  # same start count as tests/test_optimize.py: the compiled solver is reused
+
+
+@pytest.fixture(scope="module")
+def run_json(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    path = str(d / "out.json")
+    png = str(d / "fig.png")
+    rc = main(["--mu", "0.2", "--starts", S, "--json", path, "--plot", png])
+    with open(path) as f:
+        return rc, json.load(f), png, d
+
+
+def test_json_contract(run_json):
+    rc, out, _, _ = run_json
+    assert rc == 0
+    assert set(out) >= {"config", "passive", "formula", "learned"}
+    assert set(out["passive"]["params"]) == {"ks", "cb"}
+    assert set(out["formula"]["params"]) == {"m_tmd", "k_tmd", "c_tmd", "ks", "cb"}
+    for key in ("passive", "formula", "learned"):
+        assert set(out[key]["metrics"]) == {"acc_rms", "sws_rms", "dtl_rms"}
+    L = out["learned"]
+    assert L["converged"] is True and L["feasible"] is True
+    assert isinstance(L["iterations"], int) and L["iterations"] >= 1
+    assert isinstance(L["history"], list) and len(L["history"]) == L["iterations"] + 1
+    assert {"k_tmd", "c_tmd"} <= set(L["params"])
+    p, m = out["passive"]["metrics"], L["metrics"]
+    assert m["sws_rms"] <= p["sws_rms"] * (1 + 1e-6) and m["dtl_rms"] <= p["dtl_rms"] * (1 + 1e-6)
+    assert m["acc_rms"] <= out["formula"]["metrics"]["acc_rms"]
+    assert out["config"]["mu"] == 0.2 and out["config"]["tune"] == ["k_tmd", "c_tmd"]
+    assert out["formula"]["params"]["m_tmd"] == pytest.approx(66.4)
+
+
+def test_plot_is_png_and_no_temp_left(run_json):
+    _, _, png, d = run_json
+    with open(png, "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+    assert os.path.getsize(png) < 200_000
+    assert not [n for n in os.listdir(d) if n.startswith(".tmp-")]
+
+
+def test_json_to_stdout_and_table(capsys):
+    rc = main(["--starts", S, "--json", "-"])
+    assert rc == 0
+    cap = capsys.readouterr()
+    out = json.loads(cap.out)
+    assert out["learned"]["feasible"]
+    for row in ("K_TMD", "C_TMD", "K_s", "TMD frequency (Hz)", "TMD damping ratio", "acc RMS", "SWS RMS", "DTL RMS", "improvement"):
+        assert row in cap.err
+    assert "passive" in cap.err and "formula" in cap.err and "learned" in cap.err
+
+
+@pytest.mark.parametrize(
+    "argv, name",
+    [
+        (["--tune", "k_tmd,spring"], "--tune"),
+        (["--objective", "comfort"], "--objective"),
+        (["--constraint", "sws<=abc"], "--constraint"),
+        (["--constraint", "foo<=1"], "--constraint"),
+        (["--road-class", "Z"], "--road-class"),
+        (["--speed", "-5"], "--speed"),
+        (["--starts", "0"], "--starts"),
+        (["--mu", "-0.2"], "--mu"),
+        (["--input", "sine", "--sine-freq", "0"], "--sine-freq"),
+        (["--bound", "k_tmd=5"], "--bound"),
+        (["--bound", "ks=1:2"], "--bound"),
+        (["--json", "/nonexistent-dir/x.json"], "--json"),
+    ],
+)
+def test_bad_arguments_exit_2(argv, name, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert name in err and "Traceback" not in err
+
+
+def test_argparse_errors_exit_2(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--starts", "many"])
+    assert e.value.code == 2
+    assert "--starts" in capsys.readouterr().err
+
+
+def test_module_entry_point_bad_argument():
+    """`python -m tmdopt.optimize` works although tmdopt.optimize is also the function's name."""
+    p = subprocess.run([sys.executable, "-m", "tmdopt.optimize", "--tune", "bogus"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2
+    assert "--tune" in p.stderr and "Traceback" not in p.stderr and "RuntimeWarning" not in p.stderr

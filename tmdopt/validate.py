@@ -1,0 +1,224 @@
+"""``python -m tmdopt.validate``: the optimizer recovers the closed-form TMD rules.
+
+On the single-mass primary (``tmdopt.models.sdof_model("force", True)``: mass m = 1,
+spring k = 1, **no** primary damping, point force on the primary) with a TMD of
+mass ratio mu, the same solver as :func:`tmdopt.optimize.optimize`
+(:func:`tmdopt.optimize.constrained_minimize`: augmented Lagrangian + optax
+L-BFGS, vmapped multi-start) is run for two rules:
+
+``warburton_h2_force_displacement``
+    minimise the H2 norm of the primary displacement under white-noise force
+    (objective ``log ‖X/F‖₂²``, tuning k_tmd and c_tmd); compared with
+    :func:`tmdopt.tuning.warburton_h2_force` (= the paper's Eq. 11 frequency).
+    Agreement is expected to 1e-6 relative in f and zeta.
+
+``den_hartog_hinf_force_displacement``
+    minimise the *exact* peak of ``|X / (F/k)|`` over frequency. The peak is a
+    max of two smooth local maxima (below and above the TMD frequency), so the
+    problem is posed in epigraph form: variables (k_tmd, c_tmd, t), objective
+    t, constraints ``peak_j(k, c) <= t`` for the two bands. Each band peak is
+    found on a dense grid and polished by Newton's method on ``d|H|²/dω = 0``;
+    its gradient follows from the envelope theorem. The result is compared with
+    :func:`tmdopt.tuning.den_hartog`: Den Hartog's fixed-point formulas are an
+    approximation (they place the maxima on the fixed points), so f and zeta
+    differ at the 1e-3..1e-2 level and the exact minimax peak is slightly lower
+    than the formula's; the report says by how much.
+
+Conventions: f = ω_TMD / ω_primary, zeta = c / (2 sqrt(k m_TMD)).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import functools
+import json
+import math
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tmdopt.analysis import freq_response
+from tmdopt.builder import disp
+from tmdopt.h2 import h2_squared
+from tmdopt.models import SDOF, TMD, sdof_model, sdof_params
+from tmdopt.optimize import SolverOptions, _write_atomic, constrained_minimize
+from tmdopt.tuning import den_hartog, warburton_h2_force
+
+MUS = (0.01, 0.02, 0.05, 0.1, 0.2)
+PRIMARY = SDOF(m=1.0, k=1.0, c=0.0)
+_OUT = (disp("primary"),)
+
+
+def _ss(mu, k, c):
+    return sdof_model("force", True).state_space(sdof_params(PRIMARY, TMD(mu, k, c)), _OUT)
+
+
+@dataclasses.dataclass(frozen=True)
+class _H2Problem:
+    """u = log (k_tmd, c_tmd); objective log ‖X/F‖₂² (no constraints)."""
+
+    def __call__(self, u, mu):
+        k, c = jnp.exp(u[0]), jnp.exp(u[1])
+        return jnp.log(h2_squared(_ss(mu, k, c), 0)[0]), jnp.zeros((0,), u.dtype)
+
+
+def _mag2(mu, k, c, w):
+    """|X / (F/k_primary)|² at angular frequency w (rad/s, primary ω = 1)."""
+    H = freq_response(_ss(mu, k, c), jnp.reshape(w / (2 * jnp.pi), (1,)))[0, 0, 0]
+    return jnp.real(H * jnp.conj(H))
+
+
+def _band_peak(mu, k, c, lo, hi, n=256, newton=8):
+    """max over [lo, hi] of |H|² (grid + Newton polish); returns (value, argmax ω)."""
+    w = lo + (hi - lo) * jnp.linspace(0.0, 1.0, n)
+    ks, cs = jax.lax.stop_gradient(k), jax.lax.stop_gradient(c)
+    vals = jax.vmap(lambda x: _mag2(mu, ks, cs, x))(w)
+    w0 = w[jnp.argmax(vals)]
+    d1 = jax.grad(lambda x: _mag2(mu, ks, cs, x))
+    d2 = jax.grad(d1)
+
+    def step(x, _):
+        h2 = d2(x)
+        x_new = x - d1(x) / jnp.where(h2 < 0, h2, -1.0)
+        return jnp.clip(jnp.where(h2 < 0, x_new, x), lo, hi), None
+
+    ws, _ = jax.lax.scan(step, w0, None, length=newton)
+    ws = jax.lax.stop_gradient(ws)
+    return _mag2(mu, k, c, ws), ws
+
+
+@dataclasses.dataclass(frozen=True)
+class _HinfProblem:
+    """u = log (k_tmd, c_tmd, t); objective t/t_ref; g_j = sqrt(peak_j)/t - 1 for the two bands."""
+
+    def __call__(self, u, data):
+        mu, tref = data
+        k, c, t = jnp.exp(u[0]), jnp.exp(u[1]), jnp.exp(u[2])
+        wt = jnp.sqrt(k / mu)
+        p1, _ = _band_peak(mu, k, c, 0.3 * wt, wt)
+        p2, _ = _band_peak(mu, k, c, wt, 3.0 * wt)
+        g = jnp.stack([jnp.sqrt(p1), jnp.sqrt(p2)]) / t - 1.0
+        return t / tref, g
+
+
+@jax.jit
+def _exact_peak(mu, k, c):
+    w = jnp.linspace(0.2, 3.0, 20001)
+    v = jax.vmap(lambda x: _mag2(mu, k, c, x))(w)
+    i = jnp.argmax(v)
+    p, _ = _band_peak(mu, k, c, w[jnp.maximum(i - 2, 0)], w[jnp.minimum(i + 2, w.shape[0] - 1)], n=16)
+    return jnp.sqrt(p)
+
+
+def exact_peak(mu, f, zeta) -> float:
+    """Exact peak of |X/(F/k)| for the ratio design (grid of 20001 points over 0.2–3 ω_p + Newton polish)."""
+    k = mu * f**2
+    return float(_exact_peak(mu, k, 2 * zeta * math.sqrt(k * mu)))
+
+
+def _ratios(mu, k, c):
+    return math.sqrt(k / mu), c / (2 * math.sqrt(k * mu))
+
+
+def _starts(mu, f0, z0):
+    fs = f0 * np.array([0.8, 1.0, 1.25, 0.9])
+    zs = z0 * np.array([0.5, 1.0, 2.0, 1.5])
+    k = mu * fs**2
+    return np.stack([np.log(k), np.log(2 * zs * np.sqrt(k * mu))], axis=1)
+
+
+_OPTS = SolverOptions(gtol=1e-11, ctol=1e-12)
+
+
+def warburton_case(mu: float) -> dict:
+    """Learned vs Warburton's H2 rule at mass ratio ``mu`` (see module docstring)."""
+    f0, z0 = (float(x) for x in warburton_h2_force(mu))
+    sol = constrained_minimize(_H2Problem(), jnp.asarray(_starts(mu, f0, z0)), jnp.asarray(mu), _OPTS)
+    i = int(np.argmin(np.where(np.asarray(sol.converged), np.asarray(sol.f), np.inf)))
+    u = np.asarray(sol.u[i])
+    f, z = _ratios(mu, math.exp(u[0]), math.exp(u[1]))
+    return {
+        "rule": "warburton_h2_force_displacement", "mu": mu,
+        "closed_form": {"f": f0, "zeta": z0}, "learned": {"f": f, "zeta": z},
+        "rel_err": {"f": abs(f / f0 - 1), "zeta": abs(z / z0 - 1)},
+        "converged": bool(np.asarray(sol.converged)[i]), "iterations": int(np.asarray(sol.outer_iterations)[i]),
+    }
+
+
+def den_hartog_case(mu: float) -> dict:
+    """Learned exact H∞ optimum vs Den Hartog's fixed-point rule at ``mu``."""
+    f0, z0 = (float(x) for x in den_hartog(mu))
+    peak0 = exact_peak(mu, f0, z0)
+    s = _starts(mu, f0, z0)
+    u0 = np.concatenate([s, np.full((len(s), 1), math.log(1.2 * peak0))], axis=1)
+    sol = constrained_minimize(_HinfProblem(), jnp.asarray(u0), (jnp.asarray(mu), jnp.asarray(peak0)), _OPTS)
+    ok = np.asarray(sol.converged) & np.asarray(sol.feasible)
+    i = int(np.argmin(np.where(ok, np.asarray(sol.f), np.inf))) if ok.any() else 0
+    u = np.asarray(sol.u[i])
+    f, z = _ratios(mu, math.exp(u[0]), math.exp(u[1]))
+    peak = exact_peak(mu, f, z)
+    return {
+        "rule": "den_hartog_hinf_force_displacement", "mu": mu,
+        "closed_form": {"f": f0, "zeta": z0}, "learned": {"f": f, "zeta": z},
+        "rel_err": {"f": abs(f / f0 - 1), "zeta": abs(z / z0 - 1)},
+        "peak": {"closed_form": peak0, "learned": peak, "rel_diff": peak0 / peak - 1},
+        "converged": bool(np.asarray(sol.converged)[i]), "feasible": bool(np.asarray(sol.feasible)[i]),
+        "iterations": int(np.asarray(sol.outer_iterations)[i]),
+    }
+
+
+def run(mus=MUS) -> dict:
+    """All cases; the JSON layout of ``--json``."""
+    return {"cases": [warburton_case(m) for m in mus] + [den_hartog_case(m) for m in mus]}
+
+
+def report(res: dict) -> str:
+    lines = [
+        "tmdopt.validate: undamped 1-DOF primary (m = k = 1) + TMD, force input, primary displacement;",
+        "learned = tmdopt.optimize's solver (augmented Lagrangian + optax L-BFGS); f = w_TMD/w_p, zeta = c/(2 sqrt(k m_TMD))",
+        "",
+        f"{'rule':<12} {'mu':>5} {'f closed':>11} {'f learned':>11} {'rel err':>9} {'zeta closed':>12} {'zeta learned':>12} {'rel err':>9}  note",
+    ]
+    for c in res["cases"]:
+        name = "Warburton H2" if c["rule"].startswith("warburton") else "DenHartog Hinf"
+        note = "" if c.get("converged", True) else "NOT converged"
+        if "peak" in c:
+            note = (f"peak: formula {c['peak']['closed_form']:.6f}, exact optimum {c['peak']['learned']:.6f} "
+                    f"(formula {100 * c['peak']['rel_diff']:.3f} % higher) " + note)
+        lines.append(
+            f"{name:<12} {c['mu']:5.2f} {c['closed_form']['f']:11.8f} {c['learned']['f']:11.8f} {c['rel_err']['f']:9.1e} "
+            f"{c['closed_form']['zeta']:12.8f} {c['learned']['zeta']:12.8f} {c['rel_err']['zeta']:9.1e}  {note}"
+        )
+    lines += ["", "Warburton: expected agreement 1e-6 (exact rule). Den Hartog: the fixed-point formulas are an approximation",
+              "of the minimax (H-infinity) optimum; the table shows how close they are in f, zeta and peak amplitude."]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m tmdopt.validate", description="Recover Warburton's H2 and Den Hartog's H-infinity TMD rules with tmdopt's optimizer.")
+    ap.add_argument("--json", default=None, metavar="PATH", help="write the cases as JSON ('-' for stdout)")
+    args = ap.parse_args(argv)
+    if args.json not in (None, "-"):
+        import os
+
+        folder = os.path.dirname(os.path.abspath(args.json))
+        if not os.path.isdir(folder) or os.path.isdir(args.json):
+            print(f"python -m tmdopt.validate: error: --json: cannot write {args.json!r}", file=sys.stderr)
+            return 2
+    res = run()
+    text = report(res)
+    if args.json == "-":
+        print(text, file=sys.stderr)
+        print(json.dumps(res, indent=2))
+    else:
+        print(text)
+        if args.json:
+            _write_atomic(args.json, lambda tmp: open(tmp, "w").write(json.dumps(res, indent=2) + "\n"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
