@@ -1,0 +1,95 @@
+"""`python -m tmdopt.bench --quick` runs end to end and writes well-formed results.
+
+No timing assertions (speed is measured by the benchmark itself, never by tests);
+the checks are on structure and on the correctness figures the benchmark records
+(tmdopt against scipy on the same designs / input / problem).
+"""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+
+def _run(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "tmdopt.bench", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    p = _run("--quick", "--out", str(out))
+    assert p.returncode == 0, p.stderr[-3000:]
+    return out, json.loads((out / "benchmarks.json").read_text()), (out / "benchmarks.md").read_text()
+
+
+def _pos(x):
+    return isinstance(x, (int, float)) and math.isfinite(x) and x > 0
+
+
+def test_machine_and_versions_recorded(quick):
+    _, res, md = quick
+    m = res["machine"]
+    assert res["quick"] is True and _pos(res["total_s"])
+    assert m["cpu"] and isinstance(m["cores"], int) and m["cores"] >= 1
+    for mod in ("jax", "numpy", "scipy", "control"):
+        assert m["versions"][mod], mod
+    assert m["jax_device"] and m["jax_backend"] in m["jax_device"]
+    assert m["jax_device"] in md
+
+
+def test_h2_section_structure_and_agreement_with_scipy(quick):
+    _, res, md = quick
+    h2 = res["h2"]
+    modes = {(r["impl"], r["mode"]) for r in h2["rows"]}
+    assert {("tmdopt", "value"), ("tmdopt", "value+grad")} <= modes
+    for r in h2["rows"]:
+        for key in ("compile_s", "run_s", "us_per_design", "designs_per_s", "speedup_vs_scipy"):
+            assert _pos(r[key]), (key, r)
+        assert math.isclose(r["designs_per_s"] * r["us_per_design"], 1e6, rel_tol=1e-9)
+    sp = h2["scipy"]
+    assert sp["designs_timed"] >= 1 and _pos(sp["value_us_per_design"]) and _pos(sp["fd_gradient_us_per_design"])
+    assert sp["max_rel_diff_tmdopt_vs_scipy"] < 1e-9  # same designs, same numbers
+    assert _pos(h2["memory"]["max_rss_mib"])
+    assert "## H2 metrics" in md and "| tmdopt | 1000 | value |" in md
+
+
+def test_time_domain_section(quick):
+    _, res, md = quick
+    td = res["time_domain"]
+    if "skipped" in td:
+        assert "Skipped" in md
+        return
+    assert td["samples"] == 20001 and td["rows"]
+    for r in td["rows"]:
+        assert _pos(r["run_s"]) and _pos(r["ms_per_design"]) and r["compile_s"] >= 0
+    lsim = td["peers"]["scipy.signal.lsim"]
+    assert lsim["max_rel_rms_diff_vs_tmdopt"] < 1e-9  # identical ZOH discretization
+    assert td["peers"]["control.forced_response"]["max_rel_rms_diff_vs_tmdopt"] < 1e-2  # linear input interpolation
+
+
+def test_optimize_section(quick):
+    _, res, _ = quick
+    op = res["optimize"]
+    if "skipped" in op:
+        return
+    (row,) = op["rows"]
+    assert row["starts"] == 1 and _pos(row["run_s"]) and _pos(row["slsqp"]["run_s"])
+    assert row["same_optimum_1e-6"] is True, row
+    assert abs(row["tmdopt_optimum_scipy_objective"] / row["objective"] - 1) < 1e-9
+
+
+def test_atomic_outputs_only(quick):
+    out, _, _ = quick
+    assert sorted(p.name for p in out.iterdir()) == ["benchmarks.json", "benchmarks.md"]
+
+
+def test_cli_errors_exit_2_without_traceback(tmp_path):
+    p = _run("--sections", "h2,nonsense", "--out", str(tmp_path))
+    assert p.returncode == 2 and "--sections" in p.stderr and "nonsense" in p.stderr and "Traceback" not in p.stderr
+    f = tmp_path / "file"
+    f.write_text("x")
+    p = _run("--quick", "--out", str(f))
+    assert p.returncode == 2 and "--out" in p.stderr and "Traceback" not in p.stderr

@@ -1,0 +1,629 @@
+"""Side-by-side benchmark of tmdopt against scipy and python-control: ``python -m tmdopt.bench``.
+
+Everything is measured in one run on one machine, so the *ratios* are the
+meaningful numbers (absolute times depend on the machine and its load).
+
+Sections
+--------
+``h2``
+    Exact H2 RMS of acc / SWS / DTL on an ISO 8608 road (:func:`tmdopt.h2_metrics`)
+    for batches of 1, 10^3 and 10^5 random designs (TMD k, c and the suspension
+    spring ks vary), value only and value + gradient (``jax.value_and_grad`` of
+    ``Σ acc + 100 SWS + 1e-3 DTL`` with respect to (ks, k, c), i.e. one gradient
+    per design), against a Python loop of ``scipy.linalg.solve_continuous_lyapunov``
+    on the same designs (timed on a subset, reported per design). The scipy
+    gradient is by forward differences (1 + 3 Lyapunov solves per design). Also
+    the generic state-space path (``vmap`` of :func:`tmdopt.h2_squared`, the
+    implementation :func:`tmdopt.h2_metrics` used before the closed-form fast
+    path) for the before/after comparison.
+``time_domain``
+    1 / 100 / 1000 designs × 20 s at 1 kHz (20001 samples) on one ISO 8608
+    class C road at 20 m/s (:func:`tmdopt.simulate`), against
+    ``scipy.signal.lsim`` (zero-order hold, the same discrete system) and
+    ``control.forced_response`` (which interpolates the input linearly) on the
+    same road-velocity input, per design.
+``optimize``
+    The default constrained problem at μ = 0.2 (:func:`tmdopt.optimize`: body
+    acceleration, SWS and DTL no worse than passive), one start and 64 starts,
+    against ``scipy.optimize.minimize(method="SLSQP")`` with finite-difference
+    gradients from the same starts on the same objective and constraints
+    (metrics from scipy's Lyapunov solver), and the cold CLI
+    ``python -m tmdopt.optimize --mu 0.2``.
+
+Every timing separates the jit compile (trace + lower + compile, or the first
+call for whole pipelines) from the run, which is the median of several
+repeats. Peak memory is the process's maximum RSS after each section (and the
+JAX device's peak bytes where the backend reports it). The machine (CPU model,
+cores), the JAX device and the versions of jax / jaxlib / numpy / scipy /
+control / optax are recorded. It runs unchanged on a GPU: JAX picks the
+device, and the device is named in the output.
+
+``--quick`` (under a minute): H2 at a batch of 10^3 (tmdopt and scipy only),
+one design in the time domain, the single-start optimization, no cold CLI. Results go to
+``results/benchmarks.json`` and ``results/benchmarks.md`` (``--out DIR``),
+written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import importlib
+import json
+import math
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import tmdopt
+from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
+
+ROAD = tmdopt.ISO8608("C", speed=20.0)
+CAR = QuarterCar.paper()
+M_TMD = 0.2 * CAR.mb  # μ = 0.2
+
+
+# ------------------------------------------------------------------ helpers
+def _block(x):
+    return jax.block_until_ready(x)
+
+
+def _median_time(fn, repeats: int, min_repeat_s: float = 0.02) -> float:
+    """Median wall time of one ``fn()`` call (s) over ``repeats`` repeats.
+
+    Fast calls are grouped so that each repeat lasts at least ``min_repeat_s``.
+    """
+    t0 = time.perf_counter()
+    fn()
+    once = time.perf_counter() - t0
+    inner = max(1, int(min_repeat_s / max(once, 1e-7)))
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        times.append((time.perf_counter() - t0) / inner)
+    return float(np.median(times))
+
+
+def _compile(fn, *args):
+    """jit-compile ``fn`` for ``args``: (compiled, seconds for trace + lower + compile)."""
+    t0 = time.perf_counter()
+    compiled = jax.jit(fn).lower(*args).compile()
+    return compiled, time.perf_counter() - t0
+
+
+def _rss_mb() -> float:
+    """Peak resident set size of this process so far, MiB."""
+    r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return r / 1024.0 if sys.platform != "darwin" else r / 2**20
+
+
+def _device_peak_mb():
+    try:
+        stats = jax.devices()[0].memory_stats()
+    except Exception:  # noqa: BLE001 - not every backend has memory stats
+        return None
+    if not stats or "peak_bytes_in_use" not in stats:
+        return None
+    return stats["peak_bytes_in_use"] / 2**20
+
+
+def _memory():
+    return {"max_rss_mib": round(_rss_mb(), 1), "device_peak_mib": _device_peak_mb()}
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.lower().startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _version(mod: str):
+    try:
+        return importlib.import_module(mod).__version__
+    except Exception:  # noqa: BLE001
+        return None
+
+
+def machine_info() -> dict:
+    """Machine, versions and JAX device, as recorded in the results."""
+    dev = jax.devices()[0]
+    return {
+        "date_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "cpu": _cpu_model(),
+        "cores": os.cpu_count(),
+        "affinity_cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "versions": {m: _version(m) for m in ("tmdopt", "jax", "jaxlib", "numpy", "scipy", "control", "optax")},
+        "jax_backend": jax.default_backend(),
+        "jax_device": f"{dev.platform}:{getattr(dev, 'device_kind', '')}".rstrip(":"),
+        "jax_device_count": jax.device_count(),
+        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+
+
+# ------------------------------------------------------------------ scipy peer model
+def _affine_quarter_car(names=("ks", "k", "c")):
+    """Quarter car + TMD (μ = 0.2) state space as numpy arrays affine in (ks, k_tmd, c_tmd).
+
+    ``A = A0 + Σ θ_i A_i`` (likewise C; B is constant), evaluated once from
+    tmdopt's builder at 4 points: exact, because every entry of A and C is
+    linear in each stiffness and damping for fixed masses. The peers then
+    assemble their matrices in numpy for any design.
+    """
+    def ss(th):
+        s = quarter_car_state_space(CAR._replace(ks=th[0]), TMD(M_TMD, th[1], th[2]))
+        return np.asarray(s.A), np.asarray(s.B[:, :1]), np.asarray(s.C[:3]), np.asarray(s.D[:3, :1])
+
+    A0, B, C0, D = ss((0.0, 0.0, 0.0))
+    dA, dC = [], []
+    for i in range(3):
+        e = [0.0, 0.0, 0.0]
+        e[i] = 1.0
+        Ai, _, Ci, _ = ss(tuple(e))
+        dA.append(Ai - A0)
+        dC.append(Ci - C0)
+    return A0, np.stack(dA), B, C0, np.stack(dC), D
+
+
+class _ScipyQC:
+    """Quarter car + TMD metrics with scipy's Lyapunov solver (numpy assembly)."""
+
+    def __init__(self):
+        import scipy.linalg
+
+        self._lyap = scipy.linalg.solve_continuous_lyapunov
+        self.A0, self.dA, self.B, self.C0, self.dC, self.D = _affine_quarter_car()
+        self.BB = self.B @ self.B.T
+        self.q = float(ROAD.velocity_intensity)
+
+    def matrices(self, ks, k, c):
+        th = np.array([ks, k, c])
+        return self.A0 + np.tensordot(th, self.dA, 1), self.C0 + np.tensordot(th, self.dC, 1)
+
+    def rms(self, ks, k, c):
+        """(3,) RMS acc, SWS, DTL (positive parameters only: always stable, so no eigenvalue check)."""
+        A, C = self.matrices(ks, k, c)
+        P = self._lyap(A, -self.BB)  # scipy: A X + X A^H = Q
+        return np.sqrt(self.q * np.maximum(np.einsum("qi,ij,qj->q", C, P, C), 0.0))
+
+
+def _designs(n: int, seed: int = 0):
+    """n random designs: ks, TMD k, TMD c (TMD mass μ M_b)."""
+    rng = np.random.default_rng(seed)
+    ks = rng.uniform(1.5e4, 4.0e4, n)
+    k = rng.uniform(1.0e3, 6.0e3, n)
+    c = rng.uniform(20.0, 400.0, n)
+    return ks, k, c
+
+
+def _objective_np(m):
+    return m[0] + 100.0 * m[1] + 1e-3 * m[2]
+
+
+# ------------------------------------------------------------------ section: H2
+def _h2_value(ks, k, c):
+    return tmdopt.h2_metrics(CAR._replace(ks=ks), TMD(M_TMD, k, c), ROAD)
+
+
+def _h2_grad(ks, k, c):
+    def obj(th):
+        m = tmdopt.h2_metrics(CAR._replace(ks=th[0]), TMD(M_TMD, th[1], th[2]), ROAD)
+        return jnp.sum(m.acc + 100.0 * m.sws + 1e-3 * m.dtl)
+
+    return jax.value_and_grad(obj)((ks, k, c))
+
+
+def _generic_metrics(ks, k, c):
+    def one(ks, k, c):
+        v = tmdopt.h2_squared(quarter_car_state_space(CAR._replace(ks=ks), TMD(M_TMD, k, c)), 0)[:3]
+        return tmdopt.analysis.safe_sqrt(v * ROAD.velocity_intensity)
+
+    return jax.vmap(one)(ks, k, c)
+
+
+def _generic_value(ks, k, c):
+    return _generic_metrics(ks, k, c)
+
+
+def _generic_grad(ks, k, c):
+    def obj(th):
+        m = _generic_metrics(*th)
+        return jnp.sum(m[:, 0] + 100.0 * m[:, 1] + 1e-3 * m[:, 2])
+
+    return jax.value_and_grad(obj)((ks, k, c))
+
+
+def bench_h2(batches, repeats: int, scipy_designs: int, generic_batches, log) -> dict:
+    out = {"batches": list(batches), "rows": [], "scipy": None, "notes": []}
+    big = max(batches)
+    KS, K, C = _designs(big)
+    try:
+        peer = _ScipyQC()
+    except ImportError as e:
+        peer = None
+        out["notes"].append(f"scipy not available: {e}")
+    if peer is not None:
+        n = min(scipy_designs, big)
+        t0 = time.perf_counter()
+        ref = np.stack([peer.rms(KS[i], K[i], C[i]) for i in range(n)])
+        t_val = (time.perf_counter() - t0) / n
+        nf = max(1, n // 4)
+        h = 1e-7
+        t0 = time.perf_counter()
+        for i in range(nf):  # forward differences in (ks, k, c): 1 + 3 solves per design
+            th = np.array([KS[i], K[i], C[i]])
+            f0 = _objective_np(peer.rms(*th))
+            [(_objective_np(peer.rms(*(th + h * th[j] * np.eye(3)[j]))) - f0) / (h * th[j]) for j in range(3)]
+        t_fd = (time.perf_counter() - t0) / nf
+        got = np.array(_h2_value(jnp.asarray(KS[:n]), jnp.asarray(K[:n]), jnp.asarray(C[:n]))).T
+        rel = float(np.max(np.abs(got / ref - 1.0)))
+        out["scipy"] = {
+            "designs_timed": n,
+            "value_us_per_design": t_val * 1e6,
+            "value_designs_per_s": 1.0 / t_val,
+            "fd_gradient_designs_timed": nf,
+            "fd_gradient_us_per_design": t_fd * 1e6,
+            "fd_gradient_designs_per_s": 1.0 / t_fd,
+            "max_rel_diff_tmdopt_vs_scipy": rel,
+        }
+        log(f"h2: scipy loop {t_val * 1e6:.1f} us/design (value), {t_fd * 1e6:.1f} us/design (FD gradient); "
+            f"max rel diff tmdopt vs scipy {rel:.2e} on {n} designs")
+    impls = [("tmdopt", _h2_value, _h2_grad), ("tmdopt generic (vmap h2_squared, before #7)", _generic_value, _generic_grad)]
+    for b in batches:
+        args = tuple(jnp.asarray(x[:b]) for x in (KS, K, C))
+        for name, fv, fg in impls:
+            if name != "tmdopt" and b not in generic_batches:
+                continue
+            for mode, fn in (("value", fv), ("value+grad", fg)):
+                compiled, t_c = _compile(fn, *args)
+                t_r = _median_time(lambda: _block(compiled(*args)), repeats)
+                row = {"impl": name, "batch": b, "mode": mode, "compile_s": t_c, "run_s": t_r,
+                       "us_per_design": t_r / b * 1e6, "designs_per_s": b / t_r}
+                if out["scipy"] is not None:
+                    ref_t = out["scipy"]["value_us_per_design" if mode == "value" else "fd_gradient_us_per_design"]
+                    row["speedup_vs_scipy"] = ref_t / row["us_per_design"]
+                out["rows"].append(row)
+                log(f"h2: {name:<10.10} batch {b:>6} {mode:<10} compile {t_c:6.2f} s  run {t_r * 1e3:9.3f} ms  "
+                    f"{row['us_per_design']:8.3f} us/design" + (f"  x{row['speedup_vs_scipy']:.0f} vs scipy" if "speedup_vs_scipy" in row else ""))
+    # public API call overhead at batch 1 (input checks + dispatch), for the record
+    tmd1 = TMD(M_TMD, float(K[0]), float(C[0]))
+    car1 = CAR._replace(ks=float(KS[0]))
+    _block(tmdopt.h2_metrics(car1, tmd1, ROAD))
+    out["public_call_batch1_us"] = _median_time(lambda: _block(tmdopt.h2_metrics(car1, tmd1, ROAD)), repeats) * 1e6
+    out["memory"] = _memory()
+    return out
+
+
+# ------------------------------------------------------------------ section: time domain
+def bench_time_domain(designs_list, repeats: int, peer_designs: int, log) -> dict:
+    try:
+        sim = importlib.import_module("tmdopt.simulate")
+        prof = importlib.import_module("tmdopt.profiles")
+        simulate, random_profile = sim.simulate, prof.random_profile
+    except Exception as e:  # noqa: BLE001 - the module may be missing or incomplete
+        return {"skipped": f"tmdopt.simulate not available ({type(e).__name__}: {e})"}
+    out = {"duration_s": 20.0, "dt_s": 1e-3, "rows": [], "peers": {}, "notes": []}
+    profile = random_profile(jax.random.PRNGKey(0), ROAD, length=400.0, dt=1e-3)
+    x0 = np.asarray(profile.x0)
+    n_samples = x0.shape[-1]
+    out["samples"] = int(n_samples)
+    t = np.arange(n_samples) * 1e-3
+    u = np.diff(x0) / 1e-3
+    u = np.concatenate([u, u[-1:]])  # piecewise-constant road velocity, as tmdopt.simulate uses
+    big = max(designs_list)
+    KS, K, C = _designs(big, seed=1)
+    KS[:] = float(CAR.ks)  # the car is the paper's; TMDs vary
+    rms_tmdopt = None
+    for n in designs_list:
+        tmd = TMD(M_TMD, jnp.asarray(K[:n]), jnp.asarray(C[:n]))
+        t0 = time.perf_counter()
+        r = simulate(CAR, tmd, profile)
+        _block(r.rms)
+        first = time.perf_counter() - t0
+        t_r = _median_time(lambda: _block(simulate(CAR, tmd, profile).rms), repeats, min_repeat_s=0.0)
+        row = {"impl": "tmdopt.simulate", "designs": n, "first_call_s": first, "compile_s": max(first - t_r, 0.0),
+               "run_s": t_r, "ms_per_design": t_r / n * 1e3}
+        out["rows"].append(row)
+        if rms_tmdopt is None or n >= peer_designs:
+            rms_tmdopt = np.stack([np.asarray(x).reshape(-1) for x in r.rms], axis=1)  # (n, 3)
+        log(f"time: tmdopt {n:>5} designs  first call {first:6.2f} s  run {t_r * 1e3:9.2f} ms  "
+            f"{row['ms_per_design']:8.4f} ms/design")
+    # peers, per design, on the first designs
+    n_peer = min(peer_designs, rms_tmdopt.shape[0])
+    mats = []
+    for i in range(n_peer):
+        s = quarter_car_state_space(CAR, TMD(M_TMD, float(K[i]), float(C[i])))
+        mats.append(tuple(np.asarray(x) for x in (s.A, s.B[:, :1], s.C[:3], s.D[:3, :1])))
+    try:
+        import scipy.signal
+
+        times, diffs = [], []
+        for i, (A, B, Cm, D) in enumerate(mats):
+            t0 = time.perf_counter()
+            _, y, _ = scipy.signal.lsim((A, B, Cm, D), U=u, T=t, interp=False)
+            times.append(time.perf_counter() - t0)
+            diffs.append(np.max(np.abs(np.sqrt(np.mean(y**2, axis=0)) / rms_tmdopt[i] - 1.0)))
+        out["peers"]["scipy.signal.lsim"] = {"designs_timed": n_peer, "ms_per_design": float(np.median(times)) * 1e3,
+                                             "max_rel_rms_diff_vs_tmdopt": float(max(diffs)),
+                                             "input": "zero-order hold (interp=False): the same discrete system"}
+        log(f"time: scipy.signal.lsim {np.median(times) * 1e3:.1f} ms/design, rms rel diff {max(diffs):.1e}")
+    except ImportError as e:
+        out["notes"].append(f"scipy not available: {e}")
+    try:
+        import control
+
+        times, diffs = [], []
+        for i, (A, B, Cm, D) in enumerate(mats):
+            sys_ = control.ss(A, B, Cm, D)
+            t0 = time.perf_counter()
+            resp = control.forced_response(sys_, T=t, U=u)
+            times.append(time.perf_counter() - t0)
+            y = np.asarray(resp.outputs).reshape(3, -1)
+            diffs.append(np.max(np.abs(np.sqrt(np.mean(y**2, axis=1)) / rms_tmdopt[i] - 1.0)))
+        out["peers"]["control.forced_response"] = {"designs_timed": n_peer, "ms_per_design": float(np.median(times)) * 1e3,
+                                                   "max_rel_rms_diff_vs_tmdopt": float(max(diffs)),
+                                                   "input": "same samples, interpolated linearly by python-control"}
+        log(f"time: control.forced_response {np.median(times) * 1e3:.1f} ms/design, rms rel diff {max(diffs):.1e}")
+    except ImportError as e:
+        out["notes"].append(f"python-control not available: {e}")
+    for row in out["rows"]:
+        for name, p in out["peers"].items():
+            row[f"speedup_vs_{name}"] = p["ms_per_design"] / row["ms_per_design"]
+    out["memory"] = _memory()
+    return out
+
+
+# ------------------------------------------------------------------ section: optimization
+def _slsqp(peer, x0_list, bounds, passive, feas_tol=1e-6):
+    """SLSQP with finite differences from each start; returns per-start results and wall time."""
+    import scipy.optimize
+
+    lo = np.log([bounds["k_tmd"][0], bounds["c_tmd"][0]])
+    hi = np.log([bounds["k_tmd"][1], bounds["c_tmd"][1]])
+    ks = float(CAR.ks)
+    cache = {}
+
+    def metrics(z):
+        key = z.tobytes()
+        if key not in cache:
+            k, c = np.exp(z)
+            cache.clear()
+            cache[key] = peer.rms(ks, k, c)
+        return cache[key]
+
+    fun = lambda z: metrics(z)[0] / passive[0]  # noqa: E731
+    cons = [{"type": "ineq", "fun": lambda z: 1.0 - metrics(z)[1] / passive[1]},
+            {"type": "ineq", "fun": lambda z: 1.0 - metrics(z)[2] / passive[2]}]
+    res = []
+    t0 = time.perf_counter()
+    for x0 in x0_list:
+        z0 = np.clip(np.log(x0), lo, hi)
+        r = scipy.optimize.minimize(fun, z0, method="SLSQP", bounds=list(zip(lo, hi)), constraints=cons,
+                                    options={"ftol": 1e-14, "maxiter": 500})
+        m = peer.rms(ks, *np.exp(r.x))
+        feas = bool(m[1] / passive[1] - 1 <= feas_tol and m[2] / passive[2] - 1 <= feas_tol)
+        res.append({"objective": float(m[0] / passive[0]), "feasible": feas, "nfev": int(r.nfev), "success": bool(r.success),
+                    "x": np.exp(r.x).tolist()})
+    return res, time.perf_counter() - t0
+
+
+def bench_optimize(start_counts, repeats: int, cold_cli: bool, log) -> dict:
+    try:
+        opt = importlib.import_module("tmdopt.optimize")
+        optimize = opt.optimize
+    except Exception as e:  # noqa: BLE001
+        return {"skipped": f"tmdopt.optimize not available ({type(e).__name__}: {e})"}
+    out = {"problem": "mu=0.2, tune k_tmd,c_tmd, minimize acc/passive s.t. SWS, DTL <= passive, ISO 8608 C at 20 m/s",
+           "rows": [], "notes": []}
+    try:
+        peer = _ScipyQC()
+    except ImportError as e:
+        peer = None
+        out["notes"].append(f"scipy not available: {e}")
+    for S in start_counts:
+        t0 = time.perf_counter()
+        r = optimize(0.2, starts=S)
+        first = time.perf_counter() - t0
+        t_r = _median_time(lambda: optimize(0.2, starts=S), repeats, min_repeat_s=0.0)
+        row = {"starts": S, "first_call_s": first, "compile_s": max(first - t_r, 0.0), "run_s": t_r,
+               "objective": float(r.objective), "status": r.status,
+               "params": {k: float(v) for k, v in r.params.items()}}
+        log(f"opt: tmdopt {S:>3} starts  first call {first:6.2f} s  run {t_r:7.3f} s  objective {r.objective:.10f} ({r.status})")
+        if peer is not None:
+            passive = np.array([r.passive.metrics[m] for m in ("acc", "sws", "dtl")])
+            x0 = np.asarray(r.starts["x0"])
+            res, t_s = _slsqp(peer, x0, opt.default_bounds(CAR, M_TMD), passive)
+            feas = [x for x in res if x["feasible"]]
+            best = min(feas, key=lambda x: x["objective"]) if feas else None
+            row["slsqp"] = {"run_s": t_s, "best_objective": best and best["objective"],
+                            "feasible_starts": len(feas), "mean_nfev": float(np.mean([x["nfev"] for x in res])),
+                            "best_params": best and dict(zip(("k_tmd", "c_tmd"), best["x"]))}
+            if best is not None:
+                rel = abs(best["objective"] - r.objective) / abs(best["objective"])
+                row["objective_rel_diff"] = rel
+                row["same_optimum_1e-6"] = bool(rel <= 1e-6)
+            # tmdopt's optimum evaluated with the scipy metrics (independent check)
+            m = peer.rms(float(CAR.ks), r.params["k_tmd"], r.params["c_tmd"])
+            row["tmdopt_optimum_scipy_objective"] = float(m[0] / passive[0])
+            row["speedup_vs_slsqp"] = t_s / t_r
+            log(f"opt: SLSQP  {S:>3} starts  run {t_s:7.3f} s  best {row['slsqp']['best_objective']}  "
+                f"rel diff {row.get('objective_rel_diff')}  x{row['speedup_vs_slsqp']:.1f}")
+        out["rows"].append(row)
+    if cold_cli:
+        t0 = time.perf_counter()
+        p = subprocess.run([sys.executable, "-m", "tmdopt.optimize", "--mu", "0.2"], capture_output=True, text=True)
+        out["cold_cli"] = {"command": "python -m tmdopt.optimize --mu 0.2", "wall_s": time.perf_counter() - t0,
+                           "returncode": p.returncode}
+        log(f"opt: cold CLI {out['cold_cli']['wall_s']:.2f} s (rc {p.returncode})")
+    out["memory"] = _memory()
+    return out
+
+
+# ------------------------------------------------------------------ report
+def _fmt(x, spec=".3g"):
+    if x is None:
+        return "–"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(x)
+    return format(x, spec)
+
+
+def to_markdown(res: dict) -> str:
+    m = res["machine"]
+    L = [f"# tmdopt benchmarks{' (quick)' if res['quick'] else ''}", "",
+         f"- date: {m['date_utc']}; wall time of the run: {res['total_s']:.1f} s",
+         f"- machine: {m['cpu']}, {m['cores']} cores; JAX device: **{m['jax_device']}** (backend {m['jax_backend']})",
+         "- versions: " + ", ".join(f"{k} {v}" for k, v in m["versions"].items()),
+         f"- load average at start: {m['load_average']}", "",
+         "Ratios are against the peers measured in the same run. Times: median of repeats after compile.", ""]
+    h = res.get("h2", {})
+    L += ["## H2 metrics (acc, SWS, DTL; exact RMS on ISO 8608 C, 20 m/s)", ""]
+    sp = h.get("scipy")
+    if sp:
+        L += [f"scipy loop (`solve_continuous_lyapunov`, {sp['designs_timed']} designs): "
+              f"{sp['value_us_per_design']:.1f} µs/design value, {sp['fd_gradient_us_per_design']:.1f} µs/design "
+              f"with a forward-difference gradient; max relative difference tmdopt vs scipy "
+              f"{sp['max_rel_diff_tmdopt_vs_scipy']:.1e}.", ""]
+    L += ["| implementation | batch | mode | compile (s) | run (ms) | µs/design | designs/s | × scipy |",
+          "|---|---:|---|---:|---:|---:|---:|---:|"]
+    for r in h.get("rows", []):
+        L.append(f"| {r['impl']} | {r['batch']} | {r['mode']} | {r['compile_s']:.2f} | {r['run_s'] * 1e3:.3f} | "
+                 f"{r['us_per_design']:.3f} | {r['designs_per_s']:.3g} | {_fmt(r.get('speedup_vs_scipy'), '.0f')} |")
+    if "public_call_batch1_us" in h:
+        L += ["", f"Public `tmdopt.h2_metrics` call on one design from Python floats (input checks + dispatch): "
+              f"{h['public_call_batch1_us']:.0f} µs."]
+    L += [""]
+    td = res.get("time_domain", {})
+    L += ["## Time domain (20 s at 1 kHz, one ISO 8608 C road at 20 m/s)", ""]
+    if "skipped" in td:
+        L += [f"Skipped: {td['skipped']}", ""]
+    elif td:
+        peers = list(td.get("peers", {}))
+        L += ["| designs | first call (s) | run (ms) | ms/design | " + " | ".join(f"× {p}" for p in peers) + " |",
+              "|---:|---:|---:|---:|" + "---:|" * len(peers)]
+        for r in td["rows"]:
+            L.append(f"| {r['designs']} | {r['first_call_s']:.2f} | {r['run_s'] * 1e3:.2f} | {r['ms_per_design']:.4f} | "
+                     + " | ".join(_fmt(r.get(f"speedup_vs_{p}"), ".0f") for p in peers) + " |")
+        for p, v in td.get("peers", {}).items():
+            L.append(f"\n- `{p}`: {v['ms_per_design']:.1f} ms/design ({v['designs_timed']} designs; {v['input']}); "
+                     f"max relative RMS difference vs tmdopt {v['max_rel_rms_diff_vs_tmdopt']:.1e}")
+        L += [""]
+    op = res.get("optimize", {})
+    L += ["## Constrained optimization (μ = 0.2, default problem)", ""]
+    if "skipped" in op:
+        L += [f"Skipped: {op['skipped']}", ""]
+    elif op:
+        L += [f"Problem: {op['problem']}.", "",
+              "| starts | tmdopt first call (s) | tmdopt run (s) | tmdopt objective | SLSQP+FD run (s) | SLSQP objective | rel. diff | same (1e-6) | × SLSQP |",
+              "|---:|---:|---:|---:|---:|---:|---:|---|---:|"]
+        for r in op["rows"]:
+            s = r.get("slsqp", {})
+            L.append(f"| {r['starts']} | {r['first_call_s']:.2f} | {r['run_s']:.3f} | {r['objective']:.10f} | "
+                     f"{_fmt(s.get('run_s'))} | {_fmt(s.get('best_objective'), '.10f')} | {_fmt(r.get('objective_rel_diff'), '.1e')} | "
+                     f"{_fmt(r.get('same_optimum_1e-6'))} | {_fmt(r.get('speedup_vs_slsqp'), '.1f')} |")
+        if "cold_cli" in op:
+            c = op["cold_cli"]
+            L += ["", f"Cold `{c['command']}`: {c['wall_s']:.2f} s (exit code {c['returncode']})."]
+        L += [""]
+    L += ["## Memory", "", "| after section | max RSS (MiB) | device peak (MiB) |", "|---|---:|---:|"]
+    for sec in ("h2", "time_domain", "optimize"):
+        mem = res.get(sec, {}).get("memory")
+        if mem:
+            L.append(f"| {sec} | {mem['max_rss_mib']:.0f} | {_fmt(mem['device_peak_mib'], '.0f')} |")
+    return "\n".join(L) + "\n"
+
+
+def _write_atomic(path: str, text: str) -> None:
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=os.path.basename(path))
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _clean(x):
+    """JSON-safe: inf/nan -> strings, numpy scalars -> Python."""
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        x = float(x)
+        return x if math.isfinite(x) else str(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+SECTIONS = ("h2", "time_domain", "optimize")
+
+
+def run(quick: bool = False, sections=SECTIONS, log=print) -> dict:
+    """Run the benchmark; returns the results dict (see module docstring)."""
+    t0 = time.perf_counter()
+    res = {"quick": quick, "machine": machine_info(), "sections": list(sections)}
+    log(f"machine: {res['machine']['cpu']} ({res['machine']['cores']} cores), JAX device {res['machine']['jax_device']}")
+    if "h2" in sections:
+        res["h2"] = bench_h2(batches=(1000,) if quick else (1, 1000, 100_000), repeats=3 if quick else 7,
+                             scipy_designs=200 if quick else 2000, generic_batches=() if quick else (1, 1000, 100_000), log=log)
+    if "time_domain" in sections:
+        res["time_domain"] = bench_time_domain((1,) if quick else (1, 100, 1000), repeats=3 if quick else 5,
+                                               peer_designs=1 if quick else 5, log=log)
+    if "optimize" in sections:
+        res["optimize"] = bench_optimize((1,) if quick else (1, 64), repeats=2 if quick else 5,
+                                         cold_cli=not quick, log=log)
+    res["total_s"] = time.perf_counter() - t0
+    return res
+
+
+def main(argv=None) -> int:
+    """CLI: ``python -m tmdopt.bench [--quick] [--out DIR] [--sections h2,time_domain,optimize]``."""
+    ap = argparse.ArgumentParser(prog="python -m tmdopt.bench", description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes, under a minute")
+    ap.add_argument("--out", default="results", help="output directory (default: results)")
+    ap.add_argument("--sections", default=",".join(SECTIONS), help=f"comma list from {','.join(SECTIONS)}")
+    args = ap.parse_args(argv)
+    sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
+    bad = [s for s in sections if s not in SECTIONS]
+    if bad or not sections:
+        print(f"python -m tmdopt.bench: error: --sections: unknown section {bad[0] if bad else args.sections!r}; "
+              f"choose from {','.join(SECTIONS)}", file=sys.stderr)
+        return 2
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        print(f"python -m tmdopt.bench: error: --out: {args.out!r} is not a directory", file=sys.stderr)
+        return 2
+    res = _clean(run(quick=args.quick, sections=sections, log=lambda s: print(s, flush=True)))
+    _write_atomic(os.path.join(args.out, "benchmarks.json"), json.dumps(res, indent=2) + "\n")
+    _write_atomic(os.path.join(args.out, "benchmarks.md"), to_markdown(res))
+    print(f"wrote {os.path.join(args.out, 'benchmarks.json')} and benchmarks.md ({res['total_s']:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
