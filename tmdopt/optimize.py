@@ -1027,7 +1027,9 @@ def _result_json(r: OptimizeResult) -> dict:
 
 
 def _fmt(v, spec):
-    return "-" if v is None else format(v, spec)
+    if v is None:
+        return "-"
+    return format(0.0 if float(format(v, spec)) == 0 else v, spec)  # no "-0.00"
 
 
 def _table(cols: list, names: list) -> str:

@@ -40,9 +40,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tmdopt.analysis import freq_response
 from tmdopt.builder import disp
-from tmdopt.h2 import h2_squared
+from tmdopt.h2 import h2_squared, transfer_coefficients
 from tmdopt.models import SDOF, TMD, sdof_model, sdof_params
 from tmdopt.optimize import SolverOptions, _write_atomic, constrained_minimize
 from tmdopt.tuning import den_hartog, warburton_h2_force
@@ -65,19 +64,33 @@ class _H2Problem:
         return jnp.log(h2_squared(_ss(mu, k, c), 0)[0]), jnp.zeros((0,), u.dtype)
 
 
+def _coefficients(mu, k, c):
+    """Transfer function F -> X of the built model as polynomials (Faddeev–LeVerrier)."""
+    A, B, C, _ = _ss(mu, k, c)
+    den, num = transfer_coefficients(A, B, C)
+    return den, num[:, 0, 0]
+
+
+def _mag2_poly(den, num, w):
+    """|num(jw) / den(jw)|² (highest power first)."""
+    s = 1j * w
+    a = jnp.polyval(den.astype(jnp.complex128), s)
+    b = jnp.polyval(num.astype(jnp.complex128), s)
+    return jnp.real(b * jnp.conj(b)) / jnp.real(a * jnp.conj(a))
+
+
 def _mag2(mu, k, c, w):
     """|X / (F/k_primary)|² at angular frequency w (rad/s, primary ω = 1)."""
-    H = freq_response(_ss(mu, k, c), jnp.reshape(w / (2 * jnp.pi), (1,)))[0, 0, 0]
-    return jnp.real(H * jnp.conj(H))
+    return _mag2_poly(*_coefficients(mu, k, c), w)
 
 
 def _band_peak(mu, k, c, lo, hi, n=256, newton=8):
     """max over [lo, hi] of |H|² (grid + Newton polish); returns (value, argmax ω)."""
     w = lo + (hi - lo) * jnp.linspace(0.0, 1.0, n)
-    ks, cs = jax.lax.stop_gradient(k), jax.lax.stop_gradient(c)
-    vals = jax.vmap(lambda x: _mag2(mu, ks, cs, x))(w)
+    den, num = jax.lax.stop_gradient(_coefficients(mu, k, c))
+    vals = jax.vmap(lambda x: _mag2_poly(den, num, x))(w)
     w0 = w[jnp.argmax(vals)]
-    d1 = jax.grad(lambda x: _mag2(mu, ks, cs, x))
+    d1 = jax.grad(lambda x: _mag2_poly(den, num, x))
     d2 = jax.grad(d1)
 
     def step(x, _):
@@ -107,7 +120,8 @@ class _HinfProblem:
 @jax.jit
 def _exact_peak(mu, k, c):
     w = jnp.linspace(0.2, 3.0, 20001)
-    v = jax.vmap(lambda x: _mag2(mu, k, c, x))(w)
+    den, num = _coefficients(mu, k, c)
+    v = jax.vmap(lambda x: _mag2_poly(den, num, x))(w)
     i = jnp.argmax(v)
     p, _ = _band_peak(mu, k, c, w[jnp.maximum(i - 2, 0)], w[jnp.minimum(i + 2, w.shape[0] - 1)], n=16)
     return jnp.sqrt(p)
@@ -117,6 +131,19 @@ def exact_peak(mu, f, zeta) -> float:
     """Exact peak of |X/(F/k)| for the ratio design (grid of 20001 points over 0.2–3 ω_p + Newton polish)."""
     k = mu * f**2
     return float(_exact_peak(mu, k, 2 * zeta * math.sqrt(k * mu)))
+
+
+def nishihara_asami(mu: float):
+    """Exact H∞ optimum (f, zeta) of an undamped primary under force, in closed form.
+
+    O. Nishihara, T. Asami, "Closed-form solutions to the exact optimizations of dynamic
+    vibration absorbers", J. Vib. Acoust. 124 (2002) 576–582. Reported beside the learned
+    optimum as a cross-check (the learned one does not use it).
+    """
+    f = 2 / (1 + mu) * math.sqrt(2 * (16 + 23 * mu + 9 * mu**2 + 2 * (2 + mu) * math.sqrt(4 + 3 * mu))
+                                 / (3 * (64 + 80 * mu + 27 * mu**2)))
+    z = 0.25 * math.sqrt((8 + 9 * mu - 4 * math.sqrt(4 + 3 * mu)) / (1 + mu))
+    return f, z
 
 
 def _ratios(mu, k, c):
@@ -165,6 +192,7 @@ def den_hartog_case(mu: float) -> dict:
         "closed_form": {"f": f0, "zeta": z0}, "learned": {"f": f, "zeta": z},
         "rel_err": {"f": abs(f / f0 - 1), "zeta": abs(z / z0 - 1)},
         "peak": {"closed_form": peak0, "learned": peak, "rel_diff": peak0 / peak - 1},
+        "exact_closed_form": dict(zip(("f", "zeta"), nishihara_asami(mu))),
         "converged": bool(np.asarray(sol.converged)[i]), "feasible": bool(np.asarray(sol.feasible)[i]),
         "iterations": int(np.asarray(sol.outer_iterations)[i]),
     }
@@ -188,6 +216,10 @@ def report(res: dict) -> str:
         if "peak" in c:
             note = (f"peak: formula {c['peak']['closed_form']:.6f}, exact optimum {c['peak']['learned']:.6f} "
                     f"(formula {100 * c['peak']['rel_diff']:.3f} % higher) " + note)
+        if "exact_closed_form" in c:
+            e = c["exact_closed_form"]
+            note += (f"; vs exact closed form (Nishihara-Asami): f {abs(c['learned']['f'] / e['f'] - 1):.1e}, "
+                     f"zeta {abs(c['learned']['zeta'] / e['zeta'] - 1):.1e}")
         lines.append(
             f"{name:<12} {c['mu']:5.2f} {c['closed_form']['f']:11.8f} {c['learned']['f']:11.8f} {c['rel_err']['f']:9.1e} "
             f"{c['closed_form']['zeta']:12.8f} {c['learned']['zeta']:12.8f} {c['rel_err']['zeta']:9.1e}  {note}"
