@@ -42,6 +42,29 @@ from tmdopt.models import (
 from tmdopt.roads import ISO8608, ISO8608_GD0, RoadPSD, Sine
 from tmdopt.tuning import den_hartog, paper_k_tmd, paper_tmd, tmd_from_ratios, warburton_h2_force
 
+import warnings as _warnings  # `python -m tmdopt.optimize` after the package imported it: runpy's harmless warning
+
+_warnings.filterwarnings("ignore", message="'tmdopt.optimize' found in sys.modules", category=RuntimeWarning)
+from tmdopt.optimize import (  # noqa: E402  (binds tmdopt.optimize to the function; the module stays in sys.modules)
+    Constraint,
+    Design,
+    OptimizeResult,
+    SolveResult,
+    SolverOptions,
+    constrained_minimize,
+    optimize,
+)
+from tmdopt.comfort import (  # noqa: E402
+    COMFORT_BANDS, WK, WkMetrics, WkParams, append_wk, comfort_label, weighted_h2_squared, weighted_rms, wk,
+    wk_filter, wk_magnitude, wk_metrics, wk_road_response, wk_state_space,
+)
+from tmdopt.presets import (  # noqa: E402
+    PlacementMetrics, Seat, SeatMetrics, TwoTMDMetrics, road_rms, seat_metrics, seat_model, seat_outputs,
+    seat_params, two_tmd_metrics, two_tmd_model, two_tmd_outputs, two_tmd_params, wheel_tmd_metrics,
+    wheel_tmd_model, wheel_tmd_outputs, wheel_tmd_params,
+)
+from tmdopt.sweep import sweep  # noqa: E402
+
 __version__ = "0.1.0"
 
 __all__ = [
