@@ -64,6 +64,7 @@ from tmdopt.presets import (  # noqa: E402
     wheel_tmd_model, wheel_tmd_outputs, wheel_tmd_params,
 )
 from tmdopt.sweep import sweep  # noqa: E402
+from tmdopt.h2 import road_h2_squared  # noqa: E402,F401
 
 __version__ = "0.1.0"
 
