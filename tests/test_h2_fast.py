@@ -135,3 +135,57 @@ def test_bad_models_are_rejected():
     )
     with pytest.raises(ValueError, match="ground"):
         road_h2_squared(grounded, dict(m=1.0, k=1.0, c=0.1), (disp("a"),))
+
+
+def _exact_h2(A, B, C):
+    """diag(C P Cᵀ) with A P + P Aᵀ + B Bᵀ = 0 solved in exact rational arithmetic."""
+    from fractions import Fraction as F
+
+    n = A.shape[0]
+    N = n * n
+    Af = [[F(float(x)) for x in row] for row in A]
+    b = [F(float(x)) for x in B[:, 0]]
+    rows = []
+    for j in range(n):  # vec in column-major order: unknown a + n b is P[a, b]
+        for a in range(n):
+            row = [F(0)] * N + [-b[a] * b[j]]
+            for c in range(n):
+                row[c + n * j] += Af[a][c]
+                row[a + n * c] += Af[j][c]
+            rows.append(row)
+    for col in range(N):
+        piv = next(r for r in range(col, N) if rows[r][col] != 0)
+        rows[col], rows[piv] = rows[piv], rows[col]
+        for r in range(col + 1, N):
+            if rows[r][col] != 0:
+                f = rows[r][col] / rows[col][col]
+                rows[r] = [x - f * y for x, y in zip(rows[r], rows[col])]
+    x = [F(0)] * N
+    for r in range(N - 1, -1, -1):
+        x[r] = (rows[r][N] - sum(rows[r][c] * x[c] for c in range(r + 1, N))) / rows[r][r]
+    Cf = [[F(float(v)) for v in row] for row in C]
+    return np.array([float(sum(cq[a] * x[a + n * j] * cq[j] for a in range(n) for j in range(n))) for cq in Cf])
+
+
+@pytest.mark.parametrize("f_hz, zeta_rel, ks_f, cb_f", [
+    (30.0, 1e-3, 0.25, 4.0),   # stiff, nearly undamped TMD far above wheel hop
+    (29.0, 20.0, 4.0, 0.25),   # stiff, overdamped
+    (0.1, 1e-3, 1.0, 1.0),     # very soft TMD
+    (0.1, 20.0, 0.25, 0.25),
+    (1.2, 0.05, 1.0, 4.0),     # near the body mode, light damping
+])
+def test_fast_path_exact_at_extreme_designs_vs_rational_arithmetic(f_hz, zeta_rel, ks_f, cb_f):
+    """Across the optimizer's default box, against an exact (Fraction) Lyapunov solve.
+
+    At such designs scipy's solver itself is off by up to ~1e-6 in the smallest
+    outputs; the polynomial path stays at round-off.
+    """
+    car = dict(mb=332.0, mw=40.0, ks=25000.0 * ks_f, cb=1500.0 * cb_f, kt=200000.0)
+    mt = 66.4
+    kd = mt * (2 * np.pi * f_hz) ** 2
+    cd = zeta_rel * 2 * mt * np.sqrt(25000.0 / 332.0)
+    A, B, C = qc_relative_ss(**car, mt=mt, kd=kd, cd=cd)
+    want = _exact_h2(A, B, C)
+    params = dict(car, ct=0.0, m_tmd=mt, k_tmd=kd, c_tmd=cd)
+    got = np.asarray(_fast(QC, params, (acc("body"), rel("body", "wheel"), force("tire_spring"))))
+    np.testing.assert_allclose(got, want, rtol=1e-11)
