@@ -9,6 +9,8 @@ silent finite number.
 
 from __future__ import annotations
 
+import math
+
 import jax
 import numpy as np
 
@@ -22,6 +24,9 @@ def _concrete(value):
 
 
 def _require(name: str, value, ok, what: str) -> None:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):  # fast path for plain numbers
+        if math.isfinite(value) and ok(value):
+            return
     arr = _concrete(value)
     if arr is None:
         return
