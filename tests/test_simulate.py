@@ -1,0 +1,193 @@
+"""Linear time-domain simulator: vs scipy lsim, sine steady state, random-road RMS, gradients, errors."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.signal as sig
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+import tmdopt
+from reference import cars, qc_mck, qc_relative_ss, tmd_from, tmd_ratios
+from tmdopt import profiles as P
+from tmdopt import simulate as S
+
+CAR = tmdopt.QuarterCar.paper()
+TMD = tmdopt.paper_tmd(0.2, CAR)
+
+
+def _road(n, dt, seed=0):
+    """An independent smooth test road (m): random walk in velocity plus a sine."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * dt
+    return 0.01 * np.cumsum(rng.standard_normal(n)) * np.sqrt(dt) + 0.02 * np.sin(2 * np.pi * 1.3 * t)
+
+
+def _abs_ss(car, t):
+    """Absolute coordinates [x; x'], input x0 (ct = 0), outputs acc_b, sws, dtl."""
+    M, C, K, Kr, Cr = qc_mck(**car, **t)
+    n = M.shape[0]
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, -Mi @ C]])
+    B = np.concatenate([np.zeros(n), Mi @ Kr])[:, None]
+    Cm = np.zeros((3, 2 * n))
+    Cm[0] = A[n]
+    Cm[1, 0], Cm[1, 1] = 1.0, -1.0
+    Cm[2, 1] = car["kt"]
+    Dm = np.array([[0.0], [0.0], [-car["kt"]]])
+    return A, B, Cm, Dm
+
+
+@given(cars, tmd_ratios)
+def test_vs_lsim_foh_absolute_coordinates(car, ratios):
+    t = tmd_from(car, ratios)
+    dt, n = 1e-3, 1500
+    x0 = _road(n, dt)
+    A, B, Cm, Dm = _abs_ss(car, t)
+    X0 = np.concatenate([np.full(A.shape[0] // 2, x0[0]), np.zeros(A.shape[0] // 2)])
+    _, y, _ = sig.lsim((A, B, Cm, Dm), x0, np.arange(n) * dt, X0=X0, interp=True)
+    tc, tt = tmdopt.QuarterCar(**car), tmdopt.TMD(t["mt"], t["kd"], t["cd"])
+    for method in ("blocked", "scan"):
+        h = S.simulate(tc, tt, x0, dt, history=True, method=method).history
+        got = np.stack([np.asarray(v) for v in h], -1)
+        np.testing.assert_allclose(got, y, rtol=0, atol=1e-8 * np.abs(y).max())
+
+
+@settings(max_examples=8)
+@given(cars)
+def test_vs_lsim_zoh_relative_with_tire_damping(car):
+    car = dict(car, ct=300.0)
+    dt, n = 1e-3, 1200
+    x0 = _road(n, dt, seed=1)
+    v = np.diff(x0) / dt
+    v = np.append(v, v[-1])
+    A, B, Cm = qc_relative_ss(**car)
+    _, y, _ = sig.lsim((A, B, Cm, np.zeros((3, 1))), v, np.arange(n) * dt, interp=False)
+    r = S.simulate(tmdopt.QuarterCar(**car), None, x0, dt, history=True)
+    got = np.stack([np.asarray(h) for h in r.history], -1)
+    np.testing.assert_allclose(got, y, rtol=0, atol=1e-8 * np.abs(y).max())
+    np.testing.assert_allclose(np.asarray(r.rms), np.sqrt(np.mean(y**2, 0)), rtol=1e-8)
+    np.testing.assert_allclose(np.asarray(r.peak), np.abs(y).max(0), rtol=1e-8)
+
+
+def test_simulate_ss_force_input_with_feedthrough_vs_lsim():
+    model = tmdopt.sdof_model("force", with_tmd=True)
+    ss = model.state_space(dict(m=2.0, k=300.0, c=1.5, m_tmd=0.2, k_tmd=28.0, c_tmd=0.4), (tmdopt.acc("primary"), tmdopt.disp("tmd")))
+    dt, n = 2e-3, 2500
+    u = np.random.default_rng(5).standard_normal(n)
+    _, y, _ = sig.lsim(tuple(np.asarray(x) for x in ss), u, np.arange(n) * dt, interp=False)
+    for method, block, chunk in (("blocked", 7, 5), ("scan", 1, 1)):
+        out = S.simulate_ss(ss, u, dt, history=True, method=method, block=block, chunk=chunk, t_start=0.5)
+        sc = np.abs(y).max(0)
+        np.testing.assert_allclose(np.asarray(out.y) / sc, y / sc, rtol=0, atol=1e-9)
+        k0 = 250
+        np.testing.assert_allclose(np.asarray(out.rms), np.sqrt(np.mean(y[k0:] ** 2, 0)), rtol=1e-9)
+        np.testing.assert_allclose(np.asarray(out.peak), np.abs(y[k0:]).max(0), rtol=1e-9)
+
+
+def test_expm_vs_scipy():
+    rng = np.random.default_rng(2)
+    for scale in (1e-3, 0.3, 2.0, 40.0):
+        M = rng.standard_normal((7, 7)) * scale
+        np.testing.assert_allclose(np.asarray(S._expm(jnp.asarray(M))), sla.expm(M), rtol=1e-11, atol=1e-13 * np.abs(sla.expm(M)).max())
+
+
+@settings(max_examples=5)
+@given(cars, st.tuples(st.floats(0.05, 0.3), st.floats(0.7, 1.4), st.floats(0.1, 0.4)))
+def test_sine_steady_state_rms_vs_sine_metrics(car, ratios):
+    t = tmd_from(car, ratios)
+    tc, tt = tmdopt.QuarterCar(**car), tmdopt.TMD(t["mt"], t["kd"], t["cd"])
+    sine = tmdopt.Sine(0.06, 2.0)
+    A = np.asarray(tmdopt.quarter_car_state_space(tc, tt).A)
+    assume(np.min(-np.linalg.eigvals(A).real) > 0.5)  # transient below e^-18 after 36 s
+    dt = 1e-4  # piecewise-linear sampling of the sine is within (pi f dt)^2 / 3 = 1.3e-7 of it
+    # metrics over [36 s, 40 s): exactly 8 periods of 2 Hz
+    r = S.simulate(tc, tt, sine, dt, duration=40.0 - dt, t_start=36.0)
+    want = tmdopt.sine_metrics(tc, tt, sine)
+    np.testing.assert_allclose(np.asarray(r.rms), np.asarray(want), rtol=1e-6)
+
+
+def test_random_road_rms_vs_band_limited_psd_integral():
+    road = tmdopt.ISO8608("C", 20.0)
+    prof = P.random_profile(jax.random.key(3), road, num=8)  # 8 x 400 m at 20 m/s, 1 kHz
+    h = P.harmonics(road, 400.0, 20.0 * 1e-3)
+    rng = np.random.default_rng(4)
+    tmds = tmdopt.TMD(jnp.asarray(rng.uniform(20, 80, 3)), jnp.asarray(rng.uniform(2000, 6000, 3)), jnp.asarray(rng.uniform(50, 400, 3)))
+    r = S.simulate(CAR, tmds, prof.x0[:, None, :], t_start=2.0)  # (8, 3)
+    assert r.rms.acc.shape == (8, 3)
+    want = tmdopt.spectral_metrics(CAR, tmds, road, 20.0 * h.band[0], 20.0 * h.band[1])
+    for got, w in zip(r.rms, want):
+        ms = np.mean(np.asarray(got) ** 2, axis=0)
+        # the profile is periodic with fixed amplitudes: seed-to-seed scatter of the 18 s
+        # mean square is < 1 %; 3 % covers scatter, quadrature and sampling
+        np.testing.assert_allclose(np.sqrt(ms), np.asarray(w), rtol=0.03)
+
+
+def test_broadcasting_grid_and_paired_equal_loop():
+    dt, n = 1e-3, 1000
+    x0 = np.stack([_road(n, dt, s) for s in range(2)])
+    k = jnp.array([2500.0, 3800.0, 5000.0])
+    tm = tmdopt.TMD(66.4, k, 100.0)
+    grid = S.simulate(CAR, tm, x0[:, None, :], dt, t_start=0.3)
+    assert grid.rms.acc.shape == (2, 3) and bool(grid.stable.all())
+    paired = S.simulate(CAR, tmdopt.TMD(66.4, k[:2], 100.0), x0, dt, t_start=0.3)
+    for i in range(2):
+        for j in range(3):
+            one = S.simulate(CAR, tmdopt.TMD(66.4, float(k[j]), 100.0), x0[i], dt, t_start=0.3)
+            np.testing.assert_allclose([m[i, j] for m in grid.rms], np.asarray(one.rms), rtol=1e-12)
+            np.testing.assert_allclose([m[i, j] for m in grid.peak], np.asarray(one.peak), rtol=1e-12)
+        np.testing.assert_allclose([m[i] for m in paired.rms], [m[i, i] for m in grid.rms], rtol=1e-12)
+
+
+def test_gradient_of_time_domain_rms_vs_finite_differences():
+    dt, n = 1e-3, 800
+    x0 = jnp.asarray(_road(n, dt, 9))
+    names = ("mb", "mw", "ks", "cb", "kt", "m", "k", "c")
+    p0 = np.array([332.0, 40.0, 25000.0, 1500.0, 2e5, 66.4, 3800.0, 100.0])
+
+    def f(p, method="blocked"):
+        car = tmdopt.QuarterCar(p[0], p[1], p[2], p[3], p[4], 0.0)
+        r = S.simulate(car, tmdopt.TMD(p[5], p[6], p[7]), x0, dt, method=method, t_start=0.1)
+        return r.rms.acc + 100.0 * r.rms.sws + 1e-3 * r.rms.dtl
+
+    g = np.asarray(jax.grad(f)(jnp.asarray(p0)))
+    g_scan = np.asarray(jax.grad(lambda p: f(p, "scan"))(jnp.asarray(p0)))
+    np.testing.assert_allclose(g, g_scan, rtol=1e-9)
+    for i, name in enumerate(names):
+        h = 1e-5 * p0[i]
+        e = np.zeros_like(p0)
+        e[i] = h
+        fd = (float(f(jnp.asarray(p0 + e))) - float(f(jnp.asarray(p0 - e)))) / (2 * h)
+        assert abs(g[i] - fd) <= 1e-5 * max(abs(fd), 1e-3 * np.abs(g * p0).max() / p0[i]), name
+
+
+def test_unstable_is_flagged_inf():
+    ss = tmdopt.StateSpace(jnp.array([[0.5]]), jnp.array([[1.0]]), jnp.array([[1.0]]), jnp.array([[0.0]]))
+    out = S.simulate_ss(ss, np.ones(100), 1e-2)
+    assert not bool(out.stable) and np.isinf(np.asarray(out.rms)).all() and np.isinf(np.asarray(out.peak)).all()
+
+
+def test_bad_inputs_name_the_value():
+    x0 = _road(200, 1e-3)
+    with pytest.raises(ValueError, match="dt"):
+        S.simulate(CAR, TMD, x0, 0.0)
+    with pytest.raises(ValueError, match="got -0.001"):
+        S.simulate(CAR, TMD, x0, -1e-3)
+    with pytest.raises(ValueError, match="fastest mode"):
+        S.simulate(CAR, TMD, x0, 0.05)
+    bad = x0.copy()
+    bad[17] = np.nan
+    with pytest.raises(ValueError, match="nan"):
+        S.simulate(CAR, TMD, bad, 1e-3)
+    with pytest.raises(ValueError, match="t_start"):
+        S.simulate(CAR, TMD, x0, 1e-3, t_start=5.0)
+    with pytest.raises(ValueError, match="duration"):
+        S.simulate(CAR, TMD, tmdopt.Sine())
+    with pytest.raises(ValueError, match="QuarterCar.mb"):
+        S.simulate(CAR._replace(mb=-1.0), TMD, x0, 1e-3)
+    with pytest.raises(ValueError, match="method"):
+        S.simulate(CAR, TMD, x0, 1e-3, method="euler")
+    with pytest.raises(ValueError, match="differs"):
+        S.simulate(CAR, TMD, P.sampled_profile(x0, 2e-3), 1e-3)

@@ -1,0 +1,189 @@
+"""Quarter car with a nonlinear suspension spring, integrated by RK4 in ``lax.scan``.
+
+Suspension spring force (N), with ``s = x_b - x_w`` the suspension working space (m)::
+
+    F(s) = K_s s + K_3 s³ + k_bump · max(|s| - gap, 0) · sign(s)
+
+i.e. the linear spring of the car, a cubic term (hardening for ``K_3 > 0``) and
+an optional symmetric bump stop of stiffness ``k_bump`` engaging beyond
+``|s| > gap`` (compression and rebound). The linear part, the TMD, the tire and
+the outputs come from the builder: the quarter-car topology is extended with
+two point forces (on body and wheel), ``Model.state_space`` gives
+``x' = A x + B [v0, F_b, F_w]``, and the nonlinear excess force
+``F(s) - K_s s`` enters as ``F_b = -(F - K_s s)``, ``F_w = +(F - K_s s)``.
+
+Integration: the classical 4th-order Runge–Kutta method with ``substeps``
+steps of ``h = dt / substeps`` per road interval. The road velocity is
+constant within an interval (piecewise-linear road, as in
+:mod:`tmdopt.simulate`), so the right-hand side is smooth within each step
+and RK4 has its full order 4 for the cubic spring (the bump stop's kink lowers
+the local order where it is crossed). With ``K_3 = 0`` and ``k_bump = 0`` it
+converges to the exact linear simulation. Outputs at the samples:
+``y_k = C x_k + D [u_k, F_b(x_k), F_w(x_k)]``.
+
+Step limit: ``(dt / substeps) * max|eig(A)| <= MAX_EIG_DT`` for the *linear*
+part (a hard bump stop raises the fastest frequency: choose ``substeps``
+accordingly). A diverged simulation reports ``inf`` and ``stable == False``.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from tmdopt import _checks
+from tmdopt.analysis import Metrics
+from tmdopt.builder import Force, Model
+from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
+from tmdopt.simulate import (
+
+    Simulation,
+    _check_dt,
+    _check_opts,
+    _grid,
+    _rho_qc,
+    _road_samples,
+    _road_velocity,
+)
+
+
+class NonlinearSpring(NamedTuple):
+    """Nonlinear part of the suspension spring (a pytree; fields may be arrays).
+
+    Attributes:
+        k3: cubic coefficient K_3, N/m³ (finite; 0 = linear).
+        gap: bump-stop clearance, m (> 0).
+        k_bump: bump-stop stiffness, N/m (>= 0; 0 = no bump stop).
+    """
+
+    k3: jnp.ndarray | float = 0.0
+    gap: jnp.ndarray | float = 0.05
+    k_bump: jnp.ndarray | float = 0.0
+
+    def check(self) -> None:
+        _checks.finite("spring.k3", self.k3)
+        _checks.positive("spring.gap", self.gap)
+        _checks.nonnegative("spring.k_bump", self.k_bump)
+
+    def excess_force(self, s):
+        """``F(s) - K_s s`` (N) at suspension working space ``s`` (m)."""
+        over = jnp.maximum(jnp.abs(s) - self.gap, 0.0)
+        return self.k3 * s**3 + self.k_bump * over * jnp.sign(s)
+
+
+@functools.lru_cache(maxsize=None)
+def nonlinear_quarter_car_model(with_tmd: bool = True) -> Model:
+    """Quarter-car topology plus point forces ``spring_nl_body`` / ``spring_nl_wheel``."""
+    base = quarter_car_model(with_tmd)
+    return Model(
+        masses=base.masses,
+        springs=base.springs,
+        dampers=base.dampers,
+        forces=(Force("spring_nl_body", "body"), Force("spring_nl_wheel", "wheel")),
+    )
+
+
+def _ss(car, tmd):
+    with_tmd = tmd is not None
+    return nonlinear_quarter_car_model(with_tmd).state_space(
+        quarter_car_params(car, tmd), quarter_car_outputs(with_tmd)[:3]
+    )
+
+
+def _run_rk4(car, tmd, spring, u, k_start, history, substeps, dt):
+    A, B, C, D = _ss(car, tmd)
+    cs = C[1]  # SWS row: s = x_b - x_w
+    h = dt / substeps
+
+    def forces(x):
+        f = spring.excess_force(cs @ x)
+        return jnp.stack([-f, f])
+
+    def rhs(x, v0):
+        return A @ x + B[:, 0] * v0 + B[:, 1:] @ forces(x)
+
+    def rk4(x, v0):
+        k1 = rhs(x, v0)
+        k2 = rhs(x + 0.5 * h * k1, v0)
+        k3 = rhs(x + 0.5 * h * k2, v0)
+        k4 = rhs(x + h * k3, v0)
+        return x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    N = u.shape[0]
+    w = (jnp.arange(N) >= k_start).astype(u.dtype)
+
+    def step(c, inp):
+        x, s, m = c
+        v0, wk = inp
+        y = C @ x + D[:, 0] * v0 + D[:, 1:] @ forces(x)
+        xn = jax.lax.fori_loop(0, substeps, lambda i, z: rk4(z, v0), x) if substeps > 1 else rk4(x, v0)
+        return (xn, s + wk * y * y, jnp.maximum(m, wk * jnp.abs(y))), (y if history else None)
+
+    n = A.shape[0]
+    z = jnp.zeros(3, u.dtype)
+    (_, s, m), ys = jax.lax.scan(step, (jnp.zeros(n, u.dtype), z, z), (u, w))
+    return s, m, ys
+
+
+def simulate_nonlinear(
+    car: QuarterCar,
+    tmd: TMD | None,
+    road,
+    spring: NonlinearSpring = NonlinearSpring(),
+    dt: float | None = None,
+    *,
+    duration: float | None = None,
+    t_start: float = 0.0,
+    history: bool = False,
+    substeps: int = 1,
+) -> Simulation:
+    """Simulate the quarter car (+ TMD) with a nonlinear suspension spring (RK4).
+
+    Args:
+        car, tmd, road, dt, duration, t_start, history: as in :func:`tmdopt.simulate`.
+        spring: :class:`NonlinearSpring` (fields broadcast with the design batch).
+        substeps: RK4 steps per road sample interval (>= 1).
+
+    Returns:
+        :class:`~tmdopt.simulate.Simulation` (acc m/s², SWS m, DTL N); batch shape
+        ``broadcast(design batch incl. spring, road batch)``.
+
+    Raises:
+        ValueError: as :func:`tmdopt.simulate`, plus bad spring fields or substeps.
+    """
+    car.check()
+    if tmd is not None:
+        tmd.check()
+    if not isinstance(spring, NonlinearSpring):
+        raise ValueError(f"spring must be a NonlinearSpring, got {spring!r}")
+    spring.check()
+    if not isinstance(substeps, int) or substeps < 1:
+        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    x0, dt = _road_samples(road, dt, duration)
+    k_start = _check_opts(dt, x0.shape[-1], t_start, "scan", 1, 1)
+    _check_dt(_rho_qc, (car, tmd), dt / substeps)
+    return _simulate_nl(car, tmd, spring, x0, dt, k_start, bool(history), substeps)
+
+
+@functools.partial(jax.jit, static_argnums=(4, 5, 6, 7))
+def _simulate_nl(car, tmd, spring, x0, dt, k_start, history, substeps):
+    N = x0.shape[-1]
+    count = N - k_start
+
+    def one(design, x0):
+        car, tmd, spring = design
+        s, m, y = _run_rk4(car, tmd, spring, _road_velocity(x0, dt), k_start, history, substeps, dt)
+        ok = jnp.all(jnp.isfinite(s)) & jnp.all(jnp.isfinite(m))
+        rms = jnp.where(ok, jnp.sqrt(s / count), jnp.inf)
+        peak = jnp.where(ok, m, jnp.inf)
+        hist = Metrics(y[:, 0], y[:, 1], y[:, 2]) if history else None
+        return Metrics(*rms), Metrics(*peak), hist, ok
+
+    rms, peak, hist, ok = _grid(one, (car, tmd, spring), 0, x0, 1)
+    return Simulation(rms, peak, hist, jnp.arange(N) * dt, ok)
+
+
+__all__ = ["NonlinearSpring", "nonlinear_quarter_car_model", "simulate_nonlinear"]
