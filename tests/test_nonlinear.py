@@ -1,5 +1,7 @@
 """Nonlinear suspension spring (cubic + bump stop), RK4 in lax.scan."""
 
+import importlib
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -9,8 +11,9 @@ from scipy.integrate import solve_ivp
 
 import tmdopt
 from reference import cars, qc_mck, tmd_from, tmd_ratios
-from tmdopt import simulate as S
 from tmdopt.nonlinear import NonlinearSpring, simulate_nonlinear
+
+S = importlib.import_module("tmdopt.simulate")  # the module (tmdopt.simulate is the function)
 
 CAR = tmdopt.QuarterCar.paper()
 TMD = tmdopt.paper_tmd(0.2, CAR)

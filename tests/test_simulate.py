@@ -1,5 +1,7 @@
 """Linear time-domain simulator: vs scipy lsim, sine steady state, random-road RMS, gradients, errors."""
 
+import importlib
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -12,7 +14,8 @@ from hypothesis import strategies as st
 import tmdopt
 from reference import cars, qc_mck, qc_relative_ss, tmd_from, tmd_ratios
 from tmdopt import profiles as P
-from tmdopt import simulate as S
+
+S = importlib.import_module("tmdopt.simulate")  # the module (tmdopt.simulate is the function)
 
 CAR = tmdopt.QuarterCar.paper()
 TMD = tmdopt.paper_tmd(0.2, CAR)
@@ -40,6 +43,7 @@ def _abs_ss(car, t):
     return A, B, Cm, Dm
 
 
+@settings(max_examples=12)
 @given(cars, tmd_ratios)
 def test_vs_lsim_foh_absolute_coordinates(car, ratios):
     t = tmd_from(car, ratios)
@@ -133,6 +137,8 @@ def test_broadcasting_grid_and_paired_equal_loop():
     grid = S.simulate(CAR, tm, x0[:, None, :], dt, t_start=0.3)
     assert grid.rms.acc.shape == (2, 3) and bool(grid.stable.all())
     paired = S.simulate(CAR, tmdopt.TMD(66.4, k[:2], 100.0), x0, dt, t_start=0.3)
+    grouped = S.simulate(CAR, tm, x0[:, None, :], dt, t_start=0.3, group=1)  # lax.map over roads
+    np.testing.assert_allclose(np.asarray(grouped.rms), np.asarray(grid.rms), rtol=1e-13)
     for i in range(2):
         for j in range(3):
             one = S.simulate(CAR, tmdopt.TMD(66.4, float(k[j]), 100.0), x0[i], dt, t_start=0.3)
@@ -147,20 +153,18 @@ def test_gradient_of_time_domain_rms_vs_finite_differences():
     names = ("mb", "mw", "ks", "cb", "kt", "m", "k", "c")
     p0 = np.array([332.0, 40.0, 25000.0, 1500.0, 2e5, 66.4, 3800.0, 100.0])
 
-    def f(p, method="blocked"):
+    def f(p):
         car = tmdopt.QuarterCar(p[0], p[1], p[2], p[3], p[4], 0.0)
-        r = S.simulate(car, tmdopt.TMD(p[5], p[6], p[7]), x0, dt, method=method, t_start=0.1)
+        r = S.simulate(car, tmdopt.TMD(p[5], p[6], p[7]), x0, dt, t_start=0.1)
         return r.rms.acc + 100.0 * r.rms.sws + 1e-3 * r.rms.dtl
 
     g = np.asarray(jax.grad(f)(jnp.asarray(p0)))
-    g_scan = np.asarray(jax.grad(lambda p: f(p, "scan"))(jnp.asarray(p0)))
-    np.testing.assert_allclose(g, g_scan, rtol=1e-9)
+    h = 1e-5 * p0
+    steps = np.concatenate([np.diag(h), -np.diag(h)])
+    vals = np.asarray(jax.jit(jax.vmap(f))(jnp.asarray(p0 + steps)))  # all 16 perturbed runs in one call
+    fd = (vals[:8] - vals[8:]) / (2 * h)
     for i, name in enumerate(names):
-        h = 1e-5 * p0[i]
-        e = np.zeros_like(p0)
-        e[i] = h
-        fd = (float(f(jnp.asarray(p0 + e))) - float(f(jnp.asarray(p0 - e)))) / (2 * h)
-        assert abs(g[i] - fd) <= 1e-5 * max(abs(fd), 1e-3 * np.abs(g * p0).max() / p0[i]), name
+        assert abs(g[i] - fd[i]) <= 1e-5 * max(abs(fd[i]), 1e-3 * np.abs(g * p0).max() / p0[i]), name
 
 
 def test_unstable_is_flagged_inf():

@@ -65,6 +65,10 @@ from tmdopt.presets import (  # noqa: E402
 )
 from tmdopt.sweep import sweep  # noqa: E402
 from tmdopt.h2 import road_h2_squared  # noqa: E402,F401
+from tmdopt.profiles import Harmonics, Profile, from_distance, harmonics, random_profile, sampled_profile, sine_profile, spatial_profile  # noqa: E402,F401
+from tmdopt.simulate import SimOutput, Simulation, discretize, simulate, simulate_ss  # noqa: E402,F401  (tmdopt.simulate is the function; the module stays in sys.modules)
+from tmdopt.nonlinear import NonlinearSpring, simulate_nonlinear  # noqa: E402,F401
+from tmdopt.spectra import history_psd, welch  # noqa: E402,F401
 
 __version__ = "0.1.0"
 

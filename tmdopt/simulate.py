@@ -78,6 +78,7 @@ MAX_EIG_DT = 1.0
 
 DEFAULT_BLOCK = 16
 DEFAULT_CHUNK = 32
+DEFAULT_GROUP = 256
 METHODS = ("blocked", "scan")
 
 
@@ -238,13 +239,14 @@ def _batch_shape(tree, core: int):
     return tuple(np.broadcast_shapes(*shapes)) if shapes else ()
 
 
-def _grid(fn, design, d_core: int, road, r_core: int):
+def _grid(fn, design, d_core: int, road, r_core: int, group: int = 0):
     """Evaluate ``fn(design, road)`` over the broadcast of their batch shapes with nested vmaps.
 
     ``design`` is a pytree whose leaves have ``d_core`` trailing core dims,
     ``road`` an array with ``r_core`` trailing core dims. An operand of size 1
     along a batch axis is not mapped there (so per-design work is not repeated
-    per road, and a shared road becomes one GEMM over all designs).
+    per road, and a shared road becomes one GEMM over all designs). With
+    ``group > 0`` the outermost batch axis is processed in groups of that size.
     """
     dshape = _batch_shape(design, d_core)
     rshape = road.shape[: road.ndim - r_core]
@@ -262,12 +264,24 @@ def _grid(fn, design, d_core: int, road, r_core: int):
 
     design = jax.tree_util.tree_map(shape_d, design)
     road = road.reshape(rkeep + road.shape[road.ndim - r_core :])
+    axes = [i for i in range(r) if batch[i] > 1]
     f = fn
-    for i in reversed(range(r)):
-        if batch[i] == 1:
-            continue
+    for i in reversed(axes[1:]):
         f = jax.vmap(f, in_axes=(0 if dfull[i] > 1 else None, 0 if rfull[i] > 1 else None))
-    out = f(design, road)
+    if axes:
+        i = axes[0]
+        md, mr = dfull[i] > 1, rfull[i] > 1
+        if group and batch[i] > group:
+            # outermost axis in groups of `group` (a scan over vmapped groups): keeps the
+            # per-chunk working set in cache instead of streaming all designs each block
+            def g(xs, f=f):
+                return f(xs[0] if md else design, xs[1] if mr else road)
+
+            out = jax.lax.map(g, (design if md else None, road if mr else None), batch_size=group)
+        else:
+            out = jax.vmap(f, in_axes=(0 if md else None, 0 if mr else None))(design, road)
+    else:
+        out = f(design, road)
     mapped = sum(1 for b in batch if b > 1)
     return jax.tree_util.tree_map(lambda y: y.reshape(batch + y.shape[mapped:]), out)
 
@@ -279,14 +293,14 @@ def _finish(ss: StateSpace, s, m, count: int):
     return rms, peak, stable
 
 
-def _check_opts(dt, n_samples, t_start, method, block, chunk):
+def _check_opts(dt, n_samples, t_start, method, block, chunk, group=0):
     _checks.positive("dt", dt)
     _checks.nonnegative("t_start", t_start)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    for name, v in (("block", block), ("chunk", chunk)):
-        if not isinstance(v, (int, np.integer)) or v < 1:
-            raise ValueError(f"{name} must be a positive integer, got {v!r}")
+    for name, v, lo in (("block", block, 1), ("chunk", chunk, 1), ("group", group, 0)):
+        if not isinstance(v, (int, np.integer)) or v < lo:
+            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
     if n_samples < 2:
         raise ValueError(f"need at least 2 samples, got {n_samples}")
     k_start = int(math.ceil(float(t_start) / float(dt) - 1e-9))
@@ -322,6 +336,7 @@ def simulate_ss(
     method: str = "blocked",
     block: int = DEFAULT_BLOCK,
     chunk: int = DEFAULT_CHUNK,
+    group: int = DEFAULT_GROUP,
 ) -> SimOutput:
     """Simulate a (batch of) state-space model(s) for inputs held constant between samples.
 
@@ -334,6 +349,8 @@ def simulate_ss(
         history: also return the output histories.
         method: ``"blocked"`` (fast, default) or ``"scan"`` (plain per-step reference).
         block, chunk: blocked-method tuning: steps per block, blocks per scan iteration.
+        group: the outermost batch axis is simulated in groups of this many (0 = all at
+            once); results do not depend on it.
 
     Returns:
         :class:`SimOutput` with batch shape ``broadcast(ss batch, u batch)``; zero initial state.
@@ -350,13 +367,13 @@ def simulate_ss(
     if u.ndim < 2 or u.shape[-1] != p:
         raise ValueError(f"u must have shape (..., N, {p}) for a model with {p} inputs, got {u.shape}")
     _checks.finite("u", u)
-    k_start = _check_opts(dt, u.shape[-2], t_start, method, block, chunk)
+    k_start = _check_opts(dt, u.shape[-2], t_start, method, block, chunk, group)
     _check_dt(_rho_ss, (ss.A,), float(dt))
-    return _simulate_ss(ss, u, float(dt), k_start, bool(history), method, int(block), int(chunk))
+    return _simulate_ss(ss, u, float(dt), k_start, bool(history), method, int(block), int(chunk), int(group))
 
 
-@functools.partial(jax.jit, static_argnums=(2, 3, 4, 5, 6, 7))
-def _simulate_ss(ss, u, dt, k_start, history, method, block, chunk):
+@functools.partial(jax.jit, static_argnums=(2, 3, 4, 5, 6, 7, 8))
+def _simulate_ss(ss, u, dt, k_start, history, method, block, chunk, group):
     count = u.shape[-2] - k_start
 
     def one(ss, u):
@@ -364,7 +381,7 @@ def _simulate_ss(ss, u, dt, k_start, history, method, block, chunk):
         rms, peak, stable = _finish(ss, s, m, count)
         return SimOutput(rms, peak, y, stable)
 
-    return _grid(one, ss, 2, u, 2)
+    return _grid(one, ss, 2, u, 2, group)
 
 
 # ---------------------------------------------------------------- quarter-car API
@@ -405,6 +422,7 @@ def simulate(
     method: str = "blocked",
     block: int = DEFAULT_BLOCK,
     chunk: int = DEFAULT_CHUNK,
+    group: int = DEFAULT_GROUP,
 ) -> Simulation:
     """Simulate the quarter car (+ TMD) on a sampled road; RMS / peak of acc, SWS, DTL.
 
@@ -420,7 +438,7 @@ def simulate(
         duration: s; required for a Sine, optional truncation of a sampled road.
         t_start: metrics use samples with ``t_k >= t_start`` only (drop the transient).
         history: also return the time histories (``batch + (N,)`` each).
-        method, block, chunk: see :func:`simulate_ss`.
+        method, block, chunk, group: see :func:`simulate_ss`.
 
     Returns:
         :class:`Simulation`; batch shape ``broadcast(design batch, road batch)``.
@@ -435,9 +453,9 @@ def simulate(
     if tmd is not None:
         tmd.check()
     x0, dt = _road_samples(road, dt, duration)
-    k_start = _check_opts(dt, x0.shape[-1], t_start, method, block, chunk)
+    k_start = _check_opts(dt, x0.shape[-1], t_start, method, block, chunk, group)
     _check_dt(_rho_qc, (car, tmd), dt)
-    return _simulate_qc(car, tmd, x0, dt, k_start, bool(history), method, int(block), int(chunk))
+    return _simulate_qc(car, tmd, x0, dt, k_start, bool(history), method, int(block), int(chunk), int(group))
 
 
 @jax.jit
@@ -459,8 +477,8 @@ def _qc_ss(design):
     return StateSpace(ss.A, ss.B, ss.C[:3], ss.D[:3])
 
 
-@functools.partial(jax.jit, static_argnums=(3, 4, 5, 6, 7, 8))
-def _simulate_qc(car, tmd, x0, dt, k_start, history, method, block, chunk):
+@functools.partial(jax.jit, static_argnums=(3, 4, 5, 6, 7, 8, 9))
+def _simulate_qc(car, tmd, x0, dt, k_start, history, method, block, chunk, group):
     N = x0.shape[-1]
     count = N - k_start
 
@@ -471,5 +489,5 @@ def _simulate_qc(car, tmd, x0, dt, k_start, history, method, block, chunk):
         hist = Metrics(y[:, 0], y[:, 1], y[:, 2]) if history else None
         return Metrics(*rms), Metrics(*peak), hist, stable
 
-    rms, peak, hist, stable = _grid(one, (car, tmd), 0, x0, 1)
+    rms, peak, hist, stable = _grid(one, (car, tmd), 0, x0, 1, group)
     return Simulation(rms, peak, hist, jnp.arange(N) * dt, stable)
