@@ -17,6 +17,7 @@ def write_text(path: str, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -44,6 +45,7 @@ def save_figure(fig, path: str, dpi: int = 90) -> None:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi, format="png", metadata={"Software": None})
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -583,8 +583,9 @@ def report(d: dict, figs: dict) -> str:
     a("")
     s20 = d["table5"]["0.2"]
     a(f"**Does the claim hold?** No. The paper prints {_fmt(s20['paper'][0])} % less body acceleration at μ = 20 %; "
-      f"at steady state the Eq. 11 TMD (tuned to {d['table3'][-1][7]:.2f} Hz) changes it by "
-      f"{_fmt(-s20['formula_steady'][0])} % (negative improvement = worse): 2 Hz lies above the TMD's frequency, where an "
+      f"at steady state the Eq. 11 TMD (tuned to {d['table3'][-1][7]:.2f} Hz) "
+      f"{'increases' if s20['formula_steady'][0] < 0 else 'reduces'} it by {_fmt(abs(s20['formula_steady'][0]))} %: "
+      "2 Hz lies above the TMD's frequency, where an "
       "absorber moves in phase with the body and adds to its inertia instead of cancelling it. Including the "
       "start-up transient (from rest, 20 s window) changes little "
       f"({_fmt(s20['formula_from_rest'][0])} %). A TMD *learned for the 2 Hz sine* (same constraints) achieves "

@@ -1,0 +1,87 @@
+"""results/ cannot go stale: the committed reproduction numbers equal what the code computes now.
+
+Recomputes, at reduced size, every deterministic number of results/reproduction.json
+(exact H2 / steady-state values, the seed-0 simulation, the studies) and the
+learned design at mu = 20 %, and checks REPORT.md and the figures it embeds exist.
+"""
+
+import json
+import os
+import re
+
+import numpy as np
+import pytest
+
+import tmdopt
+from tmdopt import reproduce as R
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS = os.path.join(ROOT, "results")
+
+
+@pytest.fixture(scope="module")
+def committed():
+    with open(os.path.join(RESULTS, "reproduction.json")) as f:
+        return json.load(f)
+
+
+def close(a, b, rtol=1e-9, atol=1e-9):
+    np.testing.assert_allclose(np.asarray(a, float), np.asarray(b, float), rtol=rtol, atol=atol)
+
+
+def test_paper_numbers_and_tables_1_3(committed):
+    for mu in R.MUS:
+        assert committed["table4"][str(mu)]["paper"] == list(R.PAPER_TABLE4[mu])
+        assert committed["table5"][str(mu)]["paper"] == list(R.PAPER_TABLE5[mu])
+    close([r[1:] for r in committed["table1"]][0][:2], [r[1:] for r in R.table1(tmdopt)[1]][0][:2])
+    close(committed["table3"], R.table3(tmdopt)[1])
+
+
+def test_exact_columns(committed):
+    car, road, sine = tmdopt.QuarterCar.paper(), tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED), tmdopt.Sine()
+    formula = [tmdopt.paper_tmd(mu, car) for mu in R.MUS]
+    h2 = R.h2_improvements(tmdopt, car, formula, road)
+    band = R.band_improvements(tmdopt, car, formula, road)
+    steady = R.sine_improvements(tmdopt, car, formula, sine)
+    for i, mu in enumerate(R.MUS):
+        close(committed["table4"][str(mu)]["formula_h2"], h2[i])
+        close(committed["table4"][str(mu)]["formula_band"], band[i], rtol=1e-7)
+        close(committed["table5"][str(mu)]["formula_steady"], steady[i])
+    study = R.stiffness_ratio_study(tmdopt)
+    for k, v in study.items():
+        close(committed["stiffness_ratio"][k], v)
+    close(committed["speed_sweep"], R.speed_sweep(tmdopt)[1], rtol=1e-7)
+    assert committed["paper_max_real_eig"] == pytest.approx(R.paper_matrices_max_real_eig(), rel=1e-9)
+
+
+def test_time_domain_columns(committed):
+    car, road = tmdopt.QuarterCar.paper(), tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED)
+    formula = [tmdopt.paper_tmd(mu, car) for mu in R.MUS]
+    seed0, _, _ = R.time_domain_improvements(tmdopt, formula, road, (R.SEED,))
+    rest = R.sine_from_rest(tmdopt, formula)
+    for i, mu in enumerate(R.MUS):
+        close(committed["table4"][str(mu)]["formula_td_seed0"], seed0[i], rtol=1e-6, atol=1e-6)
+        close(committed["table5"][str(mu)]["formula_from_rest"], rest[i], rtol=1e-6, atol=1e-6)
+
+
+def test_learned_column_at_mu_20(committed):
+    from tmdopt.optimize import optimize
+
+    r = optimize(0.2, tmdopt.QuarterCar.paper(), tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED), starts=16, seed=R.SEED)
+    assert r.feasible and r.converged
+    imp = R.h2_improvements(tmdopt, tmdopt.QuarterCar.paper(), [r.design.tmd], tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED))[0]
+    # fewer starts than the committed run: the same optimum to 1e-4 percentage points
+    close(committed["table4"]["0.2"]["learned_h2"], imp, rtol=0, atol=1e-4)
+    assert committed["table4"]["0.2"]["learned_feasible"]
+
+
+def test_report_embeds_existing_files(committed):
+    with open(os.path.join(RESULTS, "REPORT.md"), encoding="utf-8") as f:
+        text = f.read()
+    assert "Does the claim hold?" in text
+    for name in re.findall(r"\]\(([^)]+\.png)\)", text):
+        path = os.path.join(RESULTS, name)
+        assert os.path.exists(path), name
+        assert os.path.getsize(path) < 300_000, name
+    t20 = committed["table4"]["0.2"]["formula_h2"]
+    assert " / ".join(f"{x:.1f}" for x in t20) in text
