@@ -131,3 +131,16 @@ def test_improvement_sign():
     p = tmdopt.Metrics(2.0, 1.0, 4.0)
     m = tmdopt.Metrics(1.0, 1.5, 4.0)
     np.testing.assert_allclose(np.array(tmdopt.improvement(p, m)), [50.0, -50.0, 0.0])
+
+
+def test_freq_response_vs_scipy_signal_per_output():
+    """scipy.signal evaluates through a transfer-function conversion (less accurate: 1e-6)."""
+    import scipy.signal
+
+    ss = tmdopt.quarter_car_state_space(CAR, tmdopt.paper_tmd(0.05))
+    A, B, C, D = (np.asarray(x) for x in ss)
+    w = 2 * np.pi * np.array([0.3, 1.3, 4.0, 11.0])
+    got = np.asarray(tmdopt.freq_response(ss, w / (2 * np.pi)))
+    for i in range(C.shape[0]):
+        _, h = scipy.signal.freqresp(scipy.signal.StateSpace(A, B, C[i:i + 1], D[i:i + 1]), w=w)
+        np.testing.assert_allclose(got[:, i, 0], h, rtol=1e-6)
