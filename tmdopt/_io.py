@@ -1,4 +1,9 @@
-"""Atomic file output: write to a temporary name in the target folder, then rename."""
+"""Atomic file output: write to a temporary name in the target folder, then rename.
+
+Every file tmdopt writes (CLI JSON, figures, benchmark and reproduction
+results) goes through :func:`atomic_write`, so a reader never sees a
+half-written file and an interrupted run leaves the previous file intact.
+"""
 
 from __future__ import annotations
 
@@ -9,20 +14,35 @@ import os
 import tempfile
 
 
-def write_text(path: str, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temp file + os.replace)."""
+def atomic_write(path: str, write) -> None:
+    """Call ``write(tmp_path)`` to produce the file, then rename it onto ``path``.
+
+    The temporary file lives in the target folder (same filesystem, so the
+    rename is atomic) and is removed if ``write`` fails. The result is made
+    world-readable (0644).
+    """
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.basename(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.splitext(path)[1] or ".tmp")
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
+        write(tmp)
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def write_text(path: str, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+
+    atomic_write(path, write)
 
 
 def write_json(path: str, obj) -> None:
@@ -38,16 +58,5 @@ def write_csv(path: str, header, rows) -> None:
 
 
 def save_figure(fig, path: str, dpi: int = 90) -> None:
-    """Save a matplotlib figure atomically (PNG)."""
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, format="png", metadata={"Software": None})
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Save a matplotlib figure atomically as PNG (no timestamp metadata: reproducible bytes)."""
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png", metadata={"Software": None}))

@@ -56,8 +56,9 @@ import platform
 import resource
 import subprocess
 import sys
-import tempfile
 import time
+
+from tmdopt._io import write_text
 
 import jax
 import jax.numpy as jnp
@@ -551,20 +552,6 @@ def to_markdown(res: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def _write_atomic(path: str, text: str) -> None:
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=os.path.basename(path))
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _clean(x):
     """JSON-safe: inf/nan -> strings, numpy scalars -> Python."""
     if isinstance(x, dict):
@@ -619,8 +606,8 @@ def main(argv=None) -> int:
         print(f"python -m tmdopt.bench: error: --out: {args.out!r} is not a directory", file=sys.stderr)
         return 2
     res = _clean(run(quick=args.quick, sections=sections, log=lambda s: print(s, flush=True)))
-    _write_atomic(os.path.join(args.out, "benchmarks.json"), json.dumps(res, indent=2) + "\n")
-    _write_atomic(os.path.join(args.out, "benchmarks.md"), to_markdown(res))
+    write_text(os.path.join(args.out, "benchmarks.json"), json.dumps(res, indent=2) + "\n")
+    write_text(os.path.join(args.out, "benchmarks.md"), to_markdown(res))
     print(f"wrote {os.path.join(args.out, 'benchmarks.json')} and benchmarks.md ({res['total_s']:.1f} s)")
     return 0
 

@@ -43,7 +43,8 @@ import numpy as np
 from tmdopt.builder import disp
 from tmdopt.h2 import h2_squared, transfer_coefficients
 from tmdopt.models import SDOF, TMD, sdof_model, sdof_params
-from tmdopt.optimize import SolverOptions, _write_atomic, constrained_minimize
+from tmdopt._io import write_text
+from tmdopt.optimize import SolverOptions, constrained_minimize
 from tmdopt.tuning import den_hartog, warburton_h2_force
 
 MUS = (0.01, 0.02, 0.05, 0.1, 0.2)
@@ -248,7 +249,7 @@ def main(argv=None) -> int:
     else:
         print(text)
         if args.json:
-            _write_atomic(args.json, lambda tmp: open(tmp, "w").write(json.dumps(res, indent=2) + "\n"))
+            write_text(args.json, json.dumps(res, indent=2) + "\n")
     return 0
 
 
