@@ -113,10 +113,12 @@ _FAST_COMPILE = {"xla_llvm_disable_expensive_passes": True}
 VARIABLES = ("k_tmd", "c_tmd", "ks", "cb")
 """Names of the tunable parameters, in canonical order."""
 
-METRICS = ("acc", "sws", "dtl", "stroke")
-"""Metric names: body acceleration (m/s²), SWS (m), DTL (N), TMD stroke x_t - x_b (m) — all RMS."""
+METRICS = ("acc", "sws", "dtl", "stroke", "wk_acc")
+"""Metric names: body acceleration (m/s²), SWS (m), DTL (N), TMD stroke x_t - x_b (m), ISO 2631-1
+Wk-weighted body acceleration a_w (m/s², :mod:`tmdopt.comfort`) — all RMS. ``wk_acc`` is computed
+only by problems that use it (objective or constraint), so that the others do not pay for it."""
 
-_UNITS = {"acc": "m/s^2", "sws": "m", "dtl": "N", "stroke": "m", "k_tmd": "N/m", "c_tmd": "N*s/m", "ks": "N/m", "cb": "N*s/m"}
+_UNITS = {"acc": "m/s^2", "wk_acc": "m/s^2", "sws": "m", "dtl": "N", "stroke": "m", "k_tmd": "N/m", "c_tmd": "N*s/m", "ks": "N/m", "cb": "N*s/m"}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -456,6 +458,7 @@ class _Structure:
     with_tmd: bool
     dt: float = 0.0  # profile sample interval, s (static: it sets the discretization)
     t_start: float = 0.0  # profile RMS window start, s
+    wk: bool = False  # compute the Wk-weighted acceleration (metric 4)
 
     def __call__(self, u, data):
         x = self.physical(u, data)
@@ -505,18 +508,26 @@ class _Structure:
 
     def metrics(self, x, data):
         car, tmd = self.design(x, data)
-        return _metrics_vector(self.excitation, car, tmd, data["input"], self.dt, self.t_start)
+        return _metrics_vector(self.excitation, car, tmd, data["input"], self.dt, self.t_start, self.wk)
 
 
-def _metrics_vector(excitation, car, tmd, inp, dt=0.0, t_start=0.0):
-    """(4,) RMS [acc, sws, dtl, stroke] (stroke 0 without TMD); inf if unstable."""
+def _metrics_vector(excitation, car, tmd, inp, dt=0.0, t_start=0.0, wk=False):
+    """(5,) RMS [acc, sws, dtl, stroke, wk_acc] (stroke 0 without TMD, wk_acc 0 unless ``wk``);
+    inf if unstable."""
     ss = quarter_car_state_space(car, tmd)
+    wk_rms = jnp.zeros((1,), jnp.float64)
     if excitation == "random":
         var = h2_squared(ss, 0) * inp.velocity_intensity
         rms = safe_sqrt(var)
+        if wk:
+            wk_rms = safe_sqrt(jnp.reshape(_wk_h2_squared(ss), (1,)) * inp.velocity_intensity)
     elif excitation == "sine":
         H = freq_response(ss, jnp.reshape(inp.freq, (1,)))[0, :, 0] * (2j * jnp.pi * inp.freq)
         rms = jnp.where(is_stable(ss.A), inp.amplitude * jnp.abs(H) / jnp.sqrt(2.0), jnp.inf)
+        if wk:
+            from tmdopt.comfort import wk as _wk_tf
+
+            wk_rms = jnp.reshape(rms[0] * jnp.abs(_wk_tf(2j * jnp.pi * inp.freq)), (1,))
     elif excitation == "profile":
         from tmdopt.profiles import Profile
         from tmdopt.simulate import simulate
@@ -527,22 +538,104 @@ def _metrics_vector(excitation, car, tmd, inp, dt=0.0, t_start=0.0):
         raise ValueError(excitation)
     if tmd is None:
         rms = jnp.concatenate([rms[:3], jnp.zeros((1,), rms.dtype)])
-    return rms
+    return jnp.concatenate([rms[:4], wk_rms.astype(rms.dtype)])
+
+
+def _gauss_solve(M, b):
+    """Solve ``M x = b`` by Gaussian elimination with partial pivoting in plain XLA ops.
+
+    Used instead of ``jnp.linalg.solve`` on the Wk path: under ``vmap`` inside the solver's
+    while-loop, the batched LAPACK LU (``lapack_dgetrf_ffi``) splits its batch over XLA's
+    intra-op thread pool from a pool thread and, on a 2-core machine, waits forever for
+    itself (observed with gdb: ``jax::ParallelBatchMap`` blocked in ``BlockingCounter::Wait``;
+    jax 0.10.2). This loop has no custom calls, vmaps into plain batched ops, and is
+    forward-differentiable. M: (n, n), b: (n,).
+    """
+    n = M.shape[0]
+    Ab = jnp.concatenate([M, b[:, None]], axis=1)
+    rows = jnp.arange(n)
+
+    def elim(k, Ab):
+        col = jnp.where(rows >= k, jnp.abs(Ab[:, k]), -1.0)
+        p = jnp.argmax(col)
+        rk, rp = Ab[k], Ab[p]
+        Ab = Ab.at[k].set(rp).at[p].set(rk)
+        piv = Ab[k, k]
+        f = jnp.where(rows > k, Ab[:, k] / piv, 0.0)
+        return Ab - f[:, None] * Ab[k][None, :]
+
+    Ab = jax.lax.fori_loop(0, n, elim, Ab)
+    U, y = Ab[:, :n], Ab[:, n]
+
+    def back(i, x):
+        k = n - 1 - i
+        return x.at[k].set((y[k] - U[k] @ x) / U[k, k])
+
+    return jax.lax.fori_loop(0, n, back, jnp.zeros_like(y))
+
+
+@functools.lru_cache(maxsize=None)
+def _wk_constants():
+    """(Af, Bf, Cf) of the ISO 2631-1 Wk filter (:func:`tmdopt.comfort.wk_state_space`) and its
+    observability Gramian Qf (``Afᵀ Qf + Qf Af + Cfᵀ Cf = 0``), numpy, computed once."""
+    from tmdopt.comfort import wk_state_space
+
+    with jax.ensure_compile_time_eval():  # may be first called while tracing
+        Af, Bf, Cf, _ = (np.asarray(x) for x in wk_state_space())
+    n = Af.shape[0]
+    L = np.kron(np.eye(n), Af.T) + np.kron(Af.T, np.eye(n))
+    Q = np.linalg.solve(L, -(Cf.T @ Cf).T.reshape(-1)).reshape(n, n).T
+    return Af, Bf, Cf, 0.5 * (Q + Q.T)
+
+
+def _wk_h2_squared(ss):
+    """‖Wk · H_acc‖₂² per unit white road-velocity intensity (output 0 of ``ss``, input 0).
+
+    The blockwise Gramian of :func:`tmdopt.comfort.weighted_h2_squared` (vehicle Lyapunov
+    ``A P + P Aᵀ + b bᵀ = 0``, Sylvester ``Af X + X Aᵀ + G P + h bᵀ = 0``,
+    ``trace(Qf (G Xᵀ + X Gᵀ + h hᵀ))``), with :func:`_gauss_solve` for the two Kronecker
+    systems; ``inf`` if unstable. The tests check it against ``weighted_h2_squared`` and an
+    independent scipy Lyapunov solve of the appended system.
+    """
+    Af, Bf, _, Qf = (jnp.asarray(x) for x in _wk_constants())
+    A, B, C, D = ss
+    n, nf = A.shape[0], Af.shape[0]
+    b = B[:, 0]
+    I = jnp.eye(n)
+    P = _gauss_solve(jnp.kron(I, A) + jnp.kron(A, I), -jnp.outer(b, b).T.reshape(-1)).reshape(n, n).T
+    P = 0.5 * (P + P.T)
+    G = Bf @ C[0][None, :]
+    h = Bf[:, 0] * D[0, 0]
+    R = G @ P + jnp.outer(h, b)
+    X = _gauss_solve(jnp.kron(I, Af) + jnp.kron(A, jnp.eye(nf)), -R.T.reshape(-1)).reshape(n, nf).T
+    S = G @ X.T + X @ G.T + jnp.outer(h, h)
+    return jnp.where(is_stable(A), jnp.maximum(jnp.sum(Qf * S), 0.0), jnp.inf)
+
+
+def _mdict(vec, wk: bool) -> dict:
+    """Metric vector (5,) -> {name: float}; ``wk_acc`` only where it was computed."""
+    d = dict(zip(METRICS, map(float, np.asarray(vec))))
+    if not wk:
+        d.pop("wk_acc")
+    return d
 
 
 @functools.partial(jax.jit, static_argnames=("st", "options"), compiler_options=_FAST_COMPILE)
 def _qc_solve(st: _Structure, X0, data, options: SolverOptions):
     """Passive reference, normalisation, transform, vmapped solve: one compiled program."""
     car, inp = data["car"], data["input"]
-    passive = _metrics_vector(st.excitation, car, None, inp, st.dt, st.t_start)
-    scales = jnp.stack([passive[0], passive[1], passive[2], passive[1]])
+    passive = _metrics_vector(st.excitation, car, None, inp, st.dt, st.t_start, st.wk)
+    scales = jnp.stack([passive[0], passive[1], passive[2], passive[1], passive[4] if st.wk else jnp.ones_like(passive[0])])
     idx = jnp.asarray([METRICS.index(c) for c in st.constrained], dtype=jnp.int32)
     cb = jnp.where(data["cabs"] > 0, data["cabs"], data["cfactor"] * passive[idx]) if st.constrained else data["cabs"]
     d = dict(data, scales=scales, cbounds=cb)
     U0 = jax.vmap(lambda x: st.to_u(x, d))(X0)
     sol = jax.vmap(lambda u: _solve_one(st, u, d, options))(U0)
     X = jax.vmap(lambda u: st.physical(u, d))(sol.u)
-    return sol, X, passive, cb
+    # fair baseline (same compiled program, negligible cost): the TMD mass added rigidly to the body
+    rigid = (_metrics_vector(st.excitation, car._replace(mb=car.mb + data["tmd"].m), None, inp, st.dt, st.t_start, st.wk)
+             if st.with_tmd else passive)
+    return sol, X, passive, cb, rigid
 
 
 def _excitation_of(inp) -> str:
@@ -558,30 +651,37 @@ def _excitation_of(inp) -> str:
     raise ValueError(f"road must be a RoadPSD, Sine or Profile, got {type(inp).__name__}")
 
 
-def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0) -> dict:
+def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk: bool = False) -> dict:
     """RMS metrics of one design on ``road`` (RoadPSD / Sine / tmdopt.profiles.Profile), as floats.
 
     For a Profile the RMS is over samples with ``t >= t_start`` (:func:`tmdopt.simulate`);
     the TMD stroke is not simulated there (reported 0).
 
+    Args:
+        wk: also compute ``"wk_acc"``, the ISO 2631-1 Wk-weighted body acceleration a_w
+            (random road: exact H2 of the Wk-augmented model; sine: steady state;
+            not available for a Profile).
+
     Returns:
-        ``{"acc": m/s², "sws": m, "dtl": N, "stroke": m}`` (stroke 0 without TMD;
-        inf everywhere for an unstable design).
+        ``{"acc": m/s², "sws": m, "dtl": N, "stroke": m[, "wk_acc": m/s²]}`` (stroke 0
+        without TMD; inf everywhere for an unstable design).
     """
     car.check()
     if tmd is not None:
         tmd.check()
     exc = _excitation_of(road)
     if exc == "profile":
+        if wk:
+            raise ValueError("wk_acc is not available for a Profile (use tmdopt.comfort.wk_road_response)")
         v = np.asarray(_metrics_jit(exc, car, tmd, road.x0, float(road.dt), float(t_start)))
     else:
-        v = np.asarray(_metrics_jit(exc, car, tmd, road))
-    return dict(zip(METRICS, map(float, v)))
+        v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk)))
+    return _mdict(v, bool(wk))
 
 
-@functools.partial(jax.jit, static_argnums=(0, 4, 5))
-def _metrics_jit(excitation, car, tmd, inp, dt=0.0, t_start=0.0):
-    return _metrics_vector(excitation, car, tmd, inp, dt, t_start)
+@functools.partial(jax.jit, static_argnums=(0, 4, 5, 6))
+def _metrics_jit(excitation, car, tmd, inp, dt=0.0, t_start=0.0, wk=False):
+    return _metrics_vector(excitation, car, tmd, inp, dt, t_start, wk)
 
 
 def default_bounds(car: QuarterCar, m_tmd: float) -> dict:
@@ -686,6 +786,8 @@ class OptimizeResult(NamedTuple):
             "converged", "feasible", "iterations", "inner_iterations",
             "history", "violation_history"}`` numpy arrays.
         tune: names of the tuned variables. solve: raw :class:`SolveResult`.
+        rigid_mass: fair baseline: the passive car with the TMD mass added rigidly
+            to the body (``M_b + m_tmd``, no TMD) on the same input (None without TMD).
     """
 
     design: Design
@@ -704,6 +806,7 @@ class OptimizeResult(NamedTuple):
     starts: dict
     tune: tuple
     solve: SolveResult
+    rigid_mass: Design | None = None
 
     @property
     def status(self) -> str:
@@ -835,6 +938,9 @@ def optimize(
     if excitation == "profile" and (weights[3] > 0 or any(
             (c.metric if isinstance(c, Constraint) else str(c)).startswith("stroke") for c in (constraints or ()))):
         raise ValueError("the TMD stroke is not available for a Profile (time-domain) objective")
+    if excitation == "profile" and (weights[4] > 0 or any(
+            (c.metric if isinstance(c, Constraint) else str(c)).startswith("wk_acc") for c in (constraints or ()))):
+        raise ValueError("wk_acc is not available for a Profile (time-domain) objective; use a RoadPSD or Sine")
     if constraints is None:
         constraints = ()
     if isinstance(constraints, (str, Constraint)):
@@ -882,6 +988,7 @@ def optimize(
         with_tmd=with_tmd,
         dt=float(road.dt) if excitation == "profile" else 0.0,
         t_start=float(t_start) if excitation == "profile" else 0.0,
+        wk=bool(weights[4] > 0 or any(c.metric == "wk_acc" for c in constraints)),
     )
     data = {
         "car": QuarterCar(*(jnp.asarray(float(x)) for x in car)),
@@ -906,20 +1013,21 @@ def optimize(
         if X0.ndim != 2 or X0.shape[1] != len(tune):
             raise ValueError(f"x0 must have shape (S, {len(tune)}) for tune={tune}, got {X0.shape}")
         _checks.positive("x0", X0)
-    sol, X, passive_v, cbounds = _qc_solve(st, jnp.asarray(X0), data, options)
-    passive_m = dict(zip(METRICS, map(float, np.asarray(passive_v))))
+    sol, X, passive_v, cbounds, rigid_v = _qc_solve(st, jnp.asarray(X0), data, options)
+    passive_m = _mdict(passive_v, st.wk)
     passive = Design(car, None, passive_m)
     if not with_tmd:
         formula = None
     elif formula_first:
-        formula = Design(car, formula_tmd, dict(zip(METRICS, map(float, np.asarray(sol.aux0[0])))))
+        formula = Design(car, formula_tmd, _mdict(sol.aux0[0], st.wk))
     else:
-        formula = Design(car, formula_tmd, metrics_of(car, formula_tmd, road, t_start))
+        formula = Design(car, formula_tmd, metrics_of(car, formula_tmd, road, t_start, wk=st.wk))
     cb_abs = tuple((c, float(b)) for c, b in zip(constraints, np.asarray(cbounds)))
-    return _assemble(sol, np.asarray(X), X0, tune, bnd, car, base, passive, formula, cb_abs)
+    rigid = Design(car._replace(mb=float(car.mb) + m_tmd), None, _mdict(rigid_v, st.wk)) if with_tmd else None
+    return _assemble(sol, np.asarray(X), X0, tune, bnd, car, base, passive, formula, cb_abs, st.wk)._replace(rigid_mass=rigid)
 
 
-def _assemble(sol, X, X0, tune, bnd, car, base, passive, formula, cb_abs) -> OptimizeResult:
+def _assemble(sol, X, X0, tune, bnd, car, base, passive, formula, cb_abs, wk=False) -> OptimizeResult:
     sol_np = jax.tree_util.tree_map(np.asarray, sol)
     f = sol_np.f
     feas = sol_np.feasible
@@ -933,7 +1041,7 @@ def _assemble(sol, X, X0, tune, bnd, car, base, passive, formula, cb_abs) -> Opt
     params = dict(zip(tune, map(float, x)))
     car_b = car._replace(ks=params.get("ks", float(car.ks)), cb=params.get("cb", float(car.cb)))
     tmd_b = None if base is None else TMD(base.m, params.get("k_tmd", base.k), params.get("c_tmd", base.c))
-    design = Design(car_b, tmd_b, dict(zip(METRICS, map(float, sol_np.aux[best]))))
+    design = Design(car_b, tmd_b, _mdict(sol_np.aux[best], wk))
     at_bound = []
     for j, v in enumerate(tune):
         if bnd[v] is not None:
@@ -987,7 +1095,7 @@ def distinct_optima(result: OptimizeResult, rtol: float = 1e-4) -> list:
         i = grp[0]
         params = dict(zip(result.tune, map(float, X[i])))
         d = {"params": params, "objective": float(f[i]), "feasible": bool(feas[i]), "converged": bool(np.all(conv[grp])),
-             "count": len(grp), "metrics": dict(zip(METRICS, map(float, st["metrics"][i])))}
+             "count": len(grp), "metrics": _mdict(st["metrics"][i], "wk_acc" in result.design.metrics)}
         if m is not None:
             k = params.get("k_tmd", float(result.design.tmd.k))
             c = params.get("c_tmd", float(result.design.tmd.c))
@@ -1005,10 +1113,32 @@ def _design_json(design: Design, with_stroke=True) -> dict:
         params = {"m_tmd": float(tmd.m), "k_tmd": float(tmd.k), "c_tmd": float(tmd.c), **params}
     m = design.metrics
     out = {"params": params, "metrics": {"acc_rms": m["acc"], "sws_rms": m["sws"], "dtl_rms": m["dtl"]}}
+    if "wk_acc" in m:
+        out["metrics"]["wk_acc_rms"] = m["wk_acc"]
     if tmd is not None and with_stroke:
         out["tmd_stroke_rms"] = m["stroke"]
         out["tmd_freq_hz"] = float(tmd.freq_hz)
         out["tmd_zeta"] = float(tmd.zeta)
+    return out
+
+
+def feasible_against(design: Design, constraints) -> tuple:
+    """Whether ``design`` meets absolute constraints ``((Constraint, bound), ...)`` to ``1e-6`` relative.
+
+    Returns:
+        ``(ok, {str(constraint): metric / bound - 1})`` (ok False for non-finite metrics).
+    """
+    g = {str(c): design.metrics[c.metric] / b - 1.0 for c, b in constraints}
+    ok = all(math.isfinite(v) and v <= SolverOptions().feas_tol for v in g.values()) and all(
+        math.isfinite(design.metrics[k]) for k in ("acc", "sws", "dtl"))
+    return ok, g
+
+
+def _baseline_json(design: Design, constraints, label: str) -> dict:
+    out = _design_json(design)
+    out["params"] = {"mb": float(design.car.mb), **out["params"]}
+    ok, g = feasible_against(design, constraints)
+    out.update(description=label, feasible=ok, constraint_margin={k: float(v) for k, v in g.items()})
     return out
 
 
@@ -1029,10 +1159,12 @@ def _result_json(r: OptimizeResult) -> dict:
 def _fmt(v, spec):
     if v is None:
         return "-"
+    if isinstance(v, str):
+        return v
     return format(0.0 if float(format(v, spec)) == 0 else v, spec)  # no "-0.00"
 
 
-def _table(cols: list, names: list) -> str:
+def _table(cols: list, names: list, constraints=()) -> str:
     """Rows of the comparison table for designs ``cols`` (Design or None) titled ``names``."""
     ref = cols[0].metrics
 
@@ -1054,6 +1186,14 @@ def _table(cols: list, names: list) -> str:
         ("  DTL improvement (%)", [pct(d, "dtl") for d in cols], ".2f"),
         ("TMD stroke RMS (mm)", [None if d.tmd is None else 1e3 * d.metrics["stroke"] for d in cols], ".3f"),
     ]
+    if all("wk_acc" in d.metrics for d in cols):
+        rows[9:9] = [("a_w RMS, ISO 2631 Wk", [d.metrics["wk_acc"] for d in cols], ".4f"),
+                     ("  a_w improvement (%)", [pct(d, "wk_acc") for d in cols], ".2f")]
+    if any(float(d.car.mb) != float(cols[0].car.mb) for d in cols):
+        rows.insert(2, ("M_b (kg)", [float(d.car.mb) for d in cols], ".1f"))
+    if constraints:
+        rows.append(("meets constraints", [None if d is cols[0] else ("yes" if feasible_against(d, constraints)[0] else "NO")
+                                           for d in cols], "s"))
     w = max(12, *(len(n) + 1 for n in names))
     lines = [f"{'':<22}" + "".join(f"{n:>{w}}" for n in names)]
     for label, vals, spec in rows:
@@ -1141,6 +1281,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="seed shifting the start points (default 0)")
     ap.add_argument("--json", default=None, metavar="PATH", help="write the result as JSON ('-' for stdout)")
     ap.add_argument("--plot", default=None, metavar="PATH", help="write a small PNG of the frequency responses")
+    ap.add_argument("--baselines", default="rigid",
+                    help="fair baselines (extra columns and JSON 'baselines'): comma list from rigid (the TMD mass added "
+                    "rigidly to the body; free), ks (passive car, K_s retuned alone for the same objective under the same "
+                    "constraints; one more compile), ks_cb (K_s and C_b retuned), 'all', or 'none' (default rigid)")
     args = ap.parse_args(argv)
     prog = "python -m tmdopt.optimize"
     try:
@@ -1189,11 +1333,17 @@ def _run(args) -> int:
     extra = [k for k in bounds if k not in tune]
     if extra:
         raise _ArgError(f"--bound: {extra[0]!r} is not tuned (--tune {','.join(tune)})")
+    baselines = _opt("--baselines", _parse_baselines, args.baselines)
+    susp = tuple(v for v in tune if v in ("ks", "cb"))
+    passive_common = dict(common, objective=_no_stroke(args.objective), constraints=tuple(c for c in constraints if c.metric != "stroke"),
+                          starts=min(args.starts, 16))
+    retune = [b for b in ("ks", "ks_cb") if b in baselines and not (susp and tuple(_RETUNE[b]) == susp)]
     r = _opt("--bound", optimize, args.mu, tune=tune, bounds=bnd or "default", **common)
+    # each passive retune is one more compiled problem (~5-10 s cold on 2 cores): opt-in
+    retuned = {b: optimize(0.0, tune=_RETUNE[b], bounds="default", **passive_common) for b in retune}
     designs = [r.passive, r.formula, r.design]
     names = ["passive", "formula", "learned"]
     extra_json = {}
-    susp = tuple(v for v in tune if v in ("ks", "cb"))
     if susp and any(v in tune for v in ("k_tmd", "c_tmd")):
         r_tmd = optimize(args.mu, tune=tuple(v for v in tune if v not in susp), bounds={k: v for k, v in bnd.items() if k not in susp} or "default", **common)
         r_sus = optimize(0.0, tune=susp, bounds={k: v for k, v in bnd.items() if k in susp} or "default",
@@ -1201,6 +1351,23 @@ def _run(args) -> int:
         designs = [r.passive, r.formula, r_tmd.design, r_sus.design, r.design]
         names = ["passive", "formula", "TMD only", "susp. only", "learned"]
         extra_json = {"learned_tmd_only": _result_json(r_tmd), "learned_suspension_only": _result_json(r_sus)}
+        for b in ("ks", "ks_cb"):
+            if b in baselines and tuple(_RETUNE[b]) == susp:
+                retuned[b] = r_sus
+    base_json = {}
+    if "rigid" in baselines and r.rigid_mass is not None:
+        designs.append(r.rigid_mass)
+        names.append("rigid mass")
+        base_json["rigid_mass"] = _baseline_json(r.rigid_mass, r.constraints, "passive car with the TMD mass added rigidly to the body (M_b + m_TMD, no TMD)")
+    for b in ("ks", "ks_cb"):
+        if b in retuned:
+            rb = retuned[b]
+            designs.append(rb.design)
+            names.append({"ks": "Ks retuned", "ks_cb": "Ks,Cb retuned"}[b])
+            j = _result_json(rb)
+            j["description"] = (f"passive car (no TMD), {' and '.join(_RETUNE[b])} retuned alone for the same objective "
+                                "under the same constraints")
+            base_json[{"ks": "passive_retuned", "ks_cb": "passive_retuned_ks_cb"}[b]] = j
 
     config = {
         "mu": args.mu, "tune": list(tune), "objective": args.objective, "constraints": [str(c) for c in constraints],
@@ -1211,6 +1378,9 @@ def _run(args) -> int:
     }
     out = {"config": config, "passive": _design_json(r.passive), "formula": _design_json(r.formula), "learned": _result_json(r)}
     out.update(extra_json)
+    config["baselines"] = sorted(baselines)
+    if base_json:
+        out["baselines"] = base_json
 
     lines = [
         f"tmdopt.optimize: paper quarter car + TMD, mu = {args.mu:g} (m_TMD = {args.mu * float(car.mb):.2f} kg); {road_txt}",
@@ -1219,7 +1389,7 @@ def _run(args) -> int:
         f"tuned: {', '.join(tune)}; {args.starts} starts (seed {args.seed}); augmented Lagrangian + L-BFGS, "
         f"KKT tol {SolverOptions().ctol:g}, feasibility tol {SolverOptions().feas_tol:g}",
         "",
-        _table(designs, names),
+        _table(designs, names, r.constraints),
         "",
         f"learned: {r.status}; {r.iterations} outer / {r.inner_iterations} L-BFGS iterations; objective {r.objective:.10f}; "
         f"active constraints: {', '.join(k for k, v in out['learned']['constraints'].items() if v['active']) or 'none'}"
@@ -1235,6 +1405,12 @@ def _run(args) -> int:
                      f"{'feasible' if d['feasible'] else 'INFEASIBLE'}{'' if d['converged'] else ', not converged'}")
     if len(opt_list) > 8:
         lines.append(f"  ... {len(opt_list) - 8} more (see --json)")
+    for b, rb in retuned.items():
+        lines.append(f"baseline {'+'.join(_RETUNE[b])} retuned (no TMD): {rb.status}; objective {rb.objective:.10f} "
+                     f"vs learned TMD {r.objective:.10f}")
+    if not retuned and not susp:
+        lines.append("fair baseline not shown: the passive car with K_s (and C_b) retuned alone under the same "
+                     "constraints; add it with --baselines all (one more compile)")
     text = "\n".join(lines)
     if args.json == "-":
         print(text, file=sys.stderr)
@@ -1246,6 +1422,21 @@ def _run(args) -> int:
     if args.plot:
         _plot(args.plot, designs, names, r)
     return 0
+
+
+_RETUNE = {"ks": ("ks",), "ks_cb": ("ks", "cb")}
+
+
+def _parse_baselines(text: str) -> set:
+    parts = [p.strip().lower() for p in str(text).split(",") if p.strip()]
+    if parts == ["none"]:
+        return set()
+    if parts == ["all"]:
+        return {"rigid", "ks", "ks_cb"}
+    for p in parts:
+        if p not in ("rigid", "ks", "ks_cb"):
+            raise ValueError(f"baselines must be among rigid, ks, ks_cb (or 'all' / 'none'), got {p!r}")
+    return set(parts)
 
 
 def _no_stroke(objective: str) -> str:
