@@ -1,0 +1,273 @@
+"""Harmonic objectives: the peak of a frequency response (H∞) and the response at one frequency.
+
+Responses are per metre of road *displacement*, ``|H_y(j2πf)|`` for y = acc (1/s²),
+sws (–) or dtl (N/m), from :func:`tmdopt.analysis.freq_response` of the built model.
+
+* :func:`peak_response`: exact peak over a band — a log-spaced grid (``num`` points)
+  then Newton polish of ``|H|²`` in log-frequency at the best grid point (as
+  :mod:`tmdopt.validate` does for Den Hartog). Differentiable in the design by the
+  envelope theorem (the peak location is held fixed under differentiation).
+* :func:`harmonic_optimize`: minimise the peak (``objective="peak"``) or the
+  response at ``freq_hz`` (``objective="freq"``, e.g. the paper's 2 Hz sine), both
+  divided by the passive car's, optionally subject to RMS constraints on a random
+  or sine road (:class:`tmdopt.optimize.Constraint`); solved by
+  :func:`tmdopt.optimize.constrained_minimize` over multi-starts.
+* :func:`sine_story`: what a design does under a sine road at steady state
+  (:func:`tmdopt.sine_metrics`), from rest (:func:`tmdopt.simulate.simulate`, the
+  transient included, and its peak) and on the random road (:func:`tmdopt.h2_metrics`).
+
+A TMD tuned to cancel body motion at one frequency is an undamped absorber
+(``k = m (2π f)²``, ``c → 0``): it nulls the steady state at that frequency but
+leaves two lightly damped modes beside it, which ring when the sine starts from
+rest and amplify a broadband (random) road.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tmdopt import _checks
+from tmdopt.analysis import freq_response, h2_metrics, sine_metrics
+from tmdopt.h2 import is_stable
+from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
+from tmdopt.optimize import (
+    METRICS, Constraint, Design, SolverOptions, _canonical_tune, _excitation_of, _metrics_vector, _Structure,
+    constrained_minimize, default_bounds, metrics_of, start_points,
+)
+from tmdopt.roads import ISO8608, Sine
+from tmdopt.tuning import paper_tmd
+
+OUTPUTS = ("acc", "sws", "dtl")
+
+
+def _mag2(car, tmd, out: int, f):
+    """|H_out(j2πf)|² per metre of road displacement; f scalar Hz."""
+    ss = quarter_car_state_space(car, tmd)
+    H = freq_response(ss, jnp.reshape(f, (1,)))[0, out, 0] * (2j * jnp.pi * f)
+    return jnp.real(H * jnp.conj(H))
+
+
+def _peak(car, tmd, out: int, f_min: float, f_max: float, num: int, newton: int = 8):
+    """(peak |H|, f_peak Hz) over [f_min, f_max]: log grid + Newton polish in log f."""
+    lf = jnp.linspace(math.log(f_min), math.log(f_max), num)
+    cs, ts = jax.lax.stop_gradient((car, tmd))
+    m = jax.vmap(lambda x: _mag2(cs, ts, out, jnp.exp(x)))(lf)
+    x0 = lf[jnp.argmax(m)]
+    d1 = jax.grad(lambda x: _mag2(cs, ts, out, jnp.exp(x)))
+    d2 = jax.grad(d1)
+    h = (lf[1] - lf[0])
+
+    def step(x, _):
+        c = d2(x)
+        xn = x - d1(x) / jnp.where(c < 0, c, -1.0)
+        return jnp.clip(jnp.where(c < 0, xn, x), jnp.maximum(x0 - h, lf[0]), jnp.minimum(x0 + h, lf[-1])), None
+
+    xs, _ = jax.lax.scan(step, x0, None, length=newton)
+    xs = jax.lax.stop_gradient(xs)
+    ok = is_stable(quarter_car_state_space(car, tmd).A)
+    return jnp.where(ok, jnp.sqrt(_mag2(car, tmd, out, jnp.exp(xs))), jnp.inf), jnp.exp(xs)
+
+
+@functools.partial(jax.jit, static_argnums=(2, 3, 4, 5))
+def _peak_jit(car, tmd, out, f_min, f_max, num):
+    return _peak(car, tmd, out, f_min, f_max, num)
+
+
+def peak_response(car: QuarterCar, tmd: TMD | None, output: str = "acc", f_min: float = 0.3, f_max: float = 30.0,
+                  num: int = 600):
+    """Exact peak of ``|H_output(j2πf)|`` over ``[f_min, f_max]`` Hz (per metre of road).
+
+    Args:
+        car, tmd: unbatched design (tmd None: passive car).
+        output: "acc" (1/s²), "sws" (–) or "dtl" (N/m).
+        f_min, f_max: band, Hz. num: grid points (log-spaced) before the Newton polish;
+            the grid must resolve the peak's half-power width.
+
+    Returns:
+        ``(peak, f_peak)`` floats; ``(inf, f)`` for an unstable design.
+    """
+    if output not in OUTPUTS:
+        raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
+    _checks.positive("f_min", f_min)
+    if not f_max > f_min:
+        raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
+    car.check()
+    if tmd is not None:
+        tmd.check()
+    p, f = _peak_jit(car, tmd, OUTPUTS.index(output), float(f_min), float(f_max), int(num))
+    return float(p), float(f)
+
+
+def response_at(car: QuarterCar, tmd: TMD | None, freq_hz: float, output: str = "acc") -> float:
+    """``|H_output(j2πf)|`` at one frequency (per metre of road displacement); inf if unstable."""
+    if output not in OUTPUTS:
+        raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
+    _checks.positive("freq_hz", freq_hz)
+    m = sine_metrics(car, tmd, Sine(math.sqrt(2.0), float(freq_hz)))  # amplitude √2 -> RMS = |H|
+    return float(getattr(m, output))
+
+
+@dataclasses.dataclass(frozen=True)
+class _HarmonicStructure(_Structure):
+    """Objective: |H_out| at data["freq"] ("freq") or its peak over the band ("peak"), / passive."""
+
+    kind: str = "freq"
+    output: int = 0
+    f_min: float = 0.3
+    f_max: float = 30.0
+    num: int = 600
+
+    def value(self, x, data):
+        car, tmd = self.design(x, data)
+        if self.kind == "peak":
+            return _peak(car, tmd, self.output, self.f_min, self.f_max, self.num)
+        v = jnp.sqrt(_mag2(car, tmd, self.output, data["freq"]))
+        return jnp.where(is_stable(quarter_car_state_space(car, tmd).A), v, jnp.inf), data["freq"]
+
+    def __call__(self, u, data):
+        x = self.physical(u, data)
+        v, fpk = self.value(x, data)
+        metrics = self.metrics(x, data)
+        idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
+        g = metrics[idx] / data["cbounds"] - 1.0 if self.constrained else jnp.zeros((0,), u.dtype)
+        return v / data["href"], g, jnp.concatenate([metrics, jnp.stack([v, fpk])])
+
+
+def harmonic_optimize(
+    mu: float = 0.2,
+    car: QuarterCar | None = None,
+    *,
+    objective: str = "freq",
+    output: str = "acc",
+    freq_hz: float = 2.0,
+    band=(0.3, 30.0),
+    road=None,
+    constraints=(),
+    tune=("k_tmd", "c_tmd"),
+    bounds="default",
+    starts: int = 16,
+    seed: int = 0,
+    options: SolverOptions = SolverOptions(),
+):
+    """Tune the TMD for a harmonic objective: response at ``freq_hz`` or peak over ``band``.
+
+    Args:
+        mu: TMD mass ratio (> 0). car: default the paper's.
+        objective: "freq" (|H_output| at ``freq_hz``) or "peak" (H∞ over ``band``, Hz).
+        output: "acc", "sws" or "dtl".
+        road: input for the RMS constraints (RoadPSD or Sine; default the sine
+            ``Sine(0.06, freq_hz)``); constraints: as :func:`tmdopt.optimize.optimize`
+            (default none).
+        tune, bounds, starts, seed, options: as :func:`tmdopt.optimize.optimize`.
+
+    Returns:
+        dict: ``design`` (:class:`~tmdopt.optimize.Design`, metrics on ``road``),
+        ``params``, ``objective`` (fraction of passive), ``value`` (|H| of the design),
+        ``passive_value``, ``f_peak`` (Hz; ``freq_hz`` for "freq"), ``formula``
+        (the Eq. 11 TMD's value), ``converged``, ``feasible``.
+    """
+    if objective not in ("freq", "peak"):
+        raise ValueError(f"objective must be 'freq' or 'peak', got {objective!r}")
+    if output not in OUTPUTS:
+        raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
+    _checks.positive("freq_hz", freq_hz)
+    f_min, f_max = (float(b) for b in band)
+    _checks.positive("band lower", f_min)
+    if not f_max > f_min:
+        raise ValueError(f"band must be (lo, hi) with hi > lo, got {band!r}")
+    car = QuarterCar.paper() if car is None else car
+    car.check()
+    _checks.positive("mu", mu)
+    road = Sine(0.06, float(freq_hz)) if road is None else road
+    exc = _excitation_of(road)
+    if exc == "profile":
+        raise ValueError("harmonic_optimize constraints need a RoadPSD or Sine road")
+    tune = _canonical_tune(tune, True)
+    constraints = tuple(Constraint.parse(c) if isinstance(c, str) else c for c in (constraints or ()))
+    m_tmd = float(mu) * float(car.mb)
+    form = paper_tmd(float(mu), car)
+    defaults = default_bounds(car, m_tmd)
+    bnd = {v: defaults[v] for v in tune} if bounds == "default" else {v: (bounds or {}).get(v, defaults[v]) for v in tune}
+    passive = metrics_of(car, None, road)
+    cb = jnp.asarray([c.bound if c.bound is not None else c.factor * passive[c.metric] for c in constraints], dtype=jnp.float64)
+    ref = {"k_tmd": float(form.k), "c_tmd": float(form.c), "ks": float(car.ks), "cb": float(car.cb)}
+    st = _HarmonicStructure(tune=tune, bounded=tuple(bnd[v] is not None for v in tune), constrained=tuple(c.metric for c in constraints),
+                            excitation=exc, with_tmd=True, kind=objective, output=OUTPUTS.index(output), f_min=f_min, f_max=f_max)
+    data = {
+        "car": QuarterCar(*(jnp.asarray(float(x)) for x in car)),
+        "tmd": TMD(jnp.asarray(m_tmd), jnp.asarray(float(form.k)), jnp.asarray(float(form.c))),
+        "input": jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), road),
+        "freq": jnp.asarray(float(freq_hz)), "cbounds": cb,
+        "log_lo": jnp.asarray([np.log(bnd[v][0]) if bnd[v] else 0.0 for v in tune]),
+        "log_hi": jnp.asarray([np.log(bnd[v][1]) if bnd[v] else 0.0 for v in tune]),
+        "log_ref": jnp.asarray([np.log(ref[v]) for v in tune]),
+    }
+    if objective == "peak":
+        p_val, _ = peak_response(car, None, output, f_min, f_max, st.num)
+        f_val, _ = peak_response(car, form, output, f_min, f_max, st.num)
+    else:
+        p_val, f_val = response_at(car, None, freq_hz, output), response_at(car, form, freq_hz, output)
+    data["href"] = jnp.asarray(p_val)
+    X0 = start_points(starts, car, m_tmd, tune, seed, {v: b for v, b in bnd.items() if b is not None})
+    U0 = jax.vmap(lambda x: st.to_u(x, data))(jnp.asarray(X0))
+    sol = jax.tree_util.tree_map(np.asarray, constrained_minimize(st, U0, data, options))
+    X = np.asarray(jax.vmap(lambda u: st.physical(u, data))(jnp.asarray(sol.u)))
+    best = int(np.argmin(np.where(sol.feasible, sol.f, np.inf))) if sol.feasible.any() else int(np.argmin(sol.f))
+    params = dict(zip(tune, map(float, X[best])))
+    car_b = car._replace(ks=params.get("ks", float(car.ks)), cb=params.get("cb", float(car.cb)))
+    tmd_b = TMD(m_tmd, params.get("k_tmd", float(form.k)), params.get("c_tmd", float(form.c)))
+    aux = sol.aux[best]
+    metrics = dict(zip(METRICS[:4], map(float, aux[:4])))
+    return {
+        "design": Design(car_b, tmd_b, metrics), "params": params, "objective": float(sol.f[best]),
+        "value": float(aux[5]), "f_peak": float(aux[6]), "passive_value": float(p_val), "formula_value": float(f_val),
+        "converged": bool(sol.converged[best]), "feasible": bool(sol.feasible[best]),
+    }
+
+
+def sine_story(car: QuarterCar, designs: dict, sine: Sine = Sine(0.06, 2.0), road=None, duration: float = 8.0,
+               dt: float = 2e-3, window: float = 1.0) -> dict:
+    """Sine road at steady state vs from rest, and the random-road cost, for named designs.
+
+    Args:
+        car: the car (its ks/cb used for every design unless a design is a
+            :class:`~tmdopt.optimize.Design`, whose car is used).
+        designs: ``{name: TMD | None | Design}`` (None: passive).
+        sine: the sine road. road: random road for the H2 numbers (default ISO C, 20 m/s).
+        duration: simulated time from rest, s. dt: step, s.
+        window: length of the first window for the start-up RMS, s.
+
+    Returns:
+        ``{name: {"steady_acc_rms", "startup_acc_rms" (first ``window`` s from rest),
+        "late_acc_rms" (last ``window`` s), "peak_acc_from_rest", "steady_sws_rms",
+        "startup_sws_rms", "random_acc_rms", "random_sws_rms", "random_dtl_rms"}}`` (SI),
+        plus per design ``"history"``: (t, acc) arrays of the simulation from rest.
+    """
+    from tmdopt.simulate import simulate
+
+    road = ISO8608("C", 20.0) if road is None else road
+    out = {}
+    for name, d in designs.items():
+        c, t = (d.car, d.tmd) if isinstance(d, Design) else (car, d)
+        ss = sine_metrics(c, t, sine)
+        sim = simulate(c, t, sine, dt, duration=duration, history=True)
+        tt = np.asarray(sim.t)
+        acc, sws = np.asarray(sim.history.acc), np.asarray(sim.history.sws)
+        first, last = tt < window, tt >= tt[-1] - window
+        rr = h2_metrics(c, t, road)
+        out[name] = {
+            "steady_acc_rms": float(ss.acc), "steady_sws_rms": float(ss.sws),
+            "startup_acc_rms": float(np.sqrt(np.mean(acc[first] ** 2))),
+            "startup_sws_rms": float(np.sqrt(np.mean(sws[first] ** 2))),
+            "late_acc_rms": float(np.sqrt(np.mean(acc[last] ** 2))),
+            "peak_acc_from_rest": float(np.max(np.abs(acc))),
+            "random_acc_rms": float(rr.acc), "random_sws_rms": float(rr.sws), "random_dtl_rms": float(rr.dtl),
+            "history": (tt, acc),
+        }
+    return out

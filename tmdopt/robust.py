@@ -1,0 +1,353 @@
+"""Robust TMD tuning over payload: expected and worst-case objective over sprung-mass samples.
+
+A real car's sprung mass varies with passengers and cargo; a TMD tuned for the
+nominal body mass ``M_b`` is detuned when it changes. This module tunes the TMD
+(and optionally the suspension) for a set of payload samples at once:
+
+* samples: body masses ``M_b,p = (1 + δ_p) M_b`` with ``δ_p`` evenly spaced over
+  ``payload`` (default −10 % … +40 % around the paper's 332 kg), the TMD mass
+  fixed at ``μ M_b`` (nominal);
+* per sample ``p``: the objective ``f_p = Σ_i w_i m_{i,p} / s_{i,p}`` with the
+  metrics ``m`` (as :mod:`tmdopt.optimize`: acc, sws, dtl, stroke, wk_acc) on the
+  same road and ``s_{i,p}`` the **passive car at the same payload** (so ``f_p`` is
+  "fraction of passive at this load");
+* ``mode="mean"``: minimise ``Σ_p π_p f_p`` (π uniform by default: the expected
+  value under a uniform payload distribution);
+* ``mode="worst"``: minimise ``max_p f_p`` by the **epigraph** form — an extra
+  variable ``t`` (log-parametrised), objective ``t``, constraints
+  ``f_p / t − 1 <= 0`` — which the augmented-Lagrangian solver handles exactly
+  (no smoothing; the max is attained with KKT multipliers on the worst samples);
+* constraints apply **per payload sample**: ``metric_p <= factor × passive_p`` (or
+  an absolute bound), i.e. default "SWS and DTL no worse than the passive car at
+  every load".
+
+All samples are evaluated with ``vmap`` inside one objective; the solve is
+:func:`tmdopt.optimize.constrained_minimize` (vmapped over multi-starts), compiled
+once per structure. :func:`detuning` gives metric-vs-payload curves of any designs
+in one call.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tmdopt import _checks
+from tmdopt.models import TMD, QuarterCar
+from tmdopt.optimize import (
+    METRICS, PASSIVE_CONSTRAINTS, Constraint, Design, SolverOptions, _canonical_tune, _excitation_of, _metrics_vector,
+    _parse_objective, _Structure, constrained_minimize, default_bounds, start_points,
+)
+from tmdopt.roads import ISO8608
+from tmdopt.tuning import paper_tmd
+
+PAYLOAD = (-0.10, 0.40)
+"""Default payload range: relative change of the body mass, −10 % to +40 %."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _RobustStructure(_Structure):
+    """Static structure of a robust problem; the metrics are vmapped over data["mbs"] (P,)."""
+
+    mode: str = "mean"  # "mean" | "worst"
+
+    def per_sample(self, u, data):
+        x = self.physical(u, data)
+        n = len(self.tune)
+
+        def one(mb):
+            d = dict(data, car=data["car"]._replace(mb=mb))
+            car, tmd = self.design(x[:n], d)
+            return _metrics_vector(self.excitation, car, tmd, d["input"], self.dt, self.t_start, self.wk)
+
+        return x, jax.vmap(one)(data["mbs"])  # (P, 5)
+
+    def __call__(self, u, data):
+        x, m = self.per_sample(u, data)
+        fp = jnp.sum(data["weights"] * m / data["scales"], axis=1)  # (P,)
+        idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
+        g = (m[:, idx] / data["cbounds"] - 1.0).reshape(-1) if self.constrained else jnp.zeros((0,), u.dtype)
+        if self.mode == "worst":
+            t = x[-1]
+            f = t
+            g = jnp.concatenate([fp / t - 1.0, g])
+        else:
+            f = jnp.sum(data["pweights"] * fp)
+        return f, g, jnp.concatenate([fp, m.reshape(-1)])
+
+
+@functools.partial(jax.jit, static_argnames=("st",))
+def _robust_prepare(st: _RobustStructure, X0, data):
+    """Passive metrics per sample, normalisation, per-sample bounds, starts in u (small program)."""
+    car, inp = data["car"], data["input"]
+    passive = jax.vmap(lambda mb: _metrics_vector(st.excitation, car._replace(mb=mb), None, inp, st.dt, st.t_start, st.wk))(data["mbs"])
+    ones = jnp.ones_like(passive[:, 0])
+    scales = jnp.stack([passive[:, 0], passive[:, 1], passive[:, 2], passive[:, 1], passive[:, 4] if st.wk else ones], axis=1)
+    idx = jnp.asarray([METRICS.index(c) for c in st.constrained], dtype=jnp.int32)
+    cb = (jnp.where(data["cabs"] > 0, data["cabs"], data["cfactor"] * passive[:, idx]) if st.constrained
+          else jnp.zeros((passive.shape[0], 0)))
+    d = dict(data, scales=scales, cbounds=cb)
+    n = len(st.tune)
+    U0 = jax.vmap(lambda x: st.to_u(x, d))(X0)
+    if st.mode == "worst":  # epigraph variable t starts 1 % above the start's worst sample
+        def t0(u):
+            x, m = st.per_sample(jnp.concatenate([u[:n], jnp.zeros((1,))]), d)
+            return jnp.log(1.01 * jnp.max(jnp.sum(d["weights"] * m / scales, axis=1)))
+        U0 = U0.at[:, n].set(jax.vmap(t0)(U0))
+    return U0, d, passive
+
+
+def _robust_solve(st, X0, data, options):
+    U0, d, passive = _robust_prepare(st, X0, data)
+    sol = constrained_minimize(st, U0, d, options)  # the generic solver, compiled once per structure
+    X = jax.vmap(lambda u: st.physical(u, d))(sol.u)
+    return sol, X, passive, d["cbounds"]
+
+
+class RobustResult(NamedTuple):
+    """Result of :func:`robust_optimize`.
+
+    Attributes:
+        design: best start's :class:`~tmdopt.optimize.Design` with metrics at the nominal
+            body mass (``car`` is the nominal car).
+        params: tuned values, ``{name: SI}``.
+        objective: expected (mode "mean") or worst-case ("worst") fraction of passive.
+        mode: "mean" | "worst". converged, feasible: flags of the best start.
+        mb: (P,) body-mass samples, kg. pweights: (P,) expectation weights.
+        per_sample: (P,) objective f_p at each sample (fraction of passive at that load).
+        metrics: ``{name: (P,) array}`` RMS metrics per sample (SI).
+        passive: ``{name: (P,) array}`` the passive car's metrics per sample.
+        starts: ``{"x": (S, n), "objective": (S,), "feasible": (S,), "converged": (S,)}``.
+        tune: tuned variable names. solve: raw :class:`~tmdopt.optimize.SolveResult`.
+    """
+
+    design: Design
+    params: dict
+    objective: float
+    mode: str
+    converged: bool
+    feasible: bool
+    mb: np.ndarray
+    pweights: np.ndarray
+    per_sample: np.ndarray
+    metrics: dict
+    passive: dict
+    starts: dict
+    tune: tuple
+    solve: object
+
+
+def payload_masses(car: QuarterCar, payload=PAYLOAD, samples: int = 7) -> np.ndarray:
+    """(samples,) body masses ``(1 + δ) M_b`` for δ evenly spaced over ``payload`` (kg).
+
+    Raises:
+        ValueError: ``samples < 1``, a range with ``1 + δ <= 0`` or lower > upper.
+    """
+    if not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise ValueError(f"samples must be an integer >= 1, got {samples!r}")
+    lo, hi = (float(v) for v in payload)
+    if not (math.isfinite(lo) and math.isfinite(hi) and -1.0 < lo <= hi):
+        raise ValueError(f"payload must be (lo, hi) with -1 < lo <= hi, got {payload!r}")
+    return float(car.mb) * (1.0 + np.linspace(lo, hi, samples))
+
+
+def robust_optimize(
+    mu: float = 0.2,
+    car: QuarterCar | None = None,
+    road=None,
+    *,
+    mode: str = "mean",
+    payload=PAYLOAD,
+    samples: int = 7,
+    masses=None,
+    pweights=None,
+    tune=("k_tmd", "c_tmd"),
+    objective="acc",
+    constraints=PASSIVE_CONSTRAINTS,
+    bounds="default",
+    starts: int = 16,
+    seed: int = 0,
+    x0=None,
+    options: SolverOptions = SolverOptions(),
+) -> RobustResult:
+    """Tune for the expected (``mode="mean"``) or worst-case (``"worst"``) objective over payload.
+
+    Args:
+        mu: TMD mass ratio to the *nominal* body mass (> 0).
+        car: nominal quarter car (default :meth:`QuarterCar.paper`).
+        road: :class:`~tmdopt.roads.RoadPSD` (w = 2, exact H2; default ISO C, 20 m/s)
+            or :class:`~tmdopt.roads.Sine`.
+        mode: "mean" (weighted mean over samples) or "worst" (epigraph minimax).
+        payload, samples: body-mass range (relative) and number of samples
+            (:func:`payload_masses`); or give ``masses`` (P,) in kg directly.
+        pweights: (P,) nonnegative expectation weights (normalised; default uniform).
+        tune, objective, constraints, bounds, starts, seed, x0, options: as in
+            :func:`tmdopt.optimize.optimize`; constraints hold at every sample, with
+            "passive" meaning the passive car at the same payload.
+
+    Returns:
+        :class:`RobustResult`.
+
+    Raises:
+        ValueError: bad argument (named).
+    """
+    car = QuarterCar.paper() if car is None else car
+    car.check()
+    road = ISO8608("C", 20.0) if road is None else road
+    exc = _excitation_of(road)
+    if exc == "profile":
+        raise ValueError("robust_optimize supports a RoadPSD or a Sine road, not a Profile")
+    road.check()
+    if mode not in ("mean", "worst"):
+        raise ValueError(f"mode must be 'mean' or 'worst', got {mode!r}")
+    _checks.positive("mu", mu)
+    tune = _canonical_tune(tune, True)
+    weights = _parse_objective(objective)
+    mbs = payload_masses(car, payload, samples) if masses is None else np.atleast_1d(np.asarray(masses, dtype=float))
+    _checks.positive("masses", mbs)
+    if mbs.ndim != 1:
+        raise ValueError(f"masses must be 1-D (P,), got shape {mbs.shape}")
+    P = mbs.shape[0]
+    pw = np.full(P, 1.0 / P) if pweights is None else np.asarray(pweights, dtype=float)
+    _checks.nonnegative("pweights", pw)
+    if pw.shape != (P,) or not pw.sum() > 0:
+        raise ValueError(f"pweights must have shape ({P},) and a positive sum, got {pweights!r}")
+    pw = pw / pw.sum()
+    constraints = () if constraints is None else constraints
+    if isinstance(constraints, (str, Constraint)):
+        constraints = (constraints,)
+    constraints = tuple(Constraint.parse(c) if isinstance(c, str) else c for c in constraints)
+    for c in constraints:
+        c.check()
+    m_tmd = float(mu) * float(car.mb)
+    form = paper_tmd(float(mu), car)
+    defaults = default_bounds(car, m_tmd)
+    if bounds == "default":
+        bnd = {v: defaults[v] for v in tune}
+    elif bounds is None:
+        bnd = {v: None for v in tune}
+    else:
+        bnd = {v: bounds.get(v, defaults[v]) for v in tune}
+    worst = mode == "worst"
+    names = tune + (("t",) if worst else ())
+    bounded = tuple(bnd[v] is not None for v in tune) + ((False,) if worst else ())
+    ref = {"k_tmd": float(form.k), "c_tmd": float(form.c), "ks": float(car.ks), "cb": float(car.cb), "t": 1.0}
+    st = _RobustStructure(
+        tune=tune, bounded=bounded, constrained=tuple(c.metric for c in constraints), excitation=exc, with_tmd=True,
+        wk=bool(weights[4] > 0 or any(c.metric == "wk_acc" for c in constraints)), mode=mode)
+    data = {
+        "car": QuarterCar(*(jnp.asarray(float(x)) for x in car)),
+        "tmd": TMD(jnp.asarray(m_tmd), jnp.asarray(float(form.k)), jnp.asarray(float(form.c))),
+        "input": jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), road),
+        "weights": jnp.asarray(weights), "pweights": jnp.asarray(pw), "mbs": jnp.asarray(mbs),
+        "cabs": jnp.asarray([c.bound if c.bound is not None else 0.0 for c in constraints], dtype=jnp.float64),
+        "cfactor": jnp.asarray([c.factor for c in constraints], dtype=jnp.float64),
+        "log_lo": jnp.asarray([np.log(bnd[v][0]) if bnd.get(v) else 0.0 for v in names]),
+        "log_hi": jnp.asarray([np.log(bnd[v][1]) if bnd.get(v) else 0.0 for v in names]),
+        "log_ref": jnp.asarray([np.log(ref[v]) for v in names]),
+    }
+    if x0 is None:
+        X0 = start_points(starts, car, m_tmd, tune, seed, {v: b for v, b in bnd.items() if b is not None})
+    else:
+        X0 = np.atleast_2d(np.asarray(x0, dtype=float))
+        if X0.ndim != 2 or X0.shape[1] != len(tune):
+            raise ValueError(f"x0 must have shape (S, {len(tune)}), got {X0.shape}")
+        _checks.positive("x0", X0)
+    if worst:
+        X0 = np.concatenate([X0, np.ones((X0.shape[0], 1))], axis=1)
+    sol, X, passive, _ = _robust_solve(st, jnp.asarray(X0), data, options)
+    s = jax.tree_util.tree_map(np.asarray, sol)
+    X = np.asarray(X)
+    best = int(np.argmin(np.where(s.feasible, s.f, np.inf))) if s.feasible.any() else int(
+        np.argmin(np.where(np.isfinite(s.g).all(axis=1), np.max(np.maximum(s.g, 0), axis=1, initial=0), np.inf)))
+    params = dict(zip(tune, map(float, X[best, : len(tune)])))
+    car_b = car._replace(ks=params.get("ks", float(car.ks)), cb=params.get("cb", float(car.cb)))
+    tmd_b = TMD(m_tmd, params.get("k_tmd", float(form.k)), params.get("c_tmd", float(form.c)))
+    aux = s.aux[best]
+    fp, m = aux[:P], aux[P:].reshape(P, len(METRICS))
+    keep = METRICS if st.wk else METRICS[:4]
+    one = lambda nt, x: nt(*(jnp.asarray([float(v)]) for v in x))
+    nominal = np.asarray(_detuning_jit(st.excitation, car, one(QuarterCar, car_b), one(TMD, tmd_b), data["input"],
+                                       jnp.asarray([float(car.mb)]), st.wk)[0])[0, 0]
+    design = Design(car_b, tmd_b, {k: float(nominal[METRICS.index(k)]) for k in keep})
+    return RobustResult(
+        design=design, params=params, objective=float(s.f[best]), mode=mode, converged=bool(s.converged[best]),
+        feasible=bool(s.feasible[best]), mb=mbs, pweights=pw, per_sample=fp,
+        metrics={k: m[:, METRICS.index(k)] for k in keep},
+        passive={k: np.asarray(passive)[:, METRICS.index(k)] for k in keep},
+        starts={"x": X[:, : len(tune)], "objective": s.f, "feasible": s.feasible, "converged": s.converged},
+        tune=tune, solve=sol)
+
+
+class Detuning(NamedTuple):
+    """Metric-vs-payload curves of one or more designs.
+
+    Attributes:
+        mb: (P,) body masses, kg.
+        metrics: ``{name: (D, P)}`` RMS metrics of each design at each body mass (SI).
+        passive: ``{name: (P,)}`` the passive car at each body mass.
+        ratio: ``{name: (D, P)}`` metrics / passive at the same mass (1 = passive).
+    """
+
+    mb: np.ndarray
+    metrics: dict
+    passive: dict
+    ratio: dict
+
+
+@functools.partial(jax.jit, static_argnums=(0, 6))
+def _detuning_jit(excitation, car0, cars, tmds, inp, mbs, wk):
+    """(D, P, 5) metrics of designs (cars, tmds batched (D,)) at body masses mbs (P,); (P, 5) passive car0."""
+    def at(car, tmd):
+        return jax.vmap(lambda mb: _metrics_vector(excitation, car._replace(mb=mb), tmd, inp, 0.0, 0.0, wk))(mbs)
+
+    design = jax.vmap(at)(cars, tmds)
+    passive = jax.vmap(lambda mb: _metrics_vector(excitation, car0._replace(mb=mb), None, inp, 0.0, 0.0, wk))(mbs)
+    return design, passive
+
+
+def detuning(car: QuarterCar, tmds, road=None, masses=None, *, payload=PAYLOAD, samples: int = 51,
+             wk: bool = False) -> Detuning:
+    """Metrics of each design over body mass (the TMD mass stays fixed): detuning curves.
+
+    Args:
+        car: nominal car (its ks/cb are used for every design).
+        tmds: a :class:`~tmdopt.models.TMD` or a sequence of them (D designs), or a list of
+            :class:`~tmdopt.optimize.Design` (their car's ks/cb are then used).
+        road: RoadPSD (default ISO C, 20 m/s) or Sine.
+        masses: (P,) body masses, kg (default :func:`payload_masses` over ``payload``).
+        wk: also compute ``wk_acc`` (ISO 2631-1 a_w).
+
+    Returns:
+        :class:`Detuning`.
+    """
+    car.check()
+    road = ISO8608("C", 20.0) if road is None else road
+    exc = _excitation_of(road)
+    if exc == "profile":
+        raise ValueError("detuning supports a RoadPSD or a Sine road")
+    mbs = payload_masses(car, payload, samples) if masses is None else np.atleast_1d(np.asarray(masses, dtype=float))
+    _checks.positive("masses", mbs)
+    items = [tmds] if isinstance(tmds, (TMD, Design)) else list(tmds)
+    cars, ts = [], []
+    for it in items:
+        c, t = (it.car, it.tmd) if isinstance(it, Design) else (car, it)
+        if t is None:
+            raise ValueError("detuning needs designs with a TMD")
+        t.check()
+        cars.append(c)
+        ts.append(t)
+    stack = lambda seq, cls: cls(*(jnp.asarray([float(getattr(x, f)) for x in seq]) for f in cls._fields))
+    inp = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), road)
+    d, p = _detuning_jit(exc, car, stack(cars, QuarterCar), stack(ts, TMD), inp, jnp.asarray(mbs), bool(wk))
+    d, p = np.asarray(d), np.asarray(p)
+    keep = METRICS[:3] + (("wk_acc",) if wk else ())
+    return Detuning(mb=mbs, metrics={k: d[:, :, METRICS.index(k)] for k in keep},
+                    passive={k: p[:, METRICS.index(k)] for k in keep},
+                    ratio={k: d[:, :, METRICS.index(k)] / p[None, :, METRICS.index(k)] for k in keep})
