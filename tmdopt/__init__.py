@@ -69,6 +69,9 @@ from tmdopt.profiles import Harmonics, Profile, from_distance, harmonics, random
 from tmdopt.simulate import SimOutput, Simulation, discretize, simulate, simulate_ss  # noqa: E402,F401  (tmdopt.simulate is the function; the module stays in sys.modules)
 from tmdopt.nonlinear import NonlinearSpring, simulate_nonlinear  # noqa: E402,F401
 from tmdopt.spectra import history_psd, welch  # noqa: E402,F401
+from tmdopt.robust import Detuning, RobustResult, detuning, payload_masses, robust_optimize  # noqa: E402
+from tmdopt.pareto import Front, epsilon_front, nondominated, plot_front, weighted_sum_front  # noqa: E402
+from tmdopt.harmonic import harmonic_optimize, peak_response, response_at, sine_story  # noqa: E402
 
 __version__ = "0.1.0"
 
