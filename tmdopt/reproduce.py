@@ -353,7 +353,36 @@ def compute(quick: bool = False) -> dict:
     d["speed_sweep"] = speed_sweep(tmdopt)[1]
     d["nonlinear"] = nonlinear_study(tmdopt)
     d["paper_max_real_eig"] = paper_matrices_max_real_eig()
+    d["baselines"] = fair_baselines(tmdopt, starts)
     return d
+
+
+def fair_baselines(tmdopt, starts, mu=0.2):
+    """What the TMD itself contributes at μ = 20 %: formula, learned, the same mass bolted to the body,
+    and the passive car with K_s retuned alone under the same constraints; plus the ISO 2631-1 a_w."""
+    from tmdopt.comfort import comfort_label, wk_metrics
+    from tmdopt.optimize import optimize
+
+    car = tmdopt.QuarterCar.paper()
+    road = tmdopt.ISO8608(ROAD_CLASS, SPEED)
+    r = optimize(mu, car, road, starts=starts, seed=SEED)
+    ks_only = optimize(0.0, car, road, tune=("ks",), starts=8, seed=SEED)
+    designs = {
+        "passive": (car, None),
+        "formula TMD (Eq. 11)": (car, tmdopt.paper_tmd(mu, car)),
+        "learned TMD": (car, r.design.tmd),
+        "same mass bolted to the body": (car._replace(mb=car.mb * (1 + mu)), None),
+        "passive, K_s retuned alone": (ks_only.design.car, None),
+    }
+    p = tmdopt.h2_metrics(car, None, road)
+    out = {}
+    for name, (c, t) in designs.items():
+        m = tmdopt.h2_metrics(c, t, road)
+        aw = _f(wk_metrics(c, t, road).aw)
+        out[name] = dict(ks=_f(c.ks), improvement=[_f(x) for x in tmdopt.improvement(p, m)], aw=aw,
+                         comfort=list(comfort_label(aw)),
+                         feasible=bool(_f(m.sws) <= _f(p.sws) * (1 + 1e-6) and _f(m.dtl) <= _f(p.dtl) * (1 + 1e-6)))
+    return out
 
 
 K3S = (0.0, 1e6, 3e6, 1e7, 3e7)
@@ -655,6 +684,27 @@ def report(d: dict, figs: dict) -> str:
     a("")
     if d.get("nonlinear"):
         a(nonlinear_report(d["nonlinear"], figs))
+        a("")
+    if d.get("baselines"):
+        a("## Beyond the paper: what the TMD itself contributes (μ = 20 %)")
+        a("")
+        a(_md_table(["design", "K_s (N/m)", "% acc / SWS / DTL", "SWS, DTL ≤ passive", "ISO 2631-1 a_w (m/s²)", "comfort (Annex C)"],
+                    [(k, f"{v['ks']:.0f}", " / ".join(_fmt(x) for x in v["improvement"]), "yes" if v["feasible"] else "no",
+                      f"{v['aw']:.3f}", ", ".join(v["comfort"])) for k, v in d["baselines"].items()]))
+        a("")
+        b = d["baselines"]
+        learned, bolted, ks_alone = b["learned TMD"], b["same mass bolted to the body"], b["passive, K_s retuned alone"]
+        same_band = all(v["comfort"] == b["passive"]["comfort"] for k, v in b.items() if "TMD" in k)
+        a(f"Fair baselines: bolting the same mass rigidly to the body improves body acceleration by "
+          f"{_fmt(bolted['improvement'][0])} % but {'meets' if bolted['feasible'] else 'breaks'} the SWS/DTL limits; "
+          f"retuning the suspension spring alone under the same constraints gives {_fmt(ks_alone['improvement'][0])} %, "
+          f"against {_fmt(learned['improvement'][0])} % for the best constrained TMD. A TMD is worth judging on top of "
+          "a tuned suspension (`python -m tmdopt.optimize --mu 0.2 --tune k_tmd,c_tmd,ks`). Weighted the way people "
+          "feel vibration (ISO 2631-1 Wk, which weights the ≈ 1.2 Hz body mode down), the formula TMD lowers a_w by "
+          f"only {_fmt(100 * (1 - b['formula TMD (Eq. 11)']['aw'] / b['passive']['aw']))} %"
+          + ("; the TMD designs stay in the passive car's comfort band. " if same_band else ". ") +
+          "Robust tuning over payload, Pareto fronts and "
+          "the 2 Hz-tuned TMD are in `notebooks/04_beyond_the_paper.ipynb`.")
         a("")
     a(ERRATA)
     return "\n".join(L) + "\n"
