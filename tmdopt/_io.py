@@ -19,10 +19,10 @@ def atomic_write(path: str, write) -> None:
 
     The temporary file lives in the target folder (same filesystem, so the
     rename is atomic) and is removed if ``write`` fails. The result is made
-    world-readable (0644).
+    world-readable (0644). The folder must exist (a missing folder is the
+    caller's error, reported as such by the CLIs).
     """
     folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.splitext(path)[1] or ".tmp")
     os.close(fd)
     try:

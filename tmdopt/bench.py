@@ -606,6 +606,7 @@ def main(argv=None) -> int:
         print(f"python -m tmdopt.bench: error: --out: {args.out!r} is not a directory", file=sys.stderr)
         return 2
     res = _clean(run(quick=args.quick, sections=sections, log=lambda s: print(s, flush=True)))
+    os.makedirs(args.out, exist_ok=True)
     write_text(os.path.join(args.out, "benchmarks.json"), json.dumps(res, indent=2) + "\n")
     write_text(os.path.join(args.out, "benchmarks.md"), to_markdown(res))
     print(f"wrote {os.path.join(args.out, 'benchmarks.json')} and benchmarks.md ({res['total_s']:.1f} s)")

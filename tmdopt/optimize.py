@@ -90,7 +90,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 from typing import Mapping, NamedTuple, Sequence
 
 import jax
@@ -100,6 +99,7 @@ import optax
 import optax.tree_utils as otu
 
 from tmdopt import _checks
+from tmdopt._io import atomic_write, write_text
 from tmdopt.analysis import Metrics, freq_response
 from tmdopt.h2 import h2_squared, is_stable, road_h2_squared, safe_sqrt
 from tmdopt.models import (
@@ -1212,19 +1212,6 @@ def _table(cols: list, names: list, constraints=()) -> str:
     return "\n".join(lines)
 
 
-def _write_atomic(path: str, write) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.splitext(path)[1] or ".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _plot(path: str, designs: list, names: list, result: OptimizeResult) -> None:
     import matplotlib
 
@@ -1245,7 +1232,7 @@ def _plot(path: str, designs: list, names: list, result: OptimizeResult) -> None
         a.grid(True, which="both", lw=0.3)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    _write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=80, format="png"))
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=80, format="png"))
     plt.close(fig)
 
 
@@ -1429,7 +1416,7 @@ def _run(args) -> int:
     else:
         print(text)
         if args.json:
-            _write_atomic(args.json, lambda tmp: open(tmp, "w").write(json.dumps(out, indent=2) + "\n"))
+            write_text(args.json, json.dumps(out, indent=2) + "\n")
     if args.plot:
         _plot(args.plot, designs, names, r)
     return 0
