@@ -59,7 +59,7 @@ import numpy as np
 
 from tmdopt import _checks
 from tmdopt.builder import StateSpace
-from tmdopt.h2 import is_stable, safe_sqrt, solve_lyapunov
+from tmdopt.h2 import gauss_solve, is_stable, safe_sqrt, solve_lyapunov
 from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
 from tmdopt.roads import RoadPSD
 
@@ -260,7 +260,7 @@ def weighted_h2_squared(ss: StateSpace, output_index: int, input_index: int = 0,
     R = G @ P + jnp.outer(h, b)
     # Af X + X Aᵀ = -R, column-major vec: (I_n ⊗ Af + A ⊗ I_nf) vec X = -vec R
     L = jnp.kron(jnp.eye(n), Af) + jnp.kron(A, jnp.eye(nf))
-    X = jnp.linalg.solve(L, -R.T.reshape(-1)).reshape(n, nf).T
+    X = gauss_solve(L, -R.T.reshape(-1)).reshape(n, nf).T
     S = G @ X.T + X @ G.T + jnp.outer(h, h)
     plain = jnp.einsum("qi,ij,qj->q", C, P, C)
     plain = jnp.where(D[:, input_index] != 0, jnp.inf, jnp.maximum(plain, 0.0))

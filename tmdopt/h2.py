@@ -21,7 +21,7 @@ JAX has no ``solve_continuous_lyapunov``. tmdopt offers two exact methods:
 
 ``method="lyapunov"``
     Solves ``A P + P Aᵀ + Q = 0`` directly as the n²×n² Kronecker system
-    ``(I ⊗ A + A ⊗ I) vec P = -vec Q`` with ``jnp.linalg.solve``; O(n⁶), fine
+    ``(I ⊗ A + A ⊗ I) vec P = -vec Q`` by pivoted Gaussian elimination (:func:`gauss_solve`); O(n⁶), fine
     for n <= ~12, also exact and differentiable (the adjoint of the solve is
     another Lyapunov equation, handled by JAX's linear-solve rule). Kept as
     the general reference and for Gramians (:func:`solve_lyapunov`).
@@ -58,6 +58,39 @@ from tmdopt.builder import Damper as _Damper
 from tmdopt.builder import StateSpace
 
 
+def gauss_solve(M, b):
+    """Solve ``M x = b`` by Gaussian elimination with partial pivoting in plain XLA ops.
+
+    Used instead of ``jnp.linalg.solve`` everywhere in tmdopt: under ``vmap`` inside the solver's
+    while-loop, the batched LAPACK LU (``lapack_dgetrf_ffi``) splits its batch over XLA's
+    intra-op thread pool from a pool thread and, on a 2-core machine, waits forever for
+    itself (observed with gdb: ``jax::ParallelBatchMap`` blocked in ``BlockingCounter::Wait``;
+    jax 0.10.2). This loop has no custom calls, vmaps into plain batched ops, and is
+    forward-differentiable. M: (n, n), b: (n,).
+    """
+    n = M.shape[0]
+    Ab = jnp.concatenate([M, b[:, None]], axis=1)
+    rows = jnp.arange(n)
+
+    def elim(k, Ab):
+        col = jnp.where(rows >= k, jnp.abs(Ab[:, k]), -1.0)
+        p = jnp.argmax(col)
+        rk, rp = Ab[k], Ab[p]
+        Ab = Ab.at[k].set(rp).at[p].set(rk)
+        piv = Ab[k, k]
+        f = jnp.where(rows > k, Ab[:, k] / piv, 0.0)
+        return Ab - f[:, None] * Ab[k][None, :]
+
+    Ab = jax.lax.fori_loop(0, n, elim, Ab)
+    U, y = Ab[:, :n], Ab[:, n]
+
+    def back(i, x):
+        k = n - 1 - i
+        return x.at[k].set((y[k] - U[k] @ x) / U[k, k])
+
+    return jax.lax.fori_loop(0, n, back, jnp.zeros_like(y))
+
+
 def solve_lyapunov(A: jnp.ndarray, Q: jnp.ndarray) -> jnp.ndarray:
     """Solve ``A X + X Aᵀ + Q = 0`` for X (Kronecker method).
 
@@ -72,7 +105,7 @@ def solve_lyapunov(A: jnp.ndarray, Q: jnp.ndarray) -> jnp.ndarray:
     I = jnp.eye(n, dtype=A.dtype)
     L = jnp.kron(I, A) + jnp.kron(A, I)
     # vec in column-major order: vec(A X) = (I ⊗ A) vec X, vec(X Aᵀ) = (A ⊗ I) vec X
-    x = jnp.linalg.solve(L, -Q.T.reshape(-1))
+    x = gauss_solve(L, -Q.T.reshape(-1))
     return x.reshape(n, n).T
 
 

@@ -101,6 +101,7 @@ import optax.tree_utils as otu
 from tmdopt import _checks
 from tmdopt._io import atomic_write, write_text
 from tmdopt.analysis import Metrics, freq_response
+from tmdopt.h2 import gauss_solve as _gauss_solve
 from tmdopt.h2 import h2_squared, is_stable, road_h2_squared, safe_sqrt
 from tmdopt.models import (
     TMD,
@@ -550,39 +551,6 @@ def _metrics_vector(excitation, car, tmd, inp, dt=0.0, t_start=0.0, wk=False):
     if tmd is None:
         rms = jnp.concatenate([rms[:3], jnp.zeros((1,), rms.dtype)])
     return jnp.concatenate([rms[:4], wk_rms.astype(rms.dtype)])
-
-
-def _gauss_solve(M, b):
-    """Solve ``M x = b`` by Gaussian elimination with partial pivoting in plain XLA ops.
-
-    Used instead of ``jnp.linalg.solve`` on the Wk path: under ``vmap`` inside the solver's
-    while-loop, the batched LAPACK LU (``lapack_dgetrf_ffi``) splits its batch over XLA's
-    intra-op thread pool from a pool thread and, on a 2-core machine, waits forever for
-    itself (observed with gdb: ``jax::ParallelBatchMap`` blocked in ``BlockingCounter::Wait``;
-    jax 0.10.2). This loop has no custom calls, vmaps into plain batched ops, and is
-    forward-differentiable. M: (n, n), b: (n,).
-    """
-    n = M.shape[0]
-    Ab = jnp.concatenate([M, b[:, None]], axis=1)
-    rows = jnp.arange(n)
-
-    def elim(k, Ab):
-        col = jnp.where(rows >= k, jnp.abs(Ab[:, k]), -1.0)
-        p = jnp.argmax(col)
-        rk, rp = Ab[k], Ab[p]
-        Ab = Ab.at[k].set(rp).at[p].set(rk)
-        piv = Ab[k, k]
-        f = jnp.where(rows > k, Ab[:, k] / piv, 0.0)
-        return Ab - f[:, None] * Ab[k][None, :]
-
-    Ab = jax.lax.fori_loop(0, n, elim, Ab)
-    U, y = Ab[:, :n], Ab[:, n]
-
-    def back(i, x):
-        k = n - 1 - i
-        return x.at[k].set((y[k] - U[k] @ x) / U[k, k])
-
-    return jax.lax.fori_loop(0, n, back, jnp.zeros_like(y))
 
 
 @functools.lru_cache(maxsize=None)
