@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 import scipy.signal as sig
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import tmdopt
@@ -69,7 +69,7 @@ def test_vs_lsim_zoh_relative_with_tire_damping(car):
     v = np.append(v, v[-1])
     A, B, Cm = qc_relative_ss(**car)
     _, y, _ = sig.lsim((A, B, Cm, np.zeros((3, 1))), v, np.arange(n) * dt, interp=False)
-    r = S.simulate(tmdopt.QuarterCar(**car), None, x0, dt, history=True)
+    r = S.simulate(tmdopt.QuarterCar(**car), None, x0, dt, history=True, peak=True)
     got = np.stack([np.asarray(h) for h in r.history], -1)
     np.testing.assert_allclose(got, y, rtol=0, atol=1e-8 * np.abs(y).max())
     np.testing.assert_allclose(np.asarray(r.rms), np.sqrt(np.mean(y**2, 0)), rtol=1e-8)
@@ -83,7 +83,7 @@ def test_simulate_ss_force_input_with_feedthrough_vs_lsim():
     u = np.random.default_rng(5).standard_normal(n)
     _, y, _ = sig.lsim(tuple(np.asarray(x) for x in ss), u, np.arange(n) * dt, interp=False)
     for method, block, chunk in (("blocked", 7, 5), ("scan", 1, 1)):
-        out = S.simulate_ss(ss, u, dt, history=True, method=method, block=block, chunk=chunk, t_start=0.5)
+        out = S.simulate_ss(ss, u, dt, history=True, peak=True, method=method, block=block, chunk=chunk, t_start=0.5)
         sc = np.abs(y).max(0)
         np.testing.assert_allclose(np.asarray(out.y) / sc, y / sc, rtol=0, atol=1e-9)
         k0 = 250
@@ -134,17 +134,31 @@ def test_broadcasting_grid_and_paired_equal_loop():
     x0 = np.stack([_road(n, dt, s) for s in range(2)])
     k = jnp.array([2500.0, 3800.0, 5000.0])
     tm = tmdopt.TMD(66.4, k, 100.0)
-    grid = S.simulate(CAR, tm, x0[:, None, :], dt, t_start=0.3)
+    grid = S.simulate(CAR, tm, x0[:, None, :], dt, t_start=0.3, peak=True)
     assert grid.rms.acc.shape == (2, 3) and bool(grid.stable.all())
     paired = S.simulate(CAR, tmdopt.TMD(66.4, k[:2], 100.0), x0, dt, t_start=0.3)
     grouped = S.simulate(CAR, tm, x0[:, None, :], dt, t_start=0.3, group=1)  # lax.map over roads
     np.testing.assert_allclose(np.asarray(grouped.rms), np.asarray(grid.rms), rtol=1e-13)
     for i in range(2):
         for j in range(3):
-            one = S.simulate(CAR, tmdopt.TMD(66.4, float(k[j]), 100.0), x0[i], dt, t_start=0.3)
+            one = S.simulate(CAR, tmdopt.TMD(66.4, float(k[j]), 100.0), x0[i], dt, t_start=0.3, peak=True)
             np.testing.assert_allclose([m[i, j] for m in grid.rms], np.asarray(one.rms), rtol=1e-12)
             np.testing.assert_allclose([m[i, j] for m in grid.peak], np.asarray(one.peak), rtol=1e-12)
         np.testing.assert_allclose([m[i] for m in paired.rms], [m[i, i] for m in grid.rms], rtol=1e-12)
+    # RMS alone (block-Gram kernel, designs folded into one axis, roads vmapped) on the same grid
+    for kw in ({}, {"group": 2, "block": 5}):
+        g2 = S.simulate(CAR, tm, x0[:, None, :], dt, t_start=0.3, **kw)
+        assert g2.peak is None and g2.history is None
+        np.testing.assert_allclose(np.asarray(g2.rms), np.asarray(grid.rms), rtol=1e-11)
+    p2 = S.simulate(CAR, tmdopt.TMD(66.4, k[:2], 100.0), x0, dt, t_start=0.3)
+    np.testing.assert_allclose(np.asarray(p2.rms), np.asarray(paired.rms), rtol=1e-11)
+    # designs along two axes with a road axis in between: (3, 2, 4) outputs
+    k3 = jnp.linspace(2500.0, 5000.0, 12).reshape(3, 1, 4)
+    c3 = jnp.linspace(60.0, 300.0, 3).reshape(3, 1, 1)
+    g3 = S.simulate(CAR, tmdopt.TMD(66.4, k3, c3), x0[None, :, None, :], dt)
+    assert g3.rms.acc.shape == (3, 2, 4)
+    e3 = S.simulate(CAR, tmdopt.TMD(66.4, k3, c3), x0[None, :, None, :], dt, peak=True)
+    np.testing.assert_allclose(np.asarray(g3.rms), np.asarray(e3.rms), rtol=1e-11)
 
 
 def test_gradient_of_time_domain_rms_vs_finite_differences():
@@ -167,10 +181,60 @@ def test_gradient_of_time_domain_rms_vs_finite_differences():
         assert abs(g[i] - fd[i]) <= 1e-5 * max(abs(fd[i]), 1e-3 * np.abs(g * p0).max() / p0[i]), name
 
 
+def _random_stable_ss(rng, n, p, q):
+    """A random stable, lightly damped (n, p, q) system with feedthrough."""
+    lam = -rng.uniform(0.3, 3.0, n // 2) + 1j * rng.uniform(2.0, 40.0, n // 2)
+    blocks = [np.array([[l.real, l.imag], [-l.imag, l.real]]) for l in lam]
+    A0 = sla.block_diag(*blocks)
+    T = rng.standard_normal((n, n)) + 3 * np.eye(n)
+    return (T @ A0 @ np.linalg.inv(T), rng.standard_normal((n, p)), rng.standard_normal((q, n)), rng.standard_normal((q, p)))
+
+
+@settings(max_examples=8)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([(4, 1, 2), (4, 2, 3), (6, 2, 1)]), st.integers(1, 70),
+       st.integers(300, 1300), st.integers(0, 250))
+@example(seed=0, npq=(4, 2, 3), block=2, n_samples=300, k_start=0)  # two inputs: caught a layout bug in Z
+def test_rms_only_block_gram_vs_lsim(seed, npq, block, n_samples, k_start):
+    """RMS alone (the block-Gram quadratic form, no outputs formed) equals lsim's RMS for any
+    block length, including blocks cut by t_start and by the end of the record, with
+    several inputs and feedthrough."""
+    rng = np.random.default_rng(seed)
+    A, B, Cm, D = _random_stable_ss(rng, *npq)
+    dt = 2e-3
+    u = rng.standard_normal((n_samples, npq[1]))
+    _, y, _ = sig.lsim((A, B, Cm, D), u, np.arange(n_samples) * dt, interp=False)
+    y = y.reshape(n_samples, -1)
+    ss = tmdopt.StateSpace(*(jnp.asarray(x) for x in (A, B, Cm, D)))
+    out = S.simulate_ss(ss, u, dt, t_start=k_start * dt, block=block)
+    assert out.peak is None and out.y is None and bool(out.stable)
+    np.testing.assert_allclose(np.asarray(out.rms), np.sqrt(np.mean(y[k_start:] ** 2, 0)), rtol=1e-9)
+
+
+@settings(max_examples=6)
+@given(cars, tmd_ratios)
+def test_rms_only_batch_vs_lsim_loop(car, ratios):
+    """A batch of designs (one shared road) through the designs-last kernel equals lsim per design."""
+    t = tmd_from(car, ratios)
+    dt, n = 1e-3, 2100
+    x0 = _road(n, dt, seed=3)
+    v = np.append(np.diff(x0) / dt, (x0[-1] - x0[-2]) / dt)
+    scale = np.array([0.6, 1.0, 1.7])
+    tc = tmdopt.QuarterCar(**car)
+    r = S.simulate(tc, tmdopt.TMD(t["mt"], t["kd"] * jnp.asarray(scale), t["cd"]), x0, dt, t_start=0.25)
+    assert r.rms.acc.shape == (3,)
+    for i, s_ in enumerate(scale):
+        ss = tmdopt.quarter_car_state_space(tc, tmdopt.TMD(t["mt"], t["kd"] * s_, t["cd"]))
+        A, B, Cm, D = (np.asarray(x) for x in ss)
+        _, y, _ = sig.lsim((A, B, Cm[:3], D[:3]), v, np.arange(n) * dt, interp=False)
+        np.testing.assert_allclose([float(m[i]) for m in r.rms], np.sqrt(np.mean(y[250:] ** 2, 0)), rtol=1e-9)
+
+
 def test_unstable_is_flagged_inf():
     ss = tmdopt.StateSpace(jnp.array([[0.5]]), jnp.array([[1.0]]), jnp.array([[1.0]]), jnp.array([[0.0]]))
-    out = S.simulate_ss(ss, np.ones(100), 1e-2)
+    out = S.simulate_ss(ss, np.ones(100), 1e-2, peak=True)
     assert not bool(out.stable) and np.isinf(np.asarray(out.rms)).all() and np.isinf(np.asarray(out.peak)).all()
+    fast = S.simulate_ss(ss, np.ones(100), 1e-2)  # RMS alone
+    assert not bool(fast.stable) and np.isinf(np.asarray(fast.rms)).all()
 
 
 def test_bad_inputs_name_the_value():

@@ -312,7 +312,7 @@ def bench_h2(batches, repeats: int, scipy_designs: int, generic_batches, log) ->
 
 
 # ------------------------------------------------------------------ section: time domain
-def bench_time_domain(designs_list, repeats: int, peer_designs: int, log) -> dict:
+def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: bool = True) -> dict:
     try:
         sim = importlib.import_module("tmdopt.simulate")
         prof = importlib.import_module("tmdopt.profiles")
@@ -331,20 +331,38 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log) -> dic
     KS, K, C = _designs(big, seed=1)
     KS[:] = float(CAR.ks)  # the car is the paper's; TMDs vary
     rms_tmdopt = None
-    for n in designs_list:
-        tmd = TMD(M_TMD, jnp.asarray(K[:n]), jnp.asarray(C[:n]))
+    variants = (("tmdopt.simulate (RMS)", {}), ("tmdopt.simulate (RMS + peak, explicit outputs)", {"peak": True}))
+    variants = variants if full else variants[:1]
+    for impl, kw in variants:
+        for n in designs_list:
+            tmd = TMD(M_TMD, jnp.asarray(K[:n]), jnp.asarray(C[:n]))
+            t0 = time.perf_counter()
+            r = simulate(CAR, tmd, profile, **kw)
+            _block(r.rms)
+            first = time.perf_counter() - t0
+            t_r = _median_time(lambda: _block(simulate(CAR, tmd, profile, **kw).rms), repeats, min_repeat_s=0.0)
+            row = {"impl": impl, "designs": n, "first_call_s": first, "compile_s": max(first - t_r, 0.0),
+                   "run_s": t_r, "ms_per_design": t_r / n * 1e3}
+            out["rows"].append(row)
+            if not kw and (rms_tmdopt is None or n >= peer_designs):
+                rms_tmdopt = np.stack([np.asarray(x).reshape(-1) for x in r.rms], axis=1)  # (n, 3)
+            log(f"time: {impl} {n:>5} designs  first call {first:6.2f} s  run {t_r * 1e3:9.2f} ms  "
+                f"{row['ms_per_design']:8.4f} ms/design")
+    if full:  # value and gradient of one design's RMS (the time-domain objective of tmdopt.optimize)
+        x0j = jnp.asarray(x0)
+
+        def td_obj(th):
+            rr = simulate(CAR, TMD(M_TMD, th[0], th[1]), prof.Profile(x0j, 1e-3)).rms
+            return rr.acc + 100.0 * rr.sws
+
+        g = jax.jit(jax.value_and_grad(td_obj))
+        th0 = jnp.asarray([float(K[0]), float(C[0])])
         t0 = time.perf_counter()
-        r = simulate(CAR, tmd, profile)
-        _block(r.rms)
+        _block(g(th0))
         first = time.perf_counter() - t0
-        t_r = _median_time(lambda: _block(simulate(CAR, tmd, profile).rms), repeats, min_repeat_s=0.0)
-        row = {"impl": "tmdopt.simulate", "designs": n, "first_call_s": first, "compile_s": max(first - t_r, 0.0),
-               "run_s": t_r, "ms_per_design": t_r / n * 1e3}
-        out["rows"].append(row)
-        if rms_tmdopt is None or n >= peer_designs:
-            rms_tmdopt = np.stack([np.asarray(x).reshape(-1) for x in r.rms], axis=1)  # (n, 3)
-        log(f"time: tmdopt {n:>5} designs  first call {first:6.2f} s  run {t_r * 1e3:9.2f} ms  "
-            f"{row['ms_per_design']:8.4f} ms/design")
+        t_r = _median_time(lambda: _block(g(th0)), repeats, min_repeat_s=0.0)
+        out["value_and_grad_1_design"] = {"first_call_s": first, "run_s": t_r}
+        log(f"time: value+grad 1 design  first call {first:6.2f} s  run {t_r * 1e3:9.2f} ms")
     # peers, per design, on the first designs
     n_peer = min(peer_designs, rms_tmdopt.shape[0])
     mats = []
@@ -518,11 +536,15 @@ def to_markdown(res: dict) -> str:
         L += [f"Skipped: {td['skipped']}", ""]
     elif td:
         peers = list(td.get("peers", {}))
-        L += ["| designs | first call (s) | run (ms) | ms/design | " + " | ".join(f"× {p}" for p in peers) + " |",
-              "|---:|---:|---:|---:|" + "---:|" * len(peers)]
+        L += ["| implementation | designs | first call (s) | run (ms) | ms/design | " + " | ".join(f"× {p}" for p in peers) + " |",
+              "|---|---:|---:|---:|---:|" + "---:|" * len(peers)]
         for r in td["rows"]:
-            L.append(f"| {r['designs']} | {r['first_call_s']:.2f} | {r['run_s'] * 1e3:.2f} | {r['ms_per_design']:.4f} | "
-                     + " | ".join(_fmt(r.get(f"speedup_vs_{p}"), ".0f") for p in peers) + " |")
+            L.append(f"| {r.get('impl', 'tmdopt.simulate')} | {r['designs']} | {r['first_call_s']:.2f} | {r['run_s'] * 1e3:.2f} | "
+                     f"{r['ms_per_design']:.4f} | " + " | ".join(_fmt(r.get(f"speedup_vs_{p}"), ".0f") for p in peers) + " |")
+        vg = td.get("value_and_grad_1_design")
+        if vg:
+            L += ["", f"Value and gradient of one design's time-domain RMS objective (20 s): first call "
+                  f"{vg['first_call_s']:.2f} s, then {vg['run_s'] * 1e3:.1f} ms."]
         for p, v in td.get("peers", {}).items():
             L.append(f"\n- `{p}`: {v['ms_per_design']:.1f} ms/design ({v['designs_timed']} designs; {v['input']}); "
                      f"max relative RMS difference vs tmdopt {v['max_rel_rms_diff_vs_tmdopt']:.1e}")
@@ -581,7 +603,7 @@ def run(quick: bool = False, sections=SECTIONS, log=print) -> dict:
                              scipy_designs=200 if quick else 2000, generic_batches=() if quick else (1, 1000, 100_000), log=log)
     if "time_domain" in sections:
         res["time_domain"] = bench_time_domain((1,) if quick else (1, 100, 1000), repeats=3 if quick else 5,
-                                               peer_designs=1 if quick else 5, log=log)
+                                               peer_designs=1 if quick else 5, log=log, full=not quick)
     if "optimize" in sections:
         res["optimize"] = bench_optimize((1,) if quick else (1, 64), repeats=2 if quick else 5,
                                          cold_cli=not quick, log=log)

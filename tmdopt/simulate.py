@@ -17,22 +17,39 @@ The car starts at rest on the road (``z = 0, v = 0`` at ``t_0``). The last
 sample ``y_{N-1}`` uses the last interval's input ``u_{N-2}``. Outputs that are
 absolute (e.g. a body displacement) are ``z + x0``.
 
-Blocked formulation (``method="blocked"``, default)
----------------------------------------------------
-Over a block of L steps starting at state ``x_b``::
+RMS alone: the block-Gram method (default)
+------------------------------------------
+Over a block of L steps (default 64) starting at state ``x_b`` the outputs are
+``y_i = O_i x_b + Σ_{j<=i} h_{i-j} u_{b,j}`` (``O_i = C Ad^i``, Markov
+parameters ``h_0 = D``, ``h_a = C Ad^(a-1) Bd``), and ``x_{b+1} = Ad^L x_b + R u_b``.
+The sum of ``y²`` over a block is therefore a quadratic form in ``[x_b; u_b]``,
+and over all blocks a quadratic form in three Gram sums,
+``Sxx = Σ x_b x_b^T``, ``Sxu = Σ u_b x_b^T`` and ``Suu = Σ u_b u_b^T`` —
+the last shared by every design on the same road. Per design only the N/L-step
+block recursion is sequential (designs-last, elementwise over the batch);
+``R u`` and ``Sxu`` are GEMMs over all designs at once; the weights
+``Σ_i O_i^T O_i``, ``Σ_j V_j·Sxu_j`` and ``h^T Z h`` are formed once per design
+(see :func:`_gram_sumsq`). No output sample is ever formed, which is what makes
+it fast (about 13 multiply-adds per step and design, 12 of them in GEMMs, against
+~75 for forming every output sample). The blocks cut by ``t_start`` or
+by the end of the record are summed explicitly, so the result is the RMS of
+the same samples, exactly.
+
+Peak / histories: explicit blocks (``peak=True`` or ``history=True``)
+---------------------------------------------------------------------
+Over a block of L steps (default 16)::
 
     y_block = O x_b + T u_block,     x_{b+1} = Ad^L x_b + R u_block,
 
 with the observability block ``O = [C; C Ad; ...; C Ad^(L-1)]`` (L·q × n), the
-lower-triangular block-Toeplitz impulse response ``T`` (L·q × L·p, Markov
-parameters ``D, C Bd, C Ad Bd, ...``) and ``R = [Ad^(L-1) Bd, ..., Bd]``
-(n × L·p), all computed once per design. The scan then runs over chunks of
-``chunk`` blocks; per chunk the forcing ``R u`` and the forced outputs ``T u``
-are GEMMs over all blocks of the chunk (and, when the road is shared, over all
-designs at once), only the tiny block-to-block state recursion is sequential,
-and RMS / peak accumulate on the fly, so memory does not grow with the
-duration unless histories are asked for. ``method="scan"`` is the plain
-per-step recursion, kept as the reference; the tests check they agree.
+lower-triangular block-Toeplitz impulse response ``T`` (L·q × L·p) and
+``R = [Ad^(L-1) Bd, ..., Bd]`` (n × L·p), all computed once per design. The
+scan runs over chunks of ``chunk`` blocks; per chunk ``R u`` and ``T u`` are
+GEMMs (over all designs at once when the road is shared), and RMS / peak
+accumulate on the fly, so memory does not grow with the duration unless
+histories are asked for. ``method="scan"`` is the plain per-step recursion,
+kept as the reference; the tests check that all three agree with each other
+and with ``scipy.signal.lsim``.
 
 Batching
 --------
@@ -77,8 +94,12 @@ MAX_EIG_DT = 1.0
 """Largest allowed ``dt * max|eig(A)|`` (dimensionless)."""
 
 DEFAULT_BLOCK = 16
+"""Steps per block of the explicit blocked method (peak / histories)."""
+DEFAULT_GRAM_BLOCK = 64
+"""Steps per block of the block-Gram method (RMS only)."""
 DEFAULT_CHUNK = 32
 DEFAULT_GROUP = 256
+DEFAULT_GRAM_GROUP = 256
 METHODS = ("blocked", "scan")
 
 
@@ -99,7 +120,7 @@ class SimOutput(NamedTuple):
 
     Attributes:
         rms: RMS of each output over the samples with ``t_k >= t_start``, ``batch + (q,)``.
-        peak: max |y| over the same samples, ``batch + (q,)``.
+        peak: max |y| over the same samples, ``batch + (q,)``, if asked for, else ``None``.
         y: output histories ``batch + (N, q)`` if asked for, else ``None``.
         stable: ``batch`` booleans (``False`` -> rms and peak are ``inf``).
     """
@@ -115,7 +136,8 @@ class Simulation(NamedTuple):
 
     Attributes:
         rms: :class:`~tmdopt.analysis.Metrics` of RMS values (m/s², m, N), ``batch``-shaped.
-        peak: :class:`~tmdopt.analysis.Metrics` of peak |value| (m/s², m, N).
+        peak: :class:`~tmdopt.analysis.Metrics` of peak |value| (m/s², m, N) if
+            ``peak=True``, else ``None``.
         history: :class:`~tmdopt.analysis.Metrics` of time histories ``batch + (N,)``
             (acc, SWS, DTL) if ``history=True``, else ``None``.
         t: sample times ``(N,)``, s.
@@ -233,6 +255,139 @@ def _run(d: Discrete, u: jnp.ndarray, k_start: int, history: bool, method: str, 
     return s, m, ys
 
 
+# ---------------------------------------------------------------- RMS only: block-Gram method
+def _mm(A, B):
+    """Designs-last batched matmul ``(a, b, G) @ (b, c, G) -> (a, c, G)`` as fused elementwise FMAs."""
+    return sum(A[:, j, None, :] * B[None, j, :, :] for j in range(A.shape[1]))
+
+
+def _mm_dot(A, B):
+    """:func:`_mm` as one batched ``dot_general`` (smaller graphs; slower on CPU)."""
+    return jnp.einsum("abg,bcg->acg", A, B)
+
+
+def _expm_dl(M):
+    """:func:`_expm` for designs-last matrices ``(m, m, G)`` (the same algorithm, elementwise over G)."""
+    m = M.shape[0]
+    norm = jnp.max(jnp.sum(jnp.abs(M), axis=0), axis=0)  # (G,) 1-norms
+    s = jnp.clip(jnp.ceil(jnp.log2(jnp.maximum(norm, 1e-300) / 0.5)), 0, 30)
+    X = M / (2.0**s)
+    eye = jnp.broadcast_to(jnp.eye(m, dtype=M.dtype)[:, :, None], M.shape)
+
+    def horner(E, k):  # I + X/1 (I + X/2 (I + ...)), as a scan to keep the graph small
+        return eye + _mm(X, E) / k, None
+
+    E, _ = jax.lax.scan(horner, eye, jnp.arange(14.0, 0.0, -1.0, dtype=M.dtype))
+
+    def sq(E, i):
+        return jnp.where(i < s, _mm(E, E), E), None
+
+    E, _ = jax.lax.scan(sq, E, jnp.arange(30))
+    return E
+
+
+def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
+    """Σ_{k_start <= k < N} y_k² for G designs on one shared input, without forming y.
+
+    Designs-last: ``A`` (n, n, G), ``B`` (n, p, G), ``C`` (q, n, G), ``D`` (q, p, G);
+    ``u`` (N, p). Returns ``(q, G)``.
+
+    With blocks of L steps, block-start states ``x_b`` and block inputs ``u_b``
+    (L·p), the outputs of block b are ``y_i = O_i x_b + Σ_{j<=i} h_{i-j} u_{b,j}``
+    (``O_i = C Ad^i``; Markov parameters ``h_0 = D``, ``h_a = C Ad^(a-1) Bd``), so
+    their sum of squares over all full blocks is a quadratic form in the Gram sums
+    ``Sxx = Σ_b x_b x_b^T``, ``Sxu = Σ_b u_b x_b^T`` and ``Suu = Σ_b u_b u_b^T``
+    (shared by all designs)::
+
+        Σ y² = Σ_i O_i Sxx O_i^T + 2 Σ_j V_j · Sxu_j + Σ_{a,c} h_a Z_ac h_c,
+        V_j = Σ_{a <= L-1-j} h_a O_{j+a},   Z_ac = Σ_{i >= max(a,c)} Suu[i-a, i-c].
+
+    Only the block recursion ``x_{b+1} = Ad^L x_b + R u_b`` is sequential
+    (N / L steps); ``R u`` and ``Sxu`` are GEMMs over all designs at once.
+    ``V_j`` follows from ``V_{j+1} = V_j Ad - h_{L-1-j} C Ad^L``. The (at most
+    two) blocks cut by ``k_start`` or the end of the record are summed explicitly.
+    """
+    n, p, G = B.shape
+    q = C.shape[0]
+    N = u.shape[0]
+    dtype = u.dtype
+    # exact ZOH discretization
+    Mx = jnp.zeros((n + p, n + p, G), dtype).at[:n, :n].set(A).at[:n, n:].set(B) * dt
+    E = _expm_dl(Mx)
+    Ad, Bd = E[:n, :n], E[:n, n:]
+
+    def powers(c, _):  # O_j = C Ad^j, r_j = Ad^j Bd, Wo = Σ_j O_j^T O_j (per output)
+        Oj, rj, Wo = c
+        Wo = Wo + Oj[:, :, None, :] * Oj[:, None, :, :]
+        return (_mm(Oj, Ad), _mm(Ad, rj), Wo), (Oj, rj)
+
+    (OL, _, Wo), (O, r) = jax.lax.scan(powers, (C, Bd, jnp.zeros((q, n, n, G), dtype)), None, length=L)
+    AL, P, e = None, Ad, L  # Ad^L by binary powering
+    while e:
+        if e & 1:
+            AL = P if AL is None else _mm_dot(AL, P)
+        e >>= 1
+        if e:
+            P = _mm_dot(P, P)
+    h = jnp.concatenate([D[None], jnp.sum(O[:-1, :, :, None, :] * Bd[None, None], axis=2)])  # (L, q, p, G)
+    Rall = jnp.transpose(r[::-1], (0, 2, 1, 3)).reshape(L * p, n * G)  # rows (j, p): Ad^(L-1-j) Bd
+
+    nb = -(-N // L)
+    U = jnp.concatenate([u, jnp.zeros((nb * L - N, p), dtype)]).reshape(nb, L * p)
+    starts = np.arange(nb) * L
+    full = (starts >= k_start) & (starts + L <= N)
+    cut = [int(b) for b in np.nonzero(~full & (starts + L > k_start))[0]]  # partial blocks (<= 2)
+    wb = jnp.asarray(full, dtype)
+
+    F = (U @ Rall).reshape(nb, n, G)
+
+    def block(c, inp):
+        x, S = c
+        f, w = inp
+        xn = sum(AL[:, j, :] * x[j] for j in range(n)) + f
+        return (xn, S + (w * x)[:, None, :] * x[None, :, :]), x
+
+    zero = jnp.zeros((n, G), dtype)
+    (_, Sxx), X = jax.lax.scan(block, (zero, jnp.zeros((n, n, G), dtype)), (F, wb))
+    Uw = U * wb[:, None]
+    Sxu = (Uw.T @ X.reshape(nb, n * G)).reshape(L, p, n, G)
+    Suu = (Uw.T @ U).reshape(L, p, L, p)
+
+    # t1 = Σ_i O_i Sxx O_i^T = <Wo, Sxx>
+    total = jnp.einsum("qacg,acg->qg", Wo, Sxx)
+    # t2 = Σ_j V_j · Sxu_j with V_{j+1} = V_j Ad - h_{L-1-j} O_L
+    V0 = jnp.sum(h[:, :, :, None, :] * O[:, :, None, :, :], axis=0).reshape(q * p, n, G)
+    OLh = (h[::-1][:, :, :, None, :] * OL[None, :, None, :, :]).reshape(L, q * p, n, G)
+    Sx = jnp.broadcast_to(Sxu[:, None], (L, q, p, n, G)).reshape(L, q * p, n, G)
+
+    def quad(c, inp):
+        V, acc = c
+        Sj, Oh = inp
+        return (_mm(V, Ad) - Oh, acc + sum(V[:, k] * Sj[:, k] for k in range(n))), None
+
+    (_, t2), _ = jax.lax.scan(quad, (V0, jnp.zeros((q * p, G), dtype)), (Sx, OLh))
+    total = total + 2.0 * jnp.sum(t2.reshape(q, p, G), axis=1)
+    # t3 with the shared Z
+    def diag(c, _):  # Z[a, c] = Σ_k Suu'[a+k, c+k] with Suu' = Suu flipped (diagonal sums)
+        Zs, Sk = c
+        return (Zs + Sk, jnp.pad(Sk[1:, :, 1:, :], ((0, 1), (0, 0), (0, 1), (0, 0)))), None
+
+    (Z, _), _ = jax.lax.scan(diag, (jnp.zeros_like(Suu), Suu[::-1, :, ::-1, :]), None, length=L)
+    Z = Z.reshape(L * p, L * p)  # rows (a, r), cols (c, s)
+    hf = jnp.transpose(h, (0, 2, 1, 3)).reshape(L * p, q * G)
+    total = total + jnp.einsum("kx,kx->x", hf, Z @ hf).reshape(q, G)
+    # blocks cut by k_start / the end of the record: explicit outputs
+    shift = np.arange(L)[:, None] - np.arange(L)[None, :]  # [i, a] -> i - a
+    for b in cut:
+        k = starts[b] + np.arange(L)
+        w = jnp.asarray((k >= k_start) & (k < N), dtype)
+        ub = U[b].reshape(L, p)
+        Us = jnp.where((shift >= 0)[:, :, None], ub[np.clip(shift, 0, None)], 0.0).reshape(L, L * p)
+        y = (Us @ hf).reshape(L, q, G) + sum(O[:, :, m, :] * X[b][m][None, None] for m in range(n))
+        total = total + jnp.sum(w[:, None, None] * y * y, axis=0)
+    return total
+
+
 # ---------------------------------------------------------------- broadcasting
 def _batch_shape(tree, core: int):
     shapes = [jnp.shape(x)[: jnp.ndim(x) - core] for x in jax.tree_util.tree_leaves(tree)]
@@ -286,6 +441,67 @@ def _grid(fn, design, d_core: int, road, r_core: int, group: int = 0):
     return jax.tree_util.tree_map(lambda y: y.reshape(batch + y.shape[mapped:]), out)
 
 
+def _grouped(kernel, design, road, group: int):
+    """``kernel(design, road)`` over the leading design axis, ``group`` designs at a time."""
+    G = jax.tree_util.tree_leaves(design)[0].shape[0]
+    if not group or G <= group:
+        return kernel(design, road)
+    ng = -(-G // group)
+
+    def pad(x):  # repeat design 0 to fill the last group (results are dropped)
+        x = jnp.concatenate([x, jnp.broadcast_to(x[:1], (ng * group - G,) + x.shape[1:])])
+        return x.reshape((ng, group) + x.shape[1:])
+
+    out = jax.lax.map(lambda d: kernel(d, road), jax.tree_util.tree_map(pad, design))
+    return jax.tree_util.tree_map(lambda y: y.reshape((ng * group,) + y.shape[2:])[:G], out)
+
+
+def _grid_designs_last(kernel, design, d_core: int, road, r_core: int, group: int):
+    """Like :func:`_grid`, but the batch axes along which only the design varies are
+    flattened into one design axis handed to ``kernel`` whole (so it can work on all
+    those designs at once, sharing the road); axes along which the road varies are
+    vmapped. ``kernel(design (G, core...), road (core...)) -> leaves (G, ...)``.
+    """
+    dshape = _batch_shape(design, d_core)
+    rshape = road.shape[: road.ndim - r_core]
+    batch = tuple(np.broadcast_shapes(dshape, rshape))
+    r = len(batch)
+    dfull = (1,) * (r - len(dshape)) + dshape
+    rfull = (1,) * (r - len(rshape)) + rshape
+    m_axes = [i for i in range(r) if rfull[i] > 1]  # vmapped: the road varies
+    g_axes = [i for i in range(r) if rfull[i] == 1 and dfull[i] > 1]  # folded into the design axis
+    md = [i for i in m_axes if dfull[i] > 1]
+    size = int(np.prod([dfull[i] for i in g_axes], dtype=np.int64))
+    rest = [i for i in range(r) if i not in md and i not in g_axes]
+
+    def shape_d(x):
+        x = jnp.asarray(x, jnp.float64)
+        core = x.shape[x.ndim - d_core :] if d_core else ()
+        x = jnp.broadcast_to(x, dfull + core)
+        x = jnp.transpose(x, md + g_axes + rest + list(range(r, r + len(core))))
+        return x.reshape(tuple(dfull[i] for i in md) + (size,) + core)
+
+    design = jax.tree_util.tree_map(shape_d, design)
+    road = road.reshape(tuple(rfull[i] for i in m_axes) + road.shape[road.ndim - r_core :])
+
+    def f(d, rd):
+        return _grouped(kernel, d, rd, group)
+
+    for i in reversed(m_axes):
+        f = jax.vmap(f, in_axes=(0 if dfull[i] > 1 else None, 0))
+    out = f(design, road)
+    order = m_axes + g_axes
+    inv = list(np.argsort(order))
+
+    def back(y):
+        extra = y.shape[len(m_axes) + 1 :]
+        y = y.reshape(tuple(batch[i] for i in order) + extra)
+        y = jnp.transpose(y, inv + list(range(len(order), y.ndim)))
+        return y.reshape(batch + extra)
+
+    return jax.tree_util.tree_map(back, out)
+
+
 def _finish(ss: StateSpace, s, m, count: int):
     stable = is_stable(ss.A)
     rms = jnp.where(stable, jnp.sqrt(s / count), jnp.inf)
@@ -293,8 +509,22 @@ def _finish(ss: StateSpace, s, m, count: int):
     return rms, peak, stable
 
 
+def _rms_kernel(ss: StateSpace, u, dt: float, k_start: int, L: int):
+    """RMS of every output for G designs (leaves ``(G, ...)``) on one input ``u`` (N, p).
+
+    Returns ``(rms (G, q), stable (G,))`` by :func:`_gram_sumsq` (designs-last inside).
+    """
+    stable = jax.vmap(is_stable)(ss.A)
+    A, B, C, D = (jnp.moveaxis(x, 0, -1) for x in ss)
+    s = _gram_sumsq(A, B, C, D, u, dt, k_start, L).T
+    rms = jnp.where(stable[:, None], jnp.sqrt(jnp.maximum(s, 0.0) / (u.shape[0] - k_start)), jnp.inf)
+    return rms, stable
+
+
 def _check_opts(dt, n_samples, t_start, method, block, chunk, group=0):
     _checks.positive("dt", dt)
+    block = 1 if block is None else block
+    group = 0 if group is None else group
     _checks.nonnegative("t_start", t_start)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -332,11 +562,12 @@ def simulate_ss(
     dt: float,
     *,
     t_start: float = 0.0,
+    peak: bool = False,
     history: bool = False,
     method: str = "blocked",
-    block: int = DEFAULT_BLOCK,
+    block: int | None = None,
     chunk: int = DEFAULT_CHUNK,
-    group: int = DEFAULT_GROUP,
+    group: int | None = None,
 ) -> SimOutput:
     """Simulate a (batch of) state-space model(s) for inputs held constant between samples.
 
@@ -346,14 +577,18 @@ def simulate_ss(
             For a builder model with a road, input 0 is the road velocity (m/s).
         dt: step, s (> 0).
         t_start: metrics use only samples with ``t_k >= t_start`` (s), e.g. to drop a transient.
-        history: also return the output histories.
-        method: ``"blocked"`` (fast, default) or ``"scan"`` (plain per-step reference).
-        block, chunk: blocked-method tuning: steps per block, blocks per scan iteration.
-        group: the outermost batch axis is simulated in groups of this many (0 = all at
-            once); results do not depend on it.
+        peak: also return max |y| (needs every output sample: the explicit method).
+        history: also return the output histories (explicit method).
+        method: ``"blocked"`` (default: block-Gram for RMS alone, explicit blocks when
+            peak/history are asked for) or ``"scan"`` (plain per-step reference).
+        block: steps per block (default 64 for RMS alone, 16 for the explicit method);
+            chunk: blocks per scan iteration of the explicit method.
+        group: designs (RMS alone, default 256) or outermost-axis entries (explicit,
+            default 256) processed at a time; results do not depend on it.
 
     Returns:
-        :class:`SimOutput` with batch shape ``broadcast(ss batch, u batch)``; zero initial state.
+        :class:`SimOutput` with batch shape ``broadcast(ss batch, u batch)``; zero initial
+        state; ``peak`` / ``y`` are ``None`` unless asked for.
 
     Raises:
         ValueError: bad ``dt``/``t_start``/method, NaN in ``u``, wrong input width,
@@ -369,17 +604,34 @@ def simulate_ss(
     _checks.finite("u", u)
     k_start = _check_opts(dt, u.shape[-2], t_start, method, block, chunk, group)
     _check_dt(_rho_ss, (ss.A,), float(dt))
-    return _simulate_ss(ss, u, float(dt), k_start, bool(history), method, int(block), int(chunk), int(group))
+    explicit = method == "scan" or bool(peak) or bool(history)
+    block, group = _defaults(explicit, block, group)
+    return _simulate_ss(ss, u, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group)
 
 
-@functools.partial(jax.jit, static_argnums=(2, 3, 4, 5, 6, 7, 8))
-def _simulate_ss(ss, u, dt, k_start, history, method, block, chunk, group):
+def _defaults(explicit: bool, block, group):
+    if block is None:
+        block = DEFAULT_BLOCK if explicit else DEFAULT_GRAM_BLOCK
+    if group is None:
+        group = DEFAULT_GROUP if explicit else DEFAULT_GRAM_GROUP
+    return int(block), int(group)
+
+
+@functools.partial(jax.jit, static_argnums=(2, 3, 4, 5, 6, 7, 8, 9))
+def _simulate_ss(ss, u, dt, k_start, peak, history, method, block, chunk, group):
     count = u.shape[-2] - k_start
+    if method == "blocked" and not (peak or history):
+
+        def kernel(ss, u):
+            rms, stable = _rms_kernel(ss, u, dt, k_start, block)
+            return SimOutput(rms, None, None, stable)
+
+        return _grid_designs_last(kernel, ss, 2, u, 2, group)
 
     def one(ss, u):
         s, m, y = _run(discretize(ss, dt), u, k_start, history, method, block, chunk)
-        rms, peak, stable = _finish(ss, s, m, count)
-        return SimOutput(rms, peak, y, stable)
+        rms, pk, stable = _finish(ss, s, m, count)
+        return SimOutput(rms, pk if peak else None, y, stable)
 
     return _grid(one, ss, 2, u, 2, group)
 
@@ -418,11 +670,12 @@ def simulate(
     *,
     duration: float | None = None,
     t_start: float = 0.0,
+    peak: bool = False,
     history: bool = False,
     method: str = "blocked",
-    block: int = DEFAULT_BLOCK,
+    block: int | None = None,
     chunk: int = DEFAULT_CHUNK,
-    group: int = DEFAULT_GROUP,
+    group: int | None = None,
 ) -> Simulation:
     """Simulate the quarter car (+ TMD) on a sampled road; RMS / peak of acc, SWS, DTL.
 
@@ -437,7 +690,9 @@ def simulate(
         dt: step, s. Default: the profile's dt, else 1e-3.
         duration: s; required for a Sine, optional truncation of a sampled road.
         t_start: metrics use samples with ``t_k >= t_start`` only (drop the transient).
-        history: also return the time histories (``batch + (N,)`` each).
+        peak: also return the peak |value| of each metric (explicit method, about 5x slower
+            than RMS alone).
+        history: also return the time histories (``batch + (N,)`` each; explicit method).
         method, block, chunk, group: see :func:`simulate_ss`.
 
     Returns:
@@ -455,7 +710,9 @@ def simulate(
     x0, dt = _road_samples(road, dt, duration)
     k_start = _check_opts(dt, x0.shape[-1], t_start, method, block, chunk, group)
     _check_dt(_rho_qc, (car, tmd), dt)
-    return _simulate_qc(car, tmd, x0, dt, k_start, bool(history), method, int(block), int(chunk), int(group))
+    explicit = method == "scan" or bool(peak) or bool(history)
+    block, group = _defaults(explicit, block, group)
+    return _simulate_qc(car, tmd, x0, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group)
 
 
 @jax.jit
@@ -477,17 +734,25 @@ def _qc_ss(design):
     return StateSpace(ss.A, ss.B, ss.C[:3], ss.D[:3])
 
 
-@functools.partial(jax.jit, static_argnums=(3, 4, 5, 6, 7, 8, 9))
-def _simulate_qc(car, tmd, x0, dt, k_start, history, method, block, chunk, group):
+@functools.partial(jax.jit, static_argnums=(3, 4, 5, 6, 7, 8, 9, 10))
+def _simulate_qc(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group):
     N = x0.shape[-1]
     count = N - k_start
+    if method == "blocked" and not (peak or history):
+
+        def kernel(design, x0):
+            rms, stable = _rms_kernel(jax.vmap(_qc_ss)(design), _road_velocity(x0, dt), dt, k_start, block)
+            return Metrics(rms[:, 0], rms[:, 1], rms[:, 2]), stable
+
+        rms, stable = _grid_designs_last(kernel, (car, tmd), 0, x0, 1, group)
+        return Simulation(rms, None, None, jnp.arange(N) * dt, stable)
 
     def one(design, x0):
         ss = _qc_ss(design)
         s, m, y = _run(discretize(ss, dt), _road_velocity(x0, dt), k_start, history, method, block, chunk)
-        rms, peak, stable = _finish(ss, s, m, count)
+        rms, pk, stable = _finish(ss, s, m, count)
         hist = Metrics(y[:, 0], y[:, 1], y[:, 2]) if history else None
-        return Metrics(*rms), Metrics(*peak), hist, stable
+        return Metrics(*rms), (Metrics(*pk) if peak else None), hist, stable
 
     rms, peak, hist, stable = _grid(one, (car, tmd), 0, x0, 1, group)
     return Simulation(rms, peak, hist, jnp.arange(N) * dt, stable)
