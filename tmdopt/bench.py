@@ -511,8 +511,11 @@ def to_markdown(res: dict) -> str:
          f"- date: {m['date_utc']}; wall time of the run: {res['total_s']:.1f} s",
          f"- machine: {m['cpu']}, {m['cores']} cores; JAX device: **{m['jax_device']}** (backend {m['jax_backend']})",
          "- versions: " + ", ".join(f"{k} {v}" for k, v in m["versions"].items()),
-         f"- load average at start: {m['load_average']}", "",
-         "Ratios are against the peers measured in the same run. Times: median of repeats after compile.", ""]
+         f"- load average at start: {m['load_average']}", ""]
+    if m["jax_backend"] == "cpu":
+        L += ["No GPU was available to this run, so there are no GPU figures; the benchmark runs unchanged "
+              "on one (JAX picks the device, and it is named above).", ""]
+    L += ["Ratios are against the peers measured in the same run. Times: median of repeats after compile.", ""]
     h = res.get("h2", {})
     L += ["## H2 metrics (acc, SWS, DTL; exact RMS on ISO 8608 C, 20 m/s)", ""]
     sp = h.get("scipy")
@@ -541,6 +544,9 @@ def to_markdown(res: dict) -> str:
         for r in td["rows"]:
             L.append(f"| {r.get('impl', 'tmdopt.simulate')} | {r['designs']} | {r['first_call_s']:.2f} | {r['run_s'] * 1e3:.2f} | "
                      f"{r['ms_per_design']:.4f} | " + " | ".join(_fmt(r.get(f"speedup_vs_{p}"), ".0f") for p in peers) + " |")
+        L += ["", "RMS: the block-Gram method (RMS from Gram sums of block states and inputs; no output "
+              "sample is formed). RMS + peak: explicit blocks of outputs (`peak=True`), the default before "
+              "the block-Gram method."]
         vg = td.get("value_and_grad_1_design")
         if vg:
             L += ["", f"Value and gradient of one design's time-domain RMS objective (20 s): first call "
