@@ -235,6 +235,15 @@ def test_unstable_is_flagged_inf():
     assert not bool(out.stable) and np.isinf(np.asarray(out.rms)).all() and np.isinf(np.asarray(out.peak)).all()
     fast = S.simulate_ss(ss, np.ones(100), 1e-2)  # RMS alone
     assert not bool(fast.stable) and np.isinf(np.asarray(fast.rms)).all()
+    # a batch of random 4-state systems, some unstable: flags match numpy's eigenvalues
+    rng = np.random.default_rng(11)
+    A = rng.standard_normal((24, 4, 4)) - 0.8 * np.eye(4)
+    want = np.linalg.eigvals(A).real.max(-1) < 0
+    assert 0 < want.sum() < len(want)
+    batch = tmdopt.StateSpace(jnp.asarray(A), jnp.ones((24, 4, 1)), jnp.ones((24, 1, 4)), jnp.zeros((24, 1, 1)))
+    out = S.simulate_ss(batch, np.ones(50), 1e-3)
+    np.testing.assert_array_equal(np.asarray(out.stable), want)
+    assert np.isinf(np.asarray(out.rms)[~want]).all() and np.isfinite(np.asarray(out.rms)[want]).all()
 
 
 def test_bad_inputs_name_the_value():

@@ -85,7 +85,7 @@ import numpy as np
 from tmdopt import _checks
 from tmdopt.analysis import Metrics
 from tmdopt.builder import StateSpace
-from tmdopt.h2 import is_stable
+from tmdopt.h2 import astrom_integral, is_stable
 from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
 from tmdopt.profiles import Profile, sampled_profile, sine_profile
 from tmdopt.roads import Sine
@@ -245,11 +245,13 @@ def _run(d: Discrete, u: jnp.ndarray, k_start: int, history: bool, method: str, 
 
         x, X = jax.lax.scan(blk, x, F)  # X: block-start states (CH, n)
         Y = (X @ O.T + uc @ T.T).reshape(CH * L, q)
-        c = (x, s + jnp.sum(wc * Y * Y, axis=0), jnp.maximum(m, jnp.max(wc * jnp.abs(Y), axis=0)))
+        # elementwise accumulators, reduced once at the end (XLA's CPU reductions across rows are slow)
+        c = (x, s + wc * Y * Y, jnp.maximum(m, wc * jnp.abs(Y)))
         return c, (Y if history else None)
 
-    z = jnp.zeros(q, u.dtype)
+    z = jnp.zeros((CH * L, q), u.dtype)
     (_, s, m), ys = jax.lax.scan(body, (jnp.zeros(n, u.dtype), z, z), (up, w))
+    s, m = jnp.sum(s, axis=0), jnp.max(m, axis=0)
     if history:
         ys = ys.reshape(n_chunks * span, q)[:N]
     return s, m, ys
@@ -509,13 +511,31 @@ def _finish(ss: StateSpace, s, m, count: int):
     return rms, peak, stable
 
 
+def _is_stable_dl(A):
+    """:func:`tmdopt.h2.is_stable` for designs-last ``A`` (n, n, G): Routh–Hurwitz (Åström's
+    table) on the Faddeev–LeVerrier characteristic polynomial, its roots scaled to unit
+    geometric mean. Returns ``(G,)`` booleans."""
+    n, _, G = A.shape
+    eye = jnp.broadcast_to(jnp.eye(n, dtype=A.dtype)[:, :, None], A.shape)
+    Mk, ck, den = jnp.zeros_like(A), jnp.ones((G,), A.dtype), [jnp.ones((G,), A.dtype)]
+    for k in range(1, n + 1):
+        Mk = _mm(A, Mk) + ck * eye
+        ck = -sum(_mm(A, Mk)[i, i] for i in range(n)) / k
+        den.append(ck)
+    cn = jnp.abs(den[n])
+    w = jnp.where(cn > 0, cn ** (1.0 / n), 1.0)
+    den = jnp.stack([d / w**k for k, d in enumerate(den)])
+    _, stable = astrom_integral(den, jnp.zeros((n, G), A.dtype))
+    return stable
+
+
 def _rms_kernel(ss: StateSpace, u, dt: float, k_start: int, L: int):
     """RMS of every output for G designs (leaves ``(G, ...)``) on one input ``u`` (N, p).
 
     Returns ``(rms (G, q), stable (G,))`` by :func:`_gram_sumsq` (designs-last inside).
     """
-    stable = jax.vmap(is_stable)(ss.A)
     A, B, C, D = (jnp.moveaxis(x, 0, -1) for x in ss)
+    stable = _is_stable_dl(A)
     s = _gram_sumsq(A, B, C, D, u, dt, k_start, L).T
     rms = jnp.where(stable[:, None], jnp.sqrt(jnp.maximum(s, 0.0) / (u.shape[0] - k_start)), jnp.inf)
     return rms, stable
