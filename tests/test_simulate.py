@@ -246,6 +246,30 @@ def test_unstable_is_flagged_inf():
     assert np.isinf(np.asarray(out.rms)[~want]).all() and np.isfinite(np.asarray(out.rms)[want]).all()
 
 
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(2, 7), st.floats(0.0, 3.0))
+def test_spectral_radius_bound_is_an_upper_bound(seed, n, spread):
+    # the cheap bound that lets _check_dt skip the eigenvalues must never be below max|eig|
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((16, n, n)) * rng.lognormal(0.0, spread, (16, n, n))
+    A[:, 0, 1:] = 0.0  # a zero off-diagonal row: the balancing must cope
+    rho = np.abs(np.linalg.eigvals(A)).max()
+    assert float(S._rho_upper_bound(jnp.asarray(A))) >= rho * (1 - 1e-12)
+
+
+def test_dt_limit_is_exact_where_the_bound_is_loose():
+    # between the exact limit 1/max|eig| and the (looser) bound's, the eigenvalues decide
+    rho = np.abs(np.linalg.eigvals(np.asarray(tmdopt.quarter_car_state_space(CAR, TMD).A))).max()
+    bound = float(S._rho_upper_bound(tmdopt.quarter_car_state_space(CAR, TMD).A))
+    assert bound > 1.05 * rho
+    ok = 0.99 / rho
+    assert ok * bound > 1.0  # the bound alone would have refused it
+    x0 = _road(200, ok)
+    S.simulate(CAR, TMD, x0, ok)  # accepted
+    with pytest.raises(ValueError, match="fastest mode"):
+        S.simulate(CAR, TMD, x0, 1.01 / rho)
+
+
 def test_bad_inputs_name_the_value():
     x0 = _road(200, 1e-3)
     with pytest.raises(ValueError, match="dt"):

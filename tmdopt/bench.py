@@ -340,7 +340,7 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
             r = simulate(CAR, tmd, profile, **kw)
             _block(r.rms)
             first = time.perf_counter() - t0
-            t_r = _median_time(lambda: _block(simulate(CAR, tmd, profile, **kw).rms), repeats, min_repeat_s=0.0)
+            t_r = _median_time(lambda: _block(simulate(CAR, tmd, profile, **kw).rms), repeats, min_repeat_s=0.05)
             row = {"impl": impl, "designs": n, "first_call_s": first, "compile_s": max(first - t_r, 0.0),
                    "run_s": t_r, "ms_per_design": t_r / n * 1e3}
             out["rows"].append(row)
@@ -360,7 +360,7 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
         t0 = time.perf_counter()
         _block(g(th0))
         first = time.perf_counter() - t0
-        t_r = _median_time(lambda: _block(g(th0)), repeats, min_repeat_s=0.0)
+        t_r = _median_time(lambda: _block(g(th0)), repeats, min_repeat_s=0.05)
         out["value_and_grad_1_design"] = {"first_call_s": first, "run_s": t_r}
         log(f"time: value+grad 1 design  first call {first:6.2f} s  run {t_r * 1e3:9.2f} ms")
     # peers, per design, on the first designs
@@ -608,8 +608,8 @@ def run(quick: bool = False, sections=SECTIONS, log=print) -> dict:
         res["h2"] = bench_h2(batches=(1000,) if quick else (1, 1000, 100_000), repeats=3 if quick else 7,
                              scipy_designs=200 if quick else 2000, generic_batches=() if quick else (1, 1000, 100_000), log=log)
     if "time_domain" in sections:
-        res["time_domain"] = bench_time_domain((1,) if quick else (1, 100, 1000), repeats=3 if quick else 5,
-                                               peer_designs=1 if quick else 5, log=log, full=not quick)
+        res["time_domain"] = bench_time_domain((1,) if quick else (1, 100, 1000), repeats=3 if quick else 7,
+                                               peer_designs=1 if quick else 7, log=log, full=not quick)
     if "optimize" in sections:
         res["optimize"] = bench_optimize((1,) if quick else (1, 64), repeats=2 if quick else 5,
                                          cold_cli=not quick, log=log)

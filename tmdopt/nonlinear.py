@@ -44,7 +44,7 @@ from tmdopt.simulate import (
     _check_dt,
     _check_opts,
     _grid,
-    _rho_qc,
+    _qc_A,
     _road_samples,
     _road_velocity,
 )
@@ -164,7 +164,7 @@ def simulate_nonlinear(
         raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
     x0, dt = _road_samples(road, dt, duration)
     k_start = _check_opts(dt, x0.shape[-1], t_start, "scan", 1, 1)
-    _check_dt(_rho_qc, (car, tmd), dt / substeps)
+    _check_dt(_qc_A, (car, tmd), dt / substeps)
     return _simulate_nl(car, tmd, spring, x0, dt, k_start, bool(history), substeps)
 
 

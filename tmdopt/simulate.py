@@ -19,7 +19,7 @@ absolute (e.g. a body displacement) are ``z + x0``.
 
 RMS alone: the block-Gram method (default)
 ------------------------------------------
-Over a block of L steps (default 64) starting at state ``x_b`` the outputs are
+Over a block of L steps (default 64; 32 for fewer than 32 designs) starting at state ``x_b`` the outputs are
 ``y_i = O_i x_b + Σ_{j<=i} h_{i-j} u_{b,j}`` (``O_i = C Ad^i``, Markov
 parameters ``h_0 = D``, ``h_a = C Ad^(a-1) Bd``), and ``x_{b+1} = Ad^L x_b + R u_b``.
 The sum of ``y²`` over a block is therefore a quadratic form in ``[x_b; u_b]``,
@@ -96,7 +96,9 @@ MAX_EIG_DT = 1.0
 DEFAULT_BLOCK = 16
 """Steps per block of the explicit blocked method (peak / histories)."""
 DEFAULT_GRAM_BLOCK = 64
-"""Steps per block of the block-Gram method (RMS only)."""
+"""Steps per block of the block-Gram method (RMS only) for 32 designs or more at a time."""
+SMALL_GRAM_BLOCK = 32
+"""... and for fewer (the per-design setup, which grows with L, then outweighs the N/L-step recursion)."""
 DEFAULT_CHUNK = 32
 DEFAULT_GROUP = 256
 DEFAULT_GRAM_GROUP = 256
@@ -263,13 +265,12 @@ def _mm(A, B):
     return sum(A[:, j, None, :] * B[None, j, :, :] for j in range(A.shape[1]))
 
 
-def _mm_dot(A, B):
-    """:func:`_mm` as one batched ``dot_general`` (smaller graphs; slower on CPU)."""
-    return jnp.einsum("abg,bcg->acg", A, B)
-
-
 def _expm_dl(M):
-    """:func:`_expm` for designs-last matrices ``(m, m, G)`` (the same algorithm, elementwise over G)."""
+    """:func:`_expm` for designs-last matrices ``(m, m, G)`` (the same algorithm, elementwise over G).
+
+    Squarings no design of the batch needs are skipped (``lax.cond`` on the batch's largest
+    scaling exponent), so a batch at a small ``dt`` does not pay for 30 masked squarings.
+    """
     m = M.shape[0]
     norm = jnp.max(jnp.sum(jnp.abs(M), axis=0), axis=0)  # (G,) 1-norms
     s = jnp.clip(jnp.ceil(jnp.log2(jnp.maximum(norm, 1e-300) / 0.5)), 0, 30)
@@ -280,9 +281,10 @@ def _expm_dl(M):
         return eye + _mm(X, E) / k, None
 
     E, _ = jax.lax.scan(horner, eye, jnp.arange(14.0, 0.0, -1.0, dtype=M.dtype))
+    s_max = jnp.max(s)
 
     def sq(E, i):
-        return jnp.where(i < s, _mm(E, E), E), None
+        return jax.lax.cond(i < s_max, lambda E: jnp.where(i < s, _mm(E, E), E), lambda E: E, E), None
 
     E, _ = jax.lax.scan(sq, E, jnp.arange(30))
     return E
@@ -306,8 +308,11 @@ def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
 
     Only the block recursion ``x_{b+1} = Ad^L x_b + R u_b`` is sequential
     (N / L steps); ``R u`` and ``Sxu`` are GEMMs over all designs at once.
-    ``V_j`` follows from ``V_{j+1} = V_j Ad - h_{L-1-j} C Ad^L``. The (at most
-    two) blocks cut by ``k_start`` or the end of the record are summed explicitly.
+    The cross term needs no V_j but V_0: with ``V_{j+1} = V_j Ad - h_{L-1-j} O_L``,
+    ``Σ_j V_j · Sxu_j = V_0 · σ_{-1} - Σ_k h_{L-1-k} O_L · σ_k`` where
+    ``σ_{L-1} = 0``, ``σ_{k-1} = Sxu_k + Ad σ_k`` (an n-vector recursion). The
+    (at most two) blocks cut by ``k_start`` or the end of the record are summed
+    explicitly.
     """
     n, p, G = B.shape
     q = C.shape[0]
@@ -318,20 +323,24 @@ def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
     E = _expm_dl(Mx)
     Ad, Bd = E[:n, :n], E[:n, n:]
 
-    def powers(c, _):  # O_j = C Ad^j, r_j = Ad^j Bd, Wo = Σ_j O_j^T O_j (per output)
-        Oj, rj, Wo = c
+    # O_j = C Ad^j, r_j = Ad^j Bd, h_j (Markov parameters), Wo = Σ_j O_j^T O_j (per output),
+    # V_0 = Σ_j h_j O_j, accumulated in one scan (XLA's CPU reductions over a leading axis are slow)
+    def powers(c, _):
+        Oj, rj, hj, Wo, V0 = c
         Wo = Wo + Oj[:, :, None, :] * Oj[:, None, :, :]
-        return (_mm(Oj, Ad), _mm(Ad, rj), Wo), (Oj, rj)
+        V0 = V0 + hj[:, :, None, :] * Oj[:, None, :, :]
+        h_next = sum(Oj[:, m, None, :] * Bd[None, m] for m in range(n))
+        return (_mm(Oj, Ad), _mm(Ad, rj), h_next, Wo, V0), (Oj, rj, hj)
 
-    (OL, _, Wo), (O, r) = jax.lax.scan(powers, (C, Bd, jnp.zeros((q, n, n, G), dtype)), None, length=L)
+    init = (C, Bd, D, jnp.zeros((q, n, n, G), dtype), jnp.zeros((q, p, n, G), dtype))
+    (OL, _, _, Wo, V0), (O, r, h) = jax.lax.scan(powers, init, None, length=L)
     AL, P, e = None, Ad, L  # Ad^L by binary powering
     while e:
         if e & 1:
-            AL = P if AL is None else _mm_dot(AL, P)
+            AL = P if AL is None else _mm(AL, P)
         e >>= 1
         if e:
-            P = _mm_dot(P, P)
-    h = jnp.concatenate([D[None], jnp.sum(O[:-1, :, :, None, :] * Bd[None, None], axis=2)])  # (L, q, p, G)
+            P = _mm(P, P)
     Rall = jnp.transpose(r[::-1], (0, 2, 1, 3)).reshape(L * p, n * G)  # rows (j, p): Ad^(L-1-j) Bd
 
     nb = -(-N // L)
@@ -352,23 +361,23 @@ def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
     zero = jnp.zeros((n, G), dtype)
     (_, Sxx), X = jax.lax.scan(block, (zero, jnp.zeros((n, n, G), dtype)), (F, wb))
     Uw = U * wb[:, None]
-    Sxu = (Uw.T @ X.reshape(nb, n * G)).reshape(L, p, n, G)
+    UwT = jax.lax.optimization_barrier(Uw.T)  # a materialized transpose: a plain (fast) GEMM below
+    Sxu = (UwT @ X.reshape(nb, n * G)).reshape(L, p, n, G)
     Suu = (Uw.T @ U).reshape(L, p, L, p)
 
     # t1 = Σ_i O_i Sxx O_i^T = <Wo, Sxx>
-    total = jnp.einsum("qacg,acg->qg", Wo, Sxx)
-    # t2 = Σ_j V_j · Sxu_j with V_{j+1} = V_j Ad - h_{L-1-j} O_L
-    V0 = jnp.sum(h[:, :, :, None, :] * O[:, :, None, :, :], axis=0).reshape(q * p, n, G)
-    OLh = (h[::-1][:, :, :, None, :] * OL[None, :, None, :, :]).reshape(L, q * p, n, G)
-    Sx = jnp.broadcast_to(Sxu[:, None], (L, q, p, n, G)).reshape(L, q * p, n, G)
+    total = sum(Wo[:, a, c] * Sxx[a, c] for a in range(n) for c in range(n))  # (q, G)
 
-    def quad(c, inp):
-        V, acc = c
-        Sj, Oh = inp
-        return (_mm(V, Ad) - Oh, acc + sum(V[:, k] * Sj[:, k] for k in range(n))), None
+    # t2 = V_0 · σ_{-1} - O_L · Σ_k h_{L-1-k} σ_k, scanning k = L-1 ... 0
+    def back(c, inp):
+        sig, acc = c  # σ_k (p, n, G); acc (q, p, n, G)
+        Sk, hk = inp  # Sxu_k (p, n, G), h_{L-1-k} (q, p, G)
+        acc = acc + hk[:, :, None, :] * sig[None]
+        return (Sk + sum(Ad[None, :, j, :] * sig[:, j, None, :] for j in range(n)), acc), None
 
-    (_, t2), _ = jax.lax.scan(quad, (V0, jnp.zeros((q * p, G), dtype)), (Sx, OLh))
-    total = total + 2.0 * jnp.sum(t2.reshape(q, p, G), axis=1)
+    (sig, acc), _ = jax.lax.scan(back, (jnp.zeros((p, n, G), dtype), jnp.zeros((q, p, n, G), dtype)), (Sxu[::-1], h))
+    total = total + 2.0 * sum(V0[:, s, m] * sig[s, m] - OL[:, m] * acc[:, s, m] for s in range(p) for m in range(n))
+
     # t3 with the shared Z
     def diag(c, _):  # Z[a, c] = Σ_k Suu'[a+k, c+k] with Suu' = Suu flipped (diagonal sums)
         Zs, Sk = c
@@ -378,15 +387,15 @@ def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
     Z = Z.reshape(L * p, L * p)  # rows (a, r), cols (c, s)
     hf = jnp.transpose(h, (0, 2, 1, 3)).reshape(L * p, q * G)
     total = total + jnp.einsum("kx,kx->x", hf, Z @ hf).reshape(q, G)
-    # blocks cut by k_start / the end of the record: explicit outputs
+    # blocks cut by k_start / the end of the record: explicit outputs of the kept samples
     shift = np.arange(L)[:, None] - np.arange(L)[None, :]  # [i, a] -> i - a
     for b in cut:
         k = starts[b] + np.arange(L)
-        w = jnp.asarray((k >= k_start) & (k < N), dtype)
+        keep = np.nonzero((k >= k_start) & (k < N))[0]
         ub = U[b].reshape(L, p)
-        Us = jnp.where((shift >= 0)[:, :, None], ub[np.clip(shift, 0, None)], 0.0).reshape(L, L * p)
-        y = (Us @ hf).reshape(L, q, G) + sum(O[:, :, m, :] * X[b][m][None, None] for m in range(n))
-        total = total + jnp.sum(w[:, None, None] * y * y, axis=0)
+        Us = jnp.where((shift >= 0)[:, :, None], ub[np.clip(shift, 0, None)], 0.0)[keep].reshape(len(keep), L * p)
+        y = (Us @ hf).reshape(len(keep), q, G) + sum(O[keep, :, m, :] * X[b][m][None, None] for m in range(n))
+        total = total + sum(y[i] * y[i] for i in range(len(keep)))
     return total
 
 
@@ -529,12 +538,18 @@ def _is_stable_dl(A):
     return stable
 
 
+def _gram_block(G: int) -> int:
+    """Default block length of the block-Gram method for G designs at a time."""
+    return DEFAULT_GRAM_BLOCK if G >= 32 else SMALL_GRAM_BLOCK
+
+
 def _rms_kernel(ss: StateSpace, u, dt: float, k_start: int, L: int):
     """RMS of every output for G designs (leaves ``(G, ...)``) on one input ``u`` (N, p).
 
     Returns ``(rms (G, q), stable (G,))`` by :func:`_gram_sumsq` (designs-last inside).
     """
     A, B, C, D = (jnp.moveaxis(x, 0, -1) for x in ss)
+    L = L or _gram_block(A.shape[-1])
     stable = _is_stable_dl(A)
     s = _gram_sumsq(A, B, C, D, u, dt, k_start, L).T
     rms = jnp.where(stable[:, None], jnp.sqrt(jnp.maximum(s, 0.0) / (u.shape[0] - k_start)), jnp.inf)
@@ -559,10 +574,18 @@ def _check_opts(dt, n_samples, t_start, method, block, chunk, group=0):
     return k_start
 
 
-def _check_dt(spectral_radius_fn, args, dt):
+def _check_dt(a_fn, args, dt):
+    """Raise if ``dt * max|eig(A)| > MAX_EIG_DT`` for any design, ``A = a_fn(*args)`` (..., n, n).
+
+    A cheap upper bound (the ∞-norm of the Osborne-balanced ``|A|``, elementwise over
+    designs) settles the usual case; the eigenvalues are computed only when it does not.
+    """
     if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args)):
         return
-    rho = float(np.max(np.asarray(spectral_radius_fn(*args))))
+    A = a_fn(*args)
+    if float(_rho_upper_bound(A)) * dt <= MAX_EIG_DT:
+        return
+    rho = float(np.max(np.asarray(_rho_ss(A))))
     if np.isfinite(rho) and rho * dt > MAX_EIG_DT:
         raise ValueError(
             f"dt={dt!r} s is too large for the fastest mode (max|eig(A)| = {rho:.4g} 1/s): "
@@ -573,6 +596,30 @@ def _check_dt(spectral_radius_fn, args, dt):
 @jax.jit
 def _rho_ss(A):
     return jnp.max(jnp.abs(jnp.linalg.eigvals(A)), axis=-1)
+
+
+@jax.jit
+def _rho_upper_bound(A):
+    """An upper bound on max |eig(A)| over all designs (scalar).
+
+    ``ρ(A) <= ρ(|A|) <= ‖D |A| D⁻¹‖`` for every positive diagonal D; four Osborne
+    balancing sweeps choose D (ρ ≈ 74 1/s, bound ≈ 131 1/s for the paper's car with a TMD).
+    """
+    X = jnp.abs(A)
+    n = A.shape[-1]
+    for _ in range(4):
+        for i in range(n):
+            off = 1.0 - jnp.eye(n, dtype=X.dtype)[i]
+            r = jnp.sum(X[..., i, :] * off, -1)
+            c = jnp.sum(X[..., :, i] * off, -1)
+            f = jnp.where((r > 0) & (c > 0), jnp.sqrt(c / jnp.where(r > 0, r, 1.0)), 1.0)
+            X = X.at[..., i, :].multiply(f[..., None]).at[..., :, i].divide(f[..., None])
+    bound = jnp.minimum(jnp.max(jnp.sum(X, -1), -1), jnp.max(jnp.sum(X, -2), -1))
+    return jnp.max(jnp.where(jnp.isfinite(bound), bound, jnp.inf))
+
+
+def _ss_A(A):
+    return A
 
 
 # ---------------------------------------------------------------- state-space API
@@ -601,7 +648,8 @@ def simulate_ss(
         history: also return the output histories (explicit method).
         method: ``"blocked"`` (default: block-Gram for RMS alone, explicit blocks when
             peak/history are asked for) or ``"scan"`` (plain per-step reference).
-        block: steps per block (default 64 for RMS alone, 16 for the explicit method);
+        block: steps per block (default for RMS alone 64, or 32 for fewer than 32 designs at a
+            time; 16 for the explicit method);
             chunk: blocks per scan iteration of the explicit method.
         group: designs (RMS alone, default 256) or outermost-axis entries (explicit,
             default 256) processed at a time; results do not depend on it.
@@ -623,7 +671,7 @@ def simulate_ss(
         raise ValueError(f"u must have shape (..., N, {p}) for a model with {p} inputs, got {u.shape}")
     _checks.finite("u", u)
     k_start = _check_opts(dt, u.shape[-2], t_start, method, block, chunk, group)
-    _check_dt(_rho_ss, (ss.A,), float(dt))
+    _check_dt(_ss_A, (ss.A,), float(dt))
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
     return _simulate_ss(ss, u, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group)
@@ -631,7 +679,7 @@ def simulate_ss(
 
 def _defaults(explicit: bool, block, group):
     if block is None:
-        block = DEFAULT_BLOCK if explicit else DEFAULT_GRAM_BLOCK
+        block = DEFAULT_BLOCK if explicit else 0  # 0: chosen by the number of designs (_gram_block)
     if group is None:
         group = DEFAULT_GROUP if explicit else DEFAULT_GRAM_GROUP
     return int(block), int(group)
@@ -710,8 +758,8 @@ def simulate(
         dt: step, s. Default: the profile's dt, else 1e-3.
         duration: s; required for a Sine, optional truncation of a sampled road.
         t_start: metrics use samples with ``t_k >= t_start`` only (drop the transient).
-        peak: also return the peak |value| of each metric (explicit method, about 5x slower
-            than RMS alone).
+        peak: also return the peak |value| of each metric (explicit method; for large
+            batches about 10x slower than RMS alone).
         history: also return the time histories (``batch + (N,)`` each; explicit method).
         method, block, chunk, group: see :func:`simulate_ss`.
 
@@ -729,17 +777,18 @@ def simulate(
         tmd.check()
     x0, dt = _road_samples(road, dt, duration)
     k_start = _check_opts(dt, x0.shape[-1], t_start, method, block, chunk, group)
-    _check_dt(_rho_qc, (car, tmd), dt)
+    _check_dt(_qc_A, (car, tmd), dt)
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
     return _simulate_qc(car, tmd, x0, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group)
 
 
 @jax.jit
-def _rho_qc(car, tmd):
+def _qc_A(car, tmd):
+    """State matrices ``A`` of the quarter car (+ TMD) designs, ``batch + (n, n)``."""
     from tmdopt.analysis import broadcast_map
 
-    return broadcast_map(lambda c, t: _rho_ss(quarter_car_state_space(c, t).A), car, tmd)
+    return broadcast_map(lambda c, t: quarter_car_state_space(c, t).A, car, tmd)
 
 
 def _road_velocity(x0, dt):
