@@ -574,18 +574,20 @@ def _check_opts(dt, n_samples, t_start, method, block, chunk, group=0):
     return k_start
 
 
-def _check_dt(a_fn, args, dt):
+def _check_dt(a_fn, args, dt, bound=None):
     """Raise if ``dt * max|eig(A)| > MAX_EIG_DT`` for any design, ``A = a_fn(*args)`` (..., n, n).
 
-    A cheap upper bound (the ∞-norm of the Osborne-balanced ``|A|``, elementwise over
-    designs) settles the usual case; the eigenvalues are computed only when it does not.
+    A cheap upper bound (:func:`_rho_upper_bound`, or ``bound`` where the caller computed
+    it along with the simulation) settles the usual case; the eigenvalues are computed
+    only when it does not.
     """
     if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args)):
         return
-    A = a_fn(*args)
-    if float(_rho_upper_bound(A)) * dt <= MAX_EIG_DT:
+    if bound is None:
+        bound = _rho_upper_bound(a_fn(*args))
+    if float(bound) * dt <= MAX_EIG_DT:
         return
-    rho = float(np.max(np.asarray(_rho_ss(A))))
+    rho = float(np.max(np.asarray(_rho_ss(a_fn(*args)))))
     if np.isfinite(rho) and rho * dt > MAX_EIG_DT:
         raise ValueError(
             f"dt={dt!r} s is too large for the fastest mode (max|eig(A)| = {rho:.4g} 1/s): "
@@ -671,10 +673,11 @@ def simulate_ss(
         raise ValueError(f"u must have shape (..., N, {p}) for a model with {p} inputs, got {u.shape}")
     _checks.finite("u", u)
     k_start = _check_opts(dt, u.shape[-2], t_start, method, block, chunk, group)
-    _check_dt(_ss_A, (ss.A,), float(dt))
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
-    return _simulate_ss(ss, u, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group)
+    out, bound = _simulate_ss(ss, u, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group)
+    _check_dt(_ss_A, (ss.A,), float(dt), bound)  # the bound came with the simulation (one round trip)
+    return out
 
 
 def _defaults(explicit: bool, block, group):
@@ -687,6 +690,11 @@ def _defaults(explicit: bool, block, group):
 
 @functools.partial(jax.jit, static_argnums=(2, 3, 4, 5, 6, 7, 8, 9))
 def _simulate_ss(ss, u, dt, k_start, peak, history, method, block, chunk, group):
+    """(:class:`SimOutput`, the dt check's spectral-radius bound)."""
+    return _simulate_ss_impl(ss, u, dt, k_start, peak, history, method, block, chunk, group), _rho_upper_bound(ss.A)
+
+
+def _simulate_ss_impl(ss, u, dt, k_start, peak, history, method, block, chunk, group):
     count = u.shape[-2] - k_start
     if method == "blocked" and not (peak or history):
 
@@ -777,10 +785,12 @@ def simulate(
         tmd.check()
     x0, dt = _road_samples(road, dt, duration)
     k_start = _check_opts(dt, x0.shape[-1], t_start, method, block, chunk, group)
-    _check_dt(_qc_A, (car, tmd), dt)
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
-    return _simulate_qc(car, tmd, x0, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group)
+    # the simulation returns the dt check's bound too: one device call, one round trip
+    out, bound = _simulate_qc(car, tmd, x0, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group)
+    _check_dt(_qc_A, (car, tmd), dt, bound)
+    return out
 
 
 @jax.jit
@@ -805,6 +815,11 @@ def _qc_ss(design):
 
 @functools.partial(jax.jit, static_argnums=(3, 4, 5, 6, 7, 8, 9, 10))
 def _simulate_qc(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group):
+    """(:class:`Simulation`, the dt check's spectral-radius bound)."""
+    return _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group), _rho_upper_bound(_qc_A(car, tmd))
+
+
+def _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group):
     N = x0.shape[-1]
     count = N - k_start
     if method == "blocked" and not (peak or history):
