@@ -312,6 +312,43 @@ def bench_h2(batches, repeats: int, scipy_designs: int, generic_batches, log) ->
 
 
 # ------------------------------------------------------------------ section: time domain
+_PEER_INPUT = {"scipy.signal.lsim": "zero-order hold (interp=False): the same discrete system",
+               "control.forced_response": "same samples, interpolated linearly by python-control"}
+
+
+def _time_peers(mats, u, t):
+    """Time scipy.signal.lsim and control.forced_response on each design (A, B, C, D).
+
+    Returns ``({peer: [rms (3,) per design]}, {peer: [seconds per design]})``; a peer
+    that is not installed is left out.
+    """
+    rms, times = {}, {}
+    try:
+        import scipy.signal
+
+        rms["scipy.signal.lsim"], times["scipy.signal.lsim"] = [], []
+        for A, B, Cm, D in mats:
+            t0 = time.perf_counter()
+            _, y, _ = scipy.signal.lsim((A, B, Cm, D), U=u, T=t, interp=False)
+            times["scipy.signal.lsim"].append(time.perf_counter() - t0)
+            rms["scipy.signal.lsim"].append(np.sqrt(np.mean(y**2, axis=0)))
+    except ImportError:
+        pass
+    try:
+        import control
+
+        rms["control.forced_response"], times["control.forced_response"] = [], []
+        for A, B, Cm, D in mats:
+            sys_ = control.ss(A, B, Cm, D)
+            t0 = time.perf_counter()
+            resp = control.forced_response(sys_, T=t, U=u)
+            times["control.forced_response"].append(time.perf_counter() - t0)
+            rms["control.forced_response"].append(np.sqrt(np.mean(np.asarray(resp.outputs).reshape(3, -1) ** 2, axis=1)))
+    except ImportError:
+        pass
+    return rms, times
+
+
 def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: bool = True) -> dict:
     try:
         sim = importlib.import_module("tmdopt.simulate")
@@ -330,6 +367,12 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
     big = max(designs_list)
     KS, K, C = _designs(big, seed=1)
     KS[:] = float(CAR.ks)  # the car is the paper's; TMDs vary
+    n_peer = min(peer_designs, big)
+    peer_mats = []
+    for i in range(n_peer):
+        s_ = quarter_car_state_space(CAR, TMD(M_TMD, float(K[i]), float(C[i])))
+        peer_mats.append(tuple(np.asarray(x) for x in (s_.A, s_.B[:, :1], s_.C[:3], s_.D[:3, :1])))
+    peer_rms_before, peer_t_before = _time_peers(peer_mats, u, t)
     rms_tmdopt = None
     variants = (("tmdopt.simulate (RMS)", {}), ("tmdopt.simulate (RMS + peak, explicit outputs)", {"peak": True}))
     variants = variants if full else variants[:1]
@@ -363,44 +406,23 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
         t_r = _median_time(lambda: _block(g(th0)), repeats, min_repeat_s=0.05)
         out["value_and_grad_1_design"] = {"first_call_s": first, "run_s": t_r}
         log(f"time: value+grad 1 design  first call {first:6.2f} s  run {t_r * 1e3:9.2f} ms")
-    # peers, per design, on the first designs
-    n_peer = min(peer_designs, rms_tmdopt.shape[0])
-    mats = []
-    for i in range(n_peer):
-        s = quarter_car_state_space(CAR, TMD(M_TMD, float(K[i]), float(C[i])))
-        mats.append(tuple(np.asarray(x) for x in (s.A, s.B[:, :1], s.C[:3], s.D[:3, :1])))
-    try:
-        import scipy.signal
-
-        times, diffs = [], []
-        for i, (A, B, Cm, D) in enumerate(mats):
-            t0 = time.perf_counter()
-            _, y, _ = scipy.signal.lsim((A, B, Cm, D), U=u, T=t, interp=False)
-            times.append(time.perf_counter() - t0)
-            diffs.append(np.max(np.abs(np.sqrt(np.mean(y**2, axis=0)) / rms_tmdopt[i] - 1.0)))
-        out["peers"]["scipy.signal.lsim"] = {"designs_timed": n_peer, "ms_per_design": float(np.median(times)) * 1e3,
-                                             "max_rel_rms_diff_vs_tmdopt": float(max(diffs)),
-                                             "input": "zero-order hold (interp=False): the same discrete system"}
-        log(f"time: scipy.signal.lsim {np.median(times) * 1e3:.1f} ms/design, rms rel diff {max(diffs):.1e}")
-    except ImportError as e:
-        out["notes"].append(f"scipy not available: {e}")
-    try:
-        import control
-
-        times, diffs = [], []
-        for i, (A, B, Cm, D) in enumerate(mats):
-            sys_ = control.ss(A, B, Cm, D)
-            t0 = time.perf_counter()
-            resp = control.forced_response(sys_, T=t, U=u)
-            times.append(time.perf_counter() - t0)
-            y = np.asarray(resp.outputs).reshape(3, -1)
-            diffs.append(np.max(np.abs(np.sqrt(np.mean(y**2, axis=1)) / rms_tmdopt[i] - 1.0)))
-        out["peers"]["control.forced_response"] = {"designs_timed": n_peer, "ms_per_design": float(np.median(times)) * 1e3,
-                                                   "max_rel_rms_diff_vs_tmdopt": float(max(diffs)),
-                                                   "input": "same samples, interpolated linearly by python-control"}
-        log(f"time: control.forced_response {np.median(times) * 1e3:.1f} ms/design, rms rel diff {max(diffs):.1e}")
-    except ImportError as e:
-        out["notes"].append(f"python-control not available: {e}")
+    # peers, per design, on the first designs: timed before and after tmdopt's rows (this
+    # machine's speed drifts; the pooled median spans the same period as tmdopt's timings)
+    peer_rms_after, peer_t_after = _time_peers(peer_mats, u, t)
+    for name in peer_rms_after:
+        rms_p = np.asarray(peer_rms_before[name] + peer_rms_after[name])[: 2 * n_peer]
+        diffs = [np.max(np.abs(rms_p[i] / rms_tmdopt[i % n_peer] - 1.0)) for i in range(len(rms_p))]
+        times = peer_t_before[name] + peer_t_after[name]
+        out["peers"][name] = {"designs_timed": n_peer, "timings": len(times), "ms_per_design": float(np.median(times)) * 1e3,
+                              "ms_per_design_before": float(np.median(peer_t_before[name])) * 1e3,
+                              "ms_per_design_after": float(np.median(peer_t_after[name])) * 1e3,
+                              "max_rel_rms_diff_vs_tmdopt": float(max(diffs)), "input": _PEER_INPUT[name]}
+        log(f"time: {name} {np.median(times) * 1e3:.1f} ms/design (before tmdopt's rows "
+            f"{np.median(peer_t_before[name]) * 1e3:.1f}, after {np.median(peer_t_after[name]) * 1e3:.1f}), "
+            f"rms rel diff {max(diffs):.1e}")
+    for name in _PEER_INPUT:
+        if name not in out["peers"]:
+            out["notes"].append(f"{name} not available (install the bench extra)")
     for row in out["rows"]:
         for name, p in out["peers"].items():
             row[f"speedup_vs_{name}"] = p["ms_per_design"] / row["ms_per_design"]
@@ -552,8 +574,10 @@ def to_markdown(res: dict) -> str:
             L += ["", f"Value and gradient of one design's time-domain RMS objective (20 s): first call "
                   f"{vg['first_call_s']:.2f} s, then {vg['run_s'] * 1e3:.1f} ms."]
         for p, v in td.get("peers", {}).items():
-            L.append(f"\n- `{p}`: {v['ms_per_design']:.1f} ms/design ({v['designs_timed']} designs; {v['input']}); "
-                     f"max relative RMS difference vs tmdopt {v['max_rel_rms_diff_vs_tmdopt']:.1e}")
+            L.append(f"\n- `{p}`: {v['ms_per_design']:.1f} ms/design, the median of {v['designs_timed']} designs each "
+                     f"timed before and after tmdopt's rows ({v['ms_per_design_before']:.1f} and "
+                     f"{v['ms_per_design_after']:.1f} ms: this machine's speed drifts); {v['input']}; max relative RMS "
+                     f"difference vs tmdopt {v['max_rel_rms_diff_vs_tmdopt']:.1e}")
         L += [""]
     op = res.get("optimize", {})
     L += ["## Constrained optimization (μ = 0.2, default problem)", ""]
