@@ -67,6 +67,9 @@ def test_time_domain_section(quick):
         assert _pos(r["run_s"]) and _pos(r["ms_per_design"]) and r["compile_s"] >= 0
     lsim = td["peers"]["scipy.signal.lsim"]
     assert lsim["max_rel_rms_diff_vs_tmdopt"] < 1e-9  # identical ZOH discretization
+    # peers are timed before and after tmdopt's rows (drift), both medians recorded
+    assert lsim["timings"] == 2 * lsim["designs_timed"]
+    assert _pos(lsim["ms_per_design_before"]) and _pos(lsim["ms_per_design_after"])
     assert td["peers"]["control.forced_response"]["max_rel_rms_diff_vs_tmdopt"] < 1e-2  # linear input interpolation
 
 
