@@ -604,12 +604,13 @@ def _rho_ss(A):
 def _rho_upper_bound(A):
     """An upper bound on max |eig(A)| over all designs (scalar).
 
-    ``ρ(A) <= ρ(|A|) <= ‖D |A| D⁻¹‖`` for every positive diagonal D; four Osborne
-    balancing sweeps choose D (ρ ≈ 74 1/s, bound ≈ 131 1/s for the paper's car with a TMD).
+    ``ρ(A) <= ρ(|A|) <= ‖D |A| D⁻¹‖`` for every positive diagonal D; two Osborne
+    balancing sweeps choose D (ρ ≈ 74 1/s, bound ≈ 132 1/s for the paper's car with a TMD;
+    more sweeps tighten it by under 1 % there).
     """
     X = jnp.abs(A)
     n = A.shape[-1]
-    for _ in range(4):
+    for _ in range(2):
         for i in range(n):
             off = 1.0 - jnp.eye(n, dtype=X.dtype)[i]
             r = jnp.sum(X[..., i, :] * off, -1)
