@@ -270,6 +270,46 @@ def test_dt_limit_is_exact_where_the_bound_is_loose():
         S.simulate(CAR, TMD, x0, 1.01 / rho)
 
 
+@settings(max_examples=3, deadline=None)
+@given(st.integers(5, 13), st.sampled_from(["rms", "peak", "history"]), st.booleans(), st.integers(0, 2**31 - 1))
+def test_split_batches_match_one_call(n_designs, mode, road_batch, seed):
+    # a batch split into concurrent calls (odd sizes padded, parts joined) gives exactly
+    # what one call gives, for every output; here split from 4 entries on instead of 256
+    rng = np.random.default_rng(seed)
+    tmd = TMD._replace(k=TMD.k * rng.uniform(0.5, 2.0, n_designs), c=TMD.c * rng.uniform(0.5, 2.0, n_designs))
+    x0 = _road(301, 1e-3, seed % 1000)
+    x0 = np.stack([x0, -0.5 * x0])[:, None, :] if road_batch else x0  # (2, 1, N): leading axis from the road
+    if road_batch:
+        x0 = np.concatenate([x0] * 3)  # 6 roads, so the leading axis (6) is the one split
+    kw = {"peak": mode == "peak", "history": mode == "history"}
+    old = (S.SPLIT_FROM, S.SPLIT_THREADS)
+    try:
+        S.SPLIT_FROM, S.SPLIT_THREADS = 10**9, 2
+        one = S.simulate(CAR, tmd, x0, 1e-3, **kw)
+        S.SPLIT_FROM = 4
+        split = S.simulate(CAR, tmd, x0, 1e-3, **kw)
+        ss = jax.vmap(lambda k, c: tmdopt.quarter_car_state_space(CAR, TMD._replace(k=k, c=c)))(tmd.k, tmd.c)
+        u = np.diff(_road(301, 1e-3, 1)) / 1e-3
+        ss_split = S.simulate_ss(ss, u, 1e-3, **kw)
+        S.SPLIT_FROM = 10**9
+        ss_one = S.simulate_ss(ss, u, 1e-3, **kw)
+    finally:
+        S.SPLIT_FROM, S.SPLIT_THREADS = old
+    assert split.rms.acc.shape == one.rms.acc.shape == ((6, n_designs) if road_batch else (n_designs,))
+    pairs = list(zip(jax.tree_util.tree_leaves(split), jax.tree_util.tree_leaves(one)))
+    pairs += list(zip(jax.tree_util.tree_leaves(ss_split), jax.tree_util.tree_leaves(ss_one)))
+    for a, b in pairs:  # equal up to GEMM rounding (the batch widths differ)
+        b = np.asarray(b, float)
+        np.testing.assert_allclose(np.asarray(a, float), b, rtol=1e-11, atol=1e-12 * np.abs(b).max())
+
+
+def test_split_batch_still_checks_dt(monkeypatch):
+    monkeypatch.setattr(S, "SPLIT_FROM", 2)
+    tmd = TMD._replace(k=TMD.k * np.ones(5))
+    with pytest.raises(ValueError, match="fastest mode"):
+        S.simulate(CAR, tmd, _road(200, 0.05), 0.05)
+
+
 def test_bad_inputs_name_the_value():
     x0 = _road(200, 1e-3)
     with pytest.raises(ValueError, match="dt"):

@@ -60,6 +60,9 @@ other with numpy rules: ``tmd.k`` of shape ``(1000,)`` with one road gives
 give ``(20, 1000)``. Per-design work (matrix exponential, O, T, R) is done
 once per design, not per road. Everything is ``jit``-compiled and
 differentiable with ``jax.grad`` with respect to every parameter (and the road).
+On a multi-core CPU a concrete batch with at least ``SPLIT_FROM`` (256) entries
+along its leading axis runs as two concurrent calls on its halves (XLA's
+threading inside one call's small kernels gains less; see :func:`_split_call`).
 
 Step-size limit
 ---------------
@@ -76,6 +79,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 from typing import NamedTuple
 
 import jax
@@ -676,9 +680,65 @@ def simulate_ss(
     k_start = _check_opts(dt, u.shape[-2], t_start, method, block, chunk, group)
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
-    out, bound = _simulate_ss(ss, u, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group)
+    out, bound = _split_call(
+        lambda d, r: _simulate_ss(d, r, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group),
+        ss, 2, u, 2, SimOutput)
     _check_dt(_ss_A, (ss.A,), float(dt), bound)  # the bound came with the simulation (one round trip)
     return out
+
+
+SPLIT_FROM = 256
+"""On a multi-core CPU, a batch whose leading axis has at least this many entries is run as
+``SPLIT_THREADS`` concurrent calls on parts of it (see :func:`_split_call`)."""
+SPLIT_THREADS = 2
+_POOL = None
+
+
+def _split_call(fn, design, d_core: int, road, r_core: int, kind):
+    """``fn(design, road) -> (kind result, bound)``, as concurrent calls on parts of the batch.
+
+    XLA's CPU runtime spreads each small kernel of one call over the cores, and on 2 cores
+    that costs more than it gains: two calls on the two halves of a batch, dispatched from
+    two threads, run about 1.5x faster than one call on the whole (1000 designs x 20 s,
+    measured on the 2-core CPU of ``tmdopt.bench``). Only for concrete (not traced) inputs on
+    a CPU with more than one core; the leading batch axis is split into equal parts (the last
+    padded with copies of its final entry, so one compilation serves all), and the results
+    are joined again. Returns ``(result, max bound)``.
+    """
+    global _POOL
+    leaves = jax.tree_util.tree_leaves((design, road))
+    batch = tuple(np.broadcast_shapes(_batch_shape(design, d_core), road.shape[: road.ndim - r_core]))
+    threads = min(SPLIT_THREADS, os.cpu_count() or 1)
+    if (threads < 2 or not batch or batch[0] < SPLIT_FROM or jax.default_backend() != "cpu"
+            or any(isinstance(x, jax.core.Tracer) for x in leaves)):
+        return fn(design, road)
+    n0, nd = batch[0], len(batch)
+    size = -(-n0 // threads)
+
+    def part(x, core, i):
+        if jnp.ndim(x) - core != nd or jnp.shape(x)[0] != n0:
+            return x  # constant along the split axis (broadcasts)
+        x = jnp.asarray(x)[i * size : (i + 1) * size]
+        if x.shape[0] < size:
+            x = jnp.concatenate([x, jnp.broadcast_to(x[-1:], (size - x.shape[0],) + x.shape[1:])])
+        return x
+
+    if _POOL is None:
+        import concurrent.futures
+
+        _POOL = concurrent.futures.ThreadPoolExecutor(max_workers=threads, thread_name_prefix="tmdopt-sim")
+    futures = [_POOL.submit(fn, jax.tree_util.tree_map(lambda x: part(x, d_core, i), design), part(road, r_core, i))
+               for i in range(threads)]
+    outs, bounds = zip(*(f.result() for f in futures))
+
+    def join(*ys):
+        return None if ys[0] is None else jnp.concatenate(ys)[:n0]
+
+    fields = {k: jax.tree_util.tree_map(join, *(getattr(o, k) for o in outs), is_leaf=lambda y: y is None)
+              for k in kind._fields if k != "t"}
+    if "t" in kind._fields:
+        fields["t"] = outs[0].t
+    return kind(**fields), jnp.max(jnp.stack(bounds))
 
 
 def _defaults(explicit: bool, block, group):
@@ -789,7 +849,9 @@ def simulate(
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
     # the simulation returns the dt check's bound too: one device call, one round trip
-    out, bound = _simulate_qc(car, tmd, x0, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group)
+    out, bound = _split_call(
+        lambda d, r: _simulate_qc(*d, r, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group),
+        (car, tmd), 0, x0, 1, Simulation)
     _check_dt(_qc_A, (car, tmd), dt, bound)
     return out
 
