@@ -828,7 +828,7 @@ def simulate(
         duration: s; required for a Sine, optional truncation of a sampled road.
         t_start: metrics use samples with ``t_k >= t_start`` only (drop the transient).
         peak: also return the peak |value| of each metric (explicit method; for large
-            batches 10-15x slower than RMS alone).
+            batches about 10x slower than RMS alone).
         history: also return the time histories (``batch + (N,)`` each; explicit method).
         method, block, chunk, group: see :func:`simulate_ss`.
 
