@@ -410,7 +410,7 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
     # machine's speed drifts; the pooled median spans the same period as tmdopt's timings)
     peer_rms_after, peer_t_after = _time_peers(peer_mats, u, t)
     for name in peer_rms_after:
-        rms_p = np.asarray(peer_rms_before[name] + peer_rms_after[name])[: 2 * n_peer]
+        rms_p = np.asarray(peer_rms_before[name] + peer_rms_after[name])  # 2 n_peer rows
         diffs = [np.max(np.abs(rms_p[i] / rms_tmdopt[i % n_peer] - 1.0)) for i in range(len(rms_p))]
         times = peer_t_before[name] + peer_t_after[name]
         out["peers"][name] = {"designs_timed": n_peer, "timings": len(times), "ms_per_design": float(np.median(times)) * 1e3,

@@ -530,10 +530,10 @@ def _is_stable_dl(A):
     geometric mean. Returns ``(G,)`` booleans."""
     n, _, G = A.shape
     eye = jnp.broadcast_to(jnp.eye(n, dtype=A.dtype)[:, :, None], A.shape)
-    Mk, ck, den = jnp.zeros_like(A), jnp.ones((G,), A.dtype), [jnp.ones((G,), A.dtype)]
-    for k in range(1, n + 1):
-        Mk = _mm(A, Mk) + ck * eye
-        ck = -sum(_mm(A, Mk)[i, i] for i in range(n)) / k
+    AM, ck, den = jnp.zeros_like(A), jnp.ones((G,), A.dtype), [jnp.ones((G,), A.dtype)]
+    for k in range(1, n + 1):  # M_k = A M_(k-1) + c_(k-1) I, c_k = -tr(A M_k) / k
+        AM = _mm(A, AM + ck * eye)
+        ck = -sum(AM[i, i] for i in range(n)) / k
         den.append(ck)
     cn = jnp.abs(den[n])
     w = jnp.where(cn > 0, cn ** (1.0 / n), 1.0)
@@ -587,11 +587,13 @@ def _check_dt(a_fn, args, dt, bound=None):
     """
     if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args)):
         return
+    A = None
     if bound is None:
-        bound = _rho_upper_bound(a_fn(*args))
+        A = a_fn(*args)
+        bound = _rho_upper_bound(A)
     if float(bound) * dt <= MAX_EIG_DT:
         return
-    rho = float(np.max(np.asarray(_rho_ss(a_fn(*args)))))
+    rho = float(np.max(np.asarray(_rho_ss(a_fn(*args) if A is None else A))))
     if np.isfinite(rho) and rho * dt > MAX_EIG_DT:
         raise ValueError(
             f"dt={dt!r} s is too large for the fastest mode (max|eig(A)| = {rho:.4g} 1/s): "
