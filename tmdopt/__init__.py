@@ -1,6 +1,6 @@
 """tmdopt: differentiable quarter-car + tuned-mass-damper analysis and tuning in JAX.
 
-Importing tmdopt enables float64 in JAX (see :mod:`tmdopt._config`, the one
+Importing tmdopt enables float64 in JAX (see :mod:`tmdopt.config`, the one
 place where that is set).
 
 Quick start::
@@ -13,7 +13,7 @@ Quick start::
     p = tmdopt.h2_metrics(car, None, road)    # passive car
 """
 
-from tmdopt import _config  # noqa: F401  (must come first: enables float64)
+from tmdopt import config  # noqa: F401  (must come first: enables float64)
 from tmdopt.analysis import (
     Metrics,
     broadcast_map,

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.builder import StateSpace
 from tmdopt.h2 import h2_squared, is_stable, road_h2_squared, safe_sqrt
 from tmdopt.models import (
@@ -156,7 +156,7 @@ def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "a
             (use :func:`spectral_metrics` for those).
     """
     _check(car, tmd, road)
-    w = _checks._concrete(road.waviness)
+    w = checks.concrete(road.waviness)
     if w is not None and not (w == 2.0).all():
         raise ValueError(
             f"h2_metrics needs road waviness 2 (white road velocity), got {road.waviness!r}; "
@@ -251,7 +251,7 @@ def spectral_metrics(car, tmd, road: RoadPSD, f_min: float = 0.1, f_max: float =
     with band-limited simulated roads; for w = 2 over the whole axis
     :func:`h2_metrics` is exact.
     """
-    _checks.positive("f_min", f_min)
+    checks.positive("f_min", f_min)
     if not f_max > f_min:
         raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
     f = jnp.logspace(jnp.log10(f_min), jnp.log10(f_max), num)

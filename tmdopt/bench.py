@@ -58,7 +58,7 @@ import subprocess
 import sys
 import time
 
-from tmdopt._io import write_text
+from tmdopt.fileio import write_text
 
 import jax
 import jax.numpy as jnp

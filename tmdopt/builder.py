@@ -47,7 +47,7 @@ from typing import Mapping, NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from tmdopt import _checks
+from tmdopt import checks
 
 GROUND = "ground"
 ROAD = "road"
@@ -253,11 +253,11 @@ class Model:
             if p not in params:
                 raise ValueError(f"missing parameter {p!r}; model needs {self.param_names}")
         for m in self.masses:
-            _checks.positive(m.param, params[m.param])
+            checks.positive(m.param, params[m.param])
         for s in self.springs:
-            _checks.positive(s.param, params[s.param])
+            checks.positive(s.param, params[s.param])
         for d in self.dampers:
-            _checks.nonnegative(d.param, params[d.param])
+            checks.nonnegative(d.param, params[d.param])
 
     def matrices(self, params: Params) -> Matrices:
         """Assemble M, C, K and the road / force input vectors from ``params``.

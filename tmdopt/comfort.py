@@ -57,7 +57,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.builder import StateSpace
 from tmdopt.h2 import gauss_solve, is_stable, safe_sqrt, solve_lyapunov
 from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
@@ -309,7 +309,7 @@ def wk_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD) -> WkMetrics:
     if tmd is not None:
         tmd.check()
     road.check()
-    w = _checks._concrete(road.waviness)
+    w = checks.concrete(road.waviness)
     if w is not None and not (w == 2.0).all():
         raise ValueError(f"wk_metrics needs road waviness 2 (white road velocity), got {road.waviness!r}")
     return _wk_metrics(car, tmd, road)
@@ -383,7 +383,7 @@ def wk_filter(signal, dt, hold: str = "foh", params: WkParams = WK):
     """
     if hold not in ("foh", "zoh"):
         raise ValueError(f"hold must be 'foh' or 'zoh', got {hold!r}")
-    _checks.positive("dt", dt)
+    checks.positive("dt", dt)
     x = jnp.asarray(signal, dtype=jnp.float64)
     if x.ndim != 1:
         raise ValueError(f"signal must be 1-D (N,), got shape {x.shape}")
@@ -404,7 +404,7 @@ def weighted_rms(signal, dt, discard: float = 0.0, hold: str = "foh", params: Wk
     Returns:
         scalar a_w estimate, m/s².
     """
-    _checks.nonnegative("discard", discard)
+    checks.nonnegative("discard", discard)
     y = wk_filter(signal, dt, hold, params)
     k = int(round(float(discard) / float(dt)))
     if k >= y.shape[0]:
@@ -429,7 +429,7 @@ def wk_road_response(car: QuarterCar, tmd: TMD | None, road_velocity, dt, params
         (N, 2) array: columns unweighted and Wk-weighted body acceleration, m/s²,
         at times ``k dt``.
     """
-    _checks.positive("dt", dt)
+    checks.positive("dt", dt)
     car.check()
     if tmd is not None:
         tmd.check()

@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.analysis import freq_response, h2_metrics, sine_metrics
 from tmdopt.h2 import is_stable
 from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
@@ -94,7 +94,7 @@ def peak_response(car: QuarterCar, tmd: TMD | None, output: str = "acc", f_min: 
     """
     if output not in OUTPUTS:
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
-    _checks.positive("f_min", f_min)
+    checks.positive("f_min", f_min)
     if not f_max > f_min:
         raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
     car.check()
@@ -108,7 +108,7 @@ def response_at(car: QuarterCar, tmd: TMD | None, freq_hz: float, output: str = 
     """``|H_output(j2πf)|`` at one frequency (per metre of road displacement); inf if unstable."""
     if output not in OUTPUTS:
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
-    _checks.positive("freq_hz", freq_hz)
+    checks.positive("freq_hz", freq_hz)
     m = sine_metrics(car, tmd, Sine(math.sqrt(2.0), float(freq_hz)))  # amplitude √2 -> RMS = |H|
     return float(getattr(m, output))
 
@@ -176,14 +176,14 @@ def harmonic_optimize(
         raise ValueError(f"objective must be 'freq' or 'peak', got {objective!r}")
     if output not in OUTPUTS:
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
-    _checks.positive("freq_hz", freq_hz)
+    checks.positive("freq_hz", freq_hz)
     f_min, f_max = (float(b) for b in band)
-    _checks.positive("band lower", f_min)
+    checks.positive("band lower", f_min)
     if not f_max > f_min:
         raise ValueError(f"band must be (lo, hi) with hi > lo, got {band!r}")
     car = QuarterCar.paper() if car is None else car
     car.check()
-    _checks.positive("mu", mu)
+    checks.positive("mu", mu)
     road = Sine(0.06, float(freq_hz)) if road is None else road
     exc = _excitation_of(road)
     if exc == "profile":

@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.builder import GROUND, ROAD, Damper, Force, Mass, Model, Spring, acc, force, rel
 
 
@@ -54,8 +54,8 @@ class QuarterCar(NamedTuple):
     def check(self) -> None:
         """Raise ValueError naming the first non-physical concrete parameter."""
         for name in ("mb", "mw", "ks", "cb", "kt"):
-            _checks.positive(f"QuarterCar.{name}", getattr(self, name))
-        _checks.nonnegative("QuarterCar.ct", self.ct)
+            checks.positive(f"QuarterCar.{name}", getattr(self, name))
+        checks.nonnegative("QuarterCar.ct", self.ct)
 
     @property
     def body_freq_hz(self):
@@ -78,7 +78,7 @@ class TMD(NamedTuple):
 
     def check(self) -> None:
         for name in ("m", "k", "c"):
-            _checks.positive(f"TMD.{name}", getattr(self, name))
+            checks.positive(f"TMD.{name}", getattr(self, name))
 
     @property
     def freq_hz(self):
@@ -99,9 +99,9 @@ class SDOF(NamedTuple):
     c: jnp.ndarray | float = 0.0
 
     def check(self) -> None:
-        _checks.positive("SDOF.m", self.m)
-        _checks.positive("SDOF.k", self.k)
-        _checks.nonnegative("SDOF.c", self.c)
+        checks.positive("SDOF.m", self.m)
+        checks.positive("SDOF.k", self.k)
+        checks.nonnegative("SDOF.c", self.c)
 
 
 def attach_tmd(model: Model, host: str, name: str = "tmd") -> Model:

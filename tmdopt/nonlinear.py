@@ -34,7 +34,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.analysis import Metrics
 from tmdopt.builder import Force, Model
 from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
@@ -64,9 +64,9 @@ class NonlinearSpring(NamedTuple):
     k_bump: jnp.ndarray | float = 0.0
 
     def check(self) -> None:
-        _checks.finite("spring.k3", self.k3)
-        _checks.positive("spring.gap", self.gap)
-        _checks.nonnegative("spring.k_bump", self.k_bump)
+        checks.finite("spring.k3", self.k3)
+        checks.positive("spring.gap", self.gap)
+        checks.nonnegative("spring.k_bump", self.k_bump)
 
     def excess_force(self, s):
         """``F(s) - K_s s`` (N) at suspension working space ``s`` (m)."""

@@ -98,8 +98,8 @@ import numpy as np
 import optax
 import optax.tree_utils as otu
 
-from tmdopt import _checks
-from tmdopt._io import atomic_write, write_text
+from tmdopt import checks
+from tmdopt.fileio import atomic_write, write_text
 from tmdopt.analysis import Metrics, freq_response
 from tmdopt.h2 import gauss_solve as _gauss_solve
 from tmdopt.h2 import h2_squared, is_stable, road_h2_squared, safe_sqrt
@@ -439,11 +439,11 @@ class Constraint(NamedTuple):
         if self.metric not in METRICS:
             raise ValueError(f"Constraint.metric must be one of {METRICS}, got {self.metric!r}")
         if self.bound is None:
-            _checks.positive("Constraint.factor", self.factor)
+            checks.positive("Constraint.factor", self.factor)
             if self.metric == "stroke":
                 raise ValueError("Constraint on 'stroke' needs an absolute bound (the passive car has no TMD)")
         else:
-            _checks.positive("Constraint.bound", self.bound)
+            checks.positive("Constraint.bound", self.bound)
 
     def __str__(self) -> str:
         if self.bound is not None:
@@ -619,7 +619,7 @@ def _qc_solve(st: _Structure, X0, data, options: SolverOptions):
 
 def _excitation_of(inp) -> str:
     if isinstance(inp, RoadPSD):
-        w = _checks._concrete(inp.waviness)
+        w = checks.concrete(inp.waviness)
         if w is not None and not (w == 2.0).all():
             raise ValueError(f"random-road objective needs waviness 2, got {inp.waviness!r} (use a Profile)")
         return "random"
@@ -805,7 +805,7 @@ def _parse_objective(objective) -> np.ndarray:
     for k, v in objective.items():
         if k not in METRICS:
             raise ValueError(f"objective metric must be one of {', '.join(METRICS)}, got {k!r}")
-        _checks.nonnegative(f"objective weight {k}", v)
+        checks.nonnegative(f"objective weight {k}", v)
         w[METRICS.index(k)] = float(v)
     if not w.sum() > 0:
         raise ValueError(f"objective needs a positive weight, got {objective!r}")
@@ -901,14 +901,14 @@ def optimize(
     excitation = _excitation_of(road)
     road.check() if hasattr(road, "check") else None
     if excitation == "profile":
-        _checks.positive("road.dt", road.dt)
-        _checks.finite("road.x0", road.x0)
-        _checks.nonnegative("t_start", t_start)
+        checks.positive("road.dt", road.dt)
+        checks.finite("road.x0", road.x0)
+        checks.nonnegative("t_start", t_start)
         if not float(t_start) < float(road.dt) * (np.shape(road.x0)[-1] - 1):
             raise ValueError(f"t_start must be before the end of the profile, got {t_start!r}")
         if np.ndim(road.x0) != 1:
             raise ValueError(f"road.x0 must be one profile of shape (N,), got shape {np.shape(road.x0)}")
-    _checks.nonnegative("mu", mu)
+    checks.nonnegative("mu", mu)
     with_tmd = float(mu) > 0
     tune = _canonical_tune(tune, with_tmd)
     weights = _parse_objective(objective)
@@ -953,8 +953,8 @@ def optimize(
     for v, b in bnd.items():
         if b is not None:
             lo, hi = b
-            _checks.positive(f"bounds[{v!r}] lower", lo)
-            _checks.positive(f"bounds[{v!r}] upper", hi)
+            checks.positive(f"bounds[{v!r}] lower", lo)
+            checks.positive(f"bounds[{v!r}] upper", hi)
             if not hi > lo:
                 raise ValueError(f"bounds[{v!r}] needs upper > lower, got {b!r}")
 
@@ -991,7 +991,7 @@ def optimize(
         X0 = np.atleast_2d(np.asarray(x0, dtype=float))
         if X0.ndim != 2 or X0.shape[1] != len(tune):
             raise ValueError(f"x0 must have shape (S, {len(tune)}) for tune={tune}, got {X0.shape}")
-        _checks.positive("x0", X0)
+        checks.positive("x0", X0)
     sol, X, passive_v, cbounds, rigid_v = _qc_solve(st, jnp.asarray(X0), data, options)
     passive_m = _mdict(passive_v, st.wk)
     passive = Design(car, None, passive_m)
@@ -1285,8 +1285,8 @@ def _run(args) -> int:
         road_txt = (f"ISO 8608 class {args.road_class.upper()} (Gd(n0) = {road.gd0 * 1e6:g}e-6 m^3, w = 2) at "
                     f"{args.speed:g} m/s; exact H2 RMS")
     else:
-        _opt("--sine-amp", _checks.positive, "sine amplitude", args.sine_amp)
-        _opt("--sine-freq", _checks.positive, "sine frequency", args.sine_freq)
+        _opt("--sine-amp", checks.positive, "sine amplitude", args.sine_amp)
+        _opt("--sine-freq", checks.positive, "sine frequency", args.sine_freq)
         road = Sine(args.sine_amp, args.sine_freq)
         road_txt = f"sine road {args.sine_amp:g} m at {args.sine_freq:g} Hz; steady-state RMS"
     if args.json not in (None, "-"):

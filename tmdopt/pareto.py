@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.models import TMD, QuarterCar
 from tmdopt.optimize import (
     METRICS, SolverOptions, _canonical_tune, _excitation_of, _Structure, constrained_minimize, default_bounds,
@@ -111,7 +111,7 @@ def _setup(mu, car, road, tune, bounds, starts, seed):
     exc = _excitation_of(road)
     if exc == "profile":
         raise ValueError("Pareto fronts support a RoadPSD or Sine road, not a Profile")
-    _checks.positive("mu", mu)
+    checks.positive("mu", mu)
     tune = _canonical_tune(tune, True)
     m_tmd = float(mu) * float(car.mb)
     form = paper_tmd(float(mu), car)
@@ -174,7 +174,7 @@ def weighted_sum_front(
     W = np.atleast_2d(np.asarray(weights, dtype=float))
     if W.ndim != 2 or W.shape[1] != 3:
         raise ValueError(f"weights must have shape (K, 3) over (acc, sws, dtl), got {W.shape}")
-    _checks.nonnegative("weights", W)
+    checks.nonnegative("weights", W)
     if not (W.sum(axis=1) > 0).all():
         raise ValueError("every weight row needs a positive sum")
     car, road, exc, tune, bnd, passive, formula, data, X0 = _setup(mu, car, road, tune, bounds, starts, seed)
@@ -222,7 +222,7 @@ def epsilon_front(
     E = np.atleast_2d(np.asarray(eps, dtype=float))
     if E.ndim != 2 or E.shape[1] != len(constrained):
         raise ValueError(f"eps must have shape (K, {len(constrained)}), got {E.shape}")
-    _checks.positive("eps", E)
+    checks.positive("eps", E)
     car, road, exc, tune, bnd, passive, formula, data, X0 = _setup(mu, car, road, tune, bounds, starts, seed)
     st = _Structure(tune=tune, bounded=tuple(bnd[v] is not None for v in tune), constrained=constrained, excitation=exc,
                     with_tmd=True)

@@ -28,7 +28,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.analysis import broadcast_map
 from tmdopt.builder import Model, Output, StateSpace, acc, force, rel
 from tmdopt.comfort import weighted_h2_squared
@@ -56,9 +56,9 @@ class Seat(NamedTuple):
         return cls(m, k, 2 * zeta * (k * m) ** 0.5)
 
     def check(self) -> None:
-        _checks.positive("Seat.m", self.m)
-        _checks.positive("Seat.k", self.k)
-        _checks.nonnegative("Seat.c", self.c)
+        checks.positive("Seat.m", self.m)
+        checks.positive("Seat.k", self.k)
+        checks.nonnegative("Seat.c", self.c)
 
 
 def _attached(p: dict, name: str, part) -> dict:
@@ -68,7 +68,7 @@ def _attached(p: dict, name: str, part) -> dict:
 
 def _check_road(road: RoadPSD, who: str) -> None:
     road.check()
-    w = _checks._concrete(road.waviness)
+    w = checks.concrete(road.waviness)
     if w is not None and not (w == 2.0).all():
         raise ValueError(f"{who} needs road waviness 2 (white road velocity), got {road.waviness!r}")
 

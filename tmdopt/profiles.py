@@ -51,7 +51,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.roads import RoadPSD, Sine
 
 DEFAULT_BAND = (0.011, 2.83)
@@ -143,8 +143,8 @@ def harmonics(road: RoadPSD, length: float = PAPER_LENGTH, dx: float = 0.02, ban
             with ``n_hi <= n_lo``, or a band holding no harmonic ``i / L``.
     """
     road = _scalar_road(road)
-    _checks.positive("length", length)
-    _checks.positive("dx", dx)
+    checks.positive("length", length)
+    checks.positive("dx", dx)
     n_pts = int(round(float(length) / float(dx)))
     if n_pts < 4:
         raise ValueError(f"length={length!r} is shorter than 4 samples of dx={dx!r}")
@@ -154,7 +154,7 @@ def harmonics(road: RoadPSD, length: float = PAPER_LENGTH, dx: float = 0.02, ban
         lo, hi = max(DEFAULT_BAND[0], 1.0 / L), min(DEFAULT_BAND[1], 1.0 / (8.0 * dx))
     else:
         lo, hi = (float(b) for b in band)
-        _checks.positive("band[0]", lo)
+        checks.positive("band[0]", lo)
         if not hi > lo:
             raise ValueError(f"band must have n_hi > n_lo, got band={band!r}")
         if not hi < nyq:
@@ -236,7 +236,7 @@ def random_profile(key, road: RoadPSD, length: float = PAPER_LENGTH, dt: float =
         ``harmonics(road, length, road.speed * dt, band)``.
     """
     road = _scalar_road(road)
-    _checks.positive("dt", dt)
+    checks.positive("dt", dt)
     z, _ = spatial_profile(key, road, length, road.speed * float(dt), band, num)
     return Profile(z, float(dt))
 
@@ -251,11 +251,11 @@ def sampled_profile(x0, dt: float) -> Profile:
     Raises:
         ValueError: NaN/inf in ``x0``, fewer than 2 samples, or ``dt <= 0``.
     """
-    _checks.positive("dt", dt)
+    checks.positive("dt", dt)
     x0 = jnp.asarray(x0, dtype=jnp.float64)
     if x0.ndim < 1 or x0.shape[-1] < 2:
         raise ValueError(f"road profile needs at least 2 samples along its last axis, got shape {x0.shape}")
-    _checks.finite("road profile x0", x0)
+    checks.finite("road profile x0", x0)
     return Profile(x0, float(dt))
 
 
@@ -272,13 +272,13 @@ def from_distance(z, dx: float, speed: float, dt: float = 1e-3) -> Profile:
     Returns:
         :class:`Profile` over ``t_k = k dt`` for every ``V t_k <= (M-1) dx``.
     """
-    _checks.positive("dx", dx)
-    _checks.positive("speed", speed)
-    _checks.positive("dt", dt)
+    checks.positive("dx", dx)
+    checks.positive("speed", speed)
+    checks.positive("dt", dt)
     z = jnp.asarray(z, dtype=jnp.float64)
     if z.ndim < 1 or z.shape[-1] < 2:
         raise ValueError(f"profile needs at least 2 samples along its last axis, got shape {z.shape}")
-    _checks.finite("road profile z", z)
+    checks.finite("road profile z", z)
     total = (z.shape[-1] - 1) * float(dx)
     n = int(math.floor(total / (float(speed) * float(dt)) + 1e-9)) + 1
     if n < 2:
@@ -302,8 +302,8 @@ def sine_profile(sine: Sine, duration: float, dt: float = 1e-3) -> Profile:
         ``N = floor(duration / dt) + 1``.
     """
     sine.check()
-    _checks.positive("duration", duration)
-    _checks.positive("dt", dt)
+    checks.positive("duration", duration)
+    checks.positive("dt", dt)
     n = int(math.floor(float(duration) / float(dt) + 1e-9)) + 1
     if n < 2:
         raise ValueError(f"duration={duration!r} is shorter than one step dt={dt!r}")

@@ -144,7 +144,7 @@ def fig_psd(tmdopt, out, mu):
     fig.suptitle(f"Output PSDs, ISO 8608 class {ROAD_CLASS} at {SPEED:g} m/s (exact)", fontsize=10)
     fig.tight_layout()
     name = f"fig_psd_mu{int(round(mu * 100)):02d}.png"
-    from tmdopt._io import save_figure
+    from tmdopt.fileio import save_figure
 
     save_figure(fig, os.path.join(out, name))
     plt.close(fig)
@@ -171,7 +171,7 @@ def fig_stiffness_ratio(tmdopt, out, study, kind):
     what = "random road (exact H2)" if kind == "random" else "0.06 m, 2 Hz sine (steady state)"
     fig.suptitle(f"TMD improvement vs stiffness ratio, {what}; K_TMD from Eq. 11 for each K_s", fontsize=10)
     fig.tight_layout()
-    from tmdopt._io import save_figure
+    from tmdopt.fileio import save_figure
 
     name = f"fig_stiffness_ratio_{kind}.png"
     save_figure(fig, os.path.join(out, name))
@@ -229,7 +229,7 @@ def sine_from_rest(tmdopt, tmds, duration=20.0):
 def fig_sine_time(tmdopt, out, mu, tmd, duration=4.0):
     """Figures 8–11 analogue: responses to the 0.06 m / 2 Hz sine from rest, passive vs TMD."""
     plt = _plt()
-    from tmdopt._io import save_figure
+    from tmdopt.fileio import save_figure
     from tmdopt.simulate import simulate
 
     car = tmdopt.QuarterCar.paper()
@@ -275,7 +275,7 @@ def speed_sweep(tmdopt, mu=0.2, speeds=SPEEDS):
 
 def fig_speed(out, header, rows, mu=0.2):
     plt = _plt()
-    from tmdopt._io import save_figure
+    from tmdopt.fileio import save_figure
 
     a = np.asarray(rows)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.2))
@@ -449,7 +449,7 @@ def _md_table(header, rows):
 def write_outputs(d: dict, out: str, figures: bool = True) -> list:
     """Write CSVs, reproduction.json, PNGs and REPORT.md into ``out``. Returns the file names."""
     import tmdopt
-    from tmdopt._io import write_csv, write_json, write_text
+    from tmdopt.fileio import write_csv, write_json, write_text
 
     os.makedirs(out, exist_ok=True)
     files = []
@@ -498,7 +498,7 @@ def write_outputs(d: dict, out: str, figures: bool = True) -> list:
 def fig_nonlinear(out, nl):
     """% improvement of the Eq. 11 TMD (μ = 20 %) vs the cubic spring coefficient K_3."""
     plt = _plt()
-    from tmdopt._io import save_figure
+    from tmdopt.fileio import save_figure
 
     fig, axes = plt.subplots(1, len(nl), figsize=(4 * len(nl), 3.2), squeeze=False)
     for ax, (name, r) in zip(axes[0], nl.items()):

@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from tmdopt import _checks
+from tmdopt import checks
 
 N0 = 0.1
 """ISO 8608 reference spatial frequency, cycles/m."""
@@ -65,10 +65,10 @@ class RoadPSD(NamedTuple):
         return cls(gd0=G / N0**p, speed=speed, waviness=p)
 
     def check(self) -> None:
-        _checks.positive("road.gd0", self.gd0)
-        _checks.positive("road.speed", self.speed)
-        _checks.positive("road.waviness", self.waviness)
-        _checks.positive("road.n0", self.n0)
+        checks.positive("road.gd0", self.gd0)
+        checks.positive("road.speed", self.speed)
+        checks.positive("road.waviness", self.waviness)
+        checks.positive("road.n0", self.n0)
 
     def spatial_psd(self, n):
         """One-sided spatial PSD Gd(n), m³, at spatial frequency n (cycles/m)."""
@@ -109,8 +109,8 @@ def ISO8608(road_class: str, speed: float, waviness: float = 2.0, bound: str = "
     gd0 = ISO8608_GD0[key][_BOUNDS[bound]]
     if gd0 is None:
         raise ValueError(f"ISO 8608 class {key} has no {bound} bound")
-    _checks.positive("speed", speed)
-    _checks.positive("waviness", waviness)
+    checks.positive("speed", speed)
+    checks.positive("waviness", waviness)
     return RoadPSD(gd0=gd0, speed=float(speed) if not hasattr(speed, "shape") else speed, waviness=waviness)
 
 
@@ -130,5 +130,5 @@ class Sine(NamedTuple):
         return cls()
 
     def check(self) -> None:
-        _checks.positive("sine.amplitude", self.amplitude)
-        _checks.positive("sine.freq", self.freq)
+        checks.positive("sine.amplitude", self.amplitude)
+        checks.positive("sine.freq", self.freq)

@@ -38,7 +38,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.models import TMD, QuarterCar
 from tmdopt.optimize import (
     METRICS, PASSIVE_CONSTRAINTS, Constraint, Design, SolverOptions, _canonical_tune, _excitation_of, _metrics_vector,
@@ -206,16 +206,16 @@ def robust_optimize(
     road.check()
     if mode not in ("mean", "worst"):
         raise ValueError(f"mode must be 'mean' or 'worst', got {mode!r}")
-    _checks.positive("mu", mu)
+    checks.positive("mu", mu)
     tune = _canonical_tune(tune, True)
     weights = _parse_objective(objective)
     mbs = payload_masses(car, payload, samples) if masses is None else np.atleast_1d(np.asarray(masses, dtype=float))
-    _checks.positive("masses", mbs)
+    checks.positive("masses", mbs)
     if mbs.ndim != 1:
         raise ValueError(f"masses must be 1-D (P,), got shape {mbs.shape}")
     P = mbs.shape[0]
     pw = np.full(P, 1.0 / P) if pweights is None else np.asarray(pweights, dtype=float)
-    _checks.nonnegative("pweights", pw)
+    checks.nonnegative("pweights", pw)
     if pw.shape != (P,) or not pw.sum() > 0:
         raise ValueError(f"pweights must have shape ({P},) and a positive sum, got {pweights!r}")
     pw = pw / pw.sum()
@@ -258,7 +258,7 @@ def robust_optimize(
         X0 = np.atleast_2d(np.asarray(x0, dtype=float))
         if X0.ndim != 2 or X0.shape[1] != len(tune):
             raise ValueError(f"x0 must have shape (S, {len(tune)}), got {X0.shape}")
-        _checks.positive("x0", X0)
+        checks.positive("x0", X0)
     if worst:
         X0 = np.concatenate([X0, np.ones((X0.shape[0], 1))], axis=1)
     sol, X, passive, _ = _robust_solve(st, jnp.asarray(X0), data, options)
@@ -333,7 +333,7 @@ def detuning(car: QuarterCar, tmds, road=None, masses=None, *, payload=PAYLOAD, 
     if exc == "profile":
         raise ValueError("detuning supports a RoadPSD or a Sine road")
     mbs = payload_masses(car, payload, samples) if masses is None else np.atleast_1d(np.asarray(masses, dtype=float))
-    _checks.positive("masses", mbs)
+    checks.positive("masses", mbs)
     items = [tmds] if isinstance(tmds, (TMD, Design)) else list(tmds)
     cars, ts = [], []
     for it in items:

@@ -86,7 +86,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.analysis import Metrics
 from tmdopt.builder import StateSpace
 from tmdopt.h2 import astrom_integral, is_stable
@@ -561,10 +561,10 @@ def _rms_kernel(ss: StateSpace, u, dt: float, k_start: int, L: int):
 
 
 def _check_opts(dt, n_samples, t_start, method, block, chunk, group=0):
-    _checks.positive("dt", dt)
+    checks.positive("dt", dt)
     block = 1 if block is None else block
     group = 0 if group is None else group
-    _checks.nonnegative("t_start", t_start)
+    checks.nonnegative("t_start", t_start)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     for name, v, lo in (("block", block, 1), ("chunk", chunk, 1), ("group", group, 0)):
@@ -678,7 +678,7 @@ def simulate_ss(
         u = u[..., None]
     if u.ndim < 2 or u.shape[-1] != p:
         raise ValueError(f"u must have shape (..., N, {p}) for a model with {p} inputs, got {u.shape}")
-    _checks.finite("u", u)
+    checks.finite("u", u)
     k_start = _check_opts(dt, u.shape[-2], t_start, method, block, chunk, group)
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
@@ -782,7 +782,7 @@ def _road_samples(road, dt, duration):
         if duration is None:
             raise ValueError("a Sine road needs duration= (s)")
         dt = 1e-3 if dt is None else dt
-        _checks.positive("dt", dt)
+        checks.positive("dt", dt)
         prof = sine_profile(road, duration, dt)
         return prof.x0, prof.dt
     if isinstance(road, Profile):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import jax.numpy as jnp
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.analysis import Metrics
 
 
@@ -30,7 +30,7 @@ def welch(x, fs: float, nperseg: int = 256, noverlap: int | None = None):
     Raises:
         ValueError: bad ``fs``, ``nperseg`` or ``noverlap``, or NaN in ``x``.
     """
-    _checks.positive("fs", fs)
+    checks.positive("fs", fs)
     x = jnp.asarray(x, jnp.float64)
     N = x.shape[-1]
     if not isinstance(nperseg, (int, np.integer)) or not 2 <= nperseg <= N:
@@ -38,7 +38,7 @@ def welch(x, fs: float, nperseg: int = 256, noverlap: int | None = None):
     noverlap = nperseg // 2 if noverlap is None else noverlap
     if not isinstance(noverlap, (int, np.integer)) or not 0 <= noverlap < nperseg:
         raise ValueError(f"noverlap must be an integer in [0, {nperseg}), got {noverlap!r}")
-    _checks.finite("x", x)
+    checks.finite("x", x)
     step = nperseg - noverlap
     n_seg = (N - noverlap) // step
     idx = np.arange(n_seg)[:, None] * step + np.arange(nperseg)[None, :]
@@ -66,6 +66,6 @@ def history_psd(history: Metrics, dt: float, nperseg: int = 4096, noverlap: int 
     Returns:
         ``(f, Metrics)``: f in Hz; PSDs in (m/s²)²/Hz, m²/Hz, N²/Hz.
     """
-    _checks.positive("dt", dt)
+    checks.positive("dt", dt)
     out = [welch(h, 1.0 / dt, nperseg, noverlap) for h in history]
     return out[0][0], Metrics(*(p for _, p in out))

@@ -54,7 +54,7 @@ import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.analysis import Metrics
 from tmdopt.comfort import WkMetrics, wk_metrics_unchecked
 from tmdopt.h2 import h2_squared, safe_sqrt
@@ -152,7 +152,7 @@ def sweep(car: QuarterCar, designs: TMD, payloads, roads: RoadPSD, metric: str =
     if not np.all(np.asarray(roads.waviness) == 2.0):
         raise ValueError(f"sweep needs road waviness 2 (white road velocity), got {roads.waviness!r}")
     pay = _as_1d("payloads", payloads)
-    _checks.finite("payloads", pay)
+    checks.finite("payloads", pay)
     loaded = float(car.mb) + pay
     if not np.all(loaded > 0):
         raise ValueError(f"payloads must keep M_b + payload > 0, got M_b + payload = {loaded[loaded <= 0][:3].tolist()}")

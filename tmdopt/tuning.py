@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from tmdopt import _checks
+from tmdopt import checks
 from tmdopt.models import TMD, QuarterCar
 
 
@@ -42,7 +42,7 @@ def warburton_h2_force(mu):
     Returns:
         ``(f, zeta)``.
     """
-    _checks.positive("mu", mu)
+    checks.positive("mu", mu)
     mu = jnp.asarray(mu, dtype=jnp.float64)
     f = jnp.sqrt(1 + mu / 2) / (1 + mu)
     zeta = jnp.sqrt(mu * (1 + 3 * mu / 4) / (4 * (1 + mu) * (1 + mu / 2)))
@@ -68,7 +68,7 @@ def den_hartog(mu):
     Returns:
         ``(f, zeta)``.
     """
-    _checks.positive("mu", mu)
+    checks.positive("mu", mu)
     mu = jnp.asarray(mu, dtype=jnp.float64)
     return 1.0 / (1 + mu), jnp.sqrt(3 * mu / (8 * (1 + mu)))
 
@@ -112,8 +112,8 @@ def paper_tmd(mu, car: QuarterCar | None = None, delta: float = 0.2) -> TMD:
         :class:`TMD`; ``paper_tmd(0.2)`` is ``TMD(m=66.4, k≈3819.4, c≈100.7)``.
     """
     car = QuarterCar.paper() if car is None else car
-    _checks.positive("mu", mu)
-    _checks.positive("delta", delta)
+    checks.positive("mu", mu)
+    checks.positive("delta", delta)
     car.check()
     m = mu * car.mb
     k = paper_k_tmd(mu, car.ks)

@@ -43,7 +43,7 @@ import numpy as np
 from tmdopt.builder import disp
 from tmdopt.h2 import h2_squared, transfer_coefficients
 from tmdopt.models import SDOF, TMD, sdof_model, sdof_params
-from tmdopt._io import write_text
+from tmdopt.fileio import write_text
 from tmdopt.optimize import SolverOptions, constrained_minimize
 from tmdopt.tuning import den_hartog, warburton_h2_force
 

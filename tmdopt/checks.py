@@ -15,7 +15,7 @@ import jax
 import numpy as np
 
 
-def _concrete(value):
+def concrete(value):
     """Return ``value`` as a numpy array, or None if it is a JAX tracer."""
     leaves = jax.tree_util.tree_leaves(value)
     if any(isinstance(v, jax.core.Tracer) for v in leaves):
@@ -27,7 +27,7 @@ def _require(name: str, value, ok, what: str) -> None:
     if isinstance(value, (int, float)) and not isinstance(value, bool):  # fast path for plain numbers
         if math.isfinite(value) and ok(value):
             return
-    arr = _concrete(value)
+    arr = concrete(value)
     if arr is None:
         return
     good = np.isfinite(arr) & ok(arr)
