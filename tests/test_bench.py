@@ -29,6 +29,7 @@ def _pos(x):
     return isinstance(x, (int, float)) and math.isfinite(x) and x > 0
 
 
+@pytest.mark.slow
 def test_machine_and_versions_recorded(quick):
     _, res, md = quick
     m = res["machine"]
@@ -40,6 +41,7 @@ def test_machine_and_versions_recorded(quick):
     assert m["jax_device"] in md
 
 
+@pytest.mark.slow
 def test_h2_section_structure_and_agreement_with_scipy(quick):
     _, res, md = quick
     h2 = res["h2"]
@@ -56,6 +58,7 @@ def test_h2_section_structure_and_agreement_with_scipy(quick):
     assert "## H2 metrics" in md and "| tmdopt | 1000 | value |" in md
 
 
+@pytest.mark.slow
 def test_time_domain_section(quick):
     _, res, md = quick
     td = res["time_domain"]
@@ -73,6 +76,7 @@ def test_time_domain_section(quick):
     assert td["peers"]["control.forced_response"]["max_rel_rms_diff_vs_tmdopt"] < 1e-2  # linear input interpolation
 
 
+@pytest.mark.slow
 def test_optimize_section(quick):
     _, res, _ = quick
     op = res["optimize"]
@@ -84,11 +88,13 @@ def test_optimize_section(quick):
     assert abs(row["tmdopt_optimum_scipy_objective"] / row["objective"] - 1) < 1e-9
 
 
+@pytest.mark.slow
 def test_atomic_outputs_only(quick):
     out, _, _ = quick
     assert sorted(p.name for p in out.iterdir()) == ["benchmarks.json", "benchmarks.md"]
 
 
+@pytest.mark.slow
 def test_cli_errors_exit_2_without_traceback(tmp_path):
     p = _run("--sections", "h2,nonsense", "--out", str(tmp_path))
     assert p.returncode == 2 and "--sections" in p.stderr and "nonsense" in p.stderr and "Traceback" not in p.stderr
@@ -96,3 +102,23 @@ def test_cli_errors_exit_2_without_traceback(tmp_path):
     f.write_text("x")
     p = _run("--quick", "--out", str(f))
     assert p.returncode == 2 and "--out" in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("argv, opt", [
+    (["--sections", "h2,nonsense"], "--sections"),
+    (["--sections", ","], "--sections"),
+    (["--out", "/etc/passwd"], "--out"),
+    (["--out", "/nonexistent-dir/sub"], "--out"),
+    (["--out", "/etc/passwd/sub"], "--out"),
+])
+def test_bad_options_exit_2_before_work(argv, opt, capsys, monkeypatch):
+    import tmdopt.bench as B
+
+    def no_work(*a, **k):
+        raise AssertionError("bench ran before checking its options")
+
+    monkeypatch.setattr(B, "run", no_work)
+    assert B.main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1
+    assert err.startswith(f"python -m tmdopt.bench: error: {opt}: ") and "Traceback" not in err

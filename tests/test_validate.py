@@ -81,3 +81,17 @@ def test_exact_peak_vs_brute_force():
 def test_bad_json_path_exit_2(capsys):
     assert main(["--json", "/nonexistent-dir/v.json"]) == 2
     assert "--json" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("path", ["/nonexistent-dir/v.json", "/etc/passwd/v.json", "{tmp}"])
+def test_bad_json_path_exit_2_before_work(path, tmp_path, capsys, monkeypatch):
+    import tmdopt.validate as V
+
+    def no_work(*a, **k):
+        raise AssertionError("validate computed before checking --json")
+
+    monkeypatch.setattr(V, "run", no_work)
+    assert main(["--json", path.format(tmp=tmp_path)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1
+    assert err.startswith("python -m tmdopt.validate: error: --json: ") and "Traceback" not in err

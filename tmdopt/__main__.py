@@ -12,6 +12,9 @@ import argparse
 import sys
 
 import tmdopt
+from tmdopt.cli import add_road_options, road_from_args, run
+
+PROG = "python -m tmdopt"
 
 
 def table(road_class: str = "C", speed: float = 20.0, mus=(0.02, 0.05, 0.10, 0.20)) -> str:
@@ -43,15 +46,15 @@ def table(road_class: str = "C", speed: float = 20.0, mus=(0.02, 0.05, 0.10, 0.2
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m tmdopt", description=__doc__.splitlines()[0])
-    ap.add_argument("--road-class", default="C", help="ISO 8608 class A-H (default C)")
-    ap.add_argument("--speed", type=float, default=20.0, help="vehicle speed, m/s (default 20)")
-    args = ap.parse_args(argv)
-    try:
-        print(table(args.road_class, args.speed))
-    except ValueError as e:
-        print(f"python -m tmdopt: error: {e}", file=sys.stderr)
-        return 2
+    """CLI entry point: ``python -m tmdopt [--road-class C] [--speed 20]``. Returns the exit code."""
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    add_road_options(ap)
+    return run(PROG, ap, _body, argv)
+
+
+def _body(args) -> int:
+    road_from_args(args)  # validates --road-class / --speed (CliError naming the option)
+    print(table(args.road_class, args.speed))
     return 0
 
 

@@ -49,7 +49,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import importlib
-import json
 import math
 import os
 import platform
@@ -58,6 +57,8 @@ import subprocess
 import sys
 import time
 
+from tmdopt.cli import CliError, check_output_folder, emit_json
+from tmdopt.cli import run as run_cli
 from tmdopt.fileio import write_text
 
 import jax
@@ -641,25 +642,28 @@ def run(quick: bool = False, sections=SECTIONS, log=print) -> dict:
     return res
 
 
+PROG = "python -m tmdopt.bench"
+
+
 def main(argv=None) -> int:
     """CLI: ``python -m tmdopt.bench [--quick] [--out DIR] [--sections h2,time_domain,optimize]``."""
-    ap = argparse.ArgumentParser(prog="python -m tmdopt.bench", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, under a minute")
     ap.add_argument("--out", default="results", help="output directory (default: results)")
     ap.add_argument("--sections", default=",".join(SECTIONS), help=f"comma list from {','.join(SECTIONS)}")
-    args = ap.parse_args(argv)
+    return run_cli(PROG, ap, _main_body, argv)
+
+
+def _main_body(args) -> int:
     sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
     bad = [s for s in sections if s not in SECTIONS]
     if bad or not sections:
-        print(f"python -m tmdopt.bench: error: --sections: unknown section {bad[0] if bad else args.sections!r}; "
-              f"choose from {','.join(SECTIONS)}", file=sys.stderr)
-        return 2
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        print(f"python -m tmdopt.bench: error: --out: {args.out!r} is not a directory", file=sys.stderr)
-        return 2
+        raise CliError(f"--sections: unknown section {bad[0] if bad else args.sections!r}; "
+                       f"choose from {','.join(SECTIONS)}")
+    check_output_folder("--out", args.out)
     res = _clean(run(quick=args.quick, sections=sections, log=lambda s: print(s, flush=True)))
     os.makedirs(args.out, exist_ok=True)
-    write_text(os.path.join(args.out, "benchmarks.json"), json.dumps(res, indent=2) + "\n")
+    emit_json(os.path.join(args.out, "benchmarks.json"), res)
     write_text(os.path.join(args.out, "benchmarks.md"), to_markdown(res))
     print(f"wrote {os.path.join(args.out, 'benchmarks.json')} and benchmarks.md ({res['total_s']:.1f} s)")
     return 0

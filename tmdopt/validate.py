@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
-import json
 import math
 import sys
 
@@ -41,9 +40,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt.builder import disp
+from tmdopt.cli import add_json_option, check_writable, emit_json
+from tmdopt.cli import run as run_cli
 from tmdopt.h2 import h2_squared, transfer_coefficients
 from tmdopt.models import SDOF, TMD, sdof_model, sdof_params
-from tmdopt.fileio import write_text
 from tmdopt.optimize import SolverOptions, constrained_minimize
 from tmdopt.tuning import den_hartog, warburton_h2_force
 
@@ -230,26 +230,20 @@ def report(res: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m tmdopt.validate", description="Recover Warburton's H2 and Den Hartog's H-infinity TMD rules with tmdopt's optimizer.")
-    ap.add_argument("--json", default=None, metavar="PATH", help="write the cases as JSON ('-' for stdout)")
-    args = ap.parse_args(argv)
-    if args.json not in (None, "-"):
-        import os
+PROG = "python -m tmdopt.validate"
 
-        folder = os.path.dirname(os.path.abspath(args.json))
-        if not os.path.isdir(folder) or os.path.isdir(args.json):
-            print(f"python -m tmdopt.validate: error: --json: cannot write {args.json!r}", file=sys.stderr)
-            return 2
+
+def main(argv=None) -> int:
+    """CLI entry point: ``python -m tmdopt.validate [--json PATH|-]``. Returns the exit code."""
+    ap = argparse.ArgumentParser(prog=PROG, description="Recover Warburton's H2 and Den Hartog's H-infinity TMD rules with tmdopt's optimizer.")
+    add_json_option(ap, help="write the cases as JSON ('-' for stdout)")
+    return run_cli(PROG, ap, _body, argv)
+
+
+def _body(args) -> int:
+    check_writable("--json", args.json)
     res = run()
-    text = report(res)
-    if args.json == "-":
-        print(text, file=sys.stderr)
-        print(json.dumps(res, indent=2))
-    else:
-        print(text)
-        if args.json:
-            write_text(args.json, json.dumps(res, indent=2) + "\n")
+    emit_json(args.json, res, report(res))
     return 0
 
 
