@@ -85,3 +85,26 @@ def test_report_embeds_existing_files(committed):
         assert os.path.getsize(path) < 300_000, name
     t20 = committed["table4"]["0.2"]["formula_h2"]
     assert " / ".join(f"{x:.1f}" for x in t20) in text
+
+
+@pytest.mark.parametrize("out", ["/etc/passwd", "/nonexistent-dir/results", "/etc/passwd/results"])
+def test_bad_out_exit_2_before_work(out, capsys, monkeypatch):
+    def no_work(*a, **k):
+        raise AssertionError("reproduce computed before checking --out")
+
+    monkeypatch.setattr(R, "compute", no_work)
+    assert R.main(["--out", out, "--quick"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and len(captured.err.strip().splitlines()) == 1
+    assert captured.err.startswith("python -m tmdopt.reproduce: error: --out: ") and "Traceback" not in captured.err
+
+
+def test_report_sections_in_order(committed):
+    text = R.report(committed, {})
+    heads = [line for line in text.splitlines() if line.startswith("## ")]
+    assert heads[:4] == ["## Table 1 and Table 3", "## Table 4 — random road, % RMS improvement over the passive car",
+                         "## Table 5 — 0.06 m, 2 Hz sine, % RMS improvement over the passive car",
+                         "## Section 4.3 — stiffness ratio K_s / M_b (Figures 12–17 analogue)"]
+    assert heads[-1] == "## Errata of the paper" and "## Speed sweep" in heads
+    assert "![" not in text  # no figures asked, no figure lines
+    assert text.endswith(R.ERRATA + "\n")
