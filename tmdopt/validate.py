@@ -3,7 +3,7 @@
 On the single-mass primary (``tmdopt.models.sdof_model("force", True)``: mass m = 1,
 spring k = 1, **no** primary damping, point force on the primary) with a TMD of
 mass ratio mu, the same solver as :func:`tmdopt.optimize.optimize`
-(:func:`tmdopt.optimize.constrained_minimize`: augmented Lagrangian + optax
+(:func:`tmdopt.solver.constrained_minimize`: augmented Lagrangian + optax
 L-BFGS, vmapped multi-start) is run for two rules:
 
 ``warburton_h2_force_displacement``
@@ -44,7 +44,7 @@ from tmdopt.cli import add_json_option, check_writable, emit_json
 from tmdopt.cli import run as run_cli
 from tmdopt.h2 import h2_squared, transfer_coefficients
 from tmdopt.models import SDOF, TMD, sdof_model, sdof_params
-from tmdopt.optimize import SolverOptions, constrained_minimize
+from tmdopt.solver import SolverOptions, constrained_minimize
 from tmdopt.tuning import den_hartog, warburton_h2_force
 
 MUS = (0.01, 0.02, 0.05, 0.1, 0.2)
