@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 import tmdopt
 from reference import cars, qc_mck, qc_relative_ss, tmd_from, tmd_ratios
+from tmdopt import discretization as Z
 from tmdopt import profiles as P
 
 S = importlib.import_module("tmdopt.simulate")  # the module (tmdopt.simulate is the function)
@@ -95,7 +96,7 @@ def test_expm_vs_scipy():
     rng = np.random.default_rng(2)
     for scale in (1e-3, 0.3, 2.0, 40.0):
         M = rng.standard_normal((7, 7)) * scale
-        np.testing.assert_allclose(np.asarray(S._expm(jnp.asarray(M))), sla.expm(M), rtol=1e-11, atol=1e-13 * np.abs(sla.expm(M)).max())
+        np.testing.assert_allclose(np.asarray(Z.expm(jnp.asarray(M))), sla.expm(M), rtol=1e-11, atol=1e-13 * np.abs(sla.expm(M)).max())
 
 
 @settings(max_examples=5)
@@ -249,18 +250,18 @@ def test_unstable_is_flagged_inf():
 @settings(max_examples=20, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.integers(2, 7), st.floats(0.0, 3.0))
 def test_spectral_radius_bound_is_an_upper_bound(seed, n, spread):
-    # the cheap bound that lets _check_dt skip the eigenvalues must never be below max|eig|
+    # the cheap bound that lets check_dt skip the eigenvalues must never be below max|eig|
     rng = np.random.default_rng(seed)
     A = rng.standard_normal((16, n, n)) * rng.lognormal(0.0, spread, (16, n, n))
     A[:, 0, 1:] = 0.0  # a zero off-diagonal row: the balancing must cope
     rho = np.abs(np.linalg.eigvals(A)).max()
-    assert float(S._rho_upper_bound(jnp.asarray(A))) >= rho * (1 - 1e-12)
+    assert float(Z.spectral_radius_bound(jnp.asarray(A))) >= rho * (1 - 1e-12)
 
 
 def test_dt_limit_is_exact_where_the_bound_is_loose():
     # between the exact limit 1/max|eig| and the (looser) bound's, the eigenvalues decide
     rho = np.abs(np.linalg.eigvals(np.asarray(tmdopt.quarter_car_state_space(CAR, TMD).A))).max()
-    bound = float(S._rho_upper_bound(tmdopt.quarter_car_state_space(CAR, TMD).A))
+    bound = float(Z.spectral_radius_bound(tmdopt.quarter_car_state_space(CAR, TMD).A))
     assert bound > 1.05 * rho
     ok = 0.99 / rho
     assert ok * bound > 1.0  # the bound alone would have refused it

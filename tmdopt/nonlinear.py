@@ -22,8 +22,8 @@ converges to the exact linear simulation. Outputs at the samples:
 ``y_k = C x_k + D [u_k, F_b(x_k), F_w(x_k)]``.
 
 Step limit: ``(dt / substeps) * max|eig(A)| <= MAX_EIG_DT`` for the *linear*
-part (a hard bump stop raises the fastest frequency: choose ``substeps``
-accordingly). A diverged simulation reports ``inf`` and ``stable == False``.
+part (:func:`tmdopt.discretization.check_dt`; a hard bump stop raises the fastest
+frequency: choose ``substeps`` accordingly). A diverged simulation reports ``inf`` and ``stable == False``.
 """
 
 from __future__ import annotations
@@ -38,16 +38,15 @@ from tmdopt import checks
 from tmdopt.analysis import Metrics
 from tmdopt.builder import Force, Model
 from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
-from tmdopt.simulate import (
-
-    Simulation,
-    _check_dt,
-    _check_opts,
-    _grid,
-    _qc_A,
-    _road_samples,
-    _road_velocity,
+from tmdopt.discretization import (
+    check_dt,
+    check_options,
+    design_road_grid,
+    quarter_car_state_matrix,
+    road_samples,
+    road_velocity,
 )
+from tmdopt.simulate import Simulation
 
 
 class NonlinearSpring(NamedTuple):
@@ -162,9 +161,9 @@ def simulate_nonlinear(
     spring.check()
     if not isinstance(substeps, int) or substeps < 1:
         raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
-    x0, dt = _road_samples(road, dt, duration)
-    k_start = _check_opts(dt, x0.shape[-1], t_start, "scan", 1, 1)
-    _check_dt(_qc_A, (car, tmd), dt / substeps)
+    x0, dt = road_samples(road, dt, duration)
+    k_start = check_options(dt, x0.shape[-1], t_start, "scan", 1, 1)
+    check_dt(quarter_car_state_matrix, (car, tmd), dt / substeps)
     return _simulate_nl(car, tmd, spring, x0, dt, k_start, bool(history), substeps)
 
 
@@ -175,14 +174,14 @@ def _simulate_nl(car, tmd, spring, x0, dt, k_start, history, substeps):
 
     def one(design, x0):
         car, tmd, spring = design
-        s, m, y = _run_rk4(car, tmd, spring, _road_velocity(x0, dt), k_start, history, substeps, dt)
+        s, m, y = _run_rk4(car, tmd, spring, road_velocity(x0, dt), k_start, history, substeps, dt)
         ok = jnp.all(jnp.isfinite(s)) & jnp.all(jnp.isfinite(m))
         rms = jnp.where(ok, jnp.sqrt(s / count), jnp.inf)
         peak = jnp.where(ok, m, jnp.inf)
         hist = Metrics(y[:, 0], y[:, 1], y[:, 2]) if history else None
         return Metrics(*rms), Metrics(*peak), hist, ok
 
-    rms, peak, hist, ok = _grid(one, (car, tmd, spring), 0, x0, 1)
+    rms, peak, hist, ok = design_road_grid(one, (car, tmd, spring), 0, x0, 1)
     return Simulation(rms, peak, hist, jnp.arange(N) * dt, ok)
 
 

@@ -71,14 +71,16 @@ must resolve the model's dynamics: ``simulate`` requires
 ``dt * max|eig(A)| <= MAX_EIG_DT = 1`` (at least 2π ≈ 6.3 samples per period
 or time constant of the fastest mode, the wheel hop; for the paper's car
 max|eig(A)| ≈ 80 1/s, so dt <= 12 ms). It is checked for concrete parameters
-(traced ones inside a user's ``jit``/``grad`` cannot be inspected).
+(traced ones inside a user's ``jit``/``grad`` cannot be inspected) by
+:func:`tmdopt.discretization.check_dt`; the discretization, the option and road checks
+and the design × road grid are shared with :mod:`tmdopt.nonlinear` through
+:mod:`tmdopt.discretization`.
 Unstable designs get ``inf`` metrics and ``stable == False``.
 """
 
 from __future__ import annotations
 
 import functools
-import math
 import os
 from typing import NamedTuple
 
@@ -89,13 +91,22 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.analysis import Metrics
 from tmdopt.builder import StateSpace
+from tmdopt.discretization import (  # noqa: F401  (Discrete, MAX_EIG_DT, METHODS: re-exported)
+    MAX_EIG_DT,
+    METHODS,
+    Discrete,
+    batch_shape,
+    check_dt,
+    check_options,
+    design_road_grid,
+    discretize,
+    quarter_car_state_matrix,
+    road_samples,
+    road_velocity,
+    spectral_radius_bound,
+)
 from tmdopt.h2 import astrom_integral, is_stable
 from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
-from tmdopt.profiles import Profile, sampled_profile, sine_profile
-from tmdopt.roads import Sine
-
-MAX_EIG_DT = 1.0
-"""Largest allowed ``dt * max|eig(A)|`` (dimensionless)."""
 
 DEFAULT_BLOCK = 16
 """Steps per block of the explicit blocked method (peak / histories)."""
@@ -106,19 +117,6 @@ SMALL_GRAM_BLOCK = 32
 DEFAULT_CHUNK = 32
 DEFAULT_GROUP = 256
 DEFAULT_GRAM_GROUP = 256
-METHODS = ("blocked", "scan")
-
-
-class Discrete(NamedTuple):
-    """Exact ZOH discretization ``x_{k+1} = Ad x_k + Bd u_k``, ``y_k = C x_k + D u_k``.
-
-    Shapes: ``Ad`` (n, n), ``Bd`` (n, p), ``C`` (q, n), ``D`` (q, p).
-    """
-
-    Ad: jnp.ndarray
-    Bd: jnp.ndarray
-    C: jnp.ndarray
-    D: jnp.ndarray
 
 
 class SimOutput(NamedTuple):
@@ -157,43 +155,7 @@ class Simulation(NamedTuple):
     stable: jnp.ndarray
 
 
-# ---------------------------------------------------------------- discretization
-def _expm(M: jnp.ndarray) -> jnp.ndarray:
-    """Matrix exponential by scaling and squaring with a degree-14 Taylor polynomial.
-
-    Scaling to ``‖M / 2^s‖_1 <= 1/2`` makes the truncation error below
-    ``0.5^15 / 15! < 3e-17``; the squarings are a fixed-length masked scan (so
-    the function vmaps and differentiates). Checked against
-    ``scipy.linalg.expm`` in the tests.
-    """
-    n = M.shape[-1]
-    norm = jnp.max(jnp.sum(jnp.abs(M), axis=0))
-    s = jnp.clip(jnp.ceil(jnp.log2(jnp.maximum(norm, 1e-300) / 0.5)), 0, 30)
-    X = M / (2.0**s)
-    eye = jnp.eye(n, dtype=M.dtype)
-    E = eye
-    for k in range(14, 0, -1):  # Horner: I + X/1 (I + X/2 (I + ...))
-        E = eye + (X @ E) / k
-
-    def sq(E, i):
-        return jnp.where(i < s, E @ E, E), None
-
-    E, _ = jax.lax.scan(sq, E, jnp.arange(30))
-    return E
-
-
-def discretize(ss: StateSpace, dt: float) -> Discrete:
-    """Exact zero-order-hold discretization of ``ss`` at step ``dt`` (s).
-
-    ``[[Ad, Bd], [0, I]] = expm([[A, B], [0, 0]] dt)``. Unbatched (vmap for batches).
-    """
-    A, B, C, D = ss
-    n, p = B.shape
-    M = jnp.zeros((n + p, n + p), A.dtype).at[:n, :n].set(A).at[:n, n:].set(B) * dt
-    E = _expm(M)
-    return Discrete(E[:n, :n], E[:n, n:], C, D)
-
-
+# ---------------------------------------------------------------- explicit blocks
 def _block_matrices(d: Discrete, L: int):
     """O (L q, n), T (L q, L p), R (n, L p), Ad^L (n, n) for blocks of L steps."""
     Ad, Bd, C, D = d
@@ -270,7 +232,8 @@ def _mm(A, B):
 
 
 def _expm_dl(M):
-    """:func:`_expm` for designs-last matrices ``(m, m, G)`` (the same algorithm, elementwise over G).
+    """:func:`~tmdopt.discretization.expm` for designs-last matrices ``(m, m, G)`` (the same
+    algorithm, elementwise over G).
 
     Squarings no design of the batch needs are skipped (``lax.cond`` on the batch's largest
     scaling exponent), so a batch at a small ``dt`` does not pay for 30 masked squarings.
@@ -317,15 +280,42 @@ def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
     ``σ_{L-1} = 0``, ``σ_{k-1} = Sxu_k + Ad σ_k`` (an n-vector recursion). The
     (at most two) blocks cut by ``k_start`` or the end of the record are summed
     explicitly.
+
+    Steps: :func:`_discretize_dl`, :func:`_gram_powers` (per-design weights),
+    :func:`_gram_sums` (block recursion, Gram sums), :func:`_gram_quadratic` (the full
+    blocks' quadratic form) and :func:`_gram_cut_blocks` (the cut blocks).
     """
-    n, p, G = B.shape
-    q = C.shape[0]
     N = u.shape[0]
     dtype = u.dtype
-    # exact ZOH discretization
+    Ad, Bd = _discretize_dl(A, B, dt, dtype)
+    O, h, OL, Wo, V0, AL, Rall = _gram_powers(Ad, Bd, C, D, L, dtype)
+    U, starts, cut, X, Sxx, Sxu, Suu = _gram_sums(AL, Rall, u, k_start, L)
+    total, hf = _gram_quadratic(Ad, h, OL, Wo, V0, Sxx, Sxu, Suu, L)
+    return _gram_cut_blocks(total, O, hf, U, X, starts, cut, k_start, N, L)
+
+
+def _discretize_dl(A, B, dt: float, dtype):
+    """Exact ZOH discretization of designs-last ``A`` (n, n, G), ``B`` (n, p, G) at step dt (s).
+
+    Returns ``(Ad (n, n, G), Bd (n, p, G))`` (:func:`~tmdopt.discretization.discretize`,
+    elementwise over G, by :func:`_expm_dl`).
+    """
+    n, p, G = B.shape
     Mx = jnp.zeros((n + p, n + p, G), dtype).at[:n, :n].set(A).at[:n, n:].set(B) * dt
     E = _expm_dl(Mx)
-    Ad, Bd = E[:n, :n], E[:n, n:]
+    return E[:n, :n], E[:n, n:]
+
+
+def _gram_powers(Ad, Bd, C, D, L: int, dtype):
+    """Per-design block weights of the block-Gram method (designs-last, G designs).
+
+    Returns ``(O (L, q, n, G), h (L, q, p, G), O_L (q, n, G), Wo (q, n, n, G),
+    V0 (q, p, n, G), Ad^L (n, n, G), Rall (L p, n G))``: ``O_j = C Ad^j``, Markov
+    parameters ``h_0 = D``, ``h_j = C Ad^(j-1) Bd``, ``Wo = Σ_j O_j^T O_j`` (per output),
+    ``V0 = Σ_j h_j O_j`` and ``Rall`` with rows ``(j, p)``: ``Ad^(L-1-j) Bd``.
+    """
+    n, p, G = Bd.shape
+    q = C.shape[0]
 
     # O_j = C Ad^j, r_j = Ad^j Bd, h_j (Markov parameters), Wo = Σ_j O_j^T O_j (per output),
     # V_0 = Σ_j h_j O_j, accumulated in one scan (XLA's CPU reductions over a leading axis are slow)
@@ -346,7 +336,20 @@ def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
         if e:
             P = _mm(P, P)
     Rall = jnp.transpose(r[::-1], (0, 2, 1, 3)).reshape(L * p, n * G)  # rows (j, p): Ad^(L-1-j) Bd
+    return O, h, OL, Wo, V0, AL, Rall
 
+
+def _gram_sums(AL, Rall, u, k_start: int, L: int):
+    """Block recursion and Gram sums of the block-Gram method over the full blocks.
+
+    ``u`` (N, p) is split into ``nb = ceil(N / L)`` blocks (zero-padded); the full blocks
+    (all samples ``>= k_start`` and ``< N``) enter ``Sxx (n, n, G)``, ``Sxu (L, p, n, G)``
+    and ``Suu (L, p, L, p)``. Returns ``(U (nb, L p), starts (nb,) block start indices,
+    cut (indices of the <= 2 partial blocks), X (nb, n, G) block-start states, Sxx, Sxu, Suu)``.
+    """
+    n, G = AL.shape[1:]
+    N, p = u.shape
+    dtype = u.dtype
     nb = -(-N // L)
     U = jnp.concatenate([u, jnp.zeros((nb * L - N, p), dtype)]).reshape(nb, L * p)
     starts = np.arange(nb) * L
@@ -368,7 +371,16 @@ def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
     UwT = jax.lax.optimization_barrier(Uw.T)  # a materialized transpose: a plain (fast) GEMM below
     Sxu = (UwT @ X.reshape(nb, n * G)).reshape(L, p, n, G)
     Suu = (Uw.T @ U).reshape(L, p, L, p)
+    return U, starts, cut, X, Sxx, Sxu, Suu
 
+
+def _gram_quadratic(Ad, h, OL, Wo, V0, Sxx, Sxu, Suu, L: int):
+    """Σ y² over the full blocks from the Gram sums: the quadratic form t1 + t2 + t3.
+
+    Returns ``(total (q, G), hf (L p, q G))``, ``hf`` the Markov parameters as rows ``(a, p)``.
+    """
+    q, p, n, G = V0.shape
+    dtype = Sxx.dtype
     # t1 = Σ_i O_i Sxx O_i^T = <Wo, Sxx>
     total = sum(Wo[:, a, c] * Sxx[a, c] for a in range(n) for c in range(n))  # (q, G)
 
@@ -391,7 +403,15 @@ def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
     Z = Z.reshape(L * p, L * p)  # rows (a, r), cols (c, s)
     hf = jnp.transpose(h, (0, 2, 1, 3)).reshape(L * p, q * G)
     total = total + jnp.einsum("kx,kx->x", hf, Z @ hf).reshape(q, G)
-    # blocks cut by k_start / the end of the record: explicit outputs of the kept samples
+    return total, hf
+
+
+def _gram_cut_blocks(total, O, hf, U, X, starts, cut, k_start: int, N: int, L: int):
+    """Add to ``total`` (q, G) the Σ y² of the kept samples of the blocks ``cut`` by
+    ``k_start`` or the end of the record, from their explicit outputs. Returns ``(q, G)``."""
+    q, G = total.shape
+    n = X.shape[1]
+    p = U.shape[1] // L
     shift = np.arange(L)[:, None] - np.arange(L)[None, :]  # [i, a] -> i - a
     for b in cut:
         k = starts[b] + np.arange(L)
@@ -402,60 +422,7 @@ def _gram_sumsq(A, B, C, D, u, dt: float, k_start: int, L: int):
         total = total + sum(y[i] * y[i] for i in range(len(keep)))
     return total
 
-
 # ---------------------------------------------------------------- broadcasting
-def _batch_shape(tree, core: int):
-    shapes = [jnp.shape(x)[: jnp.ndim(x) - core] for x in jax.tree_util.tree_leaves(tree)]
-    return tuple(np.broadcast_shapes(*shapes)) if shapes else ()
-
-
-def _grid(fn, design, d_core: int, road, r_core: int, group: int = 0):
-    """Evaluate ``fn(design, road)`` over the broadcast of their batch shapes with nested vmaps.
-
-    ``design`` is a pytree whose leaves have ``d_core`` trailing core dims,
-    ``road`` an array with ``r_core`` trailing core dims. An operand of size 1
-    along a batch axis is not mapped there (so per-design work is not repeated
-    per road, and a shared road becomes one GEMM over all designs). With
-    ``group > 0`` the outermost batch axis is processed in groups of that size.
-    """
-    dshape = _batch_shape(design, d_core)
-    rshape = road.shape[: road.ndim - r_core]
-    batch = tuple(np.broadcast_shapes(dshape, rshape))
-    r = len(batch)
-    dfull = (1,) * (r - len(dshape)) + dshape
-    rfull = (1,) * (r - len(rshape)) + rshape
-    dkeep = tuple(dfull[i] for i in range(r) if dfull[i] > 1)
-    rkeep = tuple(rfull[i] for i in range(r) if rfull[i] > 1)
-
-    def shape_d(x):
-        x = jnp.asarray(x, jnp.float64)
-        core = x.shape[x.ndim - d_core :] if d_core else ()
-        return jnp.broadcast_to(x, dshape + core).reshape(dkeep + core)
-
-    design = jax.tree_util.tree_map(shape_d, design)
-    road = road.reshape(rkeep + road.shape[road.ndim - r_core :])
-    axes = [i for i in range(r) if batch[i] > 1]
-    f = fn
-    for i in reversed(axes[1:]):
-        f = jax.vmap(f, in_axes=(0 if dfull[i] > 1 else None, 0 if rfull[i] > 1 else None))
-    if axes:
-        i = axes[0]
-        md, mr = dfull[i] > 1, rfull[i] > 1
-        if group and batch[i] > group:
-            # outermost axis in groups of `group` (a scan over vmapped groups): keeps the
-            # per-chunk working set in cache instead of streaming all designs each block
-            def g(xs, f=f):
-                return f(xs[0] if md else design, xs[1] if mr else road)
-
-            out = jax.lax.map(g, (design if md else None, road if mr else None), batch_size=group)
-        else:
-            out = jax.vmap(f, in_axes=(0 if md else None, 0 if mr else None))(design, road)
-    else:
-        out = f(design, road)
-    mapped = sum(1 for b in batch if b > 1)
-    return jax.tree_util.tree_map(lambda y: y.reshape(batch + y.shape[mapped:]), out)
-
-
 def _grouped(kernel, design, road, group: int):
     """``kernel(design, road)`` over the leading design axis, ``group`` designs at a time."""
     G = jax.tree_util.tree_leaves(design)[0].shape[0]
@@ -472,12 +439,12 @@ def _grouped(kernel, design, road, group: int):
 
 
 def _grid_designs_last(kernel, design, d_core: int, road, r_core: int, group: int):
-    """Like :func:`_grid`, but the batch axes along which only the design varies are
-    flattened into one design axis handed to ``kernel`` whole (so it can work on all
+    """Like :func:`~tmdopt.discretization.design_road_grid`, but the batch axes along which only
+    the design varies are flattened into one design axis handed to ``kernel`` whole (so it can work on all
     those designs at once, sharing the road); axes along which the road varies are
     vmapped. ``kernel(design (G, core...), road (core...)) -> leaves (G, ...)``.
     """
-    dshape = _batch_shape(design, d_core)
+    dshape = batch_shape(design, d_core)
     rshape = road.shape[: road.ndim - r_core]
     batch = tuple(np.broadcast_shapes(dshape, rshape))
     r = len(batch)
@@ -560,73 +527,6 @@ def _rms_kernel(ss: StateSpace, u, dt: float, k_start: int, L: int):
     return rms, stable
 
 
-def _check_opts(dt, n_samples, t_start, method, block, chunk, group=0):
-    checks.positive("dt", dt)
-    block = 1 if block is None else block
-    group = 0 if group is None else group
-    checks.nonnegative("t_start", t_start)
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    for name, v, lo in (("block", block, 1), ("chunk", chunk, 1), ("group", group, 0)):
-        if not isinstance(v, (int, np.integer)) or v < lo:
-            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
-    if n_samples < 2:
-        raise ValueError(f"need at least 2 samples, got {n_samples}")
-    k_start = int(math.ceil(float(t_start) / float(dt) - 1e-9))
-    if k_start >= n_samples:
-        raise ValueError(f"t_start={t_start!r} s leaves no sample of a {(n_samples - 1) * dt!r} s record")
-    return k_start
-
-
-def _check_dt(a_fn, args, dt, bound=None):
-    """Raise if ``dt * max|eig(A)| > MAX_EIG_DT`` for any design, ``A = a_fn(*args)`` (..., n, n).
-
-    A cheap upper bound (:func:`_rho_upper_bound`, or ``bound`` where the caller computed
-    it along with the simulation) settles the usual case; the eigenvalues are computed
-    only when it does not.
-    """
-    if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args)):
-        return
-    A = None
-    if bound is None:
-        A = a_fn(*args)
-        bound = _rho_upper_bound(A)
-    if float(bound) * dt <= MAX_EIG_DT:
-        return
-    rho = float(np.max(np.asarray(_rho_ss(a_fn(*args) if A is None else A))))
-    if np.isfinite(rho) and rho * dt > MAX_EIG_DT:
-        raise ValueError(
-            f"dt={dt!r} s is too large for the fastest mode (max|eig(A)| = {rho:.4g} 1/s): "
-            f"dt * max|eig| = {rho * dt:.3g} > {MAX_EIG_DT}; use dt <= {MAX_EIG_DT / rho:.3g} s"
-        )
-
-
-@jax.jit
-def _rho_ss(A):
-    return jnp.max(jnp.abs(jnp.linalg.eigvals(A)), axis=-1)
-
-
-@jax.jit
-def _rho_upper_bound(A):
-    """An upper bound on max |eig(A)| over all designs (scalar).
-
-    ``ρ(A) <= ρ(|A|) <= ‖D |A| D⁻¹‖`` for every positive diagonal D; two Osborne
-    balancing sweeps choose D (ρ ≈ 74 1/s, bound ≈ 132 1/s for the paper's car with a TMD;
-    more sweeps tighten it by under 1 % there).
-    """
-    X = jnp.abs(A)
-    n = A.shape[-1]
-    for _ in range(2):
-        for i in range(n):
-            off = 1.0 - jnp.eye(n, dtype=X.dtype)[i]
-            r = jnp.sum(X[..., i, :] * off, -1)
-            c = jnp.sum(X[..., :, i] * off, -1)
-            f = jnp.where((r > 0) & (c > 0), jnp.sqrt(c / jnp.where(r > 0, r, 1.0)), 1.0)
-            X = X.at[..., i, :].multiply(f[..., None]).at[..., :, i].divide(f[..., None])
-    bound = jnp.minimum(jnp.max(jnp.sum(X, -1), -1), jnp.max(jnp.sum(X, -2), -1))
-    return jnp.max(jnp.where(jnp.isfinite(bound), bound, jnp.inf))
-
-
 def _ss_A(A):
     return A
 
@@ -679,13 +579,13 @@ def simulate_ss(
     if u.ndim < 2 or u.shape[-1] != p:
         raise ValueError(f"u must have shape (..., N, {p}) for a model with {p} inputs, got {u.shape}")
     checks.finite("u", u)
-    k_start = _check_opts(dt, u.shape[-2], t_start, method, block, chunk, group)
+    k_start = check_options(dt, u.shape[-2], t_start, method, block, chunk, group)
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
     out, bound = _split_call(
         lambda d, r: _simulate_ss(d, r, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group),
         ss, 2, u, 2, SimOutput)
-    _check_dt(_ss_A, (ss.A,), float(dt), bound)  # the bound came with the simulation (one round trip)
+    check_dt(_ss_A, (ss.A,), float(dt), bound)  # the bound came with the simulation (one round trip)
     return out
 
 
@@ -709,7 +609,7 @@ def _split_call(fn, design, d_core: int, road, r_core: int, kind):
     """
     global _POOL
     leaves = jax.tree_util.tree_leaves((design, road))
-    batch = tuple(np.broadcast_shapes(_batch_shape(design, d_core), road.shape[: road.ndim - r_core]))
+    batch = tuple(np.broadcast_shapes(batch_shape(design, d_core), road.shape[: road.ndim - r_core]))
     threads = min(SPLIT_THREADS, os.cpu_count() or 1)
     if (threads < 2 or not batch or batch[0] < SPLIT_FROM or jax.default_backend() != "cpu"
             or any(isinstance(x, jax.core.Tracer) for x in leaves)):
@@ -754,7 +654,7 @@ def _defaults(explicit: bool, block, group):
 @functools.partial(jax.jit, static_argnums=(2, 3, 4, 5, 6, 7, 8, 9))
 def _simulate_ss(ss, u, dt, k_start, peak, history, method, block, chunk, group):
     """(:class:`SimOutput`, the dt check's spectral-radius bound)."""
-    return _simulate_ss_impl(ss, u, dt, k_start, peak, history, method, block, chunk, group), _rho_upper_bound(ss.A)
+    return _simulate_ss_impl(ss, u, dt, k_start, peak, history, method, block, chunk, group), spectral_radius_bound(ss.A)
 
 
 def _simulate_ss_impl(ss, u, dt, k_start, peak, history, method, block, chunk, group):
@@ -772,35 +672,10 @@ def _simulate_ss_impl(ss, u, dt, k_start, peak, history, method, block, chunk, g
         rms, pk, stable = _finish(ss, s, m, count)
         return SimOutput(rms, pk if peak else None, y, stable)
 
-    return _grid(one, ss, 2, u, 2, group)
+    return design_road_grid(one, ss, 2, u, 2, group)
 
 
 # ---------------------------------------------------------------- quarter-car API
-def _road_samples(road, dt, duration):
-    """Turn a road argument into (x0 (..., N), dt)."""
-    if isinstance(road, Sine):
-        if duration is None:
-            raise ValueError("a Sine road needs duration= (s)")
-        dt = 1e-3 if dt is None else dt
-        checks.positive("dt", dt)
-        prof = sine_profile(road, duration, dt)
-        return prof.x0, prof.dt
-    if isinstance(road, Profile):
-        if dt is not None and not math.isclose(float(dt), float(road.dt), rel_tol=1e-12):
-            raise ValueError(f"dt={dt!r} differs from the profile's dt={road.dt!r}")
-        prof = sampled_profile(road.x0, road.dt)
-    else:
-        if not hasattr(road, "shape") and not isinstance(road, (list, tuple)):
-            raise ValueError(f"road must be a Profile, an array of x0 samples (m) or a Sine, got {road!r}")
-        prof = sampled_profile(road, 1e-3 if dt is None else dt)
-    if duration is not None:
-        n = int(math.floor(float(duration) / prof.dt + 1e-9)) + 1
-        if not 2 <= n <= prof.n_samples:
-            raise ValueError(f"duration={duration!r} s is not within the profile's {prof.duration!r} s")
-        return prof.x0[..., :n], prof.dt
-    return prof.x0, prof.dt
-
-
 def simulate(
     car: QuarterCar,
     tmd: TMD | None,
@@ -846,30 +721,16 @@ def simulate(
     car.check()
     if tmd is not None:
         tmd.check()
-    x0, dt = _road_samples(road, dt, duration)
-    k_start = _check_opts(dt, x0.shape[-1], t_start, method, block, chunk, group)
+    x0, dt = road_samples(road, dt, duration)
+    k_start = check_options(dt, x0.shape[-1], t_start, method, block, chunk, group)
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
     # the simulation returns the dt check's bound too: one device call, one round trip
     out, bound = _split_call(
         lambda d, r: _simulate_qc(*d, r, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group),
         (car, tmd), 0, x0, 1, Simulation)
-    _check_dt(_qc_A, (car, tmd), dt, bound)
+    check_dt(quarter_car_state_matrix, (car, tmd), dt, bound)
     return out
-
-
-@jax.jit
-def _qc_A(car, tmd):
-    """State matrices ``A`` of the quarter car (+ TMD) designs, ``batch + (n, n)``."""
-    from tmdopt.analysis import broadcast_map
-
-    return broadcast_map(lambda c, t: quarter_car_state_space(c, t).A, car, tmd)
-
-
-def _road_velocity(x0, dt):
-    """(N,) displacement -> (N, 1) piecewise-constant velocity (last interval repeated)."""
-    v = jnp.diff(x0) / dt
-    return jnp.concatenate([v, v[-1:]])[:, None]
 
 
 def _qc_ss(design):
@@ -881,7 +742,7 @@ def _qc_ss(design):
 @functools.partial(jax.jit, static_argnums=(3, 4, 5, 6, 7, 8, 9, 10))
 def _simulate_qc(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group):
     """(:class:`Simulation`, the dt check's spectral-radius bound)."""
-    return _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group), _rho_upper_bound(_qc_A(car, tmd))
+    return _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group), spectral_radius_bound(quarter_car_state_matrix(car, tmd))
 
 
 def _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group):
@@ -890,7 +751,7 @@ def _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, c
     if method == "blocked" and not (peak or history):
 
         def kernel(design, x0):
-            rms, stable = _rms_kernel(jax.vmap(_qc_ss)(design), _road_velocity(x0, dt), dt, k_start, block)
+            rms, stable = _rms_kernel(jax.vmap(_qc_ss)(design), road_velocity(x0, dt), dt, k_start, block)
             return Metrics(rms[:, 0], rms[:, 1], rms[:, 2]), stable
 
         rms, stable = _grid_designs_last(kernel, (car, tmd), 0, x0, 1, group)
@@ -898,10 +759,10 @@ def _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, c
 
     def one(design, x0):
         ss = _qc_ss(design)
-        s, m, y = _run(discretize(ss, dt), _road_velocity(x0, dt), k_start, history, method, block, chunk)
+        s, m, y = _run(discretize(ss, dt), road_velocity(x0, dt), k_start, history, method, block, chunk)
         rms, pk, stable = _finish(ss, s, m, count)
         hist = Metrics(y[:, 0], y[:, 1], y[:, 2]) if history else None
         return Metrics(*rms), (Metrics(*pk) if peak else None), hist, stable
 
-    rms, peak, hist, stable = _grid(one, (car, tmd), 0, x0, 1, group)
+    rms, peak, hist, stable = design_road_grid(one, (car, tmd), 0, x0, 1, group)
     return Simulation(rms, peak, hist, jnp.arange(N) * dt, stable)
