@@ -101,20 +101,20 @@ def test_wk_metrics_vs_scipy_lyapunov_of_cascade(car, ratios, speed):
     road = tmdopt.ISO8608("C", speed=speed)
     got = _wk_jit(tmdopt.QuarterCar(**car), tmdopt.TMD(t["mt"], t["kd"], t["cd"]), road)
     want = _scipy_weighted_rms(car, t, float(road.velocity_intensity))
-    np.testing.assert_allclose([got.acc, got.sws, got.dtl, got.aw], want, rtol=1e-8)  # scipy on the balanced cascade agrees to ~1e-9
+    np.testing.assert_allclose([got.acc, got.sws, got.dtl, got.wk_acc], want, rtol=1e-8)  # scipy on the balanced cascade agrees to ~1e-9
 
 
 def test_wk_metrics_public_api_batched_and_passive():
     car = tmdopt.QuarterCar.paper()
     k = jnp.array([2500.0, 3800.0, 5000.0])
     batched = tmdopt.wk_metrics(car, tmdopt.TMD(66.4, k, 100.0), ROAD)
-    assert batched.aw.shape == (3,)
+    assert batched.wk_acc.shape == (3,)
     for i in range(3):
         one = _wk_jit(car, tmdopt.TMD(66.4, k[i], 100.0), ROAD)
         np.testing.assert_allclose(np.array([x[i] for x in batched]), np.array(one), rtol=1e-12)
     passive = tmdopt.wk_metrics(car, None, ROAD)
     want = _scipy_weighted_rms(dict(car._asdict()), {}, float(ROAD.velocity_intensity))
-    np.testing.assert_allclose([passive.acc, passive.sws, passive.dtl, passive.aw], want, rtol=1e-8)  # scipy on the balanced cascade agrees to ~1e-9
+    np.testing.assert_allclose([passive.acc, passive.sws, passive.dtl, passive.wk_acc], want, rtol=1e-8)  # scipy on the balanced cascade agrees to ~1e-9
 
 
 def test_append_wk_frequency_response_is_wk_times_output():
@@ -150,7 +150,7 @@ def test_aw_vs_brute_force_frequency_integral(car, ratios):
     edges = np.log([1e-4, 0.1, 0.4, 1.0, 2.0, 4.0, 8.0, 15.0, 40.0, 100.0, 1e3, 1e5])
     val = sum(scipy.integrate.quad(integrand, lo, hi, epsabs=0, epsrel=1e-11, limit=200)[0]
               for lo, hi in zip(edges[:-1], edges[1:]))
-    got = _wk_jit(tmdopt.QuarterCar(**car), tmdopt.TMD(t["mt"], t["kd"], t["cd"]), ROAD).aw
+    got = _wk_jit(tmdopt.QuarterCar(**car), tmdopt.TMD(t["mt"], t["kd"], t["cd"]), ROAD).wk_acc
     np.testing.assert_allclose(float(got), np.sqrt(val), rtol=1e-7)
 
 
@@ -201,7 +201,7 @@ def test_time_domain_aw_matches_analytic_aw():
     y = np.asarray(comfort.wk_road_response(car, tmd, u, dt))
     keep = slice(int(10.0 / dt), None)
     aw_time = np.sqrt(np.mean(y[keep, 1] ** 2))
-    aw = float(_wk_jit(car, tmd, ROAD).aw)
+    aw = float(_wk_jit(car, tmd, ROAD).wk_acc)
     assert abs(aw_time / aw - 1) < 0.05  # statistical error of a 190 s record ~1.5 %
     y2 = np.asarray(comfort.wk_filter(y[:, 0], dt))
     np.testing.assert_allclose(np.sqrt(np.mean(y2[keep] ** 2)), aw_time, rtol=3e-3)
@@ -211,7 +211,7 @@ def test_time_domain_aw_matches_analytic_aw():
 
 def test_aw_gradient_vs_finite_difference():
     car = tmdopt.QuarterCar.paper()
-    fun = lambda k, c: _wk_jit(car, tmdopt.TMD(66.4, k, c), ROAD).aw
+    fun = lambda k, c: _wk_jit(car, tmdopt.TMD(66.4, k, c), ROAD).wk_acc
     g = jax.jit(jax.grad(fun, argnums=(0, 1)))(3800.0, 150.0)
     for i, (x, h) in enumerate(((3800.0, 1.0), (150.0, 0.05))):
         args = [3800.0, 150.0]

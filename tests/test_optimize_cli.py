@@ -25,11 +25,17 @@ def run_json(tmp_path_factory):
 def test_json_contract(run_json):
     rc, out, _, _ = run_json
     assert rc == 0
-    assert set(out) >= {"config", "passive", "formula", "learned"}
+    assert set(out) >= {"schema", "config", "passive", "formula", "learned"}
+    assert out["schema"] == 2
     assert set(out["passive"]["params"]) == {"ks", "cb"}
     assert set(out["formula"]["params"]) == {"m_tmd", "k_tmd", "c_tmd", "ks", "cb"}
-    for key in ("passive", "formula", "learned"):
-        assert set(out[key]["metrics"]) == {"acc_rms", "sws_rms", "dtl_rms"}
+    assert set(out["passive"]["metrics"]) == {"acc_rms", "sws_rms", "dtl_rms"}
+    for key in ("formula", "learned"):  # schema 2: the stroke is a metric like the others
+        assert set(out[key]["metrics"]) == {"acc_rms", "sws_rms", "dtl_rms", "stroke_rms"}
+        assert {"tmd_freq_hz", "tmd_zeta"} <= set(out[key])
+    for opt in out["learned"]["starts"]["optima"]:  # one spelling everywhere, optima included
+        assert set(opt["metrics"]) == {"acc_rms", "sws_rms", "dtl_rms", "stroke_rms"}
+        assert {"tmd_freq_hz", "tmd_zeta"} <= set(opt)
     L = out["learned"]
     assert L["converged"] is True and L["feasible"] is True
     assert isinstance(L["iterations"], int) and L["iterations"] >= 1

@@ -269,17 +269,54 @@ def weighted_h2_squared(ss: StateSpace, output_index: int, input_index: int = 0,
     return jnp.where(is_stable(A), out, jnp.inf)
 
 
+@functools.lru_cache(maxsize=None)
+def _wk_gauss_constants():
+    """(Af, Bf, Cf) of the ISO 2631-1 Wk filter (:func:`tmdopt.comfort.wk_state_space`) and its
+    observability Gramian Qf (``Afᵀ Qf + Qf Af + Cfᵀ Cf = 0``), numpy, computed once."""
+    with jax.ensure_compile_time_eval():  # may be first called while tracing
+        Af, Bf, Cf, _ = (np.asarray(x) for x in wk_state_space())
+    n = Af.shape[0]
+    L = np.kron(np.eye(n), Af.T) + np.kron(Af.T, np.eye(n))
+    Q = np.linalg.solve(L, -(Cf.T @ Cf).T.reshape(-1)).reshape(n, n).T
+    return Af, Bf, Cf, 0.5 * (Q + Q.T)
+
+
+def wk_h2_squared(ss: StateSpace):
+    """‖Wk · H_acc‖₂² per unit white road-velocity intensity (output 0 of ``ss``, input 0).
+
+    Same value as ``weighted_h2_squared(ss, 0)``, by the blockwise Gramian of :func:`weighted_h2_squared` (vehicle Lyapunov
+    ``A P + P Aᵀ + b bᵀ = 0``, Sylvester ``Af X + X Aᵀ + G P + h bᵀ = 0``,
+    ``trace(Qf (G Xᵀ + X Gᵀ + h hᵀ))``), with :func:`gauss_solve` for the two Kronecker
+    systems; ``inf`` if unstable. The tests check it against ``weighted_h2_squared`` and an
+    independent scipy Lyapunov solve of the appended system.
+    """
+    Af, Bf, _, Qf = (jnp.asarray(x) for x in _wk_gauss_constants())
+    A, B, C, D = ss
+    n, nf = A.shape[0], Af.shape[0]
+    b = B[:, 0]
+    I = jnp.eye(n)
+    P = gauss_solve(jnp.kron(I, A) + jnp.kron(A, I), -jnp.outer(b, b).T.reshape(-1)).reshape(n, n).T
+    P = 0.5 * (P + P.T)
+    G = Bf @ C[0][None, :]
+    h = Bf[:, 0] * D[0, 0]
+    R = G @ P + jnp.outer(h, b)
+    X = gauss_solve(jnp.kron(I, Af) + jnp.kron(A, jnp.eye(nf)), -R.T.reshape(-1)).reshape(n, nf).T
+    S = G @ X.T + X @ G.T + jnp.outer(h, h)
+    return jnp.where(is_stable(A), jnp.maximum(jnp.sum(Qf * S), 0.0), jnp.inf)
+
+
+
 class WkMetrics(NamedTuple):
     """ISO 2631-1 weighted and unweighted RMS on a random road.
 
     Attributes:
-        aw: Wk-weighted RMS body acceleration a_w, m/s².
+        wk_acc: Wk-weighted RMS body acceleration a_w, m/s² (the metric ``wk_acc``).
         acc: unweighted RMS body acceleration, m/s².
         sws: RMS suspension working space, m.
         dtl: RMS dynamic tire load, N.
     """
 
-    aw: jnp.ndarray
+    wk_acc: jnp.ndarray
     acc: jnp.ndarray
     sws: jnp.ndarray
     dtl: jnp.ndarray

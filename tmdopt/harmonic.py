@@ -36,12 +36,12 @@ from tmdopt import checks
 from tmdopt.analysis import freq_response, h2_metrics, sine_metrics
 from tmdopt.h2 import is_stable
 from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
-from tmdopt.optimize import (
-    METRICS, Constraint, Design, SolverOptions, _canonical_tune, _excitation_of, _metrics_vector, _Structure,
-    constrained_minimize, default_bounds, metrics_of, start_points,
-)
+from tmdopt.optimize import Design, metrics_of
+from tmdopt.problem import METRICS, Structure, excitation_of, pick_best, quarter_car_problem
 from tmdopt.roads import ISO8608, Sine
-from tmdopt.tuning import paper_tmd
+from tmdopt.solver import SolverOptions, constrained_minimize
+
+__all__ = ["OUTPUTS", "HarmonicStructure", "harmonic_optimize", "peak_response", "response_at", "sine_story"]
 
 OUTPUTS = ("acc", "sws", "dtl")
 
@@ -114,14 +114,21 @@ def response_at(car: QuarterCar, tmd: TMD | None, freq_hz: float, output: str = 
 
 
 @dataclasses.dataclass(frozen=True)
-class _HarmonicStructure(_Structure):
-    """Objective: |H_out| at data["freq"] ("freq") or its peak over the band ("peak"), / passive."""
+class HarmonicStructure(Structure):
+    """A quarter-car :class:`~tmdopt.problem.Structure` whose objective is |H_out| at
+    ``data["freq"]`` (``kind="freq"``) or its peak over the band (``"peak"``), divided by the
+    passive car's (``data["href"]``); the RMS constraints as in the base structure."""
 
     kind: str = "freq"
     output: int = 0
     f_min: float = 0.3
     f_max: float = 30.0
     num: int = 600
+
+    def design(self, x, data):
+        """(QuarterCar, TMD) of the tuned values ``x``."""
+        p = self.params_of(x, data)
+        return QuarterCar(*(p[f] for f in QuarterCar._fields)), TMD(p["m_tmd"], p["k_tmd"], p["c_tmd"])
 
     def value(self, x, data):
         car, tmd = self.design(x, data)
@@ -134,9 +141,7 @@ class _HarmonicStructure(_Structure):
         x = self.physical(u, data)
         v, fpk = self.value(x, data)
         metrics = self.metrics(x, data)
-        idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
-        g = metrics[idx] / data["cbounds"] - 1.0 if self.constrained else jnp.zeros((0,), u.dtype)
-        return v / data["href"], g, jnp.concatenate([metrics, jnp.stack([v, fpk])])
+        return v / data["href"], self.constraint_values(metrics, data), jnp.concatenate([metrics, jnp.stack([v, fpk])])
 
 
 def harmonic_optimize(
@@ -181,47 +186,32 @@ def harmonic_optimize(
     checks.positive("band lower", f_min)
     if not f_max > f_min:
         raise ValueError(f"band must be (lo, hi) with hi > lo, got {band!r}")
-    car = QuarterCar.paper() if car is None else car
-    car.check()
     checks.positive("mu", mu)
     road = Sine(0.06, float(freq_hz)) if road is None else road
-    exc = _excitation_of(road)
-    if exc == "profile":
+    if excitation_of(road) == "profile":
         raise ValueError("harmonic_optimize constraints need a RoadPSD or Sine road")
-    tune = _canonical_tune(tune, True)
-    constraints = tuple(Constraint.parse(c) if isinstance(c, str) else c for c in (constraints or ()))
-    m_tmd = float(mu) * float(car.mb)
-    form = paper_tmd(float(mu), car)
-    defaults = default_bounds(car, m_tmd)
-    bnd = {v: defaults[v] for v in tune} if bounds == "default" else {v: (bounds or {}).get(v, defaults[v]) for v in tune}
+    problem, setup = quarter_car_problem(mu, car, road, tune=tune, constraints=constraints or (), bounds=bounds,
+                                         starts=starts, seed=seed, rigid_mass=False)
+    car, form = setup.car, setup.formula
+    base = problem.structure
+    st = HarmonicStructure(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)}, kind=objective,
+                           output=OUTPUTS.index(output), f_min=f_min, f_max=f_max)
     passive = metrics_of(car, None, road)
-    cb = jnp.asarray([c.bound if c.bound is not None else c.factor * passive[c.metric] for c in constraints], dtype=jnp.float64)
-    ref = {"k_tmd": float(form.k), "c_tmd": float(form.c), "ks": float(car.ks), "cb": float(car.cb)}
-    st = _HarmonicStructure(tune=tune, bounded=tuple(bnd[v] is not None for v in tune), constrained=tuple(c.metric for c in constraints),
-                            excitation=exc, with_tmd=True, kind=objective, output=OUTPUTS.index(output), f_min=f_min, f_max=f_max)
-    data = {
-        "car": QuarterCar(*(jnp.asarray(float(x)) for x in car)),
-        "tmd": TMD(jnp.asarray(m_tmd), jnp.asarray(float(form.k)), jnp.asarray(float(form.c))),
-        "input": jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), road),
-        "freq": jnp.asarray(float(freq_hz)), "cbounds": cb,
-        "log_lo": jnp.asarray([np.log(bnd[v][0]) if bnd[v] else 0.0 for v in tune]),
-        "log_hi": jnp.asarray([np.log(bnd[v][1]) if bnd[v] else 0.0 for v in tune]),
-        "log_ref": jnp.asarray([np.log(ref[v]) for v in tune]),
-    }
+    cb = jnp.asarray([c.bound if c.bound is not None else c.factor * passive[c.metric] for c in problem.constraints],
+                     dtype=jnp.float64)
     if objective == "peak":
         p_val, _ = peak_response(car, None, output, f_min, f_max, st.num)
         f_val, _ = peak_response(car, form, output, f_min, f_max, st.num)
     else:
         p_val, f_val = response_at(car, None, freq_hz, output), response_at(car, form, freq_hz, output)
-    data["href"] = jnp.asarray(p_val)
-    X0 = start_points(starts, car, m_tmd, tune, seed, {v: b for v, b in bnd.items() if b is not None})
-    U0 = jax.vmap(lambda x: st.to_u(x, data))(jnp.asarray(X0))
+    data = dict(problem.data, freq=jnp.asarray(float(freq_hz)), constraint_bounds=cb, href=jnp.asarray(p_val))
+    U0 = jax.vmap(lambda x: st.to_u(x, data))(jnp.asarray(problem.x0))
     sol = jax.tree_util.tree_map(np.asarray, constrained_minimize(st, U0, data, options))
     X = np.asarray(jax.vmap(lambda u: st.physical(u, data))(jnp.asarray(sol.u)))
-    best = int(np.argmin(np.where(sol.feasible, sol.f, np.inf))) if sol.feasible.any() else int(np.argmin(sol.f))
-    params = dict(zip(tune, map(float, X[best])))
+    best = pick_best(sol.feasible, sol.f, sol.g)
+    params = dict(zip(st.tune, map(float, X[best])))
     car_b = car._replace(ks=params.get("ks", float(car.ks)), cb=params.get("cb", float(car.cb)))
-    tmd_b = TMD(m_tmd, params.get("k_tmd", float(form.k)), params.get("c_tmd", float(form.c)))
+    tmd_b = TMD(setup.tmd.m, params.get("k_tmd", float(form.k)), params.get("c_tmd", float(form.c)))
     aux = sol.aux[best]
     metrics = dict(zip(METRICS[:4], map(float, aux[:4])))
     return {

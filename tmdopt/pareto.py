@@ -30,13 +30,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt import checks
-from tmdopt.models import TMD, QuarterCar
-from tmdopt.optimize import (
-    METRICS, SolverOptions, _canonical_tune, _excitation_of, _Structure, constrained_minimize, default_bounds,
-    metrics_of, start_points,
-)
+from tmdopt.models import QuarterCar
+from tmdopt.optimize import metrics_of
+from tmdopt.problem import METRICS, Constraint, excitation_of, quarter_car_problem
 from tmdopt.roads import ISO8608
-from tmdopt.tuning import paper_tmd
+from tmdopt.solver import SolverOptions, constrained_minimize
+
+__all__ = ["FRONT_METRICS", "Front", "epsilon_front", "nondominated", "plot_front", "weighted_sum_front"]
 
 FRONT_METRICS = ("acc", "sws", "dtl")
 _FAR = 1e3  # "no constraint": bound = 1000 x passive (g = m/b - 1 ~ -1, inactive)
@@ -84,7 +84,7 @@ def _batched(st, U0, data, W, CB, options):
     better of the two passes is kept per start slot.
     """
     K = W.shape[0]
-    run = lambda U: jax.vmap(lambda u0, w, cb: constrained_minimize(st, u0, dict(data, weights=w, cbounds=cb), options))(U, W, CB)
+    run = lambda U: jax.vmap(lambda u0, w, cb: constrained_minimize(st, u0, dict(data, weights=w, constraint_bounds=cb), options))(U, W, CB)
     U1 = jnp.broadcast_to(U0, (K,) + U0.shape)
     s1 = run(U1)
     u = np.asarray(s1.u).reshape(-1, U0.shape[1])
@@ -104,33 +104,19 @@ def _batched(st, U0, data, W, CB, options):
         lambda a, b: np.where(better.reshape(better.shape + (1,) * (np.ndim(a) - 2)), np.asarray(b), np.asarray(a)), s1, s2)
 
 
-def _setup(mu, car, road, tune, bounds, starts, seed):
-    car = QuarterCar.paper() if car is None else car
-    car.check()
+def _setup(mu, car, road, tune, bounds, starts, seed, constrained):
+    """The quarter-car problem (constraints on ``constrained``, bounds set per row later), the
+    passive and formula metrics, and the data with the passive normalisation."""
     road = ISO8608("C", 20.0) if road is None else road
-    exc = _excitation_of(road)
-    if exc == "profile":
+    if excitation_of(road) == "profile":
         raise ValueError("Pareto fronts support a RoadPSD or Sine road, not a Profile")
     checks.positive("mu", mu)
-    tune = _canonical_tune(tune, True)
-    m_tmd = float(mu) * float(car.mb)
-    form = paper_tmd(float(mu), car)
-    defaults = default_bounds(car, m_tmd)
-    bnd = {v: defaults[v] for v in tune} if bounds == "default" else {v: (bounds or {}).get(v, defaults[v]) for v in tune}
-    passive = metrics_of(car, None, road)
-    formula = metrics_of(car, form, road)
-    ref = {"k_tmd": float(form.k), "c_tmd": float(form.c), "ks": float(car.ks), "cb": float(car.cb)}
-    data = {
-        "car": QuarterCar(*(jnp.asarray(float(x)) for x in car)),
-        "tmd": TMD(jnp.asarray(m_tmd), jnp.asarray(float(form.k)), jnp.asarray(float(form.c))),
-        "input": jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), road),
-        "scales": jnp.asarray([passive["acc"], passive["sws"], passive["dtl"], passive["sws"], 1.0]),
-        "log_lo": jnp.asarray([np.log(bnd[v][0]) if bnd[v] else 0.0 for v in tune]),
-        "log_hi": jnp.asarray([np.log(bnd[v][1]) if bnd[v] else 0.0 for v in tune]),
-        "log_ref": jnp.asarray([np.log(ref[v]) for v in tune]),
-    }
-    X0 = start_points(starts, car, m_tmd, tune, seed, {v: b for v, b in bnd.items() if b is not None})
-    return car, road, exc, tune, bnd, passive, formula, data, X0
+    problem, setup = quarter_car_problem(mu, car, road, tune=tune, constraints=[Constraint(c) for c in constrained],
+                                         bounds=bounds, starts=starts, seed=seed, rigid_mass=False)
+    passive = metrics_of(setup.car, None, road)
+    formula = metrics_of(setup.car, setup.formula, road)
+    data = dict(problem.data, scales=jnp.asarray([passive["acc"], passive["sws"], passive["dtl"], passive["sws"], 1.0]))
+    return problem.structure, problem.tune, passive, formula, data, problem.x0
 
 
 def _finish(st, sol, data, tune, passive, formula, method, spec, obj, cons, mu):
@@ -177,10 +163,8 @@ def weighted_sum_front(
     checks.nonnegative("weights", W)
     if not (W.sum(axis=1) > 0).all():
         raise ValueError("every weight row needs a positive sum")
-    car, road, exc, tune, bnd, passive, formula, data, X0 = _setup(mu, car, road, tune, bounds, starts, seed)
     # the same compiled structure as epsilon_front (constraints on sws, dtl), with bounds far out of reach
-    st = _Structure(tune=tune, bounded=tuple(bnd[v] is not None for v in tune), constrained=("sws", "dtl"), excitation=exc,
-                    with_tmd=True)
+    st, tune, passive, formula, data, X0 = _setup(mu, car, road, tune, bounds, starts, seed, ("sws", "dtl"))
     W5 = np.concatenate([W, np.zeros((W.shape[0], 2))], axis=1)
     CB = np.tile([_FAR * passive["sws"], _FAR * passive["dtl"]], (W.shape[0], 1))
     U0 = jax.vmap(lambda x: st.to_u(x, data))(jnp.asarray(X0))
@@ -223,9 +207,7 @@ def epsilon_front(
     if E.ndim != 2 or E.shape[1] != len(constrained):
         raise ValueError(f"eps must have shape (K, {len(constrained)}), got {E.shape}")
     checks.positive("eps", E)
-    car, road, exc, tune, bnd, passive, formula, data, X0 = _setup(mu, car, road, tune, bounds, starts, seed)
-    st = _Structure(tune=tune, bounded=tuple(bnd[v] is not None for v in tune), constrained=constrained, excitation=exc,
-                    with_tmd=True)
+    st, tune, passive, formula, data, X0 = _setup(mu, car, road, tune, bounds, starts, seed, constrained)
     w = np.zeros(len(METRICS))
     w[METRICS.index(objective)] = 1.0
     W = np.tile(w, (E.shape[0], 1))

@@ -380,7 +380,7 @@ def fair_baselines(tmdopt, starts, mu=0.2):
     out = {}
     for name, (c, t) in designs.items():
         m = tmdopt.h2_metrics(c, t, road)
-        aw = _f(wk_metrics(c, t, road).aw)
+        aw = _f(wk_metrics(c, t, road).wk_acc)
         out[name] = dict(ks=_f(c.ks), improvement=[_f(x) for x in tmdopt.improvement(p, m)], aw=aw,
                          comfort=list(comfort_label(aw)),
                          feasible=bool(_f(m.sws) <= _f(p.sws) * (1 + 1e-6) and _f(m.dtl) <= _f(p.dtl) * (1 + 1e-6)))

@@ -39,40 +39,46 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt import checks
-from tmdopt.models import TMD, QuarterCar
-from tmdopt.optimize import (
-    METRICS, PASSIVE_CONSTRAINTS, Constraint, Design, SolverOptions, _canonical_tune, _excitation_of, _metrics_vector,
-    _parse_objective, _Structure, constrained_minimize, default_bounds, start_points,
+from tmdopt.models import TMD, QuarterCar, quarter_car_params
+from tmdopt.optimize import Design
+from tmdopt.problem import (
+    METRICS, PASSIVE_CONSTRAINTS, Structure, excitation_of, metric_vector, pick_best, quarter_car_plant,
+    quarter_car_problem,
 )
 from tmdopt.roads import ISO8608
-from tmdopt.tuning import paper_tmd
+from tmdopt.solver import SolverOptions, constrained_minimize
+
+__all__ = ["PAYLOAD", "Detuning", "RobustResult", "RobustStructure", "detuning", "payload_masses", "robust_optimize"]
 
 PAYLOAD = (-0.10, 0.40)
 """Default payload range: relative change of the body mass, −10 % to +40 %."""
 
 
 @dataclasses.dataclass(frozen=True)
-class _RobustStructure(_Structure):
-    """Static structure of a robust problem; the metrics are vmapped over data["mbs"] (P,)."""
+class RobustStructure(Structure):
+    """A :class:`~tmdopt.problem.Structure` whose metrics are vmapped over samples of one
+    parameter (``vary``, default the body mass ``mb``: ``data["samples"]`` (P,)), for the
+    design and the reference alike; ``mode`` "mean" or "worst" (epigraph variable ``t`` last)."""
 
-    mode: str = "mean"  # "mean" | "worst"
+    mode: str = "mean"
+    vary: str = "mb"
+    n_design: int = 0
+
+    def params_of(self, x, data) -> dict:
+        p = dict(data["params"])
+        p.update(zip(self.tune[: self.n_design], [x[i] for i in range(self.n_design)]))
+        return p
 
     def per_sample(self, u, data):
         x = self.physical(u, data)
-        n = len(self.tune)
-
-        def one(mb):
-            d = dict(data, car=data["car"]._replace(mb=mb))
-            car, tmd = self.design(x[:n], d)
-            return _metrics_vector(self.excitation, car, tmd, d["input"], self.dt, self.t_start, self.wk)
-
-        return x, jax.vmap(one)(data["mbs"])  # (P, 5)
+        params = self.params_of(x, data)
+        return x, jax.vmap(lambda v: self.evaluate(self.plant, dict(params, **{self.vary: v}), data))(data["samples"])
 
     def __call__(self, u, data):
         x, m = self.per_sample(u, data)
         fp = jnp.sum(data["weights"] * m / data["scales"], axis=1)  # (P,)
         idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
-        g = (m[:, idx] / data["cbounds"] - 1.0).reshape(-1) if self.constrained else jnp.zeros((0,), u.dtype)
+        g = (m[:, idx] / data["constraint_bounds"] - 1.0).reshape(-1) if self.constrained else jnp.zeros((0,), u.dtype)
         if self.mode == "worst":
             t = x[-1]
             f = t
@@ -81,24 +87,29 @@ class _RobustStructure(_Structure):
             f = jnp.sum(data["pweights"] * fp)
         return f, g, jnp.concatenate([fp, m.reshape(-1)])
 
+    def finalize(self, data):
+        """Per-sample normalisation (P, 5) and constraint bounds (P, m) from the reference at each sample."""
+        ref = data["reference"]
+        passive = jax.vmap(lambda v: self.reference_metrics(data, dict(ref, **{self.vary: v})))(data["samples"])
+        ones = jnp.ones_like(passive[:, 0])
+        scales = jnp.stack([passive[:, 0], passive[:, 1], passive[:, 2], passive[:, 1],
+                            passive[:, 4] if self.wk_acc else ones], axis=1)
+        idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
+        cb = (jnp.where(data["constraint_abs"] > 0, data["constraint_abs"], data["constraint_factor"] * passive[:, idx])
+              if self.constrained else jnp.zeros((passive.shape[0], 0)))
+        return dict(data, scales=scales, constraint_bounds=cb), passive
+
 
 @functools.partial(jax.jit, static_argnames=("st",))
-def _robust_prepare(st: _RobustStructure, X0, data):
+def _robust_prepare(st: RobustStructure, X0, data):
     """Passive metrics per sample, normalisation, per-sample bounds, starts in u (small program)."""
-    car, inp = data["car"], data["input"]
-    passive = jax.vmap(lambda mb: _metrics_vector(st.excitation, car._replace(mb=mb), None, inp, st.dt, st.t_start, st.wk))(data["mbs"])
-    ones = jnp.ones_like(passive[:, 0])
-    scales = jnp.stack([passive[:, 0], passive[:, 1], passive[:, 2], passive[:, 1], passive[:, 4] if st.wk else ones], axis=1)
-    idx = jnp.asarray([METRICS.index(c) for c in st.constrained], dtype=jnp.int32)
-    cb = (jnp.where(data["cabs"] > 0, data["cabs"], data["cfactor"] * passive[:, idx]) if st.constrained
-          else jnp.zeros((passive.shape[0], 0)))
-    d = dict(data, scales=scales, cbounds=cb)
-    n = len(st.tune)
+    d, passive = st.finalize(data)
+    n = st.n_design
     U0 = jax.vmap(lambda x: st.to_u(x, d))(X0)
     if st.mode == "worst":  # epigraph variable t starts 1 % above the start's worst sample
         def t0(u):
             x, m = st.per_sample(jnp.concatenate([u[:n], jnp.zeros((1,))]), d)
-            return jnp.log(1.01 * jnp.max(jnp.sum(d["weights"] * m / scales, axis=1)))
+            return jnp.log(1.01 * jnp.max(jnp.sum(d["weights"] * m / d["scales"], axis=1)))
         U0 = U0.at[:, n].set(jax.vmap(t0)(U0))
     return U0, d, passive
 
@@ -107,7 +118,7 @@ def _robust_solve(st, X0, data, options):
     U0, d, passive = _robust_prepare(st, X0, data)
     sol = constrained_minimize(st, U0, d, options)  # the generic solver, compiled once per structure
     X = jax.vmap(lambda u: st.physical(u, d))(sol.u)
-    return sol, X, passive, d["cbounds"]
+    return sol, X, passive, d["constraint_bounds"]
 
 
 class RobustResult(NamedTuple):
@@ -197,18 +208,51 @@ def robust_optimize(
     Raises:
         ValueError: bad argument (named).
     """
-    car = QuarterCar.paper() if car is None else car
-    car.check()
     road = ISO8608("C", 20.0) if road is None else road
-    exc = _excitation_of(road)
-    if exc == "profile":
+    if excitation_of(road) == "profile":
         raise ValueError("robust_optimize supports a RoadPSD or a Sine road, not a Profile")
-    road.check()
     if mode not in ("mean", "worst"):
         raise ValueError(f"mode must be 'mean' or 'worst', got {mode!r}")
     checks.positive("mu", mu)
-    tune = _canonical_tune(tune, True)
-    weights = _parse_objective(objective)
+    problem, setup = quarter_car_problem(mu, car, road, tune=tune, objective=objective, constraints=constraints,
+                                         bounds=bounds, starts=starts, seed=seed, x0=x0, rigid_mass=False)
+    car = setup.car
+    mbs, pw = _samples(car, payload, samples, masses, pweights)
+    tune, worst, n = problem.tune, mode == "worst", len(problem.tune)
+    base = problem.structure
+    st = RobustStructure(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)}, mode=mode, vary="mb", n_design=n)
+    data = dict(problem.data, pweights=jnp.asarray(pw), samples=jnp.asarray(mbs))
+    X0 = problem.x0
+    if worst:
+        st = dataclasses.replace(st, tune=tune + ("t",), bounded=st.bounded + (False,))
+        data.update({k: jnp.concatenate([data[k], jnp.zeros((1,))]) for k in ("log_lo", "log_hi", "log_ref")})
+        X0 = np.concatenate([X0, np.ones((X0.shape[0], 1))], axis=1)
+    sol, X, passive, _ = _robust_solve(st, jnp.asarray(X0), data, options)
+    s = jax.tree_util.tree_map(np.asarray, sol)
+    X = np.asarray(X)
+    best = pick_best(s.feasible, s.f, s.g)
+    params = dict(zip(tune, map(float, X[best, :n])))
+    car_b = car._replace(ks=params.get("ks", float(car.ks)), cb=params.get("cb", float(car.cb)))
+    t = setup.tmd
+    tmd_b = TMD(t.m, params.get("k_tmd", float(t.k)), params.get("c_tmd", float(t.c)))
+    P = mbs.shape[0]
+    fp, m = s.aux[best][:P], s.aux[best][P:].reshape(P, len(METRICS))
+    keep = METRICS if st.wk_acc else METRICS[:4]
+    one = lambda nt, x: nt(*(jnp.asarray([float(v)]) for v in x))
+    nominal = np.asarray(_detuning_jit(st.excitation, car, one(QuarterCar, car_b), one(TMD, tmd_b), data["input"],
+                                       jnp.asarray([float(car.mb)]), st.wk_acc)[0])[0, 0]
+    design = Design(car_b, tmd_b, {k: float(nominal[METRICS.index(k)]) for k in keep})
+    return RobustResult(
+        design=design, params=params, objective=float(s.f[best]), mode=mode, converged=bool(s.converged[best]),
+        feasible=bool(s.feasible[best]), mb=mbs, pweights=pw, per_sample=fp,
+        metrics={k: m[:, METRICS.index(k)] for k in keep},
+        passive={k: np.asarray(passive)[:, METRICS.index(k)] for k in keep},
+        starts={"x": X[:, :n], "objective": s.f, "feasible": s.feasible, "converged": s.converged},
+        tune=tune, solve=sol)
+
+
+def _samples(car, payload, samples, masses, pweights):
+    """(P,) body masses (kg) and (P,) normalised expectation weights, checked."""
     mbs = payload_masses(car, payload, samples) if masses is None else np.atleast_1d(np.asarray(masses, dtype=float))
     checks.positive("masses", mbs)
     if mbs.ndim != 1:
@@ -218,71 +262,7 @@ def robust_optimize(
     checks.nonnegative("pweights", pw)
     if pw.shape != (P,) or not pw.sum() > 0:
         raise ValueError(f"pweights must have shape ({P},) and a positive sum, got {pweights!r}")
-    pw = pw / pw.sum()
-    constraints = () if constraints is None else constraints
-    if isinstance(constraints, (str, Constraint)):
-        constraints = (constraints,)
-    constraints = tuple(Constraint.parse(c) if isinstance(c, str) else c for c in constraints)
-    for c in constraints:
-        c.check()
-    m_tmd = float(mu) * float(car.mb)
-    form = paper_tmd(float(mu), car)
-    defaults = default_bounds(car, m_tmd)
-    if bounds == "default":
-        bnd = {v: defaults[v] for v in tune}
-    elif bounds is None:
-        bnd = {v: None for v in tune}
-    else:
-        bnd = {v: bounds.get(v, defaults[v]) for v in tune}
-    worst = mode == "worst"
-    names = tune + (("t",) if worst else ())
-    bounded = tuple(bnd[v] is not None for v in tune) + ((False,) if worst else ())
-    ref = {"k_tmd": float(form.k), "c_tmd": float(form.c), "ks": float(car.ks), "cb": float(car.cb), "t": 1.0}
-    st = _RobustStructure(
-        tune=tune, bounded=bounded, constrained=tuple(c.metric for c in constraints), excitation=exc, with_tmd=True,
-        wk=bool(weights[4] > 0 or any(c.metric == "wk_acc" for c in constraints)), mode=mode)
-    data = {
-        "car": QuarterCar(*(jnp.asarray(float(x)) for x in car)),
-        "tmd": TMD(jnp.asarray(m_tmd), jnp.asarray(float(form.k)), jnp.asarray(float(form.c))),
-        "input": jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), road),
-        "weights": jnp.asarray(weights), "pweights": jnp.asarray(pw), "mbs": jnp.asarray(mbs),
-        "cabs": jnp.asarray([c.bound if c.bound is not None else 0.0 for c in constraints], dtype=jnp.float64),
-        "cfactor": jnp.asarray([c.factor for c in constraints], dtype=jnp.float64),
-        "log_lo": jnp.asarray([np.log(bnd[v][0]) if bnd.get(v) else 0.0 for v in names]),
-        "log_hi": jnp.asarray([np.log(bnd[v][1]) if bnd.get(v) else 0.0 for v in names]),
-        "log_ref": jnp.asarray([np.log(ref[v]) for v in names]),
-    }
-    if x0 is None:
-        X0 = start_points(starts, car, m_tmd, tune, seed, {v: b for v, b in bnd.items() if b is not None})
-    else:
-        X0 = np.atleast_2d(np.asarray(x0, dtype=float))
-        if X0.ndim != 2 or X0.shape[1] != len(tune):
-            raise ValueError(f"x0 must have shape (S, {len(tune)}), got {X0.shape}")
-        checks.positive("x0", X0)
-    if worst:
-        X0 = np.concatenate([X0, np.ones((X0.shape[0], 1))], axis=1)
-    sol, X, passive, _ = _robust_solve(st, jnp.asarray(X0), data, options)
-    s = jax.tree_util.tree_map(np.asarray, sol)
-    X = np.asarray(X)
-    best = int(np.argmin(np.where(s.feasible, s.f, np.inf))) if s.feasible.any() else int(
-        np.argmin(np.where(np.isfinite(s.g).all(axis=1), np.max(np.maximum(s.g, 0), axis=1, initial=0), np.inf)))
-    params = dict(zip(tune, map(float, X[best, : len(tune)])))
-    car_b = car._replace(ks=params.get("ks", float(car.ks)), cb=params.get("cb", float(car.cb)))
-    tmd_b = TMD(m_tmd, params.get("k_tmd", float(form.k)), params.get("c_tmd", float(form.c)))
-    aux = s.aux[best]
-    fp, m = aux[:P], aux[P:].reshape(P, len(METRICS))
-    keep = METRICS if st.wk else METRICS[:4]
-    one = lambda nt, x: nt(*(jnp.asarray([float(v)]) for v in x))
-    nominal = np.asarray(_detuning_jit(st.excitation, car, one(QuarterCar, car_b), one(TMD, tmd_b), data["input"],
-                                       jnp.asarray([float(car.mb)]), st.wk)[0])[0, 0]
-    design = Design(car_b, tmd_b, {k: float(nominal[METRICS.index(k)]) for k in keep})
-    return RobustResult(
-        design=design, params=params, objective=float(s.f[best]), mode=mode, converged=bool(s.converged[best]),
-        feasible=bool(s.feasible[best]), mb=mbs, pweights=pw, per_sample=fp,
-        metrics={k: m[:, METRICS.index(k)] for k in keep},
-        passive={k: np.asarray(passive)[:, METRICS.index(k)] for k in keep},
-        starts={"x": X[:, : len(tune)], "objective": s.f, "feasible": s.feasible, "converged": s.converged},
-        tune=tune, solve=sol)
+    return mbs, pw / pw.sum()
 
 
 class Detuning(NamedTuple):
@@ -304,11 +284,14 @@ class Detuning(NamedTuple):
 @functools.partial(jax.jit, static_argnums=(0, 6))
 def _detuning_jit(excitation, car0, cars, tmds, inp, mbs, wk):
     """(D, P, 5) metrics of designs (cars, tmds batched (D,)) at body masses mbs (P,); (P, 5) passive car0."""
+    def mv(car, tmd):
+        return metric_vector(quarter_car_plant(tmd is not None), quarter_car_params(car, tmd), excitation, inp, 0.0, 0.0, wk)
+
     def at(car, tmd):
-        return jax.vmap(lambda mb: _metrics_vector(excitation, car._replace(mb=mb), tmd, inp, 0.0, 0.0, wk))(mbs)
+        return jax.vmap(lambda mb: mv(car._replace(mb=mb), tmd))(mbs)
 
     design = jax.vmap(at)(cars, tmds)
-    passive = jax.vmap(lambda mb: _metrics_vector(excitation, car0._replace(mb=mb), None, inp, 0.0, 0.0, wk))(mbs)
+    passive = jax.vmap(lambda mb: mv(car0._replace(mb=mb), None))(mbs)
     return design, passive
 
 
@@ -329,7 +312,7 @@ def detuning(car: QuarterCar, tmds, road=None, masses=None, *, payload=PAYLOAD, 
     """
     car.check()
     road = ISO8608("C", 20.0) if road is None else road
-    exc = _excitation_of(road)
+    exc = excitation_of(road)
     if exc == "profile":
         raise ValueError("detuning supports a RoadPSD or a Sine road")
     mbs = payload_masses(car, payload, samples) if masses is None else np.atleast_1d(np.asarray(masses, dtype=float))

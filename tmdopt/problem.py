@@ -1,0 +1,778 @@
+"""The tuning problem: one model-agnostic layer that every front end uses.
+
+A tuning problem is
+
+* a **plant** (:class:`Plant`): any :class:`~tmdopt.builder.Model` with the outputs that are
+  the ride metrics (acc, sws, dtl, stroke; ``wk_acc`` derived from acc), and a full parameter
+  pytree (``{name: value}``, SI);
+* a **reference** plant and parameters (the passive car) that normalises the objective and
+  gives "no worse than passive" constraints their bounds;
+* the **tuned parameters** (any names of the plant's parameter pytree) with box bounds and a
+  log scaling;
+* an **objective** (weights over :data:`METRICS`, each metric divided by the reference's),
+  **constraints** (:class:`Constraint`), and the **excitation** (a random road PSD, a sine or a
+  sampled profile).
+
+:func:`prepare` checks and assembles all of it into a :class:`TuningProblem` (one validation,
+one meaning of ``bounds=None``); :func:`solve` runs :func:`tmdopt.solver.constrained_minimize`
+from every start in one compiled program; :func:`pick_best` applies the one rule for choosing
+a start (best feasible objective; if no start is feasible, the least violation, reported as
+infeasible). :func:`quarter_car_problem` builds the problem of the paper's quarter car + TMD;
+optimize, robust, pareto, harmonic and baselines are front ends over these functions.
+
+Decision variables are optimised in log space; a variable with box bounds ``[lo, hi]`` is mapped
+with the smooth periodic transform of MINUIT (F. James, *MINUIT*, CERN D506, §1.3)::
+
+    log x = log lo + (log hi - log lo) · (1 + sin u) / 2,        u ∈ ℝ
+
+so the whole real line maps into the box and a minimum on a bound is an ordinary stationary
+point in ``u``. A variable without bounds uses ``log x = log x_ref + u``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Mapping, NamedTuple, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tmdopt import checks
+from tmdopt.analysis import freq_response
+from tmdopt.builder import Model, Output, StateSpace
+from tmdopt.comfort import wk, wk_h2_squared
+from tmdopt.h2 import is_stable, road_h2_squared, safe_sqrt
+from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
+from tmdopt.roads import ISO8608, RoadPSD, Sine
+from tmdopt.solver import FAST_COMPILE, SolveResult, SolverOptions, solve_one
+from tmdopt.tuning import paper_tmd
+
+__all__ = [
+    "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "UNITS", "VARIABLES", "Constraint", "Plant", "TuningProblem",
+    "Structure", "Solution", "canonical_tune", "default_bounds", "excitation_of", "metric_vector", "metrics_dict",
+    "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "quarter_car_plant",
+    "quarter_car_problem", "resolve_bounds", "solve", "start_points",
+]
+
+METRICS = ("acc", "sws", "dtl", "stroke", "wk_acc")
+"""Metric names (the one vocabulary: Python keys, CLI, tables; JSON adds ``_rms``): body
+acceleration (m/s²), suspension working space (m), dynamic tire load (N), TMD stroke
+x_t - x_b (m), ISO 2631-1 Wk-weighted body acceleration a_w (m/s², :mod:`tmdopt.comfort`) — all
+RMS. ``wk_acc`` is computed only by problems that use it (objective or constraint)."""
+
+VARIABLES = ("k_tmd", "c_tmd", "ks", "cb")
+"""Tunable parameters of the quarter-car problem, in canonical order (N/m, N·s/m, N/m, N·s/m)."""
+
+UNITS = {"acc": "m/s^2", "wk_acc": "m/s^2", "sws": "m", "dtl": "N", "stroke": "m", "k_tmd": "N/m",
+         "c_tmd": "N*s/m", "ks": "N/m", "cb": "N*s/m", "m_tmd": "kg", "mb": "kg"}
+"""SI unit of every metric and parameter name."""
+
+SCALE_AS = {"stroke": "sws"}
+"""Metrics the reference plant lacks are normalised by another of its metrics (the TMD stroke by
+the passive SWS)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Constraints, objective, tuned variables, bounds: parsed and checked once
+# ---------------------------------------------------------------------------------------------
+
+
+class Constraint(NamedTuple):
+    """``metric <= bound``.
+
+    Attributes:
+        metric: one of :data:`METRICS`.
+        bound: absolute bound in the metric's SI unit, or ``None`` for
+            ``factor`` × the reference (passive) value on the same input.
+        factor: multiplier of the reference value (used when bound is None).
+    """
+
+    metric: str
+    bound: float | None = None
+    factor: float = 1.0
+
+    @classmethod
+    def parse(cls, text: str) -> "Constraint":
+        """Parse ``"sws<=passive"``, ``"dtl<=1.05*passive"``, ``"stroke<=0.05"``.
+
+        Raises:
+            ValueError: malformed text, unknown metric, non-positive number.
+        """
+        s = str(text).replace(" ", "")
+        if "<=" not in s:
+            raise ValueError(f"constraint must look like METRIC<=BOUND (e.g. sws<=passive), got {text!r}")
+        metric, rhs = s.split("<=", 1)
+        metric = metric.lower()
+        if metric not in METRICS:
+            raise ValueError(f"constraint metric must be one of {', '.join(METRICS)}, got {metric!r} in {text!r}")
+        try:
+            if rhs.lower() == "passive":
+                out = cls(metric)
+            elif rhs.lower().endswith("*passive"):
+                out = cls(metric, None, float(rhs[: -len("*passive")]))
+            else:
+                out = cls(metric, float(rhs))
+        except ValueError:
+            raise ValueError(f"constraint bound must be a number, 'passive' or 'F*passive', got {rhs!r} in {text!r}") from None
+        out.check()
+        return out
+
+    def check(self) -> None:
+        """Raises ValueError for an unknown metric or a non-positive bound / factor."""
+        if self.metric not in METRICS:
+            raise ValueError(f"Constraint.metric must be one of {METRICS}, got {self.metric!r}")
+        if self.bound is None:
+            checks.positive("Constraint.factor", self.factor)
+            if self.metric == "stroke":
+                raise ValueError("Constraint on 'stroke' needs an absolute bound (the passive car has no TMD)")
+        else:
+            checks.positive("Constraint.bound", self.bound)
+
+    def __str__(self) -> str:
+        if self.bound is not None:
+            return f"{self.metric}<={self.bound:g}"
+        return f"{self.metric}<={'' if self.factor == 1.0 else f'{self.factor:g}*'}passive"
+
+
+PASSIVE_CONSTRAINTS = (Constraint("sws"), Constraint("dtl"))
+"""The default: SWS and DTL RMS no worse than the passive car on the same input."""
+
+
+def parse_constraints(constraints) -> tuple:
+    """``None`` / ``()`` / one / several :class:`Constraint` or strings -> checked tuple."""
+    if constraints is None:
+        return ()
+    if isinstance(constraints, (str, Constraint)):
+        constraints = (constraints,)
+    out = tuple(Constraint.parse(c) if isinstance(c, str) else c for c in constraints)
+    for c in out:
+        if not isinstance(c, Constraint):
+            raise ValueError(f"constraints must be Constraint objects or strings, got {c!r}")
+        c.check()
+    return out
+
+
+def parse_weights(text: str) -> dict:
+    """``"acc"`` or ``"acc=1,sws=0.5"`` -> ``{metric: weight}``."""
+    out = {}
+    for part in str(text).replace(" ", "").split(","):
+        if not part:
+            continue
+        if "=" in part:
+            k, v = part.split("=", 1)
+            try:
+                out[k.lower()] = float(v)
+            except ValueError:
+                raise ValueError(f"objective weight must be a number, got {v!r} in {text!r}") from None
+        else:
+            out[part.lower()] = 1.0
+    for k in out:
+        if k not in METRICS:
+            raise ValueError(f"objective metric must be one of {', '.join(METRICS)}, got {k!r}")
+    return out
+
+
+def parse_objective(objective) -> np.ndarray:
+    """A metric name, ``"acc=1,sws=0.5"`` or ``{metric: weight}`` -> (len(METRICS),) weights."""
+    if isinstance(objective, str):
+        objective = parse_weights(objective)
+    if not isinstance(objective, Mapping) or not objective:
+        raise ValueError(f"objective must be a metric name or a {{metric: weight}} mapping, got {objective!r}")
+    w = np.zeros(len(METRICS))
+    for k, v in objective.items():
+        if k not in METRICS:
+            raise ValueError(f"objective metric must be one of {', '.join(METRICS)}, got {k!r}")
+        checks.nonnegative(f"objective weight {k}", v)
+        w[METRICS.index(k)] = float(v)
+    if not w.sum() > 0:
+        raise ValueError(f"objective needs a positive weight, got {objective!r}")
+    return w
+
+
+def canonical_tune(tune, with_tmd: bool = True, variables: Sequence[str] = VARIABLES) -> tuple:
+    """Sequence or comma string of tuned names -> tuple in the canonical order of ``variables``."""
+    if isinstance(tune, str):
+        tune = [t.strip() for t in tune.split(",") if t.strip()]
+    tune = tuple(tune)
+    for t in tune:
+        if t not in variables:
+            raise ValueError(f"tune variables must be among {', '.join(variables)}, got {t!r}")
+    if len(set(tune)) != len(tune) or not tune:
+        raise ValueError(f"tune must list distinct variables, got {tune!r}")
+    if not with_tmd and any(t in ("k_tmd", "c_tmd") for t in tune):
+        raise ValueError(f"mu=0 (no TMD) cannot tune k_tmd/c_tmd, got tune={tune!r}")
+    return tuple(v for v in variables if v in tune)
+
+
+def resolve_bounds(bounds, tune: tuple, defaults: Mapping) -> dict:
+    """The one meaning of ``bounds``: ``None`` or ``"default"`` -> the documented defaults;
+    a mapping overrides them per variable, ``{name: None}`` leaving that variable unbounded.
+
+    Returns:
+        ``{name: (lo, hi) | None}`` for every tuned name, checked (0 < lo < hi, finite).
+    """
+    if bounds is None or (isinstance(bounds, str) and bounds == "default"):
+        bnd = {v: defaults[v] for v in tune}
+    elif isinstance(bounds, Mapping):
+        for k in bounds:
+            if k not in defaults:
+                raise ValueError(f"bounds keys must be among {', '.join(defaults)}, got {k!r}")
+        bnd = {v: (bounds[v] if v in bounds else defaults[v]) for v in tune}
+    else:
+        raise ValueError(f"bounds must be None, 'default' or a mapping, got {bounds!r}")
+    for v, b in bnd.items():
+        if b is not None:
+            try:
+                lo, hi = b
+            except (TypeError, ValueError):
+                raise ValueError(f"bounds[{v!r}] must be (lower, upper) or None, got {b!r}") from None
+            checks.positive(f"bounds[{v!r}] lower", lo)
+            checks.positive(f"bounds[{v!r}] upper", hi)
+            if not hi > lo:
+                raise ValueError(f"bounds[{v!r}] needs upper > lower, got {b!r}")
+            bnd[v] = (float(lo), float(hi))
+    return bnd
+
+
+def excitation_of(road) -> str:
+    """``"random"`` (RoadPSD, waviness 2), ``"sine"`` (Sine) or ``"profile"`` (a sampled Profile)."""
+    if isinstance(road, RoadPSD):
+        w = checks.concrete(road.waviness)
+        if w is not None and not (w == 2.0).all():
+            raise ValueError(f"random-road objective needs waviness 2, got {road.waviness!r} (use a Profile)")
+        return "random"
+    if isinstance(road, Sine):
+        return "sine"
+    if type(road).__name__ == "Profile" and hasattr(road, "x0") and hasattr(road, "dt"):
+        return "profile"
+    raise ValueError(f"road must be a RoadPSD, Sine or Profile, got {type(road).__name__}")
+
+
+# ---------------------------------------------------------------------------------------------
+# Plants: a builder model and which outputs are the metrics
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Plant:
+    """A builder model and its metric outputs (static, hashable: part of the jit cache key).
+
+    Attributes:
+        model: the :class:`~tmdopt.builder.Model` (road input 0 = road velocity).
+        outputs: one :class:`~tmdopt.builder.Output` per entry of ``names``.
+        names: metric names (from :data:`METRICS`, without ``wk_acc``, which is derived from
+            ``acc``) of the outputs; metrics the plant lacks are reported 0.
+    """
+
+    model: Model
+    outputs: tuple
+    names: tuple
+
+    def __post_init__(self):
+        if len(self.outputs) != len(self.names):
+            raise ValueError(f"Plant needs one output per name, got {len(self.outputs)} outputs for {self.names}")
+        for n in self.names:
+            if n not in METRICS or n == "wk_acc":
+                raise ValueError(f"Plant metric names must be among {METRICS[:4]}, got {n!r}")
+
+    def state_space(self, params) -> StateSpace:
+        """State space with the metric outputs, in ``names`` order."""
+        return self.model.state_space(params, self.outputs)
+
+
+@functools.lru_cache(maxsize=None)
+def quarter_car_plant(with_tmd: bool = True) -> Plant:
+    """The quarter car (+ TMD on the body): acc, sws, dtl[, stroke]."""
+    return Plant(quarter_car_model(with_tmd), quarter_car_outputs(with_tmd),
+                 ("acc", "sws", "dtl") + (("stroke",) if with_tmd else ()))
+
+
+def _profile_rms(plant: Plant, params, x0, dt: float, t_start: float):
+    from tmdopt.discretization import road_velocity
+    from tmdopt.simulate import simulate_ss
+
+    ss = plant.state_space(params)
+    return simulate_ss(ss, road_velocity(x0, dt), dt, t_start=t_start).rms
+
+
+def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t_start: float = 0.0,
+                  wk_acc: bool = False) -> jnp.ndarray:
+    """(len(METRICS),) RMS metrics of one design; 0 for a metric the plant lacks (``wk_acc``
+    unless asked for); ``inf`` if unstable.
+
+    Args:
+        plant: :class:`Plant`. params: its parameter pytree (SI).
+        excitation: ``"random"`` (``inp`` a RoadPSD: exact H2 by closed-form transfer
+            coefficients, :func:`tmdopt.h2.road_h2_squared`), ``"sine"`` (``inp`` a Sine:
+            steady state) or ``"profile"`` (``inp`` the (N,) road displacement, m, sampled at
+            ``dt``: time-domain RMS over ``t >= t_start`` through :func:`tmdopt.simulate_ss`;
+            stroke and ``wk_acc`` not available there).
+        wk_acc: also compute the ISO 2631-1 Wk-weighted acceleration of the ``acc`` output.
+    """
+    names = plant.names
+    wk_rms = jnp.zeros((1,), jnp.float64)
+    if excitation == "random":
+        var = road_h2_squared(plant.model, params, plant.outputs) * inp.velocity_intensity
+        rms = safe_sqrt(var)
+        if wk_acc:
+            ss = plant.state_space(params)
+            i = names.index("acc")
+            ss = StateSpace(ss.A, ss.B, ss.C[i:i + 1], ss.D[i:i + 1])
+            wk_rms = safe_sqrt(jnp.reshape(wk_h2_squared(ss), (1,)) * inp.velocity_intensity)
+    elif excitation == "sine":
+        ss = plant.state_space(params)
+        H = freq_response(ss, jnp.reshape(inp.freq, (1,)))[0, :, 0] * (2j * jnp.pi * inp.freq)
+        rms = jnp.where(is_stable(ss.A), inp.amplitude * jnp.abs(H) / jnp.sqrt(2.0), jnp.inf)
+        if wk_acc:
+            wk_rms = jnp.reshape(rms[names.index("acc")] * jnp.abs(wk(2j * jnp.pi * inp.freq)), (1,))
+    elif excitation == "profile":
+        r = _profile_rms(plant, params, inp, dt, t_start)
+        rms = jnp.where(jnp.asarray([n == "stroke" for n in names]), 0.0, r)
+    else:
+        raise ValueError(f"excitation must be 'random', 'sine' or 'profile', got {excitation!r}")
+    zero = jnp.zeros((), rms.dtype)
+    vals = [rms[names.index(n)] if n in names else zero for n in METRICS[:4]]
+    return jnp.concatenate([jnp.stack(vals), wk_rms.astype(rms.dtype)])
+
+
+def metrics_dict(vec, wk_acc: bool) -> dict:
+    """Metric vector (len(METRICS),) -> ``{name: float}``; ``wk_acc`` only where it was computed."""
+    d = dict(zip(METRICS, map(float, np.asarray(vec))))
+    if not wk_acc:
+        d.pop("wk_acc")
+    return d
+
+
+# ---------------------------------------------------------------------------------------------
+# The problem structure (static) and its data (arrays)
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Structure:
+    """Static (hashable) structure of a tuning problem: the jit cache key; ``fg`` of the solver.
+
+    Attributes:
+        plant, reference: the tuned and the reference :class:`Plant`.
+        tune: tuned parameter names (keys of the plant's parameter pytree).
+        bounded: per tuned name, whether it has box bounds.
+        constrained: metric name of each constraint.
+        excitation: "random" | "sine" | "profile". dt, t_start: profile sample interval and RMS
+            window start, s. wk_acc: compute the Wk-weighted acceleration.
+    """
+
+    plant: Plant
+    reference: Plant
+    tune: tuple
+    bounded: tuple
+    constrained: tuple
+    excitation: str
+    dt: float = 0.0
+    t_start: float = 0.0
+    wk_acc: bool = False
+
+    def __call__(self, u, data):
+        x = self.physical(u, data)
+        metrics = self.metrics(x, data)
+        f = jnp.sum(data["weights"] * metrics / data["scales"])
+        return f, self.constraint_values(metrics, data), metrics
+
+    def constraint_values(self, metrics, data):
+        """``g = metric / bound - 1`` per constraint (<= 0 feasible)."""
+        if not self.constrained:
+            return jnp.zeros((0,), metrics.dtype)
+        idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
+        return metrics[idx] / data["constraint_bounds"] - 1.0
+
+    def project_gradient(self, u, dL):
+        """∇_u L with the components of bound-active variables zeroed: a variable whose log
+        value is within 5e-8 of its log-span from a bound, with the gradient pushing it
+        outwards, is stationary (the KKT condition of a box bound). Without this the
+        transform's flat direction at a bound would leave a tiny, roundoff-limited gradient."""
+        b = jnp.asarray(self.bounded)
+        su, cu = jnp.sin(u), jnp.cos(u)
+        near = b & (1.0 - jnp.abs(su) <= 1e-7)
+        dlogx_sign = jnp.sign(dL) * jnp.sign(cu)  # sign of dL/dlog x
+        outward = jnp.where(su > 0, dlogx_sign <= 0, dlogx_sign >= 0)
+        return jnp.where(near & outward, 0.0, dL)
+
+    def log_values(self, u, data):
+        lo, hi, ref = data["log_lo"], data["log_hi"], data["log_ref"]
+        b = jnp.asarray(self.bounded)
+        return jnp.where(b, lo + (hi - lo) * 0.5 * (1.0 + jnp.sin(u)), ref + u)
+
+    def physical(self, u, data):
+        """u -> tuned values (SI)."""
+        return jnp.exp(self.log_values(u, data))
+
+    def to_u(self, x, data):
+        """Inverse transform (x strictly inside its bounds)."""
+        lx = jnp.log(x)
+        lo, hi, ref = data["log_lo"], data["log_hi"], data["log_ref"]
+        b = jnp.asarray(self.bounded)
+        span = jnp.where(b, hi - lo, 1.0)
+        s = jnp.clip(2.0 * (lx - lo) / span - 1.0, -1.0, 1.0)
+        return jnp.where(b, jnp.arcsin(s), lx - ref)
+
+    def params_of(self, x, data) -> dict:
+        """The plant's parameter pytree with the tuned names set to ``x``."""
+        p = dict(data["params"])
+        p.update(zip(self.tune, [x[i] for i in range(len(self.tune))]))
+        return p
+
+    def metrics(self, x, data):
+        """(len(METRICS),) metrics of the design with tuned values ``x``."""
+        return self.evaluate(self.plant, self.params_of(x, data), data)
+
+    def evaluate(self, plant: Plant, params, data):
+        """Metrics of ``plant`` at ``params`` on this problem's input."""
+        return metric_vector(plant, params, self.excitation, data["input"], self.dt, self.t_start, self.wk_acc)
+
+    def reference_metrics(self, data, params=None):
+        """Metrics of the reference plant (``data["reference"]`` or ``params``)."""
+        return self.evaluate(self.reference, data["reference"] if params is None else params, data)
+
+    def finalize(self, data):
+        """Data with the normalisation ``scales`` and absolute constraint bounds ``constraint_bounds``
+        (from the reference metrics); also returns the reference metrics."""
+        passive = self.reference_metrics(data)
+        scales = jnp.stack([passive[METRICS.index(SCALE_AS.get(n, n))] if n != "wk_acc" or self.wk_acc
+                            else jnp.ones_like(passive[0]) for n in METRICS])
+        bounds_abs = data["constraint_abs"]
+        if self.constrained:
+            idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
+            bounds_abs = jnp.where(data["constraint_abs"] > 0, data["constraint_abs"], data["constraint_factor"] * passive[idx])
+        return dict(data, scales=scales, constraint_bounds=bounds_abs), passive
+
+
+class TuningProblem(NamedTuple):
+    """A checked, assembled tuning problem (from :func:`prepare`).
+
+    Attributes:
+        structure: the static :class:`Structure` (``fg`` of the solver).
+        data: pytree of arrays (parameters, input, weights, bounds): new values never recompile.
+        x0: (S, n) starting designs, SI units.
+        bounds: ``{name: (lo, hi) | None}`` per tuned name.
+        constraints: tuple of :class:`Constraint`.
+        weights: (len(METRICS),) objective weights.
+        companions: names of extra reference designs evaluated in the same program
+            (``data["companions"]``, e.g. the rigid added mass).
+    """
+
+    structure: Structure
+    data: dict
+    x0: np.ndarray
+    bounds: dict
+    constraints: tuple
+    weights: np.ndarray
+    companions: tuple = ()
+
+    @property
+    def tune(self) -> tuple:
+        return self.structure.tune
+
+
+def _as_arrays(params: Mapping) -> dict:
+    return {k: jnp.asarray(float(v), jnp.float64) for k, v in params.items()}
+
+
+def _check_profile(road, t_start) -> None:
+    checks.positive("road.dt", road.dt)
+    checks.finite("road.x0", road.x0)
+    checks.nonnegative("t_start", t_start)
+    if np.ndim(road.x0) != 1:
+        raise ValueError(f"road.x0 must be one profile of shape (N,), got shape {np.shape(road.x0)}")
+    if not float(t_start) < float(road.dt) * (np.shape(road.x0)[-1] - 1):
+        raise ValueError(f"t_start must be before the end of the profile, got {t_start!r}")
+
+
+def _check_metrics_available(plant: Plant, excitation: str, weights, constraints) -> None:
+    used = {m for m, w in zip(METRICS, weights) if w > 0} | {c.metric for c in constraints}
+    if "stroke" in used and "stroke" not in plant.names:
+        raise ValueError("objective/constraint 'stroke' needs a TMD (mu > 0)")
+    if excitation == "profile" and "stroke" in used:
+        raise ValueError("the TMD stroke is not available for a Profile (time-domain) objective")
+    if excitation == "profile" and "wk_acc" in used:
+        raise ValueError("wk_acc is not available for a Profile (time-domain) objective; use a RoadPSD or Sine")
+
+
+def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_params: Mapping, tune: Sequence[str],
+            objective="acc", constraints=PASSIVE_CONSTRAINTS, bounds=None, defaults: Mapping, x0,
+            companions: Mapping | None = None, t_start: float = 0.0) -> TuningProblem:
+    """Check and assemble a tuning problem.
+
+    Args:
+        plant, params: the tuned :class:`Plant` and its full parameter pytree (SI floats).
+        road: RoadPSD (waviness 2), Sine or :class:`tmdopt.profiles.Profile`.
+        reference, reference_params: the reference (passive) plant and its parameters.
+        tune: tuned parameter names (keys of ``params``).
+        objective: metric name, ``"acc=1,sws=0.5"`` or ``{metric: weight}``; each metric is
+            divided by the reference's value (:data:`SCALE_AS` for those it lacks).
+        constraints: :class:`Constraint` or strings; ``None``/``()`` for none.
+        bounds: see :func:`resolve_bounds` (``None``: ``defaults``).
+        defaults: ``{name: (lo, hi) | None}`` default bounds of every tunable name.
+        x0: (S, len(tune)) starting designs, SI (positive).
+        companions: ``{name: reference parameter pytree}`` extra reference designs evaluated
+            in the same compiled program (e.g. the rigid added mass).
+        t_start: Profile only: RMS over samples with ``t >= t_start``, s.
+
+    Returns:
+        :class:`TuningProblem`.
+
+    Raises:
+        ValueError: naming the bad argument.
+    """
+    excitation = excitation_of(road)
+    if hasattr(road, "check"):
+        road.check()
+    if excitation == "profile":
+        _check_profile(road, t_start)
+    tune = tuple(tune)
+    for v in tune:
+        if v not in params:
+            raise ValueError(f"tuned parameter {v!r} is not a parameter of the model ({', '.join(params)})")
+    weights = parse_objective(objective)
+    constraints = parse_constraints(constraints)
+    _check_metrics_available(plant, excitation, weights, constraints)
+    bnd = resolve_bounds(bounds, tune, defaults)
+    X0 = np.atleast_2d(np.asarray(x0, dtype=float))
+    if X0.ndim != 2 or X0.shape[1] != len(tune):
+        raise ValueError(f"x0 must have shape (S, {len(tune)}) for tune={tune}, got {X0.shape}")
+    checks.positive("x0", X0)
+    wk_acc = bool(weights[METRICS.index("wk_acc")] > 0 or any(c.metric == "wk_acc" for c in constraints))
+    st = Structure(plant=plant, reference=reference, tune=tune, bounded=tuple(bnd[v] is not None for v in tune),
+                   constrained=tuple(c.metric for c in constraints), excitation=excitation,
+                   dt=float(road.dt) if excitation == "profile" else 0.0,
+                   t_start=float(t_start) if excitation == "profile" else 0.0, wk_acc=wk_acc)
+    companions = dict(companions or {})
+    data = {
+        "params": _as_arrays(params),
+        "reference": _as_arrays(reference_params),
+        "companions": tuple(_as_arrays(p) for p in companions.values()),
+        "input": (jnp.asarray(road.x0, jnp.float64) if excitation == "profile"
+                  else jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), road)),
+        "weights": jnp.asarray(weights),
+        "constraint_abs": jnp.asarray([c.bound if c.bound is not None else 0.0 for c in constraints], dtype=jnp.float64),
+        "constraint_factor": jnp.asarray([c.factor for c in constraints], dtype=jnp.float64),
+        "log_lo": jnp.asarray([np.log(bnd[v][0]) if bnd[v] else 0.0 for v in tune]),
+        "log_hi": jnp.asarray([np.log(bnd[v][1]) if bnd[v] else 0.0 for v in tune]),
+        "log_ref": jnp.asarray([np.log(float(params[v])) for v in tune]),
+    }
+    return TuningProblem(st, data, X0, bnd, constraints, weights, tuple(companions))
+
+
+# ---------------------------------------------------------------------------------------------
+# Solve and pick
+# ---------------------------------------------------------------------------------------------
+
+
+class Solution(NamedTuple):
+    """Raw outcome of :func:`solve` (numpy, leading axis S = starts).
+
+    Attributes:
+        solve: the :class:`~tmdopt.solver.SolveResult`.
+        x: (S, n) tuned values (SI) at the end of each start.
+        reference: (len(METRICS),) metrics of the reference design.
+        constraint_bounds: (m,) absolute constraint bounds.
+        companions: (C, len(METRICS)) metrics of the companion designs.
+        best: index of the chosen start (:func:`pick_best`).
+    """
+
+    solve: SolveResult
+    x: np.ndarray
+    reference: np.ndarray
+    constraint_bounds: np.ndarray
+    companions: np.ndarray
+    best: int
+
+
+@functools.partial(jax.jit, static_argnames=("st", "options"), compiler_options=FAST_COMPILE)
+def _solve_jit(st: Structure, X0, data, options: SolverOptions):
+    d, passive = st.finalize(data)
+    U0 = jax.vmap(lambda x: st.to_u(x, d))(X0)
+    sol = jax.vmap(lambda u: solve_one(st, u, d, options))(U0)
+    X = jax.vmap(lambda u: st.physical(u, d))(sol.u)
+    comp = [st.reference_metrics(d, p) for p in data["companions"]]
+    comp = jnp.stack(comp) if comp else jnp.zeros((0, len(METRICS)))
+    return sol, X, passive, d["constraint_bounds"], comp
+
+
+def pick_best(feasible, objective, g) -> int:
+    """The one rule: the feasible start with the lowest objective; if none is feasible, the
+    start with the least (finite) constraint violation — which the caller reports as infeasible.
+
+    Args:
+        feasible: (S,) bool. objective: (S,). g: (S, m) constraint values.
+    """
+    feasible, objective, g = np.asarray(feasible), np.asarray(objective), np.asarray(g)
+    if feasible.any():
+        return int(np.argmin(np.where(feasible, objective, np.inf)))
+    finite = np.isfinite(g).all(axis=1) & np.isfinite(objective)
+    v = np.where(finite, np.max(np.maximum(g, 0.0), axis=1, initial=0.0), np.inf)
+    if not np.isfinite(v).any():
+        return int(np.argmin(np.where(np.isfinite(objective), objective, np.inf)))
+    return int(np.argmin(v))
+
+
+def solve(problem: TuningProblem, options: SolverOptions = SolverOptions()) -> Solution:
+    """Solve ``problem`` from every start in one compiled program (compiled once per structure).
+
+    Raises:
+        ValueError: ``options`` is not a :class:`~tmdopt.solver.SolverOptions`.
+    """
+    if not isinstance(options, SolverOptions):
+        raise ValueError(f"options must be a SolverOptions, got {type(options).__name__}")
+    sol, X, passive, cb, comp = _solve_jit(problem.structure, jnp.asarray(problem.x0), problem.data, options)
+    s = jax.tree_util.tree_map(np.asarray, sol)
+    return Solution(sol, np.asarray(X), np.asarray(passive), np.asarray(cb), np.asarray(comp),
+                    pick_best(s.feasible, s.f, s.g))
+
+
+# ---------------------------------------------------------------------------------------------
+# The quarter car + TMD
+# ---------------------------------------------------------------------------------------------
+
+
+def default_bounds(car: QuarterCar, m_tmd: float) -> dict:
+    """Documented physical box bounds per variable, ``{name: (lo, hi)}`` in SI units.
+
+    * ``k_tmd``: TMD natural frequency 0.1–30 Hz, ``k = m (2π f)²``. Above 30 Hz
+      (≈ 2.5× the paper car's wheel hop) the TMD moves with the body at every
+      mode of the quarter car: a rigid added mass. Below 0.1 Hz it is a free
+      mass on a damper.
+    * ``c_tmd``: ``[1e-3, 20] × 2 m_tmd ω_body`` with ``ω_body = sqrt(K_s/M_b)``
+      (TMD damping ratio 0.001–20 at the body mode).
+    * ``ks``, ``cb``: ``[1/4, 4] ×`` the car's value.
+    """
+    wb = math.sqrt(float(car.ks) / float(car.mb))
+    cref = 2.0 * m_tmd * wb
+    return {
+        "k_tmd": (m_tmd * (2 * math.pi * 0.1) ** 2, m_tmd * (2 * math.pi * 30.0) ** 2),
+        "c_tmd": (1e-3 * cref, 20.0 * cref),
+        "ks": (float(car.ks) / 4.0, float(car.ks) * 4.0),
+        "cb": (float(car.cb) / 4.0, float(car.cb) * 4.0),
+    }
+
+
+def _halton(n: int, dims: int, seed: int) -> np.ndarray:
+    """(n, dims) Halton points in [0, 1) with a seeded random shift (Cranley–Patterson)."""
+    primes = (2, 3, 5, 7, 11, 13)[:dims]
+    out = np.empty((n, dims))
+    for d, p in enumerate(primes):
+        for i in range(n):
+            f, r, k = 1.0, 0.0, i + 1
+            while k > 0:
+                f /= p
+                r += f * (k % p)
+                k //= p
+            out[i, d] = r
+    shift = np.random.default_rng(seed).random(dims) if seed else np.zeros(dims)
+    return (out + shift) % 1.0
+
+
+def start_points(n: int, car: QuarterCar, m_tmd: float | None, tune: Sequence[str], seed: int = 0,
+                 bounds: Mapping | None = None, include_formula: bool = True) -> np.ndarray:
+    """(n, len(tune)) starting designs in SI units.
+
+    TMD frequency log-uniform from ¼ of the body mode ``sqrt(K_s/M_b)`` to 1.5× the
+    wheel-hop frequency ``sqrt((K_s+K_t)/M_w)`` (0.35–17.7 Hz for the paper's car),
+    TMD damping ratio log-uniform in [0.02, 1], ``ks``/``cb`` log-uniform in
+    [0.5, 2] × the car's value; scrambled Halton points (``seed`` shifts them).
+    Start 0 is the paper's formula design (Eq. 11, δ = 0.2, the car's ks/cb) when
+    ``include_formula``. Points are moved 0.1 % inside ``bounds``.
+    """
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
+        raise ValueError(f"starts must be an integer >= 1, got {n!r}")
+    tune = tuple(tune)
+    fb = math.sqrt(float(car.ks) / float(car.mb)) / (2 * math.pi)
+    fw = math.sqrt((float(car.ks) + float(car.kt)) / float(car.mw)) / (2 * math.pi)
+    h = _halton(n, 4, seed)
+    f = np.exp(np.log(fb / 4) + h[:, 0] * (np.log(1.5 * fw) - np.log(fb / 4)))
+    z = np.exp(np.log(0.02) + h[:, 1] * (np.log(1.0) - np.log(0.02)))
+    pts = {"ks": float(car.ks) * 2.0 ** (2 * h[:, 2] - 1), "cb": float(car.cb) * 2.0 ** (2 * h[:, 3] - 1)}
+    if m_tmd is not None:
+        k = m_tmd * (2 * np.pi * f) ** 2
+        pts.update(k_tmd=k, c_tmd=2 * z * np.sqrt(k * m_tmd))
+    X = np.stack([pts[v] for v in tune], axis=1)
+    if include_formula and n > 1 or n == 1:
+        form = {"ks": float(car.ks), "cb": float(car.cb)}
+        if m_tmd is not None:
+            t = paper_tmd(m_tmd / float(car.mb), car)
+            form.update(k_tmd=float(t.k), c_tmd=float(t.c))
+        X[0] = [form[v] for v in tune]
+    if bounds:
+        for j, v in enumerate(tune):
+            if bounds.get(v) is not None:
+                lo, hi = np.log(bounds[v][0]), np.log(bounds[v][1])
+                X[:, j] = np.exp(np.clip(np.log(X[:, j]), lo + 1e-3 * (hi - lo), hi - 1e-3 * (hi - lo)))
+    return X
+
+
+class QuarterCarSetup(NamedTuple):
+    """What :func:`quarter_car_problem` resolved besides the problem: the car, the base TMD
+    (fixed values of untuned k/c), the formula TMD, and whether start 0 is the formula design."""
+
+    car: QuarterCar
+    tmd: TMD | None
+    formula: TMD | None
+    formula_first: bool
+    road: object
+
+
+def quarter_car_problem(mu: float = 0.2, car: QuarterCar | None = None, road=None, *, tune=("k_tmd", "c_tmd"),
+                        objective="acc", constraints=PASSIVE_CONSTRAINTS, bounds=None, starts: int = 64,
+                        seed: int = 0, x0=None, tmd: TMD | None = None, t_start: float = 0.0,
+                        rigid_mass: bool = True) -> tuple:
+    """The tuning problem of the quarter car with a TMD of mass ``mu·M_b`` on the body.
+
+    Args: as :func:`tmdopt.optimize` (``mu = 0``: no TMD, tune ks/cb only).
+        rigid_mass: evaluate the fair baseline "TMD mass added rigidly to the body" as a
+            companion design (free: same compiled program).
+
+    Returns:
+        ``(TuningProblem, QuarterCarSetup)``.
+    """
+    car = QuarterCar.paper() if car is None else car
+    if not isinstance(car, QuarterCar):
+        raise ValueError(f"car must be a QuarterCar, got {type(car).__name__}")
+    car.check()
+    road = ISO8608("C", 20.0) if road is None else road
+    checks.nonnegative("mu", mu)
+    with_tmd = float(mu) > 0
+    tune = canonical_tune(tune, with_tmd)
+    m_tmd = float(mu) * float(car.mb) if with_tmd else None
+    formula = paper_tmd(float(mu), car) if with_tmd else None
+    base = None
+    if with_tmd:
+        base = TMD(m_tmd, float(formula.k), float(formula.c)) if tmd is None else TMD(m_tmd, float(tmd.k), float(tmd.c))
+        base.check()
+    defaults = default_bounds(car, m_tmd if with_tmd else 1.0)
+    bnd = resolve_bounds(bounds, tune, defaults)
+    formula_first = x0 is None and with_tmd and tmd is None
+    if x0 is None:
+        X0 = start_points(starts, car, m_tmd, tune, seed, {v: b for v, b in bnd.items() if b is not None})
+        form = dict(k_tmd=float(formula.k), c_tmd=float(formula.c), ks=float(car.ks), cb=float(car.cb)) if with_tmd else {}
+        in_box = all(bnd[v] is None or bnd[v][0] < X0[0, j] < bnd[v][1] for j, v in enumerate(tune))
+        formula_first = formula_first and in_box and np.allclose(X0[0], [form[v] for v in tune], rtol=1e-12)
+    else:
+        X0 = x0
+    params = {k: float(v) for k, v in quarter_car_params(car, base).items()}
+    ref = {k: float(v) for k, v in car._asdict().items()}
+    companions = {"rigid_mass": dict(ref, mb=float(car.mb) + m_tmd)} if (with_tmd and rigid_mass) else {}
+    problem = prepare(quarter_car_plant(with_tmd), params, road, reference=quarter_car_plant(False), reference_params=ref,
+                      tune=tune, objective=objective, constraints=constraints, bounds=bnd, defaults=defaults, x0=X0,
+                      companions=companions, t_start=t_start)
+    return problem, QuarterCarSetup(car, base, formula, bool(formula_first), road)
+
+
+def design_of(setup: QuarterCarSetup, tune: tuple, x) -> tuple:
+    """(car, tmd) with the tuned values ``x`` (SI) applied."""
+    params = dict(zip(tune, map(float, x)))
+    car = setup.car._replace(ks=params.get("ks", float(setup.car.ks)), cb=params.get("cb", float(setup.car.cb)))
+    if setup.tmd is None:
+        return car, None
+    t = setup.tmd
+    return car, TMD(t.m, params.get("k_tmd", t.k), params.get("c_tmd", t.c))
