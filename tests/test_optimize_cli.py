@@ -97,6 +97,7 @@ def test_argparse_errors_exit_2(capsys):
     assert "--starts" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_module_entry_point_bad_argument():
     """`python -m tmdopt.optimize` works although tmdopt.optimize is also the function's name."""
     p = subprocess.run([sys.executable, "-m", "tmdopt.optimize", "--tune", "bogus"], capture_output=True, text=True, timeout=120)

@@ -37,6 +37,7 @@ def test_paper_numbers_and_tables_1_3(committed):
     close(committed["table3"], R.table3(tmdopt)[1])
 
 
+@pytest.mark.slow
 def test_exact_columns(committed):
     car, road, sine = tmdopt.QuarterCar.paper(), tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED), tmdopt.Sine()
     formula = [tmdopt.paper_tmd(mu, car) for mu in R.MUS]
@@ -54,6 +55,7 @@ def test_exact_columns(committed):
     assert committed["paper_max_real_eig"] == pytest.approx(R.paper_matrices_max_real_eig(), rel=1e-9)
 
 
+@pytest.mark.slow
 def test_time_domain_columns(committed):
     car, road = tmdopt.QuarterCar.paper(), tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED)
     formula = [tmdopt.paper_tmd(mu, car) for mu in R.MUS]
@@ -64,6 +66,7 @@ def test_time_domain_columns(committed):
         close(committed["table5"][str(mu)]["formula_from_rest"], rest[i], rtol=1e-6, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_learned_column_at_mu_20(committed):
     from tmdopt.optimize import optimize
 

@@ -47,6 +47,7 @@ def four_devices():
     return run_devices(4)
 
 
+@pytest.mark.slow
 def test_four_devices_identical_to_one(four_devices):
     assert four_devices["n_devices"] == 4
     import jax
@@ -62,6 +63,7 @@ def test_four_devices_identical_to_one(four_devices):
             np.testing.assert_array_equal(a, b)  # bitwise: same per-device program
 
 
+@pytest.mark.slow
 def test_sweep_matches_h2_and_wk_metrics(four_devices):
     car = tmdopt.QuarterCar.paper()
     m = np.linspace(20.0, 70.0, 5)
