@@ -73,14 +73,70 @@ from tmdopt.robust import Detuning, RobustResult, detuning, payload_masses, robu
 from tmdopt.pareto import Front, epsilon_front, nondominated, plot_front, weighted_sum_front  # noqa: E402
 from tmdopt.harmonic import harmonic_optimize, peak_response, response_at, sine_story  # noqa: E402
 
+from tmdopt.optimize import at_bound, distinct_optima, feasible_against, metrics_of, result_of  # noqa: E402
+from tmdopt.problem import (  # noqa: E402
+    METRICS, PASSIVE_CONSTRAINTS, SCALE_AS, UNITS, VARIABLES, Plant, QuarterCarSetup, Solution, Structure,
+    TuningProblem, canonical_tune, default_bounds, design_of, excitation_of, metric_vector, metrics_dict,
+    parse_constraints, parse_objective, parse_weights, pick_best, prepare, quarter_car_plant, quarter_car_problem,
+    resolve_bounds, solve, start_points,
+)
+from tmdopt.solver import (  # noqa: E402
+    FAST_COMPILE, LineSearchStep, LoopState, MultiplierUpdate, lagrangian, line_search_step, max_violation,
+    multiplier_update, solve_one,
+)
+from tmdopt.baselines import BASELINES, RETUNE, Baseline, baselines, parse_baselines  # noqa: E402
+from tmdopt.discretization import (  # noqa: E402
+    MAX_EIG_DT, METHODS, Discrete, batch_shape, check_dt, check_options, design_road_grid, expm,
+    quarter_car_state_matrix, road_samples, road_velocity, spectral_radius, spectral_radius_bound,
+)
+from tmdopt.simulate import (  # noqa: E402
+    DEFAULT_BLOCK, DEFAULT_CHUNK, DEFAULT_GRAM_BLOCK, DEFAULT_GRAM_GROUP, DEFAULT_GROUP, SMALL_GRAM_BLOCK, SPLIT_FROM,
+    SPLIT_THREADS,
+)
+from tmdopt.sweep import SWEEP_METRICS  # noqa: E402
+from tmdopt.robust import PAYLOAD, RobustStructure  # noqa: E402
+from tmdopt.pareto import FRONT_METRICS  # noqa: E402
+from tmdopt.harmonic import OUTPUTS, HarmonicStructure  # noqa: E402
+from tmdopt.analysis import chunked_elementwise  # noqa: E402
+from tmdopt.h2 import astrom_integral, gauss_solve, safe_sqrt, transfer_coefficients  # noqa: E402
+from tmdopt.presets import road_rms_unchecked  # noqa: E402
+from tmdopt.roads import N0  # noqa: E402
+from tmdopt.profiles import DEFAULT_BAND, PAPER_LENGTH  # noqa: E402
+from tmdopt.comfort import wk_h2_squared, wk_metrics_unchecked  # noqa: E402
+from tmdopt.nonlinear import nonlinear_quarter_car_model  # noqa: E402
+from tmdopt.builder import Matrices  # noqa: E402
+
 __version__ = "0.1.0"
 
-__all__ = [
-    "GROUND", "ISO8608", "ISO8608_GD0", "ROAD", "SDOF", "TMD", "Damper", "Force", "Mass", "Metrics",
-    "Model", "Output", "QuarterCar", "RoadPSD", "Sine", "Spring", "StateSpace", "acc", "attach_tmd",
-    "broadcast_map", "den_hartog", "disp", "force", "freq_response", "h2_metrics", "h2_squared",
-    "improvement", "is_stable", "output_psd", "paper_k_tmd", "paper_tmd", "quarter_car_model",
-    "quarter_car_outputs", "quarter_car_params", "quarter_car_state_space", "rel", "road_response",
-    "sdof_model", "sdof_params", "sine_metrics", "solve_lyapunov", "spectral_metrics",
-    "tmd_from_ratios", "vel", "warburton_h2_force",
+__all__ = [  # every public name of the library modules, sorted (the CLI mains live in tmdopt.cli)
+    'BASELINES', 'Baseline', 'COMFORT_BANDS', 'Constraint', 'DEFAULT_BAND', 'DEFAULT_BLOCK', 'DEFAULT_CHUNK',
+    'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'Damper', 'Design', 'Detuning', 'Discrete',
+    'FAST_COMPILE', 'FRONT_METRICS', 'Force', 'Front', 'GROUND', 'HarmonicStructure', 'Harmonics', 'ISO8608',
+    'ISO8608_GD0', 'LineSearchStep', 'LoopState', 'MAX_EIG_DT', 'METHODS', 'METRICS', 'Mass', 'Matrices',
+    'Metrics', 'Model', 'MultiplierUpdate', 'N0', 'NonlinearSpring', 'OUTPUTS', 'OptimizeResult', 'Output',
+    'PAPER_LENGTH', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'PlacementMetrics', 'Plant', 'Profile', 'QuarterCar',
+    'QuarterCarSetup', 'RETUNE', 'ROAD', 'RoadPSD', 'RobustResult', 'RobustStructure', 'SCALE_AS', 'SDOF',
+    'SMALL_GRAM_BLOCK', 'SPLIT_FROM', 'SPLIT_THREADS', 'SWEEP_METRICS', 'Seat', 'SeatMetrics', 'SimOutput',
+    'Simulation', 'Sine', 'Solution', 'SolveResult', 'SolverOptions', 'Spring', 'StateSpace', 'Structure', 'TMD',
+    'TuningProblem', 'TwoTMDMetrics', 'UNITS', 'VARIABLES', 'WK', 'WkMetrics', 'WkParams', 'acc', 'append_wk',
+    'astrom_integral', 'at_bound', 'attach_tmd', 'baselines', 'batch_shape', 'broadcast_map', 'canonical_tune',
+    'check_dt', 'check_options', 'chunked_elementwise', 'comfort_label', 'constrained_minimize', 'default_bounds',
+    'den_hartog', 'design_of', 'design_road_grid', 'detuning', 'discretize', 'disp', 'distinct_optima',
+    'epsilon_front', 'excitation_of', 'expm', 'feasible_against', 'force', 'freq_response', 'from_distance',
+    'gauss_solve', 'h2_metrics', 'h2_squared', 'harmonic_optimize', 'harmonics', 'history_psd', 'improvement',
+    'is_stable', 'lagrangian', 'line_search_step', 'max_violation', 'metric_vector', 'metrics_dict', 'metrics_of',
+    'multiplier_update', 'nondominated', 'nonlinear_quarter_car_model', 'optimize', 'output_psd', 'paper_k_tmd',
+    'paper_tmd', 'parse_baselines', 'parse_constraints', 'parse_objective', 'parse_weights', 'payload_masses',
+    'peak_response', 'pick_best', 'plot_front', 'prepare', 'quarter_car_model', 'quarter_car_outputs',
+    'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem', 'quarter_car_state_matrix',
+    'quarter_car_state_space', 'random_profile', 'rel', 'resolve_bounds', 'response_at', 'result_of',
+    'road_h2_squared', 'road_response', 'road_rms', 'road_rms_unchecked', 'road_samples', 'road_velocity',
+    'robust_optimize', 'safe_sqrt', 'sampled_profile', 'sdof_model', 'sdof_params', 'seat_metrics', 'seat_model',
+    'seat_outputs', 'seat_params', 'simulate', 'simulate_nonlinear', 'simulate_ss', 'sine_metrics',
+    'sine_profile', 'sine_story', 'solve', 'solve_lyapunov', 'solve_one', 'spatial_profile', 'spectral_metrics',
+    'spectral_radius', 'spectral_radius_bound', 'start_points', 'sweep', 'tmd_from_ratios',
+    'transfer_coefficients', 'two_tmd_metrics', 'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'vel',
+    'warburton_h2_force', 'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch',
+    'wheel_tmd_metrics', 'wheel_tmd_model', 'wheel_tmd_outputs', 'wheel_tmd_params', 'wk', 'wk_filter',
+    'wk_h2_squared', 'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space',
 ]

@@ -126,14 +126,14 @@ class PlacementMetrics(NamedTuple):
 
     Attributes:
         acc: body acceleration. sws: x_b - x_w. dtl: K_t (x_w - x_0).
-        stroke: TMD stroke x_tmd - x_host. aw: ISO 2631-1 Wk-weighted body acceleration.
+        stroke: TMD stroke x_tmd - x_host. wk_acc: ISO 2631-1 Wk-weighted body acceleration.
     """
 
     acc: jnp.ndarray
     sws: jnp.ndarray
     dtl: jnp.ndarray
     stroke: jnp.ndarray
-    aw: jnp.ndarray
+    wk_acc: jnp.ndarray
 
 
 @functools.lru_cache(maxsize=None)
@@ -165,7 +165,7 @@ class TwoTMDMetrics(NamedTuple):
 
     Attributes:
         acc, sws, dtl: as in :class:`PlacementMetrics`. stroke1, stroke2: TMD strokes
-        relative to their hosts. aw: Wk-weighted body acceleration.
+        relative to their hosts. wk_acc: Wk-weighted body acceleration.
     """
 
     acc: jnp.ndarray
@@ -173,7 +173,7 @@ class TwoTMDMetrics(NamedTuple):
     dtl: jnp.ndarray
     stroke1: jnp.ndarray
     stroke2: jnp.ndarray
-    aw: jnp.ndarray
+    wk_acc: jnp.ndarray
 
 
 @functools.lru_cache(maxsize=None)
@@ -210,13 +210,13 @@ class SeatMetrics(NamedTuple):
     """RMS metrics of the quarter car with a seat (m/s², m/s², m/s², m, N, m).
 
     Attributes:
-        seat_aw: ISO 2631-1 Wk-weighted seat acceleration (the standard's seated
+        seat_wk_acc: ISO 2631-1 Wk-weighted seat acceleration (the standard's seated
             measurement point). seat_acc: unweighted seat acceleration.
         acc, sws, dtl: body acceleration, x_b - x_w, K_t (x_w - x_0).
         seat_stroke: x_seat - x_b.
     """
 
-    seat_aw: jnp.ndarray
+    seat_wk_acc: jnp.ndarray
     seat_acc: jnp.ndarray
     acc: jnp.ndarray
     sws: jnp.ndarray

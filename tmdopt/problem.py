@@ -608,6 +608,7 @@ def pick_best(feasible, objective, g) -> int:
         feasible: (S,) bool. objective: (S,). g: (S, m) constraint values.
     """
     feasible, objective, g = np.asarray(feasible), np.asarray(objective), np.asarray(g)
+    feasible = feasible & np.isfinite(objective)
     if feasible.any():
         return int(np.argmin(np.where(feasible, objective, np.inf)))
     finite = np.isfinite(g).all(axis=1) & np.isfinite(objective)

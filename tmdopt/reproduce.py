@@ -361,29 +361,32 @@ def compute(quick: bool = False) -> dict:
 
 def fair_baselines(tmdopt, starts, mu=0.2):
     """What the TMD itself contributes at μ = 20 %: formula, learned, the same mass bolted to the body,
-    and the passive car with K_s retuned alone under the same constraints; plus the ISO 2631-1 a_w."""
+    and the passive car with K_s retuned alone under the same constraints (:func:`tmdopt.baselines`, the
+    same study as ``python -m tmdopt.optimize --baselines``); plus the ISO 2631-1 a_w (``wk_acc_rms``)."""
+    from tmdopt.baselines import baselines
     from tmdopt.comfort import comfort_label, wk_metrics
-    from tmdopt.optimize import optimize
+    from tmdopt.optimize import feasible_against, optimize
 
     car = tmdopt.QuarterCar.paper()
     road = tmdopt.ISO8608(ROAD_CLASS, SPEED)
     r = optimize(mu, car, road, starts=starts, seed=SEED)
-    ks_only = optimize(0.0, car, road, tune=("ks",), starts=8, seed=SEED)
+    b = baselines(mu, car, road, which=("rigid", "ks"), starts=8, seed=SEED, result=r)
     designs = {
-        "passive": (car, None),
-        "formula TMD (Eq. 11)": (car, tmdopt.paper_tmd(mu, car)),
-        "learned TMD": (car, r.design.tmd),
-        "same mass bolted to the body": (car._replace(mb=car.mb * (1 + mu)), None),
-        "passive, K_s retuned alone": (ks_only.design.car, None),
+        "passive": (r.passive, True),
+        "formula TMD (Eq. 11)": (r.formula, None),
+        "learned TMD": (r.design, r.feasible),
+        "same mass bolted to the body": (b["rigid"].design, b["rigid"].feasible),
+        "passive, K_s retuned alone": (b["ks"].design, b["ks"].feasible),
     }
     p = tmdopt.h2_metrics(car, None, road)
     out = {}
-    for name, (c, t) in designs.items():
-        m = tmdopt.h2_metrics(c, t, road)
-        aw = _f(wk_metrics(c, t, road).wk_acc)
-        out[name] = dict(ks=_f(c.ks), improvement=[_f(x) for x in tmdopt.improvement(p, m)], aw=aw,
-                         comfort=list(comfort_label(aw)),
-                         feasible=bool(_f(m.sws) <= _f(p.sws) * (1 + 1e-6) and _f(m.dtl) <= _f(p.dtl) * (1 + 1e-6)))
+    for name, (d, feasible) in designs.items():
+        m = tmdopt.h2_metrics(d.car, d.tmd, road)
+        aw = _f(wk_metrics(d.car, d.tmd, road).wk_acc)
+        if feasible is None:
+            feasible = feasible_against(d, r.constraints)[0]
+        out[name] = dict(ks=_f(d.car.ks), improvement=[_f(x) for x in tmdopt.improvement(p, m)], wk_acc_rms=aw,
+                         comfort=list(comfort_label(aw)), feasible=bool(feasible))
     return out
 
 
@@ -477,7 +480,9 @@ def write_outputs(d: dict, out: str, figures: bool = True) -> list:
                "% dtl vs nominal"],
               [[kind, mu, r] + sr[kind][i][j] + sr[kind + "_vs_nominal"][i][j]
                for kind in ("random", "sine") for i, mu in enumerate(MUS) for j, r in enumerate(RATIOS)])
-    write_json(os.path.join(out, "reproduction.json"), d)
+    from tmdopt.report import SCHEMA
+
+    write_json(os.path.join(out, "reproduction.json"), {"schema": SCHEMA, **{k: v for k, v in d.items() if k != "schema"}})
     files += ["table1.csv", "table3.csv", "table4.csv", "table5.csv", "speed_sweep.csv", "stiffness_ratio.csv",
               "reproduction.json"]
     figs = {}
@@ -755,7 +760,7 @@ def _report_beyond(d: dict, figs: dict) -> list:
         a("")
         a(_md_table(["design", "K_s (N/m)", "% acc / SWS / DTL", "SWS, DTL ≤ passive", "ISO 2631-1 a_w (m/s²)", "comfort (Annex C)"],
                     [(k, f"{v['ks']:.0f}", " / ".join(_fmt(x) for x in v["improvement"]), "yes" if v["feasible"] else "no",
-                      f"{v['aw']:.3f}", ", ".join(v["comfort"])) for k, v in d["baselines"].items()]))
+                      f"{v['wk_acc_rms']:.3f}", ", ".join(v["comfort"])) for k, v in d["baselines"].items()]))
         a("")
         b = d["baselines"]
         learned, bolted, ks_alone = b["learned TMD"], b["same mass bolted to the body"], b["passive, K_s retuned alone"]
@@ -766,7 +771,7 @@ def _report_beyond(d: dict, figs: dict) -> list:
           f"against {_fmt(learned['improvement'][0])} % for the best constrained TMD. A TMD is worth judging on top of "
           "a tuned suspension (`python -m tmdopt.optimize --mu 0.2 --tune k_tmd,c_tmd,ks`). Weighted the way people "
           "feel vibration (ISO 2631-1 Wk, which weights the ≈ 1.2 Hz body mode down), the formula TMD lowers a_w by "
-          f"only {_fmt(100 * (1 - b['formula TMD (Eq. 11)']['aw'] / b['passive']['aw']))} %"
+          f"only {_fmt(100 * (1 - b['formula TMD (Eq. 11)']['wk_acc_rms'] / b['passive']['wk_acc_rms']))} %"
           + ("; the TMD designs stay in the passive car's comfort band. " if same_band else ". ") +
           "Robust tuning over payload, Pareto fronts and "
           "the 2 Hz-tuned TMD are in `notebooks/04_beyond_the_paper.ipynb`.")

@@ -61,7 +61,8 @@ from tmdopt.h2 import h2_squared, safe_sqrt
 from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
 from tmdopt.roads import RoadPSD
 
-METRICS = ("h2", "wk")
+SWEEP_METRICS = ("h2", "wk")
+"""Metric sets of :func:`sweep`: ``"h2"`` (acc, sws, dtl) or ``"wk"`` (adds the ISO 2631-1 ``wk_acc``)."""
 
 
 def _h2_point(car, tmd, road):
@@ -139,8 +140,8 @@ def sweep(car: QuarterCar, designs: TMD, payloads, roads: RoadPSD, metric: str =
         ValueError: non-physical concrete inputs, non-positive loaded mass, bad
             metric, chunk size or device list.
     """
-    if metric not in METRICS:
-        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
+    if metric not in SWEEP_METRICS:
+        raise ValueError(f"metric must be one of {SWEEP_METRICS}, got {metric!r}")
     if not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool) or chunk_size < 1:
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
     car.check()

@@ -1,0 +1,168 @@
+"""The tuning-problem layer: one bounds meaning, one pick rule, any builder model, fair baselines.
+
+Independent references: a brute-force loop for the pick rule, scipy Lyapunov solves of the
+builder's state space (and of the Wk-appended cascade) for metrics, and the optimize front end
+for the baselines' retunes.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.linalg import solve_continuous_lyapunov
+
+import tmdopt
+from tmdopt import problem as P
+
+CAR = tmdopt.QuarterCar.paper()
+ROAD = tmdopt.ISO8608("C", 20.0)
+
+
+def _scipy_rms(ss, intensity):
+    A, B, C, D = (np.asarray(x) for x in ss)
+    X = solve_continuous_lyapunov(A, -intensity * B @ B.T)
+    return np.sqrt(np.diag(C @ X @ C.T))
+
+
+# ------------------------------------------------------------------ bounds: one meaning
+
+
+def test_bounds_none_default_and_mapping():
+    d = P.default_bounds(CAR, 66.4)
+    tune = ("k_tmd", "c_tmd")
+    assert P.resolve_bounds(None, tune, d) == P.resolve_bounds("default", tune, d) == {v: d[v] for v in tune}
+    got = P.resolve_bounds({"k_tmd": None}, tune, d)
+    assert got["k_tmd"] is None and got["c_tmd"] == d["c_tmd"]
+    got = P.resolve_bounds({"c_tmd": (1.0, 2.0)}, tune, d)
+    assert got["c_tmd"] == (1.0, 2.0) and got["k_tmd"] == d["k_tmd"]
+
+
+@pytest.mark.parametrize("bounds, match", [
+    ({"k_tmd": (10.0, 1.0)}, "upper > lower"),
+    ({"k_tmd": (-1.0, 1.0)}, "lower"),
+    ({"k_tmd": (1.0, float("inf"))}, "upper"),
+    ({"spring": (1.0, 2.0)}, "spring"),
+    ({"k_tmd": 5.0}, "k_tmd"),
+    ("unbounded", "bounds"),
+])
+def test_bad_bounds_named(bounds, match):
+    with pytest.raises(ValueError, match=match):
+        P.resolve_bounds(bounds, ("k_tmd", "c_tmd"), P.default_bounds(CAR, 66.4))
+
+
+def test_every_front_end_validates_bounds_the_same():
+    bad = {"k_tmd": (10.0, 1.0)}
+    for call in (lambda: tmdopt.optimize(0.2, bounds=bad, starts=1),
+                 lambda: tmdopt.robust_optimize(0.2, bounds=bad, starts=1),
+                 lambda: tmdopt.epsilon_front([[1.0, 1.0]], bounds=bad, starts=1),
+                 lambda: tmdopt.harmonic_optimize(0.2, bounds=bad, starts=1)):
+        with pytest.raises(ValueError, match="upper > lower"):
+            call()
+
+
+# ------------------------------------------------------------------ the pick rule
+
+
+def _pick_reference(feasible, f, g):
+    best, best_val = None, math.inf
+    for i in range(len(f)):
+        if feasible[i] and f[i] < best_val:
+            best, best_val = i, f[i]
+    if best is not None:
+        return best
+    for i in range(len(f)):
+        if all(math.isfinite(x) for x in g[i]) and math.isfinite(f[i]):
+            v = max([max(x, 0.0) for x in g[i]] + [0.0])
+            if v < best_val:
+                best, best_val = i, v
+    return best
+
+
+@settings(max_examples=60)
+@given(st.integers(1, 6).flatmap(lambda S: st.tuples(
+    st.lists(st.booleans(), min_size=S, max_size=S),
+    st.lists(st.floats(-5, 5) | st.just(math.inf), min_size=S, max_size=S),
+    st.lists(st.lists(st.floats(-1, 1) | st.just(math.inf), min_size=2, max_size=2), min_size=S, max_size=S))))
+def test_pick_best_matches_brute_force(case):
+    feasible, f, g = case
+    want = _pick_reference(feasible, f, g)
+    got = P.pick_best(np.array(feasible), np.array(f), np.array(g))
+    if want is None:  # nothing finite: any index is acceptable, but it must be an index
+        assert 0 <= got < len(f)
+    else:
+        assert got == want or (feasible[got] and f[got] == f[want]) or (
+            not any(feasible) and max(max(x, 0) for x in g[got]) == max(max(x, 0) for x in g[want]))
+
+
+def test_no_feasible_start_reports_least_violation_as_infeasible():
+    r = tmdopt.optimize(0.2, constraints=("sws<=0.5*passive",), starts=4)
+    assert not r.feasible and "INFEASIBLE" in r.status
+    g = np.max(np.maximum(r.starts["g"], 0.0), axis=1)
+    assert r.best_index == int(np.argmin(g))
+
+
+# ------------------------------------------------------------------ any builder model
+
+
+def test_prepare_tunes_a_tmd_on_the_wheel():
+    """The layer is model-agnostic: the wheel-TMD preset through prepare/solve; its metrics at the
+    optimum agree with scipy on the builder's state space, and the result beats a brute-force grid."""
+    model, outs = tmdopt.wheel_tmd_model(), tmdopt.wheel_tmd_outputs()
+    plant = P.Plant(model, outs, ("acc", "sws", "dtl", "stroke"))
+    tmd = tmdopt.TMD(4.0, 4.0 * (2 * math.pi * 10.0) ** 2, 60.0)
+    params = tmdopt.wheel_tmd_params(CAR, tmd)
+    ref = CAR._asdict()
+    bounds = {"k_tmd": (4.0 * (2 * math.pi * 3) ** 2, 4.0 * (2 * math.pi * 30) ** 2), "c_tmd": (1.0, 2000.0)}
+    k0 = np.exp(np.linspace(np.log(bounds["k_tmd"][0] * 1.01), np.log(bounds["k_tmd"][1] * 0.99), 4))
+    x0 = np.stack([k0, np.full(4, 60.0)], axis=1)
+    prob = P.prepare(plant, params, ROAD, reference=P.quarter_car_plant(False), reference_params=ref,
+                     tune=("k_tmd", "c_tmd"), objective="dtl", constraints=(), bounds=bounds, defaults=bounds, x0=x0)
+    sol = P.solve(prob)
+    x = sol.x[sol.best]
+    assert bool(np.asarray(sol.solve.feasible)[sol.best])
+    best = dict(params, k_tmd=x[0], c_tmd=x[1])
+    want = _scipy_rms(model.state_space(best, outs), ROAD.velocity_intensity)
+    np.testing.assert_allclose(np.asarray(sol.solve.aux)[sol.best][:4], want, rtol=1e-9)
+    passive = _scipy_rms(tmdopt.quarter_car_state_space(CAR, None), ROAD.velocity_intensity)
+    np.testing.assert_allclose(sol.reference[:3], passive, rtol=1e-9)
+    ks = np.exp(np.linspace(*np.log(bounds["k_tmd"]), 25))
+    cs = np.exp(np.linspace(*np.log(bounds["c_tmd"]), 25))
+    K, C = np.meshgrid(ks, cs)
+    grid = tmdopt.wheel_tmd_metrics(CAR, tmdopt.TMD(4.0, K.ravel(), C.ravel()), ROAD).dtl
+    assert want[2] <= float(np.min(grid)) * (1 + 1e-9)
+
+
+# ------------------------------------------------------------------ Wk H2 owned by comfort
+
+
+@settings(max_examples=8)
+@given(k=st.floats(1e3, 2e4), c=st.floats(20.0, 2000.0))
+def test_wk_h2_squared_vs_scipy_cascade(k, c):
+    ss = tmdopt.quarter_car_state_space(CAR, tmdopt.TMD(66.4, k, c))
+    got = float(tmdopt.wk_h2_squared(ss))
+    A, B, C, D = (np.asarray(x) for x in tmdopt.append_wk(ss, 0))
+    X = solve_continuous_lyapunov(A, -B @ B.T)
+    want = float((C @ X @ C.T)[-1, -1])
+    np.testing.assert_allclose(got, want, rtol=1e-8)
+
+
+# ------------------------------------------------------------------ baselines
+
+
+def test_baselines_api_matches_its_definition():
+    r = tmdopt.optimize(0.2, starts=8)
+    b = tmdopt.baselines(0.2, which="all", starts=8, result=r)
+    assert list(b) == ["rigid", "ks", "ks_cb"]
+    rigid = tmdopt.h2_metrics(CAR._replace(mb=CAR.mb + 66.4), None, ROAD)
+    np.testing.assert_allclose([b["rigid"].design.metrics[k] for k in ("acc", "sws", "dtl")],
+                               [float(x) for x in rigid], rtol=1e-10)
+    ks = tmdopt.optimize(0.0, tune=("ks",), starts=8)
+    np.testing.assert_allclose(b["ks"].design.car.ks, ks.design.car.ks, rtol=1e-8)
+    for name, base in b.items():  # one feasibility rule: the metrics against the TMD problem's bounds
+        want = all(base.design.metrics[c.metric] <= bound * (1 + 1e-6) for c, bound in r.constraints)
+        assert base.feasible == want, name
+    assert not b["rigid"].feasible and b["ks"].feasible
+    with pytest.raises(ValueError, match="baselines"):
+        tmdopt.baselines(0.2, which="bogus", result=r)
