@@ -61,3 +61,47 @@ def test_checker_can_fail(tmp_path):
     bad = _private_imports(p, "tmdopt.x")
     assert len(bad) == 3, bad
     assert any("_Structure" in b for b in bad) and any("_grid" in b for b in bad) and any("_io" in b for b in bad)
+
+
+def test_no_function_over_100_lines_outside_builder_model():
+    long = []
+    for p in SOURCES:
+        tree = ast.parse(p.read_text())
+        for cls in [n for n in ast.walk(tree) if isinstance(n, ast.ClassDef) and n.name == "Model"]:
+            for f in ast.walk(cls):
+                f.in_model = True
+        for n in ast.walk(tree):
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and not getattr(n, "in_model", False):
+                if n.end_lineno - n.lineno + 1 > 100:
+                    long.append(f"{_module_name(p)}.{n.name}: {n.end_lineno - n.lineno + 1} lines")
+    assert not long, "\n".join(long)
+
+
+def test_every_public_name_of_shadowed_modules_is_reachable_from_tmdopt():
+    """tmdopt.optimize, tmdopt.simulate and tmdopt.sweep are functions at the top level; every public
+    name of those modules (and of the tuning layer) is reachable as tmdopt.NAME and listed in __all__."""
+    import importlib
+    import inspect
+
+    for mod_name in ("optimize", "simulate", "sweep", "problem", "solver", "baselines", "discretization"):
+        mod = importlib.import_module(f"tmdopt.{mod_name}")
+        for n, v in vars(mod).items():
+            if n.startswith("_") or inspect.ismodule(v) or n in ("main", "annotations"):
+                continue
+            if getattr(v, "__module__", mod.__name__) not in (mod.__name__, None) and not n.isupper():
+                continue  # imported from elsewhere (checked in its own module)
+            assert hasattr(tmdopt, n), f"tmdopt.{mod_name}.{n} is not reachable as tmdopt.{n}"
+            assert n in tmdopt.__all__, f"{n} missing from tmdopt.__all__"
+    assert all(hasattr(tmdopt, n) for n in tmdopt.__all__)
+
+
+def test_optimize_help_names_only_paths_that_exist():
+    import re
+
+    from tmdopt.cli.optimize import parser
+
+    text = parser().format_help()
+    for path in re.findall(r"tmdopt(?:\.\w+)+", text):
+        obj = tmdopt
+        for part in path.split(".")[1:]:
+            obj = getattr(obj, part)  # raises AttributeError if the help points nowhere

@@ -84,7 +84,7 @@ from tmdopt.solver import (  # noqa: E402
     FAST_COMPILE, LineSearchStep, LoopState, MultiplierUpdate, lagrangian, line_search_step, max_violation,
     multiplier_update, solve_one,
 )
-from tmdopt.baselines import BASELINES, RETUNE, Baseline, baselines, parse_baselines  # noqa: E402
+from tmdopt.baselines import BASELINE_DESCRIPTIONS, BASELINE_LABELS, BASELINES, RETUNE, Baseline, baselines, parse_baselines  # noqa: E402
 from tmdopt.discretization import (  # noqa: E402
     MAX_EIG_DT, METHODS, Discrete, batch_shape, check_dt, check_options, design_road_grid, expm,
     quarter_car_state_matrix, road_samples, road_velocity, spectral_radius, spectral_radius_bound,
@@ -109,6 +109,7 @@ from tmdopt.builder import Matrices  # noqa: E402
 __version__ = "0.1.0"
 
 __all__ = [  # every public name of the library modules, sorted (the CLI mains live in tmdopt.cli)
+    'BASELINE_DESCRIPTIONS', 'BASELINE_LABELS',
     'BASELINES', 'Baseline', 'COMFORT_BANDS', 'Constraint', 'DEFAULT_BAND', 'DEFAULT_BLOCK', 'DEFAULT_CHUNK',
     'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'Damper', 'Design', 'Detuning', 'Discrete',
     'FAST_COMPILE', 'FRONT_METRICS', 'Force', 'Front', 'GROUND', 'HarmonicStructure', 'Harmonics', 'ISO8608',

@@ -20,7 +20,7 @@ from typing import NamedTuple
 from tmdopt.optimize import Design, OptimizeResult, feasible_against, optimize
 from tmdopt.problem import PASSIVE_CONSTRAINTS, parse_constraints, parse_objective, METRICS
 
-__all__ = ["BASELINES", "RETUNE", "Baseline", "baselines", "parse_baselines"]
+__all__ = ["BASELINES", "BASELINE_DESCRIPTIONS", "BASELINE_LABELS", "RETUNE", "Baseline", "baselines", "parse_baselines"]
 
 BASELINES = ("rigid", "ks", "ks_cb")
 """Names of the fair baselines, in report order."""
@@ -28,12 +28,12 @@ BASELINES = ("rigid", "ks", "ks_cb")
 RETUNE = {"ks": ("ks",), "ks_cb": ("ks", "cb")}
 """Suspension parameters retuned by each passive-retune baseline."""
 
-DESCRIPTIONS = {
+BASELINE_DESCRIPTIONS = {
     "rigid": "passive car with the TMD mass added rigidly to the body (M_b + m_TMD, no TMD)",
     "ks": "passive car (no TMD), ks retuned alone for the same objective under the same constraints",
     "ks_cb": "passive car (no TMD), ks and cb retuned alone for the same objective under the same constraints",
 }
-LABELS = {"rigid": "rigid mass", "ks": "Ks retuned", "ks_cb": "Ks,Cb retuned"}
+BASELINE_LABELS = {"rigid": "rigid mass", "ks": "Ks retuned", "ks_cb": "Ks,Cb retuned"}
 
 
 class Baseline(NamedTuple):
@@ -115,5 +115,5 @@ def baselines(mu: float = 0.2, car=None, road=None, *, which=BASELINES, objectiv
                              constraints=passive_cons, starts=starts, seed=seed)
             design = r.design
         ok, g = feasible_against(design, result.constraints)
-        out[name] = Baseline(name, LABELS[name], DESCRIPTIONS[name], design, ok, g, r)
+        out[name] = Baseline(name, BASELINE_LABELS[name], BASELINE_DESCRIPTIONS[name], design, ok, g, r)
     return out
