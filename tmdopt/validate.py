@@ -44,6 +44,7 @@ from tmdopt.cli import add_json_option, check_writable, emit_json
 from tmdopt.cli import run as run_cli
 from tmdopt.h2 import h2_squared, transfer_coefficients
 from tmdopt.models import SDOF, TMD, sdof_model, sdof_params
+from tmdopt.problem import pick_best
 from tmdopt.solver import SolverOptions, constrained_minimize
 from tmdopt.tuning import den_hartog, warburton_h2_force
 
@@ -184,7 +185,7 @@ def den_hartog_case(mu: float) -> dict:
     u0 = np.concatenate([s, np.full((len(s), 1), math.log(1.2 * peak0))], axis=1)
     sol = constrained_minimize(_HinfProblem(), jnp.asarray(u0), (jnp.asarray(mu), jnp.asarray(peak0)), _OPTS)
     ok = np.asarray(sol.converged) & np.asarray(sol.feasible)
-    i = int(np.argmin(np.where(ok, np.asarray(sol.f), np.inf))) if ok.any() else 0
+    i = pick_best(ok, np.asarray(sol.f), np.asarray(sol.g))  # the one rule: least violation if none is feasible
     u = np.asarray(sol.u[i])
     f, z = _ratios(mu, math.exp(u[0]), math.exp(u[1]))
     peak = exact_peak(mu, f, z)
