@@ -99,6 +99,7 @@ def test_expm_vs_scipy():
         np.testing.assert_allclose(np.asarray(Z.expm(jnp.asarray(M))), sla.expm(M), rtol=1e-11, atol=1e-13 * np.abs(sla.expm(M)).max())
 
 
+@pytest.mark.slow  # 5 cars x 400 000 samples at dt = 1e-4
 @settings(max_examples=5)
 @given(cars, st.tuples(st.floats(0.05, 0.3), st.floats(0.7, 1.4), st.floats(0.1, 0.4)))
 def test_sine_steady_state_rms_vs_sine_metrics(car, ratios):
@@ -114,6 +115,7 @@ def test_sine_steady_state_rms_vs_sine_metrics(car, ratios):
     np.testing.assert_allclose(np.asarray(r.rms), np.asarray(want), rtol=1e-6)
 
 
+@pytest.mark.slow  # 8 x 400 m roads x 3 designs
 def test_random_road_rms_vs_band_limited_psd_integral():
     road = tmdopt.ISO8608("C", 20.0)
     prof = P.random_profile(jax.random.key(3), road, num=8)  # 8 x 400 m at 20 m/s, 1 kHz
@@ -130,6 +132,7 @@ def test_random_road_rms_vs_band_limited_psd_integral():
         np.testing.assert_allclose(np.sqrt(ms), np.asarray(w), rtol=0.03)
 
 
+@pytest.mark.slow  # one compile per grid shape and kernel
 def test_broadcasting_grid_and_paired_equal_loop():
     dt, n = 1e-3, 1000
     x0 = np.stack([_road(n, dt, s) for s in range(2)])
@@ -191,6 +194,7 @@ def _random_stable_ss(rng, n, p, q):
     return (T @ A0 @ np.linalg.inv(T), rng.standard_normal((n, p)), rng.standard_normal((q, n)), rng.standard_normal((q, p)))
 
 
+@pytest.mark.slow  # every example a new (block, length) shape: one compile each; the fast tier keeps test_rms_only_batch_vs_lsim_loop
 @settings(max_examples=8)
 @given(st.integers(0, 2**32 - 1), st.sampled_from([(4, 1, 2), (4, 2, 3), (6, 2, 1)]), st.integers(1, 70),
        st.integers(300, 1300), st.integers(0, 250))
@@ -271,6 +275,7 @@ def test_dt_limit_is_exact_where_the_bound_is_loose():
         S.simulate(CAR, TMD, x0, 1.01 / rho)
 
 
+@pytest.mark.slow  # every example a new batch shape and mode: one compile each
 @settings(max_examples=3, deadline=None)
 @given(st.integers(5, 13), st.sampled_from(["rms", "peak", "history"]), st.booleans(), st.integers(0, 2**31 - 1))
 def test_split_batches_match_one_call(n_designs, mode, road_batch, seed):
