@@ -81,6 +81,7 @@ def wk_result():
     return optimize(0.2, objective="wk_acc", starts=S)
 
 
+@pytest.mark.slow  # wk_acc solver compile + SLSQP; baselines stay fast in test_problem
 def test_wk_objective_optimum_is_slsqp_optimum(wk_result):
     r = wk_result
     assert r.converged and r.feasible
@@ -109,6 +110,7 @@ def test_wk_objective_optimum_is_slsqp_optimum(wk_result):
     assert r.design.metrics["wk_acc"] < r.formula.metrics["wk_acc"]
 
 
+@pytest.mark.slow
 def test_rigid_mass_baseline(wk_result):
     rb = wk_result.rigid_mass
     heavy = dict(PAPER, mb=PAPER["mb"] * 1.2)
@@ -121,6 +123,7 @@ def ks_result():
     return optimize(0.0, tune="ks", objective="wk_acc", starts=S)
 
 
+@pytest.mark.slow
 def test_passive_retuned_baseline_is_slsqp_optimum(ks_result):
     r = ks_result
     assert r.converged and r.feasible and r.design.tmd is None
@@ -142,6 +145,7 @@ def test_passive_retuned_baseline_is_slsqp_optimum(ks_result):
     assert r.objective <= best.fun + 1e-7
 
 
+@pytest.mark.slow
 def test_cli_baselines_json(tmp_path, capsys, wk_result, ks_result):
     path = tmp_path / "out.json"
     rc = main(["--objective", "wk_acc", "--starts", str(S), "--baselines", "rigid,ks", "--json", str(path)])

@@ -57,7 +57,7 @@ def test_h2_vs_frequency_domain_integral(car, ratios):
     np.testing.assert_allclose(got, want, rtol=1e-6)
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 5, 8])
+@pytest.mark.parametrize("n", [1, 2, 3, pytest.param(5, marks=pytest.mark.slow), pytest.param(8, marks=pytest.mark.slow)])
 def test_generic_h2_random_systems(n):
     rng = np.random.default_rng(n)
     for _ in range(5):

@@ -56,8 +56,8 @@ def slsqp_best(car, mu, road, X0, bounds, sws_bound=None, dtl_bound=None):
 
 
 @pytest.fixture(scope="module")
-def default():
-    return optimize(0.2, starts=S)
+def default(paper_optimum):
+    return paper_optimum  # optimize(0.2, starts=S), shared with test_problem (conftest.py)
 
 
 def test_default_problem_beats_formula_with_constraints_met(default):
@@ -83,6 +83,7 @@ def test_default_problem_beats_formula_with_constraints_met(default):
     assert r.iterations >= 1 and r.inner_iterations >= r.iterations
 
 
+@pytest.mark.slow  # 24 SLSQP runs; the default problem stays checked against the reference fast
 def test_default_problem_is_global_optimum_vs_slsqp(default):
     """SLSQP (finite differences, independent objective) from a grid of 16 starts + ours."""
     road = tmdopt.ISO8608("C", 20.0)
@@ -97,6 +98,7 @@ def test_default_problem_is_global_optimum_vs_slsqp(default):
     np.testing.assert_allclose([default.params["k_tmd"], default.params["c_tmd"]], best[1], rtol=1e-3)
 
 
+@pytest.mark.slow  # SLSQP from every start of every example
 @settings(max_examples=3)
 @given(car=cars, mu=st.floats(0.05, 0.3))
 def test_random_cars_match_slsqp_from_same_starts(car, mu):

@@ -12,6 +12,10 @@ from tmdopt.profiles import random_profile
 
 CAR = tmdopt.QuarterCar.paper()
 
+# the solver on a time-domain objective compiles the simulator's adjoint inside the optimizer loop;
+# the fast tier keeps the pieces (test_simulate's time-domain gradient, test_optimize's solver)
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def solved():

@@ -96,6 +96,7 @@ def test_pick_best_matches_brute_force(case):
             not any(feasible) and max(max(x, 0) for x in g[got]) == max(max(x, 0) for x in g[want]))
 
 
+@pytest.mark.slow  # its own solver compile; the pick rule stays fast in test_pick_best_matches_brute_force
 def test_no_feasible_start_reports_least_violation_as_infeasible():
     r = tmdopt.optimize(0.2, constraints=("sws<=0.5*passive",), starts=4)
     assert not r.feasible and "INFEASIBLE" in r.status
@@ -151,8 +152,8 @@ def test_wk_h2_squared_vs_scipy_cascade(k, c):
 # ------------------------------------------------------------------ baselines
 
 
-def test_baselines_api_matches_its_definition():
-    r = tmdopt.optimize(0.2, starts=8)
+def test_baselines_api_matches_its_definition(paper_optimum):
+    r = paper_optimum  # tmdopt.optimize(0.2, starts=8) (conftest.py)
     b = tmdopt.baselines(0.2, which="all", starts=8, result=r)
     assert list(b) == ["rigid", "ks", "ks_cb"]
     rigid = tmdopt.h2_metrics(CAR._replace(mb=CAR.mb + 66.4), None, ROAD)

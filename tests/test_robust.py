@@ -75,6 +75,7 @@ def test_mean_is_slsqp_optimum(mean):
     assert r.objective <= best.fun + 1e-7
 
 
+@pytest.mark.slow  # a second solver compile (epigraph form); robust_optimize stays fast in mean mode
 def test_worst_is_slsqp_minimax(worst, mean):
     r = worst
     assert r.converged and r.feasible

@@ -44,6 +44,7 @@ def _abs_ss(car, t):
     return A, B, Cm, Dm
 
 
+@pytest.mark.slow  # both methods per example; the fast tier keeps the ZOH lsim test and simulate_ss with both methods
 @settings(max_examples=12)
 @given(cars, tmd_ratios)
 def test_vs_lsim_foh_absolute_coordinates(car, ratios):
@@ -309,6 +310,7 @@ def test_split_batches_match_one_call(n_designs, mode, road_batch, seed):
         np.testing.assert_allclose(np.asarray(a, float), b, rtol=1e-11, atol=1e-12 * np.abs(b).max())
 
 
+@pytest.mark.slow
 def test_split_batch_still_checks_dt(monkeypatch):
     monkeypatch.setattr(S, "SPLIT_FROM", 2)
     tmd = TMD._replace(k=TMD.k * np.ones(5))

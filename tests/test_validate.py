@@ -39,6 +39,7 @@ def cases(tmp_path_factory):
         return json.load(fh)["cases"]
 
 
+@pytest.mark.slow  # the cases fixture runs the whole validation (several optimizer compiles)
 def test_json_layout(cases):
     rules = {(c["rule"], c["mu"]) for c in cases}
     assert rules == {(r, m) for r in ("warburton_h2_force_displacement", "den_hartog_hinf_force_displacement") for m in MUS}
@@ -48,6 +49,7 @@ def test_json_layout(cases):
             assert set(c[k]) == {"f", "zeta"}
 
 
+@pytest.mark.slow
 def test_warburton_recovered_to_1e6(cases):
     for c in (c for c in cases if c["rule"].startswith("warburton")):
         f0, z0 = (float(x) for x in warburton_h2_force(c["mu"]))
@@ -57,6 +59,7 @@ def test_warburton_recovered_to_1e6(cases):
         assert c["rel_err"]["f"] <= 1e-6 and c["rel_err"]["zeta"] <= 1e-6
 
 
+@pytest.mark.slow
 def test_exact_hinf_matches_closed_form_and_beats_den_hartog(cases):
     for c in (c for c in cases if c["rule"].startswith("den_hartog")):
         mu = c["mu"]
