@@ -107,6 +107,7 @@ def test_no_feasible_start_reports_least_violation_as_infeasible():
 # ------------------------------------------------------------------ any builder model
 
 
+@pytest.mark.slow  # its own plant and solver compile
 def test_prepare_tunes_a_tmd_on_the_wheel():
     """The layer is model-agnostic: the wheel-TMD preset through prepare/solve; its metrics at the
     optimum agree with scipy on the builder's state space, and the result beats a brute-force grid."""
@@ -167,3 +168,51 @@ def test_baselines_api_matches_its_definition(paper_optimum):
     assert not b["rigid"].feasible and b["ks"].feasible
     with pytest.raises(ValueError, match="baselines"):
         tmdopt.baselines(0.2, which="bogus", result=r)
+
+
+# ------------------------------------------------------------------ any waviness: band-limited RMS
+
+
+def _quad_rms(ss, road, band):
+    """sqrt(∫ |H_x0(j2πf)|² G(f) df) per output by adaptive quadrature (numpy solve, scipy quad)."""
+    from scipy.integrate import quad
+
+    A, B, C, D = (np.asarray(x) for x in ss)
+    n = A.shape[0]
+
+    def integrand(lf, i):
+        f = math.exp(lf)
+        s = 2j * math.pi * f
+        H = (C[i] @ np.linalg.solve(s * np.eye(n) - A, B[:, 0]) + D[i, 0]) * s
+        G = road.gd0 * (f / road.speed / road.n0) ** (-road.waviness) / road.speed
+        return abs(H) ** 2 * G * f
+
+    lo, hi = math.log(band[0]), math.log(band[1])
+    return np.array([math.sqrt(quad(integrand, lo, hi, args=(i,), limit=400, epsrel=1e-10)[0]) for i in range(C.shape[0])])
+
+
+@settings(max_examples=6)
+@given(k=st.floats(2e3, 2e4), c=st.floats(30.0, 1500.0), w=st.floats(1.5, 3.5))
+def test_spectral_metrics_any_waviness_vs_quadrature(k, c, w):
+    road = tmdopt.ISO8608("C", 20.0, waviness=w)
+    assert P.excitation_of(road) == "spectral"
+    tmd = tmdopt.TMD(66.4, k, c)
+    band = P.spectral_band(road)
+    np.testing.assert_allclose(band, (0.011 * 20.0, 2.83 * 20.0))
+    got = tmdopt.metrics_of(CAR, tmd, road)
+    want = _quad_rms(tmdopt.quarter_car_state_space(CAR, tmd), road, band)
+    np.testing.assert_allclose([got[m] for m in ("acc", "sws", "dtl", "stroke")], want, rtol=2e-6)
+
+
+def test_spectral_tuning_meets_its_constraints_by_quadrature():
+    road = tmdopt.ISO8608("C", 20.0, waviness=2.5)
+    r = tmdopt.optimize(0.2, road=road, starts=4)
+    assert r.feasible
+    band = P.spectral_band(road)
+    got = _quad_rms(tmdopt.quarter_car_state_space(CAR, r.design.tmd), road, band)
+    passive = _quad_rms(tmdopt.quarter_car_state_space(CAR, None), road, band)
+    assert got[1] <= passive[1] * (1 + 1e-5) and got[2] <= passive[2] * (1 + 1e-5)
+    formula = _quad_rms(tmdopt.quarter_car_state_space(CAR, tmdopt.paper_tmd(0.2, CAR)), road, band)
+    assert got[0] < formula[0]
+    with pytest.raises(ValueError, match="band"):
+        tmdopt.optimize(0.2, band=(1.0, 10.0), starts=1)  # band on a w = 2 road: exact H2 needs none

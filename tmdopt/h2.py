@@ -109,7 +109,7 @@ def solve_lyapunov(A: jnp.ndarray, Q: jnp.ndarray) -> jnp.ndarray:
     return x.reshape(n, n).T
 
 
-def _time_scale(A: jnp.ndarray) -> jnp.ndarray:
+def time_scale(A: jnp.ndarray) -> jnp.ndarray:
     """ω_s = |det A|^(1/n), or 1 where A is singular."""
     n = A.shape[-1]
     sign, logdet = jnp.linalg.slogdet(A)
@@ -175,7 +175,7 @@ def astrom_integral(den: jnp.ndarray, num: jnp.ndarray):
 
 def is_stable(A: jnp.ndarray) -> jnp.ndarray:
     """True iff every eigenvalue of A has negative real part (Routh–Hurwitz)."""
-    A = A / _time_scale(A)
+    A = A / time_scale(A)
     den, _ = transfer_coefficients(A, jnp.zeros((A.shape[-1], 1), A.dtype), jnp.zeros((1, A.shape[-1]), A.dtype))
     _, stable = astrom_integral(den, jnp.zeros((den.shape[0] - 1,), A.dtype))
     return stable
@@ -200,7 +200,7 @@ def h2_squared(ss: StateSpace, input_index: int = 0, method: str = "astrom") -> 
     b = B[:, input_index]
     d = D[:, input_index]
     if method == "astrom":
-        w = _time_scale(A)
+        w = time_scale(A)
         den, num = transfer_coefficients(A / w, b[:, None] / jnp.sqrt(w), C)
         val, _ = astrom_integral(den, num[:, :, 0])
     elif method == "lyapunov":

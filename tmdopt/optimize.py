@@ -61,6 +61,7 @@ from tmdopt.problem import (
     quarter_car_plant,
     quarter_car_problem,
     solve,
+    spectral_band,
     start_points,
 )
 from tmdopt.solver import SolveResult, SolverOptions, constrained_minimize
@@ -131,16 +132,17 @@ class OptimizeResult(NamedTuple):
 
 
 @functools.partial(jax.jit, static_argnums=(0, 4, 5, 6))
-def _metrics_jit(excitation, car, tmd, inp, dt=0.0, t_start=0.0, wk_acc=False):
+def _metrics_jit(excitation, car, tmd, inp, dt=0.0, t_start=0.0, wk_acc=False, band=None):
     plant = quarter_car_plant(tmd is not None)
-    return metric_vector(plant, quarter_car_params(car, tmd), excitation, inp, dt, t_start, wk_acc)
+    return metric_vector(plant, quarter_car_params(car, tmd), excitation, inp, dt, t_start, wk_acc, band)
 
 
-def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk: bool = False) -> dict:
+def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk: bool = False, band=None) -> dict:
     """RMS metrics of one design on ``road`` (RoadPSD / Sine / tmdopt.profiles.Profile), as floats.
 
     For a Profile the RMS is over samples with ``t >= t_start`` (:func:`tmdopt.simulate_ss`);
-    the TMD stroke is not simulated there (reported 0).
+    the TMD stroke is not simulated there (reported 0). For a RoadPSD of waviness ≠ 2 the RMS is
+    band-limited, over ``band`` Hz (default :func:`tmdopt.problem.spectral_band`).
 
     Args:
         wk: also compute ``"wk_acc"``, the ISO 2631-1 Wk-weighted body acceleration a_w
@@ -159,6 +161,8 @@ def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk:
         if wk:
             raise ValueError("wk_acc is not available for a Profile (use tmdopt.comfort.wk_road_response)")
         v = np.asarray(_metrics_jit(exc, car, tmd, road.x0, float(road.dt), float(t_start)))
+    elif exc == "spectral":
+        v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk), np.asarray(spectral_band(road, band))))
     else:
         v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk)))
     return metrics_dict(v, bool(wk))
@@ -178,6 +182,7 @@ def optimize(
     x0=None,
     tmd: TMD | None = None,
     t_start: float = 0.0,
+    band=None,
     options: SolverOptions = SolverOptions(),
 ) -> OptimizeResult:
     """Tune the TMD (and optionally the suspension) for minimum weighted RMS, subject to constraints.
@@ -185,7 +190,8 @@ def optimize(
     Args:
         mu: TMD mass ratio m_tmd / M_b (>= 0; 0 = no TMD, then tune only ks/cb).
         car: quarter car (default :meth:`QuarterCar.paper`).
-        road: :class:`RoadPSD` (H2, default ISO 8608 class C at 20 m/s),
+        road: :class:`RoadPSD` (exact H2 for waviness 2, default ISO 8608 class C at 20 m/s;
+            band-limited quadrature RMS for any other waviness, see ``band``),
             :class:`Sine` (steady state) or :class:`tmdopt.profiles.Profile`
             (time-domain RMS through :func:`tmdopt.simulate_ss`, exact ZOH on the
             road velocity; a change of ``dt`` or of the number of samples
@@ -206,6 +212,8 @@ def optimize(
         tmd: TMD supplying the fixed values of k/c when not tuned (default: the
             paper's formula TMD for mu). Its mass is ``mu M_b`` regardless.
         t_start: Profile only: RMS over samples with t >= t_start, s.
+        band: RoadPSD of waviness ≠ 2 only: (lo, hi) Hz of the band-limited RMS (default: ISO
+            8608's 0.011–2.83 cycles/m at the road's speed).
         options: :class:`SolverOptions`.
 
     Returns:
@@ -216,7 +224,8 @@ def optimize(
         ValueError: bad argument (message names it).
     """
     problem, setup = quarter_car_problem(mu, car, road, tune=tune, objective=objective, constraints=constraints,
-                                         bounds=bounds, starts=starts, seed=seed, x0=x0, tmd=tmd, t_start=t_start)
+                                         bounds=bounds, starts=starts, seed=seed, x0=x0, tmd=tmd, t_start=t_start,
+                                         band=band)
     sol = solve(problem, options)
     return result_of(problem, setup, sol)
 
@@ -227,7 +236,9 @@ def _formula_design(problem, setup, sol) -> Design | None:
     wk_acc = problem.structure.wk_acc
     if setup.formula_first:
         return Design(setup.car, setup.formula, metrics_dict(np.asarray(sol.solve.aux0)[0], wk_acc))
-    return Design(setup.car, setup.formula, metrics_of(setup.car, setup.formula, setup.road, problem.structure.t_start, wk=wk_acc))
+    band = problem.data.get("band")
+    return Design(setup.car, setup.formula, metrics_of(setup.car, setup.formula, setup.road, problem.structure.t_start,
+                                                       wk=wk_acc, band=None if band is None else tuple(np.asarray(band))))
 
 
 def result_of(problem, setup, sol) -> OptimizeResult:

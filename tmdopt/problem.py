@@ -44,17 +44,17 @@ from tmdopt import checks
 from tmdopt.analysis import freq_response
 from tmdopt.builder import Model, Output, StateSpace
 from tmdopt.comfort import wk, wk_h2_squared
-from tmdopt.h2 import is_stable, road_h2_squared, safe_sqrt
+from tmdopt.h2 import is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
 from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
 from tmdopt.roads import ISO8608, RoadPSD, Sine
 from tmdopt.solver import FAST_COMPILE, SolveResult, SolverOptions, solve_one
 from tmdopt.tuning import paper_tmd
 
 __all__ = [
-    "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "UNITS", "VARIABLES", "Constraint", "Plant", "TuningProblem",
+    "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "SPECTRAL_POINTS", "UNITS", "VARIABLES", "Constraint", "Plant", "TuningProblem",
     "Structure", "Solution", "canonical_tune", "default_bounds", "excitation_of", "metric_vector", "metrics_dict",
     "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "quarter_car_plant",
-    "quarter_car_problem", "resolve_bounds", "solve", "start_points",
+    "quarter_car_problem", "resolve_bounds", "solve", "spectral_band", "start_points",
 ]
 
 METRICS = ("acc", "sws", "dtl", "stroke", "wk_acc")
@@ -238,12 +238,13 @@ def resolve_bounds(bounds, tune: tuple, defaults: Mapping) -> dict:
 
 
 def excitation_of(road) -> str:
-    """``"random"`` (RoadPSD, waviness 2), ``"sine"`` (Sine) or ``"profile"`` (a sampled Profile)."""
+    """``"random"`` (RoadPSD, waviness 2: exact H2), ``"spectral"`` (RoadPSD of any other waviness:
+    band-limited RMS by quadrature), ``"sine"`` (Sine) or ``"profile"`` (a sampled Profile)."""
     if isinstance(road, RoadPSD):
         w = checks.concrete(road.waviness)
-        if w is not None and not (w == 2.0).all():
-            raise ValueError(f"random-road objective needs waviness 2, got {road.waviness!r} (use a Profile)")
-        return "random"
+        if w is not None and np.ndim(w) != 0:
+            raise ValueError(f"road.waviness must be one number for a tuning problem, got shape {np.shape(w)}")
+        return "random" if w is None or float(w) == 2.0 else "spectral"
     if isinstance(road, Sine):
         return "sine"
     if type(road).__name__ == "Profile" and hasattr(road, "x0") and hasattr(road, "dt"):
@@ -298,8 +299,59 @@ def _profile_rms(plant: Plant, params, x0, dt: float, t_start: float):
     return simulate_ss(ss, road_velocity(x0, dt), dt, t_start=t_start).rms
 
 
+SPECTRAL_POINTS = 2001
+"""Log-spaced quadrature points of the ``"spectral"`` excitation (trapezoid rule in log f)."""
+
+
+def spectral_band(road: RoadPSD, band=None) -> tuple:
+    """Temporal band (Hz) of the spectral excitation: ``band`` (Hz) if given, else ISO 8608's
+    classification range 0.011–2.83 cycles/m at the road's speed."""
+    from tmdopt.profiles import DEFAULT_BAND
+
+    if band is None:
+        v = float(road.speed)
+        return (DEFAULT_BAND[0] * v, DEFAULT_BAND[1] * v)
+    lo, hi = (float(b) for b in band)
+    checks.positive("band lower", lo)
+    if not (math.isfinite(hi) and hi > lo):
+        raise ValueError(f"band must be (lo, hi) Hz with finite hi > lo, got {band!r}")
+    return lo, hi
+
+
+def _road_frequency_response(ss: StateSpace, f):
+    """(nf, q) response to input 0 at ``f`` Hz, from the transfer-function polynomials (Faddeev–LeVerrier
+    in the time-scaled variable s/ω_s, as :func:`tmdopt.h2.h2_squared` does): one polynomial evaluation per
+    frequency instead of one complex linear solve."""
+    A, B, C, D = ss
+    scale = time_scale(A)
+    den, num = transfer_coefficients(A / scale, B[:, :1], C)
+    s = (2j * jnp.pi * f) / scale
+    n = den.shape[0] - 1
+    powers = s[:, None] ** jnp.arange(n, -1, -1)  # (nf, n+1), highest first
+    d = powers @ den.astype(powers.dtype)
+    nm = powers[:, 1:] @ num[:, :, 0].astype(powers.dtype)  # (nf, q)
+    return nm / (scale * d[:, None]) + D[:, 0][None, :]
+
+
+def _spectral_rms(ss, road, band, num: int, wk_acc: bool, acc_index: int):
+    """Band-limited RMS per output on a RoadPSD of any waviness: ``sqrt(∫ |H_x0|² G(f) df)``
+    (trapezoid in log f), and the Wk-weighted RMS of output ``acc_index``."""
+    lf = jnp.linspace(jnp.log(band[0]), jnp.log(band[1]), num)
+    f = jnp.exp(lf)
+    H = _road_frequency_response(ss, f) * (2j * jnp.pi * f)[:, None]  # per metre of road displacement
+    G = road.temporal_psd(f) * f  # d f = f d(log f)
+    S = jnp.abs(H) ** 2 * G[:, None]
+    ok = is_stable(ss.A)
+    rms = jnp.where(ok, jnp.sqrt(jnp.trapezoid(S, lf, axis=0)), jnp.inf)
+    wk_rms = jnp.zeros((1,), rms.dtype)
+    if wk_acc:
+        Sw = S[:, acc_index] * jnp.abs(wk(2j * jnp.pi * f)) ** 2
+        wk_rms = jnp.reshape(jnp.where(ok, jnp.sqrt(jnp.trapezoid(Sw, lf)), jnp.inf), (1,))
+    return rms, wk_rms
+
+
 def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t_start: float = 0.0,
-                  wk_acc: bool = False) -> jnp.ndarray:
+                  wk_acc: bool = False, band=None, num: int = SPECTRAL_POINTS) -> jnp.ndarray:
     """(len(METRICS),) RMS metrics of one design; 0 for a metric the plant lacks (``wk_acc``
     unless asked for); ``inf`` if unstable.
 
@@ -309,7 +361,8 @@ def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t
             coefficients, :func:`tmdopt.h2.road_h2_squared`), ``"sine"`` (``inp`` a Sine:
             steady state) or ``"profile"`` (``inp`` the (N,) road displacement, m, sampled at
             ``dt``: time-domain RMS over ``t >= t_start`` through :func:`tmdopt.simulate_ss`;
-            stroke and ``wk_acc`` not available there).
+            stroke and ``wk_acc`` not available there), or ``"spectral"`` (``inp`` a RoadPSD of
+            any waviness: RMS over ``band`` = (lo, hi) Hz by ``num``-point quadrature).
         wk_acc: also compute the ISO 2631-1 Wk-weighted acceleration of the ``acc`` output.
     """
     names = plant.names
@@ -328,11 +381,14 @@ def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t
         rms = jnp.where(is_stable(ss.A), inp.amplitude * jnp.abs(H) / jnp.sqrt(2.0), jnp.inf)
         if wk_acc:
             wk_rms = jnp.reshape(rms[names.index("acc")] * jnp.abs(wk(2j * jnp.pi * inp.freq)), (1,))
+    elif excitation == "spectral":
+        idx = names.index("acc") if "acc" in names else 0
+        rms, wk_rms = _spectral_rms(plant.state_space(params), inp, band, num, wk_acc, idx)
     elif excitation == "profile":
         r = _profile_rms(plant, params, inp, dt, t_start)
         rms = jnp.where(jnp.asarray([n == "stroke" for n in names]), 0.0, r)
     else:
-        raise ValueError(f"excitation must be 'random', 'sine' or 'profile', got {excitation!r}")
+        raise ValueError(f"excitation must be 'random', 'spectral', 'sine' or 'profile', got {excitation!r}")
     zero = jnp.zeros((), rms.dtype)
     vals = [rms[names.index(n)] if n in names else zero for n in METRICS[:4]]
     return jnp.concatenate([jnp.stack(vals), wk_rms.astype(rms.dtype)])
@@ -360,8 +416,9 @@ class Structure:
         tune: tuned parameter names (keys of the plant's parameter pytree).
         bounded: per tuned name, whether it has box bounds.
         constrained: metric name of each constraint.
-        excitation: "random" | "sine" | "profile". dt, t_start: profile sample interval and RMS
-            window start, s. wk_acc: compute the Wk-weighted acceleration.
+        excitation: "random" | "spectral" | "sine" | "profile". dt, t_start: profile sample
+            interval and RMS window start, s. wk_acc: compute the Wk-weighted acceleration.
+        num: quadrature points of the spectral excitation (its band, Hz, is ``data["band"]``).
     """
 
     plant: Plant
@@ -373,6 +430,7 @@ class Structure:
     dt: float = 0.0
     t_start: float = 0.0
     wk_acc: bool = False
+    num: int = SPECTRAL_POINTS
 
     def __call__(self, u, data):
         x = self.physical(u, data)
@@ -429,7 +487,8 @@ class Structure:
 
     def evaluate(self, plant: Plant, params, data):
         """Metrics of ``plant`` at ``params`` on this problem's input."""
-        return metric_vector(plant, params, self.excitation, data["input"], self.dt, self.t_start, self.wk_acc)
+        return metric_vector(plant, params, self.excitation, data["input"], self.dt, self.t_start, self.wk_acc,
+                             data.get("band"), self.num)
 
     def reference_metrics(self, data, params=None):
         """Metrics of the reference plant (``data["reference"]`` or ``params``)."""
@@ -501,7 +560,7 @@ def _check_metrics_available(plant: Plant, excitation: str, weights, constraints
 
 def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_params: Mapping, tune: Sequence[str],
             objective="acc", constraints=PASSIVE_CONSTRAINTS, bounds=None, defaults: Mapping, x0,
-            companions: Mapping | None = None, t_start: float = 0.0) -> TuningProblem:
+            companions: Mapping | None = None, t_start: float = 0.0, band=None) -> TuningProblem:
     """Check and assemble a tuning problem.
 
     Args:
@@ -518,6 +577,8 @@ def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_
         companions: ``{name: reference parameter pytree}`` extra reference designs evaluated
             in the same compiled program (e.g. the rigid added mass).
         t_start: Profile only: RMS over samples with ``t >= t_start``, s.
+        band: RoadPSD with waviness ≠ 2 only: the (lo, hi) band, Hz, of the band-limited RMS
+            (default :func:`spectral_band`: ISO 8608's 0.011–2.83 cycles/m at the road's speed).
 
     Returns:
         :class:`TuningProblem`.
@@ -561,6 +622,10 @@ def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_
         "log_hi": jnp.asarray([np.log(bnd[v][1]) if bnd[v] else 0.0 for v in tune]),
         "log_ref": jnp.asarray([np.log(float(params[v])) for v in tune]),
     }
+    if excitation == "spectral":
+        data["band"] = jnp.asarray(spectral_band(road, band), jnp.float64)
+    elif band is not None:
+        raise ValueError(f"band applies to a RoadPSD with waviness != 2 only, got band={band!r} for a {excitation} input")
     return TuningProblem(st, data, X0, bnd, constraints, weights, tuple(companions))
 
 
@@ -726,7 +791,7 @@ class QuarterCarSetup(NamedTuple):
 def quarter_car_problem(mu: float = 0.2, car: QuarterCar | None = None, road=None, *, tune=("k_tmd", "c_tmd"),
                         objective="acc", constraints=PASSIVE_CONSTRAINTS, bounds=None, starts: int = 64,
                         seed: int = 0, x0=None, tmd: TMD | None = None, t_start: float = 0.0,
-                        rigid_mass: bool = True) -> tuple:
+                        rigid_mass: bool = True, band=None) -> tuple:
     """The tuning problem of the quarter car with a TMD of mass ``mu·M_b`` on the body.
 
     Args: as :func:`tmdopt.optimize` (``mu = 0``: no TMD, tune ks/cb only).
@@ -765,7 +830,7 @@ def quarter_car_problem(mu: float = 0.2, car: QuarterCar | None = None, road=Non
     companions = {"rigid_mass": dict(ref, mb=float(car.mb) + m_tmd)} if (with_tmd and rigid_mass) else {}
     problem = prepare(quarter_car_plant(with_tmd), params, road, reference=quarter_car_plant(False), reference_params=ref,
                       tune=tune, objective=objective, constraints=constraints, bounds=bnd, defaults=defaults, x0=X0,
-                      companions=companions, t_start=t_start)
+                      companions=companions, t_start=t_start, band=band)
     return problem, QuarterCarSetup(car, base, formula, bool(formula_first), road)
 
 
