@@ -78,7 +78,7 @@ from tmdopt.problem import (  # noqa: E402
     METRICS, PASSIVE_CONSTRAINTS, SCALE_AS, UNITS, VARIABLES, Plant, QuarterCarSetup, Solution, Structure,
     TuningProblem, canonical_tune, default_bounds, design_of, excitation_of, metric_vector, metrics_dict,
     parse_constraints, parse_objective, parse_weights, pick_best, prepare, quarter_car_plant, quarter_car_problem,
-    resolve_bounds, solve, start_points,
+    resolve_bounds, solve, start_points, SPECTRAL_POINTS, spectral_band,
 )
 from tmdopt.solver import (  # noqa: E402
     FAST_COMPILE, LineSearchStep, LoopState, MultiplierUpdate, lagrangian, line_search_step, max_violation,
@@ -98,7 +98,7 @@ from tmdopt.robust import PAYLOAD, RobustStructure  # noqa: E402
 from tmdopt.pareto import FRONT_METRICS  # noqa: E402
 from tmdopt.harmonic import OUTPUTS, HarmonicStructure  # noqa: E402
 from tmdopt.analysis import chunked_elementwise  # noqa: E402
-from tmdopt.h2 import astrom_integral, gauss_solve, safe_sqrt, transfer_coefficients  # noqa: E402
+from tmdopt.h2 import astrom_integral, gauss_solve, safe_sqrt, time_scale, transfer_coefficients  # noqa: E402
 from tmdopt.presets import road_rms_unchecked  # noqa: E402
 from tmdopt.roads import N0  # noqa: E402
 from tmdopt.profiles import DEFAULT_BAND, PAPER_LENGTH  # noqa: E402
@@ -109,35 +109,36 @@ from tmdopt.builder import Matrices  # noqa: E402
 __version__ = "0.1.0"
 
 __all__ = [  # every public name of the library modules, sorted (the CLI mains live in tmdopt.cli)
-    'BASELINE_DESCRIPTIONS', 'BASELINE_LABELS',
-    'BASELINES', 'Baseline', 'COMFORT_BANDS', 'Constraint', 'DEFAULT_BAND', 'DEFAULT_BLOCK', 'DEFAULT_CHUNK',
-    'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'Damper', 'Design', 'Detuning', 'Discrete',
-    'FAST_COMPILE', 'FRONT_METRICS', 'Force', 'Front', 'GROUND', 'HarmonicStructure', 'Harmonics', 'ISO8608',
-    'ISO8608_GD0', 'LineSearchStep', 'LoopState', 'MAX_EIG_DT', 'METHODS', 'METRICS', 'Mass', 'Matrices',
-    'Metrics', 'Model', 'MultiplierUpdate', 'N0', 'NonlinearSpring', 'OUTPUTS', 'OptimizeResult', 'Output',
-    'PAPER_LENGTH', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'PlacementMetrics', 'Plant', 'Profile', 'QuarterCar',
-    'QuarterCarSetup', 'RETUNE', 'ROAD', 'RoadPSD', 'RobustResult', 'RobustStructure', 'SCALE_AS', 'SDOF',
-    'SMALL_GRAM_BLOCK', 'SPLIT_FROM', 'SPLIT_THREADS', 'SWEEP_METRICS', 'Seat', 'SeatMetrics', 'SimOutput',
-    'Simulation', 'Sine', 'Solution', 'SolveResult', 'SolverOptions', 'Spring', 'StateSpace', 'Structure', 'TMD',
-    'TuningProblem', 'TwoTMDMetrics', 'UNITS', 'VARIABLES', 'WK', 'WkMetrics', 'WkParams', 'acc', 'append_wk',
-    'astrom_integral', 'at_bound', 'attach_tmd', 'baselines', 'batch_shape', 'broadcast_map', 'canonical_tune',
-    'check_dt', 'check_options', 'chunked_elementwise', 'comfort_label', 'constrained_minimize', 'default_bounds',
-    'den_hartog', 'design_of', 'design_road_grid', 'detuning', 'discretize', 'disp', 'distinct_optima',
-    'epsilon_front', 'excitation_of', 'expm', 'feasible_against', 'force', 'freq_response', 'from_distance',
-    'gauss_solve', 'h2_metrics', 'h2_squared', 'harmonic_optimize', 'harmonics', 'history_psd', 'improvement',
-    'is_stable', 'lagrangian', 'line_search_step', 'max_violation', 'metric_vector', 'metrics_dict', 'metrics_of',
-    'multiplier_update', 'nondominated', 'nonlinear_quarter_car_model', 'optimize', 'output_psd', 'paper_k_tmd',
-    'paper_tmd', 'parse_baselines', 'parse_constraints', 'parse_objective', 'parse_weights', 'payload_masses',
-    'peak_response', 'pick_best', 'plot_front', 'prepare', 'quarter_car_model', 'quarter_car_outputs',
-    'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem', 'quarter_car_state_matrix',
-    'quarter_car_state_space', 'random_profile', 'rel', 'resolve_bounds', 'response_at', 'result_of',
-    'road_h2_squared', 'road_response', 'road_rms', 'road_rms_unchecked', 'road_samples', 'road_velocity',
-    'robust_optimize', 'safe_sqrt', 'sampled_profile', 'sdof_model', 'sdof_params', 'seat_metrics', 'seat_model',
-    'seat_outputs', 'seat_params', 'simulate', 'simulate_nonlinear', 'simulate_ss', 'sine_metrics',
-    'sine_profile', 'sine_story', 'solve', 'solve_lyapunov', 'solve_one', 'spatial_profile', 'spectral_metrics',
-    'spectral_radius', 'spectral_radius_bound', 'start_points', 'sweep', 'tmd_from_ratios',
-    'transfer_coefficients', 'two_tmd_metrics', 'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'vel',
-    'warburton_h2_force', 'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch',
-    'wheel_tmd_metrics', 'wheel_tmd_model', 'wheel_tmd_outputs', 'wheel_tmd_params', 'wk', 'wk_filter',
-    'wk_h2_squared', 'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space',
+    'acc', 'append_wk', 'astrom_integral', 'at_bound', 'attach_tmd', 'Baseline', 'BASELINE_DESCRIPTIONS',
+    'BASELINE_LABELS', 'BASELINES', 'baselines', 'batch_shape', 'broadcast_map', 'canonical_tune', 'check_dt',
+    'check_options', 'chunked_elementwise', 'COMFORT_BANDS', 'comfort_label', 'constrained_minimize',
+    'Constraint', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK', 'default_bounds', 'DEFAULT_CHUNK',
+    'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'den_hartog', 'Design', 'design_of',
+    'design_road_grid', 'Detuning', 'detuning', 'Discrete', 'discretize', 'disp', 'distinct_optima',
+    'epsilon_front', 'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against', 'Force', 'force',
+    'freq_response', 'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve', 'GROUND', 'h2_metrics',
+    'h2_squared', 'harmonic_optimize', 'Harmonics', 'harmonics', 'HarmonicStructure', 'history_psd',
+    'improvement', 'is_stable', 'ISO8608', 'ISO8608_GD0', 'lagrangian', 'line_search_step', 'LineSearchStep',
+    'LoopState', 'Mass', 'Matrices', 'MAX_EIG_DT', 'max_violation', 'METHODS', 'metric_vector', 'METRICS',
+    'Metrics', 'metrics_dict', 'metrics_of', 'Model', 'multiplier_update', 'MultiplierUpdate', 'N0',
+    'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize', 'OptimizeResult', 'Output',
+    'output_psd', 'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints',
+    'parse_objective', 'parse_weights', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses', 'peak_response',
+    'pick_best', 'PlacementMetrics', 'Plant', 'plot_front', 'prepare', 'Profile', 'quarter_car_model',
+    'quarter_car_outputs', 'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem',
+    'quarter_car_state_matrix', 'quarter_car_state_space', 'QuarterCar', 'QuarterCarSetup', 'random_profile',
+    'rel', 'resolve_bounds', 'response_at', 'result_of', 'RETUNE', 'ROAD', 'road_h2_squared', 'road_response',
+    'road_rms', 'road_rms_unchecked', 'road_samples', 'road_velocity', 'RoadPSD', 'robust_optimize',
+    'RobustResult', 'RobustStructure', 'safe_sqrt', 'sampled_profile', 'SCALE_AS', 'SDOF', 'sdof_model',
+    'sdof_params', 'Seat', 'seat_metrics', 'seat_model', 'seat_outputs', 'seat_params', 'SeatMetrics',
+    'SimOutput', 'simulate', 'simulate_nonlinear', 'simulate_ss', 'Simulation', 'Sine', 'sine_metrics',
+    'sine_profile', 'sine_story', 'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_lyapunov', 'solve_one',
+    'SolveResult', 'SolverOptions', 'spatial_profile', 'spectral_band', 'spectral_metrics', 'SPECTRAL_POINTS',
+    'spectral_radius', 'spectral_radius_bound', 'SPLIT_FROM', 'SPLIT_THREADS', 'Spring', 'start_points',
+    'StateSpace', 'Structure', 'sweep', 'SWEEP_METRICS', 'time_scale', 'TMD', 'tmd_from_ratios',
+    'transfer_coefficients', 'TuningProblem', 'two_tmd_metrics', 'two_tmd_model', 'two_tmd_outputs',
+    'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'VARIABLES', 'vel', 'warburton_h2_force', 'weighted_h2_squared',
+    'weighted_rms', 'weighted_sum_front', 'welch', 'wheel_tmd_metrics', 'wheel_tmd_model', 'wheel_tmd_outputs',
+    'wheel_tmd_params', 'WK', 'wk', 'wk_filter', 'wk_h2_squared', 'wk_magnitude', 'wk_metrics',
+    'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space', 'WkMetrics', 'WkParams',
 ]
