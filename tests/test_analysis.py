@@ -86,6 +86,7 @@ def test_rms_scales_with_sqrt_roughness_and_speed():
     np.testing.assert_allclose(np.array(b) / np.array(a), 4.0, rtol=1e-12)  # sqrt(4 * 4)
 
 
+@pytest.mark.slow  # spectral_metrics stays fast in test_spectral_metrics_wide_band_approaches_h2
 def test_spectral_metrics_other_waviness_vs_numpy_quadrature():
     road = tmdopt.ISO8608("C", 20.0, waviness=2.5)
     tmd = tmdopt.paper_tmd(0.2)

@@ -36,6 +36,7 @@ def test_passive_h2_vs_scipy(car):
     np.testing.assert_allclose(np.array(got), want, rtol=1e-9)
 
 
+@pytest.mark.slow  # scipy.quad per output per example; h2_metrics stays checked against scipy Lyapunov
 @given(cars, tmd_ratios)
 def test_h2_vs_frequency_domain_integral(car, ratios):
     """Variance = ∫_0^∞ |H_x0(j2πf)|² Gd(f/V)/V df, integrated with scipy.quad."""
@@ -57,7 +58,7 @@ def test_h2_vs_frequency_domain_integral(car, ratios):
     np.testing.assert_allclose(got, want, rtol=1e-6)
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, pytest.param(5, marks=pytest.mark.slow), pytest.param(8, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("n", [pytest.param(n, marks=pytest.mark.slow) if n != 3 else n for n in (1, 2, 3, 5, 8)])  # one compile per order
 def test_generic_h2_random_systems(n):
     rng = np.random.default_rng(n)
     for _ in range(5):

@@ -26,6 +26,7 @@ def _road(seed=0):
     return 0.02 * np.cumsum(rng.standard_normal(N)) * np.sqrt(DT) + 0.05 * np.sin(2 * np.pi * 1.5 * t)
 
 
+@pytest.mark.slow
 @settings(max_examples=8)
 @given(cars, tmd_ratios)
 def test_k3_zero_equals_linear(car, ratios):
@@ -38,6 +39,7 @@ def test_k3_zero_equals_linear(car, ratios):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=1e-7 * np.abs(np.asarray(b)).max())
 
 
+@pytest.mark.slow
 def test_rk4_convergence_order_four():
     x0 = _road(1)
     spring = NonlinearSpring(k3=2e7, gap=0.05, k_bump=0.0)  # cubic force ~ linear one at |s| = 3.5 cm

@@ -172,6 +172,7 @@ def test_bad_arguments_raise_valueerror(kw, match):
         optimize(mu, **kw)
 
 
+@pytest.mark.slow  # a second solver compile (no constraints)
 def test_unconstrained_acc_goes_above_wheel_hop_not_rigid_and_bounds_hold():
     """No constraints: the acc optimum is a finite-stiffness TMD above wheel hop, better than the
     rigid added mass; with k_tmd capped at 5 Hz the optimum is the bound corner (k max, c max:

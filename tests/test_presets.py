@@ -125,6 +125,7 @@ def test_builder_matrices_of_presets_match_hand_written():
     np.testing.assert_allclose(seat.c / (2 * np.sqrt(seat.k * seat.m)), 0.25)
 
 
+@pytest.mark.slow
 def test_presets_batch_and_grad():
     car = tmdopt.QuarterCar.paper()
     k = jnp.array([200.0, 2000.0, 20000.0])

@@ -166,6 +166,7 @@ def test_broadcasting_grid_and_paired_equal_loop():
     np.testing.assert_allclose(np.asarray(g3.rms), np.asarray(e3.rms), rtol=1e-11)
 
 
+@pytest.mark.slow  # the adjoint of the block-Gram kernel alone compiles ~11 s
 def test_gradient_of_time_domain_rms_vs_finite_differences():
     dt, n = 1e-3, 800
     x0 = jnp.asarray(_road(n, dt, 9))
@@ -263,6 +264,7 @@ def test_spectral_radius_bound_is_an_upper_bound(seed, n, spread):
     assert float(Z.spectral_radius_bound(jnp.asarray(A))) >= rho * (1 - 1e-12)
 
 
+@pytest.mark.slow
 def test_dt_limit_is_exact_where_the_bound_is_loose():
     # between the exact limit 1/max|eig| and the (looser) bound's, the eigenvalues decide
     rho = np.abs(np.linalg.eigvals(np.asarray(tmdopt.quarter_car_state_space(CAR, TMD).A))).max()
@@ -310,7 +312,6 @@ def test_split_batches_match_one_call(n_designs, mode, road_batch, seed):
         np.testing.assert_allclose(np.asarray(a, float), b, rtol=1e-11, atol=1e-12 * np.abs(b).max())
 
 
-@pytest.mark.slow
 def test_split_batch_still_checks_dt(monkeypatch):
     monkeypatch.setattr(S, "SPLIT_FROM", 2)
     tmd = TMD._replace(k=TMD.k * np.ones(5))
