@@ -29,12 +29,30 @@ settings.load_profile("ci")
 # same solver share a group. Slow tests are spread one by one (they are long and compile their own).
 SHARED_GROUPS = {"test_optimize_cli": "test_optimize", "test_problem": "test_optimize"}
 
+# The fast tier (a -m expression with "not slow") runs each hypothesis test on a quarter of its
+# examples (at least 2): the same properties, fewer random draws. The whole suite runs them all, and
+# TMDOPT_HYPOTHESIS_EXAMPLES, when set, is used as is in both tiers.
+FAST_TIER_EXAMPLE_DIVISOR = 4
+
+
+def fast_tier(config) -> bool:
+    return "not slow" in (config.getoption("markexpr") or "")
+
 
 def pytest_collection_modifyitems(config, items):
+    fewer = fast_tier(config) and "TMDOPT_HYPOTHESIS_EXAMPLES" not in os.environ
+    reduced = set()
     for item in items:
         if item.get_closest_marker("slow") is None and item.get_closest_marker("xdist_group") is None:
             stem = item.path.stem
             item.add_marker(pytest.mark.xdist_group(SHARED_GROUPS.get(stem, stem)))
+        test = getattr(item, "obj", None)
+        # the settings hypothesis's @given reads when the test runs (an explicit @settings or the profile)
+        current = getattr(test, "_hypothesis_internal_use_settings", None)
+        if fewer and current is not None and id(test) not in reduced:
+            reduced.add(id(test))
+            test._hypothesis_internal_use_settings = settings(
+                current, max_examples=max(2, current.max_examples // FAST_TIER_EXAMPLE_DIVISOR))
 
 
 @pytest.fixture(scope="session")

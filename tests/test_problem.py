@@ -204,6 +204,7 @@ def test_spectral_metrics_any_waviness_vs_quadrature(k, c, w):
     np.testing.assert_allclose([got[m] for m in ("acc", "sws", "dtl", "stroke")], want, rtol=2e-6)
 
 
+@pytest.mark.slow  # its own solver compile; the spectral metric stays fast in test_spectral_metrics_any_waviness_vs_quadrature
 def test_spectral_tuning_meets_its_constraints_by_quadrature():
     road = tmdopt.ISO8608("C", 20.0, waviness=2.5)
     r = tmdopt.optimize(0.2, road=road, starts=4)

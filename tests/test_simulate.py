@@ -312,6 +312,7 @@ def test_split_batches_match_one_call(n_designs, mode, road_batch, seed):
         np.testing.assert_allclose(np.asarray(a, float), b, rtol=1e-11, atol=1e-12 * np.abs(b).max())
 
 
+@pytest.mark.slow  # with test_split_batches_match_one_call
 def test_split_batch_still_checks_dt(monkeypatch):
     monkeypatch.setattr(S, "SPLIT_FROM", 2)
     tmd = TMD._replace(k=TMD.k * np.ones(5))
