@@ -88,16 +88,16 @@ class RobustStructure(Structure):
         return f, g, jnp.concatenate([fp, m.reshape(-1)])
 
     def finalize(self, data):
-        """Per-sample normalisation (P, 5) and constraint bounds (P, m) from the reference at each sample."""
+        """Per-sample normalisation (P, 5) and constraint bounds (P, m): the base rule
+        (:meth:`~tmdopt.problem.Structure.finalize`) with the reference at each sample."""
         ref = data["reference"]
-        passive = jax.vmap(lambda v: self.reference_metrics(data, dict(ref, **{self.vary: v})))(data["samples"])
-        ones = jnp.ones_like(passive[:, 0])
-        scales = jnp.stack([passive[:, 0], passive[:, 1], passive[:, 2], passive[:, 1],
-                            passive[:, 4] if self.wk_acc else ones], axis=1)
-        idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
-        cb = (jnp.where(data["constraint_abs"] > 0, data["constraint_abs"], data["constraint_factor"] * passive[:, idx])
-              if self.constrained else jnp.zeros((passive.shape[0], 0)))
-        return dict(data, scales=scales, constraint_bounds=cb), passive
+
+        def one(v):
+            d, passive = Structure.finalize(self, dict(data, reference=dict(ref, **{self.vary: v})))
+            return d["scales"], d["constraint_bounds"], passive
+
+        scales, bounds_abs, passive = jax.vmap(one)(data["samples"])
+        return dict(data, scales=scales, constraint_bounds=bounds_abs), passive
 
 
 @functools.partial(jax.jit, static_argnames=("st",))
