@@ -27,7 +27,11 @@ settings.load_profile("ci")
 # otherwise spreads one file's tests over both workers, which then both compile the same programs.
 # The tests that are not slow therefore run file by file in one worker; files that compile the
 # same solver share a group. Slow tests are spread one by one (they are long and compile their own).
-SHARED_GROUPS = {"test_optimize_cli": "test_optimize", "test_problem": "test_optimize"}
+SHARED_GROUPS = {
+    "test_optimize_cli": "test_optimize", "test_problem": "test_optimize",  # the default problem's solver
+    **dict.fromkeys(("test_h2_fast", "test_analysis", "test_tuning", "test_builder", "test_presets", "test_roads"), "test_h2"),
+    **dict.fromkeys(("test_nonlinear", "test_comfort", "test_profiles"), "test_simulate"),
+}
 
 # The fast tier (a -m expression with "not slow") runs each hypothesis test on a quarter of its
 # examples (at least 2): the same properties, fewer random draws. The whole suite runs them all, and

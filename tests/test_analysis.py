@@ -24,6 +24,7 @@ def test_road_response_vs_second_order_solution(car, ratios):
         np.testing.assert_allclose(np.asarray(h), want_mck[:, i], rtol=1e-10)
 
 
+@pytest.mark.slow  # freq_response stays fast against scipy.signal per output
 def test_freq_response_vs_python_control():
     ss = tmdopt.quarter_car_state_space(CAR, tmdopt.paper_tmd(0.1))
     A, B, C, D = (np.asarray(x) for x in ss)
@@ -42,6 +43,7 @@ def test_sine_metrics_vs_mck_solution(car, ratios):
     np.testing.assert_allclose(np.array(got), 0.06 * np.abs(H) / np.sqrt(2), rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_mu_to_zero_limit_is_passive():
     passive = np.array(tmdopt.h2_metrics(CAR, None, ROAD))
     prev = None
@@ -72,6 +74,7 @@ def test_batched_h2_equals_loop_and_jit():
     np.testing.assert_allclose(np.array(v), np.array(batched), rtol=1e-13)
 
 
+@pytest.mark.slow  # batching stays fast in test_batched_h2_equals_loop_and_jit
 def test_broadcast_2d_grid():
     k = jnp.linspace(1000, 6000, 4)[:, None]
     c = jnp.linspace(20, 300, 3)[None, :]

@@ -72,7 +72,8 @@ def test_welch_psd_of_profile_within_3db_of_gd():
     assert np.all(np.abs(ratio_db) < 3.0), ratio_db.min()
 
 
-@pytest.mark.parametrize("nperseg,noverlap", [(256, None), (300, 100), (64, 0), (1001, 500)])
+@pytest.mark.parametrize("nperseg,noverlap", [(256, None), pytest.param(300, 100, marks=pytest.mark.slow),
+                                              pytest.param(64, 0, marks=pytest.mark.slow), (1001, 500)])
 def test_welch_matches_scipy(nperseg, noverlap):
     x = np.random.default_rng(nperseg).standard_normal((2, 3, 4000)).cumsum(-1)
     f, p = welch(x, 250.0, nperseg, noverlap)
