@@ -627,7 +627,9 @@ SECTIONS = ("h2", "time_domain", "optimize")
 def run(quick: bool = False, sections=SECTIONS, log=print) -> dict:
     """Run the benchmark; returns the results dict (see module docstring)."""
     t0 = time.perf_counter()
-    res = {"quick": quick, "machine": machine_info(), "sections": list(sections)}
+    from tmdopt.report import SCHEMA
+
+    res = {"schema": SCHEMA, "quick": quick, "machine": machine_info(), "sections": list(sections)}
     log(f"machine: {res['machine']['cpu']} ({res['machine']['cores']} cores), JAX device {res['machine']['jax_device']}")
     if "h2" in sections:
         res["h2"] = bench_h2(batches=(1000,) if quick else (1, 1000, 100_000), repeats=3 if quick else 7,
