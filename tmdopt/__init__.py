@@ -78,13 +78,13 @@ from tmdopt.problem import (  # noqa: E402
     METRICS, PASSIVE_CONSTRAINTS, SCALE_AS, UNITS, VARIABLES, Plant, QuarterCarSetup, Solution, Structure,
     TuningProblem, canonical_tune, default_bounds, design_of, excitation_of, metric_vector, metrics_dict,
     parse_constraints, parse_objective, parse_weights, pick_best, prepare, quarter_car_plant, quarter_car_problem,
-    resolve_bounds, solve, start_points, SPECTRAL_POINTS, spectral_band,
+    resolve_bounds, solve, start_points, SPECTRAL_POINTS, spectral_band, finalize, quarter_car_metric_vector,
 )
 from tmdopt.solver import (  # noqa: E402
     FAST_COMPILE, LineSearchStep, LoopState, MultiplierUpdate, lagrangian, line_search_step, max_violation,
     multiplier_update, solve_one,
 )
-from tmdopt.baselines import BASELINE_DESCRIPTIONS, BASELINE_LABELS, BASELINES, RETUNE, Baseline, baselines, parse_baselines  # noqa: E402
+from tmdopt.baselines import BASELINE_DESCRIPTIONS, BASELINE_LABELS, BASELINES, RETUNE, Baseline, baselines, parse_baselines, without_stroke  # noqa: E402
 from tmdopt.discretization import (  # noqa: E402
     MAX_EIG_DT, METHODS, Discrete, batch_shape, check_dt, check_options, design_road_grid, expm,
     quarter_car_state_matrix, road_samples, road_velocity, spectral_radius, spectral_radius_bound,
@@ -115,7 +115,7 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'Constraint', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK', 'default_bounds', 'DEFAULT_CHUNK',
     'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'den_hartog', 'Design', 'design_of',
     'design_road_grid', 'Detuning', 'detuning', 'Discrete', 'discretize', 'disp', 'distinct_optima',
-    'epsilon_front', 'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against', 'Force', 'force',
+    'epsilon_front', 'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against', 'finalize', 'Force', 'force',
     'freq_response', 'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve', 'GROUND', 'h2_metrics',
     'h2_squared', 'harmonic_optimize', 'Harmonics', 'harmonics', 'HarmonicStructure', 'history_psd',
     'improvement', 'is_stable', 'ISO8608', 'ISO8608_GD0', 'lagrangian', 'line_search_step', 'LineSearchStep',
@@ -124,8 +124,8 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize', 'OptimizeResult', 'Output',
     'output_psd', 'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints',
     'parse_objective', 'parse_weights', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses', 'peak_response',
-    'pick_best', 'PlacementMetrics', 'Plant', 'plot_front', 'prepare', 'Profile', 'quarter_car_model',
-    'quarter_car_outputs', 'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem',
+    'pick_best', 'PlacementMetrics', 'Plant', 'plot_front', 'prepare', 'Profile', 'quarter_car_metric_vector',
+    'quarter_car_model', 'quarter_car_outputs', 'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem',
     'quarter_car_state_matrix', 'quarter_car_state_space', 'QuarterCar', 'QuarterCarSetup', 'random_profile',
     'rel', 'resolve_bounds', 'response_at', 'result_of', 'RETUNE', 'ROAD', 'road_h2_squared', 'road_response',
     'road_rms', 'road_rms_unchecked', 'road_samples', 'road_velocity', 'RoadPSD', 'robust_optimize',
@@ -139,6 +139,6 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'transfer_coefficients', 'TuningProblem', 'two_tmd_metrics', 'two_tmd_model', 'two_tmd_outputs',
     'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'VARIABLES', 'vel', 'warburton_h2_force', 'weighted_h2_squared',
     'weighted_rms', 'weighted_sum_front', 'welch', 'wheel_tmd_metrics', 'wheel_tmd_model', 'wheel_tmd_outputs',
-    'wheel_tmd_params', 'WK', 'wk', 'wk_filter', 'wk_h2_squared', 'wk_magnitude', 'wk_metrics',
+    'wheel_tmd_params', 'without_stroke', 'WK', 'wk', 'wk_filter', 'wk_h2_squared', 'wk_magnitude', 'wk_metrics',
     'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space', 'WkMetrics', 'WkParams',
 ]

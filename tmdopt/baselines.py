@@ -20,7 +20,7 @@ from typing import NamedTuple
 from tmdopt.optimize import Design, OptimizeResult, feasible_against, optimize
 from tmdopt.problem import PASSIVE_CONSTRAINTS, parse_constraints, parse_objective, METRICS
 
-__all__ = ["BASELINES", "BASELINE_DESCRIPTIONS", "BASELINE_LABELS", "RETUNE", "Baseline", "baselines", "parse_baselines"]
+__all__ = ["BASELINES", "BASELINE_DESCRIPTIONS", "BASELINE_LABELS", "RETUNE", "Baseline", "baselines", "parse_baselines", "without_stroke"]
 
 BASELINES = ("rigid", "ks", "ks_cb")
 """Names of the fair baselines, in report order."""
@@ -69,7 +69,7 @@ def parse_baselines(text) -> tuple:
     return tuple(b for b in BASELINES if b in parts)
 
 
-def _without_stroke(objective) -> dict:
+def without_stroke(objective) -> dict:
     """The objective weights without the TMD stroke (a passive car has none); acc if nothing is left."""
     w = {k: float(v) for k, v in zip(METRICS, parse_objective(objective)) if v > 0 and k != "stroke"}
     return w or {"acc": 1.0}
@@ -111,7 +111,7 @@ def baselines(mu: float = 0.2, car=None, road=None, *, which=BASELINES, objectiv
         else:
             r = (retuned or {}).get(name)
             if r is None:
-                r = optimize(0.0, car, road, tune=RETUNE[name], objective=_without_stroke(objective),
+                r = optimize(0.0, car, road, tune=RETUNE[name], objective=without_stroke(objective),
                              constraints=passive_cons, starts=starts, seed=seed)
             design = r.design
         ok, g = feasible_against(design, result.constraints)

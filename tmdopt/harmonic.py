@@ -36,8 +36,8 @@ from tmdopt import checks
 from tmdopt.analysis import freq_response, h2_metrics, sine_metrics
 from tmdopt.h2 import is_stable
 from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
-from tmdopt.optimize import Design, metrics_of
-from tmdopt.problem import METRICS, Structure, excitation_of, pick_best, quarter_car_problem
+from tmdopt.optimize import Design
+from tmdopt.problem import METRICS, Structure, design_of, excitation_of, finalize, pick_best, quarter_car_problem
 from tmdopt.roads import ISO8608, Sine
 from tmdopt.solver import SolverOptions, constrained_minimize
 
@@ -196,22 +196,19 @@ def harmonic_optimize(
     base = problem.structure
     st = HarmonicStructure(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)}, kind=objective,
                            output=OUTPUTS.index(output), f_min=f_min, f_max=f_max)
-    passive = metrics_of(car, None, road)
-    cb = jnp.asarray([c.bound if c.bound is not None else c.factor * passive[c.metric] for c in problem.constraints],
-                     dtype=jnp.float64)
+    data, _ = finalize(problem)  # absolute constraint bounds from the passive car on ``road``
     if objective == "peak":
         p_val, _ = peak_response(car, None, output, f_min, f_max, st.num)
         f_val, _ = peak_response(car, form, output, f_min, f_max, st.num)
     else:
         p_val, f_val = response_at(car, None, freq_hz, output), response_at(car, form, freq_hz, output)
-    data = dict(problem.data, freq=jnp.asarray(float(freq_hz)), constraint_bounds=cb, href=jnp.asarray(p_val))
+    data = dict(data, freq=jnp.asarray(float(freq_hz)), href=jnp.asarray(p_val))
     U0 = jax.vmap(lambda x: st.to_u(x, data))(jnp.asarray(problem.x0))
     sol = jax.tree_util.tree_map(np.asarray, constrained_minimize(st, U0, data, options))
     X = np.asarray(jax.vmap(lambda u: st.physical(u, data))(jnp.asarray(sol.u)))
     best = pick_best(sol.feasible, sol.f, sol.g)
     params = dict(zip(st.tune, map(float, X[best])))
-    car_b = car._replace(ks=params.get("ks", float(car.ks)), cb=params.get("cb", float(car.cb)))
-    tmd_b = TMD(setup.tmd.m, params.get("k_tmd", float(form.k)), params.get("c_tmd", float(form.c)))
+    car_b, tmd_b = design_of(setup, st.tune, X[best])
     aux = sol.aux[best]
     metrics = dict(zip(METRICS[:4], map(float, aux[:4])))
     return {

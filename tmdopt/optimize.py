@@ -46,7 +46,7 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
-from tmdopt.models import TMD, QuarterCar, quarter_car_params
+from tmdopt.models import TMD, QuarterCar
 from tmdopt.problem import (
     METRICS,
     PASSIVE_CONSTRAINTS,
@@ -56,9 +56,8 @@ from tmdopt.problem import (
     default_bounds,
     design_of,
     excitation_of,
-    metric_vector,
     metrics_dict,
-    quarter_car_plant,
+    quarter_car_metric_vector,
     quarter_car_problem,
     solve,
     spectral_band,
@@ -133,8 +132,7 @@ class OptimizeResult(NamedTuple):
 
 @functools.partial(jax.jit, static_argnums=(0, 4, 5, 6))
 def _metrics_jit(excitation, car, tmd, inp, dt=0.0, t_start=0.0, wk_acc=False, band=None):
-    plant = quarter_car_plant(tmd is not None)
-    return metric_vector(plant, quarter_car_params(car, tmd), excitation, inp, dt, t_start, wk_acc, band)
+    return quarter_car_metric_vector(car, tmd, excitation, inp, dt, t_start, wk_acc, band)
 
 
 def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk: bool = False, band=None) -> dict:

@@ -22,7 +22,6 @@ and the paper's formula TMD marked.
 
 from __future__ import annotations
 
-import functools
 from typing import NamedTuple
 
 import jax
@@ -32,7 +31,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.models import QuarterCar
 from tmdopt.optimize import metrics_of
-from tmdopt.problem import METRICS, Constraint, excitation_of, quarter_car_problem
+from tmdopt.problem import METRICS, Constraint, excitation_of, finalize, metrics_dict, quarter_car_problem
 from tmdopt.roads import ISO8608
 from tmdopt.solver import SolverOptions, constrained_minimize
 
@@ -113,9 +112,9 @@ def _setup(mu, car, road, tune, bounds, starts, seed, constrained):
     checks.positive("mu", mu)
     problem, setup = quarter_car_problem(mu, car, road, tune=tune, constraints=[Constraint(c) for c in constrained],
                                          bounds=bounds, starts=starts, seed=seed, rigid_mass=False)
-    passive = metrics_of(setup.car, None, road)
+    data, passive = finalize(problem)  # the passive normalisation; bounds are set per row
     formula = metrics_of(setup.car, setup.formula, road)
-    data = dict(problem.data, scales=jnp.asarray([passive["acc"], passive["sws"], passive["dtl"], passive["sws"], 1.0]))
+    passive = metrics_dict(passive, False)
     return problem.structure, problem.tune, passive, formula, data, problem.x0
 
 

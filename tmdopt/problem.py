@@ -42,18 +42,21 @@ import numpy as np
 
 from tmdopt import checks
 from tmdopt.analysis import freq_response
-from tmdopt.builder import Model, Output, StateSpace
+from tmdopt.builder import Model, StateSpace
 from tmdopt.comfort import wk, wk_h2_squared
 from tmdopt.h2 import is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
+from tmdopt.discretization import road_velocity
 from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
+from tmdopt.profiles import DEFAULT_BAND
 from tmdopt.roads import ISO8608, RoadPSD, Sine
+from tmdopt.simulate import simulate_ss
 from tmdopt.solver import FAST_COMPILE, SolveResult, SolverOptions, solve_one
 from tmdopt.tuning import paper_tmd
 
 __all__ = [
-    "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "SPECTRAL_POINTS", "UNITS", "VARIABLES", "Constraint", "Plant", "TuningProblem",
-    "Structure", "Solution", "canonical_tune", "default_bounds", "excitation_of", "metric_vector", "metrics_dict",
-    "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "quarter_car_plant",
+    "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "SPECTRAL_POINTS", "UNITS", "VARIABLES", "Constraint", "Plant", "QuarterCarSetup", "TuningProblem",
+    "Structure", "Solution", "canonical_tune", "default_bounds", "design_of", "excitation_of", "finalize", "metric_vector", "metrics_dict",
+    "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "quarter_car_metric_vector", "quarter_car_plant",
     "quarter_car_problem", "resolve_bounds", "solve", "spectral_band", "start_points",
 ]
 
@@ -292,9 +295,6 @@ def quarter_car_plant(with_tmd: bool = True) -> Plant:
 
 
 def _profile_rms(plant: Plant, params, x0, dt: float, t_start: float):
-    from tmdopt.discretization import road_velocity
-    from tmdopt.simulate import simulate_ss
-
     ss = plant.state_space(params)
     return simulate_ss(ss, road_velocity(x0, dt), dt, t_start=t_start).rms
 
@@ -306,8 +306,6 @@ SPECTRAL_POINTS = 2001
 def spectral_band(road: RoadPSD, band=None) -> tuple:
     """Temporal band (Hz) of the spectral excitation: ``band`` (Hz) if given, else ISO 8608's
     classification range 0.011–2.83 cycles/m at the road's speed."""
-    from tmdopt.profiles import DEFAULT_BAND
-
     if band is None:
         v = float(road.speed)
         return (DEFAULT_BAND[0] * v, DEFAULT_BAND[1] * v)
@@ -392,6 +390,13 @@ def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t
     zero = jnp.zeros((), rms.dtype)
     vals = [rms[names.index(n)] if n in names else zero for n in METRICS[:4]]
     return jnp.concatenate([jnp.stack(vals), wk_rms.astype(rms.dtype)])
+
+
+def quarter_car_metric_vector(car: QuarterCar, tmd: TMD | None, excitation: str, inp, dt: float = 0.0,
+                              t_start: float = 0.0, wk_acc: bool = False, band=None) -> jnp.ndarray:
+    """:func:`metric_vector` of the quarter car (+ TMD on the body; ``tmd=None``: passive)."""
+    return metric_vector(quarter_car_plant(tmd is not None), quarter_car_params(car, tmd), excitation, inp, dt, t_start,
+                         wk_acc, band)
 
 
 def metrics_dict(vec, wk_acc: bool) -> dict:
@@ -663,6 +668,19 @@ def _solve_jit(st: Structure, X0, data, options: SolverOptions):
     comp = [st.reference_metrics(d, p) for p in data["companions"]]
     comp = jnp.stack(comp) if comp else jnp.zeros((0, len(METRICS)))
     return sol, X, passive, d["constraint_bounds"], comp
+
+
+@functools.partial(jax.jit, static_argnames=("st",))
+def _finalize_jit(st: Structure, data):
+    return st.finalize(data)
+
+
+def finalize(problem: TuningProblem) -> tuple:
+    """``(data, reference metrics)``: the problem's data with the normalisation ``scales`` and the
+    absolute ``constraint_bounds`` (:meth:`Structure.finalize`), for front ends that drive
+    :func:`tmdopt.solver.constrained_minimize` themselves (pareto, harmonic); :func:`solve` does
+    the same inside its own compiled program."""
+    return _finalize_jit(problem.structure, problem.data)
 
 
 def pick_best(feasible, objective, g) -> int:

@@ -39,10 +39,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt import checks
-from tmdopt.models import TMD, QuarterCar, quarter_car_params
+from tmdopt.models import TMD, QuarterCar
 from tmdopt.optimize import Design
 from tmdopt.problem import (
-    METRICS, PASSIVE_CONSTRAINTS, Structure, excitation_of, metric_vector, pick_best, quarter_car_plant,
+    METRICS, PASSIVE_CONSTRAINTS, Structure, design_of, excitation_of, pick_best, quarter_car_metric_vector,
     quarter_car_problem,
 )
 from tmdopt.roads import ISO8608
@@ -232,9 +232,7 @@ def robust_optimize(
     X = np.asarray(X)
     best = pick_best(s.feasible, s.f, s.g)
     params = dict(zip(tune, map(float, X[best, :n])))
-    car_b = car._replace(ks=params.get("ks", float(car.ks)), cb=params.get("cb", float(car.cb)))
-    t = setup.tmd
-    tmd_b = TMD(t.m, params.get("k_tmd", float(t.k)), params.get("c_tmd", float(t.c)))
+    car_b, tmd_b = design_of(setup, tune, X[best, :n])
     P = mbs.shape[0]
     fp, m = s.aux[best][:P], s.aux[best][P:].reshape(P, len(METRICS))
     keep = METRICS if st.wk_acc else METRICS[:4]
@@ -285,7 +283,7 @@ class Detuning(NamedTuple):
 def _detuning_jit(excitation, car0, cars, tmds, inp, mbs, wk):
     """(D, P, 5) metrics of designs (cars, tmds batched (D,)) at body masses mbs (P,); (P, 5) passive car0."""
     def mv(car, tmd):
-        return metric_vector(quarter_car_plant(tmd is not None), quarter_car_params(car, tmd), excitation, inp, 0.0, 0.0, wk)
+        return quarter_car_metric_vector(car, tmd, excitation, inp, 0.0, 0.0, wk)
 
     def at(car, tmd):
         return jax.vmap(lambda mb: mv(car._replace(mb=mb), tmd))(mbs)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from tmdopt.baselines import RETUNE, baselines, parse_baselines
+from tmdopt.baselines import RETUNE, baselines, parse_baselines, without_stroke
 from tmdopt.cli.common import CliError, add_json_option, add_road_options, check_writable, emit_json, option, road_from_args, run
 from tmdopt.models import QuarterCar
 from tmdopt.optimize import optimize
@@ -103,7 +103,7 @@ def _solve_all(args, a: dict) -> dict:
         r_tmd = optimize(args.mu, tune=tuple(v for v in tune if v not in susp),
                          bounds={k: v for k, v in bnd.items() if k not in susp} or None, **common)
         r_sus = optimize(0.0, tune=susp, bounds={k: v for k, v in bnd.items() if k in susp} or None,
-                         **dict(common, objective=_no_stroke(args.objective),
+                         **dict(common, objective=without_stroke(args.objective),
                                 constraints=tuple(c for c in constraints if c.metric != "stroke")))
         out["designs"] = [r.passive, r.formula, r_tmd.design, r_sus.design, r.design]
         out["names"] = ["passive", "formula", "TMD only", "susp. only", "learned"]
@@ -114,12 +114,6 @@ def _solve_all(args, a: dict) -> dict:
                                  constraints=constraints, starts=min(args.starts, 16), seed=args.seed, result=r,
                                  retuned=out["retuned"])
     return out
-
-
-def _no_stroke(objective: str) -> str:
-    w = {k: v for k, v in zip(("acc", "sws", "dtl", "stroke", "wk_acc"), parse_objective(objective)) if v > 0}
-    w.pop("stroke", None)
-    return ",".join(f"{k}={v:g}" for k, v in w.items()) or "acc"
 
 
 def _json(args, a: dict, s: dict) -> dict:
