@@ -379,6 +379,9 @@ def road_h2_squared(model, params, outputs) -> jnp.ndarray:
     """
     if not model.has_road:
         raise ValueError("road_h2_squared needs a model with a road input")
+    if not model.simple:
+        raise ValueError("road_h2_squared needs point masses on one road without inerters; "
+                         "use h2_squared(model.state_space(...)) for rigid bodies, several roads or inerters")
     if any(e.b == _GROUND for e in model.springs + model.dampers):
         raise ValueError("road_h2_squared needs a model without elements to ground")
     n = model.n_dof
@@ -402,7 +405,7 @@ def road_h2_squared(model, params, outputs) -> jnp.ndarray:
     delta, adj = _pdet_adj(P)
     mw = [x * w2 for x in m]
     N = [_psum([_pscale(adj[i][j], mw[j]) for j in range(n)]) for i in range(n)]
-    idx = model._index
+    idx = model.index
     # In s̃ = s/ω, with Ñ = adj(P̃) (M ω²) 1 = ω² N(ω s̃) and Δ̃ = Δ(ω s̃):
     #   Z/V0 = -(s̃/ω) Ñ/Δ̃,  V/V0 = (Δ̃ - s̃² Ñ)/Δ̃,  A/V0 = ω s̃ (Δ̃ - s̃² Ñ)/Δ̃;
     # `fac` carries the ω factors and element constants.

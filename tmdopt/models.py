@@ -24,7 +24,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 
 from tmdopt import checks
-from tmdopt.builder import GROUND, ROAD, Damper, Force, Mass, Model, Spring, acc, force, rel
+from tmdopt.builder import GROUND, ROAD, Damper, Force, Mass, Model, Spring, acc, force, rel, replace
 
 
 class QuarterCar(NamedTuple):
@@ -105,19 +105,20 @@ class SDOF(NamedTuple):
 
 
 def attach_tmd(model: Model, host: str, name: str = "tmd") -> Model:
-    """Return ``model`` with a TMD (mass + spring + damper) hung on node ``host``.
+    """Return ``model`` with a TMD (mass + spring + damper) hung on node or point ``host``.
 
     The new node is ``name``; its parameters are ``m_<name>``, ``k_<name>``,
     ``c_<name>`` and its elements ``<name>_spring`` / ``<name>_damper``
     (element force ``k (x_tmd - x_host)``).
     """
-    if host not in model.nodes:
-        raise ValueError(f"attach_tmd: host node {host!r} not in {model.nodes}")
-    return Model(
+    hosts = model.nodes + tuple(p.name for p in model.points)
+    if host not in hosts:
+        raise ValueError(f"attach_tmd: host node {host!r} not in {hosts}")
+    return replace(
+        model,
         masses=model.masses + (Mass(name, f"m_{name}"),),
         springs=model.springs + (Spring(f"{name}_spring", name, host, f"k_{name}"),),
         dampers=model.dampers + (Damper(f"{name}_damper", name, host, f"c_{name}"),),
-        forces=model.forces,
     )
 
 
