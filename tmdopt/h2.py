@@ -56,6 +56,7 @@ from tmdopt.builder import GROUND as _GROUND
 from tmdopt.builder import ROAD as _ROAD
 from tmdopt.builder import Damper as _Damper
 from tmdopt.builder import StateSpace
+from tmdopt.discretization import expm
 
 
 def gauss_solve(M, b):
@@ -66,10 +67,11 @@ def gauss_solve(M, b):
     intra-op thread pool from a pool thread and, on a 2-core machine, waits forever for
     itself (observed with gdb: ``jax::ParallelBatchMap`` blocked in ``BlockingCounter::Wait``;
     jax 0.10.2). This loop has no custom calls, vmaps into plain batched ops, and is
-    forward-differentiable. M: (n, n), b: (n,).
+    forward-differentiable. M: (n, n), b: (n,) or (n, k) (k right-hand sides, one elimination).
     """
     n = M.shape[0]
-    Ab = jnp.concatenate([M, b[:, None]], axis=1)
+    vector = b.ndim == 1
+    Ab = jnp.concatenate([M, b[:, None] if vector else b], axis=1)
     rows = jnp.arange(n)
 
     def elim(k, Ab):
@@ -82,7 +84,7 @@ def gauss_solve(M, b):
         return Ab - f[:, None] * Ab[k][None, :]
 
     Ab = jax.lax.fori_loop(0, n, elim, Ab)
-    U, y = Ab[:, :n], Ab[:, n]
+    U, y = Ab[:, :n], (Ab[:, n] if vector else Ab[:, n:])
 
     def back(i, x):
         k = n - 1 - i
@@ -107,6 +109,52 @@ def solve_lyapunov(A: jnp.ndarray, Q: jnp.ndarray) -> jnp.ndarray:
     # vec in column-major order: vec(A X) = (I ⊗ A) vec X, vec(X Aᵀ) = (A ⊗ I) vec X
     x = gauss_solve(L, -Q.T.reshape(-1))
     return x.reshape(n, n).T
+
+
+def solve_lyapunov_many(A: jnp.ndarray, Qs: jnp.ndarray) -> jnp.ndarray:
+    """Solve ``A X_i + X_i Aᵀ + Q_i = 0`` for several ``Q_i`` with one elimination (Kronecker method).
+
+    ``Q_i`` need not be symmetric: with ``Q = B_f B_rᵀ`` this is the Sylvester equation of a
+    cross-Gramian. Args: A (n, n), Hurwitz; Qs (k, n, n). Returns (k, n, n).
+    """
+    n = A.shape[-1]
+    I = jnp.eye(n, dtype=A.dtype)
+    L = jnp.kron(I, A) + jnp.kron(A, I)
+    rhs = -jnp.swapaxes(Qs, -1, -2).reshape(Qs.shape[0], -1).T  # (n², k), column-major vec per Q
+    x = gauss_solve(L, rhs)
+    return jnp.swapaxes(x.T.reshape(Qs.shape[0], n, n), -1, -2)
+
+
+def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1) -> jnp.ndarray:
+    """Output variances per unit white-noise intensity when input ``rear`` is input ``front`` delayed by ``tau``.
+
+    For ``x' = A x + B_f w(t) + B_r w(t - τ)`` with ``E[w(t) w(t')] = δ(t - t')``, the stationary
+    covariance is exactly (no Padé approximation)::
+
+        P = P_f + P_r + e^{Aτ} X + (e^{Aτ} X)ᵀ,
+        A P_f + P_f Aᵀ + B_f B_fᵀ = 0,  A P_r + P_r Aᵀ + B_r B_rᵀ = 0,  A X + X Aᵀ + B_f B_rᵀ = 0,
+
+    since ``E[x xᵀ]``'s cross term is ``∫_0^∞ e^{A(s+τ)} B_f B_rᵀ e^{Aᵀ s} ds``. ``P_f + P_r`` is one
+    Lyapunov solve (the equation is linear in Q) and X a second, both from one elimination. The
+    variance of output i is ``C_i P C_iᵀ``: the same as ``(1/2π) ∫ |H_f(jω) + H_r(jω) e^{-jωτ}|² dω``.
+
+    Args:
+        ss: state space with at least two inputs (unbatched; vmap for batches).
+        tau: the delay, s (>= 0; may be traced).
+        front, rear: the input columns (static ints).
+
+    Returns:
+        (q,) variances; ``inf`` for an unstable system or an output fed through (D ≠ 0) by either input.
+    """
+    A, B, C, D = ss
+    bf, br = B[:, front], B[:, rear]
+    Qs = jnp.stack([jnp.outer(bf, bf) + jnp.outer(br, br), jnp.outer(bf, br)])
+    Psum, X = solve_lyapunov_many(A, Qs)
+    E = expm(A * tau) @ X
+    P = Psum + E + E.T
+    val = jnp.einsum("qi,ij,qj->q", C, P, C)
+    val = jnp.where(is_stable(A), jnp.maximum(val, 0.0), jnp.inf)
+    return jnp.where((D[:, front] != 0) | (D[:, rear] != 0), jnp.inf, val)
 
 
 def time_scale(A: jnp.ndarray) -> jnp.ndarray:

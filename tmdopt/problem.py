@@ -44,7 +44,7 @@ from tmdopt import checks
 from tmdopt.analysis import freq_response
 from tmdopt.builder import Model, StateSpace
 from tmdopt.comfort import wk, wk_h2_squared
-from tmdopt.h2 import is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
+from tmdopt.h2 import delayed_h2_squared, h2_squared, is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
 from tmdopt.discretization import road_velocity
 from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
 from tmdopt.profiles import DEFAULT_BAND
@@ -98,8 +98,8 @@ class Constraint(NamedTuple):
     factor: float = 1.0
 
     @classmethod
-    def parse(cls, text: str) -> "Constraint":
-        """Parse ``"sws<=passive"``, ``"dtl<=1.05*passive"``, ``"stroke<=0.05"``.
+    def parse(cls, text: str, metrics: Sequence[str] = METRICS) -> "Constraint":
+        """Parse ``"sws<=passive"``, ``"dtl<=1.05*passive"``, ``"stroke<=0.05"`` (metric among ``metrics``).
 
         Raises:
             ValueError: malformed text, unknown metric, non-positive number.
@@ -109,8 +109,8 @@ class Constraint(NamedTuple):
             raise ValueError(f"constraint must look like METRIC<=BOUND (e.g. sws<=passive), got {text!r}")
         metric, rhs = s.split("<=", 1)
         metric = metric.lower()
-        if metric not in METRICS:
-            raise ValueError(f"constraint metric must be one of {', '.join(METRICS)}, got {metric!r} in {text!r}")
+        if metric not in metrics:
+            raise ValueError(f"constraint metric must be one of {', '.join(metrics)}, got {metric!r} in {text!r}")
         try:
             if rhs.lower() == "passive":
                 out = cls(metric)
@@ -120,13 +120,13 @@ class Constraint(NamedTuple):
                 out = cls(metric, float(rhs))
         except ValueError:
             raise ValueError(f"constraint bound must be a number, 'passive' or 'F*passive', got {rhs!r} in {text!r}") from None
-        out.check()
+        out.check(metrics)
         return out
 
-    def check(self) -> None:
-        """Raises ValueError for an unknown metric or a non-positive bound / factor."""
-        if self.metric not in METRICS:
-            raise ValueError(f"Constraint.metric must be one of {METRICS}, got {self.metric!r}")
+    def check(self, metrics: Sequence[str] = METRICS) -> None:
+        """Raises ValueError for an unknown metric (not among ``metrics``) or a non-positive bound / factor."""
+        if self.metric not in metrics:
+            raise ValueError(f"Constraint.metric must be one of {tuple(metrics)}, got {self.metric!r}")
         if self.bound is None:
             checks.positive("Constraint.factor", self.factor)
             if self.metric == "stroke":
@@ -144,22 +144,22 @@ PASSIVE_CONSTRAINTS = (Constraint("sws"), Constraint("dtl"))
 """The default: SWS and DTL RMS no worse than the passive car on the same input."""
 
 
-def parse_constraints(constraints) -> tuple:
-    """``None`` / ``()`` / one / several :class:`Constraint` or strings -> checked tuple."""
+def parse_constraints(constraints, metrics: Sequence[str] = METRICS) -> tuple:
+    """``None`` / ``()`` / one / several :class:`Constraint` or strings -> checked tuple (metrics among ``metrics``)."""
     if constraints is None:
         return ()
     if isinstance(constraints, (str, Constraint)):
         constraints = (constraints,)
-    out = tuple(Constraint.parse(c) if isinstance(c, str) else c for c in constraints)
+    out = tuple(Constraint.parse(c, metrics) if isinstance(c, str) else c for c in constraints)
     for c in out:
         if not isinstance(c, Constraint):
             raise ValueError(f"constraints must be Constraint objects or strings, got {c!r}")
-        c.check()
+        c.check(metrics)
     return out
 
 
-def parse_weights(text: str) -> dict:
-    """``"acc"`` or ``"acc=1,sws=0.5"`` -> ``{metric: weight}``."""
+def parse_weights(text: str, metrics: Sequence[str] = METRICS) -> dict:
+    """``"acc"`` or ``"acc=1,sws=0.5"`` -> ``{metric: weight}`` (metrics among ``metrics``)."""
     out = {}
     for part in str(text).replace(" ", "").split(","):
         if not part:
@@ -173,23 +173,23 @@ def parse_weights(text: str) -> dict:
         else:
             out[part.lower()] = 1.0
     for k in out:
-        if k not in METRICS:
-            raise ValueError(f"objective metric must be one of {', '.join(METRICS)}, got {k!r}")
+        if k not in metrics:
+            raise ValueError(f"objective metric must be one of {', '.join(metrics)}, got {k!r}")
     return out
 
 
-def parse_objective(objective) -> np.ndarray:
-    """A metric name, ``"acc=1,sws=0.5"`` or ``{metric: weight}`` -> (len(METRICS),) weights."""
+def parse_objective(objective, metrics: Sequence[str] = METRICS) -> np.ndarray:
+    """A metric name, ``"acc=1,sws=0.5"`` or ``{metric: weight}`` -> (len(metrics),) weights."""
     if isinstance(objective, str):
-        objective = parse_weights(objective)
+        objective = parse_weights(objective, metrics)
     if not isinstance(objective, Mapping) or not objective:
         raise ValueError(f"objective must be a metric name or a {{metric: weight}} mapping, got {objective!r}")
-    w = np.zeros(len(METRICS))
+    w = np.zeros(len(metrics))
     for k, v in objective.items():
-        if k not in METRICS:
-            raise ValueError(f"objective metric must be one of {', '.join(METRICS)}, got {k!r}")
+        if k not in metrics:
+            raise ValueError(f"objective metric must be one of {', '.join(metrics)}, got {k!r}")
         checks.nonnegative(f"objective weight {k}", v)
-        w[METRICS.index(k)] = float(v)
+        w[list(metrics).index(k)] = float(v)
     if not w.sum() > 0:
         raise ValueError(f"objective needs a positive weight, got {objective!r}")
     return w
@@ -210,12 +210,17 @@ def canonical_tune(tune, with_tmd: bool = True, variables: Sequence[str] = VARIA
     return tuple(v for v in variables if v in tune)
 
 
-def resolve_bounds(bounds, tune: tuple, defaults: Mapping) -> dict:
+def resolve_bounds(bounds, tune: tuple, defaults: Mapping, linear: Sequence[str] = ()) -> dict:
     """The one meaning of ``bounds``: ``None`` or ``"default"`` -> the documented defaults;
     a mapping overrides them per variable, ``{name: None}`` leaving that variable unbounded.
 
+    Args:
+        linear: names tuned on a linear (not log) scale, e.g. a position: their bounds may be
+            negative and are required.
+
     Returns:
-        ``{name: (lo, hi) | None}`` for every tuned name, checked (0 < lo < hi, finite).
+        ``{name: (lo, hi) | None}`` for every tuned name, checked (0 < lo < hi, finite; for
+        ``linear`` names finite lo < hi).
     """
     if bounds is None or (isinstance(bounds, str) and bounds == "default"):
         bnd = {v: defaults[v] for v in tune}
@@ -232,11 +237,14 @@ def resolve_bounds(bounds, tune: tuple, defaults: Mapping) -> dict:
                 lo, hi = b
             except (TypeError, ValueError):
                 raise ValueError(f"bounds[{v!r}] must be (lower, upper) or None, got {b!r}") from None
-            checks.positive(f"bounds[{v!r}] lower", lo)
-            checks.positive(f"bounds[{v!r}] upper", hi)
+            check = checks.finite if v in linear else checks.positive
+            check(f"bounds[{v!r}] lower", lo)
+            check(f"bounds[{v!r}] upper", hi)
             if not hi > lo:
                 raise ValueError(f"bounds[{v!r}] needs upper > lower, got {b!r}")
             bnd[v] = (float(lo), float(hi))
+        elif v in linear:
+            raise ValueError(f"bounds[{v!r}] is required: {v!r} is tuned on a linear scale (a position)")
     return bnd
 
 
@@ -267,20 +275,44 @@ class Plant:
     Attributes:
         model: the :class:`~tmdopt.builder.Model` (road input 0 = road velocity).
         outputs: one :class:`~tmdopt.builder.Output` per entry of ``names``.
-        names: metric names (from :data:`METRICS`, without ``wk_acc``, which is derived from
+        names: metric names (from ``metrics``, without ``wk_acc``, which is derived from
             ``acc``) of the outputs; metrics the plant lacks are reported 0.
+        metrics: the vocabulary, in metric-vector order (default :data:`METRICS`; the half car
+            has its own, :data:`tmdopt.half_car.HALF_CAR_METRICS`). A problem's tuned and
+            reference plants share it.
+        wheelbase: ``()`` (one road input), or the names of the front and rear axle offset
+            parameters (m): the model's road input 1 (rear) is then input 0 (front) delayed by
+            ``τ = (x_front - x_rear) / V`` (exact H2 by :func:`tmdopt.h2.delayed_h2_squared`).
+        scale_as: ``((metric, other), ...)``: metrics the reference plant lacks are normalised
+            by ``other`` (default :data:`SCALE_AS`).
     """
 
     model: Model
     outputs: tuple
     names: tuple
+    metrics: tuple = METRICS
+    wheelbase: tuple = ()
+    scale_as: tuple = tuple(SCALE_AS.items())
 
     def __post_init__(self):
         if len(self.outputs) != len(self.names):
             raise ValueError(f"Plant needs one output per name, got {len(self.outputs)} outputs for {self.names}")
         for n in self.names:
-            if n not in METRICS or n == "wk_acc":
-                raise ValueError(f"Plant metric names must be among {METRICS[:4]}, got {n!r}")
+            if n not in self.metrics or n == "wk_acc":
+                raise ValueError(f"Plant metric names must be among {self.metrics}, got {n!r}")
+        if self.wheelbase and (len(self.wheelbase) != 2 or len(self.model.used_roads) != 2):
+            raise ValueError("Plant.wheelbase needs (front offset, rear offset) names and a model with two roads")
+
+    def tau(self, params, speed):
+        """The rear road's delay ``(x_front - x_rear) / V``, s (0 without a wheelbase)."""
+        if not self.wheelbase:
+            return jnp.zeros(())
+        f, r = self.wheelbase
+        return (jnp.asarray(params[f], jnp.float64) - jnp.asarray(params[r], jnp.float64)) / speed
+
+    def scale_of(self, name: str) -> str:
+        """The reference metric that normalises ``name``."""
+        return dict(self.scale_as).get(name, name)
 
     def state_space(self, params) -> StateSpace:
         """State space with the metric outputs, in ``names`` order."""
@@ -294,9 +326,43 @@ def quarter_car_plant(with_tmd: bool = True) -> Plant:
                  ("acc", "sws", "dtl") + (("stroke",) if with_tmd else ()))
 
 
-def _profile_rms(plant: Plant, params, x0, dt: float, t_start: float):
+def delayed_profile(x0, dt: float, tau):
+    """The rear road of a vehicle whose rear axle meets profile ``x0`` ``tau`` seconds after the front.
+
+    ``x_r(t_k) = x0(t_k - τ)``: exact at whole samples (``τ/dt`` within 1e-9 of an integer is
+    taken as that integer), linear interpolation between samples otherwise; before the profile's
+    start (``t < τ``) the rear wheel stands at ``x0[0]``. Differentiable in ``tau``.
+
+    Args:
+        x0: (N,) front road displacement at ``t_k = k dt``, m. dt: s. tau: s (>= 0, may be traced).
+
+    Returns:
+        (N,) rear road displacement, m.
+    """
+    x0 = jnp.asarray(x0, jnp.float64)
+    m = jnp.asarray(tau, jnp.float64) / dt
+    m = jnp.where(jnp.abs(m - jnp.round(m)) < 1e-9, jnp.round(m), m)
+    pos = jnp.arange(x0.shape[-1], dtype=jnp.float64) - m
+    i = jnp.floor(pos)
+    frac = pos - i
+    lo = jnp.clip(i, 0, x0.shape[-1] - 1).astype(jnp.int32)
+    hi = jnp.clip(i + 1, 0, x0.shape[-1] - 1).astype(jnp.int32)
+    val = x0[lo] + frac * (x0[hi] - x0[lo])
+    return jnp.where(pos < 0, x0[0], val)
+
+
+def road_inputs(plant: Plant, params, x0, dt: float, speed=None):
+    """(N, p) velocity inputs of ``plant`` for the sampled road ``x0`` (front road; the rear one
+    delayed by :meth:`Plant.tau` where the plant has a wheelbase)."""
+    v = road_velocity(x0, dt)
+    if not plant.wheelbase:
+        return v
+    return jnp.concatenate([v, road_velocity(delayed_profile(x0, dt, plant.tau(params, speed)), dt)], axis=1)
+
+
+def _profile_rms(plant: Plant, params, x0, dt: float, t_start: float, speed=None):
     ss = plant.state_space(params)
-    return simulate_ss(ss, road_velocity(x0, dt), dt, t_start=t_start).rms
+    return simulate_ss(ss, road_inputs(plant, params, x0, dt, speed), dt, t_start=t_start).rms
 
 
 SPECTRAL_POINTS = 2001
@@ -316,27 +382,32 @@ def spectral_band(road: RoadPSD, band=None) -> tuple:
     return lo, hi
 
 
-def _road_frequency_response(ss: StateSpace, f):
+def _road_frequency_response(ss: StateSpace, f, tau=None):
     """(nf, q) response to input 0 at ``f`` Hz, from the transfer-function polynomials (Faddeev–LeVerrier
     in the time-scaled variable s/ω_s, as :func:`tmdopt.h2.h2_squared` does): one polynomial evaluation per
-    frequency instead of one complex linear solve."""
+    frequency instead of one complex linear solve. With ``tau``: ``H_0 + H_1 e^{-jωτ}`` (rear road
+    delayed)."""
     A, B, C, D = ss
     scale = time_scale(A)
-    den, num = transfer_coefficients(A / scale, B[:, :1], C)
+    k = 1 if tau is None else 2
+    den, num = transfer_coefficients(A / scale, B[:, :k], C)
     s = (2j * jnp.pi * f) / scale
     n = den.shape[0] - 1
     powers = s[:, None] ** jnp.arange(n, -1, -1)  # (nf, n+1), highest first
     d = powers @ den.astype(powers.dtype)
-    nm = powers[:, 1:] @ num[:, :, 0].astype(powers.dtype)  # (nf, q)
-    return nm / (scale * d[:, None]) + D[:, 0][None, :]
+    if tau is None:
+        nm = powers[:, 1:] @ num[:, :, 0].astype(powers.dtype)  # (nf, q)
+        return nm / (scale * d[:, None]) + D[:, 0][None, :]
+    H = jnp.einsum("fi,iqp->fqp", powers[:, 1:], num.astype(powers.dtype)) / (scale * d[:, None, None]) + D[None, :, :k]
+    return H[:, :, 0] + H[:, :, 1] * jnp.exp(-2j * jnp.pi * f * tau)[:, None]
 
 
-def _spectral_rms(ss, road, band, num: int, wk_acc: bool, acc_index: int):
+def _spectral_rms(ss, road, band, num: int, wk_acc: bool, acc_index: int, tau=None):
     """Band-limited RMS per output on a RoadPSD of any waviness: ``sqrt(∫ |H_x0|² G(f) df)``
     (trapezoid in log f), and the Wk-weighted RMS of output ``acc_index``."""
     lf = jnp.linspace(jnp.log(band[0]), jnp.log(band[1]), num)
     f = jnp.exp(lf)
-    H = _road_frequency_response(ss, f) * (2j * jnp.pi * f)[:, None]  # per metre of road displacement
+    H = _road_frequency_response(ss, f, tau) * (2j * jnp.pi * f)[:, None]  # per metre of road displacement
     G = road.temporal_psd(f) * f  # d f = f d(log f)
     S = jnp.abs(H) ** 2 * G[:, None]
     ok = is_stable(ss.A)
@@ -348,26 +419,44 @@ def _spectral_rms(ss, road, band, num: int, wk_acc: bool, acc_index: int):
     return rms, wk_rms
 
 
+def _road_variance(plant: Plant, params, road) -> jnp.ndarray:
+    """(q,) output variances on a waviness-2 RoadPSD: the closed-form fast path for simple models,
+    the delayed-input Gramian for a plant with a wheelbase, the Lyapunov Gramian otherwise."""
+    W = road.velocity_intensity
+    if plant.model.simple:
+        return road_h2_squared(plant.model, params, plant.outputs) * W
+    ss = plant.state_space(params)
+    if plant.wheelbase:
+        return delayed_h2_squared(ss, plant.tau(params, road.speed)) * W
+    return sum(h2_squared(ss, i, method="lyapunov") for i in range(len(plant.model.used_roads))) * W
+
+
 def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t_start: float = 0.0,
-                  wk_acc: bool = False, band=None, num: int = SPECTRAL_POINTS) -> jnp.ndarray:
-    """(len(METRICS),) RMS metrics of one design; 0 for a metric the plant lacks (``wk_acc``
+                  wk_acc: bool = False, band=None, num: int = SPECTRAL_POINTS, speed=None) -> jnp.ndarray:
+    """(len(plant.metrics),) RMS metrics of one design; 0 for a metric the plant lacks (``wk_acc``
     unless asked for); ``inf`` if unstable.
 
     Args:
         plant: :class:`Plant`. params: its parameter pytree (SI).
         excitation: ``"random"`` (``inp`` a RoadPSD: exact H2 by closed-form transfer
-            coefficients, :func:`tmdopt.h2.road_h2_squared`), ``"sine"`` (``inp`` a Sine:
+            coefficients, :func:`tmdopt.h2.road_h2_squared`, or with a wheelbase delay by
+            :func:`tmdopt.h2.delayed_h2_squared`), ``"sine"`` (``inp`` a Sine:
             steady state) or ``"profile"`` (``inp`` the (N,) road displacement, m, sampled at
             ``dt``: time-domain RMS over ``t >= t_start`` through :func:`tmdopt.simulate_ss`;
             stroke and ``wk_acc`` not available there), or ``"spectral"`` (``inp`` a RoadPSD of
             any waviness: RMS over ``band`` = (lo, hi) Hz by ``num``-point quadrature).
         wk_acc: also compute the ISO 2631-1 Wk-weighted acceleration of the ``acc`` output.
+        speed: vehicle speed, m/s, for a plant with a wheelbase on a Sine or a profile (a
+            RoadPSD carries its own).
     """
     names = plant.names
     wk_rms = jnp.zeros((1,), jnp.float64)
+    if plant.wheelbase and excitation in ("sine", "profile") and speed is None:
+        raise ValueError(f"a plant with a wheelbase needs the speed for a {excitation} input")
+    if plant.wheelbase and wk_acc:
+        raise ValueError("wk_acc is not available for a plant with a wheelbase delay")
     if excitation == "random":
-        var = road_h2_squared(plant.model, params, plant.outputs) * inp.velocity_intensity
-        rms = safe_sqrt(var)
+        rms = safe_sqrt(_road_variance(plant, params, inp))
         if wk_acc:
             ss = plant.state_space(params)
             i = names.index("acc")
@@ -375,21 +464,24 @@ def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t
             wk_rms = safe_sqrt(jnp.reshape(wk_h2_squared(ss), (1,)) * inp.velocity_intensity)
     elif excitation == "sine":
         ss = plant.state_space(params)
-        H = freq_response(ss, jnp.reshape(inp.freq, (1,)))[0, :, 0] * (2j * jnp.pi * inp.freq)
+        tau = plant.tau(params, speed) if plant.wheelbase else None
+        H = _road_frequency_response(ss, jnp.reshape(inp.freq, (1,)), tau)[0] * (2j * jnp.pi * inp.freq)
         rms = jnp.where(is_stable(ss.A), inp.amplitude * jnp.abs(H) / jnp.sqrt(2.0), jnp.inf)
         if wk_acc:
             wk_rms = jnp.reshape(rms[names.index("acc")] * jnp.abs(wk(2j * jnp.pi * inp.freq)), (1,))
     elif excitation == "spectral":
         idx = names.index("acc") if "acc" in names else 0
-        rms, wk_rms = _spectral_rms(plant.state_space(params), inp, band, num, wk_acc, idx)
+        tau = plant.tau(params, inp.speed) if plant.wheelbase else None
+        rms, wk_rms = _spectral_rms(plant.state_space(params), inp, band, num, wk_acc, idx, tau)
     elif excitation == "profile":
-        r = _profile_rms(plant, params, inp, dt, t_start)
+        r = _profile_rms(plant, params, inp, dt, t_start, speed)
         rms = jnp.where(jnp.asarray([n == "stroke" for n in names]), 0.0, r)
     else:
         raise ValueError(f"excitation must be 'random', 'spectral', 'sine' or 'profile', got {excitation!r}")
     zero = jnp.zeros((), rms.dtype)
-    vals = [rms[names.index(n)] if n in names else zero for n in METRICS[:4]]
-    return jnp.concatenate([jnp.stack(vals), wk_rms.astype(rms.dtype)])
+    wk_rms = wk_rms.astype(rms.dtype)
+    return jnp.stack([wk_rms[0] if n == "wk_acc" else rms[names.index(n)] if n in names else zero
+                      for n in plant.metrics])
 
 
 def quarter_car_metric_vector(car: QuarterCar, tmd: TMD | None, excitation: str, inp, dt: float = 0.0,
@@ -399,11 +491,11 @@ def quarter_car_metric_vector(car: QuarterCar, tmd: TMD | None, excitation: str,
                          wk_acc, band)
 
 
-def metrics_dict(vec, wk_acc: bool) -> dict:
-    """Metric vector (len(METRICS),) -> ``{name: float}``; ``wk_acc`` only where it was computed."""
-    d = dict(zip(METRICS, map(float, np.asarray(vec))))
+def metrics_dict(vec, wk_acc: bool, metrics: Sequence[str] = METRICS) -> dict:
+    """Metric vector (len(metrics),) -> ``{name: float}``; ``wk_acc`` only where it was computed."""
+    d = dict(zip(metrics, map(float, np.asarray(vec))))
     if not wk_acc:
-        d.pop("wk_acc")
+        d.pop("wk_acc", None)
     return d
 
 
@@ -424,6 +516,8 @@ class Structure:
         excitation: "random" | "spectral" | "sine" | "profile". dt, t_start: profile sample
             interval and RMS window start, s. wk_acc: compute the Wk-weighted acceleration.
         num: quadrature points of the spectral excitation (its band, Hz, is ``data["band"]``).
+        linear: per tuned name, whether it is tuned on a linear scale (a position, may be
+            negative; always bounded) instead of in log space.
     """
 
     plant: Plant
@@ -436,6 +530,15 @@ class Structure:
     t_start: float = 0.0
     wk_acc: bool = False
     num: int = SPECTRAL_POINTS
+    linear: tuple = ()
+
+    @property
+    def metric_names(self) -> tuple:
+        """The metric vocabulary (the plant's), in metric-vector order."""
+        return self.plant.metrics
+
+    def _is_linear(self):
+        return jnp.asarray(self.linear if self.linear else (False,) * len(self.tune))
 
     def __call__(self, u, data):
         x = self.physical(u, data)
@@ -447,7 +550,7 @@ class Structure:
         """``g = metric / bound - 1`` per constraint (<= 0 feasible)."""
         if not self.constrained:
             return jnp.zeros((0,), metrics.dtype)
-        idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
+        idx = jnp.asarray([self.metric_names.index(c) for c in self.constrained], dtype=jnp.int32)
         return metrics[idx] / data["constraint_bounds"] - 1.0
 
     def project_gradient(self, u, dL):
@@ -468,12 +571,16 @@ class Structure:
         return jnp.where(b, lo + (hi - lo) * 0.5 * (1.0 + jnp.sin(u)), ref + u)
 
     def physical(self, u, data):
-        """u -> tuned values (SI)."""
-        return jnp.exp(self.log_values(u, data))
+        """u -> tuned values (SI). Linear names: ``lo + (hi - lo)(1 + sin u)/2`` (``log_lo``/``log_hi``
+        then hold the plain bounds)."""
+        v = self.log_values(u, data)
+        if not any(self.linear):
+            return jnp.exp(v)
+        return jnp.where(self._is_linear(), v, jnp.exp(jnp.where(self._is_linear(), 0.0, v)))
 
     def to_u(self, x, data):
         """Inverse transform (x strictly inside its bounds)."""
-        lx = jnp.log(x)
+        lx = jnp.log(x) if not any(self.linear) else jnp.where(self._is_linear(), x, jnp.log(jnp.where(self._is_linear(), 1.0, x)))
         lo, hi, ref = data["log_lo"], data["log_hi"], data["log_ref"]
         b = jnp.asarray(self.bounded)
         span = jnp.where(b, hi - lo, 1.0)
@@ -493,7 +600,7 @@ class Structure:
     def evaluate(self, plant: Plant, params, data):
         """Metrics of ``plant`` at ``params`` on this problem's input."""
         return metric_vector(plant, params, self.excitation, data["input"], self.dt, self.t_start, self.wk_acc,
-                             data.get("band"), self.num)
+                             data.get("band"), self.num, data.get("speed"))
 
     def reference_metrics(self, data, params=None):
         """Metrics of the reference plant (``data["reference"]`` or ``params``)."""
@@ -503,11 +610,12 @@ class Structure:
         """Data with the normalisation ``scales`` and absolute constraint bounds ``constraint_bounds``
         (from the reference metrics); also returns the reference metrics."""
         passive = self.reference_metrics(data)
-        scales = jnp.stack([passive[METRICS.index(SCALE_AS.get(n, n))] if n != "wk_acc" or self.wk_acc
-                            else jnp.ones_like(passive[0]) for n in METRICS])
+        names = self.metric_names
+        scales = jnp.stack([passive[names.index(self.plant.scale_of(n))] if n != "wk_acc" or self.wk_acc
+                            else jnp.ones_like(passive[0]) for n in names])
         bounds_abs = data["constraint_abs"]
         if self.constrained:
-            idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
+            idx = jnp.asarray([names.index(c) for c in self.constrained], dtype=jnp.int32)
             bounds_abs = jnp.where(data["constraint_abs"] > 0, data["constraint_abs"], data["constraint_factor"] * passive[idx])
         return dict(data, scales=scales, constraint_bounds=bounds_abs), passive
 
@@ -554,18 +662,21 @@ def _check_profile(road, t_start) -> None:
 
 
 def _check_metrics_available(plant: Plant, excitation: str, weights, constraints) -> None:
-    used = {m for m, w in zip(METRICS, weights) if w > 0} | {c.metric for c in constraints}
+    used = {m for m, w in zip(plant.metrics, weights) if w > 0} | {c.metric for c in constraints}
     if "stroke" in used and "stroke" not in plant.names:
         raise ValueError("objective/constraint 'stroke' needs a TMD (mu > 0)")
     if excitation == "profile" and "stroke" in used:
         raise ValueError("the TMD stroke is not available for a Profile (time-domain) objective")
     if excitation == "profile" and "wk_acc" in used:
         raise ValueError("wk_acc is not available for a Profile (time-domain) objective; use a RoadPSD or Sine")
+    if plant.wheelbase and "wk_acc" in used:
+        raise ValueError("wk_acc is not available for a plant with a wheelbase delay (the half car); use acc")
 
 
 def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_params: Mapping, tune: Sequence[str],
             objective="acc", constraints=PASSIVE_CONSTRAINTS, bounds=None, defaults: Mapping, x0,
-            companions: Mapping | None = None, t_start: float = 0.0, band=None) -> TuningProblem:
+            companions: Mapping | None = None, t_start: float = 0.0, band=None, linear: Sequence[str] = (),
+            speed=None) -> TuningProblem:
     """Check and assemble a tuning problem.
 
     Args:
@@ -584,6 +695,8 @@ def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_
         t_start: Profile only: RMS over samples with ``t >= t_start``, s.
         band: RoadPSD with waviness ≠ 2 only: the (lo, hi) band, Hz, of the band-limited RMS
             (default :func:`spectral_band`: ISO 8608's 0.011–2.83 cycles/m at the road's speed).
+        linear: tuned names on a linear scale (positions, m: may be negative; bounds required).
+        speed: vehicle speed, m/s: needed for a plant with a wheelbase on a Sine or Profile.
 
     Returns:
         :class:`TuningProblem`.
@@ -600,19 +713,33 @@ def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_
     for v in tune:
         if v not in params:
             raise ValueError(f"tuned parameter {v!r} is not a parameter of the model ({', '.join(params)})")
-    weights = parse_objective(objective)
-    constraints = parse_constraints(constraints)
+    if reference.metrics != plant.metrics:
+        raise ValueError(f"reference plant's metrics {reference.metrics} differ from the plant's {plant.metrics}")
+    vocab = plant.metrics
+    weights = parse_objective(objective, vocab)
+    constraints = parse_constraints(constraints, vocab)
     _check_metrics_available(plant, excitation, weights, constraints)
-    bnd = resolve_bounds(bounds, tune, defaults)
+    linear = tuple(linear)
+    for v in linear:
+        if v not in tune:
+            raise ValueError(f"linear names must be tuned, got {v!r} (tune={tune})")
+    bnd = resolve_bounds(bounds, tune, defaults, linear)
     X0 = np.atleast_2d(np.asarray(x0, dtype=float))
     if X0.ndim != 2 or X0.shape[1] != len(tune):
         raise ValueError(f"x0 must have shape (S, {len(tune)}) for tune={tune}, got {X0.shape}")
-    checks.positive("x0", X0)
-    wk_acc = bool(weights[METRICS.index("wk_acc")] > 0 or any(c.metric == "wk_acc" for c in constraints))
+    log_cols = [j for j, v in enumerate(tune) if v not in linear]
+    checks.positive("x0", X0[:, log_cols])
+    checks.finite("x0", X0)
+    if plant.wheelbase and excitation in ("sine", "profile"):
+        if speed is None:
+            raise ValueError(f"speed (m/s) is needed for a plant with a wheelbase on a {excitation} input")
+        checks.positive("speed", speed)
+    wk_acc = bool(("wk_acc" in vocab and weights[vocab.index("wk_acc")] > 0) or any(c.metric == "wk_acc" for c in constraints))
     st = Structure(plant=plant, reference=reference, tune=tune, bounded=tuple(bnd[v] is not None for v in tune),
                    constrained=tuple(c.metric for c in constraints), excitation=excitation,
                    dt=float(road.dt) if excitation == "profile" else 0.0,
-                   t_start=float(t_start) if excitation == "profile" else 0.0, wk_acc=wk_acc)
+                   t_start=float(t_start) if excitation == "profile" else 0.0, wk_acc=wk_acc,
+                   linear=tuple(v in linear for v in tune) if linear else ())
     companions = dict(companions or {})
     data = {
         "params": _as_arrays(params),
@@ -623,10 +750,12 @@ def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_
         "weights": jnp.asarray(weights),
         "constraint_abs": jnp.asarray([c.bound if c.bound is not None else 0.0 for c in constraints], dtype=jnp.float64),
         "constraint_factor": jnp.asarray([c.factor for c in constraints], dtype=jnp.float64),
-        "log_lo": jnp.asarray([np.log(bnd[v][0]) if bnd[v] else 0.0 for v in tune]),
-        "log_hi": jnp.asarray([np.log(bnd[v][1]) if bnd[v] else 0.0 for v in tune]),
-        "log_ref": jnp.asarray([np.log(float(params[v])) for v in tune]),
+        "log_lo": jnp.asarray([(bnd[v][0] if v in linear else np.log(bnd[v][0])) if bnd[v] else 0.0 for v in tune]),
+        "log_hi": jnp.asarray([(bnd[v][1] if v in linear else np.log(bnd[v][1])) if bnd[v] else 0.0 for v in tune]),
+        "log_ref": jnp.asarray([float(params[v]) if v in linear else np.log(float(params[v])) for v in tune]),
     }
+    if plant.wheelbase and excitation in ("sine", "profile"):
+        data["speed"] = jnp.asarray(float(speed), jnp.float64)
     if excitation == "spectral":
         data["band"] = jnp.asarray(spectral_band(road, band), jnp.float64)
     elif band is not None:
@@ -666,7 +795,7 @@ def _solve_jit(st: Structure, X0, data, options: SolverOptions):
     sol = jax.vmap(lambda u: solve_one(st, u, d, options))(U0)
     X = jax.vmap(lambda u: st.physical(u, d))(sol.u)
     comp = [st.reference_metrics(d, p) for p in data["companions"]]
-    comp = jnp.stack(comp) if comp else jnp.zeros((0, len(METRICS)))
+    comp = jnp.stack(comp) if comp else jnp.zeros((0, len(st.metric_names)))
     return sol, X, passive, d["constraint_bounds"], comp
 
 
