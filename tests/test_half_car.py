@@ -1,0 +1,164 @@
+"""Half car: exact H2 with the wheelbase delay against scipy (Lyapunov + Sylvester + expm) and
+frequency-domain quadrature; the decoupled (dynamic index 1) car against the quarter car; the
+time domain against scipy's dlsim with a hand-shifted rear profile; gradients against finite
+differences."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.signal as sig
+from hypothesis import given
+from hypothesis import strategies as st
+
+import tmdopt
+from tmdopt.half_car import (HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_params,
+                             half_car_plant, half_car_simulate)
+from tmdopt.h2 import delayed_h2_squared
+from tmdopt.problem import delayed_profile
+
+cars = st.builds(
+    HalfCar, mb=st.floats(400, 1500), iy=st.floats(300, 3000), a=st.floats(0.9, 1.6), b=st.floats(1.0, 1.8),
+    ks_front=st.floats(1.5e4, 5e4), ks_rear=st.floats(1.5e4, 5e4), cb_front=st.floats(800, 4000),
+    cb_rear=st.floats(800, 4000), mw_front=st.floats(25, 70), mw_rear=st.floats(25, 70),
+    kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
+    x_seat=st.floats(-0.5, 0.8))
+tmds = st.builds(HalfCarTMD, m=st.floats(10, 100), k=st.floats(1e3, 2e4), c=st.floats(50, 1500), s=st.floats(-1.5, 1.5))
+
+
+def scipy_delayed_variances(ss, tau, scale=False):
+    """C P Cᵀ with P = P_f + P_r + e^{Aτ}X + (e^{Aτ}X)ᵀ, each piece from scipy (and the scale
+    C (P_f + P_r) Cᵀ of each output, against which roundoff is measured)."""
+    A, B, C, D = (np.asarray(x) for x in ss)
+    bf, br = B[:, :1], B[:, 1:2]
+    Pf = sla.solve_continuous_lyapunov(A, -bf @ bf.T)
+    Pr = sla.solve_continuous_lyapunov(A, -br @ br.T)
+    X = sla.solve_sylvester(A, A.T, -bf @ br.T)
+    E = sla.expm(A * tau) @ X
+    out = np.einsum("qi,ij,qj->q", C, Pf + Pr + E + E.T, C)
+    return (out, np.einsum("qi,ij,qj->q", C, Pf + Pr, C)) if scale else out
+
+
+def quadrature_variances(ss, tau, n=400001):
+    """(1/π) ∫_0^∞ |H_f(jω) + H_r(jω) e^{-jωτ}|² dω with ω = tan(θ)·ω_c, trapezoid in θ."""
+    A, B, C, D = (np.asarray(x) for x in ss)
+    wc = 30.0
+    th = np.linspace(0, np.pi / 2, n)[1:-1]
+    w = wc * np.tan(th)
+    ev, V = np.linalg.eig(A)
+    Vi = np.linalg.solve(V, np.eye(A.shape[0]))
+    CV, ViB = C @ V, Vi @ B
+    H = np.einsum("qi,fi,ip->fqp", CV, 1.0 / (1j * w[:, None] - ev[None, :]), ViB)
+    Ht = H[:, :, 0] + H[:, :, 1] * np.exp(-1j * w * tau)[:, None]
+    integrand = np.abs(Ht) ** 2 * (wc / np.cos(th) ** 2)[:, None]
+    return np.trapezoid(integrand, th, axis=0) / np.pi
+
+
+@given(cars, tmds, st.floats(0.0, 0.5))
+def test_delayed_h2_matches_scipy(car, tmd, tau):
+    plant = half_car_plant(1)
+    ss = plant.state_space(half_car_params(car, tmd))
+    got = np.asarray(jax.jit(delayed_h2_squared)(ss, tau))
+    want, scale = scipy_delayed_variances(ss, tau, scale=True)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=0)  if np.all(want > 1e-6 * scale) else \
+        np.testing.assert_array_less(np.abs(got - want), 1e-9 * scale + 1e-9 * np.abs(want))
+
+
+def test_delayed_h2_matches_quadrature_and_tau0_is_in_phase():
+    car, tmd = HalfCar.example(), HalfCarTMD(50.0, 5000.0, 600.0, -0.4)
+    ss = half_car_plant(1).state_space(half_car_params(car, tmd))
+    for tau in (0.0, 0.05, 0.13, 0.7):
+        got = np.asarray(delayed_h2_squared(ss, tau))
+        np.testing.assert_allclose(got, quadrature_variances(ss, tau), rtol=1e-5)  # the quadrature's own accuracy
+    # τ = 0: both inputs in phase, one input B_f + B_r
+    A, B, C, D = ss
+    inphase = tmdopt.h2_squared(tmdopt.StateSpace(A, B[:, :1] + B[:, 1:2], C, D[:, :1] + D[:, 1:2]), 0, method="lyapunov")
+    np.testing.assert_allclose(np.asarray(delayed_h2_squared(ss, 0.0)), np.asarray(inphase), rtol=1e-10)
+
+
+def test_pade_is_not_the_delay():
+    """A first-order Padé delay is off by percent where the exact route is at 1e-9: the reason it is not used."""
+    car = HalfCar.example()
+    ss = half_car_plant(0).state_space(half_car_params(car))
+    tau = car.delay(20.0)
+    exact = np.asarray(delayed_h2_squared(ss, tau))
+    A, B, C, D = (np.asarray(x) for x in ss)
+    n = A.shape[0]
+    # rear input through (1 - sτ/2)/(1 + sτ/2): one extra state q' = -(2/τ) q + (4/τ) u, y = q - u
+    Aa = np.block([[A, B[:, 1:2]], [np.zeros((1, n)), np.array([[-2 / tau]])]])
+    Ba = np.concatenate([B[:, :1] - B[:, 1:2], np.array([[4 / tau]])])
+    Ca = np.concatenate([C, np.zeros((C.shape[0], 1))], axis=1)
+    pade = np.einsum("qi,ij,qj->q", Ca, sla.solve_continuous_lyapunov(Aa, -Ba @ Ba.T), Ca)
+    err = np.max(np.abs(pade / exact - 1))
+    assert err > 1e-3  # the approximation is visibly off; the exact route matches scipy to 1e-9
+
+
+@given(st.floats(400, 1500), st.floats(0.9, 1.6), st.floats(1.0, 1.8), st.floats(5.0, 40.0))
+def test_dynamic_index_one_decouples_into_quarter_cars(mb, a, b, speed):
+    """iy = mb·a·b: the front axle is the quarter car with sprung mass mb·b/L, whatever the delay."""
+    car = HalfCar(mb=mb, iy=mb * a * b, a=a, b=b, x_seat=a)
+    road = tmdopt.ISO8608("C", speed)
+    hc = half_car_metrics(car, road)
+    L = a + b
+    qc = tmdopt.h2_metrics(tmdopt.QuarterCar(mb * b / L, car.mw_front, car.ks_front, car.cb_front, car.kt_front), None, road)
+    qr = tmdopt.h2_metrics(tmdopt.QuarterCar(mb * a / L, car.mw_rear, car.ks_rear, car.cb_rear, car.kt_rear), None, road)
+    np.testing.assert_allclose([hc["acc"], hc["sws_front"], hc["dtl_front"], hc["sws_rear"], hc["dtl_rear"]],
+                               [float(qc.acc), float(qc.sws), float(qc.dtl), float(qr.sws), float(qr.dtl)], rtol=1e-9)
+
+
+def test_time_domain_matches_dlsim_with_shifted_rear_profile():
+    car, tmd = HalfCar.example(), HalfCarTMD(50.0, 5000.0, 600.0, 0.5)
+    dt, speed = 1e-3, 20.0  # τ = 2.6 / 20 = 0.13 s = 130 samples
+    x0 = np.asarray(tmdopt.random_profile(jax.random.PRNGKey(3), tmdopt.ISO8608("C", speed), length=200.0, dt=dt).x0)
+    sim = half_car_simulate(car, tmdopt.Profile(jnp.asarray(x0), dt), speed, tmd, history=True)
+    m = 130
+    xr = np.concatenate([np.full(m, x0[0]), x0[:-m]])
+    u = np.stack([np.append(np.diff(x0), np.diff(x0)[-1]), np.append(np.diff(xr), np.diff(xr)[-1])], axis=1) / dt
+    ss = half_car_plant(1).state_space(half_car_params(car, tmd))
+    A, B, C, D = (np.asarray(x) for x in ss)
+    _, y, _ = sig.dlsim(sig.cont2discrete((A, B, C, D), dt, method="zoh"), u)
+    scale = np.max(np.abs(y), axis=0)
+    np.testing.assert_allclose(np.asarray(sim.y) / scale, y / scale, rtol=0, atol=1e-8)
+    rms = np.sqrt(np.mean(y**2, axis=0))
+    got = half_car_metrics(car, tmdopt.Profile(jnp.asarray(x0), dt), tmd, speed=speed)
+    np.testing.assert_allclose([got[k] for k in HALF_CAR_METRICS[:7]], rms[:7], rtol=1e-8)
+
+
+@given(st.floats(0.0, 0.3), st.integers(5, 50))
+def test_delayed_profile_interpolates_and_is_exact_at_samples(tau, n):
+    dt = 0.01
+    x = np.sin(np.arange(n) * 0.7) + np.arange(n) * 0.01
+    got = np.asarray(delayed_profile(jnp.asarray(x), dt, tau))
+    t = np.arange(n) * dt
+    np.testing.assert_allclose(got, np.interp(t - tau, t, x, left=x[0]), rtol=1e-12, atol=1e-12)
+    m = int(round(tau / dt))
+    exact = np.asarray(delayed_profile(jnp.asarray(x), dt, m * dt))
+    np.testing.assert_array_equal(exact, np.concatenate([np.full(min(m, n), x[0]), x[: max(n - m, 0)]]))
+
+
+def test_gradient_wrt_tmd_position_is_central_difference():
+    car, road = HalfCar.example(), tmdopt.ISO8608("C", 20.0)
+    plant = half_car_plant(1)
+
+    def seat_var(s):
+        p = half_car_params(car, HalfCarTMD(50.0, 5000.0, 600.0, 0.0))
+        p["s_tmd"] = s
+        return tmdopt.metric_vector(plant, p, "random", road)[0]
+
+    f = jax.jit(seat_var)
+    g = jax.jit(jax.grad(seat_var))
+    for s in (-0.8, 0.2, 1.1):
+        fd = (f(s + 1e-4) - f(s - 1e-4)) / 2e-4
+        assert float(g(s)) == pytest.approx(float(fd), rel=1e-6, abs=1e-10)
+
+
+def test_bad_half_car_input():
+    with pytest.raises(ValueError, match="HalfCar.iy"):
+        half_car_metrics(HalfCar(iy=-1.0), tmdopt.ISO8608("C", 20.0))
+    with pytest.raises(ValueError, match="speed"):
+        half_car_metrics(HalfCar(), tmdopt.Sine())
+    with pytest.raises(ValueError, match="HalfCarTMD"):
+        half_car_metrics(HalfCar(), tmdopt.ISO8608("C", 20.0), (tmdopt.TMD(1.0, 1.0, 1.0),))
+    with pytest.raises(ValueError, match="car must be a HalfCar"):
+        half_car_metrics(tmdopt.QuarterCar(), tmdopt.ISO8608("C", 20.0))
