@@ -125,7 +125,43 @@ def solve_lyapunov_many(A: jnp.ndarray, Qs: jnp.ndarray) -> jnp.ndarray:
     return jnp.swapaxes(x.T.reshape(Qs.shape[0], n, n), -1, -2)
 
 
-def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1) -> jnp.ndarray:
+DOUBLINGS = 48
+"""Doubling steps of :func:`solve_lyapunov_doubling`: sums ``2^48`` terms of the Smith series, enough
+for a Cayley-transformed spectral radius up to ``1 - 1e-12`` (damping ratios far below any physical TMD)."""
+
+
+def solve_lyapunov_doubling(A: jnp.ndarray, Qs: jnp.ndarray, doublings: int = DOUBLINGS) -> jnp.ndarray:
+    """Solve ``A X_i + X_i Aᵀ + Q_i = 0`` by the Cayley transform and Smith's doubling.
+
+    With a shift ``p > 0`` (the geometric mean of |eigenvalues|, :func:`time_scale`),
+    ``Â = (A - pI)⁻¹(A + pI)`` has spectral radius < 1 for a Hurwitz A and
+    ``X = Â X Âᵀ + 2p (A - pI)⁻¹ Q (A - pI)⁻ᵀ``, whose series ``X = Σ_k Â^k Q̂ (Âᵀ)^k`` the doubling
+    ``X ← X + Â X Âᵀ, Â ← Â²`` sums in ``doublings`` steps of n×n products: no n²×n² system, a
+    fixed-length scan that vmaps and forward-differentiates cheaply. ``Q_i`` need not be symmetric
+    (a cross-Gramian). Args: A (n, n), Hurwitz; Qs (k, n, n). Returns (k, n, n).
+    """
+    n = A.shape[-1]
+    I = jnp.eye(n, dtype=A.dtype)
+    p = time_scale(A)
+    Am = A - p * I
+    k = Qs.shape[0]
+    rhs = jnp.concatenate([A + p * I] + [Qs[i] for i in range(k)], axis=1)
+    sol = gauss_solve(Am, rhs)  # (A - pI)⁻¹ [A + pI, Q_1, ..., Q_k]
+    Ah = sol[:, :n]
+    Y = jnp.stack([sol[:, n * (i + 1):n * (i + 2)] for i in range(k)])  # (A - pI)⁻¹ Q_i
+    AmInvT = gauss_solve(Am, I).T
+    X = 2.0 * p * jnp.einsum("kij,jl->kil", Y, AmInvT)
+
+    def step(carry, _):
+        X, Ah = carry
+        X = X + jnp.einsum("ij,kjl,ml->kim", Ah, X, Ah)
+        return (X, Ah @ Ah), None
+
+    (X, _), _ = jax.lax.scan(step, (X, Ah), None, length=doublings)
+    return X
+
+
+def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1, method: str = "doubling") -> jnp.ndarray:
     """Output variances per unit white-noise intensity when input ``rear`` is input ``front`` delayed by ``tau``.
 
     For ``x' = A x + B_f w(t) + B_r w(t - τ)`` with ``E[w(t) w(t')] = δ(t - t')``, the stationary
@@ -134,26 +170,50 @@ def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1) -> jn
         P = P_f + P_r + e^{Aτ} X + (e^{Aτ} X)ᵀ,
         A P_f + P_f Aᵀ + B_f B_fᵀ = 0,  A P_r + P_r Aᵀ + B_r B_rᵀ = 0,  A X + X Aᵀ + B_f B_rᵀ = 0,
 
-    since ``E[x xᵀ]``'s cross term is ``∫_0^∞ e^{A(s+τ)} B_f B_rᵀ e^{Aᵀ s} ds``. ``P_f + P_r`` is one
-    Lyapunov solve (the equation is linear in Q) and X a second, both from one elimination. The
-    variance of output i is ``C_i P C_iᵀ``: the same as ``(1/2π) ∫ |H_f(jω) + H_r(jω) e^{-jωτ}|² dω``.
+    since ``E[x xᵀ]``'s cross term is ``∫_0^∞ e^{A(s+τ)} B_f B_rᵀ e^{Aᵀ s} ds``. The variance of
+    output i is ``C_i P C_iᵀ``, the same as ``(1/2π) ∫ |H_f(jω) + H_r(jω) e^{-jωτ}|² dω``.
+
+    ``method="doubling"`` (default) solves the two equations (``P_f + P_r`` is one Lyapunov
+    solve, the equation being linear in Q; X a second) by :func:`solve_lyapunov_doubling`: agrees
+    with the Kronecker solve to ~1e-14 at a fraction of its cost. ``method="lyapunov"``: the same
+    equations by one Kronecker elimination (:func:`solve_lyapunov_many`, the reference).
+    ``method="astrom"`` (no matrix equation; ~1e-10 relative, too noisy for tight optimizer
+    tolerances on 10+ states) uses that the cross term
+    ``C_i e^{Aτ} X C_iᵀ`` is the L2 inner product of the impulse responses ``C_i e^{A(t+τ)} b_f``
+    and ``C_i e^{At} b_r``, two systems with the same denominator ``det(sI - A)``: with the
+    numerators ``N_1`` (output row ``C_i e^{Aτ}``, input f) and ``N_r`` (row ``C_i``, input r),
+    polarisation gives ``⟨g_1, g_r⟩ = (‖(N_1 + N_r)/a‖² - ‖(N_1 - N_r)/a‖²)/4``, each an exact
+    Åström integral as in :func:`h2_squared`.
 
     Args:
         ss: state space with at least two inputs (unbatched; vmap for batches).
         tau: the delay, s (>= 0; may be traced).
         front, rear: the input columns (static ints).
+        method: ``"doubling"``, ``"lyapunov"`` or ``"astrom"``.
 
     Returns:
         (q,) variances; ``inf`` for an unstable system or an output fed through (D ≠ 0) by either input.
     """
     A, B, C, D = ss
     bf, br = B[:, front], B[:, rear]
-    Qs = jnp.stack([jnp.outer(bf, bf) + jnp.outer(br, br), jnp.outer(bf, br)])
-    Psum, X = solve_lyapunov_many(A, Qs)
-    E = expm(A * tau) @ X
-    P = Psum + E + E.T
-    val = jnp.einsum("qi,ij,qj->q", C, P, C)
-    val = jnp.where(is_stable(A), jnp.maximum(val, 0.0), jnp.inf)
+    if method in ("lyapunov", "doubling"):
+        Qs = jnp.stack([jnp.outer(bf, bf) + jnp.outer(br, br), jnp.outer(bf, br)])
+        Psum, X = solve_lyapunov_many(A, Qs) if method == "lyapunov" else solve_lyapunov_doubling(A, Qs)
+        E = expm(A * tau) @ X
+        val = jnp.einsum("qi,ij,qj->q", C, Psum + E + E.T, C)
+        val = jnp.where(is_stable(A), jnp.maximum(val, 0.0), jnp.inf)
+    elif method == "astrom":
+        q = C.shape[0]
+        w = time_scale(A)
+        rows = jnp.concatenate([C, C @ expm(A * tau)])
+        den, num = transfer_coefficients(A / w, jnp.stack([bf, br], axis=1) / jnp.sqrt(w), rows)
+        nf, nr, n1 = num[:, :q, 0], num[:, :q, 1], num[:, q:, 0]
+        val, _ = astrom_integral(den, jnp.concatenate([nf, nr, n1 + nr, n1 - nr], axis=1))
+        pf, pr, plus, minus = val[:q], val[q:2 * q], val[2 * q:3 * q], val[3 * q:]
+        val = jnp.maximum(pf + pr + 0.5 * (plus - minus), 0.0)
+        val = jnp.where(jnp.isfinite(pf), val, jnp.inf)
+    else:
+        raise ValueError(f"method must be 'doubling', 'astrom' or 'lyapunov', got {method!r}")
     return jnp.where((D[:, front] != 0) | (D[:, rear] != 0), jnp.inf, val)
 
 

@@ -56,8 +56,8 @@ from tmdopt.tuning import paper_tmd
 __all__ = [
     "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "SPECTRAL_POINTS", "UNITS", "VARIABLES", "Constraint", "Plant", "QuarterCarSetup", "TuningProblem",
     "Structure", "Solution", "canonical_tune", "default_bounds", "design_of", "excitation_of", "finalize", "metric_vector", "metrics_dict",
-    "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "quarter_car_metric_vector", "quarter_car_plant",
-    "quarter_car_problem", "resolve_bounds", "solve", "spectral_band", "start_points",
+    "delayed_profile", "halton", "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "quarter_car_metric_vector", "quarter_car_plant",
+    "quarter_car_problem", "resolve_bounds", "road_inputs", "solve", "spectral_band", "start_points",
 ]
 
 METRICS = ("acc", "sws", "dtl", "stroke", "wk_acc")
@@ -870,7 +870,7 @@ def default_bounds(car: QuarterCar, m_tmd: float) -> dict:
     }
 
 
-def _halton(n: int, dims: int, seed: int) -> np.ndarray:
+def halton(n: int, dims: int, seed: int) -> np.ndarray:
     """(n, dims) Halton points in [0, 1) with a seeded random shift (Cranley–Patterson)."""
     primes = (2, 3, 5, 7, 11, 13)[:dims]
     out = np.empty((n, dims))
@@ -902,7 +902,7 @@ def start_points(n: int, car: QuarterCar, m_tmd: float | None, tune: Sequence[st
     tune = tuple(tune)
     fb = math.sqrt(float(car.ks) / float(car.mb)) / (2 * math.pi)
     fw = math.sqrt((float(car.ks) + float(car.kt)) / float(car.mw)) / (2 * math.pi)
-    h = _halton(n, 4, seed)
+    h = halton(n, 4, seed)
     f = np.exp(np.log(fb / 4) + h[:, 0] * (np.log(1.5 * fw) - np.log(fb / 4)))
     z = np.exp(np.log(0.02) + h[:, 1] * (np.log(1.0) - np.log(0.02)))
     pts = {"ks": float(car.ks) * 2.0 ** (2 * h[:, 2] - 1), "cb": float(car.cb) * 2.0 ** (2 * h[:, 3] - 1)}
