@@ -132,3 +132,20 @@ class Sine(NamedTuple):
     def check(self) -> None:
         checks.positive("sine.amplitude", self.amplitude)
         checks.positive("sine.freq", self.freq)
+
+
+def iso_class(gd0) -> str:
+    """ISO 8608 class letter of a road with displacement PSD ``gd0`` = Gd(n0), m³.
+
+    By the standard's class boundaries (:data:`ISO8608_GD0`): class X holds
+    ``lower_X <= Gd(n0) < upper_X`` (A below 32e-6, H from 131072e-6 up).
+
+    Raises:
+        ValueError: ``gd0`` not finite and > 0.
+    """
+    checks.positive("gd0", gd0)
+    g = float(gd0)
+    for key, (_, _, upper) in ISO8608_GD0.items():
+        if upper is None or g < upper:
+            return key
+    raise AssertionError("unreachable")  # H has no upper bound

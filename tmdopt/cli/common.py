@@ -20,7 +20,10 @@ import sys
 
 from tmdopt import checks
 from tmdopt.fileio import write_text
-from tmdopt.roads import ISO8608, Sine
+from tmdopt.profiles import DEFAULT_BAND
+from tmdopt.problem import SPECTRAL_POINTS
+from tmdopt.roads import ISO8608, RoadPSD, Sine, iso_class
+from tmdopt.vehicles import load_vehicle
 
 
 class CliError(Exception):
@@ -52,9 +55,13 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None) -> int:
     try:
         rc = body(args)
     except (CliError, ValueError) as e:
-        print(f"{prog}: error: {_one_line(e)}", file=sys.stderr)
-        return 2
+        return _fail(prog, e)
     return 0 if rc is None else int(rc)
+
+
+def _fail(prog: str, e) -> int:
+    print(f"{prog}: error: {_one_line(e)}", file=sys.stderr)
+    return 2
 
 
 def option(name: str, fn, *args, **kwargs):
@@ -94,6 +101,9 @@ def add_road_options(ap, *, sine: bool = False, road_class: str = "C", speed: fl
     ap.add_argument("--road-class", default=road_class,
                     help=f"ISO 8608 class A-H (default {road_class}, geometric-mean Gd(n0))")
     ap.add_argument("--speed", type=float, default=speed, help=f"vehicle speed, m/s (default {speed:g})")
+    ap.add_argument("--gd0", type=float, default=None, help="Gd(n0), m^3, instead of the class's (overrides --road-class)")
+    ap.add_argument("--waviness", type=float, default=2.0, help="ISO 8608 waviness w (default 2: exact H2; any other: "
+                    "band-limited RMS over 0.011-2.83 cycles/m by quadrature)")
     if sine:
         ap.add_argument("--input", choices=("random", "sine"), default="random",
                         help="random road (H2) or sine (steady state)")
@@ -122,10 +132,18 @@ def road_from_args(args):
         option("--sine-freq", checks.positive, "sine frequency", args.sine_freq)
         return Sine(args.sine_amp, args.sine_freq), f"sine road {args.sine_amp:g} m at {args.sine_freq:g} Hz; steady-state RMS"
     option("--speed", checks.positive, "speed", args.speed)
-    road = option("--road-class", ISO8608, args.road_class, args.speed)
+    w, gd0 = getattr(args, "waviness", 2.0), getattr(args, "gd0", None)
+    option("--waviness", checks.positive, "waviness", w)
+    how = ("exact H2 RMS" if w == 2.0 else
+           f"band-limited RMS over {DEFAULT_BAND[0]:g}-{DEFAULT_BAND[1]:g} cycles/m by {SPECTRAL_POINTS}-point quadrature")
+    if gd0 is not None:
+        option("--gd0", checks.positive, "gd0", gd0)
+        road = RoadPSD(float(gd0), float(args.speed), float(w))
+        return road, f"Gd(n0) = {gd0 * 1e6:g}e-6 m^3 (ISO 8608 class {iso_class(gd0)}), w = {w:g} at {args.speed:g} m/s; {how}"
+    road = option("--road-class", ISO8608, args.road_class, args.speed, float(w))
     key = str(args.road_class).strip().upper()
-    return road, (f"ISO 8608 class {key} (Gd(n0) = {road.gd0 * 1e6:g}e-6 m^3, w = 2) at "
-                  f"{args.speed:g} m/s; exact H2 RMS")
+    return road, (f"ISO 8608 class {key} (Gd(n0) = {road.gd0 * 1e6:g}e-6 m^3, w = {w:g}) at "
+                  f"{args.speed:g} m/s; {how}")
 
 
 def add_json_option(ap, help: str = "write the result as JSON ('-' for stdout)") -> None:  # noqa: A002
@@ -211,3 +229,66 @@ def emit_json(path, obj, text: str | None = None) -> None:
         print(text)
     if path:
         write_text(path, json.dumps(obj, indent=2, allow_nan=True) + "\n")
+
+
+# ---------------------------------------------------------------------------------------------
+# Vehicles: --car NAME|PATH and --set SECTION.KEY=VALUE for every command that simulates a car
+# ---------------------------------------------------------------------------------------------
+
+_UNSET = object()
+
+
+def add_vehicle_options(ap) -> None:
+    """Add ``--car NAME|PATH`` (default the paper's car) and ``--set SECTION.KEY=VALUE`` (repeatable).
+
+    Commands that take them run through :func:`run_with_vehicle`.
+    """
+    ap.add_argument("--car", default=None, metavar="NAME|PATH",
+                    help="vehicle: a named one (golden_car, heavy_truck, paper_car) or a .toml/.json vehicle file "
+                    "(see tmdopt.vehicles; default paper_car); its [tmd], [road] and [study] become the defaults")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override one value of the vehicle, e.g. car.ks=30000 or tmd.mu=0.1 (repeatable)")
+
+
+def vehicle_defaults(vehicle, dests, explicit=()) -> dict:
+    """Parser defaults from a vehicle's ``[tmd]``, ``[road]`` and ``[study]`` (only for the options
+    the command has: ``dests``); ``explicit`` names the options given on the command line (a file's
+    ``road.gd0`` yields to an explicit ``--road-class``)."""
+    st, rd = vehicle.study, vehicle.road
+    d = {"mu": vehicle.tmd.get("mu"), "speed": rd.get("speed"), "waviness": rd.get("waviness"),
+         "road_class": rd.get("class"), "starts": st.get("starts"), "seed": st.get("seed"),
+         "baselines": st.get("baselines"), "tune": ",".join(st["tune"]) if "tune" in st else None}
+    if "gd0" in rd and "road_class" not in explicit:
+        d["gd0"] = rd["gd0"]
+    obj = st.get("objective")
+    d["objective"] = ",".join(f"{k}={v:g}" for k, v in obj.items()) if isinstance(obj, dict) else obj
+    if "constraints" in st:
+        d["constraint"] = list(st["constraints"]) or ["none"]
+    if "bounds" in st:
+        d["bound"] = [f"{k}={lo!r}:{hi!r}" for k, (lo, hi) in st["bounds"].items()]
+    return {k: v for k, v in d.items() if v is not None and k in dests}
+
+
+def run_with_vehicle(prog: str, parser: argparse.ArgumentParser, body, argv=None) -> int:
+    """:func:`run` for a command with :func:`add_vehicle_options`.
+
+    The vehicle (``--car``, ``--set``) is read first; its file's ``[tmd]``, ``[road]`` and
+    ``[study]`` become the parser's defaults (:func:`vehicle_defaults`), so an option given on the
+    command line still wins; ``body(args)`` finds the resolved :class:`tmdopt.vehicles.Vehicle` in
+    ``args.vehicle``. A bad vehicle file or override: exit 2, one line naming the file, line and key.
+    """
+    pre, _ = parser.parse_known_args(argv)
+    try:
+        vehicle = load_vehicle(pre.car, pre.overrides)
+        ns = argparse.Namespace(road_class=_UNSET, gd0=_UNSET)
+        parser.parse_known_args(argv, namespace=ns)
+        explicit = {k for k, v in vars(ns).items() if v is not _UNSET}
+        parser.set_defaults(**vehicle_defaults(vehicle, set(vars(pre)), explicit))
+    except (CliError, ValueError) as e:
+        return _fail(prog, e)
+
+    def with_vehicle(args):
+        args.vehicle = vehicle
+        return body(args)
+
+    return run(prog, parser, with_vehicle, argv)

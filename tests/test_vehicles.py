@@ -1,0 +1,220 @@
+"""Vehicle files (tmdopt.vehicles) and the CLIs' --car / --set, against an independent scipy model."""
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+import scipy.linalg
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tmdopt
+from tmdopt.cli.common import add_road_options, add_vehicle_options, run_with_vehicle
+from tmdopt.vehicles import apply_overrides, load_vehicle, parse_vehicle, vehicle_json, vehicle_names
+
+# ASTM E1926 Golden Car ratios (per unit sprung mass), at the sprung mass the package states (250 kg)
+MS = 250.0
+GOLDEN = dict(mb=MS, mw=0.15 * MS, ks=63.3 * MS, cb=6.0 * MS, kt=653.0 * MS, ct=0.0)
+CLASS_GD0 = {"A": 16e-6, "B": 64e-6, "C": 256e-6, "D": 1024e-6, "E": 4096e-6, "F": 16384e-6, "G": 65536e-6, "H": 262144e-6}
+
+
+def scipy_passive_rms(c: dict, gd0: float, speed: float):
+    """Quarter car (relative coordinates, road-velocity input) written out by hand; variance by scipy's
+    Lyapunov solver with the white road velocity of intensity 2 pi^2 Gd(n0) n0^2 V (one-sided 4 pi^2 Gd n0^2 V)."""
+    mb, mw, ks, cb, kt, ct = (c[k] for k in ("mb", "mw", "ks", "cb", "kt", "ct"))
+    # x = [xb - x0, xw - x0, vb, vw], u = x0'
+    A = np.array([[0, 0, 1, 0], [0, 0, 0, 1],
+                  [-ks / mb, ks / mb, -cb / mb, cb / mb],
+                  [ks / mw, -(ks + kt) / mw, cb / mw, -(cb + ct) / mw]])
+    B = np.array([[-1.0], [-1.0], [0.0], [ct / mw]])
+    C = np.array([A[2], [1, -1, 0, 0], [0, kt, 0, 0]])  # body acc, SWS, tire spring force
+    q = 2 * np.pi**2 * gd0 * 0.1**2 * speed
+    P = scipy.linalg.solve_continuous_lyapunov(A, -q * B @ B.T)
+    return np.sqrt(np.diag(C @ P @ C.T))
+
+
+def _golden_toml(tmp_path, extra=""):
+    p = tmp_path / "golden.toml"
+    body = "\n".join(f"{k} = {v!r}" for k, v in GOLDEN.items())
+    p.write_text(f'name = "golden_file"\n\n[car]\n{body}\n{extra}')
+    return str(p)
+
+
+def test_named_vehicles_are_shipped():
+    assert {"paper_car", "golden_car", "heavy_truck"} <= set(vehicle_names())
+    assert load_vehicle("paper_car").car == tmdopt.QuarterCar.paper()
+    assert load_vehicle(None).car == tmdopt.QuarterCar.paper()
+    truck = load_vehicle("heavy_truck")
+    assert float(truck.car.ct) > 0
+
+
+@settings(deadline=None, max_examples=40)
+@given(cls=st.sampled_from(sorted(CLASS_GD0)), speed=st.floats(1.0, 60.0))
+def test_golden_car_by_name_and_file_match_scipy(tmp_path_factory, cls, speed):
+    tmp = tmp_path_factory.mktemp("golden")
+    ref = scipy_passive_rms(GOLDEN, CLASS_GD0[cls], speed)
+    road = tmdopt.ISO8608(cls, speed)
+    for car in (load_vehicle("golden_car").car, load_vehicle(_golden_toml(tmp)).car):
+        m = tmdopt.metrics_of(car, None, road)
+        got = np.array([m["acc"], m["sws"], m["dtl"]])
+        np.testing.assert_allclose(got, ref, rtol=1e-9)
+
+
+@settings(deadline=None, max_examples=20)
+@given(cls=st.sampled_from(sorted(CLASS_GD0)), speed=st.floats(1.0, 60.0), ct=st.floats(10.0, 5000.0))
+def test_tire_damping_matches_scipy(cls, speed, ct):
+    v = load_vehicle("heavy_truck", [f"car.ct={ct!r}"])
+    c = {k: float(x) for k, x in v.car._asdict().items()}
+    m = tmdopt.metrics_of(v.car, None, tmdopt.ISO8608(cls, speed))
+    np.testing.assert_allclose([m["acc"], m["sws"], m["dtl"]], scipy_passive_rms(c, CLASS_GD0[cls], speed), rtol=1e-9)
+
+
+def test_json_file_and_sections(tmp_path):
+    p = tmp_path / "bus.json"
+    p.write_text(json.dumps({"car": GOLDEN, "tmd": {"m": 25.0, "k": 900.0}, "road": {"gd0": 300e-6, "speed": 15},
+                             "study": {"tune": "ks,k_tmd", "objective": {"acc": 1, "sws": 0.5},
+                                       "constraints": ["sws<=1.1*passive"], "bounds": {"ks": [5000, 50000]},
+                                       "starts": 4, "seed": 2}}))
+    v = load_vehicle(str(p))
+    assert v.name == "bus" and v.tmd == {"mu": 0.1, "k": 900.0}
+    assert v.road == {"gd0": 300e-6, "speed": 15.0}
+    assert v.study["tune"] == ("k_tmd", "ks") and v.study["bounds"] == {"ks": (5000.0, 50000.0)}
+    j = vehicle_json(v)
+    json.dumps(j)
+    assert j["car"]["kt"] == 653.0 * MS and j["study"]["tune"] == ["k_tmd", "ks"]
+
+
+@pytest.mark.parametrize("extra, where, words", [
+    ("foo = 1\n", ":10:", ["car.foo", "unknown key"]),
+    ("[tmd]\nmu = -0.1\n", ":11:", ["tmd.mu", "> 0"]),
+    ("[tmd]\nmu = 0.1\nm = 3.0\n", ":12:", ["tmd.m", "not both"]),
+    ("[road]\nclass = \"Z\"\n", ":11:", ["road.class", "A-H"]),
+    ("[study]\ntune = \"k_tmd,zz\"\n", ":11:", ["study.tune", "zz"]),
+    ("[study]\nstarts = 2.5\n", ":11:", ["study.starts", "integer"]),
+    ("[study]\nconstraints = [\"sws<<1\"]\n", ":11:", ["study.constraints"]),
+    ("[extra]\na = 1\n", ":10:", ["extra", "unknown key"]),
+    ("[car\n", ":10:", ["not valid TOML"]),
+])
+def test_bad_files_name_file_line_and_key(tmp_path, extra, where, words):
+    path = _golden_toml(tmp_path, extra)
+    with pytest.raises(ValueError) as e:
+        load_vehicle(path)
+    msg = str(e.value)
+    assert msg.startswith(path + where), msg
+    for w in words:
+        assert w in msg
+
+
+@pytest.mark.parametrize("text, words", [
+    ('[car]\nmb = 300.0\nmw = 40.0\nks = "soft"\ncb = 1.0\nkt = 1e5\n', [":4:", "car.ks", "number"]),
+    ('[car]\nmb = 300.0\nmw = 40.0\nks = 2e4\nkt = 1e5\n', [":1:", "missing key car.cb"]),
+    ('[car]\nmb = 0\nmw = 40.0\nks = 2e4\ncb = 1.0\nkt = 1e5\n', [":2:", "car.mb", "> 0"]),
+    ('[car]\nmb = 300.0\nmw = 40.0\nks = 2e4\ncb = 1.0\nkt = 1e5\nct = -1\n', [":7:", "car.ct", ">= 0"]),
+    ('[car]\nmb = true\nmw = 40.0\nks = 2e4\ncb = 1.0\nkt = 1e5\n', [":2:", "car.mb", "number"]),
+    ('name = "x"\n', ["missing section [car]"]),
+])
+def test_missing_wrong_type_nonphysical(tmp_path, text, words):
+    p = tmp_path / "car.toml"
+    p.write_text(text)
+    with pytest.raises(ValueError) as e:
+        load_vehicle(str(p))
+    for w in words:
+        assert w in str(e.value), str(e.value)
+
+
+def test_json_syntax_error_has_line(tmp_path):
+    p = tmp_path / "car.json"
+    p.write_text('{\n "car": {\n  "mb": 300,\n  "mw": \n }\n}\n')
+    with pytest.raises(ValueError, match=r"car\.json:5: not valid JSON"):
+        load_vehicle(str(p))
+
+
+def test_unknown_name_and_extension(tmp_path):
+    with pytest.raises(ValueError, match="no such vehicle file, and not a named vehicle"):
+        load_vehicle("no_such_car")
+    p = tmp_path / "car.yaml"
+    p.write_text("x")
+    with pytest.raises(ValueError, match=".toml or .json"):
+        load_vehicle(str(p))
+
+
+def test_overrides():
+    v = load_vehicle("golden_car", ["car.ks=30000", "tmd.m=50", "road.class=d", 'study.tune=["ks"]'])
+    assert float(v.car.ks) == 30000.0 and v.tmd == {"mu": 0.2} and v.road == {"class": "D"}
+    assert v.study["tune"] == ("ks",) and v.overrides[0] == "car.ks=30000"
+    assert load_vehicle("golden_car", ["tmd.mu=0.1", "tmd.m=25"]).tmd == {"mu": 0.1}  # the last one wins
+    for bad, words in (("car.ks=-1", "car.ks"), ("car.zz=1", "unknown key car.zz"), ("ks=1", "SECTION.KEY=VALUE"),
+                       ("name.x=1", "unknown section")):
+        with pytest.raises(ValueError, match="--set") as e:
+            load_vehicle("golden_car", [bad])
+        assert words in str(e.value)
+    d = apply_overrides({"car": dict(GOLDEN)}, ["car.ct=5"])
+    assert parse_vehicle(d).car.ct == 5.0
+
+
+def _capture(argv):
+    ap = argparse.ArgumentParser(prog="python -m tmdopt.test")
+    add_vehicle_options(ap)
+    add_road_options(ap)
+    ap.add_argument("--mu", type=float, default=0.2)
+    ap.add_argument("--starts", type=int, default=64)
+    ap.add_argument("--constraint", action="append", default=None)
+    seen = {}
+
+    def body(args):
+        seen.update(vars(args))
+        return 0
+
+    return run_with_vehicle("python -m tmdopt.test", ap, body, argv), seen
+
+
+def test_file_study_becomes_defaults_and_command_line_wins(tmp_path):
+    path = _golden_toml(tmp_path, '[tmd]\nmu = 0.05\n[road]\ngd0 = 300e-6\nspeed = 12.0\n'
+                                  '[study]\nstarts = 4\nconstraints = []\n')
+    rc, a = _capture(["--car", path])
+    assert rc == 0 and a["mu"] == 0.05 and a["starts"] == 4 and a["speed"] == 12.0 and a["gd0"] == 300e-6
+    assert a["constraint"] == ["none"] and a["vehicle"].name == "golden_file"
+    rc, a = _capture(["--car", path, "--starts", "64", "--mu", "0.2", "--road-class", "D", "--set", "car.kt=1e6"])
+    assert rc == 0 and a["mu"] == 0.2 and a["starts"] == 64 and a["gd0"] is None and a["road_class"] == "D"
+    assert float(a["vehicle"].car.kt) == 1e6
+
+
+def test_cli_bad_vehicle_exit_2_one_line(tmp_path, capsys):
+    path = _golden_toml(tmp_path, "[car2]\n")
+    rc, _ = _capture(["--car", path])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and path in err[0] and "car2" in err[0] and "Traceback" not in err[0]
+    rc, _ = _capture(["--car", "golden_car", "--set", "car.mw=0"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "car.mw" in err[0]
+
+
+def test_optimize_cli_rejects_bad_vehicle_before_work(tmp_path, capsys):
+    from tmdopt.cli.optimize import main
+
+    assert main(["--car", _golden_toml(tmp_path, "[tmd]\nmu = 20\n")]) == 2
+    assert "tmd.mu" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_optimize_cli_echoes_vehicle(tmp_path, capsys):
+    from tmdopt.cli.optimize import main
+
+    out = tmp_path / "o.json"
+    assert main(["--car", "golden_car", "--set", "car.ks=20000", "--starts", "2", "--json", str(out)]) == 0
+    j = json.loads(out.read_text())
+    assert j["config"]["vehicle"]["name"] == "golden_car" and j["config"]["vehicle"]["car"]["ks"] == 20000.0
+    assert j["config"]["car"]["mb"] == MS and j["config"]["vehicle"]["overrides"] == ["car.ks=20000"]
+    passive = scipy_passive_rms(dict(GOLDEN, ks=20000.0), 256e-6, 20.0)
+    np.testing.assert_allclose(j["passive"]["metrics"]["acc_rms"], passive[0], rtol=1e-9)
+    assert "golden_car" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_main_table_takes_a_vehicle(capsys):
+    from tmdopt.__main__ import main
+
+    assert main(["--car", "heavy_truck", "--waviness", "2.5"]) == 0
+    out = capsys.readouterr().out
+    assert "heavy_truck" in out and "w = 2.5" in out
