@@ -7,14 +7,19 @@ import argparse
 import math
 
 from tmdopt.baselines import RETUNE, baselines, parse_baselines, without_stroke
-from tmdopt.cli.common import CliError, add_json_option, add_road_options, check_writable, emit_json, option, road_from_args, run
-from tmdopt.models import QuarterCar
-from tmdopt.optimize import optimize
-from tmdopt.problem import PASSIVE_CONSTRAINTS, UNITS, Constraint, canonical_tune, default_bounds, parse_objective
+from tmdopt.cli.common import (CliError, add_json_option, add_road_options, add_vehicle_options, check_writable, emit_json,
+                               option, road_from_args, run_with_vehicle)
+from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json, profile_text
+from tmdopt.measured import time_profile
+from tmdopt.models import TMD
+from tmdopt.optimize import metrics_of, optimize
+from tmdopt.problem import METRICS, PASSIVE_CONSTRAINTS, UNITS, Constraint, canonical_tune, default_bounds, parse_objective
 from tmdopt.report import SCHEMA, baseline_json, design_json, plot_designs, result_json, table
 from tmdopt.solver import SolverOptions
+from tmdopt.tuning import paper_tmd
+from tmdopt.vehicles import vehicle_json, vehicle_text
 
-__all__ = ["PROG", "main", "parser"]
+__all__ = ["PROG", "main", "parse_objective_names", "parser"]
 
 PROG = "python -m tmdopt.optimize"
 
@@ -23,9 +28,10 @@ def parser() -> argparse.ArgumentParser:
     """The command's argument parser."""
     ap = argparse.ArgumentParser(
         prog=PROG,
-        description="Gradient-tune a TMD (and optionally the suspension) of the paper's quarter car; "
+        description="Gradient-tune a TMD (and optionally the suspension) of a quarter car (default the paper's); "
         "compare passive | formula (Eq. 11, delta = 0.2) | learned.",
     )
+    add_vehicle_options(ap)
     ap.add_argument("--mu", type=float, default=0.2, help="TMD mass ratio m_TMD/M_b (default 0.2)")
     ap.add_argument("--tune", default="k_tmd,c_tmd", help="comma list from k_tmd,c_tmd,ks,cb (default k_tmd,c_tmd)")
     ap.add_argument("--objective", default="acc", help="metric or weights over passive-normalised RMS, e.g. acc or "
@@ -36,6 +42,10 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--bound", action="append", default=[], help="NAME=LO:HI box bound in SI units, repeatable "
                     "(default: tmdopt.default_bounds)")
     add_road_options(ap, sine=True)
+    add_profile_options(ap, file_option=True)
+    ap.add_argument("--td-starts", type=int, default=8, help="--road-file: starts of the time-domain tuning (default 8)")
+    ap.add_argument("--td-dt", type=float, default=None, metavar="S",
+                    help="--road-file: time step of the time-domain tuning, s (default: the profile's own spacing / speed)")
     ap.add_argument("--starts", type=int, default=64, help="number of multi-start points (default 64)")
     ap.add_argument("--seed", type=int, default=0, help="seed shifting the start points (default 0)")
     add_json_option(ap)
@@ -49,7 +59,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """CLI entry point; returns the exit code (2 with one line on a user error)."""
-    return run(PROG, parser(), _body, argv)
+    return run_with_vehicle(PROG, parser(), _body, argv)
 
 
 def parse_bound(text: str):
@@ -86,15 +96,44 @@ def _checked_args(args) -> dict:
     if args.plot is not None:
         check_writable("--plot", args.plot)
     which = option("--baselines", parse_baselines, args.baselines)
-    return dict(tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, which=which)
+    out = dict(tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, which=which, measured=None)
+    if args.road_file is not None:
+        out.update(_checked_road_file(args, constraints))
+    return out
+
+
+def _checked_road_file(args, constraints) -> dict:
+    """--road-file: the profile read and fitted, its time-domain input built and tried, before any tuning."""
+    if args.input != "random":
+        raise CliError("--road-file: cannot be combined with --input sine")
+    used = set(option("--objective", parse_objective_names, args.objective)) | {c.metric for c in constraints}
+    if used & {"stroke", "wk_acc"}:
+        raise CliError(f"--road-file: the time-domain tuning has no {'/'.join(sorted(used & {'stroke', 'wk_acc'}))} "
+                       "(objective and constraints: acc, sws, dtl)")
+    if args.td_starts < 1:
+        raise CliError(f"--td-starts: must be >= 1, got {args.td_starts!r}")
+    m = profile_from_args(args.road_file, args)
+    road = m["fit"].road(args.speed)
+    prof = option("--td-dt", time_profile, m["profile"], args.speed, args.td_dt)
+    metrics_of(args.vehicle.car, None, prof)  # dt too coarse for the car: exit 2 now
+    fit = m["fit"]
+    txt = (f"(a) tuned on the PSD fitted to {args.road_file}: Gd(n0) = {fit.gd0 * 1e6:.4g}e-6 m^3, w = {fit.waviness:.3f} (class "
+           f"{fit.road_class}) at {args.speed:g} m/s; band-limited RMS over {fit.band[0]:g}-{fit.band[1]:g} cycles/m")
+    return dict(road=road, road_txt=txt, measured=m, profile=prof)
+
+
+def parse_objective_names(text) -> list:
+    """Metric names with a positive weight in an objective text."""
+    w = parse_objective(text)
+    return [m for m, v in zip(METRICS, w) if v > 0]
 
 
 def _solve_all(args, a: dict) -> dict:
     """The learned design, the TMD-only / suspension-only split, and the fair baselines."""
-    car = QuarterCar.paper()
+    car = args.vehicle.car
     tune, bnd, constraints = a["tune"], a["bounds"], a["constraints"]
     common = dict(car=car, road=a["road"], objective=args.objective, constraints=constraints, starts=args.starts,
-                  seed=args.seed)
+                  seed=args.seed, tmd=_fixed_tmd(args))
     r = option("--bound", optimize, args.mu, tune=tune, bounds=bnd or None, **common)
     susp = tuple(v for v in tune if v in ("ks", "cb"))
     out = {"car": car, "r": r, "designs": [r.passive, r.formula, r.design], "names": ["passive", "formula", "learned"],
@@ -113,6 +152,39 @@ def _solve_all(args, a: dict) -> dict:
     out["baselines"] = baselines(args.mu, car, a["road"], which=a["which"], objective=args.objective,
                                  constraints=constraints, starts=min(args.starts, 16), seed=args.seed, result=r,
                                  retuned=out["retuned"])
+    if a["measured"] is not None:
+        out["td"] = optimize(args.mu, tune=tune, bounds=bnd or None, **dict(common, road=a["profile"],
+                             starts=args.td_starts))
+    return out
+
+
+def _fixed_tmd(args):
+    """The vehicle file's fixed TMD stiffness / damping (for what is not tuned), else None (the formula's)."""
+    t = args.vehicle.tmd
+    if "k" not in t and "c" not in t:
+        return None
+    car = args.vehicle.car
+    f = paper_tmd(args.mu, car)
+    return TMD(args.mu * float(car.mb), t.get("k", float(f.k)), t.get("c", float(f.c)))
+
+
+def _difference(args, a: dict, s: dict) -> dict:
+    """Both learned designs evaluated on both inputs: the fitted PSD and the measured profile."""
+    prof, road = a["profile"], a["road"]
+    out = {}
+    for name, r in (("fitted_psd", s["r"]), ("time_domain", s["td"])):
+        d = r.design
+        on_psd = metrics_of(d.car, d.tmd, road)
+        on_prof = metrics_of(d.car, d.tmd, prof)
+        out[f"learned_on_{name}"] = {
+            "params": dict(r.params),
+            "on_fitted_psd": {"acc_improvement_pct": 100 * (1 - on_psd["acc"] / s["r"].passive.metrics["acc"]),
+                              "metrics": {f"{k}_rms": v for k, v in on_psd.items()}},
+            "on_profile": {"acc_improvement_pct": 100 * (1 - on_prof["acc"] / s["td"].passive.metrics["acc"]),
+                           "sws_over_passive": on_prof["sws"] / s["td"].passive.metrics["sws"],
+                           "dtl_over_passive": on_prof["dtl"] / s["td"].passive.metrics["dtl"],
+                           "metrics": {f"{k}_rms": v for k, v in on_prof.items() if k != "stroke"}},
+        }
     return out
 
 
@@ -123,6 +195,7 @@ def _json(args, a: dict, s: dict) -> dict:
         "bounds": {v: list(default_bounds(car, args.mu * float(car.mb))[v]) if v not in bnd else list(bnd[v]) for v in tune},
         "input": args.input, "road_class": args.road_class.upper(), "speed": args.speed, "sine_amp": args.sine_amp,
         "sine_freq": args.sine_freq, "starts": args.starts, "seed": args.seed, "car": {k: float(v) for k, v in car._asdict().items()},
+        "gd0": args.gd0, "waviness": args.waviness, "road_file": args.road_file, "vehicle": vehicle_json(args.vehicle),
         "formula": "Eq. 11 stiffness, C_TMD = 0.2 sqrt(M_TMD K_TMD)", "baselines": list(a["which"]),
     }
     out = {"schema": SCHEMA, "config": config, "passive": design_json(r.passive), "formula": design_json(r.formula),
@@ -138,6 +211,13 @@ def _json(args, a: dict, s: dict) -> dict:
             base[{"ks": "passive_retuned", "ks_cb": "passive_retuned_ks_cb"}[name]] = j
     if base:
         out["baselines"] = base
+    if a["measured"] is not None:
+        td = s["td"]
+        out["road_file"] = profile_json(a["measured"], args.speed)
+        out["time_domain"] = {"dt_s": float(a["profile"].dt), "samples": int(a["profile"].n_samples),
+                              "starts": args.td_starts, "passive": design_json(td.passive, with_stroke=False),
+                              "formula": design_json(td.formula, with_stroke=False), "learned": result_json(td)}
+        out["difference"] = s["difference"]
     return out
 
 
@@ -149,7 +229,9 @@ def _text(args, a: dict, s: dict, out: dict) -> tuple:
         names.append(b.label)
     opts = SolverOptions()
     lines = [
-        f"tmdopt.optimize: paper quarter car + TMD, mu = {args.mu:g} (m_TMD = {args.mu * float(car.mb):.2f} kg); {a['road_txt']}",
+        f"tmdopt.optimize: {args.vehicle.name} quarter car + TMD, mu = {args.mu:g} (m_TMD = {args.mu * float(car.mb):.2f} kg); "
+        f"{a['road_txt']}",
+        f"vehicle: {vehicle_text(args.vehicle)}",
         f"objective: {args.objective} (RMS / passive); constraints: "
         + (", ".join(f"{c} ({b:.6g} {UNITS[c.metric]})" for c, b in r.constraints) or "none"),
         f"tuned: {', '.join(tune)}; {args.starts} starts (seed {args.seed}); augmented Lagrangian + L-BFGS, "
@@ -179,12 +261,38 @@ def _text(args, a: dict, s: dict, out: dict) -> tuple:
     if not retunes and not susp:
         lines.append("fair baseline not shown: the passive car with K_s (and C_b) retuned alone under the same "
                      "constraints; add it with --baselines all (one more compile)")
+    if a["measured"] is not None:
+        lines += ["", _td_text(args, a, s)]
     return "\n".join(lines), designs, names
+
+
+def _td_text(args, a: dict, s: dict) -> str:
+    """(b) the time-domain tuning on the measured profile, and the difference between (a) and (b)."""
+    td, prof = s["td"], a["profile"]
+    lines = [
+        profile_text(a["measured"], args.speed), "",
+        f"(b) tuned on the measured profile itself, time domain: {prof.n_samples} samples at dt = {float(prof.dt):.4g} s "
+        f"(exact ZOH on the road velocity), {args.td_starts} starts; learned: {td.status}; objective {td.objective:.10f}",
+        "    (the TMD stroke is not simulated in the time domain: shown as 0)",
+        table([td.passive, td.formula, td.design], ["passive", "formula", "learned"], td.constraints), "",
+        "difference between (a) tuned on the fitted PSD and (b) tuned on the profile (acc improvement over passive, %):",
+        f"{'':<26}{'on fitted PSD':>15}{'on profile':>12}{'SWS/passive':>13}{'DTL/passive':>13}   params",
+    ]
+    for key, label in (("learned_on_fitted_psd", "(a) learned on fitted PSD"), ("learned_on_time_domain", "(b) learned on profile")):
+        d = s["difference"][key]
+        p = d["on_profile"]
+        lines.append(f"{label:<26}{d['on_fitted_psd']['acc_improvement_pct']:>15.2f}{p['acc_improvement_pct']:>12.2f}"
+                     f"{p['sws_over_passive']:>13.4f}{p['dtl_over_passive']:>13.4f}   "
+                     + ", ".join(f"{k}={v:.6g}" for k, v in d["params"].items()))
+    lines.append("(SWS/DTL over passive: on the profile; above 1 breaks the default constraints there)")
+    return "\n".join(lines)
 
 
 def _body(args) -> int:
     a = _checked_args(args)
     s = _solve_all(args, a)
+    if a["measured"] is not None:
+        s["difference"] = _difference(args, a, s)
     out = _json(args, a, s)
     text, designs, names = _text(args, a, s, out)
     emit_json(args.json, out, text)
