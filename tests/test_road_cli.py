@@ -1,0 +1,138 @@
+"""python -m tmdopt.road and python -m tmdopt.optimize --road-file (in-process main; subprocesses slow)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tmdopt.cli.road import main
+from tmdopt.measured import fit_iso8608, load_profile, profile_psd
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _profile(path, length=400.0, dx=0.1, gd0=256e-6, w=2.0, seed=0):
+    """Random-phase cosine sum (independent of tmdopt), written as CSV in mm."""
+    rng = np.random.default_rng(seed)
+    n = np.arange(0.008, 3.5, 0.004)
+    amp = np.sqrt(2 * gd0 * (n / 0.1) ** (-w) * 0.004)
+    s = np.arange(int(round(length / dx)) + 1) * dx
+    z = np.cos(2 * np.pi * np.outer(s, n) + rng.uniform(0, 2 * np.pi, n.size)) @ amp
+    with open(path, "w") as f:
+        f.write("# generated\ndistance_m,elevation_mm\n")
+        f.writelines(f"{a:.3f},{b * 1e3:.6f}\n" for a, b in zip(s, z))
+    return str(path)
+
+
+def _one_line(err):
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def test_road_cli_prints_and_writes_json(tmp_path, capsys):
+    path = _profile(tmp_path / "p.csv")
+    out = tmp_path / "r.json"
+    assert main([path, "--speed", "20", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    for words in ("4001 samples over 400 m", "dx = 0.1 m", "averages", "Gd(n0) =", "w = ", "class C", "at 20 m/s"):
+        assert words in text, text
+    j = json.loads(out.read_text())
+    fit = fit_iso8608(profile_psd(load_profile(path)))
+    assert j["schema"] >= 2 and j["fit"]["class"] == "C" and j["fit"]["gd0_m3"] == fit.gd0
+    assert j["psd"]["averages"] == fit.averages and j["speed"]["dt_s"] == pytest.approx(0.005)
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".tmp")]
+
+
+@pytest.mark.slow
+def test_road_cli_plot(tmp_path):
+    path = _profile(tmp_path / "p.csv")
+    png = tmp_path / "psd.png"
+    assert main([path, "--plot", str(png)]) == 0
+    assert 0 < png.stat().st_size < 300_000
+    assert sorted(os.listdir(tmp_path)) == ["p.csv", "psd.png"]
+
+
+def test_road_cli_json_stdout_and_band(tmp_path, capsys):
+    path = _profile(tmp_path / "p.csv", length=150.0)
+    assert main([path, "--json", "-", "--band", "0.05:2"]) == 0
+    j = json.loads(capsys.readouterr().out)
+    assert j["fit"]["band_cycles_per_m"] == [0.05, 2.0]
+
+
+@pytest.mark.parametrize("argv_tail, words", [
+    (["--band", "1"], "--band: expected LO:HI"),
+    (["--segment", "-3"], "--segment"),
+    (["--speed", "0"], "--speed"),
+    (["--json", "/no/such/folder/x.json"], "--json: folder does not exist"),
+])
+def test_road_cli_bad_options_exit_2(tmp_path, capsys, argv_tail, words):
+    path = _profile(tmp_path / "p.csv", length=200.0)
+    assert main([path] + argv_tail) == 2
+    assert words in _one_line(capsys.readouterr().err)
+
+
+def test_road_cli_bad_files_exit_2_with_line(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("s,z\n0,0\n0.1,nan\n")
+    assert main([str(bad)]) == 2
+    assert f"{bad}:3: elevation is nan" in _one_line(capsys.readouterr().err)
+    short = _profile(tmp_path / "short.csv", length=50.0)
+    assert main([short]) == 2
+    assert "too short for the band" in _one_line(capsys.readouterr().err)
+    assert main([str(tmp_path / "none.csv")]) == 2
+    assert "no such file" in _one_line(capsys.readouterr().err)
+
+
+def test_optimize_road_file_rejects_before_work(tmp_path, capsys):
+    from tmdopt.cli.optimize import main as opt_main
+
+    path = _profile(tmp_path / "p.csv", length=200.0)
+    for argv, words in ((["--road-file", path, "--input", "sine"], "--road-file: cannot be combined"),
+                        (["--road-file", path, "--objective", "stroke"], "no stroke"),
+                        (["--road-file", path, "--constraint", "wk_acc<=passive"], "no wk_acc"),
+                        (["--road-file", path, "--td-starts", "0"], "--td-starts"),
+                        (["--road-file", str(tmp_path / "x.csv")], "no such file")):
+        assert opt_main(argv) == 2
+        assert words in _one_line(capsys.readouterr().err)
+
+
+@pytest.mark.slow
+def test_optimize_road_file_both_ways(tmp_path, capsys):
+    from tmdopt.cli.optimize import main as opt_main
+    from tmdopt.optimize import metrics_of
+    from tmdopt.measured import time_profile
+    from tmdopt.models import QuarterCar
+
+    path = _profile(tmp_path / "p.csv", length=300.0, dx=0.15)
+    out = tmp_path / "o.json"
+    assert opt_main(["--road-file", path, "--speed", "20", "--starts", "4", "--td-starts", "2", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "(a) tuned on the PSD fitted to" in text and "(b) tuned on the measured profile itself" in text
+    assert "difference between (a)" in text
+    j = json.loads(out.read_text())
+    assert j["config"]["road_file"] == path and j["road_file"]["fit"]["class"] == "C"
+    assert j["learned"]["feasible"] and j["time_domain"]["learned"]["feasible"]
+    # (b)'s passive metrics are those of the profile at 20 m/s, own spacing
+    prof = time_profile(load_profile(path), 20.0)
+    ref = metrics_of(QuarterCar.paper(), None, prof)
+    assert j["time_domain"]["passive"]["metrics"]["acc_rms"] == pytest.approx(ref["acc"], rel=1e-12)
+    d = j["difference"]
+    assert d["learned_on_time_domain"]["on_profile"]["acc_improvement_pct"] == pytest.approx(
+        100 * (1 - j["time_domain"]["learned"]["metrics"]["acc_rms"] / ref["acc"]), rel=1e-9)
+
+
+@pytest.mark.slow
+def test_road_module_subprocess(tmp_path):
+    path = _profile(tmp_path / "p.csv")
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    r = subprocess.run([sys.executable, "-m", "tmdopt.road", path, "--json", "-"], capture_output=True, text=True,
+                       env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["fit"]["class"] == "C"
+    r = subprocess.run([sys.executable, "-m", "tmdopt.road", str(tmp_path / "none.csv")], capture_output=True,
+                       text=True, env=env, timeout=300)
+    assert r.returncode == 2 and "no such file" in r.stderr and "Traceback" not in r.stderr
