@@ -218,3 +218,34 @@ def test_main_table_takes_a_vehicle(capsys):
     assert main(["--car", "heavy_truck", "--waviness", "2.5"]) == 0
     out = capsys.readouterr().out
     assert "heavy_truck" in out and "w = 2.5" in out
+
+
+def _quad_rms(ss, road, band):
+    """Band-limited RMS by scipy's adaptive quadrature of |H|^2 G(f) (independent of tmdopt's fixed grid)."""
+    import math
+
+    from scipy.integrate import quad
+
+    A, B, C, D = (np.asarray(x) for x in ss)
+
+    def integrand(lf, i):
+        f = math.exp(lf)
+        s = 2j * math.pi * f
+        H = (C[i] @ np.linalg.solve(s * np.eye(A.shape[0]) - A, B[:, 0]) + D[i, 0]) * s
+        return abs(H) ** 2 * road.gd0 * (f / road.speed / road.n0) ** (-road.waviness) / road.speed * f
+
+    lo, hi = math.log(band[0]), math.log(band[1])
+    return np.array([math.sqrt(quad(integrand, lo, hi, args=(i,), limit=400, epsrel=1e-11)[0]) for i in range(C.shape[0])])
+
+
+@pytest.mark.slow  # scipy's adaptive quadrature is the slow part; test_problem keeps a fast spectral check
+@settings(deadline=None, max_examples=8)
+@given(name=st.sampled_from(["golden_car", "heavy_truck"]), w=st.floats(1.8, 3.0), speed=st.floats(8.0, 35.0))
+def test_any_waviness_on_named_vehicles_vs_adaptive_quadrature(name, w, speed):
+    """The tuning problem's spectral excitation (fitted roads have w != 2): measured <= 1.1e-7 here."""
+    car = load_vehicle(name).car
+    tmd = tmdopt.paper_tmd(0.1, car)
+    road = tmdopt.RoadPSD(300e-6, speed, w)
+    got = tmdopt.metrics_of(car, tmd, road)
+    want = _quad_rms(tmdopt.quarter_car_state_space(car, tmd), road, tmdopt.spectral_band(road))
+    np.testing.assert_allclose([got[m] for m in ("acc", "sws", "dtl", "stroke")], want, rtol=1e-6)
