@@ -95,6 +95,8 @@ def test_optimize_road_file_rejects_before_work(tmp_path, capsys):
                         (["--road-file", path, "--objective", "stroke"], "no stroke"),
                         (["--road-file", path, "--constraint", "wk_acc<=passive"], "no wk_acc"),
                         (["--road-file", path, "--td-starts", "0"], "--td-starts"),
+                        (["--road-file", path, "--td-dt", "1e-5"], "at most 200000 samples"),
+                        (["--road-file", path, "--td-dt", "-1"], "--td-dt"),
                         (["--road-file", str(tmp_path / "x.csv")], "no such file")):
         assert opt_main(argv) == 2
         assert words in _one_line(capsys.readouterr().err)

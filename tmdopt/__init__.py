@@ -109,7 +109,7 @@ from tmdopt.vehicles import (  # noqa: E402
     SCHEMA_KEYS, Vehicle, apply_overrides, load_vehicle, parse_vehicle, vehicle_json, vehicle_names, vehicle_text,
 )
 from tmdopt.measured import (  # noqa: E402
-    MIN_SAMPLES, Iso8608Fit, MeasuredProfile, ProfilePSD, fit_iso8608, load_profile, measured_profile, plot_profile_psd,
+    MAX_SAMPLES, MIN_SAMPLES, Iso8608Fit, MeasuredProfile, ProfilePSD, fit_iso8608, load_profile, measured_profile, plot_profile_psd,
     profile_psd, third_octave, time_profile,
 )
 
@@ -126,7 +126,7 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'freq_response', 'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve', 'GROUND', 'h2_metrics',
     'h2_squared', 'harmonic_optimize', 'Harmonics', 'harmonics', 'HarmonicStructure', 'history_psd',
     'improvement', 'is_stable', 'ISO8608', 'ISO8608_GD0', 'Iso8608Fit', 'iso_class', 'lagrangian', 'line_search_step', 'LineSearchStep',
-    'load_profile', 'load_vehicle', 'LoopState', 'Mass', 'Matrices', 'MAX_EIG_DT', 'max_violation', 'measured_profile', 'MeasuredProfile', 'METHODS', 'metric_vector', 'METRICS',
+    'load_profile', 'load_vehicle', 'LoopState', 'Mass', 'Matrices', 'MAX_EIG_DT', 'MAX_SAMPLES', 'max_violation', 'measured_profile', 'MeasuredProfile', 'METHODS', 'metric_vector', 'METRICS',
     'Metrics', 'metrics_dict', 'metrics_of', 'MIN_SAMPLES', 'Model', 'multiplier_update', 'MultiplierUpdate', 'N0',
     'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize', 'OptimizeResult', 'Output',
     'output_psd', 'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints',

@@ -19,9 +19,12 @@ from tmdopt.solver import SolverOptions
 from tmdopt.tuning import paper_tmd
 from tmdopt.vehicles import vehicle_json, vehicle_text
 
-__all__ = ["PROG", "main", "parse_objective_names", "parser"]
+__all__ = ["PROG", "TD_MAX_SAMPLES", "main", "parse_objective_names", "parser"]
 
 PROG = "python -m tmdopt.optimize"
+
+TD_MAX_SAMPLES = 200_000
+"""Most time steps of the --road-file time-domain tuning (each start simulates them at every evaluation)."""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -115,6 +118,9 @@ def _checked_road_file(args, constraints) -> dict:
     m = profile_from_args(args.road_file, args)
     road = m["fit"].road(args.speed)
     prof = option("--td-dt", time_profile, m["profile"], args.speed, args.td_dt)
+    if prof.n_samples > TD_MAX_SAMPLES:
+        raise CliError(f"--road-file: the time-domain tuning takes at most {TD_MAX_SAMPLES} samples, this profile at "
+                       f"{args.speed:g} m/s gives {prof.n_samples}; pass a larger --td-dt or a shorter record")
     metrics_of(args.vehicle.car, None, prof)  # dt too coarse for the car: exit 2 now
     fit = m["fit"]
     txt = (f"(a) tuned on the PSD fitted to {args.road_file}: Gd(n0) = {fit.gd0 * 1e6:.4g}e-6 m^3, w = {fit.waviness:.3f} (class "
