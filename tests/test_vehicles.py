@@ -178,6 +178,8 @@ def test_file_study_becomes_defaults_and_command_line_wins(tmp_path):
     rc, a = _capture(["--car", path, "--starts", "64", "--mu", "0.2", "--road-class", "D", "--set", "car.kt=1e6"])
     assert rc == 0 and a["mu"] == 0.2 and a["starts"] == 64 and a["gd0"] is None and a["road_class"] == "D"
     assert float(a["vehicle"].car.kt) == 1e6
+    rc, a = _capture(["--car", path, "--constraint", "dtl<=passive"])  # replaces the file's list, not appended to it
+    assert rc == 0 and a["constraint"] == ["dtl<=passive"]
 
 
 def test_cli_bad_vehicle_exit_2_one_line(tmp_path, capsys):

@@ -283,12 +283,17 @@ def run_with_vehicle(prog: str, parser: argparse.ArgumentParser, body, argv=None
         ns = argparse.Namespace(road_class=_UNSET, gd0=_UNSET)
         parser.parse_known_args(argv, namespace=ns)
         explicit = {k for k, v in vars(ns).items() if v is not _UNSET}
-        parser.set_defaults(**vehicle_defaults(vehicle, set(vars(pre)), explicit))
+        defaults = vehicle_defaults(vehicle, set(vars(pre)), explicit)
+        parser.set_defaults(**defaults)
     except (CliError, ValueError) as e:
         return _fail(prog, e)
 
     def with_vehicle(args):
         args.vehicle = vehicle
+        for dest, default in defaults.items():  # argparse appends to a list default: the command line replaces it
+            got = getattr(args, dest)
+            if isinstance(default, list) and got is not default and got[:len(default)] == default:
+                setattr(args, dest, got[len(default):])
         return body(args)
 
     return run(prog, parser, with_vehicle, argv)
