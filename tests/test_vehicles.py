@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import tmdopt
@@ -245,6 +245,7 @@ def _quad_rms(ss, road, band):
 @given(name=st.sampled_from(["golden_car", "heavy_truck"]), w=st.floats(1.8, 3.0), speed=st.floats(8.0, 35.0))
 def test_any_waviness_on_named_vehicles_vs_adaptive_quadrature(name, w, speed):
     """The tuning problem's spectral excitation (fitted roads have w != 2): measured <= 1.1e-7 here."""
+    assume(w != 2.0)  # w = 2 is the exact H2 over all frequencies, not the band-limited RMS
     car = load_vehicle(name).car
     tmd = tmdopt.paper_tmd(0.1, car)
     road = tmdopt.RoadPSD(300e-6, speed, w)
