@@ -238,3 +238,17 @@ def test_time_domain_metrics_of_a_file_equal_dlsim(tmp_path, vehicle, speed):
     m = tmdopt.metrics_of(car, tmd, prof)
     ref = _dlsim_rms(car, tmd, raw[:, 1] * 1e-3, dt)
     np.testing.assert_allclose([m["acc"], m["sws"], m["dtl"]], ref, rtol=1e-8)
+
+
+def test_fixed_waviness_fits_gd0_alone():
+    s, z = cosine_sum(2, 2.0, 256e-6, dn=0.002)
+    psd = profile_psd(measured_profile(s, z))
+    free, fixed = fit_iso8608(psd), fit_iso8608(psd, waviness=2.0)
+    assert fixed.waviness == 2.0 and not fixed.waviness_fitted and fixed.se_waviness == 0 and free.waviness_fitted
+    # with w fixed, the Whittle Gd(n0) is the weighted mean of P (n/n0)^w: check it by hand
+    sel = (psd.n >= 0.011) & (psd.n <= 2.83)
+    n, p = psd.n[sel], psd.psd[sel]
+    idx = np.floor(3 * np.log2(n / 0.011) + 1e-12).astype(int)
+    u = 1.0 / np.bincount(idx)[idx]
+    np.testing.assert_allclose(fixed.gd0, np.sum(u * p * (n / 0.1) ** 2) / np.sum(u), rtol=1e-12)
+    assert abs(np.log(fixed.gd0 / 256e-6)) < 4 * fixed.se_log_gd0 and fixed.road_class == "C"

@@ -111,12 +111,14 @@ def test_optimize_road_file_both_ways(tmp_path, capsys):
 
     path = _profile(tmp_path / "p.csv", length=300.0, dx=0.15)
     out = tmp_path / "o.json"
-    assert opt_main(["--road-file", path, "--speed", "20", "--starts", "4", "--td-starts", "2", "--json", str(out)]) == 0
+    assert opt_main(["--road-file", path, "--speed", "20", "--starts", "4", "--td-starts", "2", "--fit-waviness", "2",
+                     "--json", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "(a) tuned on the PSD fitted to" in text and "(b) tuned on the measured profile itself" in text
+    assert "(a) tuned on the PSD fitted to" in text and "w = 2.000 (class C) at 20 m/s; exact H2 RMS" in text and "(b) tuned on the measured profile itself" in text
     assert "difference between (a)" in text
     j = json.loads(out.read_text())
     assert j["config"]["road_file"] == path and j["road_file"]["fit"]["class"] == "C"
+    assert j["road_file"]["fit"]["waviness"] == 2.0 and not j["road_file"]["fit"]["waviness_fitted"]
     assert j["learned"]["feasible"] and j["time_domain"]["learned"]["feasible"]
     # (b)'s passive metrics are those of the profile at 20 m/s, own spacing
     prof = time_profile(load_profile(path), 20.0)

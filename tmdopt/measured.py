@@ -327,7 +327,8 @@ class Iso8608Fit(NamedTuple):
         band: (lo, hi) cycles/m fitted. bins: Welch bins in the band. averages: Welch averages.
         error_db: RMS deviation of the third-octave band levels from the fit, dB.
         r2: R² of the third-octave band levels (log10) explained by the fitted line.
-        se_log_gd0, se_waviness: approximate standard errors of ln Gd(n0) and w.
+        se_log_gd0, se_waviness: approximate standard errors of ln Gd(n0) and w (0 when fixed).
+        waviness_fitted: False when w was fixed (``fit_iso8608(..., waviness=W)``).
     """
 
     gd0: float
@@ -340,6 +341,7 @@ class Iso8608Fit(NamedTuple):
     r2: float
     se_log_gd0: float
     se_waviness: float
+    waviness_fitted: bool = True
 
     def road(self, speed: float) -> RoadPSD:
         """The fitted road at ``speed`` m/s."""
@@ -369,8 +371,13 @@ def _whittle(x, p, u):
     return a, w, Hi @ J @ Hi
 
 
-def fit_iso8608(psd: ProfilePSD, band=DEFAULT_BAND) -> Iso8608Fit:
+def fit_iso8608(psd: ProfilePSD, band=DEFAULT_BAND, waviness: float | None = None) -> Iso8608Fit:
     """Fit ``Gd(n0) (n/n0)^-w`` to a :class:`ProfilePSD` over ``band`` (see the module doc).
+
+    Args:
+        psd: the estimate. band: (lo, hi) cycles/m.
+        waviness: fix w (e.g. 2, the classic ISO classes, whose roads tune by exact H2) and fit Gd(n0)
+            alone; ``None`` (default) fits both.
 
     Raises:
         ValueError: fewer than 6 bins in the band, or a band outside the estimate.
@@ -384,14 +391,22 @@ def fit_iso8608(psd: ProfilePSD, band=DEFAULT_BAND) -> Iso8608Fit:
     idx = np.floor(3.0 * np.log2(n / lo) + 1e-12).astype(int)
     counts = np.bincount(idx)
     u = 1.0 / counts[idx]
-    a, w, cov = _whittle(x, p, u)
+    if waviness is None:
+        a, w, cov = _whittle(x, p, u)
+    else:
+        checks.positive("waviness", waviness)
+        w = float(waviness)
+        a = np.sum(u * p * np.exp(w * x)) / np.sum(u)
+        r = p / (a * np.exp(-w * x)) - 1.0
+        cov = np.diag([np.sum((u * r) ** 2) / np.sum(u) ** 2, 0.0])  # sandwich for ln a alone; w exact
     c, m, _ = third_octave(n, p, (lo, hi))
     fit = a * (c / N0) ** (-w)
     dev = np.log10(m / fit)
     lm = np.log10(m)
     r2 = 1.0 - np.sum(dev**2) / np.sum((lm - lm.mean()) ** 2) if lm.size > 1 else float("nan")
     return Iso8608Fit(float(a), float(w), iso_class(a), (lo, hi), int(n.size), int(psd.averages),
-                      float(10.0 * np.sqrt(np.mean(dev**2))), float(r2), float(np.sqrt(cov[0, 0])), float(np.sqrt(cov[1, 1])))
+                      float(10.0 * np.sqrt(np.mean(dev**2))), float(r2), float(np.sqrt(cov[0, 0])), float(np.sqrt(cov[1, 1])),
+                      waviness is None)
 
 
 def time_profile(profile: MeasuredProfile, speed: float, dt: float | None = None) -> Profile:

@@ -123,8 +123,10 @@ def _checked_road_file(args, constraints) -> dict:
                        f"{args.speed:g} m/s gives {prof.n_samples}; pass a larger --td-dt or a shorter record")
     metrics_of(args.vehicle.car, None, prof)  # dt too coarse for the car: exit 2 now
     fit = m["fit"]
+    how = ("exact H2 RMS" if fit.waviness == 2.0 else
+           f"band-limited RMS over {fit.band[0]:g}-{fit.band[1]:g} cycles/m by quadrature")
     txt = (f"(a) tuned on the PSD fitted to {args.road_file}: Gd(n0) = {fit.gd0 * 1e6:.4g}e-6 m^3, w = {fit.waviness:.3f} (class "
-           f"{fit.road_class}) at {args.speed:g} m/s; band-limited RMS over {fit.band[0]:g}-{fit.band[1]:g} cycles/m")
+           f"{fit.road_class}) at {args.speed:g} m/s; {how}")
     return dict(road=road, road_txt=txt, measured=m, profile=prof)
 
 

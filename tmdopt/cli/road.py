@@ -38,6 +38,9 @@ def add_profile_options(ap, file_option: bool = False) -> None:
                     help=f"fitted band, cycles/m (default ISO 8608's {DEFAULT_BAND[0]}:{DEFAULT_BAND[1]})")
     ap.add_argument("--segment", type=float, default=None, metavar="M",
                     help="Welch segment length, m (default 2 / band lower edge)")
+    ap.add_argument("--fit-waviness", type=float, default=None, metavar="W",
+                    help="fix the waviness (e.g. 2: the classic ISO classes; the tuning is then exact H2) and fit Gd(n0) "
+                    "alone (default: fit both)")
 
 
 def profile_from_args(path: str, args) -> dict:
@@ -45,9 +48,11 @@ def profile_from_args(path: str, args) -> dict:
     band = option("--band", parse_band, args.band)
     if args.segment is not None:
         option("--segment", checks.positive, "segment", args.segment)
+    if args.fit_waviness is not None:
+        option("--fit-waviness", checks.positive, "waviness", args.fit_waviness)
     prof = load_profile(path, args.units)
     psd = profile_psd(prof, band, args.segment)
-    return {"profile": prof, "psd": psd, "fit": fit_iso8608(psd, band), "band": band}
+    return {"profile": prof, "psd": psd, "fit": fit_iso8608(psd, band, args.fit_waviness), "band": band}
 
 
 def profile_json(m: dict, speed: float | None = None) -> dict:
@@ -62,7 +67,7 @@ def profile_json(m: dict, speed: float | None = None) -> dict:
                 "averages": psd.averages, "segment_m": psd.segment, "resolution_cycles_per_m": 1.0 / psd.segment},
         "fit": {"gd0_m3": fit.gd0, "waviness": fit.waviness, "class": fit.road_class, "band_cycles_per_m": list(fit.band),
                 "bins": fit.bins, "error_db": fit.error_db, "r2": fit.r2, "se_log_gd0": fit.se_log_gd0,
-                "se_waviness": fit.se_waviness, "method": "Whittle (Gamma) likelihood, third-octave-equal weights"},
+                "se_waviness": fit.se_waviness, "waviness_fitted": fit.waviness_fitted, "method": "Whittle (Gamma) likelihood, third-octave-equal weights"},
     }
     if speed is not None:
         out["speed"] = {"speed_m_s": speed, "duration_s": prof.length / speed, "dt_s": prof.dx / speed,
@@ -81,7 +86,8 @@ def profile_text(m: dict, speed: float | None = None) -> str:
         f"PSD: Welch on the slope (pre-whitened), {psd.averages} averages of {psd.segment:.4g} m segments "
         f"(resolution {1.0 / psd.segment:.4g} cycles/m)",
         f"ISO 8608 fit over {fit.band[0]:g}-{fit.band[1]:g} cycles/m ({fit.bins} bins): Gd(n0) = {fit.gd0 * 1e6:.4g}e-6 m^3 "
-        f"(+-{100 * fit.se_log_gd0:.2g} %), w = {fit.waviness:.3f} (+-{fit.se_waviness:.2g}); class {fit.road_class}",
+        f"(+-{100 * fit.se_log_gd0:.2g} %), w = {fit.waviness:.3f} "
+        + (f"(+-{fit.se_waviness:.2g})" if fit.waviness_fitted else "(fixed)") + f"; class {fit.road_class}",
         f"fit quality: third-octave levels within {fit.error_db:.2f} dB RMS of the fit, R^2 = {fit.r2:.4f}",
     ]
     if speed is not None:
