@@ -95,6 +95,8 @@ def test_json_file_and_sections(tmp_path):
     ("[study]\nconstraints = [\"sws<<1\"]\n", ":11:", ["study.constraints"]),
     ("[extra]\na = 1\n", ":10:", ["extra", "unknown key"]),
     ("[car\n", ":10:", ["not valid TOML"]),
+    ("[study]\nbounds = {ks = [2.0, 1.0]}\n", ":11:", ["study.bounds.ks", "hi > lo"]),
+    ("[study]\nbounds = {zz = [1.0, 2.0]}\n", ":11:", ["study.bounds.zz", "k_tmd"]),
 ])
 def test_bad_files_name_file_line_and_key(tmp_path, extra, where, words):
     path = _golden_toml(tmp_path, extra)

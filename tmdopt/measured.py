@@ -450,7 +450,8 @@ def plot_profile_psd(path: str, psd: ProfilePSD, fit: Iso8608Fit | None = None, 
         ax.loglog(nb, fit.gd0 * (nb / N0) ** -fit.waviness, color="tab:red", lw=1.5,
                   label=f"fit: Gd(n0) = {fit.gd0 * 1e6:.4g}e-6 m^3, w = {fit.waviness:.3f} (class {fit.road_class})")
     ax.axvspan(lo, hi, color="tab:green", alpha=0.05)
-    ax.set_ylim(max(np.min(psd.psd[psd.psd > 0]) / 10, 1e-12), np.max(psd.psd) * 10)
+    inband = psd.psd[(psd.n >= lo) & (psd.n <= hi) & (psd.psd > 0)]
+    ax.set_ylim(np.min(inband) / 30, np.max(inband) * 30)
     ax.set_xlabel("spatial frequency n (cycles/m)")
     ax.set_ylabel("Gd(n) (m^3)")
     ax.set_title(title or "road displacement PSD and ISO 8608 classes (w = 2)", fontsize=9)

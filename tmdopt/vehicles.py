@@ -160,18 +160,18 @@ class _Checker:
     def __init__(self, source: str, text: str):
         self.source, self.text = source, text
 
-    def fail(self, section: str, key: str | None, problem: str):
+    def fail(self, section: str, key: str | None, problem: str, shown: str | None = None):
         line = _line_of(self.text, section, key)
         where = f"{self.source}:{line}" if line else self.source
-        what = ".".join(p for p in (section, key) if p)
+        what = shown or ".".join(p for p in (section, key) if p)
         raise ValueError(f"{where}: {what + ': ' if what else ''}{problem}")
 
-    def number(self, section, key, value, positive=True) -> float:
+    def number(self, section, key, value, positive=True, shown=None) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(section, key, f"must be a number, got {type(value).__name__} {value!r}")
+            self.fail(section, key, f"must be a number, got {type(value).__name__} {value!r}", shown)
         v = float(value)
         if not math.isfinite(v) or (v <= 0 if positive else v < 0):
-            self.fail(section, key, f"must be finite and {'>' if positive else '>='} 0, got {value!r}")
+            self.fail(section, key, f"must be finite and {'>' if positive else '>='} 0, got {value!r}", shown)
         return v
 
     def integer(self, section, key, value, lo: int) -> int:
@@ -268,13 +268,14 @@ def _bounds(ck: _Checker, v) -> dict:
         ck.fail("study", "bounds", f"must be a table {{name = [lo, hi]}}, got {v!r}")
     out = {}
     for name, b in v.items():
+        shown = f"study.bounds.{name}"
         if name not in VARIABLES:
-            ck.fail("study", name, f"bounds name must be one of {', '.join(VARIABLES)}")
+            ck.fail("study", name, f"bounds name must be one of {', '.join(VARIABLES)}", shown)
         if not isinstance(b, list) or len(b) != 2:
-            ck.fail("study", name, f"bound must be [lo, hi], got {b!r}")
-        lo, hi = (ck.number("study", name, x) for x in b)
+            ck.fail("study", name, f"bound must be [lo, hi], got {b!r}", shown)
+        lo, hi = (ck.number("study", name, x, shown=shown) for x in b)
         if not hi > lo:
-            ck.fail("study", name, f"bound needs hi > lo, got {b!r}")
+            ck.fail("study", name, f"bound needs hi > lo, got {b!r}", shown)
         out[name] = (lo, hi)
     return out
 
