@@ -206,13 +206,19 @@ def test_optimize_cli_echoes_vehicle(tmp_path, capsys):
     from tmdopt.cli.optimize import main
 
     out = tmp_path / "o.json"
-    assert main(["--car", "golden_car", "--set", "car.ks=20000", "--starts", "2", "--json", str(out)]) == 0
+    study = ('[tmd]\nmu = 0.1\n[study]\nstarts = 2\nconstraints = ["sws<=1.05*passive"]\n'
+             'bounds = {c_tmd = [10.0, 5000.0]}\n[road]\nclass = "D"\nspeed = 15.0\n')
+    path = _golden_toml(tmp_path, study)
+    assert main(["--car", path, "--set", "car.ks=20000", "--json", str(out)]) == 0
     j = json.loads(out.read_text())
-    assert j["config"]["vehicle"]["name"] == "golden_car" and j["config"]["vehicle"]["car"]["ks"] == 20000.0
+    assert j["config"]["vehicle"]["name"] == "golden_file" and j["config"]["vehicle"]["car"]["ks"] == 20000.0
     assert j["config"]["car"]["mb"] == MS and j["config"]["vehicle"]["overrides"] == ["car.ks=20000"]
-    passive = scipy_passive_rms(dict(GOLDEN, ks=20000.0), 256e-6, 20.0)
+    c = j["config"]  # the file's study, as if given on the command line
+    assert c["mu"] == 0.1 and c["starts"] == 2 and c["constraints"] == ["sws<=1.05*passive"]
+    assert c["bounds"]["c_tmd"] == [10.0, 5000.0] and c["road_class"] == "D" and c["speed"] == 15.0
+    passive = scipy_passive_rms(dict(GOLDEN, ks=20000.0), 1024e-6, 15.0)
     np.testing.assert_allclose(j["passive"]["metrics"]["acc_rms"], passive[0], rtol=1e-9)
-    assert "golden_car" in capsys.readouterr().out
+    assert "golden_file" in capsys.readouterr().out
 
 
 @pytest.mark.slow
