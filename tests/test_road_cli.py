@@ -140,3 +140,26 @@ def test_road_module_subprocess(tmp_path):
     r = subprocess.run([sys.executable, "-m", "tmdopt.road", str(tmp_path / "none.csv")], capture_output=True,
                        text=True, env=env, timeout=300)
     assert r.returncode == 2 and "no such file" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_road_cli_reads_opencrg(tmp_path, capsys):
+    crg = pytest.importorskip("pyopencrg")
+    rng = np.random.default_rng(1)
+    s = np.arange(4001) * 0.1
+    z = np.cumsum(rng.standard_normal(s.size)) * 1e-3  # a random walk: w = 2
+    road = crg.generate.from_longitudinal_profile(s, z, width=(-1.0, 1.0), v_inc=0.5)
+    road.z[:, -1] += 0.01 * np.sin(s)  # the left edge is different: --lateral picks the long section
+    path = str(tmp_path / "r.crg")
+    road.save(path, fmt="LDFI")
+    assert main([path, "--json", "-"]) == 0
+    j = json.loads(capsys.readouterr().out)
+    assert j["samples"] == 4001 and j["dx_m"] == pytest.approx(0.1)
+    assert main([path, "--json", "-", "--lateral", "1.0"]) == 0
+    left = json.loads(capsys.readouterr().out)["rms_m"]
+    zl = z + 0.01 * np.sin(s)
+    want = np.sqrt(np.mean((zl - np.polyval(np.polyfit(s, zl, 1), s)) ** 2))
+    assert left == pytest.approx(want, rel=1e-4) and abs(left - j["rms_m"]) > 1e-3
+    bad = tmp_path / "bad.crg"
+    bad.write_text("not a crg file\n")
+    assert main([str(bad)]) == 2
+    assert "not a readable OpenCRG file" in _one_line(capsys.readouterr().err)

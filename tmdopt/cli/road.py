@@ -34,6 +34,8 @@ def add_profile_options(ap, file_option: bool = False) -> None:
                         help="measured profile (CSV / text: distance m, elevation m or mm; or OpenCRG .crg): tune on "
                         "its fitted ISO 8608 PSD and on the profile itself in the time domain")
     ap.add_argument("--units", choices=("m", "mm"), default=None, help="elevation unit (default: from the header, else m)")
+    ap.add_argument("--lateral", type=float, default=0.0, metavar="V",
+                    help="OpenCRG files: lateral position of the long section, m (default 0: the reference line)")
     ap.add_argument("--band", default=f"{DEFAULT_BAND[0]}:{DEFAULT_BAND[1]}", metavar="LO:HI",
                     help=f"fitted band, cycles/m (default ISO 8608's {DEFAULT_BAND[0]}:{DEFAULT_BAND[1]})")
     ap.add_argument("--segment", type=float, default=None, metavar="M",
@@ -50,7 +52,8 @@ def profile_from_args(path: str, args) -> dict:
         option("--segment", checks.positive, "segment", args.segment)
     if args.fit_waviness is not None:
         option("--fit-waviness", checks.positive, "waviness", args.fit_waviness)
-    prof = load_profile(path, args.units)
+    option("--lateral", checks.finite, "lateral", args.lateral)
+    prof = load_profile(path, args.units, args.lateral)
     psd = profile_psd(prof, band, args.segment)
     return {"profile": prof, "psd": psd, "fit": fit_iso8608(psd, band, args.fit_waviness), "band": band}
 
