@@ -41,7 +41,7 @@ from tmdopt.simulate import SimOutput, simulate_ss
 
 __all__ = [
     "HALF_CAR_METRICS", "HALF_CAR_UNITS", "HalfCar", "HalfCarTMD", "half_car_model", "half_car_outputs",
-    "half_car_metrics", "half_car_params", "half_car_plant", "half_car_simulate", "ROADS",
+    "half_car_metrics", "half_car_params", "half_car_plant", "half_car_response", "half_car_simulate", "ROADS",
 ]
 
 ROADS = ("road_front", "road_rear")
@@ -275,3 +275,19 @@ def half_car_simulate(car: HalfCar, profile, speed, tmds=(), *, history: bool = 
     x0 = jnp.asarray(profile.x0, jnp.float64)
     u = road_inputs(plant, params, x0, float(profile.dt), speed)
     return simulate_ss(plant.state_space(params), u, float(profile.dt), history=history, t_start=t_start)
+
+
+def half_car_response(car: HalfCar, f, speed, tmds=()) -> np.ndarray:
+    """(nf, q) complex frequency response per metre of road displacement at ``f`` (Hz), the rear road
+    delayed by ``(a + b)/V``: ``jω (H_f(jω) + H_r(jω) e^{-jωτ})`` for the outputs of
+    :func:`half_car_outputs` (seat acc, heave acc, pitch acc, SWS f/r, DTL f/r[, stroke])."""
+    params, n = _checked(car, tmds)
+    checks.positive("speed", speed)
+    f = np.asarray(f, dtype=float)
+    checks.positive("f", f)
+    A, B, C, D = (np.asarray(x) for x in half_car_plant(n).state_space(params))
+    w = 2 * np.pi * f
+    tau = car.delay(speed)
+    X = np.linalg.solve(1j * w[:, None, None] * np.eye(A.shape[0])[None] - A[None], np.broadcast_to(B, (len(f),) + B.shape))
+    H = np.einsum("qi,fip->fqp", C, X) + D[None]
+    return 1j * w[:, None] * (H[:, :, 0] + H[:, :, 1] * np.exp(-1j * w * tau)[:, None])

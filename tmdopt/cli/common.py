@@ -297,3 +297,13 @@ def run_with_vehicle(prog: str, parser: argparse.ArgumentParser, body, argv=None
         return body(args)
 
     return run(prog, parser, with_vehicle, argv)
+
+
+def parse_bound(text: str):
+    """``"k_tmd=100:1e6"`` -> ``("k_tmd", (100.0, 1e6))``."""
+    try:
+        name, rng = text.split("=", 1)
+        lo, hi = rng.split(":", 1)
+        return name.strip(), (float(lo), float(hi))
+    except ValueError:
+        raise ValueError(f"expected NAME=LO:HI (e.g. k_tmd=100:1e6), got {text!r}") from None

@@ -8,7 +8,8 @@ import math
 
 from tmdopt.baselines import RETUNE, baselines, parse_baselines, without_stroke
 from tmdopt.cli.common import (CliError, add_json_option, add_road_options, add_vehicle_options, check_writable, emit_json,
-                               option, road_from_args, run_with_vehicle)
+                               option, parse_bound, road_from_args, run_with_vehicle)
+from tmdopt.cli.half_car import body as half_car_body
 from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json, profile_text
 from tmdopt.measured import time_profile
 from tmdopt.models import TMD
@@ -36,7 +37,11 @@ def parser() -> argparse.ArgumentParser:
     )
     add_vehicle_options(ap)
     ap.add_argument("--mu", type=float, default=0.2, help="TMD mass ratio m_TMD/M_b (default 0.2)")
-    ap.add_argument("--tune", default="k_tmd,c_tmd", help="comma list from k_tmd,c_tmd,ks,cb (default k_tmd,c_tmd)")
+    ap.add_argument("--model", choices=("quarter_car", "half_car"), default="quarter_car",
+                    help="quarter_car (default) or half_car (body pitch, rear road delayed by the wheelbase, the TMD's "
+                    "position tuned; tmdopt.HalfCar.example())")
+    ap.add_argument("--tune", default=None, help="comma list from k_tmd,c_tmd,ks,cb (default k_tmd,c_tmd); half car: "
+                    "from k_tmd,c_tmd,s_tmd,ks_front,ks_rear,cb_front,cb_rear (default k_tmd,c_tmd,s_tmd)")
     ap.add_argument("--objective", default="acc", help="metric or weights over passive-normalised RMS, e.g. acc or "
                     "acc=1,sws=0.5 (metrics: acc, sws, dtl, stroke, wk_acc)")
     ap.add_argument("--constraint", action="append", default=None,
@@ -49,7 +54,9 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--td-starts", type=int, default=8, help="--road-file: starts of the time-domain tuning (default 8)")
     ap.add_argument("--td-dt", type=float, default=None, metavar="S",
                     help="--road-file: time step of the time-domain tuning, s (default: the profile's own spacing / speed)")
-    ap.add_argument("--starts", type=int, default=64, help="number of multi-start points (default 64)")
+    ap.add_argument("--starts", type=int, default=None, help="number of multi-start points (default 64; half car 16)")
+    ap.add_argument("--speeds", default=None, metavar="V1,V2,...",
+                    help="half car: also re-tune at each of these speeds, m/s (the speed sweep)")
     ap.add_argument("--seed", type=int, default=0, help="seed shifting the start points (default 0)")
     add_json_option(ap)
     ap.add_argument("--plot", default=None, metavar="PATH", help="write a small PNG of the frequency responses")
@@ -65,23 +72,15 @@ def main(argv=None) -> int:
     return run_with_vehicle(PROG, parser(), _body, argv)
 
 
-def parse_bound(text: str):
-    """``"k_tmd=100:1e6"`` -> ``("k_tmd", (100.0, 1e6))``."""
-    try:
-        name, rng = text.split("=", 1)
-        lo, hi = rng.split(":", 1)
-        return name.strip(), (float(lo), float(hi))
-    except ValueError:
-        raise ValueError(f"expected NAME=LO:HI (e.g. k_tmd=100:1e6), got {text!r}") from None
-
-
 def _checked_args(args) -> dict:
     """Every option checked before any computation."""
     if not (math.isfinite(args.mu) and 0 < args.mu < 10):
         raise CliError(f"--mu: must be > 0 and < 10, got {args.mu!r}")
     if args.starts < 1:
         raise CliError(f"--starts: must be >= 1, got {args.starts!r}")
-    tune = option("--tune", canonical_tune, args.tune, True)
+    if args.speeds is not None:
+        raise CliError("--speeds: only with --model half_car")
+    tune = option("--tune", canonical_tune, args.tune or "k_tmd,c_tmd", True)
     option("--objective", parse_objective, args.objective)
     cons_txt = args.constraint if args.constraint is not None else [str(c) for c in PASSIVE_CONSTRAINTS]
     if any(c.strip().lower() == "none" for c in cons_txt):
@@ -297,6 +296,10 @@ def _td_text(args, a: dict, s: dict) -> str:
 
 
 def _body(args) -> int:
+    if args.starts is None:
+        args.starts = 16 if args.model == "half_car" else 64
+    if args.model == "half_car":
+        return half_car_body(args)
     a = _checked_args(args)
     s = _solve_all(args, a)
     if a["measured"] is not None:
