@@ -162,3 +162,59 @@ def test_bad_half_car_input():
         half_car_metrics(HalfCar(), tmdopt.ISO8608("C", 20.0), (tmdopt.TMD(1.0, 1.0, 1.0),))
     with pytest.raises(ValueError, match="car must be a HalfCar"):
         half_car_metrics(tmdopt.QuarterCar(), tmdopt.ISO8608("C", 20.0))
+
+
+@pytest.mark.slow
+def test_optimizer_matches_multistart_scipy_slsqp():
+    """The same problem (seat acc subject to front/rear SWS and DTL <= passive, k and c in log, s linear,
+    the same bounds) by scipy SLSQP on scipy's delayed-H2 variances, from the same starts."""
+    from scipy.optimize import minimize
+
+    from tmdopt.half_car_tuning import half_car_problem, optimize_half_car
+
+    car, road, mu = HalfCar.example(), tmdopt.ISO8608("C", 20.0), 0.1
+    r = optimize_half_car(mu, car, road, starts=8)
+    assert r.feasible and r.converged
+    problem, setup = half_car_problem(mu, car, road, starts=8)
+    W, tau = float(road.velocity_intensity), car.delay(20.0)
+    passive = scipy_delayed_variances(half_car_plant(0).state_space(half_car_params(car)), tau) * W
+    lo, hi = zip(*[problem.bounds[v] for v in problem.tune])
+
+    def var(z):
+        k, c, s = np.exp(z[0]), np.exp(z[1]), z[2]
+        return scipy_delayed_variances(half_car_plant(1).state_space(half_car_params(car, HalfCarTMD(setup.m_tmd, k, c, s))), tau) * W
+
+    cons = [{"type": "ineq", "fun": (lambda z, i=i: 1.0 - np.sqrt(var(z)[i] / passive[i]))} for i in (3, 4, 5, 6)]
+    bnds = [(np.log(lo[0]), np.log(hi[0])), (np.log(lo[1]), np.log(hi[1])), (lo[2], hi[2])]
+    best = None
+    for x0 in problem.x0:
+        z0 = np.array([np.log(x0[0]), np.log(x0[1]), x0[2]])
+        res = minimize(lambda z: np.sqrt(var(z)[0] / passive[0]), z0, method="SLSQP", bounds=bnds, constraints=cons,
+                       options=dict(ftol=1e-14, maxiter=500))
+        ok = all(c["fun"](res.x) > -1e-8 for c in cons)
+        if ok and (best is None or res.fun < best.fun):
+            best = res
+    want = np.array([np.exp(best.x[0]), np.exp(best.x[1]), best.x[2]])
+    got = np.array([r.params["k_tmd"], r.params["c_tmd"], r.params["s_tmd"]])
+    np.testing.assert_allclose(got, want, rtol=1e-6)
+    assert r.objective == pytest.approx(best.fun, rel=1e-8)
+
+
+def test_half_car_cli_in_process(tmp_path, capsys):
+    from tmdopt.cli.optimize import main
+
+    out = tmp_path / "hc.json"
+    assert main(["--model", "half_car", "--mu", "0.1", "--starts", "2", "--json", str(out)]) == 0
+    import json
+    j = json.loads(out.read_text())
+    assert j["schema"] == tmdopt.report.SCHEMA and j["config"]["model"] == "half_car"
+    assert set(j["learned"]["params"]) == {"k_tmd", "c_tmd", "s_tmd"}
+    assert -1.4 <= j["learned"]["params"]["s_tmd"] <= 1.2
+    for bad, msg in ((["--speeds", "10"], "only with --model half_car"),
+                     (["--model", "half_car", "--speeds", "0,5"], "--speeds"),
+                     (["--model", "half_car", "--objective", "sws"], "objective"),
+                     (["--model", "half_car", "--input", "sine"], "sine"),
+                     (["--model", "half_car", "--tune", "ks"], "--tune")):
+        assert main(bad) == 2
+        err = capsys.readouterr().err
+        assert msg in err and err.count("\n") == 1, err

@@ -27,6 +27,7 @@ import sys
 import numpy as np
 
 from tmdopt.cli import check_output_folder, run
+from tmdopt.half_car_report import HALF_CAR_SPEEDS, compute_half_car, write_half_car_report
 
 MUS = (0.02, 0.05, 0.10, 0.20)
 #: The paper's Table 4 (random road): % improvement of acc, SWS, DTL.
@@ -839,11 +840,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="results", help="output folder (default results/)")
     ap.add_argument("--quick", action="store_true", help="fewer seeds and starts, no figures (used by the tests)")
+    ap.add_argument("--half-car", action="store_true", help="write only the half-car report (HALF_CAR.md, half_car.json, "
+                    "its CSV and figures: the TMD position tuned, a speed sweep)")
     return run(PROG, ap, _main_body, argv)
 
 
 def _main_body(args) -> int:
     check_output_folder("--out", args.out)
+    if args.half_car:
+        d = compute_half_car(speeds=(10.0, 20.0) if args.quick else HALF_CAR_SPEEDS, starts=4 if args.quick else 16)
+        files = write_half_car_report(args.out, d, figures=not args.quick)
+        print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(files))
+        return 0
     d = compute(quick=args.quick)
     files = write_outputs(d, args.out, figures=not args.quick)
     print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(files))
