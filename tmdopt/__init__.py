@@ -118,7 +118,7 @@ from tmdopt.half_car import (  # noqa: E402
     half_car_params, half_car_plant, half_car_simulate,
 )
 from tmdopt.half_car_tuning import (  # noqa: E402
-    HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, HalfCarDesign, HalfCarResult, HalfCarSetup, half_car_default_bounds,
+    HALF_CAR_CONSTRAINTS, HALF_CAR_OPTIONS, HALF_CAR_VARIABLES, HalfCarDesign, HalfCarResult, HalfCarSetup, half_car_default_bounds,
     half_car_problem, half_car_speed_sweep, half_car_start_points, heave_equivalent, optimize_half_car,
 )
 from tmdopt.measured import (  # noqa: E402
@@ -138,15 +138,15 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'discretize', 'disp', 'distinct_optima', 'DOUBLINGS', 'epsilon_front', 'excitation_of', 'expm', 'FAST_COMPILE',
     'feasible_against', 'finalize', 'fit_iso8608', 'Force', 'force', 'freq_response', 'from_distance', 'Front',
     'FRONT_METRICS', 'gauss_solve', 'GROUND', 'h2_metrics', 'h2_squared', 'HALF_CAR_CONSTRAINTS',
-    'half_car_default_bounds', 'HALF_CAR_METRICS', 'half_car_metrics', 'half_car_model', 'half_car_outputs',
-    'half_car_params', 'half_car_plant', 'half_car_problem', 'half_car_simulate', 'half_car_speed_sweep',
-    'half_car_start_points', 'HALF_CAR_UNITS', 'HALF_CAR_VARIABLES', 'HalfCar', 'HalfCarDesign', 'HalfCarResult',
-    'HalfCarSetup', 'HalfCarTMD', 'halton', 'harmonic_optimize', 'Harmonics', 'harmonics', 'HarmonicStructure',
-    'heave_equivalent', 'history_psd', 'improvement', 'Inerter', 'is_stable', 'ISO8608', 'ISO8608_GD0',
-    'Iso8608Fit', 'iso_class', 'lagrangian', 'line_search_step', 'LineSearchStep', 'load_profile', 'load_vehicle',
-    'LoopState', 'Mass', 'Matrices', 'MAX_EIG_DT', 'MAX_SAMPLES', 'max_violation', 'measured_profile',
-    'MeasuredProfile', 'METHODS', 'metric_vector', 'METRICS', 'Metrics', 'metrics_dict', 'metrics_of',
-    'MIN_SAMPLES', 'Model', 'multiplier_update', 'MultiplierUpdate', 'N0', 'nondominated',
+    'half_car_default_bounds', 'HALF_CAR_METRICS', 'half_car_metrics', 'half_car_model', 'HALF_CAR_OPTIONS',
+    'half_car_outputs', 'half_car_params', 'half_car_plant', 'half_car_problem', 'half_car_simulate',
+    'half_car_speed_sweep', 'half_car_start_points', 'HALF_CAR_UNITS', 'HALF_CAR_VARIABLES', 'HalfCar',
+    'HalfCarDesign', 'HalfCarResult', 'HalfCarSetup', 'HalfCarTMD', 'halton', 'harmonic_optimize', 'Harmonics',
+    'harmonics', 'HarmonicStructure', 'heave_equivalent', 'history_psd', 'improvement', 'Inerter', 'is_stable',
+    'ISO8608', 'ISO8608_GD0', 'Iso8608Fit', 'iso_class', 'lagrangian', 'line_search_step', 'LineSearchStep',
+    'load_profile', 'load_vehicle', 'LoopState', 'Mass', 'Matrices', 'MAX_EIG_DT', 'MAX_SAMPLES', 'max_violation',
+    'measured_profile', 'MeasuredProfile', 'METHODS', 'metric_vector', 'METRICS', 'Metrics', 'metrics_dict',
+    'metrics_of', 'MIN_SAMPLES', 'Model', 'multiplier_update', 'MultiplierUpdate', 'N0', 'nondominated',
     'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize', 'optimize_half_car', 'OptimizeResult', 'Output',
     'output_psd', 'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints',
     'parse_objective', 'parse_vehicle', 'parse_weights', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses',

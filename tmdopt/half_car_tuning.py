@@ -35,7 +35,7 @@ from tmdopt.solver import SolverOptions
 from tmdopt.tuning import paper_tmd
 
 __all__ = [
-    "HALF_CAR_CONSTRAINTS", "HALF_CAR_VARIABLES", "HalfCarDesign", "HalfCarResult", "HalfCarSetup",
+    "HALF_CAR_CONSTRAINTS", "HALF_CAR_OPTIONS", "HALF_CAR_VARIABLES", "HalfCarDesign", "HalfCarResult", "HalfCarSetup",
     "half_car_default_bounds", "half_car_problem", "half_car_speed_sweep", "half_car_start_points",
     "heave_equivalent", "optimize_half_car",
 ]
@@ -47,6 +47,11 @@ HALF_CAR_CONSTRAINTS = tuple(Constraint(m) for m in ("sws_front", "sws_rear", "d
 """The default: front and rear SWS and DTL RMS no worse than the passive half car."""
 
 LINEAR = ("s_tmd",)
+
+HALF_CAR_OPTIONS = SolverOptions(rho0=1e3)
+"""The half car's solver options: a stiffer first penalty than the quarter car's. With ``rho0 = 10``,
+at low speed (8 m/s) every start first ran to the rigid-mass corner (k and c on their upper bounds,
+3 % over the SWS/DTL bounds), where the bound transform's flat gradient held them."""
 
 
 def heave_equivalent(car: HalfCar) -> QuarterCar:
@@ -203,10 +208,10 @@ def _design(setup: HalfCarSetup, tune, x) -> tuple:
 def optimize_half_car(mu: float = 0.1, car: HalfCar | None = None, road=None, *, tune=("k_tmd", "c_tmd", "s_tmd"),
                       objective="acc", constraints=HALF_CAR_CONSTRAINTS, bounds=None, starts: int = 32, seed: int = 0,
                       x0=None, speed: float | None = None, t_start: float = 0.0, band=None,
-                      options: SolverOptions = SolverOptions()) -> HalfCarResult:
+                      options: SolverOptions = HALF_CAR_OPTIONS) -> HalfCarResult:
     """Tune the half car's TMD (stiffness, damping, position; optionally the suspension) by gradient.
 
-    Args: as :func:`half_car_problem`; ``options`` the solver's.
+    Args: as :func:`half_car_problem`; ``options`` the solver's (default :data:`HALF_CAR_OPTIONS`).
 
     Returns:
         :class:`HalfCarResult`.
