@@ -34,7 +34,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Mapping, NamedTuple, Sequence
+from typing import Callable, Mapping, NamedTuple, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -42,7 +42,7 @@ import numpy as np
 
 from tmdopt import checks
 from tmdopt.analysis import freq_response
-from tmdopt.builder import Model, StateSpace
+from tmdopt.builder import GROUND, Model, StateSpace
 from tmdopt.comfort import wk, wk_h2_squared
 from tmdopt.h2 import delayed_h2_squared, h2_squared, is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
 from tmdopt.discretization import road_velocity
@@ -54,10 +54,10 @@ from tmdopt.solver import FAST_COMPILE, SolveResult, SolverOptions, solve_one
 from tmdopt.tuning import paper_tmd
 
 __all__ = [
-    "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "SPECTRAL_POINTS", "UNITS", "VARIABLES", "Constraint", "Plant", "QuarterCarSetup", "TuningProblem",
-    "Structure", "Solution", "canonical_tune", "default_bounds", "design_of", "excitation_of", "finalize", "metric_vector", "metrics_dict",
+    "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "SPECTRAL_POINTS", "UNITS", "VARIABLES", "Constraint", "Plant", "PlantResult", "QuarterCarSetup", "TuningProblem",
+    "Structure", "Solution", "box_start_points", "canonical_tune", "default_bounds", "design_of", "excitation_of", "finalize", "metric_vector", "metrics_dict",
     "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "quarter_car_metric_vector", "quarter_car_plant",
-    "quarter_car_problem", "resolve_bounds", "solve", "spectral_band", "start_points",
+    "quarter_car_problem", "resolve_bounds", "solve", "spectral_band", "start_points", "tune_plant",
 ]
 
 METRICS = ("acc", "sws", "dtl", "stroke", "wk_acc")
@@ -285,6 +285,11 @@ class Plant:
             ``τ = (x_front - x_rear) / V`` (exact H2 by :func:`tmdopt.h2.delayed_h2_squared`).
         scale_as: ``((metric, other), ...)``: metrics the reference plant lacks are normalised
             by ``other`` (default :data:`SCALE_AS`).
+        closed_loop: ``None``, or a hashable function ``(state_space, params) -> StateSpace`` that
+            closes the model's force inputs with a controller (e.g. LQ state feedback,
+            :func:`tmdopt.lq.lq_closed_loop`) and returns a state space whose inputs are the road
+            velocities only. Such a plant (like one with an element to ground) takes the general
+            Lyapunov path on a random road.
     """
 
     model: Model
@@ -293,6 +298,7 @@ class Plant:
     metrics: tuple = METRICS
     wheelbase: tuple = ()
     scale_as: tuple = tuple(SCALE_AS.items())
+    closed_loop: Callable | None = None
 
     def __post_init__(self):
         if len(self.outputs) != len(self.names):
@@ -315,8 +321,16 @@ class Plant:
         return dict(self.scale_as).get(name, name)
 
     def state_space(self, params) -> StateSpace:
-        """State space with the metric outputs, in ``names`` order."""
-        return self.model.state_space(params, self.outputs)
+        """State space with the metric outputs, in ``names`` order (closed by :attr:`closed_loop` if set)."""
+        ss = self.model.state_space(params, self.outputs)
+        return ss if self.closed_loop is None else self.closed_loop(ss, params)
+
+    @property
+    def closed_form(self) -> bool:
+        """Whether the closed-form road fast path (:func:`tmdopt.h2.road_h2_squared`) applies: a simple
+        model, no element to ground (e.g. a skyhook damper), no controller."""
+        m = self.model
+        return m.simple and self.closed_loop is None and not any(e.b == GROUND for e in m.springs + m.dampers)
 
 
 @functools.lru_cache(maxsize=None)
@@ -423,7 +437,7 @@ def _road_variance(plant: Plant, params, road) -> jnp.ndarray:
     """(q,) output variances on a waviness-2 RoadPSD: the closed-form fast path for simple models,
     the delayed-input Gramian for a plant with a wheelbase, the Lyapunov Gramian otherwise."""
     W = road.velocity_intensity
-    if plant.model.simple:
+    if plant.closed_form:
         return road_h2_squared(plant.model, params, plant.outputs) * W
     ss = plant.state_space(params)
     if plant.wheelbase:
@@ -989,3 +1003,110 @@ def design_of(setup: QuarterCarSetup, tune: tuple, x) -> tuple:
         return car, None
     t = setup.tmd
     return car, TMD(t.m, params.get("k_tmd", t.k), params.get("c_tmd", t.c))
+
+
+# ---------------------------------------------------------------------------------------------
+# Any plant against the passive quarter car (devices, the LQ limit)
+# ---------------------------------------------------------------------------------------------
+
+
+class PlantResult(NamedTuple):
+    """Outcome of :func:`tune_plant` (floats, SI).
+
+    Attributes:
+        params: the best start's tuned values ``{name: value}``. full_params: the plant's whole
+            parameter pytree at the best start.
+        metrics: its RMS metrics ``{name: value}`` (the plant's vocabulary, without ``wk_acc`` unless used).
+        reference: the reference (passive) car's metrics on the same input.
+        objective: weighted, reference-normalised objective (1 = passive).
+        converged, feasible: flags of the best start. constraints: ``((Constraint, absolute bound), ...)``.
+        multipliers: ``{str(constraint): Lagrange multiplier}`` of the best start (normalised problem).
+        at_bound: tuned names on a bound. starts: ``(converged, feasible, total)`` counts.
+        solution: the raw :class:`Solution`.
+    """
+
+    params: dict
+    full_params: dict
+    metrics: dict
+    reference: dict
+    objective: float
+    converged: bool
+    feasible: bool
+    constraints: tuple
+    multipliers: dict
+    at_bound: tuple
+    starts: tuple
+    solution: Solution
+
+
+def box_start_points(n: int, tune: Sequence[str], bounds: Mapping, seed: int = 0, first=None) -> np.ndarray:
+    """(n, len(tune)) log-uniform scrambled Halton points inside every tuned name's box (0.1 % in),
+    row 0 replaced by ``first`` (a mapping ``{name: value}``) if given."""
+    tune = tuple(tune)
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
+        raise ValueError(f"starts must be an integer >= 1, got {n!r}")
+    if len(tune) > 6:
+        raise ValueError(f"box_start_points supports at most 6 tuned names, got {len(tune)}")
+    h = _halton(n, len(tune), seed)
+    lo = np.log([bounds[v][0] for v in tune])
+    hi = np.log([bounds[v][1] for v in tune])
+    X = np.exp(lo + (hi - lo) * (1e-3 + (1 - 2e-3) * h))
+    if first is not None:
+        X[0] = [np.clip(float(first[v]), np.exp(lo[j] + 1e-3 * (hi[j] - lo[j])), np.exp(hi[j] - 1e-3 * (hi[j] - lo[j])))
+                for j, v in enumerate(tune)]
+    return X
+
+
+def tune_plant(plant: Plant, params: Mapping, road=None, *, car: QuarterCar | None = None, tune: Sequence[str],
+               bounds: Mapping, objective="acc", constraints=PASSIVE_CONSTRAINTS, starts: int = 16, seed: int = 0,
+               x0=None, options: SolverOptions = SolverOptions()) -> PlantResult:
+    """Tune any :class:`Plant` against the passive quarter car ``car`` (the reference) on ``road``.
+
+    The same problem as :func:`quarter_car_problem` (objective normalised by the passive car, "no
+    worse than passive" constraints) for a plant that is not the quarter car + TMD: an inerter
+    suspension, a skyhook damper, an LQ-controlled active suspension.
+
+    Args:
+        plant, params: the plant and its full parameter pytree (SI; the tuned names' values are the
+            first start unless ``x0`` is given).
+        road: RoadPSD / Sine / Profile (default ISO 8608 class C at 20 m/s). car: the reference car
+            (default the paper's).
+        tune: tuned names. bounds: ``{name: (lo, hi)}`` for every tuned name (log scale).
+        objective, constraints: as :func:`prepare`. starts, seed: :func:`box_start_points`.
+        x0: (S, len(tune)) explicit starts, SI. options: :class:`~tmdopt.solver.SolverOptions`.
+
+    Raises:
+        ValueError: naming the bad argument.
+    """
+    car = QuarterCar.paper() if car is None else car
+    if not isinstance(car, QuarterCar):
+        raise ValueError(f"car must be a QuarterCar, got {type(car).__name__}")
+    car.check()
+    road = ISO8608("C", 20.0) if road is None else road
+    tune = tuple(tune)
+    for v in tune:
+        if bounds.get(v) is None:
+            raise ValueError(f"tune_plant needs bounds for every tuned name, missing {v!r}")
+    bnd = resolve_bounds(dict(bounds), tune, dict(bounds))
+    X0 = box_start_points(starts, tune, bnd, seed, params) if x0 is None else x0
+    ref = {k: float(v) for k, v in car._asdict().items()}
+    problem = prepare(plant, {k: float(v) for k, v in params.items()}, road, reference=quarter_car_plant(False),
+                      reference_params=ref, tune=tune, objective=objective, constraints=constraints, bounds=bnd,
+                      defaults=bnd, x0=X0)
+    sol = solve(problem, options)
+    s = jax.tree_util.tree_map(np.asarray, sol.solve)
+    b = sol.best
+    x = dict(zip(tune, map(float, sol.x[b])))
+    wk_acc = problem.structure.wk_acc
+    at = []
+    for v in tune:
+        lo, hi = np.log(bnd[v][0]), np.log(bnd[v][1])
+        if min(np.log(x[v]) - lo, hi - np.log(x[v])) <= 1e-6 * (hi - lo):
+            at.append(f"{v}={'lower' if np.log(x[v]) - lo < hi - np.log(x[v]) else 'upper'}")
+    return PlantResult(
+        params=x, full_params={**{k: float(v) for k, v in params.items()}, **x},
+        metrics=metrics_dict(s.aux[b], wk_acc, plant.metrics), reference=metrics_dict(sol.reference, wk_acc, plant.metrics),
+        objective=float(s.f[b]), converged=bool(s.converged[b]), feasible=bool(s.feasible[b]),
+        constraints=tuple((c, float(cb)) for c, cb in zip(problem.constraints, sol.constraint_bounds)),
+        multipliers={str(c): float(m) for c, m in zip(problem.constraints, s.multipliers[b])}, at_bound=tuple(at),
+        starts=(int(s.converged.sum()), int(s.feasible.sum()), int(len(s.f))), solution=sol)
