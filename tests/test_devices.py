@@ -1,0 +1,101 @@
+"""tmdopt.devices: ISD, TMDI and skyhook presets against independent scipy models built from M, C, K by
+hand, and their tuning against the passive retune."""
+
+import jax
+import numpy as np
+import pytest
+import scipy.linalg as sl
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tmdopt  # noqa: F401
+from tmdopt.devices import DEVICES, device_params, device_plant, tune_device
+from tmdopt.models import QuarterCar
+from tmdopt.optimize import optimize
+from tmdopt.problem import metric_vector
+from tmdopt.roads import ISO8608
+
+ROAD = ISO8608("C", 20.0)
+
+
+def _hand_matrices(name, p):
+    """M, C, K, the road damping vector Cr and the output rows (in [x; v], x relative to the road, v
+    absolute) written out from the equations of motion in tmdopt.devices' docstring."""
+    mb, mw, ks, cb, kt, ct = (p[k] for k in ("mb", "mw", "ks", "cb", "kt", "ct"))
+    if name == "tmdi":
+        mt, kd, cd, b = p["m_tmd"], p["k_tmd"], p["c_tmd"], p["b_tmdi"]
+        M = np.array([[mb, 0, 0], [0, mw + b, -b], [0, -b, mt + b]])
+        K = np.array([[ks + kd, -ks, -kd], [-ks, ks + kt, 0], [-kd, 0, kd]])
+        C = np.array([[cb + cd, -cb, -cd], [-cb, cb + ct, 0], [-cd, 0, cd]])
+        Cr = np.array([0.0, ct, 0.0])
+        return M, C, K, Cr
+    b = p.get("b_isd", 0.0)
+    csky = p.get("c_sky", 0.0)
+    M = np.array([[mb + b, -b], [-b, mw + b]])
+    K = np.array([[ks, -ks], [-ks, ks + kt]])
+    C = np.array([[cb + csky, -cb], [-cb, cb + ct]])  # skyhook: -c_sky x_b' on the body, to ground
+    return M, C, K, np.array([0.0, ct])
+
+
+def _hand_rms(name, p, W):
+    M, C, K, Cr = _hand_matrices(name, p)
+    n = M.shape[0]
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, -Mi @ C]])
+    bw = np.concatenate([-np.ones(n), Mi @ Cr])
+    rows = [A[n], np.eye(2 * n)[0] - np.eye(2 * n)[1], p["kt"] * np.eye(2 * n)[1]]
+    if name == "tmdi":
+        rows.append(np.eye(2 * n)[2] - np.eye(2 * n)[0])
+    Cm = np.array(rows)
+    d_acc = bw[n]  # direct feedthrough of road velocity to body acceleration (ISD with tire damping)
+    assert np.linalg.eigvals(A).real.max() < 0
+    P = sl.solve_continuous_lyapunov(A, -W * np.outer(bw, bw))
+    rms = np.sqrt(np.einsum("qi,ij,qj->q", Cm, P, Cm))
+    if d_acc != 0:
+        rms[0] = np.inf  # white noise through: infinite variance
+    return rms
+
+
+_metrics = {name: jax.jit(lambda p, road, name=name: metric_vector(device_plant(name), p, "random", road))
+            for name in DEVICES}
+
+
+@pytest.mark.parametrize("name", DEVICES)
+@settings(max_examples=8)
+@given(u=st.lists(st.floats(0.0, 1.0), min_size=6, max_size=6))
+def test_device_h2_equals_hand_built_scipy_model_at_random_parameters(name, u):
+    car = QuarterCar(mb=250 + 200 * u[0], mw=30 + 30 * u[1], ks=1e4 + 3e4 * u[2], cb=500 + 3000 * u[3],
+                     kt=1.5e5 + 1e5 * u[4], ct=100 * u[5] if u[5] > 0.01 else 0.0)
+    extra = {"isd": {"b_isd": 1e-3 + 300 * u[5]}, "skyhook": {"c_sky": 1e2 + 8e3 * u[1]},
+             "tmdi": {"k_tmd": 2e3 + 8e3 * u[2], "c_tmd": 50 + 1500 * u[0], "b_tmdi": 1e-3 + 200 * u[4]}}[name]
+    p = device_params(name, car, 0.1 + 0.2 * u[3], **extra)
+    got = np.asarray(_metrics[name](p, ROAD))
+    want = _hand_rms(name, p, float(ROAD.velocity_intensity))
+    np.testing.assert_allclose(got[: len(want)], want, rtol=1e-9)
+    if name == "isd" and float(car.ct) > 0:
+        assert np.isinf(got[0])
+
+
+def test_device_errors():
+    with pytest.raises(ValueError, match="device must be one of"):
+        device_params("series_isd", QuarterCar.paper())
+    with pytest.raises(ValueError, match="no parameter 'b_isd'"):
+        device_params("skyhook", QuarterCar.paper(), b_isd=1.0)
+
+
+@pytest.mark.slow
+def test_isd_optimum_never_worse_than_the_ks_cb_retune():
+    """The ISD contains the passive car at b -> 0 (its lower bound 1 g): its constrained optimum is
+    at most the K_s/C_b retune's (to the 1 mg's effect and the solver tolerance)."""
+    retune = optimize(0.0, tune=("ks", "cb"), starts=8)
+    isd = tune_device("isd", starts=8)
+    assert isd.feasible and retune.feasible
+    assert isd.objective <= retune.objective * (1 + 1e-7)
+
+
+@pytest.mark.slow
+def test_skyhook_and_tmdi_tune_feasibly_and_beat_passive():
+    sky = tune_device("skyhook", starts=4)
+    tmdi = tune_device("tmdi", starts=4)
+    assert sky.feasible and tmdi.feasible
+    assert sky.objective < 0.8 and tmdi.objective < 0.95

@@ -1,0 +1,151 @@
+"""Other suspension devices as tuned baselines: inerters (ISD, TMDI) and the ideal skyhook damper.
+
+Every device is a builder model (:class:`tmdopt.builder.Model`) and a :class:`tmdopt.problem.Plant`,
+tuned by :func:`tmdopt.problem.tune_plant` — the same constrained problem, solver and passive
+reference as the TMD (:func:`tmdopt.optimize`).
+
+Devices (x_b body, x_w wheel, x_t TMD mass, x_0 road; an inerter of inertance b exerts
+``b (x_a'' − x_b'')``, :class:`tmdopt.builder.Inerter`):
+
+``isd``
+    Parallel ISD suspension (with tire damping C_t > 0 the inerter passes the tire damper's
+    road-velocity force straight to the body: body acceleration has direct feedthrough of white
+    road velocity, an infinite RMS, reported ``inf``): inerter ``b_isd`` in parallel with K_s and C_b between body and
+    wheel. Tuned ks, cb, b_isd. At b → 0 it is the passive car, so its optimum can never be worse
+    than the K_s/C_b retune (the lower bound of b, :data:`B_MIN`, is 1 mg)::
+
+        (M_b + b) x_b'' − b x_w'' = −K_s (x_b − x_w) − C_b (x_b' − x_w')
+        (M_w + b) x_w'' − b x_b'' =  K_s (x_b − x_w) + C_b (x_b' − x_w') − K_t (x_w − x_0)
+
+``tmdi``
+    Tuned mass damper inerter: the body TMD (mass μ M_b) also linked to the wheel by an inerter
+    ``b_tmdi``. Tuned k_tmd, c_tmd, b_tmdi.
+
+``skyhook``
+    Ideal skyhook damper ``c_sky`` from the body to the inertial reference (force −c_sky x_b'),
+    in parallel with K_s and C_b: the passive-equivalent linear limit of a semi-active damper
+    (the clipped, realisable version is :func:`tmdopt.nonlinear.simulate_semi_active`). Tuned
+    ks, cb, c_sky. A damper to ground is not "simple" for the closed-form road fast path; it
+    takes the Lyapunov Gramian (:attr:`tmdopt.problem.Plant.closed_form`).
+
+Series arrangements (e.g. inerter + damper in series, parallel to K_s) need an internal node
+whose only inertia is the inerter's; the builder has no massless node (every degree of freedom is
+a :class:`~tmdopt.builder.Mass` > 0), so they are not offered here (a tiny mass would be a
+different device).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+from tmdopt.builder import GROUND, Damper, Inerter, Model, replace
+from tmdopt.models import QuarterCar, quarter_car_model, quarter_car_outputs
+from tmdopt.problem import PASSIVE_CONSTRAINTS, Plant, PlantResult, default_bounds, tune_plant
+from tmdopt.solver import SolverOptions
+from tmdopt.tuning import paper_tmd
+
+__all__ = ["B_MIN", "DEVICES", "DEVICE_DESCRIPTIONS", "DEVICE_LABELS", "DEVICE_TUNE", "device_bounds", "device_model",
+           "device_outputs", "device_params", "device_plant", "tune_device"]
+
+DEVICES = ("isd", "tmdi", "skyhook")
+"""Device names."""
+
+DEVICE_TUNE = {"isd": ("ks", "cb", "b_isd"), "tmdi": ("k_tmd", "c_tmd", "b_tmdi"), "skyhook": ("ks", "cb", "c_sky")}
+"""Tuned parameters of each device."""
+
+DEVICE_LABELS = {"isd": "ISD", "tmdi": "TMDI", "skyhook": "skyhook"}
+DEVICE_DESCRIPTIONS = {
+    "isd": "inerter in parallel with K_s and C_b (ks, cb, b_isd tuned)",
+    "tmdi": "TMD on the body also linked to the wheel by an inerter (k_tmd, c_tmd, b_tmdi tuned)",
+    "skyhook": "ideal skyhook damper body-to-inertial-reference in parallel with K_s, C_b (ks, cb, c_sky tuned)",
+}
+
+B_MIN = 1e-6
+"""Lower bound of every inertance, kg (1 mg: the device switched off, to 2.5e-8 of the wheel mass)."""
+
+
+def _check(name):
+    if name not in DEVICES:
+        raise ValueError(f"device must be one of {', '.join(DEVICES)}, got {name!r}")
+
+
+@functools.lru_cache(maxsize=None)
+def device_model(name: str) -> Model:
+    """Builder topology of device ``name`` (:data:`DEVICES`)."""
+    _check(name)
+    if name == "isd":
+        return replace(quarter_car_model(False), inerters=(Inerter("suspension_inerter", "body", "wheel", "b_isd"),))
+    if name == "tmdi":
+        return replace(quarter_car_model(True), inerters=(Inerter("tmdi_inerter", "tmd", "wheel", "b_tmdi"),))
+    base = quarter_car_model(False)
+    return replace(base, dampers=base.dampers + (Damper("skyhook_damper", "body", GROUND, "c_sky"),))
+
+
+def device_outputs(name: str) -> tuple:
+    """(acc, SWS, DTL[, TMD stroke]) outputs of :func:`device_model`."""
+    _check(name)
+    return quarter_car_outputs(name == "tmdi")
+
+
+@functools.lru_cache(maxsize=None)
+def device_plant(name: str) -> Plant:
+    """:class:`~tmdopt.problem.Plant` of device ``name``."""
+    names = ("acc", "sws", "dtl") + (("stroke",) if name == "tmdi" else ())
+    return Plant(device_model(name), device_outputs(name), names)
+
+
+def device_params(name: str, car: QuarterCar, mu: float = 0.2, **values) -> dict:
+    """Full parameter pytree of device ``name`` on ``car``: defaults (b = 10 kg, c_sky = C_b, the
+    paper's formula TMD of mass ratio ``mu`` for the TMDI) overridden by ``values``."""
+    _check(name)
+    p = {k: float(v) for k, v in car._asdict().items()}
+    if name == "isd":
+        p["b_isd"] = 10.0
+    elif name == "skyhook":
+        p["c_sky"] = float(car.cb)
+    else:
+        tmd = paper_tmd(float(mu), car)
+        p.update(m_tmd=float(tmd.m), k_tmd=float(tmd.k), c_tmd=float(tmd.c), b_tmdi=10.0)
+    for k, v in values.items():
+        if k not in p:
+            raise ValueError(f"device {name!r} has no parameter {k!r} (has {', '.join(p)})")
+        p[k] = float(v)
+    return p
+
+
+def device_bounds(name: str, car: QuarterCar, mu: float = 0.2) -> dict:
+    """Box bounds of the tuned names: ks, cb, k_tmd, c_tmd as :func:`tmdopt.problem.default_bounds`;
+    inertances [:data:`B_MIN`, 5 M_b] kg; c_sky [1e-3, 20] × 2 sqrt(K_s M_b) N·s/m."""
+    _check(name)
+    d = default_bounds(car, float(mu) * float(car.mb))
+    c_crit = 2.0 * math.sqrt(float(car.ks) * float(car.mb))
+    d.update(b_isd=(B_MIN, 5.0 * float(car.mb)), b_tmdi=(B_MIN, 5.0 * float(car.mb)), c_sky=(1e-3 * c_crit, 20.0 * c_crit))
+    return {v: d[v] for v in DEVICE_TUNE[name]}
+
+
+def tune_device(name: str, car: QuarterCar | None = None, road=None, *, mu: float = 0.2, objective="acc",
+                constraints=PASSIVE_CONSTRAINTS, starts: int = 16, seed: int = 0, bounds=None,
+                options: SolverOptions = SolverOptions(), **values) -> PlantResult:
+    """Tune device ``name`` for ``objective`` under ``constraints`` against the passive ``car``.
+
+    Args:
+        name: one of :data:`DEVICES`. car, road: as :func:`tmdopt.optimize`. mu: TMD mass ratio (tmdi).
+        objective, constraints, starts, seed, options: as :func:`tmdopt.problem.tune_plant`.
+        bounds: overrides of :func:`device_bounds`. values: fixed parameter values (:func:`device_params`).
+
+    Returns:
+        :class:`~tmdopt.problem.PlantResult` (``params``: the tuned values).
+    """
+    _check(name)
+    car = QuarterCar.paper() if car is None else car
+    if not isinstance(car, QuarterCar):
+        raise ValueError(f"car must be a QuarterCar, got {type(car).__name__}")
+    car.check()
+    if name == "tmdi" and not float(mu) > 0:
+        raise ValueError(f"mu must be > 0 for the TMDI, got {mu!r}")
+    bnd = device_bounds(name, car, mu)
+    bnd.update(bounds or {})
+    return tune_plant(device_plant(name), device_params(name, car, mu, **values), road, car=car,
+                      tune=DEVICE_TUNE[name], bounds=bnd, objective=objective, constraints=constraints,
+                      starts=starts, seed=seed, options=options)
