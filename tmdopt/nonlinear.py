@@ -21,6 +21,19 @@ the local order where it is crossed). With ``K_3 = 0`` and ``k_bump = 0`` it
 converges to the exact linear simulation. Outputs at the samples:
 ``y_k = C x_k + D [u_k, F_b(x_k), F_w(x_k)]``.
 
+The same integrator runs the **clipped semi-active skyhook** (:class:`SemiActiveSkyhook`,
+:func:`simulate_semi_active`): the suspension damper's coefficient is set at every instant to
+the value that would make it exert the ideal skyhook force ``−c_sky x_b'`` on the body, clipped
+to ``[c_min, c_max]``, and ``c_min`` when that force would need energy (D. Karnopp et al.,
+*J. Eng. Ind.* 96, 1974)::
+
+    c(x) = clip(c_sky x_b' / (x_b' − x_w'), c_min, c_max)   if x_b' (x_b' − x_w') > 0
+    c(x) = c_min                                              otherwise
+    F_damper = c(x) (x_b' − x_w')  (on the body −F, on the wheel +F; always dissipative)
+
+It enters exactly as the spring's excess force: ``c(x)(x_b' − x_w') − C_b (x_b' − x_w')`` on
+top of the linear car with its C_b.
+
 Step limit: ``(dt / substeps) * max|eig(A)| <= MAX_EIG_DT`` for the *linear*
 part (:func:`tmdopt.discretization.check_dt`; a hard bump stop raises the fastest
 frequency: choose ``substeps`` accordingly). A diverged simulation reports ``inf`` and ``stable == False``.
@@ -73,6 +86,45 @@ class NonlinearSpring(NamedTuple):
         return self.k3 * s**3 + self.k_bump * over * jnp.sign(s)
 
 
+    def suspension_excess(self, x, cs, n_dof: int, cb):
+        """Excess force (N) at state ``x`` (``cs``: the SWS row of the output matrix)."""
+        return self.excess_force(cs @ x)
+
+
+class SemiActiveSkyhook(NamedTuple):
+    """Clipped semi-active skyhook damper law (a pytree; fields may be arrays).
+
+    Attributes:
+        c_sky: skyhook coefficient the damper emulates, N·s/m (>= 0).
+        c_min, c_max: the damper's coefficient range, N·s/m (0 <= c_min < c_max).
+    """
+
+    c_sky: jnp.ndarray | float
+    c_min: jnp.ndarray | float
+    c_max: jnp.ndarray | float
+
+    def check(self) -> None:
+        checks.nonnegative("law.c_sky", self.c_sky)
+        checks.nonnegative("law.c_min", self.c_min)
+        checks.positive("law.c_max", self.c_max)
+        lo, hi = checks.concrete(self.c_min), checks.concrete(self.c_max)
+        if lo is not None and hi is not None and not (hi > lo).all():
+            raise ValueError(f"law.c_max must exceed law.c_min, got c_min={self.c_min!r}, c_max={self.c_max!r}")
+
+    def coefficient(self, vb, vrel):
+        """Damper coefficient (N·s/m) at absolute body velocity ``vb`` and ``vrel = x_b' − x_w'`` (m/s)."""
+        on = vb * vrel > 0
+        safe = jnp.where(on, vrel, 1.0)
+        c = jnp.clip(self.c_sky * vb / safe, self.c_min, self.c_max)
+        return jnp.where(on, c, self.c_min)
+
+    def suspension_excess(self, x, cs, n_dof: int, cb):
+        """``c(x) v_rel − C_b v_rel`` (N): the law's force beyond the car's linear damper."""
+        vb, vw = x[n_dof], x[n_dof + 1]
+        vrel = vb - vw
+        return (self.coefficient(vb, vrel) - cb) * vrel
+
+
 @functools.lru_cache(maxsize=None)
 def nonlinear_quarter_car_model(with_tmd: bool = True) -> Model:
     """Quarter-car topology plus point forces ``spring_nl_body`` / ``spring_nl_wheel``."""
@@ -96,9 +148,10 @@ def _run_rk4(car, tmd, spring, u, k_start, history, substeps, dt):
     A, B, C, D = _ss(car, tmd)
     cs = C[1]  # SWS row: s = x_b - x_w
     h = dt / substeps
+    n_dof = A.shape[0] // 2
 
     def forces(x):
-        f = spring.excess_force(cs @ x)
+        f = spring.suspension_excess(x, cs, n_dof, car.cb)
         return jnp.stack([-f, f])
 
     def rhs(x, v0):
@@ -185,4 +238,48 @@ def _simulate_nl(car, tmd, spring, x0, dt, k_start, history, substeps):
     return Simulation(rms, peak, hist, jnp.arange(N) * dt, ok)
 
 
-__all__ = ["NonlinearSpring", "nonlinear_quarter_car_model", "simulate_nonlinear"]
+def simulate_semi_active(
+    car: QuarterCar,
+    tmd: TMD | None,
+    road,
+    law: SemiActiveSkyhook,
+    dt: float | None = None,
+    *,
+    duration: float | None = None,
+    t_start: float = 0.0,
+    history: bool = False,
+    substeps: int = 4,
+) -> Simulation:
+    """Simulate the quarter car (+ TMD) whose suspension damper follows the clipped skyhook ``law`` (RK4).
+
+    The car's ``cb`` is only the linear reference the law's force is measured against (the
+    damper's whole force is ``law.coefficient · v_rel``); the spring is linear.
+
+    Args:
+        car, tmd, road, dt, duration, t_start, history: as :func:`simulate_nonlinear`.
+        law: :class:`SemiActiveSkyhook` (fields broadcast with the design batch).
+        substeps: RK4 steps per road interval (default 4: the switching law's right-hand side is
+            discontinuous, RK4's order drops where it switches).
+
+    Returns:
+        :class:`~tmdopt.simulate.Simulation` (acc m/s², SWS m, DTL N).
+
+    Raises:
+        ValueError: as :func:`simulate_nonlinear`, plus a bad law.
+    """
+    car.check()
+    if tmd is not None:
+        tmd.check()
+    if not isinstance(law, SemiActiveSkyhook):
+        raise ValueError(f"law must be a SemiActiveSkyhook, got {law!r}")
+    law.check()
+    if not isinstance(substeps, int) or substeps < 1:
+        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    x0, dt = road_samples(road, dt, duration)
+    k_start = check_options(dt, x0.shape[-1], t_start, "scan", 1, 1)
+    check_dt(quarter_car_state_matrix, (car._replace(cb=jnp.maximum(jnp.asarray(car.cb), law.c_max)), tmd), dt / substeps)
+    return _simulate_nl(car, tmd, law, x0, dt, k_start, bool(history), substeps)
+
+
+__all__ = ["NonlinearSpring", "SemiActiveSkyhook", "nonlinear_quarter_car_model", "simulate_nonlinear",
+           "simulate_semi_active"]
