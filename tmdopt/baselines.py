@@ -6,7 +6,21 @@
   evaluated in the TMD's own compiled solve;
 * ``ks``: the passive car with ``K_s`` retuned alone for the same objective under the same
   constraints;
-* ``ks_cb``: ``K_s`` and ``C_b`` retuned together.
+* ``ks_cb``: ``K_s`` and ``C_b`` retuned together;
+* ``tmd_retune``: the TMD and ``K_s``, ``C_b`` tuned together;
+* ``isd``, ``tmdi``, ``skyhook``: the other devices of :mod:`tmdopt.devices` (parallel inerter
+  suspension, TMD-inerter, ideal skyhook damper), each tuned for the same objective under the same
+  constraints (:func:`tmdopt.devices.tune_device`);
+* ``lq``: the LQ limit (:func:`tmdopt.lq.lq_limit`), the best full-state-feedback active
+  suspension (an actuator between body and wheel) with SWS and DTL no worse than passive — the
+  yardstick of :func:`share_of_limit` (random road of waviness 2, objective ``acc`` only);
+* ``lq_mass``: the same LQ limit on the car carrying the TMD's mass rigidly on the body
+  (``M_b + m_TMD``) under the passive car's absolute SWS/DTL bounds: the yardstick for devices
+  that add mass (a TMD, with a retuned suspension, can beat ``lq``, which keeps the car's masses).
+
+Note that the ideal skyhook pushes against the inertial reference, which no suspension between
+body and wheel can: it may beat the LQ limit (share > 100 %); its realisable form is the clipped
+semi-active damper (:func:`tmdopt.nonlinear.simulate_semi_active`).
 
 Each baseline is judged by one feasibility rule (:func:`tmdopt.optimize.feasible_against`,
 metric within 1e-6 relative of its bound). The optimize CLI (``--baselines``) and
@@ -17,12 +31,19 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import math
+
+from tmdopt.devices import DEVICE_DESCRIPTIONS, DEVICE_LABELS, DEVICES, device_plant, tune_device
+from tmdopt.lq import lq_limit, lq_plant
+from tmdopt.models import TMD, quarter_car_params
 from tmdopt.optimize import Design, OptimizeResult, feasible_against, optimize
-from tmdopt.problem import PASSIVE_CONSTRAINTS, parse_constraints, parse_objective, METRICS
+from tmdopt.problem import (PASSIVE_CONSTRAINTS, Constraint, METRICS, excitation_of, parse_constraints, parse_objective,
+                            quarter_car_plant)
 
-__all__ = ["BASELINES", "BASELINE_DESCRIPTIONS", "BASELINE_LABELS", "RETUNE", "Baseline", "baselines", "parse_baselines", "without_stroke"]
+__all__ = ["BASELINES", "BASELINE_DESCRIPTIONS", "BASELINE_LABELS", "RETUNE", "Baseline", "baselines", "design_plant",
+           "parse_baselines", "share_of_limit", "without_stroke"]
 
-BASELINES = ("rigid", "ks", "ks_cb")
+BASELINES = ("rigid", "ks", "ks_cb", "tmd_retune", "isd", "tmdi", "skyhook", "lq", "lq_mass")
 """Names of the fair baselines, in report order."""
 
 RETUNE = {"ks": ("ks",), "ks_cb": ("ks", "cb")}
@@ -32,8 +53,13 @@ BASELINE_DESCRIPTIONS = {
     "rigid": "passive car with the TMD mass added rigidly to the body (M_b + m_TMD, no TMD)",
     "ks": "passive car (no TMD), ks retuned alone for the same objective under the same constraints",
     "ks_cb": "passive car (no TMD), ks and cb retuned alone for the same objective under the same constraints",
+    "tmd_retune": "TMD with ks and cb retuned together (k_tmd, c_tmd, ks, cb tuned)",
+    **DEVICE_DESCRIPTIONS,
+    "lq": "LQ limit: full-state-feedback active suspension (actuator between body and wheel), LQ weights tuned",
+    "lq_mass": "LQ limit on the car with the TMD mass added rigidly to the body (M_b + m_TMD), passive car's SWS/DTL bounds",
 }
-BASELINE_LABELS = {"rigid": "rigid mass", "ks": "Ks retuned", "ks_cb": "Ks,Cb retuned"}
+BASELINE_LABELS = {"rigid": "rigid mass", "ks": "Ks retuned", "ks_cb": "Ks,Cb retuned", "tmd_retune": "TMD+retune",
+                   **DEVICE_LABELS, "lq": "LQ limit", "lq_mass": "LQ, +m_TMD"}
 
 
 class Baseline(NamedTuple):
@@ -44,7 +70,11 @@ class Baseline(NamedTuple):
         design: the baseline :class:`~tmdopt.optimize.Design` (metrics on the same input).
         feasible: meets the TMD problem's absolute constraints (1e-6 relative).
         margin: ``{str(constraint): metric / bound - 1}``.
-        result: the :class:`~tmdopt.optimize.OptimizeResult` of a retune (None for ``rigid``).
+        result: the :class:`~tmdopt.optimize.OptimizeResult` of a retune (None for ``rigid``), the
+            :class:`~tmdopt.problem.PlantResult` of a device, or the :class:`~tmdopt.lq.LQResult`.
+        params: the tuned values (SI; for ``lq`` the weights ``q_sws``, ``q_dtl``), ``{}`` for ``rigid``.
+        plant, plant_params: the :class:`~tmdopt.problem.Plant` and full parameter pytree of the
+            design (for :func:`tmdopt.problem.road_transmissibility` and plots).
     """
 
     name: str
@@ -53,7 +83,10 @@ class Baseline(NamedTuple):
     design: Design
     feasible: bool
     margin: dict
-    result: OptimizeResult | None = None
+    result: object = None
+    params: dict = {}
+    plant: object = None
+    plant_params: dict = {}
 
 
 def parse_baselines(text) -> tuple:
@@ -67,6 +100,15 @@ def parse_baselines(text) -> tuple:
         if p not in BASELINES:
             raise ValueError(f"baselines must be among {', '.join(BASELINES)} (or 'all' / 'none'), got {p!r}")
     return tuple(b for b in BASELINES if b in parts)
+
+
+def share_of_limit(passive: float, value: float, limit: float) -> float:
+    """Share of the limit's improvement, ``(passive − value) / (passive − limit)`` (1 = as good as the
+    limit, 0 = passive, negative = worse than passive); NaN if the limit does not improve."""
+    gain = float(passive) - float(limit)
+    if not (math.isfinite(gain) and gain > 0 and math.isfinite(float(value))):
+        return math.nan
+    return (float(passive) - float(value)) / gain
 
 
 def without_stroke(objective) -> dict:
@@ -107,13 +149,56 @@ def baselines(mu: float = 0.2, car=None, road=None, *, which=BASELINES, objectiv
         if name == "rigid":
             if result.rigid_mass is None:
                 continue
-            design, r = result.rigid_mass, None
-        else:
+            design, r, params = result.rigid_mass, None, {}
+        elif name in RETUNE or name == "tmd_retune":
             r = (retuned or {}).get(name)
-            if r is None:
+            if r is None and name == "tmd_retune":
+                r = optimize(mu, car, road, tune=("k_tmd", "c_tmd", "ks", "cb"), objective=objective,
+                             constraints=constraints, starts=starts, seed=seed)
+            elif r is None:
                 r = optimize(0.0, car, road, tune=RETUNE[name], objective=without_stroke(objective),
                              constraints=passive_cons, starts=starts, seed=seed)
-            design = r.design
+            design, params = r.design, dict(r.params)
+        elif name in DEVICES:
+            cons = constraints if name == "tmdi" else passive_cons
+            obj = objective if name == "tmdi" else without_stroke(objective)
+            r = tune_device(name, car, road, mu=mu, objective=obj, constraints=cons, starts=starts, seed=seed)
+            design, params = _device_design(name, car, r), dict(r.params)
+        else:  # lq, lq_mass
+            if not _lq_applies(road, objective):
+                continue
+            c, cons = car, passive_cons
+            if name == "lq_mass":
+                c = car._replace(mb=float(car.mb) * (1.0 + float(mu)))
+                cons = tuple(Constraint(k.metric, bound) for k, bound in result.constraints if k.metric != "stroke")
+            r = lq_limit(c, road, constraints=cons, starts=min(starts, 8), seed=seed)
+            design, params = Design(c, None, dict(r.metrics, stroke=0.0)), dict(r.weights)
         ok, g = feasible_against(design, result.constraints)
-        out[name] = Baseline(name, BASELINE_LABELS[name], BASELINE_DESCRIPTIONS[name], design, ok, g, r)
+        if name in DEVICES:
+            plant, pp = device_plant(name), dict(r.full_params)
+        elif name in ("lq", "lq_mass"):
+            plant, pp = lq_plant(), dict(r.result.full_params)
+        else:
+            plant, pp = design_plant(design)
+        out[name] = Baseline(name, BASELINE_LABELS[name], BASELINE_DESCRIPTIONS[name], design, ok, g, r, params, plant, pp)
     return out
+
+
+def design_plant(design: Design) -> tuple:
+    """``(Plant, params)`` of a quarter-car :class:`~tmdopt.optimize.Design` (passive or + TMD)."""
+    return quarter_car_plant(design.tmd is not None), {k: float(v) for k, v in quarter_car_params(design.car, design.tmd).items()}
+
+
+def _lq_applies(road, objective) -> bool:
+    """The LQ limit is computed for raw body acceleration on a white-road-velocity RoadPSD only."""
+    w = {k: v for k, v in zip(METRICS, parse_objective(objective)) if v > 0}
+    return (road is None or excitation_of(road) == "random") and set(w) == {"acc"}
+
+
+def _device_design(name: str, car, r) -> Design:
+    p = r.full_params
+    c = car._replace(ks=p["ks"], cb=p["cb"])
+    tmd = TMD(p["m_tmd"], p["k_tmd"], p["c_tmd"]) if name == "tmdi" else None
+    m = dict(r.metrics)
+    m.setdefault("stroke", 0.0)
+    return Design(c, tmd, m)

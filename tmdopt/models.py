@@ -19,6 +19,7 @@ x_t - x_b (m).
 from __future__ import annotations
 
 import functools
+import math
 from typing import NamedTuple
 
 import jax.numpy as jnp
@@ -183,3 +184,27 @@ def sdof_params(primary: SDOF, tmd: TMD | None) -> dict:
     if tmd is not None:
         p.update(m_tmd=tmd.m, k_tmd=tmd.k, c_tmd=tmd.c)
     return p
+
+
+def invariant_points(car: QuarterCar) -> dict:
+    """The quarter car's invariant points (Hedrick & Butsuen, 1990): frequencies where a response
+    per unit road displacement is the same whatever acts between body and wheel (spring, damper,
+    inerter, actuator, any controller), because there the tire force balances the wheel's inertia.
+
+    * body acceleration: ``|x_b'' / x_0| = K_t / M_b`` at ``ω = sqrt(K_t / M_w)`` (the wheel's
+      tire-only frequency);
+    * SWS: ``|(x_b − x_w) / x_0| = (M_b + M_w) / M_b`` at ``ω = sqrt(K_t / (M_b + M_w))``.
+
+    Both assume no tire damping (C_t = 0) and nothing from the body or wheel to ground. A TMD on
+    the body moves them: with TMD mass m_t it is the sprung *momentum* that is invariant,
+    ``|(M_b x_b'' + m_t x_t'') / x_0| = K_t`` at ``sqrt(K_t / M_w)``, so the body acceleration
+    there depends on the TMD (a rigid mass gives ``K_t / (M_b + m_t)``); the SWS point moves to
+    ``sqrt(K_t / (M_b + m_t + M_w))`` only in the rigid limit. An ideal skyhook (body to ground)
+    is not bound by them.
+
+    Returns:
+        ``{"acc": (f Hz, value 1/s²), "sws": (f Hz, value, dimensionless)}``.
+    """
+    mb, mw, kt = float(car.mb), float(car.mw), float(car.kt)
+    return {"acc": (math.sqrt(kt / mw) / (2 * math.pi), kt / mb),
+            "sws": (math.sqrt(kt / (mb + mw)) / (2 * math.pi), (mb + mw) / mb)}

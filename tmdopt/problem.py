@@ -57,7 +57,7 @@ __all__ = [
     "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "SPECTRAL_POINTS", "UNITS", "VARIABLES", "Constraint", "Plant", "PlantResult", "QuarterCarSetup", "TuningProblem",
     "Structure", "Solution", "box_start_points", "canonical_tune", "default_bounds", "design_of", "excitation_of", "finalize", "metric_vector", "metrics_dict",
     "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "quarter_car_metric_vector", "quarter_car_plant",
-    "quarter_car_problem", "resolve_bounds", "solve", "spectral_band", "start_points", "tune_plant",
+    "quarter_car_problem", "resolve_bounds", "road_transmissibility", "solve", "spectral_band", "start_points", "tune_plant",
 ]
 
 METRICS = ("acc", "sws", "dtl", "stroke", "wk_acc")
@@ -414,6 +414,20 @@ def _road_frequency_response(ss: StateSpace, f, tau=None):
         return nm / (scale * d[:, None]) + D[:, 0][None, :]
     H = jnp.einsum("fi,iqp->fqp", powers[:, 1:], num.astype(powers.dtype)) / (scale * d[:, None, None]) + D[None, :, :k]
     return H[:, :, 0] + H[:, :, 1] * jnp.exp(-2j * jnp.pi * f * tau)[:, None]
+
+
+def road_transmissibility(plant: Plant, params, f) -> jnp.ndarray:
+    """(nf, q) complex response of the plant's outputs per unit road *displacement* at ``f`` Hz
+    (input 0: ``H_x0 = H_v0 · 2πjf``), e.g. body acceleration in (m/s²)/m; single-road plants.
+
+    Args:
+        plant: :class:`Plant` (with :attr:`Plant.closed_loop` if any). params: its parameters (SI).
+        f: (nf,) frequencies, Hz (> 0).
+    """
+    if plant.wheelbase:
+        raise ValueError("road_transmissibility is for single-road plants (no wheelbase)")
+    f = jnp.asarray(f, jnp.float64)
+    return _road_frequency_response(plant.state_space(params), f) * (2j * jnp.pi * f)[:, None]
 
 
 def _spectral_rms(ss, road, band, num: int, wk_acc: bool, acc_index: int, tau=None):

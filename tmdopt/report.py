@@ -13,7 +13,8 @@ import numpy as np
 from tmdopt.fileio import atomic_write
 from tmdopt.optimize import Design, OptimizeResult, distinct_optima, feasible_against
 
-__all__ = ["SCHEMA", "baseline_json", "design_json", "fmt", "json_metrics", "plot_designs", "result_json", "table"]
+__all__ = ["SCHEMA", "baseline_json", "design_json", "device_json", "fmt", "json_metrics", "plot_designs", "plot_ride_diagram",
+           "plot_transmissibility", "result_json", "table"]
 
 SCHEMA = 2
 """Version of the JSON documents (``"schema"`` key). 2: every metrics object uses ``<name>_rms``
@@ -39,6 +40,25 @@ def design_json(design: Design, with_stroke: bool = True) -> dict:
     if tmd is not None and with_stroke:
         out["tmd_freq_hz"] = float(tmd.freq_hz)
         out["tmd_zeta"] = float(tmd.zeta)
+    return out
+
+
+def device_json(baseline, constraints) -> dict:
+    """A tuned device or the LQ limit (a :class:`tmdopt.baselines.Baseline`): its tuned values
+    (``params``; the LQ weights for ``lq``, with its gain), metrics, status and feasibility."""
+    out = design_json(baseline.design, with_stroke=baseline.design.tmd is not None)
+    out["params"] = {**out["params"], **{k: float(v) for k, v in baseline.params.items()}}
+    ok, g = feasible_against(baseline.design, constraints)
+    out.update(description=baseline.description, feasible=ok, constraint_margin={k: float(v) for k, v in g.items()},
+               tuned=list(baseline.params))
+    r = baseline.result
+    inner = getattr(r, "result", r)  # LQResult wraps the PlantResult of its weight search
+    if inner is not None and hasattr(inner, "converged"):
+        out.update(converged=bool(inner.converged), at_bound=list(inner.at_bound),
+                   multipliers={k: float(v) for k, v in inner.multipliers.items()})
+    if hasattr(r, "gain"):
+        out["weights"] = {k: float(v) for k, v in r.weights.items()}
+        out["gain"] = [float(x) for x in np.asarray(r.gain)]
     return out
 
 
@@ -79,8 +99,11 @@ def fmt(v, spec):
     return format(0.0 if float(format(v, spec)) == 0 else v, spec)  # no "-0.00"
 
 
-def table(cols: list, names: list, constraints=()) -> str:
-    """Rows of the comparison table for designs ``cols`` (Design or None) titled ``names``."""
+def table(cols: list, names: list, constraints=(), extra_rows=()) -> str:
+    """Rows of the comparison table for designs ``cols`` (Design or None) titled ``names``.
+
+    ``extra_rows``: more ``(label, values per column, format spec)`` rows appended at the end
+    (e.g. the share of the LQ limit's improvement)."""
     ref = cols[0].metrics
 
     def pct(d, key):
@@ -109,6 +132,7 @@ def table(cols: list, names: list, constraints=()) -> str:
     if constraints:
         rows.append(("meets constraints", [None if d is cols[0] else ("yes" if feasible_against(d, constraints)[0] else "NO")
                                            for d in cols], "s"))
+    rows += list(extra_rows)
     w = max(12, *(len(n) + 1 for n in names))
     lines = [f"{'':<22}" + "".join(f"{n:>{w}}" for n in names)]
     for label, vals, spec in rows:
@@ -140,3 +164,68 @@ def plot_designs(path: str, designs: list, names: list) -> None:
     plt.close(fig)
 
 
+
+
+def plot_transmissibility(path: str, curves: list, car, f) -> None:
+    """|H(f)| per unit road displacement of body acceleration, SWS and DTL for each design, log axes,
+    with the quarter car's invariant points (:func:`tmdopt.models.invariant_points`) marked.
+
+    Args:
+        path: PNG path (written atomically). curves: ``[(name, H)]`` with H (nf, ≥3) complex
+            (acc, SWS, DTL columns; :func:`tmdopt.problem.road_transmissibility`).
+        car: the quarter car whose invariant points are marked. f: (nf,) Hz.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tmdopt.models import invariant_points
+
+    inv = invariant_points(car)
+    fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.4))
+    titles = ("body acceleration |acc/x0| (1/s^2)", "SWS |(x_b - x_w)/x0|", "DTL |F_t/x0| (N/m)")
+    for name, H in curves:
+        for j, ax in enumerate(axes):
+            ax.loglog(f, np.abs(np.asarray(H)[:, j]), label=name, lw=1.0)
+    for ax, key in ((axes[0], "acc"), (axes[1], "sws")):
+        fi, v = inv[key]
+        ax.plot([fi], [v], "ko", ms=6, mfc="none", label="invariant point")
+        ax.annotate(f"{fi:.2f} Hz", (fi, v), textcoords="offset points", xytext=(5, 8), fontsize=7)
+    for ax, t in zip(axes, titles):
+        ax.set(xlabel="frequency (Hz)", title=t)
+        ax.title.set_fontsize(8)
+        ax.grid(True, which="both", lw=0.3)
+    axes[0].legend(fontsize=6)
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=80, format="png"))
+    plt.close(fig)
+
+
+def plot_ride_diagram(path: str, rows: list, passive: dict) -> None:
+    """Ride diagram: body acceleration vs SWS (marker colour: DTL), every design relative to passive.
+
+    Args:
+        path: PNG path. rows: ``[(name, metrics {"acc", "sws", "dtl"})]``. passive: the passive metrics.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    x = [100 * m["sws"] / passive["sws"] for _, m in rows]
+    y = [100 * m["acc"] / passive["acc"] for _, m in rows]
+    c = [100 * m["dtl"] / passive["dtl"] for _, m in rows]
+    sc = ax.scatter(x, y, c=c, cmap="viridis", s=40, edgecolors="k", linewidths=0.5)
+    for (name, _), xi, yi in zip(rows, x, y):
+        ax.annotate(name, (xi, yi), textcoords="offset points", xytext=(4, 3), fontsize=7)
+    ax.axvline(100, color="gray", lw=0.5, ls="--")
+    ax.axhline(100, color="gray", lw=0.5, ls="--")
+    ax.set(xlabel="SWS RMS (% of passive)", ylabel="body acceleration RMS (% of passive)",
+           title="ride diagram (colour: DTL RMS, % of passive)")
+    fig.colorbar(sc, ax=ax)
+    ax.grid(True, lw=0.3)
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=80, format="png"))
+    plt.close(fig)

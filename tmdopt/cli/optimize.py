@@ -6,12 +6,14 @@ from __future__ import annotations
 import argparse
 import math
 
-from tmdopt.baselines import RETUNE, baselines, parse_baselines, without_stroke
+from tmdopt.baselines import RETUNE, baselines, design_plant, parse_baselines, share_of_limit, without_stroke
 from tmdopt.cli.common import CliError, add_json_option, add_road_options, check_writable, emit_json, option, road_from_args, run
 from tmdopt.models import QuarterCar
 from tmdopt.optimize import optimize
 from tmdopt.problem import PASSIVE_CONSTRAINTS, UNITS, Constraint, canonical_tune, default_bounds, parse_objective
-from tmdopt.report import SCHEMA, baseline_json, design_json, plot_designs, result_json, table
+from tmdopt.problem import road_transmissibility
+from tmdopt.report import (SCHEMA, baseline_json, design_json, device_json, plot_ride_diagram, plot_transmissibility,
+                           result_json, table)
 from tmdopt.solver import SolverOptions
 
 __all__ = ["PROG", "main", "parser"]
@@ -39,11 +41,18 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--starts", type=int, default=64, help="number of multi-start points (default 64)")
     ap.add_argument("--seed", type=int, default=0, help="seed shifting the start points (default 0)")
     add_json_option(ap)
-    ap.add_argument("--plot", default=None, metavar="PATH", help="write a small PNG of the frequency responses")
+    ap.add_argument("--plot", default=None, metavar="PATH", help="write a PNG of the transmissibilities |H(f)| road -> "
+                    "body acceleration, SWS, DTL of every column, with the quarter car's invariant points marked")
+    ap.add_argument("--ride-plot", default=None, metavar="PATH", help="write a PNG ride diagram (acc vs SWS, colour DTL) "
+                    "of every column")
     ap.add_argument("--baselines", default="rigid",
                     help="fair baselines (extra columns and JSON 'baselines'): comma list from rigid (the TMD mass added "
                     "rigidly to the body; free), ks (passive car, K_s retuned alone for the same objective under the same "
-                    "constraints; one more compile), ks_cb (K_s and C_b retuned), 'all', or 'none' (default rigid)")
+                    "constraints; one more compile), ks_cb (K_s and C_b retuned), tmd_retune (TMD and K_s, C_b together), isd "
+                    "(parallel inerter suspension), tmdi (TMD-inerter), skyhook (ideal skyhook damper), lq (the LQ limit of an "
+                    "active suspension; acc objective on a random road; adds the row 'share of the LQ limit's improvement'), "
+                    "lq_mass (the LQ limit on the car carrying the TMD mass rigidly), "
+                    "'all' (every one: several compiles, ~3 min cold), or 'none' (default rigid)")
     return ap
 
 
@@ -85,6 +94,8 @@ def _checked_args(args) -> dict:
         check_writable("--json", args.json)
     if args.plot is not None:
         check_writable("--plot", args.plot)
+    if args.ride_plot is not None:
+        check_writable("--ride-plot", args.ride_plot)
     which = option("--baselines", parse_baselines, args.baselines)
     return dict(tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, which=which)
 
@@ -129,16 +140,34 @@ def _json(args, a: dict, s: dict) -> dict:
            "learned": result_json(r)}
     out.update(s["extra_json"])
     base = {}
+    keys = {"ks": "passive_retuned", "ks_cb": "passive_retuned_ks_cb", "tmd_retune": "tmd_retuned", "lq": "lq_limit",
+            "lq_mass": "lq_limit_with_tmd_mass"}
     for name, b in s["baselines"].items():
         if b.result is None:
             base["rigid_mass"] = baseline_json(b.design, r.constraints, b.description)
-        else:
+        elif name in RETUNE or name == "tmd_retune":
             j = result_json(b.result)
             j["description"] = b.description
-            base[{"ks": "passive_retuned", "ks_cb": "passive_retuned_ks_cb"}[name]] = j
+            base[keys[name]] = j
+        else:
+            base[keys.get(name, name)] = device_json(b, r.constraints)
     if base:
         out["baselines"] = base
+    shares = _shares(s)
+    if shares:
+        out["share_of_lq_improvement"] = shares
     return out
+
+
+def _shares(s: dict) -> dict:
+    """``{column: share of the LQ limit's acc improvement}`` when the LQ limit was computed."""
+    lq = s["baselines"].get("lq")
+    if lq is None:
+        return {}
+    p = s["r"].passive.metrics["acc"]
+    cols = dict(zip(s["names"], s["designs"]))
+    cols.update({b.label: b.design for b in s["baselines"].values()})
+    return {n: share_of_limit(p, d.metrics["acc"], lq.design.metrics["acc"]) for n, d in cols.items() if d is not None}
 
 
 def _text(args, a: dict, s: dict, out: dict) -> tuple:
@@ -148,6 +177,8 @@ def _text(args, a: dict, s: dict, out: dict) -> tuple:
         designs.append(b.design)
         names.append(b.label)
     opts = SolverOptions()
+    shares = out.get("share_of_lq_improvement")
+    extra = [("share of LQ limit (%)", [100.0 * shares[n] if n in shares else None for n in names], ".1f")] if shares else []
     lines = [
         f"tmdopt.optimize: paper quarter car + TMD, mu = {args.mu:g} (m_TMD = {args.mu * float(car.mb):.2f} kg); {a['road_txt']}",
         f"objective: {args.objective} (RMS / passive); constraints: "
@@ -155,7 +186,7 @@ def _text(args, a: dict, s: dict, out: dict) -> tuple:
         f"tuned: {', '.join(tune)}; {args.starts} starts (seed {args.seed}); augmented Lagrangian + L-BFGS, "
         f"KKT tol {opts.ctol:g}, feasibility tol {opts.feas_tol:g}",
         "",
-        table(designs, names, r.constraints),
+        table(designs, names, r.constraints, extra),
         "",
         f"learned: {r.status}; {r.iterations} outer / {r.inner_iterations} L-BFGS iterations; objective {r.objective:.10f}; "
         f"active constraints: {', '.join(k for k, v in out['learned']['constraints'].items() if v['active']) or 'none'}"
@@ -171,10 +202,19 @@ def _text(args, a: dict, s: dict, out: dict) -> tuple:
                      f"{'feasible' if d['feasible'] else 'INFEASIBLE'}{'' if d['converged'] else ', not converged'}")
     if len(st["optima"]) > 8:
         lines.append(f"  ... {len(st['optima']) - 8} more (see --json)")
-    retunes = {n: b for n, b in s["baselines"].items() if b.result is not None}
+    retunes = {n: b for n, b in s["baselines"].items() if n in RETUNE}
     for n, b in retunes.items():
         lines.append(f"baseline {'+'.join(RETUNE[n])} retuned (no TMD): {b.result.status}; objective "
                      f"{b.result.objective:.10f} vs learned TMD {r.objective:.10f}")
+    if "tmd_retune" in s["baselines"]:
+        b = s["baselines"]["tmd_retune"]
+        lines.append(f"baseline TMD+retune: {b.result.status}; objective {b.result.objective:.10f}")
+    for n, b in s["baselines"].items():
+        if b.params and n not in retunes and n != "tmd_retune":
+            lines.append(f"baseline {b.label}: " + ", ".join(f"{k}={v:.6g}" for k, v in b.params.items())
+                         + ("" if b.feasible else " (INFEASIBLE)"))
+    if "lq" in a["which"] and "lq" not in s["baselines"]:
+        lines.append("LQ limit not shown: it is computed for the acc objective on a random (waviness 2) road only")
     susp = any(v in tune for v in ("ks", "cb"))
     if not retunes and not susp:
         lines.append("fair baseline not shown: the passive car with K_s (and C_b) retuned alone under the same "
@@ -189,5 +229,19 @@ def _body(args) -> int:
     text, designs, names = _text(args, a, s, out)
     emit_json(args.json, out, text)
     if args.plot:
-        plot_designs(args.plot, designs, names)
+        _plot(args.plot, s, designs, names)
+    if args.ride_plot:
+        plot_ride_diagram(args.ride_plot, [(n, d.metrics) for d, n in zip(designs, names)], s["r"].passive.metrics)
     return 0
+
+
+def _plot(path: str, s: dict, designs: list, names: list) -> None:
+    import numpy as np
+
+    f = np.logspace(np.log10(0.3), np.log10(40.0), 400)
+    plants = {b.label: (b.plant, b.plant_params) for b in s["baselines"].values()}
+    curves = []
+    for d, n in zip(designs, names):
+        plant, params = plants.get(n) or design_plant(d)
+        curves.append((n, road_transmissibility(plant, params, f)))
+    plot_transmissibility(path, curves, s["car"], f)
