@@ -155,7 +155,7 @@ def test_wk_h2_squared_vs_scipy_cascade(k, c):
 
 def test_baselines_api_matches_its_definition(paper_optimum):
     r = paper_optimum  # tmdopt.optimize(0.2, starts=8) (conftest.py)
-    b = tmdopt.baselines(0.2, which="all", starts=8, result=r)
+    b = tmdopt.baselines(0.2, which="rigid,ks,ks_cb", starts=8, result=r)
     assert list(b) == ["rigid", "ks", "ks_cb"]
     rigid = tmdopt.h2_metrics(CAR._replace(mb=CAR.mb + 66.4), None, ROAD)
     np.testing.assert_allclose([b["rigid"].design.metrics[k] for k in ("acc", "sws", "dtl")],

@@ -1,0 +1,44 @@
+"""`python -m tmdopt.optimize --baselines all`: every device and the LQ limit in one table and JSON, with the
+share of the LQ limit's improvement; the figures are written."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tmdopt.baselines import BASELINES, parse_baselines, share_of_limit
+from tmdopt.cli.optimize import main
+
+
+def test_share_of_limit():
+    assert share_of_limit(2.0, 1.5, 1.0) == 0.5
+    assert share_of_limit(2.0, 2.0, 1.0) == 0.0
+    assert np.isnan(share_of_limit(2.0, 1.0, 2.5))  # a "limit" worse than passive: no share
+    assert parse_baselines("all") == BASELINES and "lq" in BASELINES and "isd" in BASELINES
+
+
+@pytest.mark.slow
+def test_cli_all_baselines(tmp_path, capsys):
+    path = tmp_path / "out.json"
+    plot, ride = tmp_path / "tr.png", tmp_path / "ride.png"
+    rc = main(["--starts", "4", "--baselines", "all", "--json", str(path), "--plot", str(plot), "--ride-plot", str(ride)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "share of LQ limit (%)" in text and "LQ limit" in text and "ISD" in text and "skyhook" in text
+    out = json.loads(path.read_text())
+    b = out["baselines"]
+    assert set(b) >= {"rigid_mass", "passive_retuned", "passive_retuned_ks_cb", "tmd_retuned", "isd", "tmdi", "skyhook",
+                      "lq_limit", "lq_limit_with_tmd_mass"}
+    lq = b["lq_limit"]
+    assert lq["feasible"] and set(lq["weights"]) == {"q_sws", "q_dtl"} and len(lq["gain"]) == 4
+    shares = out["share_of_lq_improvement"]
+    assert shares["LQ limit"] == pytest.approx(1.0) and shares["passive"] == 0.0
+    p = out["passive"]["metrics"]["acc_rms"]
+    assert shares["ISD"] == pytest.approx((p - b["isd"]["metrics"]["acc_rms"]) / (p - lq["metrics"]["acc_rms"]), rel=1e-12)
+    # the ISD contains the K_s/C_b retune; every passive device between body and wheel stays below the limit
+    assert b["isd"]["metrics"]["acc_rms"] <= b["passive_retuned_ks_cb"]["metrics"]["acc_rms"] * (1 + 1e-7)
+    for k in ("isd", "passive_retuned_ks_cb", "passive_retuned"):
+        assert b[k]["metrics"]["acc_rms"] >= lq["metrics"]["acc_rms"] * (1 - 1e-9)
+    # with the TMD's mass on the body the LQ limit bounds the TMD + retune
+    assert b["tmd_retuned"]["metrics"]["acc_rms"] >= b["lq_limit_with_tmd_mass"]["metrics"]["acc_rms"] * (1 - 1e-9)
+    assert plot.stat().st_size > 1000 and ride.stat().st_size > 1000
