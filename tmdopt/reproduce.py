@@ -356,7 +356,63 @@ def compute(quick: bool = False) -> dict:
     d["nonlinear"] = nonlinear_study(tmdopt)
     d["paper_max_real_eig"] = paper_matrices_max_real_eig()
     d["baselines"] = fair_baselines(tmdopt, starts)
+    if not quick:  # ~3 min more: every device tuned, the LQ limit (python -m tmdopt.optimize --baselines all)
+        d["devices"] = device_study(tmdopt)
     return d
+
+
+DEVICE_ROWS = ("passive", "formula TMD", "learned TMD")
+"""The first rows of the device study; then every :data:`tmdopt.baselines.BASELINES` entry."""
+
+
+def device_study(tmdopt, starts: int = 8, mu: float = 0.2) -> dict:
+    """Is the TMD worth its mass: every baseline of :func:`tmdopt.baselines` (devices, the LQ limit) at the
+    paper's car and road, μ = 20 %, with its share of the LQ limit's improvement, its tuned values, and its
+    plant and parameters (to redraw the transmissibilities)."""
+    from tmdopt.baselines import BASELINES, baselines, design_plant, share_of_limit
+
+    car = tmdopt.QuarterCar.paper()
+    road = tmdopt.ISO8608(ROAD_CLASS, SPEED)
+    r = tmdopt.optimize(mu, car, road, starts=starts, seed=SEED)
+    b = baselines(mu, car, road, which=BASELINES, starts=starts, seed=SEED, result=r)
+    p, limit = r.passive.metrics["acc"], b["lq"].design.metrics["acc"]
+    rows = {}
+    for name, design, params, key, pp, ok in (
+            [(n, d, {}, "quarter_car", design_plant(d)[1], tmdopt.feasible_against(d, r.constraints)[0])
+             for n, d in zip(DEVICE_ROWS, (r.passive, r.formula, r.design))]
+            + [(x.label, x.design, x.params, x.name, x.plant_params, x.feasible) for x in b.values()]):
+        m = design.metrics
+        rows[name] = dict(metrics={k: float(m[k]) for k in ("acc", "sws", "dtl")}, params={k: float(v) for k, v in params.items()},
+                          improvement=[100 * (1 - m[k] / r.passive.metrics[k]) for k in ("acc", "sws", "dtl")],
+                          feasible=bool(ok), share=share_of_limit(p, m["acc"], limit), plant=key,
+                          tmd=design.tmd is not None, plant_params={k: float(v) for k, v in pp.items()})
+    return dict(rows=rows, lq_weights=dict(b["lq"].params), lq_gain=[float(x) for x in b["lq"].result.gain],
+                lq_mass_weights=dict(b["lq_mass"].params), invariant_points=tmdopt.invariant_points(car))
+
+
+def _device_plant(tmdopt, row):
+    from tmdopt.devices import DEVICES, device_plant
+    from tmdopt.lq import lq_plant
+
+    if row["plant"] in DEVICES:
+        return device_plant(row["plant"])
+    if row["plant"] in ("lq", "lq_mass"):
+        return lq_plant()
+    return tmdopt.quarter_car_plant(row["tmd"])
+
+
+def fig_devices(tmdopt, out, dev) -> tuple:
+    """The transmissibilities (with the invariant points) and the ride diagram of the device study."""
+    from tmdopt.report import plot_ride_diagram, plot_transmissibility
+
+    f = np.logspace(np.log10(0.3), np.log10(40.0), 400)
+    show = ("passive", "learned TMD", "Ks,Cb retuned", "TMD+retune", "ISD", "skyhook", "LQ limit")
+    curves = [(n, tmdopt.road_transmissibility(_device_plant(tmdopt, row), row["plant_params"], f))
+              for n, row in dev["rows"].items() if n in show]
+    plot_transmissibility(os.path.join(out, "fig_transmissibility.png"), curves, tmdopt.QuarterCar.paper(), f)
+    rows = [(n, row["metrics"]) for n, row in dev["rows"].items()]
+    plot_ride_diagram(os.path.join(out, "fig_ride_diagram.png"), rows, dev["rows"]["passive"]["metrics"])
+    return "fig_transmissibility.png", "fig_ride_diagram.png"
 
 
 def fair_baselines(tmdopt, starts, mu=0.2):
@@ -496,6 +552,8 @@ def write_outputs(d: dict, out: str, figures: bool = True) -> list:
         figs["speed"] = fig_speed(out, sh, d["speed_sweep"])
         if d.get("nonlinear"):
             figs["nonlinear"] = fig_nonlinear(out, d["nonlinear"])
+        if d.get("devices"):
+            figs["transmissibility"], figs["ride"] = fig_devices(tmdopt, out, d["devices"])
         files += sorted(figs.values())
     write_text(os.path.join(out, "REPORT.md"), report(d, figs))
     files.append("REPORT.md")
@@ -540,7 +598,7 @@ def report(d: dict, figs: dict) -> str:
     """
     L = []
     for section in (_report_intro, _report_tables_1_3, _report_table4, _report_table5,
-                    _report_figures, _report_stiffness_ratio, _report_speed, _report_beyond):
+                    _report_figures, _report_stiffness_ratio, _report_speed, _report_beyond, _report_devices):
         L += section(d, figs)
     L.append(ERRATA)
     return "\n".join(L) + "\n"
@@ -776,6 +834,50 @@ def _report_beyond(d: dict, figs: dict) -> list:
           "Robust tuning over payload, Pareto fronts and "
           "the 2 Hz-tuned TMD are in `notebooks/04_beyond_the_paper.ipynb`.")
         a("")
+    return L
+
+
+def _report_devices(d: dict, figs: dict) -> list:
+    """Is the TMD worth its mass: every device and the LQ limit, one table at the same constraints."""
+    dev = d.get("devices")
+    if not dev:
+        return []
+    rows = dev["rows"]
+    L = ["## Is the TMD worth its mass? Inerters, skyhook and the active-suspension limit (μ = 20 %)", "",
+         "Every design at the paper's car and road, tuned for body acceleration with SWS and DTL RMS no worse than "
+         "passive (`python -m tmdopt.optimize --baselines all`, `notebooks/07_is_the_tmd_worth_it.ipynb`). "
+         "*Share* is the share of the LQ limit's improvement in body acceleration, (passive − design) / "
+         "(passive − LQ limit).", ""]
+    L.append(_md_table(["design", "% acc / SWS / DTL", "SWS, DTL ≤ passive", "share of LQ limit", "tuned values"],
+                       [(n, " / ".join(_fmt(x) for x in r["improvement"]), "yes" if r["feasible"] else "no",
+                         f"{100 * r['share']:.1f} %", ", ".join(f"{k} = {v:.4g}" for k, v in r["params"].items()) or "-")
+                        for n, r in rows.items()]))
+    w, mw = dev["lq_weights"], dev["lq_mass_weights"]
+    inv = dev["invariant_points"]
+    L += ["", f"The LQ limit (a full-state-feedback actuator between body and wheel, no preview) improves body "
+          f"acceleration by {_fmt(rows['LQ limit']['improvement'][0])} % with both constraints active; its weights on "
+          f"(SWS/passive)² and (DTL/passive)² relative to (acc/passive)² are q_sws = {w['q_sws']:.4g}, "
+          f"q_dtl = {w['q_dtl']:.4g} (they equal the constrained problem's Lagrange multipliers times acc/acc_passive: "
+          f"strong duality). The learned TMD gets {100 * rows['learned TMD']['share']:.0f} % of it, the formula TMD "
+          f"{100 * rows['formula TMD']['share']:.0f} %, retuning K_s and C_b alone "
+          f"{100 * rows['Ks,Cb retuned']['share']:.0f} %. The parallel ISD and the TMDI end with their inertance on its "
+          "lower bound (1 mg): on this car, under these constraints, a parallel inerter does not lower body "
+          "acceleration, so they equal the K_s/C_b retune and the learned TMD. (Series inerter arrangements need a "
+          "massless internal node, which the builder does not offer.) Two designs exceed 100 %: the ideal skyhook, "
+          "which pushes on the inertial frame — no suspension between body and wheel can — and the TMD with a retuned "
+          f"suspension, which adds 66.4 kg; with that mass rigidly on the body the LQ limit is "
+          f"{_fmt(rows['LQ, +m_TMD']['improvement'][0])} % (q_sws = {mw['q_sws']:.4g}, q_dtl = {mw['q_dtl']:.4g}), "
+          "again above every passive device. The skyhook's realisable form, a clipped semi-active damper "
+          "(`tmdopt.simulate_semi_active`), is simulated in the notebook.", "",
+          f"Invariant points (marked in the figure, checked numerically in `tests/test_invariant_points.py`): body "
+          f"acceleration per unit road displacement is K_t/M_b = {inv['acc'][1]:.1f} s⁻² at √(K_t/M_w) = "
+          f"{inv['acc'][0]:.2f} Hz and SWS per unit road displacement is (M_b+M_w)/M_b = {inv['sws'][1]:.3f} at "
+          f"√(K_t/(M_b+M_w)) = {inv['sws'][0]:.2f} Hz for every suspension between body and wheel (passive, ISD, "
+          "LQ); a TMD makes the sprung momentum M_b x_b'' + m_t x_t'' the invariant instead (the body-mode TMD moves "
+          "the body's point by < 1 %, a rigid one to K_t/(M_b + m_t)); the skyhook is not bound by them."]
+    if figs.get("transmissibility"):
+        L += ["", f"![transmissibility]({figs['transmissibility']})", "", f"![ride diagram]({figs['ride']})"]
+    L.append("")
     return L
 
 
