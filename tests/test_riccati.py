@@ -117,6 +117,7 @@ def test_one_dof_closed_form(m, rho, W):
     assert P[0, 0] == pytest.approx(3 * W / (2 * np.sqrt(2) * w0), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_vmap_and_shape_errors():
     A, B, Q, R, N = _system(11, 4, 1, 1.0)
     Xs = jax.jit(jax.vmap(lambda a: solve_care(A * a, B, Q, R, N)))(jnp.array([0.5, 1.0]))

@@ -35,6 +35,7 @@ def _profile(n=800):
     return random_profile(jax.random.PRNGKey(3), ISO8608("C", 20.0), length=20.0 * n * 2e-3, dt=2e-3)
 
 
+@pytest.mark.slow
 def test_constant_coefficient_is_the_linear_car():
     """c_sky = 0: the damper stays at c_min, a linear damper; RK4 (4 substeps) against the exact
     ZOH simulation of the car with C_b = c_min."""
