@@ -111,6 +111,16 @@ from tmdopt.builder import Matrices  # noqa: E402
 from tmdopt.vehicles import (  # noqa: E402
     SCHEMA_KEYS, Vehicle, apply_overrides, load_vehicle, parse_vehicle, vehicle_json, vehicle_names, vehicle_text,
 )
+from tmdopt.problem import delayed_profile, halton, road_inputs  # noqa: E402
+from tmdopt.h2 import DOUBLINGS, delayed_h2_squared, solve_lyapunov_doubling, solve_lyapunov_many  # noqa: E402
+from tmdopt.half_car import (  # noqa: E402
+    HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar, HalfCarTMD, half_car_metrics, half_car_model, half_car_outputs,
+    half_car_params, half_car_plant, half_car_simulate,
+)
+from tmdopt.half_car_tuning import (  # noqa: E402
+    HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, HalfCarDesign, HalfCarResult, HalfCarSetup, half_car_default_bounds,
+    half_car_problem, half_car_speed_sweep, half_car_start_points, heave_equivalent, optimize_half_car,
+)
 from tmdopt.measured import (  # noqa: E402
     MAX_SAMPLES, MIN_SAMPLES, Iso8608Fit, MeasuredProfile, ProfilePSD, fit_iso8608, load_profile, measured_profile, plot_profile_psd,
     profile_psd, third_octave, time_profile,
@@ -124,7 +134,6 @@ from tmdopt.devices import (  # noqa: E402
 )
 from tmdopt.nonlinear import SemiActiveSkyhook, simulate_semi_active  # noqa: E402
 from tmdopt.models import invariant_points  # noqa: E402
-from tmdopt.problem import delayed_profile, halton, road_inputs  # noqa: E402
 from tmdopt.problem import PlantResult, box_start_points, road_transmissibility, tune_plant  # noqa: E402
 from tmdopt.baselines import design_plant, share_of_limit  # noqa: E402
 
@@ -136,42 +145,47 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'batch_shape', 'box_start_points', 'broadcast_map', 'canonical_tune', 'care_residual', 'check_dt',
     'check_options', 'chunked_elementwise', 'COMFORT_BANDS', 'comfort_label', 'constrained_minimize',
     'Constraint', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK', 'default_bounds', 'DEFAULT_CHUNK',
-    'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'delayed_profile', 'den_hartog', 'Design',
-    'design_of', 'design_plant', 'design_road_grid', 'Detuning', 'detuning', 'device_bounds',
-    'DEVICE_DESCRIPTIONS', 'DEVICE_LABELS', 'device_model', 'device_outputs', 'device_params', 'device_plant',
-    'DEVICE_TUNE', 'DEVICES', 'Discrete', 'discretize', 'disp', 'distinct_optima', 'epsilon_front',
-    'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against', 'finalize', 'fit_iso8608', 'Force', 'force',
-    'freq_response', 'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve', 'GROUND', 'h2_metrics',
-    'h2_squared', 'halton', 'harmonic_optimize', 'Harmonics', 'harmonics', 'HarmonicStructure', 'history_psd',
+    'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'delayed_h2_squared', 'delayed_profile',
+    'den_hartog', 'Design', 'design_of', 'design_plant', 'design_road_grid', 'Detuning', 'detuning',
+    'device_bounds', 'DEVICE_DESCRIPTIONS', 'DEVICE_LABELS', 'device_model', 'device_outputs', 'device_params',
+    'device_plant', 'DEVICE_TUNE', 'DEVICES', 'Discrete', 'discretize', 'disp', 'distinct_optima', 'DOUBLINGS',
+    'epsilon_front', 'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against', 'finalize', 'fit_iso8608',
+    'Force', 'force', 'freq_response', 'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve', 'GROUND',
+    'h2_metrics', 'h2_squared', 'HALF_CAR_CONSTRAINTS', 'half_car_default_bounds', 'HALF_CAR_METRICS',
+    'half_car_metrics', 'half_car_model', 'half_car_outputs', 'half_car_params', 'half_car_plant',
+    'half_car_problem', 'half_car_simulate', 'half_car_speed_sweep', 'half_car_start_points', 'HALF_CAR_UNITS',
+    'HALF_CAR_VARIABLES', 'HalfCar', 'HalfCarDesign', 'HalfCarResult', 'HalfCarSetup', 'HalfCarTMD', 'halton',
+    'harmonic_optimize', 'Harmonics', 'harmonics', 'HarmonicStructure', 'heave_equivalent', 'history_psd',
     'improvement', 'Inerter', 'invariant_points', 'is_stable', 'ISO8608', 'ISO8608_GD0', 'Iso8608Fit',
     'iso_class', 'lagrangian', 'line_search_step', 'LineSearchStep', 'load_profile', 'load_vehicle',
     'LoopState', 'LQ_BOUNDS', 'lq_closed_loop', 'lq_gain', 'lq_gain_of', 'lq_limit', 'lq_params', 'lq_plant',
     'LQ_VARIABLES', 'LQResult', 'Mass', 'Matrices', 'matrix_sign', 'MAX_EIG_DT', 'MAX_SAMPLES', 'max_violation',
     'measured_profile', 'MeasuredProfile', 'METHODS', 'metric_vector', 'METRICS', 'Metrics', 'metrics_dict',
     'metrics_of', 'MIN_SAMPLES', 'Model', 'multiplier_update', 'MultiplierUpdate', 'N0', 'NEWTON_STEPS',
-    'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize', 'OptimizeResult', 'Output',
-    'output_psd', 'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints',
-    'parse_objective', 'parse_vehicle', 'parse_weights', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses',
-    'peak_response', 'pick_best', 'PITCH', 'PlacementMetrics', 'Plant', 'PlantResult', 'plot_front',
-    'plot_profile_psd', 'Point', 'prepare', 'Profile', 'profile_psd', 'ProfilePSD', 'quarter_car_metric_vector',
-    'quarter_car_model', 'quarter_car_outputs', 'quarter_car_params', 'quarter_car_plant',
-    'quarter_car_problem', 'quarter_car_state_matrix', 'quarter_car_state_space', 'QuarterCar',
-    'QuarterCarSetup', 'random_profile', 'rel', 'resolve_bounds', 'response_at', 'result_of', 'RETUNE',
-    'RigidBody', 'ROAD', 'road_h2_squared', 'road_inputs', 'road_response', 'road_rms', 'road_rms_unchecked',
-    'road_samples', 'road_transmissibility', 'road_velocity', 'RoadPSD', 'robust_optimize', 'RobustResult',
-    'RobustStructure', 'safe_sqrt', 'sampled_profile', 'SCALE_AS', 'SCHEMA_KEYS', 'SDOF', 'sdof_model',
-    'sdof_params', 'Seat', 'seat_metrics', 'seat_model', 'seat_outputs', 'seat_params', 'SeatMetrics',
-    'SemiActiveSkyhook', 'share_of_limit', 'SIGN_MAX_ITER', 'SIGN_TOL', 'SimOutput', 'simulate',
-    'simulate_nonlinear', 'simulate_semi_active', 'simulate_ss', 'Simulation', 'Sine', 'sine_metrics',
-    'sine_profile', 'sine_story', 'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_care', 'solve_lyapunov',
-    'solve_one', 'SolveResult', 'SolverOptions', 'spatial_profile', 'spectral_band', 'spectral_metrics',
-    'SPECTRAL_POINTS', 'spectral_radius', 'spectral_radius_bound', 'SPLIT_FROM', 'SPLIT_THREADS', 'Spring',
-    'start_points', 'StateSpace', 'Structure', 'sweep', 'SWEEP_METRICS', 'third_octave', 'time_profile',
-    'time_scale', 'TMD', 'tmd_from_ratios', 'transfer_coefficients', 'tune_device', 'tune_plant',
-    'TuningProblem', 'two_tmd_metrics', 'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics',
-    'UNITS', 'VARIABLES', 'Vehicle', 'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel',
-    'warburton_h2_force', 'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch',
-    'wheel_tmd_metrics', 'wheel_tmd_model', 'wheel_tmd_outputs', 'wheel_tmd_params', 'without_stroke', 'WK',
-    'wk', 'wk_filter', 'wk_h2_squared', 'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked',
+    'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize', 'optimize_half_car',
+    'OptimizeResult', 'Output', 'output_psd', 'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH', 'paper_tmd',
+    'parse_baselines', 'parse_constraints', 'parse_objective', 'parse_vehicle', 'parse_weights',
+    'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses', 'peak_response', 'pick_best', 'PITCH',
+    'PlacementMetrics', 'Plant', 'PlantResult', 'plot_front', 'plot_profile_psd', 'Point', 'prepare', 'Profile',
+    'profile_psd', 'ProfilePSD', 'quarter_car_metric_vector', 'quarter_car_model', 'quarter_car_outputs',
+    'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem', 'quarter_car_state_matrix',
+    'quarter_car_state_space', 'QuarterCar', 'QuarterCarSetup', 'random_profile', 'rel', 'resolve_bounds',
+    'response_at', 'result_of', 'RETUNE', 'RigidBody', 'ROAD', 'road_h2_squared', 'road_inputs',
+    'road_response', 'road_rms', 'road_rms_unchecked', 'road_samples', 'road_transmissibility', 'road_velocity',
+    'RoadPSD', 'robust_optimize', 'RobustResult', 'RobustStructure', 'safe_sqrt', 'sampled_profile', 'SCALE_AS',
+    'SCHEMA_KEYS', 'SDOF', 'sdof_model', 'sdof_params', 'Seat', 'seat_metrics', 'seat_model', 'seat_outputs',
+    'seat_params', 'SeatMetrics', 'SemiActiveSkyhook', 'share_of_limit', 'SIGN_MAX_ITER', 'SIGN_TOL',
+    'SimOutput', 'simulate', 'simulate_nonlinear', 'simulate_semi_active', 'simulate_ss', 'Simulation', 'Sine',
+    'sine_metrics', 'sine_profile', 'sine_story', 'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_care',
+    'solve_lyapunov', 'solve_lyapunov_doubling', 'solve_lyapunov_many', 'solve_one', 'SolveResult',
+    'SolverOptions', 'spatial_profile', 'spectral_band', 'spectral_metrics', 'SPECTRAL_POINTS',
+    'spectral_radius', 'spectral_radius_bound', 'SPLIT_FROM', 'SPLIT_THREADS', 'Spring', 'start_points',
+    'StateSpace', 'Structure', 'sweep', 'SWEEP_METRICS', 'third_octave', 'time_profile', 'time_scale', 'TMD',
+    'tmd_from_ratios', 'transfer_coefficients', 'tune_device', 'tune_plant', 'TuningProblem', 'two_tmd_metrics',
+    'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'VARIABLES', 'Vehicle',
+    'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel', 'warburton_h2_force', 'weighted_h2_squared',
+    'weighted_rms', 'weighted_sum_front', 'welch', 'wheel_tmd_metrics', 'wheel_tmd_model', 'wheel_tmd_outputs',
+    'wheel_tmd_params', 'without_stroke', 'WK', 'wk', 'wk_filter', 'wk_h2_squared', 'wk_magnitude',
+    'wk_metrics', 'wk_metrics_unchecked',
     'wk_road_response', 'wk_state_space', 'WkMetrics', 'WkParams',
 ]
