@@ -64,6 +64,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt import checks
+from tmdopt.linalg import gauss_solve
 
 GROUND = "ground"
 ROAD = "road"
@@ -484,7 +485,7 @@ class Model:
         I = jnp.eye(n)
         roads = self.used_roads
         if self.inerters:
-            Minv = jnp.linalg.inv(mats.M)
+            Minv = gauss_solve(mats.M, I)  # not jnp.linalg.inv: see tmdopt.linalg
             mul = lambda X: Minv @ X  # noqa: E731
         else:
             minv = 1.0 / jnp.diag(mats.M)
