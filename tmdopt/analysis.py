@@ -21,12 +21,18 @@ from tmdopt.h2 import h2_squared, is_stable, road_h2_squared, safe_sqrt
 from tmdopt.models import (
     TMD,
     QuarterCar,
+    check_design,
+    valid_design,
     quarter_car_model,
     quarter_car_outputs,
     quarter_car_params,
     quarter_car_state_space,
 )
 from tmdopt.roads import RoadPSD, Sine
+
+
+MAX_POINTS = 10_000_000
+"""Largest quadrature / frequency grid accepted (points), e.g. ``spectral_metrics(num=...)``."""
 
 
 class Metrics(NamedTuple):
@@ -45,14 +51,15 @@ class Metrics(NamedTuple):
 
 def improvement(reference: Metrics, other: Metrics) -> Metrics:
     """Percent reduction of each metric from ``reference`` to ``other``: 100 (1 - other/reference)."""
+    checks.instance("reference", reference, Metrics)
+    checks.instance("other", other, Metrics)
     return Metrics(*(100.0 * (1.0 - o / r) for r, o in zip(reference, other)))
 
 
-def _check(car, tmd, road=None):
-    car.check()
-    if tmd is not None:
-        tmd.check()
+def _check(car, tmd, road=None, kind=RoadPSD):
+    check_design(car, tmd)
     if road is not None:
+        checks.instance("road" if kind is RoadPSD else "sine", road, kind)
         road.check()
 
 
@@ -156,6 +163,8 @@ def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "a
             (use :func:`spectral_metrics` for those).
     """
     _check(car, tmd, road)
+    if method not in ("astrom", "lyapunov"):
+        raise ValueError(f"method must be 'astrom' or 'lyapunov', got {method!r}")
     w = checks.concrete(road.waviness)
     if w is not None and not (w == 2.0).all():
         raise ValueError(
@@ -163,7 +172,11 @@ def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "a
             "use tmdopt.spectral_metrics for other waviness"
         )
 
-    return _h2_metrics(car, tmd, road, method)
+    out = _h2_metrics(car, tmd, road, method)
+    if checks.traced((car, tmd, road)):  # values unseen by the checks: non-physical -> inf
+        ok = valid_design(car, tmd) & road.valid()
+        out = checks.inf_where_invalid(out, jnp.broadcast_to(ok, jnp.shape(out.acc)))
+    return out
 
 
 @functools.partial(jax.jit, static_argnames="method")
@@ -219,7 +232,19 @@ def road_response(car: QuarterCar, tmd: TMD | None, freqs_hz) -> Metrics:
         :class:`Metrics` of complex (…, nf) arrays (units per metre of road).
     """
     _check(car, tmd)
-    return _road_response(car, tmd, jnp.asarray(freqs_hz, dtype=jnp.float64))
+    f = _frequencies(freqs_hz)
+    out = _road_response(car, tmd, f)
+    if checks.traced((car, tmd)):
+        ok = valid_design(car, tmd)
+        out = checks.inf_where_invalid(out, jnp.broadcast_to(ok, jnp.shape(out.acc)[: jnp.ndim(out.acc) - 1]))
+    return out
+
+
+def _frequencies(freqs_hz):
+    """``freqs_hz`` as a float64 array, checked (concrete): real, finite, >= 0."""
+    checks.real("freqs_hz", freqs_hz)
+    checks.nonnegative("freqs_hz", freqs_hz)
+    return jnp.asarray(freqs_hz, dtype=jnp.float64)
 
 
 @jax.jit
@@ -238,10 +263,16 @@ def output_psd(car: QuarterCar, tmd: TMD | None, road: RoadPSD, freqs_hz) -> Met
     Returns:
         :class:`Metrics` of (…, nf) arrays in (m/s²)²/Hz, m²/Hz, N²/Hz.
     """
+    checks.instance("road", road, RoadPSD)
     road.check()
     H = road_response(car, tmd, freqs_hz)
-    G = road.temporal_psd(jnp.asarray(freqs_hz))
-    return Metrics(*(jnp.abs(h) ** 2 * G for h in H))
+    f = jnp.asarray(freqs_hz, dtype=jnp.float64)
+    G = road.temporal_psd(jnp.where(f > 0, f, 1.0))
+    # at f = 0 the product |H|² G has the limit 0 (|H_x0|² ~ f⁴ against G ~ f^-w, for w < 4)
+    out = Metrics(*(jnp.where(f > 0, jnp.abs(h) ** 2 * G, 0.0) for h in H))
+    if checks.traced(road):
+        out = checks.inf_where_invalid(out, jnp.broadcast_to(road.valid(), jnp.shape(out.acc)[: jnp.ndim(out.acc) - 1]))
+    return out
 
 
 def spectral_metrics(car, tmd, road: RoadPSD, f_min: float = 0.1, f_max: float = 100.0, num: int = 4001) -> Metrics:
@@ -252,8 +283,10 @@ def spectral_metrics(car, tmd, road: RoadPSD, f_min: float = 0.1, f_max: float =
     :func:`h2_metrics` is exact.
     """
     checks.positive("f_min", f_min)
+    checks.positive("f_max", f_max)
     if not f_max > f_min:
         raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
+    checks.integer("num", num, 2, MAX_POINTS)
     f = jnp.logspace(jnp.log10(f_min), jnp.log10(f_max), num)
     S = output_psd(car, tmd, road, f)
     return Metrics(*(jnp.sqrt(jnp.trapezoid(s, f, axis=-1)) for s in S))
@@ -262,10 +295,14 @@ def spectral_metrics(car, tmd, road: RoadPSD, f_min: float = 0.1, f_max: float =
 def sine_metrics(car: QuarterCar, tmd: TMD | None, sine: Sine) -> Metrics:
     """Steady-state RMS under ``x0 = a sin(2π f t)``: ``a |H_x0(j2πf)| / sqrt(2)``.
 
-    Returns ``inf`` for an unstable design (no steady state exists).
+    Returns ``inf`` for an unstable design (no steady state exists), and, under a user's
+    jit/vmap/grad, for a traced non-physical design or sine (e.g. a NaN frequency).
     """
-    _check(car, tmd, sine)
-    return _sine_metrics(car, tmd, sine)
+    _check(car, tmd, sine, Sine)
+    out = _sine_metrics(car, tmd, sine)
+    if checks.traced((car, tmd, sine)):
+        out = checks.inf_where_invalid(out, jnp.broadcast_to(valid_design(car, tmd) & sine.valid(), jnp.shape(out.acc)))
+    return out
 
 
 @jax.jit

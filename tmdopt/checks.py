@@ -2,9 +2,15 @@
 
 Values are checked only where they are concrete. Inside ``jax.jit``, ``vmap`` or
 ``grad`` the parameters are tracers whose values are unknown at trace time, so
-these checks pass silently there; a traced non-physical design then shows up
-as an *unstable* result (``inf`` metrics, ``stable == False``), never as a
-silent finite number.
+these checks pass silently there; the entry points then turn a traced
+non-physical value into ``inf`` results (:func:`traced`, the ``valid`` masks of
+the parameter types), and a traced non-physical design shows up as an
+*unstable* result (``inf`` metrics, ``stable == False``), never as a silent
+finite number.
+
+Type checks (:func:`real`, :func:`field`, :func:`instance`, :func:`integer`) raise
+ValueError naming the argument and what it expected (a str, None, complex value or
+a wrong parameter type never reaches a traceback from deep inside).
 """
 
 from __future__ import annotations
@@ -12,22 +18,51 @@ from __future__ import annotations
 import math
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 
-def concrete(value):
-    """Return ``value`` as a numpy array, or None if it is a JAX tracer."""
-    leaves = jax.tree_util.tree_leaves(value)
-    if any(isinstance(v, jax.core.Tracer) for v in leaves):
+def traced(value) -> bool:
+    """Whether any leaf of the pytree ``value`` is a JAX tracer (inside a user's jit/vmap/grad)."""
+    return any(isinstance(v, jax.core.Tracer) for v in jax.tree_util.tree_leaves(value))
+
+
+def real(name: str, value):
+    """``value`` as a real float numpy array, or None if it is traced.
+
+    Raises:
+        ValueError: naming ``name``, for None, a str/bytes, a mapping, a complex or
+            non-numeric value.
+    """
+    if isinstance(value, jax.core.Tracer):
         return None
-    return np.asarray(value, dtype=float)
+    if value is None or isinstance(value, (str, bytes, dict)):
+        raise ValueError(f"{name} must be a real number or array, got {value!r}")
+    if traced(value):
+        return None
+    try:
+        arr = np.asarray(value)
+    except Exception:  # ragged nestings and the like
+        raise ValueError(f"{name} must be a real number or array, got {value!r}") from None
+    if arr.dtype.kind == "c":
+        raise ValueError(f"{name} must be real, got a complex value {value!r}"[:300])
+    if arr.dtype.kind not in "biuf":
+        raise ValueError(f"{name} must be a real number or array, got {value!r}"[:300])
+    return arr.astype(float)
+
+
+def concrete(value):
+    """Return ``value`` as a numpy float array, or None if it is a JAX tracer."""
+    if traced(value):
+        return None
+    return real("value", value)
 
 
 def _require(name: str, value, ok, what: str) -> None:
     if isinstance(value, (int, float)) and not isinstance(value, bool):  # fast path for plain numbers
         if math.isfinite(value) and ok(value):
             return
-    arr = concrete(value)
+    arr = real(name, value)
     if arr is None:
         return
     good = np.isfinite(arr) & ok(arr)
@@ -50,3 +85,55 @@ def nonnegative(name: str, value) -> None:
 def finite(name: str, value) -> None:
     """Raise ValueError unless every entry of ``value`` is finite."""
     _require(name, value, lambda a: np.ones_like(a, dtype=bool), "finite")
+
+
+def field(name: str, value) -> None:
+    """Raise ValueError unless ``value`` can be a parameter field: a real number or an array
+    (numpy / JAX; not a list, tuple, str, None or complex value)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return
+    if isinstance(value, (list, tuple)):
+        raise ValueError(f"{name} must be a real number or an array (numpy / jax), got a {type(value).__name__} "
+                         f"{value!r}"[:300])
+    real(name, value)
+
+
+def instance(name: str, value, types, what: str | None = None) -> None:
+    """Raise ValueError unless ``isinstance(value, types)``, naming ``name`` and the expected type."""
+    if not isinstance(value, types):
+        if what is None:
+            ts = types if isinstance(types, tuple) else (types,)
+            what = " or ".join("None" if t is type(None) else f"a {t.__name__}" for t in ts)
+        raise ValueError(f"{name} must be {what}, got {type(value).__name__} {value!r}"[:300])
+
+
+def integer(name: str, value, lo: int = 0, hi: int | None = None) -> int:
+    """``value`` as an int, checked ``lo <= value <= hi`` (a bool or a float is refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
+    if value < lo or (hi is not None and value > hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise ValueError(f"{name} must be an integer {rng}, got {value!r}")
+    return int(value)
+
+
+def inf_where_invalid(tree, ok):
+    """Every float leaf of ``tree`` with ``inf`` where the mask ``ok`` is False.
+
+    ``ok`` has the batch shape of the leaves (leaves may have further trailing axes, e.g. a
+    history's time axis).
+
+    The entry points apply it to traced inputs (whose values :func:`positive` and friends
+    cannot see), so a non-physical traced value gives ``inf``, never a plausible number.
+    Boolean leaves (``stable``) become False there; ``None`` leaves stay ``None``.
+    """
+    ok = jnp.asarray(ok)
+
+    def one(x):
+        x = jnp.asarray(x)
+        m = jnp.reshape(ok, ok.shape + (1,) * max(0, x.ndim - ok.ndim)) if ok.ndim < x.ndim else ok
+        if x.dtype == jnp.bool_:
+            return x & m
+        return jnp.where(m, x, jnp.inf)
+
+    return jax.tree_util.tree_map(one, tree)

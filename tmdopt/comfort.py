@@ -60,7 +60,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.builder import StateSpace
 from tmdopt.h2 import gauss_solve, is_stable, safe_sqrt, solve_lyapunov
-from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
+from tmdopt.models import TMD, QuarterCar, check_design, quarter_car_state_space
 from tmdopt.roads import RoadPSD
 
 
@@ -121,7 +121,9 @@ def wk(s, params: WkParams = WK):
 
 
 def wk_magnitude(freqs_hz, params: WkParams = WK):
-    """|Wk(j2πf)| (dimensionless) at frequencies ``freqs_hz`` (Hz, any shape)."""
+    """|Wk(j2πf)| (dimensionless) at frequencies ``freqs_hz`` (Hz, any shape; finite, >= 0)."""
+    checks.real("freqs_hz", freqs_hz)
+    checks.nonnegative("freqs_hz", freqs_hz)
     f = jnp.asarray(freqs_hz, dtype=jnp.float64)
     return jnp.abs(wk(2j * jnp.pi * f, params))
 
@@ -342,9 +344,8 @@ def wk_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD) -> WkMetrics:
     Raises:
         ValueError: non-physical concrete parameters or waviness other than 2.
     """
-    car.check()
-    if tmd is not None:
-        tmd.check()
+    check_design(car, tmd)
+    checks.instance("road", road, RoadPSD)
     road.check()
     w = checks.concrete(road.waviness)
     if w is not None and not (w == 2.0).all():

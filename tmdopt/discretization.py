@@ -33,18 +33,21 @@ from tmdopt import checks
 from tmdopt.builder import StateSpace
 from tmdopt.models import quarter_car_state_space
 from tmdopt.profiles import Profile, sampled_profile, sine_profile
-from tmdopt.roads import Sine
+from tmdopt.roads import RoadPSD, Sine
 
 __all__ = [
     "MAX_EIG_DT",
+    "MAX_OUTPUT",
     "METHODS",
     "Discrete",
     "batch_shape",
     "check_dt",
     "check_options",
+    "check_output_size",
     "design_road_grid",
     "discretize",
     "expm",
+    "grid_shape",
     "quarter_car_state_matrix",
     "road_samples",
     "road_velocity",
@@ -176,15 +179,18 @@ def check_dt(a_fn, args, dt, bound=None) -> None:
     Raises:
         ValueError: if ``dt`` is too large for the fastest mode.
     """
-    if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args)):
+    if checks.traced(args):
         return
-    A = None
-    if bound is None:
-        A = a_fn(*args)
-        bound = spectral_radius_bound(A)
-    if float(bound) * dt <= MAX_EIG_DT:
-        return
-    rho = float(np.max(np.asarray(spectral_radius(a_fn(*args) if A is None else A))))
+    if checks.traced(bound):  # computed inside a user's jit (a traced road): recompute from the concrete design
+        bound = None
+    with jax.ensure_compile_time_eval():  # concrete values even inside a user's jit (design concrete, road traced)
+        A = None
+        if bound is None:
+            A = a_fn(*args)
+            bound = spectral_radius_bound(A)
+        if float(bound) * dt <= MAX_EIG_DT:
+            return
+        rho = float(np.max(np.asarray(spectral_radius(a_fn(*args) if A is None else A))))
     if np.isfinite(rho) and rho * dt > MAX_EIG_DT:
         raise ValueError(
             f"dt={dt!r} s is too large for the fastest mode (max|eig(A)| = {rho:.4g} 1/s): "
@@ -265,23 +271,30 @@ def road_samples(road, dt, duration):
     Raises:
         ValueError: an unknown road, a mismatched dt, a bad duration, or NaN samples.
     """
+    if dt is not None:
+        if checks.traced(dt):
+            raise ValueError("dt must be a concrete number (s), not traced: it fixes the sample grid of the "
+                             "compiled simulation")
+        checks.positive("dt", dt)
     if isinstance(road, Sine):
         if duration is None:
             raise ValueError("a Sine road needs duration= (s)")
-        dt = 1e-3 if dt is None else dt
-        checks.positive("dt", dt)
-        prof = sine_profile(road, duration, dt)
+        prof = sine_profile(road, duration, 1e-3 if dt is None else dt)
         return prof.x0, prof.dt
     if isinstance(road, Profile):
         if dt is not None and not math.isclose(float(dt), float(road.dt), rel_tol=1e-12):
             raise ValueError(f"dt={dt!r} differs from the profile's dt={road.dt!r}")
         prof = sampled_profile(road.x0, road.dt)
     else:
-        if not hasattr(road, "shape") and not isinstance(road, (list, tuple)):
-            raise ValueError(f"road must be a Profile, an array of x0 samples (m) or a Sine, got {road!r}")
+        if (isinstance(road, tuple) and hasattr(road, "_fields")) or not (
+                hasattr(road, "shape") or isinstance(road, (list, tuple))):
+            raise ValueError("road must be a Profile, an array of x0 samples (m) or a Sine, got "
+                             f"{type(road).__name__} {road!r}"[:300] + (" (a RoadPSD is for h2_metrics / "
+                             "spectral_metrics; sample it with tmdopt.random_profile)" if isinstance(road, RoadPSD) else ""))
         prof = sampled_profile(road, 1e-3 if dt is None else dt)
     if duration is not None:
-        n = int(math.floor(float(duration) / prof.dt + 1e-9)) + 1
+        checks.positive("duration", duration)
+        n = math.floor(float(duration) / prof.dt + 1e-9) + 1
         if not 2 <= n <= prof.n_samples:
             raise ValueError(f"duration={duration!r} s is not within the profile's {prof.duration!r} s")
         return prof.x0[..., :n], prof.dt
@@ -303,7 +316,45 @@ def road_velocity(x0, dt):
     return jnp.concatenate([v, v[-1:]])[:, None]
 
 
+MAX_OUTPUT = 200_000_000
+"""Most output samples (batch × N × outputs) a simulation with ``history=True`` may return
+(1.6 GB of float64); larger requests are refused before any work."""
+
+
+def check_output_size(batch: tuple, n_samples: int, outputs: int, history: bool) -> None:
+    """Refuse histories larger than :data:`MAX_OUTPUT` samples (before any work).
+
+    Args:
+        batch: broadcast batch shape. n_samples: samples N. outputs: outputs q per sample.
+        history: whether histories were asked for (otherwise nothing is checked).
+
+    Raises:
+        ValueError: stating the limit.
+    """
+    if not history:
+        return
+    size = float(np.prod(batch, dtype=float)) * n_samples * outputs
+    if size > MAX_OUTPUT:
+        raise ValueError(f"history=True would return {size:.4g} samples (batch {tuple(batch)} x {n_samples} "
+                         f"samples x {outputs} outputs), more than MAX_OUTPUT = {MAX_OUTPUT:,}; ask for RMS / "
+                         "peak only, or simulate fewer designs or a shorter record")
+
+
 # ---------------------------------------------------------------- design × road grid
+def grid_shape(design, d_core: int, road, r_core: int) -> tuple:
+    """Broadcast batch shape of a design pytree (``d_core`` core dims per leaf) and a road array.
+
+    Raises:
+        ValueError: the design batch and the road batch do not broadcast (both shapes named).
+    """
+    dshape = batch_shape(design, d_core)
+    rshape = tuple(jnp.shape(road)[: jnp.ndim(road) - r_core])
+    try:
+        return tuple(np.broadcast_shapes(dshape, rshape))
+    except ValueError:
+        raise ValueError(f"the design batch {dshape} and the road batch {rshape} do not broadcast") from None
+
+
 def batch_shape(tree, core: int):
     """Broadcast batch shape of a pytree whose leaves have ``core`` trailing core dims.
 
@@ -315,7 +366,10 @@ def batch_shape(tree, core: int):
         the broadcast of the leaves' leading shapes (``()`` for an empty tree).
     """
     shapes = [jnp.shape(x)[: jnp.ndim(x) - core] for x in jax.tree_util.tree_leaves(tree)]
-    return tuple(np.broadcast_shapes(*shapes)) if shapes else ()
+    try:
+        return tuple(np.broadcast_shapes(*shapes)) if shapes else ()
+    except ValueError:
+        raise ValueError(f"the batched parameter fields do not broadcast: shapes {shapes}") from None
 
 
 def design_road_grid(fn, design, d_core: int, road, r_core: int, group: int = 0):

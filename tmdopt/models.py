@@ -27,6 +27,18 @@ from tmdopt import checks
 from tmdopt.builder import GROUND, ROAD, Damper, Force, Mass, Model, Spring, acc, force, rel
 
 
+def _all_ok(positive, nonnegative=()):
+    """``all(isfinite(x) & x > 0)`` over ``positive`` and ``>= 0`` over ``nonnegative`` (broadcast)."""
+    ok = True
+    for x in positive:
+        x = jnp.asarray(x)
+        ok = ok & jnp.isfinite(x) & (x > 0)
+    for x in nonnegative:
+        x = jnp.asarray(x)
+        ok = ok & jnp.isfinite(x) & (x >= 0)
+    return jnp.asarray(ok)
+
+
 class QuarterCar(NamedTuple):
     """Quarter-car parameters (SI). A pytree: fields may be arrays for vmap.
 
@@ -53,9 +65,18 @@ class QuarterCar(NamedTuple):
 
     def check(self) -> None:
         """Raise ValueError naming the first non-physical concrete parameter."""
+        for name in self._fields:
+            checks.field(f"QuarterCar.{name}", getattr(self, name))
         for name in ("mb", "mw", "ks", "cb", "kt"):
             checks.positive(f"QuarterCar.{name}", getattr(self, name))
         checks.nonnegative("QuarterCar.ct", self.ct)
+
+    def valid(self):
+        """Traced-safe mask of physical designs (fields finite, > 0, ``ct >= 0``), batch-shaped booleans.
+
+        The entry points use it under a user's jit/vmap/grad, where :meth:`check` cannot see
+        the values, to turn a non-physical design into ``inf`` results."""
+        return _all_ok([self.mb, self.mw, self.ks, self.cb, self.kt], [self.ct])
 
     @property
     def body_freq_hz(self):
@@ -78,7 +99,12 @@ class TMD(NamedTuple):
 
     def check(self) -> None:
         for name in ("m", "k", "c"):
+            checks.field(f"TMD.{name}", getattr(self, name))
             checks.positive(f"TMD.{name}", getattr(self, name))
+
+    def valid(self):
+        """Traced-safe mask of physical TMDs (fields finite and > 0), batch-shaped booleans."""
+        return _all_ok([self.m, self.k, self.c])
 
     @property
     def freq_hz(self):
@@ -91,6 +117,32 @@ class TMD(NamedTuple):
         return jnp.asarray(self.c) / (2 * jnp.sqrt(jnp.asarray(self.k) * self.m))
 
 
+def check_design(car, tmd, *, tmd_required: bool = False) -> None:
+    """Check a quarter-car design: ``car`` a :class:`QuarterCar`, ``tmd`` a :class:`TMD` or ``None``.
+
+    Concrete fields are checked (:meth:`QuarterCar.check`, :meth:`TMD.check`); traced ones pass.
+
+    Args:
+        car: the quarter car. tmd: its TMD, or ``None`` (the passive car).
+        tmd_required: refuse ``tmd=None``.
+
+    Raises:
+        ValueError: naming ``car`` / ``tmd`` (wrong type: e.g. None, a plain tuple) or the bad field.
+    """
+    checks.instance("car", car, QuarterCar)
+    car.check()
+    if tmd is None and not tmd_required:
+        return
+    checks.instance("tmd", tmd, TMD, "a TMD" if tmd_required else "a TMD or None (the passive car)")
+    tmd.check()
+
+
+def valid_design(car: QuarterCar, tmd: TMD | None):
+    """Traced-safe mask of physical designs: :meth:`QuarterCar.valid` and :meth:`TMD.valid` (batch booleans)."""
+    ok = car.valid()
+    return ok if tmd is None else ok & tmd.valid()
+
+
 class SDOF(NamedTuple):
     """Single-degree-of-freedom primary structure (SI): mass m, spring k, damper c >= 0."""
 
@@ -99,6 +151,8 @@ class SDOF(NamedTuple):
     c: jnp.ndarray | float = 0.0
 
     def check(self) -> None:
+        for name in self._fields:
+            checks.field(f"SDOF.{name}", getattr(self, name))
         checks.positive("SDOF.m", self.m)
         checks.positive("SDOF.k", self.k)
         checks.nonnegative("SDOF.c", self.c)

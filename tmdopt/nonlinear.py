@@ -22,8 +22,11 @@ converges to the exact linear simulation. Outputs at the samples:
 ``y_k = C x_k + D [u_k, F_b(x_k), F_w(x_k)]``.
 
 Step limit: ``(dt / substeps) * max|eig(A)| <= MAX_EIG_DT`` for the *linear*
-part (:func:`tmdopt.discretization.check_dt`; a hard bump stop raises the fastest
-frequency: choose ``substeps`` accordingly). A diverged simulation reports ``inf`` and ``stable == False``.
+part with the bump stop engaged (suspension stiffness ``K_s + k_bump``;
+:func:`tmdopt.discretization.check_dt`): a hard bump stop raises the fastest
+frequency, so choose ``substeps`` accordingly; a stiff one is refused with the
+``dt`` it needs. The cubic term's stiffening depends on the amplitude and is not
+checked (a diverged run reports ``inf``). A diverged simulation reports ``inf`` and ``stable == False``.
 """
 
 from __future__ import annotations
@@ -37,16 +40,24 @@ import jax.numpy as jnp
 from tmdopt import checks
 from tmdopt.analysis import Metrics
 from tmdopt.builder import Force, Model
-from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
+from tmdopt.models import (
+    TMD, QuarterCar, check_design, quarter_car_model, quarter_car_outputs, quarter_car_params, valid_design,
+)
 from tmdopt.discretization import (
     check_dt,
     check_options,
+    check_output_size,
     design_road_grid,
+    grid_shape,
     quarter_car_state_matrix,
     road_samples,
     road_velocity,
 )
-from tmdopt.simulate import Simulation
+from tmdopt.roads import Sine
+from tmdopt.simulate import Simulation, empty_simulation, mask_simulation
+
+MAX_SUBSTEPS = 1000
+"""Most RK4 steps per road sample interval accepted by :func:`simulate_nonlinear`."""
 
 
 class NonlinearSpring(NamedTuple):
@@ -63,9 +74,16 @@ class NonlinearSpring(NamedTuple):
     k_bump: jnp.ndarray | float = 0.0
 
     def check(self) -> None:
+        for name in self._fields:
+            checks.field(f"spring.{name}", getattr(self, name))
         checks.finite("spring.k3", self.k3)
         checks.positive("spring.gap", self.gap)
         checks.nonnegative("spring.k_bump", self.k_bump)
+
+    def valid(self):
+        """Traced-safe mask: ``k3`` finite, ``gap > 0``, ``k_bump >= 0`` (all finite)."""
+        k3, gap, kb = (jnp.asarray(x) for x in self)
+        return jnp.isfinite(k3) & jnp.isfinite(gap) & (gap > 0) & jnp.isfinite(kb) & (kb >= 0)
 
     def excess_force(self, s):
         """``F(s) - K_s s`` (N) at suspension working space ``s`` (m)."""
@@ -153,18 +171,26 @@ def simulate_nonlinear(
     Raises:
         ValueError: as :func:`tmdopt.simulate`, plus bad spring fields or substeps.
     """
-    car.check()
-    if tmd is not None:
-        tmd.check()
+    check_design(car, tmd)
     if not isinstance(spring, NonlinearSpring):
         raise ValueError(f"spring must be a NonlinearSpring, got {spring!r}")
     spring.check()
-    if not isinstance(substeps, int) or substeps < 1:
-        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= MAX_SUBSTEPS:
+        raise ValueError(f"substeps must be an integer in [1, {MAX_SUBSTEPS}], got {substeps!r}")
     x0, dt = road_samples(road, dt, duration)
     k_start = check_options(dt, x0.shape[-1], t_start, "scan", 1, 1)
-    check_dt(quarter_car_state_matrix, (car, tmd), dt / substeps)
-    return _simulate_nl(car, tmd, spring, x0, dt, k_start, bool(history), substeps)
+    batch = grid_shape((car, tmd, spring), 0, x0, 1)
+    check_output_size(batch, x0.shape[-1], 3, bool(history))
+    if 0 in batch:
+        return empty_simulation(batch, x0.shape[-1], dt, True, bool(history))
+    # the step limit of the linear part with the bump stop engaged (its stiffness adds to K_s)
+    stiff = (car if checks.traced(spring.k_bump) else car._replace(ks=car.ks + jnp.asarray(spring.k_bump)), tmd)
+    check_dt(quarter_car_state_matrix, stiff, dt / substeps)
+    out = _simulate_nl(car, tmd, spring, x0, dt, k_start, bool(history), substeps)
+    if checks.traced((car, tmd, spring, road)):  # values unseen by the checks: non-physical -> inf
+        ok = valid_design(car, tmd) & spring.valid() & (road.valid() if isinstance(road, Sine) else True)
+        out = mask_simulation(out, jnp.broadcast_to(ok, batch))
+    return out
 
 
 @functools.partial(jax.jit, static_argnums=(4, 5, 6, 7))
@@ -185,4 +211,4 @@ def _simulate_nl(car, tmd, spring, x0, dt, k_start, history, substeps):
     return Simulation(rms, peak, hist, jnp.arange(N) * dt, ok)
 
 
-__all__ = ["NonlinearSpring", "nonlinear_quarter_car_model", "simulate_nonlinear"]
+__all__ = ["MAX_SUBSTEPS", "NonlinearSpring", "nonlinear_quarter_car_model", "simulate_nonlinear"]

@@ -46,7 +46,7 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
-from tmdopt.models import TMD, QuarterCar
+from tmdopt.models import TMD, QuarterCar, check_design
 from tmdopt.problem import (
     METRICS,
     PASSIVE_CONSTRAINTS,
@@ -139,7 +139,7 @@ def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk:
     """RMS metrics of one design on ``road`` (RoadPSD / Sine / tmdopt.profiles.Profile), as floats.
 
     For a Profile the RMS is over samples with ``t >= t_start`` (:func:`tmdopt.simulate_ss`);
-    the TMD stroke is not simulated there (reported 0). For a RoadPSD of waviness ≠ 2 the RMS is
+    the TMD stroke is not simulated there (reported NaN: unavailable). For a RoadPSD of waviness ≠ 2 the RMS is
     band-limited, over ``band`` Hz (default :func:`tmdopt.problem.spectral_band`).
 
     Args:
@@ -151,14 +151,14 @@ def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk:
         ``{"acc": m/s², "sws": m, "dtl": N, "stroke": m[, "wk_acc": m/s²]}`` (stroke 0
         without TMD; inf everywhere for an unstable design).
     """
-    car.check()
-    if tmd is not None:
-        tmd.check()
+    check_design(car, tmd)
     exc = excitation_of(road)
     if exc == "profile":
         if wk:
             raise ValueError("wk_acc is not available for a Profile (use tmdopt.comfort.wk_road_response)")
-        v = np.asarray(_metrics_jit(exc, car, tmd, road.x0, float(road.dt), float(t_start)))
+        v = np.array(_metrics_jit(exc, car, tmd, road.x0, float(road.dt), float(t_start)))
+        if tmd is not None:
+            v[METRICS.index("stroke")] = np.nan  # not simulated: unavailable, not 0
     elif exc == "spectral":
         v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk), np.asarray(spectral_band(road, band))))
     else:
@@ -228,12 +228,12 @@ def optimize(
     return result_of(problem, setup, sol)
 
 
-def _formula_design(problem, setup, sol) -> Design | None:
+def _formula_design(problem, setup, s) -> Design | None:
     if setup.formula is None:
         return None
     wk_acc = problem.structure.wk_acc
     if setup.formula_first:
-        return Design(setup.car, setup.formula, metrics_dict(np.asarray(sol.solve.aux0)[0], wk_acc))
+        return Design(setup.car, setup.formula, metrics_dict(s.aux0[0], wk_acc))
     band = problem.data.get("band")
     return Design(setup.car, setup.formula, metrics_of(setup.car, setup.formula, setup.road, problem.structure.t_start,
                                                        wk=wk_acc, band=None if band is None else tuple(np.asarray(band))))
@@ -247,6 +247,13 @@ def result_of(problem, setup, sol) -> OptimizeResult:
         sol: :class:`tmdopt.problem.Solution` from :func:`tmdopt.problem.solve`.
     """
     s = jax.tree_util.tree_map(np.asarray, sol.solve)
+    if problem.structure.excitation == "profile" and "stroke" in problem.structure.plant.names:
+        # the time-domain objective does not simulate the TMD stroke: unavailable (NaN), not 0
+        def no_stroke(a):
+            a = np.array(a, dtype=float)
+            a[..., METRICS.index("stroke")] = np.nan
+            return a
+        s = s._replace(aux=no_stroke(s.aux), aux0=no_stroke(s.aux0))
     tune, wk_acc, best = problem.tune, problem.structure.wk_acc, sol.best
     car = setup.car
     x = sol.x[best]
@@ -267,7 +274,7 @@ def result_of(problem, setup, sol) -> OptimizeResult:
         objective=float(s.f[best]), converged=bool(s.converged[best]), feasible=bool(s.feasible[best]),
         iterations=int(s.outer_iterations[best]), inner_iterations=int(s.inner_iterations[best]),
         history=[float(h) for h in s.history[best] if np.isfinite(h)], at_bound=at_bound(problem.bounds, tune, x),
-        best_index=best, passive=passive, formula=_formula_design(problem, setup, sol),
+        best_index=best, passive=passive, formula=_formula_design(problem, setup, s),
         constraints=tuple((c, float(b)) for c, b in zip(problem.constraints, sol.constraint_bounds)),
         starts=starts, tune=tune, solve=sol.solve, rigid_mass=rigid,
     )

@@ -35,7 +35,7 @@ from tmdopt.problem import METRICS, Constraint, excitation_of, finalize, metrics
 from tmdopt.roads import ISO8608
 from tmdopt.solver import SolverOptions, constrained_minimize
 
-__all__ = ["FRONT_METRICS", "Front", "epsilon_front", "nondominated", "plot_front", "weighted_sum_front"]
+__all__ = ["FRONT_METRICS", "MAX_FRONT_POINTS", "Front", "epsilon_front", "nondominated", "plot_front", "weighted_sum_front"]
 
 FRONT_METRICS = ("acc", "sws", "dtl")
 _FAR = 1e3  # "no constraint": bound = 1000 x passive (g = m/b - 1 ~ -1, inactive)
@@ -216,13 +216,21 @@ def epsilon_front(
     return _finish(st, sol, data, tune, passive, formula, "epsilon", E, objective, constrained, mu)
 
 
+MAX_FRONT_POINTS = 20_000
+"""Most points :func:`nondominated` compares (pairwise: N² booleans)."""
+
+
 def nondominated(points, tol: float = 1e-9) -> np.ndarray:
     """Mask of the rows of ``points`` (N, d), minimised, not dominated by another row.
 
     Row j dominates row i if ``points[j] <= points[i] (1 + tol)`` everywhere and
     ``points[j] < points[i] (1 - tol)`` somewhere. Rows with NaN are dominated.
     """
+    checks.real("points", points)
     P = np.asarray(points, dtype=float)
+    if P.ndim != 2 or P.shape[0] > MAX_FRONT_POINTS:
+        raise ValueError(f"points must be (N, d) with N <= MAX_FRONT_POINTS = {MAX_FRONT_POINTS} (the pairwise "
+                         f"comparison needs N² memory), got shape {P.shape}")
     finite = np.isfinite(P).all(axis=1)
     le = (P[None, :, :] <= P[:, None, :] * (1 + tol) + tol).all(axis=2)  # le[i, j]: j <= i
     lt = (P[None, :, :] < P[:, None, :] * (1 - tol) - tol).any(axis=2)

@@ -45,7 +45,7 @@ from tmdopt.analysis import freq_response
 from tmdopt.builder import Model, StateSpace
 from tmdopt.comfort import wk, wk_h2_squared
 from tmdopt.h2 import is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
-from tmdopt.discretization import road_velocity
+from tmdopt.discretization import MAX_EIG_DT, road_velocity, spectral_radius
 from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
 from tmdopt.profiles import DEFAULT_BAND
 from tmdopt.roads import ISO8608, RoadPSD, Sine
@@ -56,7 +56,8 @@ from tmdopt.tuning import paper_tmd
 __all__ = [
     "METRICS", "PASSIVE_CONSTRAINTS", "SCALE_AS", "SPECTRAL_POINTS", "UNITS", "VARIABLES", "Constraint", "Plant", "QuarterCarSetup", "TuningProblem",
     "Structure", "Solution", "canonical_tune", "default_bounds", "design_of", "excitation_of", "finalize", "metric_vector", "metrics_dict",
-    "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "quarter_car_metric_vector", "quarter_car_plant",
+    "parse_constraints", "parse_objective", "parse_weights", "pick_best", "prepare", "MAX_STARTS", "MAX_WEIGHT",
+    "check_profile_step", "quarter_car_metric_vector", "quarter_car_plant",
     "quarter_car_problem", "resolve_bounds", "solve", "spectral_band", "start_points",
 ]
 
@@ -186,13 +187,23 @@ def parse_objective(objective) -> np.ndarray:
         raise ValueError(f"objective must be a metric name or a {{metric: weight}} mapping, got {objective!r}")
     w = np.zeros(len(METRICS))
     for k, v in objective.items():
-        if k not in METRICS:
+        if not isinstance(k, str) or k not in METRICS:
             raise ValueError(f"objective metric must be one of {', '.join(METRICS)}, got {k!r}")
         checks.nonnegative(f"objective weight {k}", v)
         w[METRICS.index(k)] = float(v)
-    if not w.sum() > 0:
+    with np.errstate(over="ignore"):
+        total = w.sum()
+    if not total > 0:
         raise ValueError(f"objective needs a positive weight, got {objective!r}")
+    if not total <= MAX_WEIGHT:
+        raise ValueError(f"objective weights must sum to at most MAX_WEIGHT = {MAX_WEIGHT:g} (only their ratios "
+                         f"matter: divide them by the largest), got {objective!r}")
     return w
+
+
+MAX_WEIGHT = 1e6
+"""Largest sum of objective weights accepted by :func:`parse_objective` (larger weights overflow the
+solver's arithmetic; their ratios are what matters)."""
 
 
 def canonical_tune(tune, with_tmd: bool = True, variables: Sequence[str] = VARIABLES) -> tuple:
@@ -223,6 +234,8 @@ def resolve_bounds(bounds, tune: tuple, defaults: Mapping) -> dict:
         for k in bounds:
             if k not in defaults:
                 raise ValueError(f"bounds keys must be among {', '.join(defaults)}, got {k!r}")
+            if k not in tune:
+                raise ValueError(f"bounds[{k!r}] is given but {k!r} is not tuned (tune={tuple(tune)})")
         bnd = {v: (bounds[v] if v in bounds else defaults[v]) for v in tune}
     else:
         raise ValueError(f"bounds must be None, 'default' or a mapping, got {bounds!r}")
@@ -553,6 +566,45 @@ def _check_profile(road, t_start) -> None:
         raise ValueError(f"t_start must be before the end of the profile, got {t_start!r}")
 
 
+def check_profile_step(plant: Plant, params: Mapping, tune: Sequence[str], bounds: Mapping, x0, dt: float) -> None:
+    """The step-size limit of a Profile (time-domain) problem over its whole search box, up front.
+
+    :func:`tmdopt.simulate` refuses ``dt * max|eig(A)| > MAX_EIG_DT``; a tuning problem on a
+    sampled profile must not be able to converge to such a design. Every tuned variable needs
+    box bounds, and the limit is checked at the 3^n points {lower, geometric middle, upper}^n
+    of the box (its corners included: the fastest mode grows with the stiffnesses and the
+    dampings) and at the starts ``x0``.
+
+    Args:
+        plant, params: the tuned plant and its parameters (SI). tune: tuned names.
+        bounds: ``{name: (lo, hi) | None}``. x0: (S, n) starts (SI). dt: the profile's step, s.
+
+    Raises:
+        ValueError: an unbounded variable, or bounds / starts that reach a design the step
+            cannot simulate (naming it and the largest ``dt`` that would do).
+    """
+    free = [v for v in tune if bounds.get(v) is None]
+    if free:
+        raise ValueError(f"a Profile (time-domain) problem needs box bounds on every tuned variable (the step "
+                         f"limit dt * max|eig(A)| <= {MAX_EIG_DT} must hold over the box), got bounds[{free[0]!r}] = None")
+    axes = [np.exp(np.linspace(np.log(bounds[v][0]), np.log(bounds[v][1]), 3)) for v in tune]
+    pts = np.concatenate([np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, len(tune)), np.asarray(x0)])
+    base = {k: float(v) for k, v in params.items()}
+    batch = {k: np.full(len(pts), v) for k, v in base.items()}
+    batch.update({v: pts[:, j] for j, v in enumerate(tune)})
+    with jax.ensure_compile_time_eval():
+        A = jax.vmap(lambda p: plant.model.state_space(p, plant.outputs[:1]).A)(
+            {k: jnp.asarray(v) for k, v in batch.items()})
+        rho = np.asarray(spectral_radius(A))
+    i = int(np.argmax(np.where(np.isfinite(rho), rho, -np.inf)))
+    if rho[i] * dt > MAX_EIG_DT:
+        at = ", ".join(f"{v}={pts[i, j]:.6g}" for j, v in enumerate(tune))
+        where = "the start" if i >= len(pts) - len(x0) else "the bounds allow"
+        raise ValueError(f"the profile's dt={dt!r} s is too large for the designs {where} ({at}: max|eig(A)| = "
+                         f"{rho[i]:.4g} 1/s, dt * max|eig| = {rho[i] * dt:.3g} > {MAX_EIG_DT}); narrow the bounds "
+                         f"or sample the profile with dt <= {MAX_EIG_DT / rho[i]:.3g} s")
+
+
 def _check_metrics_available(plant: Plant, excitation: str, weights, constraints) -> None:
     used = {m for m, w in zip(METRICS, weights) if w > 0} | {c.metric for c in constraints}
     if "stroke" in used and "stroke" not in plant.names:
@@ -604,10 +656,14 @@ def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_
     constraints = parse_constraints(constraints)
     _check_metrics_available(plant, excitation, weights, constraints)
     bnd = resolve_bounds(bounds, tune, defaults)
+    checks.real("x0", x0)
     X0 = np.atleast_2d(np.asarray(x0, dtype=float))
-    if X0.ndim != 2 or X0.shape[1] != len(tune):
-        raise ValueError(f"x0 must have shape (S, {len(tune)}) for tune={tune}, got {X0.shape}")
+    if X0.ndim != 2 or X0.shape[1] != len(tune) or not 1 <= X0.shape[0] <= MAX_STARTS:
+        raise ValueError(f"x0 must have shape (S, {len(tune)}) with 1 <= S <= MAX_STARTS = {MAX_STARTS} for "
+                         f"tune={tune}, got {X0.shape}")
     checks.positive("x0", X0)
+    if excitation == "profile":
+        check_profile_step(plant, params, tune, bnd, X0, float(road.dt))
     wk_acc = bool(weights[METRICS.index("wk_acc")] > 0 or any(c.metric == "wk_acc" for c in constraints))
     st = Structure(plant=plant, reference=reference, tune=tune, bounded=tuple(bnd[v] is not None for v in tune),
                    constrained=tuple(c.metric for c in constraints), excitation=excitation,
@@ -741,18 +797,22 @@ def default_bounds(car: QuarterCar, m_tmd: float) -> dict:
     }
 
 
+MAX_STARTS = 100_000
+"""Most starting designs of one tuning problem (``starts`` or rows of ``x0``)."""
+
+
 def _halton(n: int, dims: int, seed: int) -> np.ndarray:
     """(n, dims) Halton points in [0, 1) with a seeded random shift (Cranley–Patterson)."""
     primes = (2, 3, 5, 7, 11, 13)[:dims]
     out = np.empty((n, dims))
-    for d, p in enumerate(primes):
-        for i in range(n):
-            f, r, k = 1.0, 0.0, i + 1
-            while k > 0:
-                f /= p
-                r += f * (k % p)
-                k //= p
-            out[i, d] = r
+    for d, p in enumerate(primes):  # radical inverse of 1..n in base p, digit by digit over all points at once
+        k = np.arange(1, n + 1, dtype=np.int64)
+        f, r = 1.0, np.zeros(n)
+        while k.any():
+            f /= p
+            r += f * (k % p)
+            k //= p
+        out[:, d] = r
     shift = np.random.default_rng(seed).random(dims) if seed else np.zeros(dims)
     return (out + shift) % 1.0
 
@@ -768,8 +828,8 @@ def start_points(n: int, car: QuarterCar, m_tmd: float | None, tune: Sequence[st
     Start 0 is the paper's formula design (Eq. 11, δ = 0.2, the car's ks/cb) when
     ``include_formula``. Points are moved 0.1 % inside ``bounds``.
     """
-    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
-        raise ValueError(f"starts must be an integer >= 1, got {n!r}")
+    n = checks.integer("starts", n, 1, MAX_STARTS)
+    seed = checks.integer("seed", seed, 0)
     tune = tuple(tune)
     fb = math.sqrt(float(car.ks) / float(car.mb)) / (2 * math.pi)
     fw = math.sqrt((float(car.ks) + float(car.kt)) / float(car.mw)) / (2 * math.pi)
@@ -823,8 +883,20 @@ def quarter_car_problem(mu: float = 0.2, car: QuarterCar | None = None, road=Non
     if not isinstance(car, QuarterCar):
         raise ValueError(f"car must be a QuarterCar, got {type(car).__name__}")
     car.check()
+    _one_design("car", car)
     road = ISO8608("C", 20.0) if road is None else road
+    if isinstance(road, (RoadPSD, Sine)):
+        _one_design("road", road)
+    checks.field("mu", mu)
     checks.nonnegative("mu", mu)
+    if np.ndim(mu) != 0:
+        raise ValueError(f"mu must be one number, got shape {np.shape(mu)}")
+    checks.integer("starts", starts, 1, MAX_STARTS)
+    checks.integer("seed", seed, 0)
+    if tmd is not None:
+        checks.instance("tmd", tmd, TMD)
+        tmd.check()
+        _one_design("tmd", tmd)
     with_tmd = float(mu) > 0
     tune = canonical_tune(tune, with_tmd)
     m_tmd = float(mu) * float(car.mb) if with_tmd else None
@@ -850,6 +922,14 @@ def quarter_car_problem(mu: float = 0.2, car: QuarterCar | None = None, road=Non
                       tune=tune, objective=objective, constraints=constraints, bounds=bnd, defaults=defaults, x0=X0,
                       companions=companions, t_start=t_start, band=band)
     return problem, QuarterCarSetup(car, base, formula, bool(formula_first), road)
+
+
+def _one_design(name: str, nt) -> None:
+    """Refuse a batched NamedTuple (a tuning problem tunes one design on one input)."""
+    for f in nt._fields:
+        if np.ndim(getattr(nt, f)) != 0:
+            raise ValueError(f"{name}.{f} must be one number for a tuning problem (tune one design on one "
+                             f"input; loop or vmap over designs outside), got shape {np.shape(getattr(nt, f))}")
 
 
 def design_of(setup: QuarterCarSetup, tune: tuple, x) -> tuple:

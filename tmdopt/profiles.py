@@ -60,6 +60,16 @@ DEFAULT_BAND = (0.011, 2.83)
 PAPER_LENGTH = 400.0
 """The paper's random-road length, m (20 s at 20 m/s)."""
 
+MAX_SAMPLES = 100_000_000
+"""Most samples (all realizations together) a generated profile may hold (800 MB of float64);
+longer requests (duration / dt, length / dx, ``num`` realizations) are refused before any work."""
+
+
+def _check_size(n: float, what: str) -> None:
+    if not n <= MAX_SAMPLES:
+        raise ValueError(f"{what} asks for {n:.4g} samples, more than MAX_SAMPLES = {MAX_SAMPLES:,}; "
+                         "use a shorter record or a larger step")
+
 
 class Profile(NamedTuple):
     """Road displacement sampled in time.
@@ -145,6 +155,7 @@ def harmonics(road: RoadPSD, length: float = PAPER_LENGTH, dx: float = 0.02, ban
     road = _scalar_road(road)
     checks.positive("length", length)
     checks.positive("dx", dx)
+    _check_size(float(length) / float(dx), f"length={length!r} m at dx={dx!r} m")
     n_pts = int(round(float(length) / float(dx)))
     if n_pts < 4:
         raise ValueError(f"length={length!r} is shorter than 4 samples of dx={dx!r}")
@@ -173,9 +184,8 @@ def harmonics(road: RoadPSD, length: float = PAPER_LENGTH, dx: float = 0.02, ban
 def _keys(key, num):
     key = jnp.asarray(key) if not isinstance(key, jax.Array) else key
     if num is not None:
-        if int(num) < 1:
-            raise ValueError(f"num must be >= 1, got {num!r}")
-        return jax.random.split(key, int(num)), (int(num),)
+        num = checks.integer("num", num, 1, MAX_SAMPLES)
+        return jax.random.split(key, num), (num,)
     if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
         shape = key.shape
     else:  # raw uint32 keys (..., 2)
@@ -204,6 +214,7 @@ def spatial_profile(key, road: RoadPSD, length: float = PAPER_LENGTH, dx: float 
     h = harmonics(road, length, dx, band)
     n_pts = int(round(h.length / dx))
     keys, batch = _keys(key, num)
+    _check_size(float(keys.shape[0]) * (n_pts + 1), f"{keys.shape[0]} realizations of {n_pts + 1} samples")
     idx = jnp.asarray(h.index)
     amp = jnp.asarray(h.amplitude)
 
@@ -252,6 +263,9 @@ def sampled_profile(x0, dt: float) -> Profile:
         ValueError: NaN/inf in ``x0``, fewer than 2 samples, or ``dt <= 0``.
     """
     checks.positive("dt", dt)
+    if (isinstance(x0, tuple) and hasattr(x0, "_fields")) or isinstance(x0, dict):
+        raise ValueError(f"road profile x0 must be an array of samples (m), got {type(x0).__name__}")
+    checks.real("road profile x0", x0)
     x0 = jnp.asarray(x0, dtype=jnp.float64)
     if x0.ndim < 1 or x0.shape[-1] < 2:
         raise ValueError(f"road profile needs at least 2 samples along its last axis, got shape {x0.shape}")
@@ -275,11 +289,14 @@ def from_distance(z, dx: float, speed: float, dt: float = 1e-3) -> Profile:
     checks.positive("dx", dx)
     checks.positive("speed", speed)
     checks.positive("dt", dt)
+    checks.real("road profile z", z)
     z = jnp.asarray(z, dtype=jnp.float64)
     if z.ndim < 1 or z.shape[-1] < 2:
         raise ValueError(f"profile needs at least 2 samples along its last axis, got shape {z.shape}")
     checks.finite("road profile z", z)
     total = (z.shape[-1] - 1) * float(dx)
+    rows = int(np.prod(z.shape[:-1], dtype=np.int64))
+    _check_size(rows * (total / (float(speed) * float(dt)) + 1), f"{total!r} m at speed={speed!r} m/s, dt={dt!r} s")
     n = int(math.floor(total / (float(speed) * float(dt)) + 1e-9)) + 1
     if n < 2:
         raise ValueError(f"profile of {total!r} m is shorter than one step at speed={speed!r}, dt={dt!r}")
@@ -301,9 +318,16 @@ def sine_profile(sine: Sine, duration: float, dt: float = 1e-3) -> Profile:
         :class:`Profile` with ``x0`` of shape ``broadcast(a, f).shape + (N,)``,
         ``N = floor(duration / dt) + 1``.
     """
+    checks.instance("sine", sine, Sine)
     sine.check()
     checks.positive("duration", duration)
     checks.positive("dt", dt)
+    rows = int(np.prod(np.broadcast_shapes(np.shape(sine.amplitude), np.shape(sine.freq)), dtype=np.int64))
+    _check_size(rows * (float(duration) / float(dt) + 1), f"duration={duration!r} s at dt={dt!r} s")
+    f_hi = checks.concrete(sine.freq)
+    if f_hi is not None and f_hi.size and not float(np.max(f_hi)) < 0.5 / float(dt):
+        raise ValueError(f"sine.freq={float(np.max(f_hi))!r} Hz cannot be represented at dt={dt!r} s: "
+                         f"it needs freq < 1/(2 dt) = {0.5 / float(dt):.6g} Hz (Nyquist); use a smaller dt")
     n = int(math.floor(float(duration) / float(dt) + 1e-9)) + 1
     if n < 2:
         raise ValueError(f"duration={duration!r} is shorter than one step dt={dt!r}")

@@ -65,10 +65,20 @@ class RoadPSD(NamedTuple):
         return cls(gd0=G / N0**p, speed=speed, waviness=p)
 
     def check(self) -> None:
+        for name in self._fields:
+            checks.field(f"road.{name}", getattr(self, name))
         checks.positive("road.gd0", self.gd0)
         checks.positive("road.speed", self.speed)
         checks.positive("road.waviness", self.waviness)
         checks.positive("road.n0", self.n0)
+
+    def valid(self):
+        """Traced-safe mask of physical roads (every field finite and > 0), batch-shaped booleans."""
+        ok = True
+        for x in self:
+            x = jnp.asarray(x)
+            ok = ok & jnp.isfinite(x) & (x > 0)
+        return jnp.asarray(ok)
 
     def spatial_psd(self, n):
         """One-sided spatial PSD Gd(n), m³, at spatial frequency n (cycles/m)."""
@@ -101,7 +111,9 @@ def ISO8608(road_class: str, speed: float, waviness: float = 2.0, bound: str = "
         ValueError: unknown class or bound, class without that bound (A lower, H
             upper), non-positive speed or waviness.
     """
-    key = str(road_class).strip().upper()
+    if not isinstance(road_class, str):
+        raise ValueError(f"road_class must be one of A-H (a str), got {road_class!r}")
+    key = road_class.strip().upper()
     if key not in ISO8608_GD0:
         raise ValueError(f"road_class must be one of A-H, got {road_class!r}")
     if bound not in _BOUNDS:
@@ -109,9 +121,12 @@ def ISO8608(road_class: str, speed: float, waviness: float = 2.0, bound: str = "
     gd0 = ISO8608_GD0[key][_BOUNDS[bound]]
     if gd0 is None:
         raise ValueError(f"ISO 8608 class {key} has no {bound} bound")
+    checks.field("speed", speed)
+    checks.field("waviness", waviness)
     checks.positive("speed", speed)
     checks.positive("waviness", waviness)
-    return RoadPSD(gd0=gd0, speed=float(speed) if not hasattr(speed, "shape") else speed, waviness=waviness)
+    scalar = lambda v: float(v) if not hasattr(v, "shape") else v  # noqa: E731
+    return RoadPSD(gd0=gd0, speed=scalar(speed), waviness=scalar(waviness))
 
 
 class Sine(NamedTuple):
@@ -130,5 +145,12 @@ class Sine(NamedTuple):
         return cls()
 
     def check(self) -> None:
+        for name in self._fields:
+            checks.field(f"sine.{name}", getattr(self, name))
         checks.positive("sine.amplitude", self.amplitude)
         checks.positive("sine.freq", self.freq)
+
+    def valid(self):
+        """Traced-safe mask of physical sines (amplitude and frequency finite and > 0)."""
+        a, f = jnp.asarray(self.amplitude), jnp.asarray(self.freq)
+        return jnp.isfinite(a) & (a > 0) & jnp.isfinite(f) & (f > 0)

@@ -48,7 +48,7 @@ from tmdopt.problem import (
 from tmdopt.roads import ISO8608
 from tmdopt.solver import SolverOptions, constrained_minimize
 
-__all__ = ["PAYLOAD", "Detuning", "RobustResult", "RobustStructure", "detuning", "payload_masses", "robust_optimize"]
+__all__ = ["MAX_PAYLOAD_SAMPLES", "PAYLOAD", "Detuning", "RobustResult", "RobustStructure", "detuning", "payload_masses", "robust_optimize"]
 
 PAYLOAD = (-0.10, 0.40)
 """Default payload range: relative change of the body mass, −10 % to +40 %."""
@@ -160,12 +160,33 @@ def payload_masses(car: QuarterCar, payload=PAYLOAD, samples: int = 7) -> np.nda
     Raises:
         ValueError: ``samples < 1``, a range with ``1 + δ <= 0`` or lower > upper.
     """
-    if not isinstance(samples, (int, np.integer)) or samples < 1:
-        raise ValueError(f"samples must be an integer >= 1, got {samples!r}")
-    lo, hi = (float(v) for v in payload)
+    checks.instance("car", car, QuarterCar)
+    car.check()
+    if np.ndim(car.mb) != 0:
+        raise ValueError(f"car.mb must be one number, got shape {np.shape(car.mb)}")
+    samples = checks.integer("samples", samples, 1, MAX_PAYLOAD_SAMPLES)
+    try:
+        lo, hi = (float(v) for v in payload)
+    except (TypeError, ValueError):
+        raise ValueError(f"payload must be (lo, hi) relative changes of the body mass, got {payload!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and -1.0 < lo <= hi):
         raise ValueError(f"payload must be (lo, hi) with -1 < lo <= hi, got {payload!r}")
     return float(car.mb) * (1.0 + np.linspace(lo, hi, samples))
+
+
+MAX_PAYLOAD_SAMPLES = 100_000
+"""Most payload samples (body masses) of :func:`payload_masses`, :func:`robust_optimize` and :func:`detuning`."""
+
+
+def _masses(name: str, masses) -> np.ndarray:
+    """(P,) body masses, kg, checked: real, finite, > 0, one axis, 1 <= P <= MAX_PAYLOAD_SAMPLES."""
+    checks.real(name, masses)
+    mbs = np.atleast_1d(np.asarray(masses, dtype=float))
+    if mbs.ndim != 1 or not 1 <= mbs.shape[0] <= MAX_PAYLOAD_SAMPLES:
+        raise ValueError(f"{name} must be a 1-D (P,) array of body masses (kg) with 1 <= P <= {MAX_PAYLOAD_SAMPLES}, "
+                         f"got shape {mbs.shape}")
+    checks.positive(name, mbs)
+    return mbs
 
 
 def robust_optimize(
@@ -251,11 +272,10 @@ def robust_optimize(
 
 def _samples(car, payload, samples, masses, pweights):
     """(P,) body masses (kg) and (P,) normalised expectation weights, checked."""
-    mbs = payload_masses(car, payload, samples) if masses is None else np.atleast_1d(np.asarray(masses, dtype=float))
-    checks.positive("masses", mbs)
-    if mbs.ndim != 1:
-        raise ValueError(f"masses must be 1-D (P,), got shape {mbs.shape}")
+    mbs = payload_masses(car, payload, samples) if masses is None else _masses("masses", masses)
     P = mbs.shape[0]
+    if pweights is not None:
+        checks.real("pweights", pweights)
     pw = np.full(P, 1.0 / P) if pweights is None else np.asarray(pweights, dtype=float)
     checks.nonnegative("pweights", pw)
     if pw.shape != (P,) or not pw.sum() > 0:
@@ -308,20 +328,29 @@ def detuning(car: QuarterCar, tmds, road=None, masses=None, *, payload=PAYLOAD, 
     Returns:
         :class:`Detuning`.
     """
+    checks.instance("car", car, QuarterCar)
     car.check()
     road = ISO8608("C", 20.0) if road is None else road
     exc = excitation_of(road)
     if exc == "profile":
         raise ValueError("detuning supports a RoadPSD or a Sine road")
-    mbs = payload_masses(car, payload, samples) if masses is None else np.atleast_1d(np.asarray(masses, dtype=float))
-    checks.positive("masses", mbs)
-    items = [tmds] if isinstance(tmds, (TMD, Design)) else list(tmds)
+    mbs = payload_masses(car, payload, samples) if masses is None else _masses("masses", masses)
+    if isinstance(tmds, (TMD, Design)):
+        items = [tmds]
+    elif isinstance(tmds, (list, tuple)) and tmds and not hasattr(tmds, "_fields"):
+        items = list(tmds)
+    else:
+        raise ValueError(f"tmds must be a TMD, a Design or a non-empty sequence of them, got {tmds!r}"[:300])
     cars, ts = [], []
     for it in items:
         c, t = (it.car, it.tmd) if isinstance(it, Design) else (car, it)
-        if t is None:
-            raise ValueError("detuning needs designs with a TMD")
+        checks.instance("tmds entry", t, TMD, "a TMD (or a Design with a TMD)")
+        checks.instance("tmds entry car", c, QuarterCar)
+        c.check()
         t.check()
+        for nt, name in ((c, "car"), (t, "tmd")):
+            if any(np.ndim(x) != 0 for x in nt):
+                raise ValueError(f"tmds: each design's {name} must have scalar fields (one design each), got {nt!r}"[:300])
         cars.append(c)
         ts.append(t)
     stack = lambda seq, cls: cls(*(jnp.asarray([float(getattr(x, f)) for x in seq]) for f in cls._fields))

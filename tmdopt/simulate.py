@@ -98,15 +98,18 @@ from tmdopt.discretization import (  # noqa: F401  (Discrete, MAX_EIG_DT, METHOD
     batch_shape,
     check_dt,
     check_options,
+    check_output_size,
     design_road_grid,
     discretize,
+    grid_shape,
     quarter_car_state_matrix,
     road_samples,
     road_velocity,
     spectral_radius_bound,
 )
 from tmdopt.h2 import astrom_integral, is_stable
-from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
+from tmdopt.models import TMD, QuarterCar, check_design, quarter_car_state_space, valid_design
+from tmdopt.roads import Sine
 
 DEFAULT_BLOCK = 16
 """Steps per block of the explicit blocked method (peak / histories)."""
@@ -571,8 +574,12 @@ def simulate_ss(
         ValueError: bad ``dt``/``t_start``/method, NaN in ``u``, wrong input width,
             or ``dt`` too large for the fastest mode (see module doc).
     """
+    checks.instance("ss", ss, StateSpace)
+    for name, x in zip(ss._fields, ss):
+        checks.real(f"ss.{name}", x)
     ss = StateSpace(*(jnp.asarray(x, jnp.float64) for x in ss))
     p = ss.B.shape[-1]
+    checks.real("u", u)
     u = jnp.asarray(u, jnp.float64)
     if p == 1 and (u.ndim == 1 or u.shape[-1] != 1):
         u = u[..., None]
@@ -580,6 +587,12 @@ def simulate_ss(
         raise ValueError(f"u must have shape (..., N, {p}) for a model with {p} inputs, got {u.shape}")
     checks.finite("u", u)
     k_start = check_options(dt, u.shape[-2], t_start, method, block, chunk, group)
+    batch = grid_shape(ss, 2, u, 2)
+    check_output_size(batch, u.shape[-2], ss.C.shape[-2], bool(history))
+    if 0 in batch:
+        q, n = ss.C.shape[-2], u.shape[-2]
+        return SimOutput(jnp.zeros(batch + (q,)), jnp.zeros(batch + (q,)) if peak else None,
+                         jnp.zeros(batch + (n, q)) if history else None, jnp.zeros(batch, bool))
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
     out, bound = _split_call(
@@ -718,11 +731,13 @@ def simulate(
         ValueError: non-physical parameters, ``dt <= 0``, NaN in the road, a ``t_start``
             past the end, or ``dt`` too large for the wheel-hop mode.
     """
-    car.check()
-    if tmd is not None:
-        tmd.check()
+    check_design(car, tmd)
     x0, dt = road_samples(road, dt, duration)
     k_start = check_options(dt, x0.shape[-1], t_start, method, block, chunk, group)
+    batch = grid_shape((car, tmd), 0, x0, 1)
+    check_output_size(batch, x0.shape[-1], 3, bool(history))
+    if 0 in batch:  # an empty batch: empty results (as h2_metrics), nothing to simulate
+        return empty_simulation(batch, x0.shape[-1], dt, bool(peak), bool(history))
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
     # the simulation returns the dt check's bound too: one device call, one round trip
@@ -730,7 +745,31 @@ def simulate(
         lambda d, r: _simulate_qc(*d, r, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group),
         (car, tmd), 0, x0, 1, Simulation)
     check_dt(quarter_car_state_matrix, (car, tmd), dt, bound)
+    if checks.traced((car, tmd, road)):  # values unseen by the checks: non-physical -> inf
+        ok = valid_design(car, tmd) & (road.valid() if isinstance(road, Sine) else True)
+        out = mask_simulation(out, jnp.broadcast_to(ok, batch))
     return out
+
+
+def empty_simulation(batch: tuple, n_samples: int, dt: float, peak: bool, history: bool) -> Simulation:
+    """The :class:`Simulation` of an empty batch (a 0 in ``batch``): empty arrays of the right shapes.
+
+    Args:
+        batch: the broadcast batch shape (contains 0). n_samples: samples N. dt: step, s.
+        peak, history: whether peak / histories were asked for.
+    """
+    z = jnp.zeros(batch)
+    m = Metrics(z, z, z)
+    h = jnp.zeros(tuple(batch) + (n_samples,))
+    return Simulation(m, m if peak else None, Metrics(h, h, h) if history else None, jnp.arange(n_samples) * dt,
+                      jnp.zeros(batch, bool))
+
+
+def mask_simulation(sim: Simulation, ok) -> Simulation:
+    """``sim`` with ``inf`` metrics (and ``stable`` False) where the batch mask ``ok`` is False
+    (:func:`tmdopt.checks.inf_where_invalid`; the sample times are kept)."""
+    rms, peak, hist, stable = checks.inf_where_invalid((sim.rms, sim.peak, sim.history, sim.stable), ok)
+    return Simulation(rms, peak, hist, sim.t, stable)
 
 
 def _qc_ss(design):

@@ -17,6 +17,7 @@ For the quarter car the paper (Eq. 11) treats the body as the primary:
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 from tmdopt import checks
 from tmdopt.models import TMD, QuarterCar
@@ -42,6 +43,7 @@ def warburton_h2_force(mu):
     Returns:
         ``(f, zeta)``.
     """
+    checks.field("mu", mu)
     checks.positive("mu", mu)
     mu = jnp.asarray(mu, dtype=jnp.float64)
     f = jnp.sqrt(1 + mu / 2) / (1 + mu)
@@ -68,6 +70,7 @@ def den_hartog(mu):
     Returns:
         ``(f, zeta)``.
     """
+    checks.field("mu", mu)
     checks.positive("mu", mu)
     mu = jnp.asarray(mu, dtype=jnp.float64)
     return 1.0 / (1 + mu), jnp.sqrt(3 * mu / (8 * (1 + mu)))
@@ -83,14 +86,37 @@ def tmd_from_ratios(mu, f, zeta, m_primary, k_primary) -> TMD:
     Returns:
         :class:`TMD` with ``k = m f² k_primary / m_primary`` and ``c = 2 zeta sqrt(k m)``.
     """
+    for name, v in (("mu", mu), ("f", f), ("zeta", zeta), ("m_primary", m_primary), ("k_primary", k_primary)):
+        checks.field(name, v)
+        checks.positive(name, v)
     m = mu * m_primary
-    k = m * f**2 * k_primary / m_primary
-    return TMD(m=m, k=k, c=2 * zeta * jnp.sqrt(k * m))
+    k = m * f**2 * (k_primary / m_primary)
+    tmd = TMD(m=m, k=k, c=2 * zeta * jnp.sqrt(k * m))
+    _finite_result(tmd, "tmd_from_ratios")
+    return tmd
+
+
+def _finite_result(tmd: TMD, who: str) -> None:
+    """Refuse a TMD whose concrete fields overflowed (huge inputs)."""
+    for name in TMD._fields:
+        v = checks.concrete(getattr(tmd, name))
+        if v is not None and not (np.isfinite(v).all() and (v > 0).all()):
+            raise ValueError(f"{who}: the inputs give a non-finite or non-positive TMD.{name} ({v.tolist()!r}); "
+                             "they are out of range")
 
 
 def paper_k_tmd(mu, ks):
-    """The paper's Eq. 11: ``K_TMD = ½ (mu + 2) K_s mu / (mu + 1)²`` (N/m)."""
-    return 0.5 * (mu + 2) * ks * mu / (mu + 1) ** 2
+    """The paper's Eq. 11: ``K_TMD = ½ (mu + 2) K_s mu / (mu + 1)²`` (N/m).
+
+    Args:
+        mu: mass ratio (> 0). ks: suspension stiffness K_s, N/m (> 0).
+    """
+    checks.field("mu", mu)
+    checks.field("ks", ks)
+    checks.positive("mu", mu)
+    checks.positive("ks", ks)
+    # written as products of ratios: no overflow for a huge mu
+    return 0.5 * ((mu + 2) / (mu + 1)) * ks * (mu / (mu + 1))
 
 
 def paper_tmd(mu, car: QuarterCar | None = None, delta: float = 0.2) -> TMD:
@@ -112,9 +138,14 @@ def paper_tmd(mu, car: QuarterCar | None = None, delta: float = 0.2) -> TMD:
         :class:`TMD`; ``paper_tmd(0.2)`` is ``TMD(m=66.4, k≈3819.4, c≈100.7)``.
     """
     car = QuarterCar.paper() if car is None else car
+    checks.field("mu", mu)
+    checks.field("delta", delta)
     checks.positive("mu", mu)
     checks.positive("delta", delta)
+    checks.instance("car", car, QuarterCar)
     car.check()
     m = mu * car.mb
     k = paper_k_tmd(mu, car.ks)
-    return TMD(m=m, k=k, c=delta * jnp.sqrt(m * k))
+    tmd = TMD(m=m, k=k, c=delta * jnp.sqrt(m * k))
+    _finite_result(tmd, "paper_tmd")
+    return tmd

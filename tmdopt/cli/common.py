@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import sys
+import tempfile
 
 from tmdopt import checks
 from tmdopt.fileio import write_text
@@ -159,10 +160,25 @@ def check_writable(opt: str, path: str) -> None:
         raise CliError(f"{opt}: {what}: {folder!r}")
     if os.path.isdir(path):
         raise CliError(f"{opt}: is a folder: {path!r}")
-    if not os.access(folder, os.W_OK | os.X_OK):
+    if not os.access(folder, os.W_OK | os.X_OK) or not _can_create(folder):
         raise CliError(f"{opt}: folder is not writable: {folder!r}")
     if os.path.exists(path) and not os.access(path, os.W_OK):
         raise CliError(f"{opt}: file is not writable: {path!r}")
+
+
+def _can_create(folder: str, folder_too: bool = False) -> bool:
+    """Whether a file (and, with ``folder_too``, a folder) can really be made in ``folder``:
+    ``os.access`` says yes to root everywhere, and knows nothing of e.g. /proc. The probe is
+    removed at once."""
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmdopt-probe-")
+        os.close(fd)
+        os.unlink(tmp)
+        if folder_too:
+            os.rmdir(tempfile.mkdtemp(dir=folder, prefix=".tmdopt-probe-"))
+    except OSError:
+        return False
+    return True
 
 
 def check_output_folder(opt: str, path: str) -> None:
@@ -179,14 +195,14 @@ def check_output_folder(opt: str, path: str) -> None:
     if os.path.exists(path):
         if not os.path.isdir(path):
             raise CliError(f"{opt}: {path!r} is not a folder")
-        if not os.access(path, os.W_OK | os.X_OK):
+        if not os.access(path, os.W_OK | os.X_OK) or not _can_create(path, folder_too=True):
             raise CliError(f"{opt}: folder is not writable: {path!r}")
         return
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(parent):
         what = "is not a folder" if os.path.exists(parent) else "parent folder does not exist"
         raise CliError(f"{opt}: {what}: {parent!r}")
-    if not os.access(parent, os.W_OK | os.X_OK):
+    if not os.access(parent, os.W_OK | os.X_OK) or not _can_create(parent, folder_too=True):
         raise CliError(f"{opt}: parent folder is not writable: {parent!r}")
 
 

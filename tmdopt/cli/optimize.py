@@ -10,7 +10,9 @@ from tmdopt.baselines import RETUNE, baselines, parse_baselines, without_stroke
 from tmdopt.cli.common import CliError, add_json_option, add_road_options, check_writable, emit_json, option, road_from_args, run
 from tmdopt.models import QuarterCar
 from tmdopt.optimize import optimize
-from tmdopt.problem import PASSIVE_CONSTRAINTS, UNITS, Constraint, canonical_tune, default_bounds, parse_objective
+from tmdopt.problem import (
+    MAX_STARTS, PASSIVE_CONSTRAINTS, UNITS, Constraint, canonical_tune, default_bounds, parse_objective, resolve_bounds,
+)
 from tmdopt.report import SCHEMA, baseline_json, design_json, plot_designs, result_json, table
 from tmdopt.solver import SolverOptions
 
@@ -66,8 +68,10 @@ def _checked_args(args) -> dict:
     """Every option checked before any computation."""
     if not (math.isfinite(args.mu) and 0 < args.mu < 10):
         raise CliError(f"--mu: must be > 0 and < 10, got {args.mu!r}")
-    if args.starts < 1:
-        raise CliError(f"--starts: must be >= 1, got {args.starts!r}")
+    if not 1 <= args.starts <= MAX_STARTS:
+        raise CliError(f"--starts: must be in [1, {MAX_STARTS}] (MAX_STARTS), got {args.starts!r}")
+    if args.seed < 0:
+        raise CliError(f"--seed: must be >= 0, got {args.seed!r}")
     tune = option("--tune", canonical_tune, args.tune, True)
     option("--objective", parse_objective, args.objective)
     cons_txt = args.constraint if args.constraint is not None else [str(c) for c in PASSIVE_CONSTRAINTS]
@@ -80,6 +84,8 @@ def _checked_args(args) -> dict:
     extra = [k for k in bounds if k not in tune]
     if extra:
         raise CliError(f"--bound: {extra[0]!r} is not tuned (--tune {','.join(tune)})")
+    car = QuarterCar.paper()
+    option("--bound", resolve_bounds, bounds, tune, default_bounds(car, args.mu * float(car.mb)))
     road, road_txt = road_from_args(args)
     if args.json not in (None, "-"):
         check_writable("--json", args.json)
@@ -95,7 +101,7 @@ def _solve_all(args, a: dict) -> dict:
     tune, bnd, constraints = a["tune"], a["bounds"], a["constraints"]
     common = dict(car=car, road=a["road"], objective=args.objective, constraints=constraints, starts=args.starts,
                   seed=args.seed)
-    r = option("--bound", optimize, args.mu, tune=tune, bounds=bnd or None, **common)
+    r = optimize(args.mu, tune=tune, bounds=bnd or None, **common)
     susp = tuple(v for v in tune if v in ("ks", "cb"))
     out = {"car": car, "r": r, "designs": [r.passive, r.formula, r.design], "names": ["passive", "formula", "learned"],
            "extra_json": {}, "retuned": {}}

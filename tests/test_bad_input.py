@@ -1,0 +1,197 @@
+"""Every public callable of ``tmdopt.__all__`` against a table of bad arguments.
+
+Each entry of :data:`BAD` calls one public function with one bad argument and names the text the
+ValueError must contain (the argument's name). :func:`test_every_public_callable_is_covered` fails
+for a public callable that is neither in the table nor in :data:`EXEMPT` (with the reason), so a new
+public function without input checks fails the suite.
+"""
+
+import re
+
+import numpy as np
+import pytest
+
+import tmdopt
+from tmdopt import (
+    TMD, ISO8608, Constraint, NonlinearSpring, QuarterCar, RoadPSD, Seat, Sine, SolverOptions, StateSpace,
+)
+
+CAR = QuarterCar.paper()
+T = TMD(66.4, 3819.4, 100.7)
+ROAD = ISO8608("C", 20.0)
+X = np.zeros(200)
+SS = tmdopt.quarter_car_state_space(CAR, T)
+PROF = tmdopt.sampled_profile(np.zeros(50), 1e-3)
+
+# name -> [(call, text the ValueError names)]
+BAD = {
+    "h2_metrics": [(lambda: tmdopt.h2_metrics(None, T, ROAD), "car"), (lambda: tmdopt.h2_metrics(CAR, (1.0, 2.0, 3.0), ROAD), "tmd"),
+                   (lambda: tmdopt.h2_metrics(CAR, T, Sine()), "road"), (lambda: tmdopt.h2_metrics(CAR._replace(ks="1"), T, ROAD), "QuarterCar.ks"),
+                   (lambda: tmdopt.h2_metrics(CAR, T, ROAD, method="x"), "method"),
+                   (lambda: tmdopt.h2_metrics(CAR._replace(ks=1e4 + 1j), T, ROAD), "QuarterCar.ks")],
+    "sine_metrics": [(lambda: tmdopt.sine_metrics(CAR, T, ROAD), "sine"), (lambda: tmdopt.sine_metrics(CAR, T, Sine(0.06, np.nan)), "sine.freq")],
+    "spectral_metrics": [(lambda: tmdopt.spectral_metrics(CAR, T, ROAD, f_max=np.inf), "f_max"),
+                         (lambda: tmdopt.spectral_metrics(CAR, T, ROAD, num=1), "num"),
+                         (lambda: tmdopt.spectral_metrics(CAR, T, ROAD, num=2.5), "num")],
+    "output_psd": [(lambda: tmdopt.output_psd(CAR, T, ROAD, [np.nan]), "freqs_hz"), (lambda: tmdopt.output_psd(CAR, T, Sine(), [1.0]), "road")],
+    "road_response": [(lambda: tmdopt.road_response(CAR, T, [-1.0]), "freqs_hz"), (lambda: tmdopt.road_response(CAR, T, "1"), "freqs_hz")],
+    "improvement": [(lambda: tmdopt.improvement(None, None), "reference")],
+    "simulate": [(lambda: tmdopt.simulate(CAR, T, ROAD), "road"), (lambda: tmdopt.simulate(None, T, X), "car"),
+                 (lambda: tmdopt.simulate(CAR, T, X, dt=-1.0), "dt"), (lambda: tmdopt.simulate(CAR, T, X + 0j), "x0"),
+                 (lambda: tmdopt.simulate(CAR, T, Sine(), duration=1e12), "MAX_SAMPLES"),
+                 (lambda: tmdopt.simulate(CAR, T, Sine(0.06, 600.0), duration=1.0), "sine.freq"),
+                 (lambda: tmdopt.simulate(CAR, T, X, dt=0.05), "dt")],
+    "simulate_nonlinear": [(lambda: tmdopt.simulate_nonlinear(CAR, T, X, spring=(0, 0, 0)), "spring"),
+                           (lambda: tmdopt.simulate_nonlinear(CAR, T, X, substeps=True), "substeps"),
+                           (lambda: tmdopt.simulate_nonlinear(CAR, T, X, NonlinearSpring(0.0, 0.01, 1e9)), "dt"),
+                           (lambda: tmdopt.simulate_nonlinear(CAR, T, ROAD), "road")],
+    "simulate_ss": [(lambda: tmdopt.simulate_ss((1, 2), X, 1e-3), "ss"), (lambda: tmdopt.simulate_ss(SS, X + 1j, 1e-3), "u")],
+    "sampled_profile": [(lambda: tmdopt.sampled_profile(ROAD, 1e-3), "x0"), (lambda: tmdopt.sampled_profile(X, 0.0), "dt")],
+    "from_distance": [(lambda: tmdopt.from_distance(X, 0.1, -1.0), "speed"), (lambda: tmdopt.from_distance(X + 1j, 0.1, 1.0), "z"),
+                      (lambda: tmdopt.from_distance(np.zeros(10), 1e9, 1.0, 1e-3), "MAX_SAMPLES")],
+    "sine_profile": [(lambda: tmdopt.sine_profile(ROAD, 1.0), "sine"), (lambda: tmdopt.sine_profile(Sine(), 1e12), "MAX_SAMPLES")],
+    "random_profile": [(lambda: tmdopt.random_profile(0, Sine()), "road"), (lambda: tmdopt.random_profile(0, ROAD, length=1e15), "MAX_SAMPLES"),
+                       (lambda: tmdopt.random_profile(0, ROAD, dt=np.nan), "dt")],
+    "spatial_profile": [(lambda: tmdopt.spatial_profile(0, ROAD, num=0), "num"), (lambda: tmdopt.spatial_profile(0, ROAD, dx=-1.0), "dx")],
+    "harmonics": [(lambda: tmdopt.harmonics(ROAD, length=-1.0), "length"), (lambda: tmdopt.harmonics(RoadPSD([1e-4], 20.0)), "road.gd0")],
+    "ISO8608": [(lambda: tmdopt.ISO8608("Z", 20.0), "road_class"), (lambda: tmdopt.ISO8608("C", 20.0, waviness="2"), "waviness"),
+                (lambda: tmdopt.ISO8608("C", None), "speed"), (lambda: tmdopt.ISO8608(3, 20.0), "road_class"),
+                (lambda: tmdopt.ISO8608("C", 20.0, bound="x"), "bound")],
+    "QuarterCar": [(lambda: QuarterCar(mb="332").check(), "QuarterCar.mb"), (lambda: QuarterCar(kt=[1.0]).check(), "QuarterCar.kt"),
+                   (lambda: QuarterCar(ct=-1.0).check(), "QuarterCar.ct")],
+    "TMD": [(lambda: TMD(1.0, None, 1.0).check(), "TMD.k"), (lambda: TMD(1.0, 1.0, 1j).check(), "TMD.c")],
+    "RoadPSD": [(lambda: RoadPSD([1e-4], 20.0).check(), "road.gd0"), (lambda: RoadPSD(1e-4, 0.0).check(), "road.speed")],
+    "Sine": [(lambda: Sine("a").check(), "sine.amplitude"), (lambda: Sine(0.1, -2.0).check(), "sine.freq")],
+    "SDOF": [(lambda: tmdopt.SDOF(m="1").check(), "SDOF.m")],
+    "Seat": [(lambda: Seat(-1.0, 1.0, 1.0).check(), "Seat.m")],
+    "NonlinearSpring": [(lambda: NonlinearSpring(gap=0.0).check(), "spring.gap"), (lambda: NonlinearSpring(k3="1").check(), "spring.k3")],
+    "Constraint": [(lambda: Constraint("x").check(), "metric"), (lambda: Constraint("sws", -1.0).check(), "bound")],
+    "tmd_from_ratios": [(lambda: tmdopt.tmd_from_ratios(-0.2, 1.0, 0.1, 332.0, 25000.0), "mu"),
+                        (lambda: tmdopt.tmd_from_ratios(0.2, 1.0, np.nan, 332.0, 25000.0), "zeta"),
+                        (lambda: tmdopt.tmd_from_ratios(0.2, 1.0, 0.1, 0.0, 25000.0), "m_primary"),
+                        (lambda: tmdopt.tmd_from_ratios(0.2, 1.0, 0.1, 332.0, "1"), "k_primary")],
+    "paper_k_tmd": [(lambda: tmdopt.paper_k_tmd(np.nan, 25000.0), "mu"), (lambda: tmdopt.paper_k_tmd(0.2, -1.0), "ks")],
+    "paper_tmd": [(lambda: tmdopt.paper_tmd(0.0), "mu"), (lambda: tmdopt.paper_tmd(0.2, delta=np.inf), "delta"),
+                  (lambda: tmdopt.paper_tmd(0.2, car=(1, 2)), "car")],
+    "warburton_h2_force": [(lambda: tmdopt.warburton_h2_force(-1.0), "mu")],
+    "den_hartog": [(lambda: tmdopt.den_hartog("0.1"), "mu")],
+    "optimize": [(lambda: tmdopt.optimize(seed=1.5), "seed"), (lambda: tmdopt.optimize(starts=True), "starts"),
+                 (lambda: tmdopt.optimize(starts=10**9), "starts"), (lambda: tmdopt.optimize(bounds={"k_tmd": 5.0}), "bounds"),
+                 (lambda: tmdopt.optimize(x0=np.zeros((0, 2))), "x0"), (lambda: tmdopt.optimize(constraints=(1.0,)), "constraints"),
+                 (lambda: tmdopt.optimize(bounds={"ks": (1e4, 2e4)}), "bounds['ks']"),
+                 (lambda: tmdopt.optimize(car=CAR._replace(ks=np.array([2e4, 3e4]))), "car.ks"),
+                 (lambda: tmdopt.optimize(road=ISO8608("C", np.array([10.0, 20.0]))), "road.speed"),
+                 (lambda: tmdopt.optimize(objective="acc=1e308,sws=1e308"), "MAX_WEIGHT"),
+                 (lambda: tmdopt.optimize(road=ROAD._replace(speed="20")), "road.speed"),
+                 (lambda: tmdopt.optimize(mu=None), "mu"),
+                 (lambda: tmdopt.optimize(road=tmdopt.sampled_profile(np.zeros(100), 0.01),
+                                          bounds={"k_tmd": (1e6, 2e6), "c_tmd": (10.0, 100.0)}), "dt"),
+                 (lambda: tmdopt.optimize(road=tmdopt.sampled_profile(np.zeros(100), 1e-3),
+                                          bounds={"k_tmd": None, "c_tmd": (10.0, 100.0)}), "bounds")],
+    "quarter_car_problem": [(lambda: tmdopt.quarter_car_problem(tmd=(1, 2, 3)), "tmd"), (lambda: tmdopt.quarter_car_problem(car=None, mu=-1), "mu")],
+    "robust_optimize": [(lambda: tmdopt.robust_optimize(masses=[]), "masses"), (lambda: tmdopt.robust_optimize(mode="x"), "mode"),
+                        (lambda: tmdopt.robust_optimize(pweights="a"), "pweights")],
+    "detuning": [(lambda: tmdopt.detuning(CAR, None, ROAD), "tmds"), (lambda: tmdopt.detuning(CAR, [T], ROAD, masses=[]), "masses"),
+                 (lambda: tmdopt.detuning(None, [T]), "car")],
+    "payload_masses": [(lambda: tmdopt.payload_masses(CAR, 0.4), "payload"), (lambda: tmdopt.payload_masses(CAR, samples=2.0), "samples")],
+    "start_points": [(lambda: tmdopt.start_points(10**9, CAR, 66.4, ("k_tmd",)), "starts"),
+                     (lambda: tmdopt.start_points(4, CAR, 66.4, ("k_tmd",), seed=-1), "seed")],
+    "parse_objective": [(lambda: tmdopt.parse_objective("acc=1e308,sws=1e308"), "MAX_WEIGHT"), (lambda: tmdopt.parse_objective({"x": 1}), "objective"),
+                        (lambda: tmdopt.parse_objective({"acc": -1}), "objective weight acc")],
+    "parse_weights": [(lambda: tmdopt.parse_weights("acc=x"), "objective weight"), (lambda: tmdopt.parse_weights("foo"), "objective metric")],
+    "parse_constraints": [(lambda: tmdopt.parse_constraints([1.0]), "constraints"), (lambda: tmdopt.parse_constraints("sws<x"), "constraint")],
+    "canonical_tune": [(lambda: tmdopt.canonical_tune("foo"), "tune"), (lambda: tmdopt.canonical_tune(()), "tune")],
+    "resolve_bounds": [(lambda: tmdopt.resolve_bounds(5, ("k_tmd",), {"k_tmd": (1.0, 2.0)}), "bounds"),
+                       (lambda: tmdopt.resolve_bounds({"k_tmd": (2.0, 1.0)}, ("k_tmd",), {"k_tmd": (1.0, 2.0)}), "bounds['k_tmd']")],
+    "excitation_of": [(lambda: tmdopt.excitation_of(None), "road"), (lambda: tmdopt.excitation_of(X), "road")],
+    "spectral_band": [(lambda: tmdopt.spectral_band(ROAD, (1.0, np.inf)), "band"), (lambda: tmdopt.spectral_band(ROAD, (-1.0, 2.0)), "band")],
+    "check_profile_step": [(lambda: tmdopt.check_profile_step(tmdopt.quarter_car_plant(True), dict(tmdopt.quarter_car_params(CAR, T)),
+                                                              ("k_tmd",), {"k_tmd": None}, np.ones((1, 1)), 1e-3), "bounds")],
+    "metrics_of": [(lambda: tmdopt.metrics_of(CAR, T, None), "road"), (lambda: tmdopt.metrics_of(CAR, 5, ROAD), "tmd"),
+                   (lambda: tmdopt.metrics_of(CAR, T, PROF, wk=True), "wk_acc")],
+    "solve": [(lambda: tmdopt.solve(tmdopt.quarter_car_problem(starts=1)[0], options=None), "options")],
+    "weighted_sum_front": [(lambda: tmdopt.weighted_sum_front([]), "weights")],
+    "epsilon_front": [(lambda: tmdopt.epsilon_front([]), "eps")],
+    "nondominated": [(lambda: tmdopt.nondominated("x"), "points"), (lambda: tmdopt.nondominated(np.zeros((10**5, 2))), "MAX_FRONT_POINTS")],
+    "harmonic_optimize": [(lambda: tmdopt.harmonic_optimize(objective="x"), "objective")],
+    "peak_response": [(lambda: tmdopt.peak_response(CAR, T, output="x"), "output")],
+    "response_at": [(lambda: tmdopt.response_at(CAR, T, -1.0), "freq_hz")],
+    "sine_story": [(lambda: tmdopt.sine_story(CAR, {"a": T}, duration=-1.0), "duration")],
+    "baselines": [(lambda: tmdopt.baselines(which="x"), "baseline")],
+    "parse_baselines": [(lambda: tmdopt.parse_baselines("x"), "baseline")],
+    "without_stroke": [(lambda: tmdopt.without_stroke("x"), "objective metric")],
+    "sweep": [(lambda: tmdopt.sweep(CAR, T, [1.0], ROAD, metric="x"), "metric")],
+    "wk_metrics": [(lambda: tmdopt.wk_metrics(CAR, T, Sine()), "road")],
+    "seat_metrics": [(lambda: tmdopt.seat_metrics(CAR, T, Seat(-1.0, 1.0, 1.0), ROAD), "Seat.m")],
+    "two_tmd_metrics": [(lambda: tmdopt.two_tmd_metrics(CAR, T, TMD(-1.0, 1.0, 1.0), ROAD), "TMD.m")],
+    "wheel_tmd_metrics": [(lambda: tmdopt.wheel_tmd_metrics(CAR, TMD(-1.0, 1.0, 1.0), ROAD), "TMD.m")],
+    "road_rms": [(lambda: tmdopt.road_rms(tmdopt.quarter_car_model(False), dict(CAR._asdict(), mb=-1.0),
+                                          tmdopt.quarter_car_outputs(False), ROAD), "mb")],
+    "comfort_label": [(lambda: tmdopt.comfort_label(-1.0), "aw")],
+    "wk_magnitude": [(lambda: tmdopt.wk_magnitude([-1.0]), "freqs")],
+    "wk_filter": [(lambda: tmdopt.wk_filter(X, -1.0), "dt")],
+    "weighted_rms": [(lambda: tmdopt.weighted_rms(X, 1e-3, discard=-1.0), "discard")],
+    "wk_road_response": [(lambda: tmdopt.wk_road_response(CAR, T, X, -1.0), "dt")],
+    "welch": [(lambda: tmdopt.welch(X, -1.0), "fs")],
+    "history_psd": [(lambda: tmdopt.history_psd(tmdopt.Metrics(X, X, X), -1.0), "dt")],
+    "check_options": [(lambda: tmdopt.check_options(1e-3, 100, 0.0, "x", 1, 1), "method"),
+                      (lambda: tmdopt.check_options(1e-3, 100, 0.0, "scan", 1.5, 1), "block")],
+    "check_output_size": [(lambda: tmdopt.check_output_size((10**6,), 10**6, 3, True), "MAX_OUTPUT")],
+    "check_dt": [(lambda: tmdopt.check_dt(tmdopt.quarter_car_state_matrix, (CAR, T), 1.0), "dt")],
+    "check_design": [(lambda: tmdopt.check_design(CAR, None, tmd_required=True), "tmd"), (lambda: tmdopt.check_design("car", None), "car")],
+    "grid_shape": [(lambda: tmdopt.grid_shape((T._replace(k=np.ones(3)),), 0, np.zeros((2, 10)), 1), "batch")],
+    "road_samples": [(lambda: tmdopt.road_samples(ROAD, None, None), "road"), (lambda: tmdopt.road_samples(Sine(), None, None), "duration"),
+                     (lambda: tmdopt.road_samples({"x0": X}, None, None), "road")],
+    "attach_tmd": [(lambda: tmdopt.attach_tmd(tmdopt.quarter_car_model(False), "nowhere"), "host")],
+    "sdof_model": [(lambda: tmdopt.sdof_model("x"), "excitation")],
+    "Plant": [(lambda: tmdopt.Plant(tmdopt.quarter_car_model(False), (tmdopt.acc("body"),), ("x",)), "names")],
+    "Model": [(lambda: tmdopt.Model(masses=(tmdopt.Mass("a", "m"),), springs=(tmdopt.Spring("s", "a", "nowhere", "k"),)), "nowhere")],
+    "prepare": [(lambda: tmdopt.prepare(tmdopt.quarter_car_plant(False), dict(CAR._asdict()), ROAD, reference=tmdopt.quarter_car_plant(False),
+                                        reference_params=dict(CAR._asdict()), tune=("foo",), defaults={}, x0=[[1.0]]), "foo")],
+}
+
+_KERNEL = ("jit-level kernel: takes (possibly traced) arrays from the checked entry points and is documented as "
+           "unchecked; validating traced values is impossible and concrete checks would cost per-call time")
+_RECORD = "result / record NamedTuple built by tmdopt itself (its producers validate the inputs)"
+_STATIC = "static problem structure (a jit cache key) built by prepare/front ends, which validate"
+_BUILDER = "builder vocabulary (node / element names); validated when a Model or state space is built (see 'Model')"
+_PURE = "a constant-like constructor without arguments to validate (or only booleans / node names checked by the builder)"
+
+EXEMPT = {
+    **{n: _KERNEL for n in (
+        "astrom_integral", "gauss_solve", "safe_sqrt", "solve_lyapunov", "time_scale", "transfer_coefficients", "lagrangian",
+        "line_search_step", "multiplier_update", "max_violation", "solve_one", "road_h2_squared", "road_rms_unchecked",
+        "wk_metrics_unchecked", "wk_h2_squared", "expm", "discretize", "spectral_radius", "spectral_radius_bound",
+        "quarter_car_state_matrix", "road_velocity", "batch_shape", "broadcast_map", "chunked_elementwise", "design_road_grid",
+        "is_stable", "h2_squared", "freq_response", "wk", "metric_vector", "quarter_car_metric_vector", "weighted_h2_squared",
+        "append_wk", "wk_state_space", "constrained_minimize", "valid_design", "empty_simulation", "mask_simulation",
+        "quarter_car_params", "quarter_car_state_space", "sdof_params", "seat_params", "two_tmd_params", "wheel_tmd_params",
+        "finalize", "pick_best", "metrics_dict", "design_of", "default_bounds", "result_of", "at_bound", "distinct_optima",
+        "feasible_against", "plot_front", "seat_model", "seat_outputs", "two_tmd_model", "two_tmd_outputs",
+        "wheel_tmd_model", "wheel_tmd_outputs")},
+    **{n: _RECORD for n in (
+        "Baseline", "Design", "Detuning", "Discrete", "Front", "Harmonics", "LineSearchStep", "LoopState", "Matrices", "Metrics",
+        "MultiplierUpdate", "OptimizeResult", "PlacementMetrics", "QuarterCarSetup", "RobustResult", "SeatMetrics", "SimOutput",
+        "Simulation", "Solution", "SolveResult", "TuningProblem", "TwoTMDMetrics", "WkMetrics", "Profile", "StateSpace",
+        "SolverOptions", "WkParams")},
+    **{n: _STATIC for n in ("Structure", "RobustStructure", "HarmonicStructure")},
+    **{n: _BUILDER for n in ("acc", "disp", "vel", "rel", "force", "Mass", "Spring", "Damper", "Force", "Output")},
+    **{n: _PURE for n in ("quarter_car_model", "quarter_car_outputs", "quarter_car_plant", "nonlinear_quarter_car_model")},
+}
+
+CASES = [(name, i) for name, calls in BAD.items() for i in range(len(calls))]
+
+
+def test_every_public_callable_is_covered():
+    public = {n for n in tmdopt.__all__ if callable(getattr(tmdopt, n))}
+    missing = sorted(public - set(BAD) - set(EXEMPT))
+    assert not missing, f"public callables without a bad-input entry or a justified exemption: {missing}"
+    assert not (set(BAD) & set(EXEMPT))
+    assert set(BAD) | set(EXEMPT) <= public | {"simulate", "optimize"}, sorted((set(BAD) | set(EXEMPT)) - public)
+
+
+@pytest.mark.parametrize("name,i", CASES, ids=[f"{n}-{i}" for n, i in CASES])
+def test_bad_argument_raises_value_error_naming_it(name, i):
+    call, text = BAD[name][i]
+    with pytest.raises(ValueError, match=re.escape(text)):
+        call()
