@@ -56,9 +56,12 @@ def improvement(reference: Metrics, other: Metrics) -> Metrics:
     return Metrics(*(100.0 * (1.0 - o / r) for r, o in zip(reference, other)))
 
 
-def _check(car, tmd, road=None, kind=RoadPSD):
+_NO_ROAD = object()
+
+
+def _check(car, tmd, road=_NO_ROAD, kind=RoadPSD):
     check_design(car, tmd)
-    if road is not None:
+    if road is not _NO_ROAD:
         checks.instance("road" if kind is RoadPSD else "sine", road, kind)
         road.check()
 
@@ -286,7 +289,7 @@ def spectral_metrics(car, tmd, road: RoadPSD, f_min: float = 0.1, f_max: float =
     checks.positive("f_max", f_max)
     if not f_max > f_min:
         raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
-    checks.integer("num", num, 2, MAX_POINTS)
+    checks.integer("num", num, 2, MAX_POINTS, "MAX_POINTS")
     f = jnp.logspace(jnp.log10(f_min), jnp.log10(f_max), num)
     S = output_psd(car, tmd, road, f)
     return Metrics(*(jnp.sqrt(jnp.trapezoid(s, f, axis=-1)) for s in S))

@@ -107,12 +107,11 @@ def instance(name: str, value, types, what: str | None = None) -> None:
         raise ValueError(f"{name} must be {what}, got {type(value).__name__} {value!r}"[:300])
 
 
-def integer(name: str, value, lo: int = 0, hi: int | None = None) -> int:
-    """``value`` as an int, checked ``lo <= value <= hi`` (a bool or a float is refused)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
-    if value < lo or (hi is not None and value > hi):
-        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+def integer(name: str, value, lo: int = 0, hi: int | None = None, hi_name: str | None = None) -> int:
+    """``value`` as an int, checked ``lo <= value <= hi`` (a bool or a float is refused);
+    ``hi_name`` names the documented constant behind ``hi`` in the message."""
+    rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]" + (f" ({hi_name})" if hi_name else "")
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo or (hi is not None and value > hi):
         raise ValueError(f"{name} must be an integer {rng}, got {value!r}")
     return int(value)
 

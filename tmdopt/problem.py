@@ -828,7 +828,7 @@ def start_points(n: int, car: QuarterCar, m_tmd: float | None, tune: Sequence[st
     Start 0 is the paper's formula design (Eq. 11, δ = 0.2, the car's ks/cb) when
     ``include_formula``. Points are moved 0.1 % inside ``bounds``.
     """
-    n = checks.integer("starts", n, 1, MAX_STARTS)
+    n = checks.integer("starts", n, 1, MAX_STARTS, "MAX_STARTS")
     seed = checks.integer("seed", seed, 0)
     tune = tuple(tune)
     fb = math.sqrt(float(car.ks) / float(car.mb)) / (2 * math.pi)
@@ -891,7 +891,7 @@ def quarter_car_problem(mu: float = 0.2, car: QuarterCar | None = None, road=Non
     checks.nonnegative("mu", mu)
     if np.ndim(mu) != 0:
         raise ValueError(f"mu must be one number, got shape {np.shape(mu)}")
-    checks.integer("starts", starts, 1, MAX_STARTS)
+    checks.integer("starts", starts, 1, MAX_STARTS, "MAX_STARTS")
     checks.integer("seed", seed, 0)
     if tmd is not None:
         checks.instance("tmd", tmd, TMD)

@@ -184,7 +184,7 @@ def harmonics(road: RoadPSD, length: float = PAPER_LENGTH, dx: float = 0.02, ban
 def _keys(key, num):
     key = jnp.asarray(key) if not isinstance(key, jax.Array) else key
     if num is not None:
-        num = checks.integer("num", num, 1, MAX_SAMPLES)
+        num = checks.integer("num", num, 1, MAX_SAMPLES, "MAX_SAMPLES")
         return jax.random.split(key, num), (num,)
     if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
         shape = key.shape

@@ -164,7 +164,7 @@ def payload_masses(car: QuarterCar, payload=PAYLOAD, samples: int = 7) -> np.nda
     car.check()
     if np.ndim(car.mb) != 0:
         raise ValueError(f"car.mb must be one number, got shape {np.shape(car.mb)}")
-    samples = checks.integer("samples", samples, 1, MAX_PAYLOAD_SAMPLES)
+    samples = checks.integer("samples", samples, 1, MAX_PAYLOAD_SAMPLES, "MAX_PAYLOAD_SAMPLES")
     try:
         lo, hi = (float(v) for v in payload)
     except (TypeError, ValueError):
