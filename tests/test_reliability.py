@@ -158,7 +158,7 @@ def test_traced_nonphysical_road_gives_inf(field, bad, vmap):
 
 @settings(max_examples=10)
 @given(field=st.sampled_from(QuarterCar._fields + ("tmd.m", "tmd.k", "tmd.c")), bad=st.sampled_from(BAD_VALUES),
-       fn=st.sampled_from(["h2", "sine"]))
+       fn=st.sampled_from(["h2", "sine", "wk"]))
 def test_traced_nonphysical_design_never_gives_a_finite_number(field, bad, fn):
     if field == "ct" and bad == 0.0:
         return  # ct = 0 is physical (the paper's car)
@@ -173,6 +173,8 @@ def test_traced_nonphysical_design_never_gives_a_finite_number(field, bad, fn):
             return tmdopt.h2_metrics(car, tmd, ROAD)
         if fn == "sine":
             return tmdopt.sine_metrics(car, tmd, Sine())
+        if fn == "wk":
+            return tmdopt.wk_metrics(car, tmd, ROAD)
         return tmdopt.simulate(car, tmd, jnp.asarray(X), dt=1e-3, method="scan").rms
 
     out = np.asarray(jax.jit(metrics)(bad))
@@ -394,3 +396,11 @@ def test_write_probe_leaves_nothing_behind(tmp_path):
     check_output_folder("--out", str(tmp_path / "new"))
     check_output_folder("--out", str(tmp_path))
     assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.slow
+def test_a_step_too_small_for_the_gram_sums_is_refused_and_scan_still_works():
+    with pytest.raises(ValueError, match="MIN_EIG_DT"):
+        tmdopt.simulate(CAR, T, X, dt=1e-8)
+    out = tmdopt.simulate(CAR, T, X, dt=1e-8, method="scan").rms
+    assert float(out.sws) > 0

@@ -108,7 +108,7 @@ from tmdopt.builder import Matrices  # noqa: E402
 
 from tmdopt.analysis import MAX_POINTS  # noqa: E402
 from tmdopt.models import check_design, valid_design  # noqa: E402
-from tmdopt.discretization import MAX_OUTPUT, check_output_size, grid_shape  # noqa: E402
+from tmdopt.discretization import MIN_EIG_DT, MAX_OUTPUT, check_output_size, grid_shape  # noqa: E402
 from tmdopt.simulate import empty_simulation, mask_simulation  # noqa: E402
 from tmdopt.profiles import MAX_SAMPLES  # noqa: E402
 from tmdopt.nonlinear import MAX_SUBSTEPS  # noqa: E402
@@ -130,16 +130,16 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'gauss_solve', 'grid_shape', 'GROUND', 'h2_metrics', 'h2_squared', 'harmonic_optimize', 'Harmonics',
     'harmonics', 'HarmonicStructure', 'history_psd', 'improvement', 'is_stable', 'ISO8608', 'ISO8608_GD0',
     'lagrangian', 'line_search_step', 'LineSearchStep', 'LoopState', 'mask_simulation', 'Mass', 'Matrices',
-    'MAX_EIG_DT', 'MAX_FRONT_POINTS', 'MAX_OUTPUT', 'MAX_PAYLOAD_SAMPLES', 'MAX_POINTS', 'MAX_SAMPLES', 'MAX_STARTS', 'MAX_SUBSTEPS',
-    'max_violation', 'MAX_WEIGHT', 'METHODS', 'metric_vector', 'METRICS', 'Metrics', 'metrics_dict', 'metrics_of',
-    'Model', 'multiplier_update', 'MultiplierUpdate', 'N0', 'nondominated', 'nonlinear_quarter_car_model',
-    'NonlinearSpring', 'optimize', 'OptimizeResult', 'Output', 'output_psd', 'OUTPUTS', 'paper_k_tmd',
-    'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints', 'parse_objective', 'parse_weights',
-    'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses', 'peak_response', 'pick_best', 'PlacementMetrics', 'Plant',
-    'plot_front', 'prepare', 'Profile', 'quarter_car_metric_vector', 'quarter_car_model', 'quarter_car_outputs',
-    'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem', 'quarter_car_state_matrix',
-    'quarter_car_state_space', 'QuarterCar', 'QuarterCarSetup', 'random_profile', 'rel', 'resolve_bounds',
-    'response_at', 'result_of', 'RETUNE', 'ROAD', 'road_h2_squared', 'road_response', 'road_rms',
+    'MAX_EIG_DT', 'MAX_FRONT_POINTS', 'MAX_OUTPUT', 'MAX_PAYLOAD_SAMPLES', 'MAX_POINTS', 'MAX_SAMPLES',
+    'MAX_STARTS', 'MAX_SUBSTEPS', 'max_violation', 'MAX_WEIGHT', 'METHODS', 'metric_vector', 'METRICS', 'Metrics',
+    'metrics_dict', 'metrics_of', 'MIN_EIG_DT', 'Model', 'multiplier_update', 'MultiplierUpdate', 'N0',
+    'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize', 'OptimizeResult', 'Output',
+    'output_psd', 'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints',
+    'parse_objective', 'parse_weights', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses', 'peak_response',
+    'pick_best', 'PlacementMetrics', 'Plant', 'plot_front', 'prepare', 'Profile', 'quarter_car_metric_vector',
+    'quarter_car_model', 'quarter_car_outputs', 'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem',
+    'quarter_car_state_matrix', 'quarter_car_state_space', 'QuarterCar', 'QuarterCarSetup', 'random_profile', 'rel',
+    'resolve_bounds', 'response_at', 'result_of', 'RETUNE', 'ROAD', 'road_h2_squared', 'road_response', 'road_rms',
     'road_rms_unchecked', 'road_samples', 'road_velocity', 'RoadPSD', 'robust_optimize', 'RobustResult',
     'RobustStructure', 'safe_sqrt', 'sampled_profile', 'SCALE_AS', 'SDOF', 'sdof_model', 'sdof_params', 'Seat',
     'seat_metrics', 'seat_model', 'seat_outputs', 'seat_params', 'SeatMetrics', 'SimOutput', 'simulate',

@@ -60,7 +60,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.builder import StateSpace
 from tmdopt.h2 import gauss_solve, is_stable, safe_sqrt, solve_lyapunov
-from tmdopt.models import TMD, QuarterCar, check_design, quarter_car_state_space
+from tmdopt.models import TMD, QuarterCar, check_design, quarter_car_state_space, valid_design
 from tmdopt.roads import RoadPSD
 
 
@@ -350,7 +350,10 @@ def wk_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD) -> WkMetrics:
     w = checks.concrete(road.waviness)
     if w is not None and not (w == 2.0).all():
         raise ValueError(f"wk_metrics needs road waviness 2 (white road velocity), got {road.waviness!r}")
-    return _wk_metrics(car, tmd, road)
+    out = _wk_metrics(car, tmd, road)
+    if checks.traced((car, tmd, road)):  # values unseen by the checks: non-physical -> inf
+        out = checks.inf_where_invalid(out, jnp.broadcast_to(valid_design(car, tmd) & road.valid(), jnp.shape(out.acc)))
+    return out
 
 
 def wk_metrics_unchecked(car: QuarterCar, tmd: TMD | None, road: RoadPSD) -> WkMetrics:

@@ -38,6 +38,7 @@ from tmdopt.roads import RoadPSD, Sine
 __all__ = [
     "MAX_EIG_DT",
     "MAX_OUTPUT",
+    "MIN_EIG_DT",
     "METHODS",
     "Discrete",
     "batch_shape",
@@ -57,6 +58,10 @@ __all__ = [
 
 MAX_EIG_DT = 1.0
 """Largest allowed ``dt * max|eig(A)|`` (dimensionless)."""
+
+MIN_EIG_DT = 1e-5
+"""Smallest ``dt * max|eig(A)|`` the block-Gram RMS method accepts (below it float64 roundoff in
+its block sums of squares reaches ~1e-5 relative; ``method="scan"`` has no such limit)."""
 
 METHODS = ("blocked", "scan")
 """Simulation methods accepted by :func:`check_options`."""
@@ -163,7 +168,7 @@ def check_options(dt, n_samples, t_start, method, block, chunk, group=0) -> int:
     return k_start
 
 
-def check_dt(a_fn, args, dt, bound=None) -> None:
+def check_dt(a_fn, args, dt, bound=None, lower: float = 0.0) -> None:
     """Raise if ``dt * max|eig(A)| > MAX_EIG_DT`` for any design, ``A = a_fn(*args)`` (..., n, n).
 
     A cheap upper bound (:func:`spectral_radius_bound`, or ``bound`` where the caller computed
@@ -175,9 +180,11 @@ def check_dt(a_fn, args, dt, bound=None) -> None:
         args: arguments of ``a_fn`` (a tuple of pytrees).
         dt: step, s.
         bound: optional precomputed upper bound on max|eig(A)| over the batch, 1/s.
+        lower: also refuse ``dt * bound < lower`` (a step so small that roundoff dominates;
+            :data:`MIN_EIG_DT` for the block-Gram RMS method), 0 for no lower limit.
 
     Raises:
-        ValueError: if ``dt`` is too large for the fastest mode.
+        ValueError: if ``dt`` is too large for the fastest mode (or too small, see ``lower``).
     """
     if checks.traced(args):
         return
@@ -188,6 +195,11 @@ def check_dt(a_fn, args, dt, bound=None) -> None:
         if bound is None:
             A = a_fn(*args)
             bound = spectral_radius_bound(A)
+        if lower and float(bound) * dt < lower:
+            raise ValueError(
+                f"dt={dt!r} s is too small for the block-Gram RMS method (dt * max|eig(A)| < {dt * float(bound):.3g} "
+                f"< MIN_EIG_DT = {lower}: float64 roundoff would dominate the sums of squares); use a larger dt, "
+                "or method='scan' / peak=True")
         if float(bound) * dt <= MAX_EIG_DT:
             return
         rho = float(np.max(np.asarray(spectral_radius(a_fn(*args) if A is None else A))))
@@ -347,8 +359,16 @@ def grid_shape(design, d_core: int, road, r_core: int) -> tuple:
     Raises:
         ValueError: the design batch and the road batch do not broadcast (both shapes named).
     """
-    dshape = batch_shape(design, d_core)
-    rshape = tuple(jnp.shape(road)[: jnp.ndim(road) - r_core])
+    shapes = [np.shape(x) for x in jax.tree_util.tree_leaves(design)]  # (cheap: no jnp dispatch per leaf)
+    shapes = [sh[: len(sh) - d_core] for sh in shapes]
+    rs = np.shape(road)
+    rshape = tuple(rs[: len(rs) - r_core])
+    if all(not sh for sh in shapes):  # one design (the common case): no broadcasting to do
+        return rshape
+    try:
+        dshape = tuple(np.broadcast_shapes(*shapes))
+    except ValueError:
+        raise ValueError(f"the batched parameter fields do not broadcast: shapes {shapes}") from None
     try:
         return tuple(np.broadcast_shapes(dshape, rshape))
     except ValueError:

@@ -94,6 +94,7 @@ from tmdopt.builder import StateSpace
 from tmdopt.discretization import (  # noqa: F401  (Discrete, MAX_EIG_DT, METHODS: re-exported)
     MAX_EIG_DT,
     METHODS,
+    MIN_EIG_DT,
     Discrete,
     batch_shape,
     check_dt,
@@ -598,7 +599,8 @@ def simulate_ss(
     out, bound = _split_call(
         lambda d, r: _simulate_ss(d, r, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group),
         ss, 2, u, 2, SimOutput)
-    check_dt(_ss_A, (ss.A,), float(dt), bound)  # the bound came with the simulation (one round trip)
+    # the bound came with the simulation (one round trip)
+    check_dt(_ss_A, (ss.A,), float(dt), bound, 0.0 if explicit else MIN_EIG_DT)
     return out
 
 
@@ -744,7 +746,7 @@ def simulate(
     out, bound = _split_call(
         lambda d, r: _simulate_qc(*d, r, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group),
         (car, tmd), 0, x0, 1, Simulation)
-    check_dt(quarter_car_state_matrix, (car, tmd), dt, bound)
+    check_dt(quarter_car_state_matrix, (car, tmd), dt, bound, 0.0 if explicit else MIN_EIG_DT)
     if checks.traced((car, tmd, road)):  # values unseen by the checks: non-physical -> inf
         ok = valid_design(car, tmd) & (road.valid() if isinstance(road, Sine) else True)
         out = mask_simulation(out, jnp.broadcast_to(ok, batch))
