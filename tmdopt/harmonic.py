@@ -33,9 +33,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt import checks
-from tmdopt.analysis import freq_response, h2_metrics, sine_metrics
+from tmdopt.analysis import MAX_POINTS, freq_response, h2_metrics, sine_metrics
 from tmdopt.h2 import is_stable
-from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
+from tmdopt.models import TMD, QuarterCar, check_design, quarter_car_state_space
 from tmdopt.optimize import Design
 from tmdopt.problem import METRICS, Structure, design_of, excitation_of, finalize, pick_best, quarter_car_problem
 from tmdopt.roads import ISO8608, Sine
@@ -95,11 +95,14 @@ def peak_response(car: QuarterCar, tmd: TMD | None, output: str = "acc", f_min: 
     if output not in OUTPUTS:
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
     checks.positive("f_min", f_min)
+    checks.positive("f_max", f_max)
     if not f_max > f_min:
         raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
-    car.check()
-    if tmd is not None:
-        tmd.check()
+    checks.integer("num", num, 2, MAX_POINTS, "MAX_POINTS")
+    check_design(car, tmd)
+    for name, x in (("car", car), ("tmd", tmd)):
+        if x is not None and any(np.ndim(v) for v in x):
+            raise ValueError(f"{name} must be one design (scalar fields) for peak_response, got {x!r}"[:300])
     p, f = _peak_jit(car, tmd, OUTPUTS.index(output), float(f_min), float(f_max), int(num))
     return float(p), float(f)
 
