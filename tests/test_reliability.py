@@ -404,3 +404,24 @@ def test_a_step_too_small_for_the_gram_sums_is_refused_and_scan_still_works():
         tmdopt.simulate(CAR, T, X, dt=1e-8)
     out = tmdopt.simulate(CAR, T, X, dt=1e-8, method="scan").rms
     assert float(out.sws) > 0
+
+
+def _presets_inf(fn):
+    f = jax.jit(fn)  # one compilation for every bad value
+    for bad in BAD_VALUES:
+        out = np.asarray(f(bad))
+        assert not np.isfinite(out).any(), (bad, out)
+    assert np.isfinite(np.asarray(f(3819.4))).all()
+
+
+def test_traced_nonphysical_wheel_tmd_gives_inf():
+    _presets_inf(lambda v: jnp.stack(tmdopt.wheel_tmd_metrics(CAR, T._replace(k=v), ROAD)))
+
+
+@pytest.mark.slow
+def test_traced_nonphysical_seat_and_two_tmd_give_inf():
+    seat = tmdopt.Seat.example()
+    _presets_inf(lambda v: jnp.stack(tmdopt.seat_metrics(CAR, T, seat._replace(k=v), ROAD)))
+    _presets_inf(lambda v: jnp.stack(tmdopt.two_tmd_metrics(CAR, T, T._replace(k=v), ROAD)))
+    _presets_inf(lambda v: tmdopt.road_rms(tmdopt.quarter_car_model(False), dict(CAR._asdict(), ks=v),
+                                           tmdopt.quarter_car_outputs(False), ROAD))

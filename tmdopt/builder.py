@@ -243,6 +243,17 @@ class Model:
         raise ValueError(f"unknown element {name!r}")
 
     # ------------------------------------------------------------------ numbers
+    def valid_params(self, params: Params):
+        """Traced-safe mask of physical parameters (masses and springs finite and > 0, dampers finite
+        and >= 0), broadcast over batched values: what :meth:`check_params` checks on concrete values."""
+        ok = True
+        for names, lo_ok in (([m.param for m in self.masses] + [s.param for s in self.springs], jnp.greater),
+                             ([d.param for d in self.dampers], jnp.greater_equal)):
+            for n in names:
+                x = jnp.asarray(params[n])
+                ok = ok & jnp.isfinite(x) & lo_ok(x, 0.0)
+        return jnp.asarray(ok)
+
     def check_params(self, params: Params) -> None:
         """Raise ValueError for a missing parameter or a concrete bad value.
 

@@ -33,7 +33,7 @@ from tmdopt.analysis import broadcast_map
 from tmdopt.builder import Model, Output, StateSpace, acc, force, rel
 from tmdopt.comfort import weighted_h2_squared
 from tmdopt.h2 import h2_squared, safe_sqrt
-from tmdopt.models import TMD, QuarterCar, attach_tmd, quarter_car_model
+from tmdopt.models import TMD, QuarterCar, attach_tmd, check_design, quarter_car_model
 from tmdopt.roads import RoadPSD
 
 
@@ -56,6 +56,8 @@ class Seat(NamedTuple):
         return cls(m, k, 2 * zeta * (k * m) ** 0.5)
 
     def check(self) -> None:
+        for name in self._fields:
+            checks.field(f"Seat.{name}", getattr(self, name))
         checks.positive("Seat.m", self.m)
         checks.positive("Seat.k", self.k)
         checks.nonnegative("Seat.c", self.c)
@@ -67,6 +69,7 @@ def _attached(p: dict, name: str, part) -> dict:
 
 
 def _check_road(road: RoadPSD, who: str) -> None:
+    checks.instance("road", road, RoadPSD)
     road.check()
     w = checks.concrete(road.waviness)
     if w is not None and not (w == 2.0).all():
@@ -102,7 +105,11 @@ def road_rms(model: Model, params: dict, outputs: tuple[Output, ...], road: Road
     if weighted is not None and not 0 <= weighted < len(outputs):
         raise ValueError(f"weighted must index outputs (0..{len(outputs) - 1}), got {weighted!r}")
     params = {k: params[k] for k in model.param_names}
-    return _road_rms(model, params, outputs, road, weighted)
+    out = _road_rms(model, params, outputs, road, weighted)
+    if checks.traced((params, road)):  # values unseen by the checks: non-physical -> inf
+        ok = model.valid_params(params) & road.valid()
+        out = checks.inf_where_invalid(out, jnp.broadcast_to(ok, jnp.shape(out)[:-1]))
+    return out
 
 
 @functools.partial(jax.jit, static_argnums=(0, 2, 4))
@@ -153,8 +160,7 @@ def wheel_tmd_params(car: QuarterCar, tmd: TMD) -> dict:
 
 def wheel_tmd_metrics(car: QuarterCar, tmd: TMD, road: RoadPSD) -> PlacementMetrics:
     """Exact RMS metrics of the quarter car with a TMD on the wheel (:class:`PlacementMetrics`)."""
-    car.check()
-    tmd.check()
+    check_design(car, tmd, tmd_required=True)
     rms = road_rms(wheel_tmd_model(), wheel_tmd_params(car, tmd), wheel_tmd_outputs(), road, weighted=0)
     return PlacementMetrics(*jnp.moveaxis(rms, -1, 0))
 
@@ -197,8 +203,8 @@ def two_tmd_params(car: QuarterCar, tmd1: TMD, tmd2: TMD) -> dict:
 def two_tmd_metrics(car: QuarterCar, tmd1: TMD, tmd2: TMD, road: RoadPSD,
                     hosts: tuple[str, str] = ("body", "wheel")) -> TwoTMDMetrics:
     """Exact RMS metrics of the quarter car with two TMDs on ``hosts`` (:class:`TwoTMDMetrics`)."""
-    car.check()
-    tmd1.check()
+    check_design(car, tmd1, tmd_required=True)
+    checks.instance("tmd2", tmd2, TMD)
     tmd2.check()
     h1, h2 = hosts
     rms = road_rms(two_tmd_model(h1, h2), two_tmd_params(car, tmd1, tmd2), two_tmd_outputs(h1, h2), road, weighted=0)
@@ -244,9 +250,8 @@ def seat_params(car: QuarterCar, tmd: TMD | None, seat: Seat) -> dict:
 
 def seat_metrics(car: QuarterCar, tmd: TMD | None, seat: Seat, road: RoadPSD) -> SeatMetrics:
     """Exact RMS metrics of the quarter car (+ body TMD or ``None``) with a seat (:class:`SeatMetrics`)."""
-    car.check()
-    if tmd is not None:
-        tmd.check()
+    check_design(car, tmd)
+    checks.instance("seat", seat, Seat)
     seat.check()
     rms = road_rms(seat_model(tmd is not None), seat_params(car, tmd, seat), seat_outputs(), road, weighted=0)
     a = jnp.moveaxis(rms, -1, 0)
