@@ -195,3 +195,41 @@ def test_bad_argument_raises_value_error_naming_it(name, i):
     call, text = BAD[name][i]
     with pytest.raises(ValueError, match=re.escape(text)):
         call()
+
+
+# ------------------------------------------------------------------ generic fuzz over the table's functions
+GOOD = {"car": CAR, "tmd": T, "road": ROAD, "roads": ROAD, "sine": Sine(), "mu": 0.2, "designs": {"a": T}, "payloads": [1.0],
+        "signal": np.zeros(300), "dt": 1e-3, "x": np.zeros(300), "fs": 1000.0, "freqs_hz": [1.0], "tmd1": T, "tmd2": T,
+        "history": tmdopt.Metrics(np.zeros(300), np.zeros(300), np.zeros(300)), "road_velocity": np.zeros(300), "aw": 0.5,
+        "seat": Seat.example(), "freq_hz": 2.0, "points": np.zeros((3, 2)), "text": "acc", "objective": "acc", "n": 4,
+        "m_tmd": 66.4, "tune": ("k_tmd",), "tmds": [T]}
+FUZZ_VALUES = (None, "x", 1j, [[1, 2], [3]], -1.0, np.nan, np.inf, True, {}, (), np.ones(3))
+HEAVY = {"optimize", "robust_optimize", "baselines", "epsilon_front", "weighted_sum_front", "harmonic_optimize",
+         "quarter_car_problem", "solve", "prepare", "sweep"}  # a bad value that is valid (a default) would start a solve
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(set(BAD) - HEAVY))
+def test_fuzz_one_bad_argument_never_gives_another_exception(name):
+    """Each parameter with a known good value, replaced in turn by each of FUZZ_VALUES: the call either
+    succeeds (the value happens to be valid) or raises ValueError; never TypeError, AttributeError, ..."""
+    import inspect
+
+    f = getattr(tmdopt, name)
+    try:
+        params = [p for p in inspect.signature(f).parameters.values() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    except (TypeError, ValueError):
+        return
+    required = [p for p in params if p.default is inspect.Parameter.empty]
+    if any(p.name not in GOOD for p in required):
+        return
+    for p in params:
+        if p.name not in GOOD:
+            continue
+        for bad in FUZZ_VALUES:
+            kw = {q.name: GOOD[q.name] for q in required}
+            kw[p.name] = bad
+            try:
+                f(**kw)
+            except ValueError:
+                pass

@@ -285,8 +285,8 @@ def spectral_metrics(car, tmd, road: RoadPSD, f_min: float = 0.1, f_max: float =
     with band-limited simulated roads; for w = 2 over the whole axis
     :func:`h2_metrics` is exact.
     """
-    checks.positive("f_min", f_min)
-    checks.positive("f_max", f_max)
+    checks.positive("f_min", f_min, scalar=True)
+    checks.positive("f_max", f_max, scalar=True)
     if not f_max > f_min:
         raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
     checks.integer("num", num, 2, MAX_POINTS, "MAX_POINTS")

@@ -58,7 +58,9 @@ class Baseline(NamedTuple):
 
 def parse_baselines(text) -> tuple:
     """``"rigid,ks"``, ``"all"``, ``"none"`` or a sequence -> names in :data:`BASELINES` order."""
-    parts = [p.strip().lower() for p in (str(text).split(",") if isinstance(text, str) else text) if str(p).strip()]
+    if not isinstance(text, (str, list, tuple)) or any(not isinstance(p, str) for p in ([] if isinstance(text, str) else text)):
+        raise ValueError(f"baselines must be a comma string or a sequence of names among {', '.join(BASELINES)}, got {text!r}")
+    parts = [p.strip().lower() for p in (text.split(",") if isinstance(text, str) else text) if p.strip()]
     if parts == ["none"]:
         return ()
     if parts == ["all"]:

@@ -58,10 +58,12 @@ def concrete(value):
     return real("value", value)
 
 
-def _require(name: str, value, ok, what: str) -> None:
+def _require(name: str, value, ok, what: str, scalar: bool = False) -> None:
     if isinstance(value, (int, float)) and not isinstance(value, bool):  # fast path for plain numbers
         if math.isfinite(value) and ok(value):
             return
+    if scalar and (isinstance(value, (bool, np.bool_)) or np.ndim(value) != 0):
+        raise ValueError(f"{name} must be one number ({what}), got {value!r}"[:300])
     arr = real(name, value)
     if arr is None:
         return
@@ -72,14 +74,16 @@ def _require(name: str, value, ok, what: str) -> None:
         raise ValueError(f"{name} must be {what}, got {shown}")
 
 
-def positive(name: str, value) -> None:
-    """Raise ValueError unless every entry of ``value`` is finite and > 0."""
-    _require(name, value, lambda a: a > 0, "finite and > 0")
+def positive(name: str, value, scalar: bool = False) -> None:
+    """Raise ValueError unless every entry of ``value`` is finite and > 0 (``scalar``: and it is one
+    number, not a bool, an empty or a longer array)."""
+    _require(name, value, lambda a: a > 0, "finite and > 0", scalar)
 
 
-def nonnegative(name: str, value) -> None:
-    """Raise ValueError unless every entry of ``value`` is finite and >= 0."""
-    _require(name, value, lambda a: a >= 0, "finite and >= 0")
+def nonnegative(name: str, value, scalar: bool = False) -> None:
+    """Raise ValueError unless every entry of ``value`` is finite and >= 0 (``scalar``: and it is one
+    number, not a bool, an empty or a longer array)."""
+    _require(name, value, lambda a: a >= 0, "finite and >= 0", scalar)
 
 
 def finite(name: str, value) -> None:

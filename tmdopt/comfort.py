@@ -424,7 +424,8 @@ def wk_filter(signal, dt, hold: str = "foh", params: WkParams = WK):
     """
     if hold not in ("foh", "zoh"):
         raise ValueError(f"hold must be 'foh' or 'zoh', got {hold!r}")
-    checks.positive("dt", dt)
+    checks.positive("dt", dt, scalar=True)
+    checks.real("signal", signal)
     x = jnp.asarray(signal, dtype=jnp.float64)
     if x.ndim != 1:
         raise ValueError(f"signal must be 1-D (N,), got shape {x.shape}")
@@ -445,7 +446,7 @@ def weighted_rms(signal, dt, discard: float = 0.0, hold: str = "foh", params: Wk
     Returns:
         scalar a_w estimate, m/s².
     """
-    checks.nonnegative("discard", discard)
+    checks.nonnegative("discard", discard, scalar=True)
     y = wk_filter(signal, dt, hold, params)
     k = int(round(float(discard) / float(dt)))
     if k >= y.shape[0]:
@@ -470,10 +471,9 @@ def wk_road_response(car: QuarterCar, tmd: TMD | None, road_velocity, dt, params
         (N, 2) array: columns unweighted and Wk-weighted body acceleration, m/s²,
         at times ``k dt``.
     """
-    checks.positive("dt", dt)
-    car.check()
-    if tmd is not None:
-        tmd.check()
+    checks.positive("dt", dt, scalar=True)
+    check_design(car, tmd)
+    checks.real("road_velocity", road_velocity)
     u = jnp.asarray(road_velocity, dtype=jnp.float64)
     if u.ndim != 1:
         raise ValueError(f"road_velocity must be 1-D (N,), got shape {u.shape}")
@@ -515,7 +515,9 @@ def comfort_label(aw) -> tuple[str, ...]:
     Raises:
         ValueError: negative, NaN or non-scalar ``aw``.
     """
-    arr = np.asarray(aw, dtype=float)
+    arr = checks.real("aw", aw)
+    if arr is None:
+        raise ValueError("aw must be a concrete number (comfort_label is not traceable)")
     if arr.shape != ():
         raise ValueError(f"aw must be a scalar, got shape {arr.shape}")
     v = float(arr)

@@ -151,10 +151,10 @@ def check_options(dt, n_samples, t_start, method, block, chunk, group=0) -> int:
     Raises:
         ValueError: on any invalid option.
     """
-    checks.positive("dt", dt)
+    checks.positive("dt", dt, scalar=True)
     block = 1 if block is None else block
     group = 0 if group is None else group
-    checks.nonnegative("t_start", t_start)
+    checks.nonnegative("t_start", t_start, scalar=True)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     for name, v, lo in (("block", block, 1), ("chunk", chunk, 1), ("group", group, 0)):
@@ -287,7 +287,7 @@ def road_samples(road, dt, duration):
         if checks.traced(dt):
             raise ValueError("dt must be a concrete number (s), not traced: it fixes the sample grid of the "
                              "compiled simulation")
-        checks.positive("dt", dt)
+        checks.positive("dt", dt, scalar=True)
     if isinstance(road, Sine):
         if duration is None:
             raise ValueError("a Sine road needs duration= (s)")
@@ -305,7 +305,7 @@ def road_samples(road, dt, duration):
                              "spectral_metrics; sample it with tmdopt.random_profile)" if isinstance(road, RoadPSD) else ""))
         prof = sampled_profile(road, 1e-3 if dt is None else dt)
     if duration is not None:
-        checks.positive("duration", duration)
+        checks.positive("duration", duration, scalar=True)
         n = math.floor(float(duration) / prof.dt + 1e-9) + 1
         if not 2 <= n <= prof.n_samples:
             raise ValueError(f"duration={duration!r} s is not within the profile's {prof.duration!r} s")

@@ -94,8 +94,8 @@ def peak_response(car: QuarterCar, tmd: TMD | None, output: str = "acc", f_min: 
     """
     if output not in OUTPUTS:
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
-    checks.positive("f_min", f_min)
-    checks.positive("f_max", f_max)
+    checks.positive("f_min", f_min, scalar=True)
+    checks.positive("f_max", f_max, scalar=True)
     if not f_max > f_min:
         raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
     checks.integer("num", num, 2, MAX_POINTS, "MAX_POINTS")
@@ -111,7 +111,7 @@ def response_at(car: QuarterCar, tmd: TMD | None, freq_hz: float, output: str = 
     """``|H_output(j2πf)|`` at one frequency (per metre of road displacement); inf if unstable."""
     if output not in OUTPUTS:
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
-    checks.positive("freq_hz", freq_hz)
+    checks.positive("freq_hz", freq_hz, scalar=True)
     m = sine_metrics(car, tmd, Sine(math.sqrt(2.0), float(freq_hz)))  # amplitude √2 -> RMS = |H|
     return float(getattr(m, output))
 
@@ -184,7 +184,7 @@ def harmonic_optimize(
         raise ValueError(f"objective must be 'freq' or 'peak', got {objective!r}")
     if output not in OUTPUTS:
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
-    checks.positive("freq_hz", freq_hz)
+    checks.positive("freq_hz", freq_hz, scalar=True)
     f_min, f_max = (float(b) for b in band)
     checks.positive("band lower", f_min)
     if not f_max > f_min:
@@ -242,6 +242,11 @@ def sine_story(car: QuarterCar, designs: dict, sine: Sine = Sine(0.06, 2.0), roa
     from tmdopt.simulate import simulate
 
     road = ISO8608("C", 20.0) if road is None else road
+    checks.instance("designs", designs, dict, "a dict {name: TMD | None | Design}")
+    checks.instance("sine", sine, Sine)
+    checks.positive("duration", duration, scalar=True)
+    checks.positive("dt", dt, scalar=True)
+    checks.positive("window", window, scalar=True)
     out = {}
     for name, d in designs.items():
         c, t = (d.car, d.tmd) if isinstance(d, Design) else (car, d)

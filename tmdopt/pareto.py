@@ -156,6 +156,7 @@ def weighted_sum_front(
     Returns:
         :class:`Front` with ``method="weighted_sum"``.
     """
+    checks.real("weights", weights)
     W = np.atleast_2d(np.asarray(weights, dtype=float))
     if W.ndim != 2 or W.shape[1] != 3:
         raise ValueError(f"weights must have shape (K, 3) over (acc, sws, dtl), got {W.shape}")
@@ -202,6 +203,7 @@ def epsilon_front(
     if objective not in FRONT_METRICS or not constrained or any(c not in FRONT_METRICS or c == objective for c in constrained) \
             or len(set(constrained)) != len(constrained):
         raise ValueError(f"objective/constrained must be distinct metrics among {FRONT_METRICS}, got {objective!r}, {constrained!r}")
+    checks.real("eps", eps)
     E = np.atleast_2d(np.asarray(eps, dtype=float))
     if E.ndim != 2 or E.shape[1] != len(constrained):
         raise ValueError(f"eps must have shape (K, {len(constrained)}), got {E.shape}")

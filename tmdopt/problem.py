@@ -151,6 +151,8 @@ def parse_constraints(constraints) -> tuple:
         return ()
     if isinstance(constraints, (str, Constraint)):
         constraints = (constraints,)
+    if not isinstance(constraints, (list, tuple)):
+        raise ValueError(f"constraints must be None, a Constraint, a string or a sequence of them, got {constraints!r}")
     out = tuple(Constraint.parse(c) if isinstance(c, str) else c for c in constraints)
     for c in out:
         if not isinstance(c, Constraint):
@@ -210,6 +212,8 @@ def canonical_tune(tune, with_tmd: bool = True, variables: Sequence[str] = VARIA
     """Sequence or comma string of tuned names -> tuple in the canonical order of ``variables``."""
     if isinstance(tune, str):
         tune = [t.strip() for t in tune.split(",") if t.strip()]
+    if not isinstance(tune, (list, tuple)):
+        raise ValueError(f"tune must be a comma string or a sequence of names among {', '.join(variables)}, got {tune!r}")
     tune = tuple(tune)
     for t in tune:
         if t not in variables:
@@ -319,7 +323,9 @@ SPECTRAL_POINTS = 2001
 def spectral_band(road: RoadPSD, band=None) -> tuple:
     """Temporal band (Hz) of the spectral excitation: ``band`` (Hz) if given, else ISO 8608's
     classification range 0.011–2.83 cycles/m at the road's speed."""
+    checks.instance("road", road, RoadPSD)
     if band is None:
+        checks.positive("road.speed", road.speed)
         v = float(road.speed)
         return (DEFAULT_BAND[0] * v, DEFAULT_BAND[1] * v)
     lo, hi = (float(b) for b in band)
@@ -559,7 +565,7 @@ def _as_arrays(params: Mapping) -> dict:
 def _check_profile(road, t_start) -> None:
     checks.positive("road.dt", road.dt)
     checks.finite("road.x0", road.x0)
-    checks.nonnegative("t_start", t_start)
+    checks.nonnegative("t_start", t_start, scalar=True)
     if np.ndim(road.x0) != 1:
         raise ValueError(f"road.x0 must be one profile of shape (N,), got shape {np.shape(road.x0)}")
     if not float(t_start) < float(road.dt) * (np.shape(road.x0)[-1] - 1):
@@ -830,7 +836,12 @@ def start_points(n: int, car: QuarterCar, m_tmd: float | None, tune: Sequence[st
     """
     n = checks.integer("starts", n, 1, MAX_STARTS, "MAX_STARTS")
     seed = checks.integer("seed", seed, 0)
+    checks.instance("car", car, QuarterCar)
+    car.check()
+    canonical_tune(tune, m_tmd is not None)  # checked; the columns keep the given order
     tune = tuple(tune)
+    if m_tmd is not None:
+        checks.positive("m_tmd", m_tmd)
     fb = math.sqrt(float(car.ks) / float(car.mb)) / (2 * math.pi)
     fw = math.sqrt((float(car.ks) + float(car.kt)) / float(car.mw)) / (2 * math.pi)
     h = _halton(n, 4, seed)
@@ -888,7 +899,7 @@ def quarter_car_problem(mu: float = 0.2, car: QuarterCar | None = None, road=Non
     if isinstance(road, (RoadPSD, Sine)):
         _one_design("road", road)
     checks.field("mu", mu)
-    checks.nonnegative("mu", mu)
+    checks.nonnegative("mu", mu, scalar=True)
     if np.ndim(mu) != 0:
         raise ValueError(f"mu must be one number, got shape {np.shape(mu)}")
     checks.integer("starts", starts, 1, MAX_STARTS, "MAX_STARTS")

@@ -153,8 +153,8 @@ def harmonics(road: RoadPSD, length: float = PAPER_LENGTH, dx: float = 0.02, ban
             with ``n_hi <= n_lo``, or a band holding no harmonic ``i / L``.
     """
     road = _scalar_road(road)
-    checks.positive("length", length)
-    checks.positive("dx", dx)
+    checks.positive("length", length, scalar=True)
+    checks.positive("dx", dx, scalar=True)
     _check_size(float(length) / float(dx), f"length={length!r} m at dx={dx!r} m")
     n_pts = int(round(float(length) / float(dx)))
     if n_pts < 4:
@@ -247,7 +247,7 @@ def random_profile(key, road: RoadPSD, length: float = PAPER_LENGTH, dt: float =
         ``harmonics(road, length, road.speed * dt, band)``.
     """
     road = _scalar_road(road)
-    checks.positive("dt", dt)
+    checks.positive("dt", dt, scalar=True)
     z, _ = spatial_profile(key, road, length, road.speed * float(dt), band, num)
     return Profile(z, float(dt))
 
@@ -262,7 +262,7 @@ def sampled_profile(x0, dt: float) -> Profile:
     Raises:
         ValueError: NaN/inf in ``x0``, fewer than 2 samples, or ``dt <= 0``.
     """
-    checks.positive("dt", dt)
+    checks.positive("dt", dt, scalar=True)
     if (isinstance(x0, tuple) and hasattr(x0, "_fields")) or isinstance(x0, dict):
         raise ValueError(f"road profile x0 must be an array of samples (m), got {type(x0).__name__}")
     checks.real("road profile x0", x0)
@@ -286,9 +286,9 @@ def from_distance(z, dx: float, speed: float, dt: float = 1e-3) -> Profile:
     Returns:
         :class:`Profile` over ``t_k = k dt`` for every ``V t_k <= (M-1) dx``.
     """
-    checks.positive("dx", dx)
-    checks.positive("speed", speed)
-    checks.positive("dt", dt)
+    checks.positive("dx", dx, scalar=True)
+    checks.positive("speed", speed, scalar=True)
+    checks.positive("dt", dt, scalar=True)
     checks.real("road profile z", z)
     z = jnp.asarray(z, dtype=jnp.float64)
     if z.ndim < 1 or z.shape[-1] < 2:
@@ -320,8 +320,8 @@ def sine_profile(sine: Sine, duration: float, dt: float = 1e-3) -> Profile:
     """
     checks.instance("sine", sine, Sine)
     sine.check()
-    checks.positive("duration", duration)
-    checks.positive("dt", dt)
+    checks.positive("duration", duration, scalar=True)
+    checks.positive("dt", dt, scalar=True)
     rows = int(np.prod(np.broadcast_shapes(np.shape(sine.amplitude), np.shape(sine.freq)), dtype=np.int64))
     _check_size(rows * (float(duration) / float(dt) + 1), f"duration={duration!r} s at dt={dt!r} s")
     f_hi = checks.concrete(sine.freq)

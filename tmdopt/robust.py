@@ -234,7 +234,7 @@ def robust_optimize(
         raise ValueError("robust_optimize supports a RoadPSD or a Sine road, not a Profile")
     if mode not in ("mean", "worst"):
         raise ValueError(f"mode must be 'mean' or 'worst', got {mode!r}")
-    checks.positive("mu", mu)
+    checks.positive("mu", mu, scalar=True)
     problem, setup = quarter_car_problem(mu, car, road, tune=tune, objective=objective, constraints=constraints,
                                          bounds=bounds, starts=starts, seed=seed, x0=x0, rigid_mass=False)
     car = setup.car

@@ -30,8 +30,11 @@ def welch(x, fs: float, nperseg: int = 256, noverlap: int | None = None):
     Raises:
         ValueError: bad ``fs``, ``nperseg`` or ``noverlap``, or NaN in ``x``.
     """
-    checks.positive("fs", fs)
+    checks.positive("fs", fs, scalar=True)
+    checks.real("x", x)
     x = jnp.asarray(x, jnp.float64)
+    if x.ndim < 1:
+        raise ValueError(f"x must be a signal (..., N), got a scalar {x!r}")
     N = x.shape[-1]
     if not isinstance(nperseg, (int, np.integer)) or not 2 <= nperseg <= N:
         raise ValueError(f"nperseg must be an integer in [2, {N}], got {nperseg!r}")
@@ -66,6 +69,8 @@ def history_psd(history: Metrics, dt: float, nperseg: int = 4096, noverlap: int 
     Returns:
         ``(f, Metrics)``: f in Hz; PSDs in (m/s²)²/Hz, m²/Hz, N²/Hz.
     """
-    checks.positive("dt", dt)
+    checks.positive("dt", dt, scalar=True)
+    if not isinstance(history, tuple) or not history or isinstance(history, str):
+        raise ValueError(f"history must be a Metrics of histories (simulate(..., history=True).history), got {history!r}"[:300])
     out = [welch(h, 1.0 / dt, nperseg, noverlap) for h in history]
     return out[0][0], Metrics(*(p for _, p in out))

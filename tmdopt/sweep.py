@@ -98,6 +98,7 @@ class _Progress:
 
 
 def _as_1d(name: str, x) -> np.ndarray:
+    checks.real(name, x)
     a = np.asarray(x, dtype=np.float64)
     if a.ndim > 1:
         raise ValueError(f"{name} must be a scalar or 1-D, got shape {a.shape}")
@@ -144,6 +145,9 @@ def sweep(car: QuarterCar, designs: TMD, payloads, roads: RoadPSD, metric: str =
         raise ValueError(f"metric must be one of {SWEEP_METRICS}, got {metric!r}")
     if not isinstance(chunk_size, (int, np.integer)) or isinstance(chunk_size, bool) or chunk_size < 1:
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    checks.instance("car", car, QuarterCar)
+    checks.instance("designs", designs, TMD)
+    checks.instance("roads", roads, RoadPSD)
     car.check()
     for f, v in car._asdict().items():
         if np.ndim(v) != 0:

@@ -141,7 +141,7 @@ def paper_tmd(mu, car: QuarterCar | None = None, delta: float = 0.2) -> TMD:
     checks.field("mu", mu)
     checks.field("delta", delta)
     checks.positive("mu", mu)
-    checks.positive("delta", delta)
+    checks.positive("delta", delta, scalar=True)
     checks.instance("car", car, QuarterCar)
     car.check()
     m = mu * car.mb
