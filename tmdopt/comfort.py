@@ -60,7 +60,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.builder import StateSpace
 from tmdopt.h2 import gauss_solve, is_stable, safe_sqrt, solve_lyapunov
-from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
+from tmdopt.models import TMD, QuarterCar, check_design, quarter_car_state_space, valid_design
 from tmdopt.roads import RoadPSD
 
 
@@ -121,7 +121,9 @@ def wk(s, params: WkParams = WK):
 
 
 def wk_magnitude(freqs_hz, params: WkParams = WK):
-    """|Wk(j2πf)| (dimensionless) at frequencies ``freqs_hz`` (Hz, any shape)."""
+    """|Wk(j2πf)| (dimensionless) at frequencies ``freqs_hz`` (Hz, any shape; finite, >= 0)."""
+    checks.real("freqs_hz", freqs_hz)
+    checks.nonnegative("freqs_hz", freqs_hz)
     f = jnp.asarray(freqs_hz, dtype=jnp.float64)
     return jnp.abs(wk(2j * jnp.pi * f, params))
 
@@ -342,14 +344,16 @@ def wk_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD) -> WkMetrics:
     Raises:
         ValueError: non-physical concrete parameters or waviness other than 2.
     """
-    car.check()
-    if tmd is not None:
-        tmd.check()
+    check_design(car, tmd)
+    checks.instance("road", road, RoadPSD)
     road.check()
     w = checks.concrete(road.waviness)
     if w is not None and not (w == 2.0).all():
         raise ValueError(f"wk_metrics needs road waviness 2 (white road velocity), got {road.waviness!r}")
-    return _wk_metrics(car, tmd, road)
+    out = _wk_metrics(car, tmd, road)
+    if checks.traced((car, tmd, road)):  # values unseen by the checks: non-physical -> inf
+        out = checks.inf_where_invalid(out, jnp.broadcast_to(valid_design(car, tmd) & road.valid(), jnp.shape(out.acc)))
+    return out
 
 
 def wk_metrics_unchecked(car: QuarterCar, tmd: TMD | None, road: RoadPSD) -> WkMetrics:
@@ -420,7 +424,8 @@ def wk_filter(signal, dt, hold: str = "foh", params: WkParams = WK):
     """
     if hold not in ("foh", "zoh"):
         raise ValueError(f"hold must be 'foh' or 'zoh', got {hold!r}")
-    checks.positive("dt", dt)
+    checks.positive("dt", dt, scalar=True)
+    checks.real("signal", signal)
     x = jnp.asarray(signal, dtype=jnp.float64)
     if x.ndim != 1:
         raise ValueError(f"signal must be 1-D (N,), got shape {x.shape}")
@@ -441,7 +446,7 @@ def weighted_rms(signal, dt, discard: float = 0.0, hold: str = "foh", params: Wk
     Returns:
         scalar a_w estimate, m/s².
     """
-    checks.nonnegative("discard", discard)
+    checks.nonnegative("discard", discard, scalar=True)
     y = wk_filter(signal, dt, hold, params)
     k = int(round(float(discard) / float(dt)))
     if k >= y.shape[0]:
@@ -466,10 +471,9 @@ def wk_road_response(car: QuarterCar, tmd: TMD | None, road_velocity, dt, params
         (N, 2) array: columns unweighted and Wk-weighted body acceleration, m/s²,
         at times ``k dt``.
     """
-    checks.positive("dt", dt)
-    car.check()
-    if tmd is not None:
-        tmd.check()
+    checks.positive("dt", dt, scalar=True)
+    check_design(car, tmd)
+    checks.real("road_velocity", road_velocity)
     u = jnp.asarray(road_velocity, dtype=jnp.float64)
     if u.ndim != 1:
         raise ValueError(f"road_velocity must be 1-D (N,), got shape {u.shape}")
@@ -511,7 +515,9 @@ def comfort_label(aw) -> tuple[str, ...]:
     Raises:
         ValueError: negative, NaN or non-scalar ``aw``.
     """
-    arr = np.asarray(aw, dtype=float)
+    arr = checks.real("aw", aw)
+    if arr is None:
+        raise ValueError("aw must be a concrete number (comfort_label is not traceable)")
     if arr.shape != ():
         raise ValueError(f"aw must be a scalar, got shape {arr.shape}")
     v = float(arr)

@@ -33,18 +33,22 @@ from tmdopt import checks
 from tmdopt.builder import StateSpace
 from tmdopt.models import quarter_car_state_space
 from tmdopt.profiles import Profile, sampled_profile, sine_profile
-from tmdopt.roads import Sine
+from tmdopt.roads import RoadPSD, Sine
 
 __all__ = [
     "MAX_EIG_DT",
+    "MAX_OUTPUT",
+    "MIN_EIG_DT",
     "METHODS",
     "Discrete",
     "batch_shape",
     "check_dt",
     "check_options",
+    "check_output_size",
     "design_road_grid",
     "discretize",
     "expm",
+    "grid_shape",
     "quarter_car_state_matrix",
     "road_samples",
     "road_velocity",
@@ -54,6 +58,10 @@ __all__ = [
 
 MAX_EIG_DT = 1.0
 """Largest allowed ``dt * max|eig(A)|`` (dimensionless)."""
+
+MIN_EIG_DT = 1e-5
+"""Smallest ``dt * max|eig(A)|`` the block-Gram RMS method accepts (below it float64 roundoff in
+its block sums of squares reaches ~1e-5 relative; ``method="scan"`` has no such limit)."""
 
 METHODS = ("blocked", "scan")
 """Simulation methods accepted by :func:`check_options`."""
@@ -143,10 +151,10 @@ def check_options(dt, n_samples, t_start, method, block, chunk, group=0) -> int:
     Raises:
         ValueError: on any invalid option.
     """
-    checks.positive("dt", dt)
+    checks.positive("dt", dt, scalar=True)
     block = 1 if block is None else block
     group = 0 if group is None else group
-    checks.nonnegative("t_start", t_start)
+    checks.nonnegative("t_start", t_start, scalar=True)
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     for name, v, lo in (("block", block, 1), ("chunk", chunk, 1), ("group", group, 0)):
@@ -160,7 +168,7 @@ def check_options(dt, n_samples, t_start, method, block, chunk, group=0) -> int:
     return k_start
 
 
-def check_dt(a_fn, args, dt, bound=None) -> None:
+def check_dt(a_fn, args, dt, bound=None, lower: float = 0.0) -> None:
     """Raise if ``dt * max|eig(A)| > MAX_EIG_DT`` for any design, ``A = a_fn(*args)`` (..., n, n).
 
     A cheap upper bound (:func:`spectral_radius_bound`, or ``bound`` where the caller computed
@@ -172,19 +180,29 @@ def check_dt(a_fn, args, dt, bound=None) -> None:
         args: arguments of ``a_fn`` (a tuple of pytrees).
         dt: step, s.
         bound: optional precomputed upper bound on max|eig(A)| over the batch, 1/s.
+        lower: also refuse ``dt * bound < lower`` (a step so small that roundoff dominates;
+            :data:`MIN_EIG_DT` for the block-Gram RMS method), 0 for no lower limit.
 
     Raises:
-        ValueError: if ``dt`` is too large for the fastest mode.
+        ValueError: if ``dt`` is too large for the fastest mode (or too small, see ``lower``).
     """
-    if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args)):
+    if checks.traced(args):
         return
-    A = None
-    if bound is None:
-        A = a_fn(*args)
-        bound = spectral_radius_bound(A)
-    if float(bound) * dt <= MAX_EIG_DT:
-        return
-    rho = float(np.max(np.asarray(spectral_radius(a_fn(*args) if A is None else A))))
+    if checks.traced(bound):  # computed inside a user's jit (a traced road): recompute from the concrete design
+        bound = None
+    with jax.ensure_compile_time_eval():  # concrete values even inside a user's jit (design concrete, road traced)
+        A = None
+        if bound is None:
+            A = a_fn(*args)
+            bound = spectral_radius_bound(A)
+        if lower and float(bound) * dt < lower:
+            raise ValueError(
+                f"dt={dt!r} s is too small for the block-Gram RMS method (dt * max|eig(A)| < {dt * float(bound):.3g} "
+                f"< MIN_EIG_DT = {lower}: float64 roundoff would dominate the sums of squares); use a larger dt, "
+                "or method='scan' / peak=True")
+        if float(bound) * dt <= MAX_EIG_DT:
+            return
+        rho = float(np.max(np.asarray(spectral_radius(a_fn(*args) if A is None else A))))
     if np.isfinite(rho) and rho * dt > MAX_EIG_DT:
         raise ValueError(
             f"dt={dt!r} s is too large for the fastest mode (max|eig(A)| = {rho:.4g} 1/s): "
@@ -265,23 +283,30 @@ def road_samples(road, dt, duration):
     Raises:
         ValueError: an unknown road, a mismatched dt, a bad duration, or NaN samples.
     """
+    if dt is not None:
+        if checks.traced(dt):
+            raise ValueError("dt must be a concrete number (s), not traced: it fixes the sample grid of the "
+                             "compiled simulation")
+        checks.positive("dt", dt, scalar=True)
     if isinstance(road, Sine):
         if duration is None:
             raise ValueError("a Sine road needs duration= (s)")
-        dt = 1e-3 if dt is None else dt
-        checks.positive("dt", dt)
-        prof = sine_profile(road, duration, dt)
+        prof = sine_profile(road, duration, 1e-3 if dt is None else dt)
         return prof.x0, prof.dt
     if isinstance(road, Profile):
         if dt is not None and not math.isclose(float(dt), float(road.dt), rel_tol=1e-12):
             raise ValueError(f"dt={dt!r} differs from the profile's dt={road.dt!r}")
         prof = sampled_profile(road.x0, road.dt)
     else:
-        if not hasattr(road, "shape") and not isinstance(road, (list, tuple)):
-            raise ValueError(f"road must be a Profile, an array of x0 samples (m) or a Sine, got {road!r}")
+        if (isinstance(road, tuple) and hasattr(road, "_fields")) or not (
+                hasattr(road, "shape") or isinstance(road, (list, tuple))):
+            raise ValueError("road must be a Profile, an array of x0 samples (m) or a Sine, got "
+                             f"{type(road).__name__} {road!r}"[:300] + (" (a RoadPSD is for h2_metrics / "
+                             "spectral_metrics; sample it with tmdopt.random_profile)" if isinstance(road, RoadPSD) else ""))
         prof = sampled_profile(road, 1e-3 if dt is None else dt)
     if duration is not None:
-        n = int(math.floor(float(duration) / prof.dt + 1e-9)) + 1
+        checks.positive("duration", duration, scalar=True)
+        n = math.floor(float(duration) / prof.dt + 1e-9) + 1
         if not 2 <= n <= prof.n_samples:
             raise ValueError(f"duration={duration!r} s is not within the profile's {prof.duration!r} s")
         return prof.x0[..., :n], prof.dt
@@ -303,7 +328,53 @@ def road_velocity(x0, dt):
     return jnp.concatenate([v, v[-1:]])[:, None]
 
 
+MAX_OUTPUT = 200_000_000
+"""Most output samples (batch × N × outputs) a simulation with ``history=True`` may return
+(1.6 GB of float64); larger requests are refused before any work."""
+
+
+def check_output_size(batch: tuple, n_samples: int, outputs: int, history: bool) -> None:
+    """Refuse histories larger than :data:`MAX_OUTPUT` samples (before any work).
+
+    Args:
+        batch: broadcast batch shape. n_samples: samples N. outputs: outputs q per sample.
+        history: whether histories were asked for (otherwise nothing is checked).
+
+    Raises:
+        ValueError: stating the limit.
+    """
+    if not history:
+        return
+    size = float(np.prod(batch, dtype=float)) * n_samples * outputs
+    if size > MAX_OUTPUT:
+        raise ValueError(f"history=True would return {size:.4g} samples (batch {tuple(batch)} x {n_samples} "
+                         f"samples x {outputs} outputs), more than MAX_OUTPUT = {MAX_OUTPUT:,}; ask for RMS / "
+                         "peak only, or simulate fewer designs or a shorter record")
+
+
 # ---------------------------------------------------------------- design × road grid
+def grid_shape(design, d_core: int, road, r_core: int) -> tuple:
+    """Broadcast batch shape of a design pytree (``d_core`` core dims per leaf) and a road array.
+
+    Raises:
+        ValueError: the design batch and the road batch do not broadcast (both shapes named).
+    """
+    shapes = [np.shape(x) for x in jax.tree_util.tree_leaves(design)]  # (cheap: no jnp dispatch per leaf)
+    shapes = [sh[: len(sh) - d_core] for sh in shapes]
+    rs = np.shape(road)
+    rshape = tuple(rs[: len(rs) - r_core])
+    if all(not sh for sh in shapes):  # one design (the common case): no broadcasting to do
+        return rshape
+    try:
+        dshape = tuple(np.broadcast_shapes(*shapes))
+    except ValueError:
+        raise ValueError(f"the batched parameter fields do not broadcast: shapes {shapes}") from None
+    try:
+        return tuple(np.broadcast_shapes(dshape, rshape))
+    except ValueError:
+        raise ValueError(f"the design batch {dshape} and the road batch {rshape} do not broadcast") from None
+
+
 def batch_shape(tree, core: int):
     """Broadcast batch shape of a pytree whose leaves have ``core`` trailing core dims.
 
@@ -315,7 +386,10 @@ def batch_shape(tree, core: int):
         the broadcast of the leaves' leading shapes (``()`` for an empty tree).
     """
     shapes = [jnp.shape(x)[: jnp.ndim(x) - core] for x in jax.tree_util.tree_leaves(tree)]
-    return tuple(np.broadcast_shapes(*shapes)) if shapes else ()
+    try:
+        return tuple(np.broadcast_shapes(*shapes)) if shapes else ()
+    except ValueError:
+        raise ValueError(f"the batched parameter fields do not broadcast: shapes {shapes}") from None
 
 
 def design_road_grid(fn, design, d_core: int, road, r_core: int, group: int = 0):

@@ -12,9 +12,10 @@ from tmdopt.cli.common import (CliError, add_json_option, add_road_options, add_
 from tmdopt.cli.half_car import body as half_car_body
 from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json, profile_text
 from tmdopt.measured import time_profile
-from tmdopt.models import TMD
+from tmdopt.models import TMD, QuarterCar
 from tmdopt.optimize import metrics_of, optimize
-from tmdopt.problem import METRICS, PASSIVE_CONSTRAINTS, UNITS, Constraint, canonical_tune, default_bounds, parse_objective
+from tmdopt.problem import (METRICS, MAX_STARTS, PASSIVE_CONSTRAINTS, UNITS, Constraint, canonical_tune, default_bounds,
+                            parse_objective, resolve_bounds)
 from tmdopt.problem import road_transmissibility
 from tmdopt.report import (SCHEMA, baseline_json, design_json, device_json, plot_ride_diagram, plot_transmissibility,
                            result_json, table)
@@ -85,8 +86,10 @@ def _checked_args(args) -> dict:
     """Every option checked before any computation."""
     if not (math.isfinite(args.mu) and 0 < args.mu < 10):
         raise CliError(f"--mu: must be > 0 and < 10, got {args.mu!r}")
-    if args.starts < 1:
-        raise CliError(f"--starts: must be >= 1, got {args.starts!r}")
+    if not 1 <= args.starts <= MAX_STARTS:
+        raise CliError(f"--starts: must be in [1, {MAX_STARTS}] (MAX_STARTS), got {args.starts!r}")
+    if args.seed < 0:
+        raise CliError(f"--seed: must be >= 0, got {args.seed!r}")
     if args.speeds is not None:
         raise CliError("--speeds: only with --model half_car")
     tune = option("--tune", canonical_tune, args.tune or "k_tmd,c_tmd", True)
@@ -101,6 +104,8 @@ def _checked_args(args) -> dict:
     extra = [k for k in bounds if k not in tune]
     if extra:
         raise CliError(f"--bound: {extra[0]!r} is not tuned (--tune {','.join(tune)})")
+    car = QuarterCar.paper()
+    option("--bound", resolve_bounds, bounds, tune, default_bounds(car, args.mu * float(car.mb)))
     road, road_txt = road_from_args(args)
     if args.json not in (None, "-"):
         check_writable("--json", args.json)
@@ -152,7 +157,7 @@ def _solve_all(args, a: dict) -> dict:
     tune, bnd, constraints = a["tune"], a["bounds"], a["constraints"]
     common = dict(car=car, road=a["road"], objective=args.objective, constraints=constraints, starts=args.starts,
                   seed=args.seed, tmd=_fixed_tmd(args))
-    r = option("--bound", optimize, args.mu, tune=tune, bounds=bnd or None, **common)
+    r = optimize(args.mu, tune=tune, bounds=bnd or None, **common)
     susp = tuple(v for v in tune if v in ("ks", "cb"))
     out = {"car": car, "r": r, "designs": [r.passive, r.formula, r.design], "names": ["passive", "formula", "learned"],
            "extra_json": {}, "retuned": {}}
