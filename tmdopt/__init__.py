@@ -108,14 +108,18 @@ from tmdopt.builder import Matrices  # noqa: E402
 
 __version__ = "0.1.0"
 
+from tmdopt.compile_cache import cache_info, enable_compile_cache, enable_from_env as _enable_from_env  # noqa: E402
+
+_enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for library use too (see tmdopt.compile_cache)
+
 __all__ = [  # every public name of the library modules, sorted (the CLI mains live in tmdopt.cli)
     'acc', 'append_wk', 'astrom_integral', 'at_bound', 'attach_tmd', 'Baseline', 'BASELINE_DESCRIPTIONS',
-    'BASELINE_LABELS', 'BASELINES', 'baselines', 'batch_shape', 'broadcast_map', 'canonical_tune', 'check_dt',
+    'BASELINE_LABELS', 'BASELINES', 'baselines', 'batch_shape', 'broadcast_map', 'cache_info', 'canonical_tune', 'check_dt',
     'check_options', 'chunked_elementwise', 'COMFORT_BANDS', 'comfort_label', 'constrained_minimize',
     'Constraint', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK', 'default_bounds', 'DEFAULT_CHUNK',
     'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'den_hartog', 'Design', 'design_of',
     'design_road_grid', 'Detuning', 'detuning', 'Discrete', 'discretize', 'disp', 'distinct_optima',
-    'epsilon_front', 'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against', 'finalize', 'Force', 'force',
+    'enable_compile_cache', 'epsilon_front', 'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against', 'finalize', 'Force', 'force',
     'freq_response', 'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve', 'GROUND', 'h2_metrics',
     'h2_squared', 'harmonic_optimize', 'Harmonics', 'harmonics', 'HarmonicStructure', 'history_psd',
     'improvement', 'is_stable', 'ISO8608', 'ISO8608_GD0', 'lagrangian', 'line_search_step', 'LineSearchStep',

@@ -653,7 +653,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="small sizes, under a minute")
     ap.add_argument("--out", default="results", help="output directory (default: results)")
     ap.add_argument("--sections", default=",".join(SECTIONS), help=f"comma list from {','.join(SECTIONS)}")
-    return run_cli(PROG, ap, _main_body, argv)
+    return run_cli(PROG, ap, _main_body, argv, compile_cache=False)  # its compile timings must be real compiles
 
 
 def _main_body(args) -> int:

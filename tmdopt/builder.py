@@ -259,6 +259,41 @@ class Model:
         for d in self.dampers:
             checks.nonnegative(d.param, params[d.param])
 
+    def stamps(self, elements) -> list:
+        """Where each spring / damper enters its matrix: ``[(param, [(i, j, ±1), ...], i_road | None)]``.
+
+        ``K[i, j] += ±param`` for each entry (``(i, i, +1)``, and for an element between two
+        nodes also ``(j, j, +1), (i, j, -1), (j, i, -1)``); ``i_road``: the row of the road
+        vector the element adds ``param`` to (element to :data:`ROAD`), else ``None``.
+        """
+        out = []
+        for e in elements:
+            i = self._index(e.a)
+            entries = [(i, i, 1)]
+            if e.b in self.nodes:
+                j = self._index(e.b)
+                entries += [(j, j, 1), (i, j, -1), (j, i, -1)]
+            out.append((e.param, entries, i if e.b == ROAD else None))
+        return out
+
+    def linear_structure(self) -> dict:
+        """The constant numpy ``(M, C, K)`` of each parameter: ``M = Σ_p params[p] M_p`` (likewise C, K).
+
+        The same stamps as :meth:`matrices`, without any JAX operation (cheap at trace time).
+
+        Returns:
+            ``{param: (M_p, C_p, K_p)}``, each (n_dof, n_dof) float64.
+        """
+        n = self.n_dof
+        out = {q: tuple(np.zeros((n, n)) for _ in range(3)) for q in self.param_names}
+        for m in self.masses:
+            out[m.param][0][self._index(m.node), self._index(m.node)] += 1.0
+        for which, elements in ((1, self.dampers), (2, self.springs)):
+            for param, entries, _ in self.stamps(elements):
+                for i, j, sign in entries:
+                    out[param][which][i, j] += sign
+        return out
+
     def matrices(self, params: Params) -> Matrices:
         """Assemble M, C, K and the road / force input vectors from ``params``.
 
@@ -275,15 +310,12 @@ class Model:
         def stiffness(elements):
             Kmat = jnp.zeros((n, n))
             road = jnp.zeros((n,))
-            for e in elements:
-                v = p[e.param]
-                i = self._index(e.a)
-                Kmat = Kmat.at[i, i].add(v)
-                if e.b in self.nodes:
-                    j = self._index(e.b)
-                    Kmat = Kmat.at[j, j].add(v).at[i, j].add(-v).at[j, i].add(-v)
-                elif e.b == ROAD:
-                    road = road.at[i].add(v)
+            for param, entries, i_road in self.stamps(elements):
+                v = p[param]
+                for i, j, sign in entries:
+                    Kmat = Kmat.at[i, j].add(v if sign > 0 else -v)
+                if i_road is not None:
+                    road = road.at[i_road].add(v)
             return Kmat, road
 
         K, Kr = stiffness(self.springs)

@@ -320,13 +320,7 @@ def _pdet_adj(P):
 def _linear_structure(model):
     """Constant tensors L with M, C, K = Σ_p L[p] params[p] (the topology, as numbers)."""
     names = model.param_names
-    out = {}
-    for p in names:
-        one = {q: (1.0 if q == p else 0.0) for q in names}
-        with jax.ensure_compile_time_eval():  # concrete numbers even when first called under jit
-            mats = model.matrices(one)
-        out[p] = tuple(_np.asarray(x, dtype=float) for x in (mats.M, mats.C, mats.K))
-    return names, out
+    return names, model.linear_structure()  # numpy: no op-by-op JAX assembly at trace time
 
 
 def _entries(model, params):

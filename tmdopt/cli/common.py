@@ -19,6 +19,7 @@ import os
 import sys
 
 from tmdopt import checks
+from tmdopt.compile_cache import enable_for_cli
 from tmdopt.fileio import write_text
 from tmdopt.roads import ISO8608, Sine
 
@@ -31,7 +32,7 @@ def _one_line(message) -> str:
     return " ".join(str(message).split("\n")).strip() or "invalid input"
 
 
-def run(prog: str, parser: argparse.ArgumentParser, body, argv=None) -> int:
+def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cache: bool = True) -> int:
     """Parse ``argv`` with ``parser`` and return ``body(args)``.
 
     argparse's own errors (unknown option, bad type, ``--help``) still exit
@@ -42,6 +43,8 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None) -> int:
         parser: the command's parser.
         body: ``body(args) -> int`` (the exit code; ``None`` counts as 0).
         argv: the arguments (default ``sys.argv[1:]``).
+        compile_cache: switch on the persistent compilation cache before ``body``
+            (:func:`tmdopt.compile_cache.enable_for_cli`; ``TMDOPT_CACHE=0`` keeps it off).
 
     Returns:
         The exit code: ``body``'s, or 2 when ``body`` raised :class:`CliError` or
@@ -50,6 +53,8 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None) -> int:
     """
     args = parser.parse_args(argv)
     try:
+        if compile_cache:
+            enable_for_cli()
         rc = body(args)
     except (CliError, ValueError) as e:
         print(f"{prog}: error: {_one_line(e)}", file=sys.stderr)
