@@ -194,7 +194,8 @@ def enable_compile_cache(path: str | None = None) -> str | None:
     or when the folder cannot be created (a cache must never stop a computation).
 
     Args:
-        path: the folder to use as is (default :func:`cache_dir`).
+        path: the folder to use as is (default :func:`cache_dir`; with no path, a cache
+            already on stays where it is).
 
     Returns:
         The folder in use, or ``None`` if the cache stays off.
@@ -204,6 +205,8 @@ def enable_compile_cache(path: str | None = None) -> str | None:
     """
     if setting() is False:
         return None
+    if path is None and _state["path"]:
+        return _state["path"]  # already on
     configured = jax.config.jax_compilation_cache_dir
     if configured and configured != _state["path"]:
         return None  # the user's own JAX cache: leave it
@@ -213,6 +216,9 @@ def enable_compile_cache(path: str | None = None) -> str | None:
     except OSError:
         return None
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    # no extra XLA caches (GPU autotuning results) beside the verified executables; this also
+    # keeps the folder's path out of the compile options, i.e. out of the keys
+    jax.config.update("jax_persistent_cache_enable_xla_caches", "none")
     jax.config.update("jax_compilation_cache_dir", path)
     _state["verified"] = _install(path)
     _state["path"] = path
