@@ -17,6 +17,7 @@ import jax.numpy as jnp
 
 from tmdopt import checks
 from tmdopt.builder import StateSpace
+from tmdopt.dispatch import scalar_call
 from tmdopt.h2 import h2_squared, is_stable, road_h2_squared, safe_sqrt
 from tmdopt.models import (
     TMD,
@@ -132,6 +133,14 @@ def chunked_elementwise(fn, *trees, chunk: int | None = None):
     return jax.tree_util.tree_map(lambda y: y.reshape(n_chunks * chunk)[:size].reshape(batch), out)
 
 
+def _white_road(waviness) -> bool:
+    """False if a concrete ``waviness`` has an entry other than 2 (a Python float without numpy)."""
+    if type(waviness) is float:
+        return waviness == 2.0
+    w = checks.concrete(waviness)
+    return w is None or bool((w == 2.0).all())
+
+
 def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "astrom") -> Metrics:
     """RMS of acc / SWS / DTL on an ISO 8608 (w = 2) random road, exactly.
 
@@ -156,14 +165,13 @@ def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "a
             (use :func:`spectral_metrics` for those).
     """
     _check(car, tmd, road)
-    w = checks.concrete(road.waviness)
-    if w is not None and not (w == 2.0).all():
+    if not _white_road(road.waviness):
         raise ValueError(
             f"h2_metrics needs road waviness 2 (white road velocity), got {road.waviness!r}; "
             "use tmdopt.spectral_metrics for other waviness"
         )
 
-    return _h2_metrics(car, tmd, road, method)
+    return scalar_call(_h2_metrics, car, tmd, road, method=method)  # one packed argument for Python floats
 
 
 @functools.partial(jax.jit, static_argnames="method")
@@ -265,7 +273,7 @@ def sine_metrics(car: QuarterCar, tmd: TMD | None, sine: Sine) -> Metrics:
     Returns ``inf`` for an unstable design (no steady state exists).
     """
     _check(car, tmd, sine)
-    return _sine_metrics(car, tmd, sine)
+    return scalar_call(_sine_metrics, car, tmd, sine)  # one packed argument for Python floats
 
 
 @jax.jit

@@ -10,6 +10,7 @@ silent finite number.
 from __future__ import annotations
 
 import math
+import sys
 
 import jax
 import numpy as np
@@ -37,16 +38,25 @@ def _require(name: str, value, ok, what: str) -> None:
         raise ValueError(f"{name} must be {what}, got {shown}")
 
 
+_MAX = sys.float_info.max  # v <= _MAX is False for inf and nan: one comparison chain checks finiteness
+
+
 def positive(name: str, value) -> None:
     """Raise ValueError unless every entry of ``value`` is finite and > 0."""
+    if type(value) is float and 0.0 < value <= _MAX:  # the common case, without a function call
+        return
     _require(name, value, lambda a: a > 0, "finite and > 0")
 
 
 def nonnegative(name: str, value) -> None:
     """Raise ValueError unless every entry of ``value`` is finite and >= 0."""
+    if type(value) is float and 0.0 <= value <= _MAX:
+        return
     _require(name, value, lambda a: a >= 0, "finite and >= 0")
 
 
 def finite(name: str, value) -> None:
     """Raise ValueError unless every entry of ``value`` is finite."""
+    if type(value) is float and -_MAX <= value <= _MAX:
+        return
     _require(name, value, lambda a: np.ones_like(a, dtype=bool), "finite")

@@ -1,0 +1,63 @@
+"""tmdopt.dispatch.scalar_call: designs given as Python numbers take one packed argument,
+with the same results as the ordinary path (arrays) to an ulp or two, and every input check kept."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tmdopt
+from tmdopt import dispatch
+from tmdopt.models import TMD
+
+CAR = tmdopt.QuarterCar.paper()
+
+
+def _as_arrays(tree):
+    return jax.tree_util.tree_map(lambda x: np.asarray(x, dtype=np.float64), tree)
+
+
+@settings(deadline=None, max_examples=10)
+@given(k=st.floats(500.0, 2e4), c=st.floats(10.0, 2e3), speed=st.floats(5.0, 40.0), freq=st.floats(0.5, 20.0))
+def test_packed_path_equals_array_path(k, c, speed, freq):
+    tmd = TMD(66.4, k, c)
+    road = tmdopt.ISO8608("C", speed)
+    sine = tmdopt.Sine(0.05, freq)
+    for fn, args in ((tmdopt.h2_metrics, (CAR, tmd, road)), (tmdopt.h2_metrics, (CAR, None, road)),
+                     (tmdopt.sine_metrics, (CAR, tmd, sine))):
+        fast = fn(*args)
+        slow = fn(*(None if a is None else _as_arrays(a) for a in args))
+        # the same float64 operations; XLA may fuse the two programs differently (an ulp or two)
+        np.testing.assert_allclose(np.asarray(fast), np.asarray(slow), rtol=4 * np.finfo(float).eps, atol=0)
+
+
+def test_only_python_numbers_take_the_packed_path():
+    calls = []
+
+    def fn(a, b, scale=1.0):
+        calls.append(type(a))
+        return a * scale + b
+
+    assert float(dispatch.scalar_call(fn, 2.0, 3, scale=2.0)) == 7.0
+    assert calls == [jax.core.Tracer] or issubclass(calls[0], jax.core.Tracer)  # traced once inside the packed jit
+    calls.clear()
+    assert float(dispatch.scalar_call(fn, np.float32(2.0), 3.0)) == 5.0  # not a packed type: direct call
+    assert calls == [np.float32]
+    calls.clear()
+    assert float(dispatch.scalar_call(fn, True, 3.0)) == 4.0  # bools keep their type
+    assert calls == [bool]
+
+
+def test_checks_are_kept_and_traced_inputs_work():
+    with pytest.raises(ValueError, match="TMD.k"):
+        tmdopt.h2_metrics(CAR, TMD(66.4, -1.0, 100.0), tmdopt.ISO8608("C", 20.0))
+    with pytest.raises(ValueError, match="waviness"):
+        tmdopt.h2_metrics(CAR, TMD(66.4, 4000.0, 100.0), tmdopt.RoadPSD(256e-6, 20.0, 2.5, 0.1))
+    with pytest.raises(ValueError, match="sine.freq"):
+        tmdopt.sine_metrics(CAR, None, tmdopt.Sine(0.05, 0.0))
+    g = jax.grad(lambda k: tmdopt.h2_metrics(CAR, TMD(66.4, k, 300.0), tmdopt.ISO8608("C", 20.0)).acc)(4000.0)
+    assert np.isfinite(g)
+    v = jax.jit(lambda k: tmdopt.h2_metrics(CAR, TMD(66.4, k, 300.0), tmdopt.ISO8608("C", 20.0)).acc)(jnp.asarray(4000.0))
+    assert float(v) == float(tmdopt.h2_metrics(CAR, TMD(66.4, 4000.0, 300.0), tmdopt.ISO8608("C", 20.0)).acc)
