@@ -61,3 +61,18 @@ def test_checks_are_kept_and_traced_inputs_work():
     assert np.isfinite(g)
     v = jax.jit(lambda k: tmdopt.h2_metrics(CAR, TMD(66.4, k, 300.0), tmdopt.ISO8608("C", 20.0)).acc)(jnp.asarray(4000.0))
     assert float(v) == float(tmdopt.h2_metrics(CAR, TMD(66.4, 4000.0, 300.0), tmdopt.ISO8608("C", 20.0)).acc)
+
+
+def test_simulate_of_python_floats_matches_arrays_and_keeps_checks():
+    road = tmdopt.random_profile(jax.random.PRNGKey(3), tmdopt.ISO8608("C", 20.0), length=40.0, dt=1e-3)
+    tmd = TMD(66.4, 4000.0, 300.0)
+    fast = tmdopt.simulate(CAR, tmd, road).rms
+    slow = tmdopt.simulate(_as_arrays(CAR), _as_arrays(tmd), road).rms
+    np.testing.assert_allclose(np.asarray(fast), np.asarray(slow), rtol=1e-13, atol=0)
+    again = tmdopt.simulate(CAR, tmd, road).rms  # the same road object: its checks are remembered
+    assert np.asarray(again).tobytes() == np.asarray(fast).tobytes()
+    with pytest.raises(ValueError, match="TMD.c"):
+        tmdopt.simulate(CAR, TMD(66.4, 4000.0, float("nan")), road)
+    bad = road.x0.at[5].set(jnp.nan)  # a new array: checked again
+    with pytest.raises(ValueError, match="finite"):
+        tmdopt.simulate(CAR, tmd, tmdopt.Profile(bad, road.dt))

@@ -314,7 +314,7 @@ def batch_shape(tree, core: int):
     Returns:
         the broadcast of the leaves' leading shapes (``()`` for an empty tree).
     """
-    shapes = [jnp.shape(x)[: jnp.ndim(x) - core] for x in jax.tree_util.tree_leaves(tree)]
+    shapes = [(sh := np.shape(x))[: len(sh) - core] for x in jax.tree_util.tree_leaves(tree)]  # np: no jnp dispatch
     return tuple(np.broadcast_shapes(*shapes)) if shapes else ()
 
 

@@ -26,12 +26,15 @@ MAX_PACKED = 256
 """Distinct (function, structure, static arguments) kept compiled by :func:`scalar_call`."""
 
 
-def scalar_call(fn, *trees, **static):
-    """``fn(*trees, **static)``, through one packed float64 vector when every leaf is a Python number.
+def scalar_call(fn, *trees, rest=(), **static):
+    """``fn(*trees, *rest, **static)``, the leaves of ``trees`` packed into one float64 vector
+    when every one of them is a Python number.
 
     Args:
-        fn: a pure (usually jitted) function of the pytrees ``trees``.
-        *trees: its positional arguments (pytrees; ``None`` allowed).
+        fn: a pure (usually jitted) function.
+        *trees: its first positional arguments (pytrees; ``None`` allowed).
+        rest: further positional arguments (arrays), passed through as arguments of the
+            packed function.
         **static: hashable keyword arguments, passed as static values.
 
     Returns:
@@ -40,16 +43,16 @@ def scalar_call(fn, *trees, **static):
     leaves, treedef = jax.tree_util.tree_flatten(trees)
     for x in leaves:
         if type(x) not in _SCALAR_TYPES:
-            return fn(*trees, **static)
-    key = (fn, treedef, tuple(static.items()) if len(static) < 2 else tuple(sorted(static.items())))
+            return fn(*trees, *rest, **static)
+    key = (fn, treedef, len(rest), tuple(static.items()) if len(static) < 2 else tuple(sorted(static.items())))
     packed = _PACKED.get(key)
     if packed is None:
         if len(_PACKED) >= MAX_PACKED:
             _PACKED.clear()
-        packed = _PACKED[key] = jax.jit(functools.partial(_unpack_trees, fn, treedef, key[2]))
-    return packed(np.array(leaves, dtype=np.float64))
+        packed = _PACKED[key] = jax.jit(functools.partial(_unpack_trees, fn, treedef, key[3]))
+    return packed(np.array(leaves, dtype=np.float64), *rest)
 
 
-def _unpack_trees(fn, treedef, static, v):
+def _unpack_trees(fn, treedef, static, v, *rest):
     trees = jax.tree_util.tree_unflatten(treedef, [v[i] for i in range(treedef.num_leaves)])
-    return fn(*trees, **dict(static))
+    return fn(*trees, *rest, **dict(static))

@@ -45,6 +45,7 @@ not reach) the Nyquist frequency ``1 / (2 dx)``.
 from __future__ import annotations
 
 import math
+import weakref
 from typing import NamedTuple
 
 import jax
@@ -252,11 +253,36 @@ def sampled_profile(x0, dt: float) -> Profile:
         ValueError: NaN/inf in ``x0``, fewer than 2 samples, or ``dt <= 0``.
     """
     checks.positive("dt", dt)
+    if _checked_before(x0):  # the same (immutable) array as a recent call: its checks passed
+        return Profile(x0, float(dt))
     x0 = jnp.asarray(x0, dtype=jnp.float64)
     if x0.ndim < 1 or x0.shape[-1] < 2:
         raise ValueError(f"road profile needs at least 2 samples along its last axis, got shape {x0.shape}")
     checks.finite("road profile x0", x0)
+    _remember_checked(x0)
     return Profile(x0, float(dt))
+
+
+_CHECKED: dict = {}  # id -> weak reference of float64 jax arrays that passed sampled_profile's checks
+
+
+def _checked_before(x0) -> bool:
+    """True for a concrete float64 jax array that passed :func:`sampled_profile`'s checks (jax
+    arrays are immutable, so the same object has the same values): the repeated simulation of
+    one road skips the host copy and the NaN scan."""
+    ref = _CHECKED.get(id(x0))
+    return ref is not None and ref() is x0
+
+
+def _remember_checked(x0) -> None:
+    if isinstance(x0, jax.core.Tracer) or not isinstance(x0, jax.Array) or x0.dtype != jnp.float64:
+        return
+    if len(_CHECKED) >= 16:
+        _CHECKED.clear()
+    try:
+        _CHECKED[id(x0)] = weakref.ref(x0)
+    except TypeError:  # an array type without weak references: no memo
+        pass
 
 
 def from_distance(z, dx: float, speed: float, dt: float = 1e-3) -> Profile:

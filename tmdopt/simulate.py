@@ -91,6 +91,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.analysis import Metrics
 from tmdopt.builder import StateSpace
+from tmdopt.dispatch import scalar_call
 from tmdopt.discretization import (  # noqa: F401  (Discrete, MAX_EIG_DT, METHODS: re-exported)
     MAX_EIG_DT,
     METHODS,
@@ -726,11 +727,18 @@ def simulate(
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
     # the simulation returns the dt check's bound too: one device call, one round trip
-    out, bound = _split_call(
-        lambda d, r: _simulate_qc(*d, r, dt, k_start, bool(peak), bool(history), method, block, int(chunk), group),
-        (car, tmd), 0, x0, 1, Simulation)
+    out, bound = _split_call(_qc_call(dt, k_start, peak, history, method, block, chunk, group), (car, tmd), 0, x0, 1,
+                             Simulation)
     check_dt(quarter_car_state_matrix, (car, tmd), dt, bound)
     return out
+
+
+def _qc_call(dt, k_start, peak, history, method, block, chunk, group):
+    """``call(design, x0)`` of the compiled quarter-car simulation; a design of Python floats
+    travels as one packed argument (:func:`tmdopt.dispatch.scalar_call`)."""
+    static = dict(dt=dt, k_start=k_start, peak=bool(peak), history=bool(history), method=method, block=block,
+                  chunk=int(chunk), group=group)
+    return lambda d, r: scalar_call(_simulate_qc, *d, rest=(r,), **static)
 
 
 def _qc_ss(design):
