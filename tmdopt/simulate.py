@@ -115,6 +115,11 @@ DEFAULT_GRAM_BLOCK = 64
 """Steps per block of the block-Gram method (RMS only) for 32 designs or more at a time."""
 SMALL_GRAM_BLOCK = 32
 """... and for fewer (the per-design setup, which grows with L, then outweighs the N/L-step recursion)."""
+COMPACT_BELOW = 32
+"""Fewer designs than this at a time (e.g. one design under ``jax.grad``): the block-Gram method's
+small contractions are written as broadcast products with one reduction each, not as Python-unrolled
+sums of FMAs. Same arithmetic; a program about half the size, which compiles about 2x faster; from
+32 designs on the unrolled form runs faster (XLA's CPU reductions over small middle axes are slow)."""
 DEFAULT_CHUNK = 32
 DEFAULT_GROUP = 256
 DEFAULT_GRAM_GROUP = 256
@@ -227,8 +232,16 @@ def _run(d: Discrete, u: jnp.ndarray, k_start: int, history: bool, method: str, 
 
 
 # ---------------------------------------------------------------- RMS only: block-Gram method
+def _compact(G: int) -> bool:
+    """Whether G designs at a time use the compact (reduction) form of the small contractions."""
+    return G < COMPACT_BELOW
+
+
 def _mm(A, B):
-    """Designs-last batched matmul ``(a, b, G) @ (b, c, G) -> (a, c, G)`` as fused elementwise FMAs."""
+    """Designs-last batched matmul ``(a, b, G) @ (b, c, G) -> (a, c, G)`` as fused elementwise FMAs
+    (a broadcast product and one reduction for fewer than :data:`COMPACT_BELOW` designs)."""
+    if _compact(A.shape[-1]):
+        return jnp.sum(A[:, :, None, :] * B[None, :, :, :], axis=1)
     return sum(A[:, j, None, :] * B[None, j, :, :] for j in range(A.shape[1]))
 
 
@@ -324,7 +337,7 @@ def _gram_powers(Ad, Bd, C, D, L: int, dtype):
         Oj, rj, hj, Wo, V0 = c
         Wo = Wo + Oj[:, :, None, :] * Oj[:, None, :, :]
         V0 = V0 + hj[:, :, None, :] * Oj[:, None, :, :]
-        h_next = sum(Oj[:, m, None, :] * Bd[None, m] for m in range(n))
+        h_next = _mm(Oj, Bd)
         return (_mm(Oj, Ad), _mm(Ad, rj), h_next, Wo, V0), (Oj, rj, hj)
 
     init = (C, Bd, D, jnp.zeros((q, n, n, G), dtype), jnp.zeros((q, p, n, G), dtype))
@@ -363,7 +376,7 @@ def _gram_sums(AL, Rall, u, k_start: int, L: int):
     def block(c, inp):
         x, S = c
         f, w = inp
-        xn = sum(AL[:, j, :] * x[j] for j in range(n)) + f
+        xn = (jnp.sum(AL * x[None], axis=1) if _compact(G) else sum(AL[:, j, :] * x[j] for j in range(n))) + f
         return (xn, S + (w * x)[:, None, :] * x[None, :, :]), x
 
     zero = jnp.zeros((n, G), dtype)
@@ -383,17 +396,25 @@ def _gram_quadratic(Ad, h, OL, Wo, V0, Sxx, Sxu, Suu, L: int):
     q, p, n, G = V0.shape
     dtype = Sxx.dtype
     # t1 = Σ_i O_i Sxx O_i^T = <Wo, Sxx>
-    total = sum(Wo[:, a, c] * Sxx[a, c] for a in range(n) for c in range(n))  # (q, G)
+    if _compact(G):
+        total = jnp.sum(Wo * Sxx[None], axis=(1, 2))  # (q, G)
+    else:
+        total = sum(Wo[:, a, c] * Sxx[a, c] for a in range(n) for c in range(n))
 
     # t2 = V_0 · σ_{-1} - O_L · Σ_k h_{L-1-k} σ_k, scanning k = L-1 ... 0
     def back(c, inp):
         sig, acc = c  # σ_k (p, n, G); acc (q, p, n, G)
         Sk, hk = inp  # Sxu_k (p, n, G), h_{L-1-k} (q, p, G)
         acc = acc + hk[:, :, None, :] * sig[None]
+        if _compact(G):
+            return (Sk + jnp.sum(Ad[None] * sig[:, None], axis=2), acc), None
         return (Sk + sum(Ad[None, :, j, :] * sig[:, j, None, :] for j in range(n)), acc), None
 
     (sig, acc), _ = jax.lax.scan(back, (jnp.zeros((p, n, G), dtype), jnp.zeros((q, p, n, G), dtype)), (Sxu[::-1], h))
-    total = total + 2.0 * sum(V0[:, s, m] * sig[s, m] - OL[:, m] * acc[:, s, m] for s in range(p) for m in range(n))
+    if _compact(G):
+        total = total + 2.0 * (jnp.sum(V0 * sig[None], axis=(1, 2)) - jnp.sum(OL[:, None] * acc, axis=(1, 2)))
+    else:
+        total = total + 2.0 * sum(V0[:, s, m] * sig[s, m] - OL[:, m] * acc[:, s, m] for s in range(p) for m in range(n))
 
     # t3 with the shared Z
     def diag(c, _):  # Z[a, c] = Σ_k Suu'[a+k, c+k] with Suu' = Suu flipped (diagonal sums)
@@ -419,8 +440,11 @@ def _gram_cut_blocks(total, O, hf, U, X, starts, cut, k_start: int, N: int, L: i
         keep = np.nonzero((k >= k_start) & (k < N))[0]
         ub = U[b].reshape(L, p)
         Us = jnp.where((shift >= 0)[:, :, None], ub[np.clip(shift, 0, None)], 0.0)[keep].reshape(len(keep), L * p)
-        y = (Us @ hf).reshape(len(keep), q, G) + sum(O[keep, :, m, :] * X[b][m][None, None] for m in range(n))
-        total = total + sum(y[i] * y[i] for i in range(len(keep)))
+        if _compact(G):
+            y = (Us @ hf).reshape(len(keep), q, G) + jnp.sum(O[keep] * X[b][None, None], axis=2)
+        else:
+            y = (Us @ hf).reshape(len(keep), q, G) + sum(O[keep, :, m, :] * X[b][m][None, None] for m in range(n))
+        total = total + (jnp.sum(y * y, axis=0) if _compact(G) else sum(y[i] * y[i] for i in range(len(keep))))
     return total
 
 # ---------------------------------------------------------------- broadcasting
@@ -501,7 +525,7 @@ def _is_stable_dl(A):
     AM, ck, den = jnp.zeros_like(A), jnp.ones((G,), A.dtype), [jnp.ones((G,), A.dtype)]
     for k in range(1, n + 1):  # M_k = A M_(k-1) + c_(k-1) I, c_k = -tr(A M_k) / k
         AM = _mm(A, AM + ck * eye)
-        ck = -sum(AM[i, i] for i in range(n)) / k
+        ck = -(jnp.trace(AM) if _compact(G) else sum(AM[i, i] for i in range(n))) / k
         den.append(ck)
     cn = jnp.abs(den[n])
     w = jnp.where(cn > 0, cn ** (1.0 / n), 1.0)
@@ -584,7 +608,8 @@ def simulate_ss(
     explicit = method == "scan" or bool(peak) or bool(history)
     block, group = _defaults(explicit, block, group)
     out, bound = _split_call(
-        lambda d, r: _simulate_ss(d, r, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group),
+        lambda d, r: _simulate_ss(d, r, float(dt), k_start, bool(peak), bool(history), method, block, int(chunk), group,
+                                  with_bound=not _traced((d, r))),
         ss, 2, u, 2, SimOutput)
     check_dt(_ss_A, (ss.A,), float(dt), bound)  # the bound came with the simulation (one round trip)
     return out
@@ -644,6 +669,9 @@ def _split_call(fn, design, d_core: int, road, r_core: int, kind):
     return kind(**fields), jnp.max(jnp.stack(bounds))
 
 
+_STATIC = ("dt", "k_start", "peak", "history", "method", "block", "chunk", "group", "with_bound")
+
+
 def _defaults(explicit: bool, block, group):
     if block is None:
         block = DEFAULT_BLOCK if explicit else 0  # 0: chosen by the number of designs (_gram_block)
@@ -652,10 +680,11 @@ def _defaults(explicit: bool, block, group):
     return int(block), int(group)
 
 
-@functools.partial(jax.jit, static_argnums=(2, 3, 4, 5, 6, 7, 8, 9))
-def _simulate_ss(ss, u, dt, k_start, peak, history, method, block, chunk, group):
-    """(:class:`SimOutput`, the dt check's spectral-radius bound)."""
-    return _simulate_ss_impl(ss, u, dt, k_start, peak, history, method, block, chunk, group), spectral_radius_bound(ss.A)
+@functools.partial(jax.jit, static_argnames=_STATIC)
+def _simulate_ss(ss, u, dt, k_start, peak, history, method, block, chunk, group, with_bound=True):
+    """(:class:`SimOutput`, the dt check's spectral-radius bound, or None without ``with_bound``)."""
+    out = _simulate_ss_impl(ss, u, dt, k_start, peak, history, method, block, chunk, group)
+    return out, (spectral_radius_bound(ss.A) if with_bound else None)
 
 
 def _simulate_ss_impl(ss, u, dt, k_start, peak, history, method, block, chunk, group):
@@ -738,7 +767,13 @@ def _qc_call(dt, k_start, peak, history, method, block, chunk, group):
     travels as one packed argument (:func:`tmdopt.dispatch.scalar_call`)."""
     static = dict(dt=dt, k_start=k_start, peak=bool(peak), history=bool(history), method=method, block=block,
                   chunk=int(chunk), group=group)
-    return lambda d, r: scalar_call(_simulate_qc, *d, rest=(r,), **static)
+    return lambda d, r: scalar_call(_simulate_qc, *d, rest=(r,), with_bound=not _traced((d, r)), **static)
+
+
+def _traced(tree) -> bool:
+    """Any tracer among the leaves (inside a user's jit / grad / vmap: the dt check is skipped,
+    so its bound is not computed either: a smaller program)."""
+    return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(tree))
 
 
 def _qc_ss(design):
@@ -747,10 +782,11 @@ def _qc_ss(design):
     return StateSpace(ss.A, ss.B, ss.C[:3], ss.D[:3])
 
 
-@functools.partial(jax.jit, static_argnums=(3, 4, 5, 6, 7, 8, 9, 10))
-def _simulate_qc(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group):
-    """(:class:`Simulation`, the dt check's spectral-radius bound)."""
-    return _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group), spectral_radius_bound(quarter_car_state_matrix(car, tmd))
+@functools.partial(jax.jit, static_argnames=_STATIC)
+def _simulate_qc(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group, with_bound=True):
+    """(:class:`Simulation`, the dt check's spectral-radius bound, or None without ``with_bound``)."""
+    out = _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group)
+    return out, (spectral_radius_bound(quarter_car_state_matrix(car, tmd)) if with_bound else None)
 
 
 def _simulate_qc_impl(car, tmd, x0, dt, k_start, peak, history, method, block, chunk, group):
