@@ -89,6 +89,31 @@ def test_optimize_section(quick):
 
 
 @pytest.mark.slow
+def test_single_design_section(quick):
+    _, res, md = quick
+    rows = {r["impl"]: r for r in res["single"]["rows"]}
+    assert {"tmdopt.h2_metrics", "tmdopt.sine_metrics"} <= set(rows)
+    for r in rows.values():
+        for d in (r["us_per_call"], r["peer_us_per_call"]):
+            assert d["repeats"] >= 3 and 0 < d["min"] <= d["median"] <= d["max"]
+        assert _pos(r["speedup_median"])
+        assert r["max_rel_diff"] < 1e-9  # the same design through tmdopt and through scipy
+    assert "## One design per call" in md
+
+
+@pytest.mark.slow
+def test_sweep_section(quick):
+    _, res, md = quick
+    sw = res["sweep"]
+    assert sw["points"] == 200 * 5 * 4
+    forced = [r for r in sw["rows"] if r["devices"] == 4]
+    assert forced and forced[0]["bitwise_equal_to_1_device"] is True, forced
+    for r in sw["rows"]:
+        assert _pos(r["points_per_s"]) and r["s"]["repeats"] >= 1
+    assert _pos(sw["scipy_loop_points_per_s"]) and "## Sweep throughput" in md
+
+
+@pytest.mark.slow
 def test_atomic_outputs_only(quick):
     out, _, _ = quick
     assert sorted(p.name for p in out.iterdir()) == ["benchmarks.json", "benchmarks.md"]

@@ -465,7 +465,7 @@ def _slsqp(peer, x0_list, bounds, passive, feas_tol=1e-6):
     return res, time.perf_counter() - t0
 
 
-def bench_optimize(start_counts, repeats: int, cold_cli: bool, log) -> dict:
+def bench_optimize(start_counts, repeats: int, log) -> dict:
     try:
         opt = importlib.import_module("tmdopt.optimize")
         optimize = opt.optimize
@@ -507,13 +507,255 @@ def bench_optimize(start_counts, repeats: int, cold_cli: bool, log) -> dict:
             log(f"opt: SLSQP  {S:>3} starts  run {t_s:7.3f} s  best {row['slsqp']['best_objective']}  "
                 f"rel diff {row.get('objective_rel_diff')}  x{row['speedup_vs_slsqp']:.1f}")
         out["rows"].append(row)
-    if cold_cli:
-        t0 = time.perf_counter()
-        p = subprocess.run([sys.executable, "-m", "tmdopt.optimize", "--mu", "0.2"], capture_output=True, text=True)
-        out["cold_cli"] = {"command": "python -m tmdopt.optimize --mu 0.2", "wall_s": time.perf_counter() - t0,
-                           "returncode": p.returncode}
-        log(f"opt: cold CLI {out['cold_cli']['wall_s']:.2f} s (rc {p.returncode})")
     out["memory"] = _memory()
+    return out
+
+
+# ------------------------------------------------------------------ section: single design, per call
+def _spread(fn, repeats: int, min_repeat_s: float = 0.05) -> dict:
+    """Per-call seconds of ``fn()`` over ``repeats`` repeats (each at least ``min_repeat_s``):
+    ``{"median", "min", "max", "repeats"}``."""
+    fn()
+    t0 = time.perf_counter()
+    fn()
+    inner = max(1, int(min_repeat_s / max(time.perf_counter() - t0, 1e-7)))
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        times.append((time.perf_counter() - t0) / inner)
+    return {"median": float(np.median(times)), "min": float(min(times)), "max": float(max(times)), "repeats": repeats}
+
+
+def _single_peers(peer, tmd, sine, profile_u, t):
+    """The peers of one design: scipy's Lyapunov solve, numpy's frequency response, ``lsim``."""
+    import scipy.linalg
+    import scipy.signal
+
+    A, Cm = peer.matrices(float(CAR.ks), tmd.k, tmd.c)
+    B, D = peer.B, peer.D
+    BB = peer.BB
+    w = 2 * np.pi * sine.freq
+    eye = np.eye(A.shape[0])
+
+    def lyap():
+        P = scipy.linalg.solve_continuous_lyapunov(A, -BB)
+        return np.sqrt(peer.q * np.maximum(np.einsum("qi,ij,qj->q", Cm, P, Cm), 0.0))
+
+    def freq():  # steady sine RMS: C (jωI - A)^-1 B jω a / sqrt(2), and the eigenvalue stability check
+        H = (Cm @ scipy.linalg.solve(1j * w * eye - A, B))[:, 0] * (1j * w)
+        return np.where(np.all(np.linalg.eigvals(A).real < 0), sine.amplitude * np.abs(H) / np.sqrt(2.0), np.inf)
+
+    def lsim():
+        return scipy.signal.lsim((A, B, Cm, D), U=profile_u, T=t, interp=False)
+
+    return lyap, freq, lsim
+
+
+def bench_single(repeats: int, log, td: bool = True) -> dict:
+    """One design from Python floats through the public API (every input check included) against
+    the scipy equivalent of the same design, per call; and the first time-domain value+gradient call."""
+    try:
+        peer = _ScipyQC()
+    except ImportError as e:
+        return {"skipped": f"scipy not available: {e}"}
+    tmd = TMD(M_TMD, 4000.0, 300.0)
+    sine = tmdopt.Sine(0.06, 2.0)
+    profile = tmdopt.random_profile(jax.random.PRNGKey(0), ROAD, length=400.0, dt=1e-3)
+    x0 = np.asarray(profile.x0)
+    u = np.concatenate([np.diff(x0) / 1e-3, [(x0[-1] - x0[-2]) / 1e-3]])
+    t = np.arange(x0.size) * 1e-3
+    lyap, freq, lsim = _single_peers(peer, tmd, sine, u, t)
+    cases = [("tmdopt.h2_metrics", lambda: _block(tmdopt.h2_metrics(CAR, tmd, ROAD)), "scipy solve_continuous_lyapunov", lyap,
+              lambda: (np.asarray(tmdopt.h2_metrics(CAR, tmd, ROAD)), lyap())),
+             ("tmdopt.sine_metrics", lambda: _block(tmdopt.sine_metrics(CAR, tmd, sine)), "scipy.linalg.solve + numpy eigvals", freq,
+              lambda: (np.asarray(tmdopt.sine_metrics(CAR, tmd, sine)), freq()))]
+    if td:
+        cases.append(("tmdopt.simulate (1 design, 20 s at 1 kHz, RMS)",
+                      lambda: _block(tmdopt.simulate(CAR, tmd, profile).rms), "scipy.signal.lsim", lsim,
+                      lambda: (np.asarray(tmdopt.simulate(CAR, tmd, profile).rms),
+                               np.sqrt(np.mean(lsim()[1] ** 2, axis=0)))))
+    out = {"design": {"k_tmd": tmd.k, "c_tmd": tmd.c, "m_tmd": M_TMD}, "rows": []}
+    for name, fn, peer_name, peer_fn, agree in cases:
+        slow = peer_name == "scipy.signal.lsim"
+        mine = _spread(fn, repeats)
+        theirs = _spread(peer_fn, repeats, min_repeat_s=0.0 if slow else 0.05)
+        a, b = agree()
+        row = {"impl": name, "peer": peer_name, "us_per_call": mine, "peer_us_per_call": theirs,
+               "speedup_median": theirs["median"] / mine["median"], "max_rel_diff": float(np.max(np.abs(a / b - 1.0)))}
+        for d in (mine, theirs):
+            for k in ("median", "min", "max"):
+                d[k] *= 1e6
+        out["rows"].append(row)
+        log(f"single: {name:<32.32} {mine['median']:9.1f} us (min {mine['min']:.1f}, max {mine['max']:.1f})  "
+            f"{peer_name} {theirs['median']:9.1f} us  x{row['speedup_median']:.1f}  rel diff {row['max_rel_diff']:.1e}")
+    if td:
+        out["first_value_and_grad"] = _first_td_grad(profile, log)
+    return out
+
+
+def _first_td_grad(profile, log) -> dict:
+    """Wall time of the first ``jax.jit(jax.value_and_grad(...))`` call of one design's time-domain
+    RMS objective (trace + compile + run), in a fresh process, without the persistent cache."""
+    code = ("import time, jax, jax.numpy as jnp, tmdopt; t0 = time.perf_counter(); car = tmdopt.QuarterCar.paper(); "
+            "p = tmdopt.random_profile(jax.random.PRNGKey(0), tmdopt.ISO8608('C', 20.0), length=400.0, dt=1e-3); "
+            "jax.block_until_ready(p.x0); t0 = time.perf_counter()\n"
+            "def f(th):\n    r = tmdopt.simulate(car, tmdopt.TMD(66.4, th[0], th[1]), p).rms\n    return r.acc + 100.0 * r.sws\n"
+            "g = jax.jit(jax.value_and_grad(f)); jax.block_until_ready(g(jnp.asarray([4000.0, 300.0])))\n"
+            "first = time.perf_counter() - t0; t0 = time.perf_counter()\n"
+            "for _ in range(20): jax.block_until_ready(g(jnp.asarray([4000.0, 300.0])))\n"
+            "print(first, (time.perf_counter() - t0) / 20)")
+    firsts, runs = [], []
+    for _ in range(3):
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=dict(os.environ, TMDOPT_CACHE="0"))
+        if p.returncode != 0:
+            return {"error": p.stderr.strip().splitlines()[-1:]}
+        a, b = (float(x) for x in p.stdout.split())
+        firsts.append(a)
+        runs.append(b)
+    res = {"first_call_s": {"median": float(np.median(firsts)), "min": min(firsts), "max": max(firsts), "repeats": 3},
+           "run_ms": float(np.median(runs)) * 1e3}
+    log(f"single: first TD value+grad call {res['first_call_s']['median']:.2f} s (min {min(firsts):.2f}, max {max(firsts):.2f}); "
+        f"then {res['run_ms']:.2f} ms")
+    return res
+
+
+# ------------------------------------------------------------------ section: sweep throughput
+def _scipy_sweep_rate(peer, spec, n: int = 200) -> float:
+    """Points (design x payload x road) per second of a scipy loop: one Lyapunov solve per design and
+    payload (the payload changes the body mass: matrices from tmdopt's builder), scaled for each road."""
+    import scipy.linalg
+
+    pay = spec["payloads"]
+    A1 = {}
+    for j, pl in enumerate(pay):  # affine in (k, c) for each payload
+        base = quarter_car_state_space(CAR._replace(mb=CAR.mb + pl), TMD(66.4, 0.0, 0.0))
+        dk = quarter_car_state_space(CAR._replace(mb=CAR.mb + pl), TMD(66.4, 1.0, 0.0))
+        dc = quarter_car_state_space(CAR._replace(mb=CAR.mb + pl), TMD(66.4, 0.0, 1.0))
+        A1[j] = [(np.asarray(x.A), np.asarray(x.C[:3])) for x in (base, dk, dc)]
+    BB = peer.BB
+    q = np.asarray(tmdopt.RoadPSD(spec["gd0"], spec["speed"], 2.0, 0.1).velocity_intensity)
+    t0 = time.perf_counter()
+    count = 0
+    for i in range(min(n, len(spec["k"]))):
+        for j in range(len(pay)):
+            (A0, C0), (Ak, Ck), (Ac, Cc) = A1[j]
+            A = A0 + spec["k"][i] * (Ak - A0) + spec["c"][i] * (Ac - A0)
+            Cm = C0 + spec["k"][i] * (Ck - C0) + spec["c"][i] * (Cc - C0)
+            P = scipy.linalg.solve_continuous_lyapunov(A, -BB)
+            np.sqrt(np.outer(q, np.maximum(np.einsum("qi,ij,qj->q", Cm, P, Cm), 0.0)))
+            count += q.size
+    return count / (time.perf_counter() - t0)
+
+
+def bench_sweep(shape, repeats: int, log, multi: bool = True) -> dict:
+    """``tmdopt.sweep`` throughput on one device (this process), 4 forced CPU devices (a fresh process)
+    and 2 processes x 2 devices joined by ``jax.distributed`` (:mod:`tmdopt.cluster`), against a scipy loop."""
+    from tmdopt import cluster
+
+    spec = cluster.sweep_spec(*shape)
+    points = int(np.prod(shape))
+    out = {"shape": list(shape), "points": points, "rows": [], "notes": []}
+    ref = np.stack(cluster.sweep_of_spec(spec))
+    t = _spread(lambda: cluster.sweep_of_spec(spec), repeats, min_repeat_s=0.0)
+    out["rows"].append({"impl": "tmdopt.sweep, 1 device (this process)", "devices": jax.device_count(), "processes": 1,
+                        "s": t, "points_per_s": points / t["median"], "bitwise_equal_to_1_device": True})
+    runs = [("tmdopt.sweep, 4 forced CPU devices", 1, 4)] + ([("tmdopt.sweep, 2 processes x 2 devices (jax.distributed, 127.0.0.1)", 2, 2)]
+                                                             if multi else [])
+    for name, procs, devs in runs:
+        times, err, same = [], None, None
+        for _ in range(repeats if procs == 1 else max(1, repeats // 2)):
+            r = cluster.local_sweep(spec, processes=procs, devices=devs)
+            if not r["ok"]:
+                err = r["error"]
+                break
+            times.append(r["sweep_s"])
+            same = r["result"].tobytes() == ref.tobytes()
+        row = {"impl": name, "devices": procs * devs, "processes": procs, "error": err, "bitwise_equal_to_1_device": same}
+        if times:
+            row["s"] = {"median": float(np.median(times)), "min": min(times), "max": max(times), "repeats": len(times)}
+            row["points_per_s"] = points / row["s"]["median"]
+        out["rows"].append(row)
+    try:
+        rate = _scipy_sweep_rate(_ScipyQC(), spec)
+        out["scipy_loop_points_per_s"] = rate
+    except ImportError as e:
+        out["notes"].append(f"scipy not available: {e}")
+        rate = None
+    for row in out["rows"]:
+        if rate and "points_per_s" in row:
+            row["speedup_vs_scipy"] = row["points_per_s"] / rate
+        log(f"sweep: {row['impl']:<62.62} " + (f"{row['points_per_s']:.3g} points/s" if "points_per_s" in row else
+                                              f"failed: {row['error']}") + f"  bitwise = 1 device: {row['bitwise_equal_to_1_device']}")
+    if rate:
+        log(f"sweep: scipy loop {rate:.3g} points/s")
+    return out
+
+
+# ------------------------------------------------------------------ section: memory and the compile cache
+# VmHWM (Linux): the peak RSS of this process image; ru_maxrss would include the parent's peak at fork
+_RSS_WRAPPER = ("import atexit, resource, runpy, sys\n"
+                "def _rss():\n"
+                "    try:\n"
+                "        kib = [int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM:')][0]\n"
+                "    except (OSError, IndexError):\n"
+                "        kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+                "    sys.stderr.write('\\nmax_rss_kib %d\\n' % kib)\n"
+                "atexit.register(_rss)\n")
+
+
+def _peak_rss(code: str, env=None):
+    """Peak RSS (MiB) of a fresh Python process running ``code`` (its ``VmHWM``; ``ru_maxrss`` off Linux)."""
+    p = subprocess.run([sys.executable, "-c", _RSS_WRAPPER + code], capture_output=True, text=True,
+                       env=dict(os.environ, **(env or {})))
+    for line in p.stderr.splitlines()[::-1]:
+        if line.startswith("max_rss_kib "):
+            return int(line.split()[1]) / 1024.0, p.returncode
+    return None, p.returncode
+
+
+def bench_memory(log) -> dict:
+    main_job = "sys.argv = ['tmdopt.optimize', '--mu', '0.2']\nrunpy.run_module('tmdopt.optimize', run_name='__main__')\n"
+    h2 = ("import numpy as np, jax, tmdopt\nrng = np.random.default_rng(0)\n"
+          "tmd = tmdopt.TMD(66.4, rng.uniform(1e3, 6e3, 100000), rng.uniform(20.0, 400.0, 100000))\n"
+          "jax.block_until_ready(tmdopt.h2_metrics(tmdopt.QuarterCar.paper(), tmd, tmdopt.ISO8608('C', 20.0)))\n")
+    base = "import tmdopt\n"
+    out = {}
+    for key, code in (("import_tmdopt", base), ("main_job", main_job), ("h2_batch_1e5", h2)):
+        rss, rc = _peak_rss(code, {"TMDOPT_CACHE": "0"})
+        out[key] = {"max_rss_mib": rss, "returncode": rc}
+        log(f"memory: {key:<14} peak RSS {rss if rss is None else round(rss)} MiB (rc {rc})")
+    return out
+
+
+def bench_cache(repeats: int, log) -> dict:
+    """Wall time of ``python -m tmdopt.optimize --mu 0.2`` without the cache, with an empty cache
+    folder (cold) and with the folder a previous run filled (warm); stdout compared."""
+    import tempfile
+
+    cmd = [sys.executable, "-m", "tmdopt.optimize", "--mu", "0.2"]
+    out = {"command": "python -m tmdopt.optimize --mu 0.2", "rows": []}
+    stdouts = set()
+    with tempfile.TemporaryDirectory(prefix="tmdopt-bench-cache-") as tmp:
+        cases = {"no cache (TMDOPT_CACHE=0)": [], "cold (empty cache folder)": [], "warm (second run)": []}
+        for i in range(repeats):
+            folder = os.path.join(tmp, f"c{i}")
+            for name, env in (("no cache (TMDOPT_CACHE=0)", {"TMDOPT_CACHE": "0"}),
+                              ("cold (empty cache folder)", {"TMDOPT_CACHE_DIR": folder}),
+                              ("warm (second run)", {"TMDOPT_CACHE_DIR": folder})):
+                t0 = time.perf_counter()
+                p = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, **env))
+                cases[name].append(time.perf_counter() - t0)
+                stdouts.add(p.stdout if p.returncode == 0 else f"rc {p.returncode}")
+        for name, ts in cases.items():
+            row = {"case": name, "wall_s": {"median": float(np.median(ts)), "min": min(ts), "max": max(ts), "repeats": len(ts)}}
+            out["rows"].append(row)
+            log(f"cache: {name:<28} {row['wall_s']['median']:6.2f} s (min {min(ts):.2f}, max {max(ts):.2f})")
+        out["identical_stdout"] = len(stdouts) == 1
+        sizes = [os.path.getsize(os.path.join(r, f)) for r, _, fs in os.walk(tmp) for f in fs]
+        out["cache_folder_mib"] = sum(sizes) / repeats / 2**20
+    log(f"cache: identical stdout in every run: {out['identical_stdout']}; folder {out['cache_folder_mib']:.2f} MiB")
     return out
 
 
@@ -526,6 +768,80 @@ def _fmt(x, spec=".3g"):
     if isinstance(x, (int, np.integer)):
         return str(x)
     return format(x, spec)
+
+
+def _ms(d, scale=1.0, spec=".3g"):
+    """'median (min–max)' of a spread dict."""
+    return f"{format(d['median'] * scale, spec)} ({format(d['min'] * scale, spec)}–{format(d['max'] * scale, spec)})"
+
+
+def _markdown_single(res) -> list:
+    sg = res.get("single")
+    if not sg:
+        return []
+    L = ["## One design per call, from Python floats (what a person waits for)", ""]
+    if "skipped" in sg:
+        return L + [f"Skipped: {sg['skipped']}", ""]
+    L += ["Public calls with every input check, against the scipy equivalent of the same design; median "
+          f"(min–max) of {sg['rows'][0]['us_per_call']['repeats']} repeats.", "",
+          "| call | tmdopt (µs) | peer | peer (µs) | × peer (medians) | max rel. diff |", "|---|---:|---|---:|---:|---:|"]
+    for r in sg["rows"]:
+        L.append(f"| `{r['impl']}` | {_ms(r['us_per_call'])} | {r['peer']} | {_ms(r['peer_us_per_call'])} | "
+                 f"{r['speedup_median']:.1f} | {r['max_rel_diff']:.1e} |")
+    fg = sg.get("first_value_and_grad")
+    if fg and "first_call_s" in fg:
+        L += ["", f"First `jax.jit(jax.value_and_grad(...))` call of one design's time-domain RMS objective "
+              f"(20 s at 1 kHz; trace + compile + run, fresh process, no persistent cache): "
+              f"{_ms(fg['first_call_s'], spec='.2f')} s; then {fg['run_ms']:.2f} ms per call."]
+    elif fg:
+        L += ["", f"First time-domain value+gradient call failed: {fg.get('error')}"]
+    return L + [""]
+
+
+def _markdown_sweep(res) -> list:
+    sw = res.get("sweep")
+    if not sw:
+        return []
+    L = [f"## Sweep throughput (`tmdopt.sweep`, {' × '.join(map(str, sw['shape']))} designs × payloads × roads "
+         f"= {sw['points']:,} points, exact H2)", "",
+         "| run | devices | processes | time (s), median (min–max) | points/s | × scipy loop | = 1 device bitwise |",
+         "|---|---:|---:|---:|---:|---:|---|"]
+    for r in sw["rows"]:
+        if "s" in r:
+            L.append(f"| {r['impl']} | {r['devices']} | {r['processes']} | {_ms(r['s'])} | {r['points_per_s']:.3g} | "
+                     f"{_fmt(r.get('speedup_vs_scipy'), '.0f')} | {_fmt(r['bitwise_equal_to_1_device'])} |")
+        else:
+            L.append(f"| {r['impl']} | {r['devices']} | {r['processes']} | failed: {r['error']} | – | – | – |")
+    if sw.get("scipy_loop_points_per_s"):
+        L += ["", f"scipy loop: {sw['scipy_loop_points_per_s']:.3g} points/s (one `solve_continuous_lyapunov` per "
+              "design and payload, scaled for each road). Forced CPU devices share this machine's cores, so more "
+              "devices add no arithmetic here; the rows show that the sharded and the multi-process paths run and "
+              "agree bit for bit. The multi-process times are inside `tmdopt.sweep` (after one warm-up sweep), "
+              "gathering included."]
+    return L + [""]
+
+
+def _markdown_memory_cache(res) -> list:
+    L = []
+    mem = res.get("memory")
+    if mem:
+        L += ["## Peak memory of whole jobs (fresh processes: peak RSS, `VmHWM`; no persistent cache)", "",
+              "| job | peak RSS (MiB) |", "|---|---:|"]
+        labels = {"import_tmdopt": "`import tmdopt`", "main_job": "`python -m tmdopt.optimize --mu 0.2`",
+                  "h2_batch_1e5": "`tmdopt.h2_metrics` of 10^5 designs"}
+        for k, v in mem.items():
+            L.append(f"| {labels.get(k, k)} | {_fmt(v['max_rss_mib'], '.0f')} |")
+        L += [""]
+    ca = res.get("cache")
+    if ca:
+        L += [f"## Persistent compilation cache: `{ca['command']}`", "",
+              "| run | wall time (s), median (min–max) |", "|---|---:|"]
+        for r in ca["rows"]:
+            L.append(f"| {r['case']} | {_ms(r['wall_s'], spec='.2f')} |")
+        L += ["", f"Identical stdout in every run: {_fmt(ca['identical_stdout'])}; cache folder after one command "
+              f"{ca['cache_folder_mib']:.2f} MiB."]
+        L += [""]
+    return L
 
 
 def to_markdown(res: dict) -> str:
@@ -593,11 +909,9 @@ def to_markdown(res: dict) -> str:
             L.append(f"| {r['starts']} | {r['first_call_s']:.2f} | {r['run_s']:.3f} | {r['objective']:.10f} | "
                      f"{_fmt(s.get('run_s'))} | {_fmt(s.get('best_objective'), '.10f')} | {_fmt(r.get('objective_rel_diff'), '.1e')} | "
                      f"{_fmt(r.get('same_optimum_1e-6'))} | {_fmt(r.get('speedup_vs_slsqp'), '.1f')} |")
-        if "cold_cli" in op:
-            c = op["cold_cli"]
-            L += ["", f"Cold `{c['command']}`: {c['wall_s']:.2f} s (exit code {c['returncode']})."]
         L += [""]
-    L += ["## Memory", "", "| after section | max RSS (MiB) | device peak (MiB) |", "|---|---:|---:|"]
+    L += _markdown_single(res) + _markdown_sweep(res) + _markdown_memory_cache(res)
+    L += ["## Memory of this benchmark process", "", "| after section | max RSS (MiB) | device peak (MiB) |", "|---|---:|---:|"]
     for sec in ("h2", "time_domain", "optimize"):
         mem = res.get(sec, {}).get("memory")
         if mem:
@@ -621,14 +935,16 @@ def _clean(x):
     return x
 
 
-SECTIONS = ("h2", "time_domain", "optimize")
+SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep", "memory", "cache")
+QUICK_SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep")
 
 
-def run(quick: bool = False, sections=SECTIONS, log=print) -> dict:
+def run(quick: bool = False, sections=None, log=print) -> dict:
     """Run the benchmark; returns the results dict (see module docstring)."""
     t0 = time.perf_counter()
     from tmdopt.report import SCHEMA
 
+    sections = (QUICK_SECTIONS if quick else SECTIONS) if sections is None else sections
     res = {"schema": SCHEMA, "quick": quick, "machine": machine_info(), "sections": list(sections)}
     log(f"machine: {res['machine']['cpu']} ({res['machine']['cores']} cores), JAX device {res['machine']['jax_device']}")
     if "h2" in sections:
@@ -638,8 +954,15 @@ def run(quick: bool = False, sections=SECTIONS, log=print) -> dict:
         res["time_domain"] = bench_time_domain((1,) if quick else (1, 100, 1000), repeats=3 if quick else 7,
                                                peer_designs=1 if quick else 7, log=log, full=not quick)
     if "optimize" in sections:
-        res["optimize"] = bench_optimize((1,) if quick else (1, 64), repeats=2 if quick else 5,
-                                         cold_cli=not quick, log=log)
+        res["optimize"] = bench_optimize((1,) if quick else (1, 64), repeats=2 if quick else 5, log=log)
+    if "single" in sections:
+        res["single"] = bench_single(repeats=3 if quick else 7, log=log, td=not quick)
+    if "sweep" in sections:
+        res["sweep"] = bench_sweep((200, 5, 4) if quick else (10_000, 11, 10), repeats=3, log=log, multi=not quick)
+    if "memory" in sections:
+        res["memory"] = bench_memory(log)
+    if "cache" in sections:
+        res["cache"] = bench_cache(repeats=3, log=log)
     res["total_s"] = time.perf_counter() - t0
     return res
 
@@ -652,12 +975,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small sizes, under a minute")
     ap.add_argument("--out", default="results", help="output directory (default: results)")
-    ap.add_argument("--sections", default=",".join(SECTIONS), help=f"comma list from {','.join(SECTIONS)}")
+    ap.add_argument("--sections", default=None, help=f"comma list from {','.join(SECTIONS)} (default: all; "
+                    f"with --quick {','.join(QUICK_SECTIONS)})")
     return run_cli(PROG, ap, _main_body, argv, compile_cache=False)  # its compile timings must be real compiles
 
 
 def _main_body(args) -> int:
-    sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
+    if args.sections is None:
+        sections = QUICK_SECTIONS if args.quick else SECTIONS
+    else:
+        sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
     bad = [s for s in sections if s not in SECTIONS]
     if bad or not sections:
         raise CliError(f"--sections: unknown section {bad[0] if bad else args.sections!r}; "
