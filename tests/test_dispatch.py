@@ -76,3 +76,23 @@ def test_simulate_of_python_floats_matches_arrays_and_keeps_checks():
     bad = road.x0.at[5].set(jnp.nan)  # a new array: checked again
     with pytest.raises(ValueError, match="finite"):
         tmdopt.simulate(CAR, tmd, tmdopt.Profile(bad, road.dt))
+
+
+@settings(deadline=None, max_examples=15)
+@given(k=st.floats(-2e3, 2e4), c=st.floats(-300.0, 2e3), cb=st.floats(-500.0, 3000.0))
+def test_road_is_stable_matches_eigenvalues(k, c, cb):
+    """The closed-form Routh test of sine_metrics against numpy's eigenvalues of A (any sign)."""
+    car = CAR._replace(cb=cb)
+    tmd = TMD(66.4, k, c)
+    A = np.asarray(tmdopt.quarter_car_state_space(car, tmd).A)
+    re = np.linalg.eigvals(A).real
+    if np.min(np.abs(re)) < 1e-6 * np.max(np.abs(np.linalg.eigvals(A))):
+        return  # a mode on the imaginary axis: either answer is a rounding
+    got = bool(tmdopt.road_is_stable(tmdopt.quarter_car_model(True), tmdopt.quarter_car_params(car, tmd)))
+    assert got == bool(np.all(re < 0))
+    assert got == bool(tmdopt.is_stable(jnp.asarray(A)))
+
+
+def test_sine_metrics_of_an_unstable_traced_design_is_inf():
+    f = jax.jit(lambda c: tmdopt.sine_metrics(CAR, TMD(66.4, 4000.0, c), tmdopt.Sine(0.05, 2.0)).acc)
+    assert np.isinf(float(f(-2000.0))) and np.isfinite(float(f(300.0)))

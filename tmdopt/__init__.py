@@ -64,7 +64,7 @@ from tmdopt.presets import (  # noqa: E402
     wheel_tmd_model, wheel_tmd_outputs, wheel_tmd_params,
 )
 from tmdopt.sweep import sweep  # noqa: E402
-from tmdopt.h2 import road_h2_squared  # noqa: E402,F401
+from tmdopt.h2 import road_h2_squared, road_is_stable, road_transfer  # noqa: E402,F401
 from tmdopt.profiles import Harmonics, Profile, from_distance, harmonics, random_profile, sampled_profile, sine_profile, spatial_profile  # noqa: E402,F401
 from tmdopt.simulate import SimOutput, Simulation, discretize, simulate, simulate_ss  # noqa: E402,F401  (tmdopt.simulate is the function; the module stays in sys.modules)
 from tmdopt.nonlinear import NonlinearSpring, simulate_nonlinear  # noqa: E402,F401
@@ -135,7 +135,7 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'quarter_car_metric_vector', 'quarter_car_model', 'quarter_car_outputs', 'quarter_car_params',
     'quarter_car_plant', 'quarter_car_problem', 'quarter_car_state_matrix', 'quarter_car_state_space', 'QuarterCar',
     'QuarterCarSetup', 'random_profile', 'rel', 'resolve_bounds', 'response_at', 'result_of', 'RETUNE', 'ROAD',
-    'road_h2_squared', 'road_response', 'road_rms', 'road_rms_unchecked', 'road_samples', 'road_velocity',
+    'road_h2_squared', 'road_is_stable', 'road_response', 'road_rms', 'road_rms_unchecked', 'road_samples', 'road_transfer', 'road_velocity',
     'RoadPSD', 'robust_optimize', 'RobustResult', 'RobustStructure', 'safe_sqrt', 'sampled_profile', 'scalar_call',
     'SCALE_AS', 'SDOF', 'sdof_model', 'sdof_params', 'Seat', 'seat_metrics', 'seat_model', 'seat_outputs',
     'seat_params', 'SeatMetrics', 'SimOutput', 'simulate', 'simulate_nonlinear', 'simulate_ss', 'Simulation',

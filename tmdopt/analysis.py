@@ -18,7 +18,7 @@ import jax.numpy as jnp
 from tmdopt import checks
 from tmdopt.builder import StateSpace
 from tmdopt.dispatch import scalar_call
-from tmdopt.h2 import h2_squared, is_stable, road_h2_squared, safe_sqrt
+from tmdopt.h2 import astrom_integral, h2_squared, road_h2_squared, road_transfer, safe_sqrt
 from tmdopt.models import (
     TMD,
     QuarterCar,
@@ -279,10 +279,17 @@ def sine_metrics(car: QuarterCar, tmd: TMD | None, sine: Sine) -> Metrics:
 @jax.jit
 def _sine_metrics(car, tmd, sine):
     def one(car, tmd, sine):
-        ss = quarter_car_state_space(car, tmd)
-        H = freq_response(ss, jnp.reshape(sine.freq, (1,)))[0, :3, 0] * (2j * jnp.pi * sine.freq)
+        # closed-form H(s) = num(s/ω)/den(s/ω) from the road velocity (tmdopt.h2.road_transfer; the
+        # quarter car's acc, SWS and DTL have no feedthrough) and Routh stability on den: no matrix
+        # solve, ~4x cheaper per design than freq_response + is_stable
+        with_tmd = tmd is not None
+        model, outputs = quarter_car_model(with_tmd), quarter_car_outputs(with_tmd)[:3]
+        den, num, w, _ = road_transfer(model, quarter_car_params(car, tmd), outputs)
+        _, stable = astrom_integral(den, jnp.zeros_like(num[:, 0]))
+        jw = 2j * jnp.pi * sine.freq
+        H = jnp.polyval(num, jw / w) / jnp.polyval(den, jw / w) * jw  # per road displacement: x0 = v0 / s
         rms = sine.amplitude * jnp.abs(H) / jnp.sqrt(2.0)
-        rms = jnp.where(is_stable(ss.A), rms, jnp.inf)
+        rms = jnp.where(stable, rms, jnp.inf)
         return Metrics(*rms)
 
     return broadcast_map(one, car, tmd, sine)

@@ -375,24 +375,32 @@ def road_h2_squared(model, params, outputs) -> jnp.ndarray:
         raise ValueError("road_h2_squared needs a model with a road input")
     if any(e.b == _GROUND for e in model.springs + model.dampers):
         raise ValueError("road_h2_squared needs a model without elements to ground")
+    den, num, w, mask = road_transfer(model, params, outputs)
+    val, _ = astrom_integral(den, num)
+    val = val * w  # ‖H‖² = ω ∫ |H̃|²
+    return jnp.where(mask, jnp.inf, val)
+
+
+def road_transfer(model, params, outputs):
+    """Closed-form transfer functions from the road velocity, time-scaled (see :func:`road_h2_squared`).
+
+    ``H_i(s) = num[:, i](s/ω) / den(s/ω)`` for every output without direct feedthrough.
+
+    Args:
+        model, params, outputs: as in :func:`road_h2_squared` (the same requirements).
+
+    Returns:
+        ``(den (2n+1, *batch), num (2n, q, *batch), ω (*batch), feedthrough (q, *batch))``:
+        coefficients highest power first in ``s̃ = s / ω``, the time scale ω (1/s), and whether
+        an output has a direct feedthrough (its ``num`` then lacks the ``s̃^{2n}`` term).
+    """
+    if not model.has_road:
+        raise ValueError("road_transfer needs a model with a road input")
+    if any(e.b == _GROUND for e in model.springs + model.dampers):
+        raise ValueError("road_transfer needs a model without elements to ground")
     n = model.n_dof
-    leaves = [jnp.asarray(params[p], jnp.float64) for p in model.param_names]
-    batch = jnp.broadcast_shapes(*(x.shape for x in leaves))
-    p = dict(zip(model.param_names, leaves))  # broadcast lazily: scalar fields stay scalars
-    Mm, Cm, Km = _entries(model, p)
-    m = [Mm[i][i] for i in range(n)]
-    # time scale ω_s = (det K / det M)^(1/2n), the geometric mean of |poles|
-    detK, _ = _pdet_adj([[[Km[i][j]] for j in range(n)] for i in range(n)])
-    detK = detK[0]
-    detM = _prod(m)
-    ratio = detK / detM
-    ok = ratio > 0
-    w = jnp.where(ok, jnp.exp(jnp.log(jnp.where(ok, ratio, 1.0)) / (2 * n)), 1.0)
-    # scaled P(ω s̃) = (M ω²) s̃² + (C ω) s̃ + K, entries as polynomials in s̃
+    batch, p, m, w, P = _scaled_pencil(model, params)
     w2 = w * w
-    Ms = [[None if Mm[i][j] is None else Mm[i][j] * w2 for j in range(n)] for i in range(n)]
-    Cs = [[None if Cm[i][j] is None else Cm[i][j] * w for j in range(n)] for i in range(n)]
-    P = [[[Km[i][j], Cs[i][j], Ms[i][j]] for j in range(n)] for i in range(n)]
     delta, adj = _pdet_adj(P)
     mw = [x * w2 for x in m]
     N = [_psum([_pscale(adj[i][j], mw[j]) for j in range(n)]) for i in range(n)]
@@ -442,10 +450,51 @@ def road_h2_squared(model, params, outputs) -> jnp.ndarray:
     like = jnp.zeros(batch, jnp.float64)
     den = jnp.stack(_dense(delta, 2 * n + 1, like)[::-1])  # highest power first
     num = jnp.stack([jnp.stack(_dense(q, 2 * n, like)[::-1]) for q in nums], axis=1)  # (2n, q, *batch)
-    val, _ = astrom_integral(den, num)
-    val = val * w  # ‖H‖² = ω ∫ |H̃|²
     mask = jnp.stack([jnp.broadcast_to(f, batch) for f in feed])
-    return jnp.where(mask, jnp.inf, val)
+    return den, num, w, mask
+
+
+def _scaled_pencil(model, params):
+    """``(batch, p, m, ω_s, P)``: the parameters as arrays, the masses, the time scale
+    ``ω_s = (det K / det M)^(1/2n)`` (the geometric mean of |poles|) and the scaled pencil
+    ``P(ω s̃) = (M ω²) s̃² + (C ω) s̃ + K`` as an n×n nested list of polynomials in s̃."""
+    n = model.n_dof
+    leaves = [jnp.asarray(params[q], jnp.float64) for q in model.param_names]
+    batch = jnp.broadcast_shapes(*(x.shape for x in leaves))
+    p = dict(zip(model.param_names, leaves))  # broadcast lazily: scalar fields stay scalars
+    Mm, Cm, Km = _entries(model, p)
+    m = [Mm[i][i] for i in range(n)]
+    detK, _ = _pdet_adj([[[Km[i][j]] for j in range(n)] for i in range(n)])
+    ratio = detK[0] / _prod(m)
+    ok = ratio > 0
+    w = jnp.where(ok, jnp.exp(jnp.log(jnp.where(ok, ratio, 1.0)) / (2 * n)), 1.0)
+    w2 = w * w
+    Ms = [[None if Mm[i][j] is None else Mm[i][j] * w2 for j in range(n)] for i in range(n)]
+    Cs = [[None if Cm[i][j] is None else Cm[i][j] * w for j in range(n)] for i in range(n)]
+    return batch, p, m, w, [[[Km[i][j], Cs[i][j], Ms[i][j]] for j in range(n)] for i in range(n)]
+
+
+def road_is_stable(model, params) -> jnp.ndarray:
+    """Whether every mode is damped (Routh–Hurwitz on det(M s² + C s + K), time-scaled), elementwise.
+
+    The same test as :func:`is_stable` of the model's state matrix (whose characteristic
+    polynomial is that determinant), from the closed-form coefficients of :func:`road_h2_squared`:
+    no matrix products. Same model requirements as :func:`road_h2_squared`.
+
+    Args:
+        model: :class:`~tmdopt.builder.Model` (static).
+        params: mapping parameter name -> array; all broadcast to one batch shape.
+
+    Returns:
+        ``batch``-shaped booleans.
+    """
+    n = model.n_dof
+    batch, _, _, _, P = _scaled_pencil(model, params)
+    delta, _ = _pdet_adj(P)
+    like = jnp.zeros(batch, jnp.float64)
+    den = jnp.stack(_dense(delta, 2 * n + 1, like)[::-1])
+    _, stable = astrom_integral(den, jnp.zeros((2 * n,) + tuple(batch), jnp.float64))
+    return stable
 
 
 def _prod(xs):
