@@ -40,8 +40,11 @@ Several machines (multi-host / multi-process)
     ``jax.make_array_from_callback``, and the results are gathered back to
     every process with ``jax.experimental.multihost_utils.process_allgather``,
     so every process returns the full result. Every process must pass the same
-    arguments. This path follows JAX's multi-controller model but is not
-    exercised by tmdopt's tests (which run one process with 1 and 4 devices).
+    arguments. On CPU hosts JAX needs its gloo collectives for the gather:
+    ``jax.config.update("jax_cpu_collectives_implementation", "gloo")`` before
+    ``jax.distributed.initialize``. :mod:`tmdopt.cluster` runs this path with
+    several processes on one machine (loopback address); the tests check that
+    2 processes × 2 CPU devices give the one-process result bit for bit.
 """
 
 from __future__ import annotations
@@ -57,8 +60,8 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from tmdopt import checks
 from tmdopt.analysis import Metrics
 from tmdopt.comfort import WkMetrics, wk_metrics_unchecked
-from tmdopt.h2 import h2_squared, safe_sqrt
-from tmdopt.models import TMD, QuarterCar, quarter_car_state_space
+from tmdopt.h2 import road_h2_squared, safe_sqrt
+from tmdopt.models import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
 from tmdopt.roads import RoadPSD
 
 SWEEP_METRICS = ("h2", "wk")
@@ -66,8 +69,10 @@ SWEEP_METRICS = ("h2", "wk")
 
 
 def _h2_point(car, tmd, road):
-    var = h2_squared(quarter_car_state_space(car, tmd), 0, "astrom")[:3] * road.velocity_intensity
-    return Metrics(*safe_sqrt(var))
+    # the closed-form coefficients of tmdopt.h2_metrics (elementwise; ~30x cheaper per point than
+    # Faddeev-LeVerrier on the state space under vmap)
+    var = road_h2_squared(quarter_car_model(True), quarter_car_params(car, tmd), quarter_car_outputs(True)[:3])
+    return Metrics(*safe_sqrt(var * road.velocity_intensity))
 
 
 def _point(metric, car, tmd, road):
