@@ -23,10 +23,10 @@ from tmdopt import compile_cache as cc
 def test_folder_is_keyed_by_versions_and_machine(monkeypatch, tmp_path):
     import tmdopt
 
-    monkeypatch.delenv(cc.DIR_ENV, raising=False)
+    monkeypatch.delenv(cc.CACHE_DIR_ENV, raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert cc.cache_root() == str(tmp_path / "xdg" / "tmdopt")
-    monkeypatch.setenv(cc.DIR_ENV, str(tmp_path / "mine"))
+    monkeypatch.setenv(cc.CACHE_DIR_ENV, str(tmp_path / "mine"))
     assert cc.cache_root() == str(tmp_path / "mine")
     name = os.path.basename(cc.cache_dir())
     assert os.path.dirname(cc.cache_dir()) == str(tmp_path / "mine")
@@ -37,21 +37,21 @@ def test_folder_is_keyed_by_versions_and_machine(monkeypatch, tmp_path):
 @pytest.mark.parametrize("value, expected", [("", None), ("1", True), ("on", True), ("TRUE", True), ("0", False),
                                              ("off", False), ("no", False)])
 def test_setting(monkeypatch, value, expected):
-    monkeypatch.setenv(cc.ENV, value)
-    assert cc.setting() is expected
+    monkeypatch.setenv(cc.CACHE_ENV, value)
+    assert cc.cache_setting() is expected
 
 
 def test_bad_setting_names_the_variable(monkeypatch):
-    monkeypatch.setenv(cc.ENV, "maybe")
+    monkeypatch.setenv(cc.CACHE_ENV, "maybe")
     with pytest.raises(ValueError, match="TMDOPT_CACHE.*'maybe'"):
-        cc.setting()
+        cc.cache_setting()
     with pytest.raises(ValueError, match="TMDOPT_CACHE"):
         cc.enable_compile_cache()
     assert cc.enable_from_env() is None  # importing tmdopt never fails on it
 
 
 def test_off_means_off(monkeypatch, tmp_path):
-    monkeypatch.setenv(cc.ENV, "0")
+    monkeypatch.setenv(cc.CACHE_ENV, "0")
     assert cc.enable_compile_cache(str(tmp_path / "c")) is None
     assert not (tmp_path / "c").exists()
 
@@ -63,21 +63,21 @@ def test_entries_round_trip_and_reject_bad_ones(tmp_path):
     assert c.get("k1") is None
     c.put("k1", payload)
     assert c.get("k1") == payload
-    assert [p.name for p in (tmp_path / "c").iterdir()] == ["k1" + cc.SUFFIX]  # no temporary file left
+    assert [p.name for p in (tmp_path / "c").iterdir()] == ["k1" + cc.CACHE_SUFFIX]  # no temporary file left
     before = cc.cache_info()["rejected"]
     # foreign: another key's valid entry copied over
     c.put("k2", b"other executable")
     shutil.copy(c.file("k2"), c.file("k1"))
     assert c.get("k1") is None
     # garbled: one byte flipped in the executable, in the digest, in the magic
-    for pos in (-1, len(cc.MAGIC) + 3, 0):
+    for pos in (-1, len(cc.CACHE_MAGIC) + 3, 0):
         c.put("k1", payload)
         data = bytearray(c.file("k1").read_bytes())
         data[pos] ^= 0x40
         c.file("k1").write_bytes(bytes(data))
         assert c.get("k1") is None
     # truncated, empty, and a plain (unverified) JAX entry under our name
-    for data in (c.file("k2").read_bytes()[:-3], b"", cc.MAGIC, b"\x00\x00\x00\x01" + payload):
+    for data in (c.file("k2").read_bytes()[:-3], b"", cc.CACHE_MAGIC, b"\x00\x00\x00\x01" + payload):
         c.file("k1").write_bytes(data)
         assert c.get("k1") is None
     assert cc.cache_info()["rejected"] - before == 1 + 3 + 4
@@ -104,7 +104,7 @@ def _entries(folder):
 @pytest.fixture(scope="module")
 def cold_and_warm(tmp_path_factory):
     root = tmp_path_factory.mktemp("cache")
-    env = {cc.DIR_ENV: str(root)}
+    env = {cc.CACHE_DIR_ENV: str(root)}
     cold = _run(env)
     assert cold.returncode == 0, cold.stderr[-2000:]
     (folder,) = [os.path.join(root, d) for d in os.listdir(root)]
@@ -118,7 +118,7 @@ def cold_and_warm(tmp_path_factory):
 def test_second_run_is_bit_identical_and_compiles_nothing(cold_and_warm):
     _, folder, cold, warm, after_cold = cold_and_warm
     assert cold.stdout and warm.stdout == cold.stdout
-    assert any(n.startswith("jit__solve_jit") and n.endswith(cc.SUFFIX) for n in after_cold)
+    assert any(n.startswith("jit__solve_jit") and n.endswith(cc.CACHE_SUFFIX) for n in after_cold)
     assert _entries(folder) == after_cold  # every program came from the cache: nothing rewritten
     assert not [n for n in after_cold if n.startswith(".tmp-")]
 
@@ -126,10 +126,10 @@ def test_second_run_is_bit_identical_and_compiles_nothing(cold_and_warm):
 @pytest.mark.slow
 def test_corrupt_and_foreign_entries_are_ignored_not_trusted(cold_and_warm, tmp_path):
     _, _, cold, _, _ = cold_and_warm
-    first = _run({cc.DIR_ENV: str(tmp_path)})
+    first = _run({cc.CACHE_DIR_ENV: str(tmp_path)})
     assert first.returncode == 0 and first.stdout == cold.stdout
     (work,) = list(tmp_path.iterdir())
-    files = sorted(p for p in work.iterdir() if p.name.endswith(cc.SUFFIX))
+    files = sorted(p for p in work.iterdir() if p.name.endswith(cc.CACHE_SUFFIX))
     solve = [p for p in files if p.name.startswith("jit__solve_jit")][0]
     others = [p for p in files if p != solve]
     # the solver's entry replaced by another program's valid entry (foreign), the rest
@@ -142,25 +142,25 @@ def test_corrupt_and_foreign_entries_are_ignored_not_trusted(cold_and_warm, tmp_
         else:
             data[len(data) // 2] ^= 0xFF
             p.write_bytes(bytes(data))
-    p = _run({cc.DIR_ENV: str(tmp_path)})
+    p = _run({cc.CACHE_DIR_ENV: str(tmp_path)})
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout == cold.stdout and "Traceback" not in p.stderr
     # every bad entry was treated as a miss and rewritten with a valid one (same keys)
-    assert sorted(q for q in work.iterdir() if q.name.endswith(cc.SUFFIX)) == files
+    assert sorted(q for q in work.iterdir() if q.name.endswith(cc.CACHE_SUFFIX)) == files
     good = cc.VerifiedFileCache(str(work))
     for f in files:
-        assert good.get(f.name[: -len(cc.SUFFIX)]) is not None, f.name
+        assert good.get(f.name[: -len(cc.CACHE_SUFFIX)]) is not None, f.name
 
 
 @pytest.mark.slow
 def test_two_processes_share_an_empty_folder(tmp_path):
-    env = dict(os.environ, **{cc.DIR_ENV: str(tmp_path)})
+    env = dict(os.environ, **{cc.CACHE_DIR_ENV: str(tmp_path)})
     env.pop("JAX_COMPILATION_CACHE_DIR", None)
     procs = [subprocess.Popen(CMD, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env) for _ in range(2)]
     outs = [p.communicate(timeout=600) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], outs[0][1][-2000:]
     assert outs[0][0] == outs[1][0]
-    again = _run({cc.DIR_ENV: str(tmp_path)})
+    again = _run({cc.CACHE_DIR_ENV: str(tmp_path)})
     assert again.returncode == 0 and again.stdout == outs[0][0]
     (folder,) = list(tmp_path.iterdir())
     assert not [p for p in folder.iterdir() if p.name.startswith(".tmp-")]
@@ -168,8 +168,8 @@ def test_two_processes_share_an_empty_folder(tmp_path):
 
 @pytest.mark.slow
 def test_switched_off_writes_nothing(tmp_path):
-    p = _run({cc.DIR_ENV: str(tmp_path), cc.ENV: "0"})
+    p = _run({cc.CACHE_DIR_ENV: str(tmp_path), cc.CACHE_ENV: "0"})
     assert p.returncode == 0, p.stderr[-2000:]
     assert list(tmp_path.iterdir()) == []
-    bad = _run({cc.DIR_ENV: str(tmp_path), cc.ENV: "sometimes"})
+    bad = _run({cc.CACHE_DIR_ENV: str(tmp_path), cc.CACHE_ENV: "sometimes"})
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "TMDOPT_CACHE" in bad.stderr

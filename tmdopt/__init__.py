@@ -108,45 +108,50 @@ from tmdopt.builder import Matrices  # noqa: E402
 
 __version__ = "0.1.0"
 
-from tmdopt.compile_cache import cache_info, enable_compile_cache, enable_from_env as _enable_from_env  # noqa: E402
+from tmdopt.compile_cache import (  # noqa: E402
+    CACHE_DIR_ENV, CACHE_ENV, CACHE_MAGIC, CACHE_SUFFIX, VerifiedFileCache, cache_dir, cache_info, cache_root, cache_setting,
+    enable_compile_cache, enable_for_cli, enable_from_env,
+)
 
 from tmdopt.cluster import SPEC_FIELDS, local_sweep, sweep_of_spec, sweep_spec  # noqa: E402
 from tmdopt.dispatch import MAX_PACKED, scalar_call  # noqa: E402
 
-_enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for library use too (see tmdopt.compile_cache)
+enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for library use too (see tmdopt.compile_cache)
 
 __all__ = [  # every public name of the library modules, sorted (the CLI mains live in tmdopt.cli)
     'acc', 'append_wk', 'astrom_integral', 'at_bound', 'attach_tmd', 'Baseline', 'BASELINE_DESCRIPTIONS',
-    'BASELINE_LABELS', 'BASELINES', 'baselines', 'batch_shape', 'broadcast_map', 'cache_info', 'canonical_tune',
-    'check_dt', 'check_options', 'chunked_elementwise', 'COMFORT_BANDS', 'comfort_label', 'COMPACT_BELOW', 'constrained_minimize',
-    'Constraint', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK', 'default_bounds', 'DEFAULT_CHUNK',
-    'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'den_hartog', 'Design', 'design_of',
-    'design_road_grid', 'Detuning', 'detuning', 'Discrete', 'discretize', 'disp', 'distinct_optima',
-    'enable_compile_cache', 'epsilon_front', 'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against',
-    'finalize', 'Force', 'force', 'freq_response', 'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve',
-    'GROUND', 'h2_metrics', 'h2_squared', 'harmonic_optimize', 'Harmonics', 'harmonics', 'HarmonicStructure',
-    'history_psd', 'improvement', 'is_stable', 'ISO8608', 'ISO8608_GD0', 'lagrangian', 'line_search_step',
-    'LineSearchStep', 'local_sweep', 'LoopState', 'Mass', 'Matrices', 'MAX_EIG_DT', 'MAX_PACKED', 'max_violation',
-    'METHODS', 'metric_vector', 'METRICS', 'Metrics', 'metrics_dict', 'metrics_of', 'Model', 'multiplier_update',
-    'MultiplierUpdate', 'N0', 'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize',
-    'OptimizeResult', 'Output', 'output_psd', 'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH', 'paper_tmd',
-    'parse_baselines', 'parse_constraints', 'parse_objective', 'parse_weights', 'PASSIVE_CONSTRAINTS', 'PAYLOAD',
-    'payload_masses', 'peak_response', 'pick_best', 'PlacementMetrics', 'Plant', 'plot_front', 'prepare', 'Profile',
-    'quarter_car_metric_vector', 'quarter_car_model', 'quarter_car_outputs', 'quarter_car_params',
-    'quarter_car_plant', 'quarter_car_problem', 'quarter_car_state_matrix', 'quarter_car_state_space', 'QuarterCar',
-    'QuarterCarSetup', 'random_profile', 'rel', 'resolve_bounds', 'response_at', 'result_of', 'RETUNE', 'ROAD',
-    'road_h2_squared', 'road_is_stable', 'road_response', 'road_rms', 'road_rms_unchecked', 'road_samples', 'road_transfer', 'road_velocity',
-    'RoadPSD', 'robust_optimize', 'RobustResult', 'RobustStructure', 'safe_sqrt', 'sampled_profile', 'scalar_call',
-    'SCALE_AS', 'SDOF', 'sdof_model', 'sdof_params', 'Seat', 'seat_metrics', 'seat_model', 'seat_outputs',
-    'seat_params', 'SeatMetrics', 'SimOutput', 'simulate', 'simulate_nonlinear', 'simulate_ss', 'Simulation',
-    'Sine', 'sine_metrics', 'sine_profile', 'sine_story', 'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_lyapunov',
+    'BASELINE_LABELS', 'BASELINES', 'baselines', 'batch_shape', 'broadcast_map', 'cache_dir', 'CACHE_DIR_ENV',
+    'CACHE_ENV', 'cache_info', 'CACHE_MAGIC', 'cache_root', 'cache_setting', 'CACHE_SUFFIX', 'canonical_tune',
+    'check_dt', 'check_options', 'chunked_elementwise', 'COMFORT_BANDS', 'comfort_label', 'COMPACT_BELOW',
+    'constrained_minimize', 'Constraint', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK', 'default_bounds',
+    'DEFAULT_CHUNK', 'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP', 'den_hartog', 'Design',
+    'design_of', 'design_road_grid', 'Detuning', 'detuning', 'Discrete', 'discretize', 'disp', 'distinct_optima',
+    'enable_compile_cache', 'enable_for_cli', 'enable_from_env', 'epsilon_front', 'excitation_of', 'expm',
+    'FAST_COMPILE', 'feasible_against', 'finalize', 'Force', 'force', 'freq_response', 'from_distance', 'Front',
+    'FRONT_METRICS', 'gauss_solve', 'GROUND', 'h2_metrics', 'h2_squared', 'harmonic_optimize', 'Harmonics',
+    'harmonics', 'HarmonicStructure', 'history_psd', 'improvement', 'is_stable', 'ISO8608', 'ISO8608_GD0',
+    'lagrangian', 'line_search_step', 'LineSearchStep', 'local_sweep', 'LoopState', 'Mass', 'Matrices',
+    'MAX_EIG_DT', 'MAX_PACKED', 'max_violation', 'METHODS', 'metric_vector', 'METRICS', 'Metrics', 'metrics_dict',
+    'metrics_of', 'Model', 'multiplier_update', 'MultiplierUpdate', 'N0', 'nondominated',
+    'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize', 'OptimizeResult', 'Output', 'output_psd',
+    'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints',
+    'parse_objective', 'parse_weights', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses', 'peak_response',
+    'pick_best', 'PlacementMetrics', 'Plant', 'plot_front', 'prepare', 'Profile', 'quarter_car_metric_vector',
+    'quarter_car_model', 'quarter_car_outputs', 'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem',
+    'quarter_car_state_matrix', 'quarter_car_state_space', 'QuarterCar', 'QuarterCarSetup', 'random_profile', 'rel',
+    'resolve_bounds', 'response_at', 'result_of', 'RETUNE', 'ROAD', 'road_h2_squared', 'road_is_stable',
+    'road_response', 'road_rms', 'road_rms_unchecked', 'road_samples', 'road_transfer', 'road_velocity', 'RoadPSD',
+    'robust_optimize', 'RobustResult', 'RobustStructure', 'safe_sqrt', 'sampled_profile', 'scalar_call', 'SCALE_AS',
+    'SDOF', 'sdof_model', 'sdof_params', 'Seat', 'seat_metrics', 'seat_model', 'seat_outputs', 'seat_params',
+    'SeatMetrics', 'SimOutput', 'simulate', 'simulate_nonlinear', 'simulate_ss', 'Simulation', 'Sine',
+    'sine_metrics', 'sine_profile', 'sine_story', 'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_lyapunov',
     'solve_one', 'SolveResult', 'SolverOptions', 'spatial_profile', 'SPEC_FIELDS', 'spectral_band',
     'spectral_metrics', 'SPECTRAL_POINTS', 'spectral_radius', 'spectral_radius_bound', 'SPLIT_FROM',
     'SPLIT_THREADS', 'Spring', 'start_points', 'StateSpace', 'Structure', 'sweep', 'SWEEP_METRICS', 'sweep_of_spec',
     'sweep_spec', 'time_scale', 'TMD', 'tmd_from_ratios', 'transfer_coefficients', 'TuningProblem',
     'two_tmd_metrics', 'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'VARIABLES',
-    'vel', 'warburton_h2_force', 'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch',
-    'wheel_tmd_metrics', 'wheel_tmd_model', 'wheel_tmd_outputs', 'wheel_tmd_params', 'without_stroke', 'WK', 'wk',
-    'wk_filter', 'wk_h2_squared', 'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked', 'wk_road_response',
-    'wk_state_space', 'WkMetrics', 'WkParams',
+    'vel', 'VerifiedFileCache', 'warburton_h2_force', 'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front',
+    'welch', 'wheel_tmd_metrics', 'wheel_tmd_model', 'wheel_tmd_outputs', 'wheel_tmd_params', 'without_stroke',
+    'WK', 'wk', 'wk_filter', 'wk_h2_squared', 'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked',
+    'wk_road_response', 'wk_state_space', 'WkMetrics', 'WkParams',
 ]

@@ -26,7 +26,7 @@ Why it cannot give a wrong result
     Within a folder, JAX's key of an entry is a SHA-256 of the program (its StableHLO),
     the jaxlib version, the backend, the XLA flags and the compile options, so a changed
     program never finds an old entry. tmdopt stores each entry as
-    ``MAGIC + SHA-256(key + executable) + executable`` (:class:`VerifiedFileCache`) and
+    ``CACHE_MAGIC + SHA-256(key + executable) + executable`` (:class:`VerifiedFileCache`) and
     writes it atomically (temporary file + rename): a truncated, garbled or foreign entry
     (another key's file copied over, a half-written file) fails the check and is treated
     as a miss: the program is compiled and the entry rewritten. Two processes can share a
@@ -52,14 +52,14 @@ import tempfile
 
 import jax
 
-ENV = "TMDOPT_CACHE"
+CACHE_ENV = "TMDOPT_CACHE"
 """Environment variable: ``0``/``off``/``false``/``no`` disables the cache (also for the
 commands), ``1``/``on``/``true``/``yes`` enables it for the library too."""
-DIR_ENV = "TMDOPT_CACHE_DIR"
+CACHE_DIR_ENV = "TMDOPT_CACHE_DIR"
 """Environment variable: the cache's base folder (default ``$XDG_CACHE_HOME/tmdopt`` or ``~/.cache/tmdopt``)."""
-MAGIC = b"TMDOPTC1"
+CACHE_MAGIC = b"TMDOPTC1"
 """First bytes of every entry tmdopt writes (format version 1)."""
-SUFFIX = "-tmdopt"
+CACHE_SUFFIX = "-tmdopt"
 """File name suffix of an entry (``<JAX key>-tmdopt``; JAX's own files end in ``-cache``)."""
 
 _ON = ("1", "on", "true", "yes")
@@ -67,26 +67,26 @@ _OFF = ("0", "off", "false", "no")
 _state = {"path": None, "verified": False, "rejected": 0}
 
 
-def setting() -> bool | None:
+def cache_setting() -> bool | None:
     """``True``/``False`` when ``TMDOPT_CACHE`` says on/off, ``None`` when it is unset or empty.
 
     Raises:
         ValueError: any other value (naming the variable and the value).
     """
-    raw = os.environ.get(ENV, "").strip().lower()
+    raw = os.environ.get(CACHE_ENV, "").strip().lower()
     if not raw:
         return None
     if raw in _ON:
         return True
     if raw in _OFF:
         return False
-    raise ValueError(f"{ENV} must be one of {'/'.join(_ON + _OFF)}, got {os.environ[ENV]!r}")
+    raise ValueError(f"{CACHE_ENV} must be one of {'/'.join(_ON + _OFF)}, got {os.environ[CACHE_ENV]!r}")
 
 
 def cache_root() -> str:
     """The base folder: ``$TMDOPT_CACHE_DIR``, ``$XDG_CACHE_HOME/tmdopt`` or ``~/.cache/tmdopt``."""
-    if os.environ.get(DIR_ENV):
-        return os.path.abspath(os.path.expanduser(os.environ[DIR_ENV]))
+    if os.environ.get(CACHE_DIR_ENV):
+        return os.path.abspath(os.path.expanduser(os.environ[CACHE_DIR_ENV]))
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return os.path.join(os.path.abspath(base), "tmdopt")
 
@@ -118,7 +118,7 @@ def _digest(key: str, payload: bytes) -> bytes:
 
 
 class VerifiedFileCache:
-    """Cache entries as files ``<key>-tmdopt`` holding ``MAGIC + SHA-256(key, payload) + payload``.
+    """Cache entries as files ``<key>-tmdopt`` holding ``CACHE_MAGIC + SHA-256(key, payload) + payload``.
 
     :meth:`get` returns ``None`` (a miss) for a missing, truncated, garbled or foreign entry;
     :meth:`put` writes atomically (temporary file in the folder, then rename). Used by JAX's
@@ -134,7 +134,7 @@ class VerifiedFileCache:
 
     def file(self, key: str) -> pathlib.Path:
         """The entry's file."""
-        return self._path / f"{key}{SUFFIX}"
+        return self._path / f"{key}{CACHE_SUFFIX}"
 
     def get(self, key: str) -> bytes | None:
         """The payload stored under ``key``, or ``None`` if there is no valid entry."""
@@ -142,8 +142,9 @@ class VerifiedFileCache:
             data = self.file(key).read_bytes()
         except OSError:
             return None
-        head = len(MAGIC) + 32
-        if len(data) <= head or data[: len(MAGIC)] != MAGIC or data[len(MAGIC) : head] != _digest(key, data[head:]):
+        head = len(CACHE_MAGIC) + 32
+        magic, digest = data[: len(CACHE_MAGIC)], data[len(CACHE_MAGIC) : head]
+        if len(data) <= head or magic != CACHE_MAGIC or digest != _digest(key, data[head:]):
             _state["rejected"] += 1
             return None
         return data[head:]
@@ -153,7 +154,7 @@ class VerifiedFileCache:
         fd, tmp = tempfile.mkstemp(dir=self._path, prefix=".tmp-")
         try:
             with os.fdopen(fd, "wb") as f:
-                f.write(MAGIC + _digest(key, value) + value)
+                f.write(CACHE_MAGIC + _digest(key, value) + value)
             os.replace(tmp, self.file(key))
         except BaseException:
             if os.path.exists(tmp):
@@ -162,7 +163,7 @@ class VerifiedFileCache:
 
     def clear(self) -> None:
         """Remove every entry."""
-        for p in self._path.glob(f"*{SUFFIX}"):
+        for p in self._path.glob(f"*{CACHE_SUFFIX}"):
             p.unlink(missing_ok=True)
 
 
@@ -203,7 +204,7 @@ def enable_compile_cache(path: str | None = None) -> str | None:
     Raises:
         ValueError: ``TMDOPT_CACHE`` has a value other than on/off words.
     """
-    if setting() is False:
+    if cache_setting() is False:
         return None
     if path is None and _state["path"]:
         return _state["path"]  # already on
@@ -235,7 +236,7 @@ def enable_from_env() -> str | None:
 
     A bad ``TMDOPT_CACHE`` value leaves the cache off here (the commands report it)."""
     try:
-        on = setting()
+        on = cache_setting()
     except ValueError:
         return None
     return enable_compile_cache() if on else None
@@ -248,7 +249,7 @@ def cache_info() -> dict:
     fallback); ``rejected`` counts the invalid entries met by this process (treated as misses).
     """
     path = _state["path"]
-    files = [f for f in pathlib.Path(path).iterdir() if f.name.endswith((SUFFIX, "-cache"))] if path else []
+    files = [f for f in pathlib.Path(path).iterdir() if f.name.endswith((CACHE_SUFFIX, "-cache"))] if path else []
     size = 0
     for p in files:
         try:
