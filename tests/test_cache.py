@@ -91,9 +91,13 @@ def test_entries_round_trip_and_reject_bad_ones(tmp_path):
 CMD = [sys.executable, "-m", "tmdopt.optimize", "--mu", "0.2", "--starts", "4"]
 
 
+def _env(extra):
+    env = {k: v for k, v in os.environ.items() if k not in ("JAX_COMPILATION_CACHE_DIR", cc.CACHE_ENV)}
+    return dict(env, **extra)
+
+
 def _run(env_extra, cmd=CMD):
-    env = dict(os.environ, **env_extra)
-    env.pop("JAX_COMPILATION_CACHE_DIR", None)
+    env = _env(env_extra)
     return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
 
 
@@ -154,8 +158,7 @@ def test_corrupt_and_foreign_entries_are_ignored_not_trusted(cold_and_warm, tmp_
 
 @pytest.mark.slow
 def test_two_processes_share_an_empty_folder(tmp_path):
-    env = dict(os.environ, **{cc.CACHE_DIR_ENV: str(tmp_path)})
-    env.pop("JAX_COMPILATION_CACHE_DIR", None)
+    env = _env({cc.CACHE_DIR_ENV: str(tmp_path)})
     procs = [subprocess.Popen(CMD, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env) for _ in range(2)]
     outs = [p.communicate(timeout=600) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], outs[0][1][-2000:]
