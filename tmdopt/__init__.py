@@ -67,7 +67,7 @@ from tmdopt.presets import (  # noqa: E402
     wheel_tmd_model, wheel_tmd_outputs, wheel_tmd_params,
 )
 from tmdopt.sweep import sweep  # noqa: E402
-from tmdopt.h2 import road_h2_squared  # noqa: E402,F401
+from tmdopt.h2 import road_h2_squared, road_is_stable, road_transfer  # noqa: E402,F401
 from tmdopt.profiles import Harmonics, Profile, from_distance, harmonics, random_profile, sampled_profile, sine_profile, spatial_profile  # noqa: E402,F401
 from tmdopt.simulate import SimOutput, Simulation, discretize, simulate, simulate_ss  # noqa: E402,F401  (tmdopt.simulate is the function; the module stays in sys.modules)
 from tmdopt.nonlinear import NonlinearSpring, simulate_nonlinear  # noqa: E402,F401
@@ -93,7 +93,7 @@ from tmdopt.discretization import (  # noqa: E402
     quarter_car_state_matrix, road_samples, road_velocity, spectral_radius, spectral_radius_bound,
 )
 from tmdopt.simulate import (  # noqa: E402
-    DEFAULT_BLOCK, DEFAULT_CHUNK, DEFAULT_GRAM_BLOCK, DEFAULT_GRAM_GROUP, DEFAULT_GROUP, SMALL_GRAM_BLOCK, SPLIT_FROM,
+    COMPACT_BELOW, DEFAULT_BLOCK, DEFAULT_CHUNK, DEFAULT_GRAM_BLOCK, DEFAULT_GRAM_GROUP, DEFAULT_GROUP, SMALL_GRAM_BLOCK, SPLIT_FROM,
     SPLIT_THREADS,
 )
 from tmdopt.sweep import SWEEP_METRICS  # noqa: E402
@@ -149,32 +149,44 @@ from tmdopt.pareto import MAX_FRONT_POINTS  # noqa: E402
 
 __version__ = "0.1.0"
 
+from tmdopt.compile_cache import (  # noqa: E402
+    CACHE_DIR_ENV, CACHE_ENV, CACHE_MAGIC, CACHE_SUFFIX, VerifiedFileCache, cache_dir, cache_info, cache_root, cache_setting,
+    enable_compile_cache, enable_for_cli, enable_from_env,
+)
+
+from tmdopt.cluster import SPEC_FIELDS, local_sweep, sweep_of_spec, sweep_spec  # noqa: E402
+from tmdopt.dispatch import MAX_PACKED, scalar_call  # noqa: E402
+
+enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for library use too (see tmdopt.compile_cache)
+
 __all__ = [  # every public name of the library modules, sorted (the CLI mains live in tmdopt.cli)
     'acc', 'active_quarter_car_model', 'append_wk', 'apply_overrides', 'astrom_integral', 'at_bound', 'attach_tmd',
     'B_MIN', 'Baseline', 'BASELINE_DESCRIPTIONS', 'BASELINE_LABELS', 'BASELINES', 'baselines', 'batch_shape',
-    'box_start_points', 'broadcast_map', 'canonical_tune', 'care_residual', 'check_design', 'check_dt',
+    'box_start_points', 'broadcast_map', 'cache_dir', 'CACHE_DIR_ENV', 'CACHE_ENV', 'cache_info', 'CACHE_MAGIC',
+    'cache_root', 'cache_setting', 'CACHE_SUFFIX', 'canonical_tune', 'care_residual', 'check_design', 'check_dt',
     'check_options', 'check_output_size', 'check_profile_step', 'chunked_elementwise', 'COMFORT_BANDS',
-    'comfort_label', 'constrained_minimize', 'Constraint', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK',
-    'default_bounds', 'DEFAULT_CHUNK', 'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP',
+    'comfort_label', 'COMPACT_BELOW', 'constrained_minimize', 'Constraint', 'Damper', 'DEFAULT_BAND',
+    'DEFAULT_BLOCK', 'default_bounds', 'DEFAULT_CHUNK', 'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP',
     'delayed_h2_squared', 'delayed_profile', 'den_hartog', 'Design', 'design_of', 'design_plant',
     'design_road_grid', 'Detuning', 'detuning', 'device_bounds', 'DEVICE_DESCRIPTIONS', 'DEVICE_LABELS',
     'device_model', 'device_outputs', 'device_params', 'device_plant', 'DEVICE_TUNE', 'DEVICES', 'Discrete',
-    'discretize', 'disp', 'distinct_optima', 'DOUBLINGS', 'empty_simulation', 'epsilon_front', 'excitation_of',
-    'expm', 'FAST_COMPILE', 'feasible_against', 'finalize', 'fit_iso8608', 'Force', 'force', 'freq_response',
-    'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve', 'grid_shape', 'GROUND', 'h2_metrics', 'h2_squared',
-    'HALF_CAR_CONSTRAINTS', 'half_car_default_bounds', 'HALF_CAR_METRICS', 'half_car_metrics', 'half_car_model',
-    'HALF_CAR_OPTIONS', 'half_car_outputs', 'half_car_params', 'half_car_plant', 'half_car_problem',
-    'half_car_simulate', 'half_car_speed_sweep', 'half_car_start_points', 'HALF_CAR_UNITS', 'HALF_CAR_VARIABLES',
-    'HalfCar', 'HalfCarDesign', 'HalfCarResult', 'HalfCarSetup', 'HalfCarTMD', 'halton', 'harmonic_optimize',
-    'Harmonics', 'harmonics', 'HarmonicStructure', 'heave_equivalent', 'history_psd', 'improvement', 'Inerter',
+    'discretize', 'disp', 'distinct_optima', 'DOUBLINGS', 'empty_simulation', 'enable_compile_cache',
+    'enable_for_cli', 'enable_from_env', 'epsilon_front', 'excitation_of', 'expm', 'FAST_COMPILE',
+    'feasible_against', 'finalize', 'fit_iso8608', 'Force', 'force', 'freq_response', 'from_distance', 'Front',
+    'FRONT_METRICS', 'gauss_solve', 'grid_shape', 'GROUND', 'h2_metrics', 'h2_squared', 'HALF_CAR_CONSTRAINTS',
+    'half_car_default_bounds', 'HALF_CAR_METRICS', 'half_car_metrics', 'half_car_model', 'HALF_CAR_OPTIONS',
+    'half_car_outputs', 'half_car_params', 'half_car_plant', 'half_car_problem', 'half_car_simulate',
+    'half_car_speed_sweep', 'half_car_start_points', 'HALF_CAR_UNITS', 'HALF_CAR_VARIABLES', 'HalfCar',
+    'HalfCarDesign', 'HalfCarResult', 'HalfCarSetup', 'HalfCarTMD', 'halton', 'harmonic_optimize', 'Harmonics',
+    'harmonics', 'HarmonicStructure', 'heave_equivalent', 'history_psd', 'improvement', 'Inerter',
     'invariant_points', 'is_stable', 'ISO8608', 'ISO8608_GD0', 'Iso8608Fit', 'iso_class', 'lagrangian',
-    'line_search_step', 'LineSearchStep', 'load_profile', 'load_vehicle', 'LoopState', 'LQ_BOUNDS',
+    'line_search_step', 'LineSearchStep', 'load_profile', 'load_vehicle', 'local_sweep', 'LoopState', 'LQ_BOUNDS',
     'lq_closed_loop', 'lq_gain', 'lq_gain_of', 'lq_limit', 'lq_params', 'lq_plant', 'LQ_VARIABLES', 'LQResult',
     'mask_simulation', 'Mass', 'Matrices', 'matrix_sign', 'MAX_EIG_DT', 'MAX_FRONT_POINTS', 'MAX_OUTPUT',
-    'MAX_PAYLOAD_SAMPLES', 'MAX_POINTS', 'MAX_SAMPLES', 'MAX_STARTS', 'MAX_SUBSTEPS', 'max_violation', 'MAX_WEIGHT',
-    'measured_profile', 'MeasuredProfile', 'METHODS', 'metric_vector', 'METRICS', 'Metrics', 'metrics_dict',
-    'metrics_of', 'MIN_EIG_DT', 'MIN_SAMPLES', 'Model', 'multiplier_update', 'MultiplierUpdate', 'N0',
-    'NEWTON_STEPS', 'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize',
+    'MAX_PACKED', 'MAX_PAYLOAD_SAMPLES', 'MAX_POINTS', 'MAX_SAMPLES', 'MAX_STARTS', 'MAX_SUBSTEPS', 'max_violation',
+    'MAX_WEIGHT', 'measured_profile', 'MeasuredProfile', 'METHODS', 'metric_vector', 'METRICS', 'Metrics',
+    'metrics_dict', 'metrics_of', 'MIN_EIG_DT', 'MIN_SAMPLES', 'Model', 'multiplier_update', 'MultiplierUpdate',
+    'N0', 'NEWTON_STEPS', 'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring', 'optimize',
     'optimize_half_car', 'OptimizeResult', 'Output', 'output_psd', 'OUTPUTS', 'paper_k_tmd', 'PAPER_LENGTH',
     'paper_tmd', 'parse_baselines', 'parse_constraints', 'parse_objective', 'parse_vehicle', 'parse_weights',
     'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses', 'peak_response', 'pick_best', 'PITCH', 'PlacementMetrics',
@@ -182,21 +194,22 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'ProfilePSD', 'quarter_car_metric_vector', 'quarter_car_model', 'quarter_car_outputs', 'quarter_car_params',
     'quarter_car_plant', 'quarter_car_problem', 'quarter_car_state_matrix', 'quarter_car_state_space', 'QuarterCar',
     'QuarterCarSetup', 'random_profile', 'rel', 'resolve_bounds', 'response_at', 'result_of', 'RETUNE', 'RigidBody',
-    'ROAD', 'road_h2_squared', 'road_inputs', 'road_response', 'road_rms', 'road_rms_unchecked', 'road_samples',
-    'road_transmissibility', 'road_velocity', 'RoadPSD', 'robust_optimize', 'RobustResult', 'RobustStructure',
-    'safe_sqrt', 'sampled_profile', 'SCALE_AS', 'SCHEMA_KEYS', 'SDOF', 'sdof_model', 'sdof_params', 'Seat',
-    'seat_metrics', 'seat_model', 'seat_outputs', 'seat_params', 'SeatMetrics', 'SemiActiveSkyhook',
-    'share_of_limit', 'SIGN_MAX_ITER', 'SIGN_TOL', 'SimOutput', 'simulate', 'simulate_nonlinear',
-    'simulate_semi_active', 'simulate_ss', 'Simulation', 'Sine', 'sine_metrics', 'sine_profile', 'sine_story',
-    'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_care', 'solve_lyapunov', 'solve_lyapunov_doubling',
-    'solve_lyapunov_many', 'solve_one', 'SolveResult', 'SolverOptions', 'spatial_profile', 'spectral_band',
-    'spectral_metrics', 'SPECTRAL_POINTS', 'spectral_radius', 'spectral_radius_bound', 'SPLIT_FROM',
-    'SPLIT_THREADS', 'Spring', 'start_points', 'StateSpace', 'Structure', 'sweep', 'SWEEP_METRICS', 'third_octave',
-    'time_profile', 'time_scale', 'TMD', 'tmd_from_ratios', 'transfer_coefficients', 'tune_device', 'tune_plant',
-    'TuningProblem', 'two_tmd_metrics', 'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics',
-    'UNITS', 'valid_design', 'VARIABLES', 'Vehicle', 'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel',
-    'warburton_h2_force', 'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch', 'wheel_tmd_metrics',
-    'wheel_tmd_model', 'wheel_tmd_outputs', 'wheel_tmd_params', 'without_stroke', 'WK', 'wk', 'wk_filter',
-    'wk_h2_squared', 'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space',
-    'WkMetrics', 'WkParams',
+    'ROAD', 'road_h2_squared', 'road_inputs', 'road_is_stable', 'road_response', 'road_rms', 'road_rms_unchecked',
+    'road_samples', 'road_transfer', 'road_transmissibility', 'road_velocity', 'RoadPSD', 'robust_optimize',
+    'RobustResult', 'RobustStructure', 'safe_sqrt', 'sampled_profile', 'scalar_call', 'SCALE_AS', 'SCHEMA_KEYS',
+    'SDOF', 'sdof_model', 'sdof_params', 'Seat', 'seat_metrics', 'seat_model', 'seat_outputs', 'seat_params',
+    'SeatMetrics', 'SemiActiveSkyhook', 'share_of_limit', 'SIGN_MAX_ITER', 'SIGN_TOL', 'SimOutput', 'simulate',
+    'simulate_nonlinear', 'simulate_semi_active', 'simulate_ss', 'Simulation', 'Sine', 'sine_metrics',
+    'sine_profile', 'sine_story', 'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_care', 'solve_lyapunov',
+    'solve_lyapunov_doubling', 'solve_lyapunov_many', 'solve_one', 'SolveResult', 'SolverOptions',
+    'spatial_profile', 'SPEC_FIELDS', 'spectral_band', 'spectral_metrics', 'SPECTRAL_POINTS', 'spectral_radius',
+    'spectral_radius_bound', 'SPLIT_FROM', 'SPLIT_THREADS', 'Spring', 'start_points', 'StateSpace', 'Structure',
+    'sweep', 'SWEEP_METRICS', 'sweep_of_spec', 'sweep_spec', 'third_octave', 'time_profile', 'time_scale', 'TMD',
+    'tmd_from_ratios', 'transfer_coefficients', 'tune_device', 'tune_plant', 'TuningProblem', 'two_tmd_metrics',
+    'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'valid_design', 'VARIABLES',
+    'Vehicle', 'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel', 'VerifiedFileCache', 'warburton_h2_force',
+    'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch', 'wheel_tmd_metrics', 'wheel_tmd_model',
+    'wheel_tmd_outputs', 'wheel_tmd_params', 'without_stroke', 'WK', 'wk', 'wk_filter', 'wk_h2_squared',
+    'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space', 'WkMetrics',
+    'WkParams',
 ]

@@ -17,7 +17,8 @@ import jax.numpy as jnp
 
 from tmdopt import checks
 from tmdopt.builder import StateSpace
-from tmdopt.h2 import h2_squared, is_stable, road_h2_squared, safe_sqrt
+from tmdopt.dispatch import scalar_call
+from tmdopt.h2 import astrom_integral, h2_squared, road_h2_squared, road_transfer, safe_sqrt
 from tmdopt.models import (
     TMD,
     QuarterCar,
@@ -142,6 +143,14 @@ def chunked_elementwise(fn, *trees, chunk: int | None = None):
     return jax.tree_util.tree_map(lambda y: y.reshape(n_chunks * chunk)[:size].reshape(batch), out)
 
 
+def _white_road(waviness) -> bool:
+    """False if a concrete ``waviness`` has an entry other than 2 (a Python float without numpy)."""
+    if type(waviness) is float:
+        return waviness == 2.0
+    w = checks.concrete(waviness)
+    return w is None or bool((w == 2.0).all())
+
+
 def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "astrom") -> Metrics:
     """RMS of acc / SWS / DTL on an ISO 8608 (w = 2) random road, exactly.
 
@@ -168,14 +177,13 @@ def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "a
     _check(car, tmd, road)
     if method not in ("astrom", "lyapunov"):
         raise ValueError(f"method must be 'astrom' or 'lyapunov', got {method!r}")
-    w = checks.concrete(road.waviness)
-    if w is not None and not (w == 2.0).all():
+    if not _white_road(road.waviness):
         raise ValueError(
             f"h2_metrics needs road waviness 2 (white road velocity), got {road.waviness!r}; "
             "use tmdopt.spectral_metrics for other waviness"
         )
 
-    out = _h2_metrics(car, tmd, road, method)
+    out = scalar_call(_h2_metrics, car, tmd, road, method=method)  # one packed argument for Python floats
     if checks.traced((car, tmd, road)):  # values unseen by the checks: non-physical -> inf
         ok = valid_design(car, tmd) & road.valid()
         out = checks.inf_where_invalid(out, jnp.broadcast_to(ok, jnp.shape(out.acc)))
@@ -302,7 +310,7 @@ def sine_metrics(car: QuarterCar, tmd: TMD | None, sine: Sine) -> Metrics:
     jit/vmap/grad, for a traced non-physical design or sine (e.g. a NaN frequency).
     """
     _check(car, tmd, sine, Sine)
-    out = _sine_metrics(car, tmd, sine)
+    out = scalar_call(_sine_metrics, car, tmd, sine)  # one packed argument for Python floats
     if checks.traced((car, tmd, sine)):
         out = checks.inf_where_invalid(out, jnp.broadcast_to(valid_design(car, tmd) & sine.valid(), jnp.shape(out.acc)))
     return out
@@ -311,10 +319,17 @@ def sine_metrics(car: QuarterCar, tmd: TMD | None, sine: Sine) -> Metrics:
 @jax.jit
 def _sine_metrics(car, tmd, sine):
     def one(car, tmd, sine):
-        ss = quarter_car_state_space(car, tmd)
-        H = freq_response(ss, jnp.reshape(sine.freq, (1,)))[0, :3, 0] * (2j * jnp.pi * sine.freq)
+        # closed-form H(s) = num(s/ω)/den(s/ω) from the road velocity (tmdopt.h2.road_transfer; the
+        # quarter car's acc, SWS and DTL have no feedthrough) and Routh stability on den: no matrix
+        # solve, ~4x cheaper per design than freq_response + is_stable
+        with_tmd = tmd is not None
+        model, outputs = quarter_car_model(with_tmd), quarter_car_outputs(with_tmd)[:3]
+        den, num, w, _ = road_transfer(model, quarter_car_params(car, tmd), outputs)
+        _, stable = astrom_integral(den, jnp.zeros_like(num[:, 0]))
+        jw = 2j * jnp.pi * sine.freq
+        H = jnp.polyval(num, jw / w) / jnp.polyval(den, jw / w) * jw  # per road displacement: x0 = v0 / s
         rms = sine.amplitude * jnp.abs(H) / jnp.sqrt(2.0)
-        rms = jnp.where(is_stable(ss.A), rms, jnp.inf)
+        rms = jnp.where(stable, rms, jnp.inf)
         return Metrics(*rms)
 
     return broadcast_map(one, car, tmd, sine)

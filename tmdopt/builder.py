@@ -437,6 +437,38 @@ class Model:
                     road = road.at[i, k].add(v if isinstance(ci, float) and ci == 1.0 else v * ci)
         return Kmat, (road[:, 0] if len(roads) <= 1 else road)
 
+    def linear_structure(self) -> dict:
+        """The constant numpy ``(M, C, K)`` of each parameter: ``M = Σ_p params[p] M_p`` (likewise C, K).
+
+        The same element rows as :meth:`matrices` (``(T_a - T_b)(T_a - T_b)ᵀ`` per element), without any
+        JAX operation (cheap at trace time). Only for models whose matrices are linear in the parameters:
+        no :class:`Point` (a point's offset multiplies the element values).
+
+        Returns:
+            ``{param: (M_p, C_p, K_p)}``, each (n_dof, n_dof) float64.
+
+        Raises:
+            ValueError: the model has points.
+        """
+        if self.points:
+            raise ValueError("linear_structure: a model with points (parameter offsets) is not linear in its parameters")
+        n = self.n_dof
+        out = {q: tuple(np.zeros((n, n)) for _ in range(3)) for q in self.param_names}
+        for m in self.masses:
+            out[m.param][0][self.index(m.node), self.index(m.node)] += 1.0
+        for body in self.bodies:
+            out[body.mass][0][self.index(body.name), self.index(body.name)] += 1.0
+            out[body.inertia][0][self.index(body.name + PITCH), self.index(body.name + PITCH)] += 1.0
+        for which, elements in ((0, self.inerters), (1, self.dampers), (2, self.springs)):
+            for e in elements:
+                row = np.zeros(n)
+                for i, c in self.terms(e.a, {}):
+                    row[i] += c
+                for i, c in self.terms(e.b, {}):
+                    row[i] -= c
+                out[e.param][which][...] += np.outer(row, row)
+        return out
+
     def matrices(self, params: Params) -> Matrices:
         """Assemble M, C, K and the road / force input vectors from ``params``.
 
@@ -477,7 +509,7 @@ class Model:
         if len(self.used_roads) <= 1:
             return jnp.asarray(self.translation())[:, None]
         mats = self.matrices(params) if mats is None else mats
-        return jnp.linalg.solve(mats.K, mats.Kr)
+        return gauss_solve(mats.K, mats.Kr)  # not jnp.linalg.solve: see tmdopt.linalg
 
     def state_space(self, params: Params, outputs: tuple[Output, ...]) -> StateSpace:
         """First-order state space with state ``[z; v]`` and inputs :attr:`inputs`.

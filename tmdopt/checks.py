@@ -16,6 +16,7 @@ a wrong parameter type never reaches a traceback from deep inside).
 from __future__ import annotations
 
 import math
+import sys
 
 import jax
 import jax.numpy as jnp
@@ -74,20 +75,29 @@ def _require(name: str, value, ok, what: str, scalar: bool = False) -> None:
         raise ValueError(f"{name} must be {what}, got {shown}")
 
 
+_MAX = sys.float_info.max  # v <= _MAX is False for inf and nan: one comparison chain checks finiteness
+
+
 def positive(name: str, value, scalar: bool = False) -> None:
     """Raise ValueError unless every entry of ``value`` is finite and > 0 (``scalar``: and it is one
     number, not a bool, an empty or a longer array)."""
+    if type(value) is float and 0.0 < value <= _MAX:  # the common case, without a function call
+        return
     _require(name, value, lambda a: a > 0, "finite and > 0", scalar)
 
 
 def nonnegative(name: str, value, scalar: bool = False) -> None:
     """Raise ValueError unless every entry of ``value`` is finite and >= 0 (``scalar``: and it is one
     number, not a bool, an empty or a longer array)."""
+    if type(value) is float and 0.0 <= value <= _MAX:
+        return
     _require(name, value, lambda a: a >= 0, "finite and >= 0", scalar)
 
 
 def finite(name: str, value) -> None:
     """Raise ValueError unless every entry of ``value`` is finite."""
+    if type(value) is float and -_MAX <= value <= _MAX:
+        return
     _require(name, value, lambda a: np.ones_like(a, dtype=bool), "finite")
 
 

@@ -20,6 +20,7 @@ import sys
 import tempfile
 
 from tmdopt import checks
+from tmdopt.compile_cache import enable_for_cli
 from tmdopt.fileio import write_text
 from tmdopt.profiles import DEFAULT_BAND
 from tmdopt.problem import SPECTRAL_POINTS
@@ -35,7 +36,7 @@ def _one_line(message) -> str:
     return " ".join(str(message).split("\n")).strip() or "invalid input"
 
 
-def run(prog: str, parser: argparse.ArgumentParser, body, argv=None) -> int:
+def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cache: bool = True) -> int:
     """Parse ``argv`` with ``parser`` and return ``body(args)``.
 
     argparse's own errors (unknown option, bad type, ``--help``) still exit
@@ -46,6 +47,8 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None) -> int:
         parser: the command's parser.
         body: ``body(args) -> int`` (the exit code; ``None`` counts as 0).
         argv: the arguments (default ``sys.argv[1:]``).
+        compile_cache: switch on the persistent compilation cache before ``body``
+            (:func:`tmdopt.compile_cache.enable_for_cli`; ``TMDOPT_CACHE=0`` keeps it off).
 
     Returns:
         The exit code: ``body``'s, or 2 when ``body`` raised :class:`CliError` or
@@ -54,6 +57,8 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None) -> int:
     """
     args = parser.parse_args(argv)
     try:
+        if compile_cache:
+            enable_for_cli()
         rc = body(args)
     except (CliError, ValueError) as e:
         return _fail(prog, e)

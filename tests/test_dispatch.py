@@ -1,0 +1,98 @@
+"""tmdopt.dispatch.scalar_call: designs given as Python numbers take one packed argument,
+with the same results as the ordinary path (arrays) to an ulp or two, and every input check kept."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tmdopt
+from tmdopt import dispatch
+from tmdopt.models import TMD
+
+CAR = tmdopt.QuarterCar.paper()
+
+
+def _as_arrays(tree):
+    return jax.tree_util.tree_map(lambda x: np.asarray(x, dtype=np.float64), tree)
+
+
+@settings(deadline=None, max_examples=10)
+@given(k=st.floats(500.0, 2e4), c=st.floats(10.0, 2e3), speed=st.floats(5.0, 40.0), freq=st.floats(0.5, 20.0))
+def test_packed_path_equals_array_path(k, c, speed, freq):
+    tmd = TMD(66.4, k, c)
+    road = tmdopt.ISO8608("C", speed)
+    sine = tmdopt.Sine(0.05, freq)
+    for fn, args in ((tmdopt.h2_metrics, (CAR, tmd, road)), (tmdopt.h2_metrics, (CAR, None, road)),
+                     (tmdopt.sine_metrics, (CAR, tmd, sine))):
+        fast = fn(*args)
+        slow = fn(*(None if a is None else _as_arrays(a) for a in args))
+        # the same float64 operations; XLA may fuse the two programs differently (an ulp or two)
+        np.testing.assert_allclose(np.asarray(fast), np.asarray(slow), rtol=4 * np.finfo(float).eps, atol=0)
+
+
+def test_only_python_numbers_take_the_packed_path():
+    calls = []
+
+    def fn(a, b, scale=1.0):
+        calls.append(type(a))
+        return a * scale + b
+
+    assert float(dispatch.scalar_call(fn, 2.0, 3, scale=2.0)) == 7.0
+    assert calls == [jax.core.Tracer] or issubclass(calls[0], jax.core.Tracer)  # traced once inside the packed jit
+    calls.clear()
+    assert float(dispatch.scalar_call(fn, np.float32(2.0), 3.0)) == 5.0  # not a packed type: direct call
+    assert calls == [np.float32]
+    calls.clear()
+    assert float(dispatch.scalar_call(fn, True, 3.0)) == 4.0  # bools keep their type
+    assert calls == [bool]
+
+
+def test_checks_are_kept_and_traced_inputs_work():
+    with pytest.raises(ValueError, match="TMD.k"):
+        tmdopt.h2_metrics(CAR, TMD(66.4, -1.0, 100.0), tmdopt.ISO8608("C", 20.0))
+    with pytest.raises(ValueError, match="waviness"):
+        tmdopt.h2_metrics(CAR, TMD(66.4, 4000.0, 100.0), tmdopt.RoadPSD(256e-6, 20.0, 2.5, 0.1))
+    with pytest.raises(ValueError, match="sine.freq"):
+        tmdopt.sine_metrics(CAR, None, tmdopt.Sine(0.05, 0.0))
+    g = jax.grad(lambda k: tmdopt.h2_metrics(CAR, TMD(66.4, k, 300.0), tmdopt.ISO8608("C", 20.0)).acc)(4000.0)
+    assert np.isfinite(g)
+    v = jax.jit(lambda k: tmdopt.h2_metrics(CAR, TMD(66.4, k, 300.0), tmdopt.ISO8608("C", 20.0)).acc)(jnp.asarray(4000.0))
+    assert float(v) == float(tmdopt.h2_metrics(CAR, TMD(66.4, 4000.0, 300.0), tmdopt.ISO8608("C", 20.0)).acc)
+
+
+def test_simulate_of_python_floats_matches_arrays_and_keeps_checks():
+    road = tmdopt.random_profile(jax.random.PRNGKey(3), tmdopt.ISO8608("C", 20.0), length=40.0, dt=1e-3)
+    tmd = TMD(66.4, 4000.0, 300.0)
+    fast = tmdopt.simulate(CAR, tmd, road).rms
+    slow = tmdopt.simulate(_as_arrays(CAR), _as_arrays(tmd), road).rms
+    np.testing.assert_allclose(np.asarray(fast), np.asarray(slow), rtol=1e-13, atol=0)
+    again = tmdopt.simulate(CAR, tmd, road).rms  # the same road object: its checks are remembered
+    assert np.asarray(again).tobytes() == np.asarray(fast).tobytes()
+    with pytest.raises(ValueError, match="TMD.c"):
+        tmdopt.simulate(CAR, TMD(66.4, 4000.0, float("nan")), road)
+    bad = road.x0.at[5].set(jnp.nan)  # a new array: checked again
+    with pytest.raises(ValueError, match="finite"):
+        tmdopt.simulate(CAR, tmd, tmdopt.Profile(bad, road.dt))
+
+
+@settings(deadline=None, max_examples=15)
+@given(k=st.floats(-2e3, 2e4), c=st.floats(-300.0, 2e3), cb=st.floats(-500.0, 3000.0))
+def test_road_is_stable_matches_eigenvalues(k, c, cb):
+    """The closed-form Routh test of sine_metrics against numpy's eigenvalues of A (any sign)."""
+    car = CAR._replace(cb=cb)
+    tmd = TMD(66.4, k, c)
+    A = np.asarray(tmdopt.quarter_car_state_space(car, tmd).A)
+    re = np.linalg.eigvals(A).real
+    if np.min(np.abs(re)) < 1e-6 * np.max(np.abs(np.linalg.eigvals(A))):
+        return  # a mode on the imaginary axis: either answer is a rounding
+    got = bool(tmdopt.road_is_stable(tmdopt.quarter_car_model(True), tmdopt.quarter_car_params(car, tmd)))
+    assert got == bool(np.all(re < 0))
+    assert got == bool(tmdopt.is_stable(jnp.asarray(A)))
+
+
+def test_sine_metrics_of_an_unstable_traced_design_is_inf():
+    f = jax.jit(lambda c: tmdopt.sine_metrics(CAR, TMD(66.4, 4000.0, c), tmdopt.Sine(0.05, 2.0)).acc)
+    assert np.isinf(float(f(-2000.0))) and np.isfinite(float(f(300.0)))
