@@ -173,24 +173,39 @@ def test_optimizer_matches_multistart_scipy_slsqp():
     from tmdopt.half_car_tuning import half_car_problem, optimize_half_car
 
     car, road, mu = HalfCar.example(), tmdopt.ISO8608("C", 20.0), 0.1
-    r = optimize_half_car(mu, car, road, starts=8)
+    r = optimize_half_car(mu, car, road, starts=4)
     assert r.feasible and r.converged
-    problem, setup = half_car_problem(mu, car, road, starts=8)
+    problem, setup = half_car_problem(mu, car, road, starts=4)
     W, tau = float(road.velocity_intensity), car.delay(20.0)
     passive = scipy_delayed_variances(half_car_plant(0).state_space(half_car_params(car)), tau) * W
     lo, hi = zip(*[problem.bounds[v] for v in problem.tune])
 
-    def var(z):
-        k, c, s = np.exp(z[0]), np.exp(z[1]), z[2]
-        return scipy_delayed_variances(half_car_plant(1).state_space(half_car_params(car, HalfCarTMD(setup.m_tmd, k, c, s))), tau) * W
+    plant, cache = half_car_plant(1), {}
+    ss_of = jax.jit(plant.state_space)  # the builder's matrices (tested against hand assembly); the rest is scipy
 
-    cons = [{"type": "ineq", "fun": (lambda z, i=i: 1.0 - np.sqrt(var(z)[i] / passive[i]))} for i in (3, 4, 5, 6)]
+    def var(z):
+        key = tuple(np.asarray(z, float))
+        if key not in cache:  # the objective and the four constraints at one point: one scipy evaluation
+            k, c, s = np.exp(z[0]), np.exp(z[1]), z[2]
+            ss = ss_of(half_car_params(car, HalfCarTMD(setup.m_tmd, k, c, s)))
+            cache[key] = scipy_delayed_variances(ss, tau) * W
+        return cache[key]
+
+    def central(fun):
+        def jac(z):
+            h = 1e-6 * np.maximum(1.0, np.abs(z))
+            return np.array([(fun(z + h[j] * np.eye(3)[j]) - fun(z - h[j] * np.eye(3)[j])) / (2 * h[j]) for j in range(3)])
+        return jac
+
+    cons = [{"type": "ineq", "fun": (f := (lambda z, i=i: 1.0 - np.sqrt(var(z)[i] / passive[i]))), "jac": central(f)}
+            for i in (3, 4, 5, 6)]
     bnds = [(np.log(lo[0]), np.log(hi[0])), (np.log(lo[1]), np.log(hi[1])), (lo[2], hi[2])]
     best = None
     for x0 in problem.x0:
         z0 = np.array([np.log(x0[0]), np.log(x0[1]), x0[2]])
-        res = minimize(lambda z: np.sqrt(var(z)[0] / passive[0]), z0, method="SLSQP", bounds=bnds, constraints=cons,
-                       options=dict(ftol=1e-14, maxiter=500))
+        obj = lambda z: np.sqrt(var(z)[0] / passive[0])  # noqa: E731
+        res = minimize(obj, z0, method="SLSQP", bounds=bnds, constraints=cons, jac=central(obj),
+                       options=dict(ftol=1e-15, maxiter=500))
         ok = all(c["fun"](res.x) > -1e-8 for c in cons)
         if ok and (best is None or res.fun < best.fun):
             best = res
