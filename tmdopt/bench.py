@@ -60,6 +60,7 @@ import time
 from tmdopt.cli import CliError, check_output_folder, emit_json
 from tmdopt.cli import run as run_cli
 from tmdopt.fileio import write_text
+from tmdopt.bench_half_car import bench_half_car, markdown_half_car
 
 import jax
 import jax.numpy as jnp
@@ -910,7 +911,7 @@ def to_markdown(res: dict) -> str:
                      f"{_fmt(s.get('run_s'))} | {_fmt(s.get('best_objective'), '.10f')} | {_fmt(r.get('objective_rel_diff'), '.1e')} | "
                      f"{_fmt(r.get('same_optimum_1e-6'))} | {_fmt(r.get('speedup_vs_slsqp'), '.1f')} |")
         L += [""]
-    L += _markdown_single(res) + _markdown_sweep(res) + _markdown_memory_cache(res)
+    L += _markdown_single(res) + _markdown_sweep(res) + _markdown_memory_cache(res) + markdown_half_car(res)
     L += ["## Memory of this benchmark process", "", "| after section | max RSS (MiB) | device peak (MiB) |", "|---|---:|---:|"]
     for sec in ("h2", "time_domain", "optimize"):
         mem = res.get(sec, {}).get("memory")
@@ -935,7 +936,7 @@ def _clean(x):
     return x
 
 
-SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep", "memory", "cache")
+SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep", "memory", "cache", "half_car")
 QUICK_SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep")
 
 
@@ -963,6 +964,8 @@ def run(quick: bool = False, sections=None, log=print) -> dict:
         res["memory"] = bench_memory(log)
     if "cache" in sections:
         res["cache"] = bench_cache(repeats=3, log=log)
+    if "half_car" in sections:
+        res["half_car"] = bench_half_car(repeats=3 if quick else 7, log=log, quick=quick)
     res["total_s"] = time.perf_counter() - t0
     return res
 
