@@ -164,6 +164,8 @@ def half_car_model(n_tmd: int = 1) -> Model:
 
 def half_car_outputs(n_tmd: int = 1) -> tuple:
     """Outputs in :data:`HALF_CAR_METRICS` order (``stroke`` only with a TMD; ``stroke2`` is not a metric)."""
+    if isinstance(n_tmd, bool) or n_tmd not in (0, 1, 2):
+        raise ValueError(f"n_tmd must be 0, 1 or 2, got {n_tmd!r}")
     outs = (acc("seat"), acc("body"), acc("body_pitch"), rel("front", "wheel_front"), rel("rear", "wheel_rear"),
             force("tire_spring_front"), force("tire_spring_rear"))
     return outs + ((rel("tmd", "tmd_at"),) if n_tmd else ())
@@ -185,7 +187,7 @@ def half_car_params(car: HalfCar, tmds=()) -> dict:
         car: :class:`HalfCar`. tmds: a :class:`HalfCarTMD` or a sequence of up to two.
 
     Raises:
-        ValueError: not a HalfCar / HalfCarTMD, or more than two TMDs.
+        ValueError: not a HalfCar / HalfCarTMD, more than two TMDs, or a non-physical field.
     """
     if not isinstance(car, HalfCar):
         raise ValueError(f"car must be a HalfCar, got {type(car).__name__}")
@@ -194,6 +196,9 @@ def half_car_params(car: HalfCar, tmds=()) -> dict:
     tmds = tuple(tmds) if tmds is not None else ()
     if len(tmds) > 2 or not all(isinstance(t, HalfCarTMD) for t in tmds):
         raise ValueError(f"tmds must be up to two HalfCarTMD, got {tmds!r}")
+    car.check()
+    for t in tmds:
+        t.check()
     p = {k: v for k, v in car._asdict().items() if k != "b"}
     p["x_rear"] = -car.b
     for i, t in enumerate(tmds):
@@ -207,9 +212,6 @@ _metric_vector = jax.jit(metric_vector, static_argnames=("plant", "excitation", 
 
 def _checked(car, tmds):
     params = half_car_params(car, tmds)
-    car.check()
-    for t in (tmds if not isinstance(tmds, HalfCarTMD) else (tmds,)) or ():
-        t.check()
     n = len([k for k in params if k.startswith("m_tmd")])
     return params, n
 
@@ -269,8 +271,8 @@ def half_car_simulate(car: HalfCar, profile, speed, tmds=(), *, history: bool = 
     """
     params, n = _checked(car, tmds)
     checks.positive("speed", speed)
-    if excitation_of(profile) != "profile" or np.ndim(profile.x0) != 1:
-        raise ValueError("profile must be a Profile of one realisation, x0 of shape (N,)")
+    if not hasattr(profile, "x0") or excitation_of(profile) != "profile" or np.ndim(profile.x0) != 1:
+        raise ValueError(f"profile must be a Profile of one realisation, x0 of shape (N,), got {type(profile).__name__}")
     plant = half_car_plant(n)
     x0 = jnp.asarray(profile.x0, jnp.float64)
     u = road_inputs(plant, params, x0, float(profile.dt), speed)

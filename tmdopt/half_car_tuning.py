@@ -29,7 +29,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_params, half_car_plant
 from tmdopt.models import QuarterCar
-from tmdopt.problem import Constraint, canonical_tune, halton, prepare, resolve_bounds, solve
+from tmdopt.problem import MAX_STARTS, Constraint, canonical_tune, halton, prepare, resolve_bounds, solve
 from tmdopt.roads import ISO8608, RoadPSD
 from tmdopt.solver import SolverOptions
 from tmdopt.tuning import paper_tmd
@@ -57,6 +57,8 @@ at low speed (8 m/s) every start first ran to the rigid-mass corner (k and c on 
 def heave_equivalent(car: HalfCar) -> QuarterCar:
     """The quarter car with the half car's body and the sum of its axles (heave only): the
     reference the paper's formula is applied to."""
+    checks.instance("car", car, HalfCar)
+    car.check()
     return QuarterCar(mb=car.mb, mw=car.mw_front + car.mw_rear, ks=car.ks_front + car.ks_rear,
                       cb=car.cb_front + car.cb_rear, kt=car.kt_front + car.kt_rear, ct=car.ct_front + car.ct_rear)
 
@@ -65,6 +67,7 @@ def half_car_default_bounds(car: HalfCar, m_tmd: float) -> dict:
     """Box bounds per variable, SI: ``k_tmd`` for 0.1–30 Hz, ``c_tmd`` damping ratio 0.001–20 at the
     heave mode, ``s_tmd`` between the axles ``[-b, a]``, suspension values ¼–4× the car's."""
     q = heave_equivalent(car)
+    checks.positive("m_tmd", m_tmd, scalar=True)
     cref = 2.0 * m_tmd * math.sqrt(q.ks / q.mb)
     out = {"k_tmd": (m_tmd * (2 * math.pi * 0.1) ** 2, m_tmd * (2 * math.pi * 30.0) ** 2),
            "c_tmd": (1e-3 * cref, 20.0 * cref), "s_tmd": (-float(car.b), float(car.a))}
@@ -78,9 +81,10 @@ def half_car_start_points(n: int, car: HalfCar, m_tmd: float, tune: Sequence[str
     """(n, len(tune)) starts, SI: start 0 the formula TMD at the CG with the car's suspension; the
     rest scrambled Halton points (TMD frequency ¼ heave mode … 1.5× wheel hop, damping ratio
     0.02–1, position uniform over its bounds, suspension 0.5–2× the car's)."""
-    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
-        raise ValueError(f"starts must be an integer >= 1, got {n!r}")
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or not 1 <= n <= MAX_STARTS:
+        raise ValueError(f"starts must be an integer in [1, {MAX_STARTS}] (MAX_STARTS), got {n!r}")
     q = heave_equivalent(car)
+    checks.positive("m_tmd", m_tmd, scalar=True)
     bounds = half_car_default_bounds(car, m_tmd) if bounds is None else bounds
     fb = math.sqrt(q.ks / q.mb) / (2 * math.pi)
     fw = math.sqrt((car.ks_front + car.kt_front) / car.mw_front) / (2 * math.pi)
@@ -134,7 +138,7 @@ def half_car_problem(mu: float = 0.1, car: HalfCar | None = None, road=None, *, 
     if not isinstance(car, HalfCar):
         raise ValueError(f"car must be a HalfCar, got {type(car).__name__}")
     car.check()
-    checks.positive("mu", mu)
+    checks.positive("mu", mu, scalar=True)
     road = ISO8608("C", 20.0) if road is None else road
     if isinstance(road, RoadPSD):
         speed = float(road.speed) if speed is None else speed
@@ -248,7 +252,7 @@ def half_car_speed_sweep(speeds, mu: float = 0.1, car: HalfCar | None = None, ro
     heave (``f = k V/L``) and in pitch (``f = (k + ½) V/L``), so the best TMD moves with speed.
     Every speed reuses one compiled program (the speed is data, not structure).
     """
-    speeds = [float(v) for v in np.atleast_1d(np.asarray(speeds, dtype=float))]
+    speeds = [float(v) for v in np.atleast_1d(checks.real("speeds", speeds))]
     for v in speeds:
         checks.positive("speeds", v)
     return [optimize_half_car(mu, car, ISO8608(road_class, v), **kwargs) for v in speeds]
