@@ -445,8 +445,10 @@ def road_transmissibility(plant: Plant, params, f) -> jnp.ndarray:
         plant: :class:`Plant` (with :attr:`Plant.closed_loop` if any). params: its parameters (SI).
         f: (nf,) frequencies, Hz (> 0).
     """
+    checks.instance("plant", plant, Plant)
     if plant.wheelbase:
         raise ValueError("road_transmissibility is for single-road plants (no wheelbase)")
+    checks.positive("f", f)
     f = jnp.asarray(f, jnp.float64)
     return _road_frequency_response(plant.state_space(params), f) * (2j * jnp.pi * f)[:, None]
 
@@ -969,9 +971,15 @@ MAX_STARTS = 100_000
 """Most starting designs of one tuning problem (``starts`` or rows of ``x0``)."""
 
 
+_PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)
+
+
 def halton(n: int, dims: int, seed: int) -> np.ndarray:
-    """(n, dims) Halton points in [0, 1) with a seeded random shift (Cranley–Patterson)."""
-    primes = (2, 3, 5, 7, 11, 13)[:dims]
+    """(n, dims) Halton points in [0, 1) with a seeded random shift (Cranley–Patterson); ``dims`` <= 16."""
+    checks.integer("n", n, 0, MAX_STARTS, "MAX_STARTS")
+    checks.integer("dims", dims, 1, len(_PRIMES))
+    checks.integer("seed", seed, 0)
+    primes = _PRIMES[:dims]
     out = np.empty((n, dims))
     for d, p in enumerate(primes):  # radical inverse of 1..n in base p, digit by digit over all points at once
         k = np.arange(1, n + 1, dtype=np.int64)
@@ -1153,10 +1161,13 @@ def box_start_points(n: int, tune: Sequence[str], bounds: Mapping, seed: int = 0
     """(n, len(tune)) log-uniform scrambled Halton points inside every tuned name's box (0.1 % in),
     row 0 replaced by ``first`` (a mapping ``{name: value}``) if given."""
     tune = tuple(tune)
-    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
-        raise ValueError(f"starts must be an integer >= 1, got {n!r}")
+    checks.integer("starts", n, 1, MAX_STARTS, "MAX_STARTS")
+    checks.integer("seed", seed, 0)
     if len(tune) > 6:
         raise ValueError(f"box_start_points supports at most 6 tuned names, got {len(tune)}")
+    for v in tune:
+        if not isinstance(bounds, Mapping) or bounds.get(v) is None:
+            raise ValueError(f"bounds must give (lo, hi) for every tuned name, missing {v!r}")
     h = halton(n, len(tune), seed)
     lo = np.log([bounds[v][0] for v in tune])
     hi = np.log([bounds[v][1] for v in tune])
@@ -1188,12 +1199,15 @@ def tune_plant(plant: Plant, params: Mapping, road=None, *, car: QuarterCar | No
     Raises:
         ValueError: naming the bad argument.
     """
+    checks.instance("plant", plant, Plant)
+    checks.instance("params", params, Mapping)
     car = QuarterCar.paper() if car is None else car
     if not isinstance(car, QuarterCar):
         raise ValueError(f"car must be a QuarterCar, got {type(car).__name__}")
     car.check()
     road = ISO8608("C", 20.0) if road is None else road
     tune = tuple(tune)
+    checks.instance("bounds", bounds, Mapping)
     for v in tune:
         if bounds.get(v) is None:
             raise ValueError(f"tune_plant needs bounds for every tuned name, missing {v!r}")
