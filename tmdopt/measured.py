@@ -231,6 +231,7 @@ def load_profile(path: str, units: str | None = None, lateral: float = 0.0) -> M
     Raises:
         ValueError: ``PATH:LINE: problem`` for a malformed file.
     """
+    checks.instance("path", path, (str, os.PathLike), "a str or os.PathLike")
     path = os.fspath(path)
     if units is not None and units not in ("m", "mm"):
         raise ValueError(f"units must be 'm' or 'mm', got {units!r}")
@@ -273,6 +274,9 @@ def profile_psd(profile: MeasuredProfile, band=DEFAULT_BAND, segment: float | No
     Raises:
         ValueError: the profile is shorter than one segment, or sampled too coarsely for ``hi``.
     """
+    checks.instance("profile", profile, MeasuredProfile)
+    if segment is not None:
+        checks.positive("segment", segment, scalar=True)
     lo, hi = _band(band)
     src = profile.source
     if not hi < 0.5 / profile.dx:
@@ -308,7 +312,9 @@ def third_octave(n, psd, band=DEFAULT_BAND) -> tuple:
     """Mean PSD per third-octave band from the band's lower edge: ``(centres, means, counts)``
     (geometric centres, cycles/m; bands holding no bin are left out)."""
     lo, hi = _band(band)
-    n, psd = np.asarray(n), np.asarray(psd)
+    n, psd = checks.real("n", n), checks.real("psd", psd)
+    if n.ndim != 1 or psd.shape != n.shape:
+        raise ValueError(f"n and psd must be 1-D of one length, got shapes n {n.shape}, psd {psd.shape}")
     sel = (n >= lo) & (n <= hi)
     idx = np.floor(3.0 * np.log2(n[sel] / lo) + 1e-12).astype(int)
     ks = np.unique(idx)
@@ -382,6 +388,9 @@ def fit_iso8608(psd: ProfilePSD, band=DEFAULT_BAND, waviness: float | None = Non
     Raises:
         ValueError: fewer than 6 bins in the band, or a band outside the estimate.
     """
+    checks.instance("psd", psd, ProfilePSD)
+    if waviness is not None:
+        checks.positive("waviness", waviness, scalar=True)
     lo, hi = _band(band)
     sel = (psd.n >= lo) & (psd.n <= hi) & (psd.psd > 0)
     if np.sum(sel) < 6:
@@ -416,7 +425,8 @@ def time_profile(profile: MeasuredProfile, speed: float, dt: float | None = None
         dt: time step, s; default ``dx / speed`` (the profile's own spacing, no resampling);
             otherwise linear interpolation at ``s = speed k dt`` (exact for the piecewise-linear road).
     """
-    checks.positive("speed", speed)
+    checks.instance("profile", profile, MeasuredProfile)
+    checks.positive("speed", speed, scalar=True)
     z = profile.elevation - np.mean(profile.elevation)
     if dt is None:
         return Profile(np.asarray(z), float(profile.dx / float(speed)))
@@ -432,6 +442,9 @@ def plot_profile_psd(path: str, psd: ProfilePSD, fit: Iso8608Fit | None = None, 
 
     from tmdopt.fileio import save_figure
 
+    checks.instance("path", path, (str, os.PathLike), "a str or os.PathLike")
+    checks.instance("psd", psd, ProfilePSD)
+    checks.instance("fit", fit, (Iso8608Fit, type(None)))
     lo, hi = fit.band if fit is not None else DEFAULT_BAND
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     n = np.geomspace(min(lo, psd.n[0]), max(hi, psd.n[-1]), 200)
