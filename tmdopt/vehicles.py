@@ -297,7 +297,7 @@ def parse_vehicle(data: Mapping, source: str = "<vehicle>", text: str = "", over
     """
     ck = _Checker(source, text)
     if not isinstance(data, Mapping):
-        ck.fail("", None, f"must hold a table (object) at the top level, got {type(data).__name__}")
+        ck.fail("", None, f"data must hold a table (object) at the top level, got {type(data).__name__}")
     ck.keys("", data)
     for k in ("name", "description"):
         if k in data and not isinstance(data[k], str):
@@ -339,6 +339,10 @@ def apply_overrides(data: Mapping, overrides) -> dict:
     Raises:
         ValueError: ``--set TEXT: problem`` for a malformed override or an unknown key.
     """
+    if not isinstance(data, Mapping):
+        raise ValueError(f"data must be a mapping (a parsed vehicle document), got {type(data).__name__}")
+    if isinstance(overrides, (str, bytes)) or not isinstance(overrides, (tuple, list)):
+        raise ValueError(f"overrides must be a tuple or list of 'section.key=value' strings, got {overrides!r}"[:300])
     out = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()}
     for text in overrides:
         m = re.fullmatch(r"\s*([A-Za-z_]+)\.([A-Za-z_0-9]+)\s*=(.*)", str(text), re.S)
@@ -372,6 +376,8 @@ def load_vehicle(name_or_path: str | None = None, overrides=()) -> Vehicle:
     Raises:
         ValueError: naming the file (and line) or the override, and the key.
     """
+    if name_or_path is not None and not isinstance(name_or_path, (str, os.PathLike)):
+        raise ValueError(f"name_or_path must be a vehicle name, a path or None, got {name_or_path!r}"[:300])
     text, source, fmt = _read_source("paper_car" if name_or_path is None else name_or_path)
     data = _parse_text(text, source, fmt)
     base = parse_vehicle(data, source, text)  # the file alone: errors blame the file
@@ -387,6 +393,8 @@ def load_vehicle(name_or_path: str | None = None, overrides=()) -> Vehicle:
 
 def vehicle_json(vehicle: Vehicle) -> dict:
     """The resolved vehicle as JSON-able data (echoed by the CLIs' JSON output)."""
+    if not isinstance(vehicle, Vehicle):
+        raise ValueError(f"vehicle must be a Vehicle (load_vehicle / parse_vehicle), got {type(vehicle).__name__}")
     return {
         "name": vehicle.name, "source": vehicle.source, "description": vehicle.description,
         "overrides": list(vehicle.overrides), "car": {k: float(v) for k, v in vehicle.car._asdict().items()},
@@ -398,6 +406,8 @@ def vehicle_json(vehicle: Vehicle) -> dict:
 
 def vehicle_text(vehicle: Vehicle) -> str:
     """One line: ``golden_car (package:golden_car): mb 250 kg, mw 37.5 kg, ks 15825 N/m, ...``."""
+    if not isinstance(vehicle, Vehicle):
+        raise ValueError(f"vehicle must be a Vehicle (load_vehicle / parse_vehicle), got {type(vehicle).__name__}")
     c = vehicle.car
     ov = f"; --set {', '.join(vehicle.overrides)}" if vehicle.overrides else ""
     return (f"{vehicle.name} ({vehicle.source}): mb {float(c.mb):g} kg, mw {float(c.mw):g} kg, ks {float(c.ks):g} N/m, "
