@@ -77,7 +77,7 @@ def test_device_h2_equals_hand_built_scipy_model_at_random_parameters(name, u):
 
 
 def test_device_errors():
-    with pytest.raises(ValueError, match="device must be one of"):
+    with pytest.raises(ValueError, match=r"name \(the device\) must be one of"):
         device_params("series_isd", QuarterCar.paper())
     with pytest.raises(ValueError, match="no parameter 'b_isd'"):
         device_params("skyhook", QuarterCar.paper(), b_isd=1.0)

@@ -33,6 +33,7 @@ from typing import NamedTuple
 
 import math
 
+from tmdopt import checks
 from tmdopt.devices import DEVICE_DESCRIPTIONS, DEVICE_LABELS, DEVICES, device_plant, tune_device
 from tmdopt.lq import lq_limit, lq_plant
 from tmdopt.models import TMD, quarter_car_params
@@ -106,7 +107,16 @@ def parse_baselines(text) -> tuple:
 
 def share_of_limit(passive: float, value: float, limit: float) -> float:
     """Share of the limit's improvement, ``(passive − value) / (passive − limit)`` (1 = as good as the
-    limit, 0 = passive, negative = worse than passive); NaN if the limit does not improve."""
+    limit, 0 = passive, negative = worse than passive); NaN if the limit does not improve.
+
+    Raises:
+        ValueError: an argument that is not one real number, or negative (an RMS value is >= 0;
+            inf / NaN, an unstable or missing result, give NaN).
+    """
+    for name, v in (("passive", passive), ("value", value), ("limit", limit)):
+        a = checks.real(name, v)
+        if a is None or a.ndim != 0 or a < 0:
+            raise ValueError(f"{name} must be one RMS value >= 0 (or inf / NaN), got {v!r}"[:300])
     gain = float(passive) - float(limit)
     if not (math.isfinite(gain) and gain > 0 and math.isfinite(float(value))):
         return math.nan
@@ -188,6 +198,7 @@ def baselines(mu: float = 0.2, car=None, road=None, *, which=BASELINES, objectiv
 
 def design_plant(design: Design) -> tuple:
     """``(Plant, params)`` of a quarter-car :class:`~tmdopt.optimize.Design` (passive or + TMD)."""
+    checks.instance("design", design, Design)
     return quarter_car_plant(design.tmd is not None), {k: float(v) for k, v in quarter_car_params(design.car, design.tmd).items()}
 
 

@@ -40,6 +40,7 @@ import functools
 import math
 
 from tmdopt.builder import GROUND, Damper, Inerter, Model, replace
+from tmdopt import checks
 from tmdopt.models import QuarterCar, quarter_car_model, quarter_car_outputs
 from tmdopt.problem import PASSIVE_CONSTRAINTS, Plant, PlantResult, default_bounds, tune_plant
 from tmdopt.solver import SolverOptions
@@ -65,9 +66,15 @@ B_MIN = 1e-6
 """Lower bound of every inertance, kg (1 mg: the device switched off, to 2.5e-8 of the wheel mass)."""
 
 
-def _check(name):
-    if name not in DEVICES:
-        raise ValueError(f"device must be one of {', '.join(DEVICES)}, got {name!r}")
+def _check(name, car=False, mu=None):
+    """``name`` a device; ``car`` (unless False) a physical QuarterCar; ``mu`` (unless None) > 0."""
+    if not isinstance(name, str) or name not in DEVICES:
+        raise ValueError(f"name (the device) must be one of {', '.join(DEVICES)}, got {name!r}")
+    if car is not False:
+        checks.instance("car", car, QuarterCar)
+        car.check()
+    if mu is not None:
+        checks.positive("mu", mu, scalar=True)
 
 
 @functools.lru_cache(maxsize=None)
@@ -98,7 +105,7 @@ def device_plant(name: str) -> Plant:
 def device_params(name: str, car: QuarterCar, mu: float = 0.2, **values) -> dict:
     """Full parameter pytree of device ``name`` on ``car``: defaults (b = 10 kg, c_sky = C_b, the
     paper's formula TMD of mass ratio ``mu`` for the TMDI) overridden by ``values``."""
-    _check(name)
+    _check(name, car, mu)
     p = {k: float(v) for k, v in car._asdict().items()}
     if name == "isd":
         p["b_isd"] = 10.0
@@ -117,7 +124,7 @@ def device_params(name: str, car: QuarterCar, mu: float = 0.2, **values) -> dict
 def device_bounds(name: str, car: QuarterCar, mu: float = 0.2) -> dict:
     """Box bounds of the tuned names: ks, cb, k_tmd, c_tmd as :func:`tmdopt.problem.default_bounds`;
     inertances [:data:`B_MIN`, 5 M_b] kg; c_sky [1e-3, 20] × 2 sqrt(K_s M_b) N·s/m."""
-    _check(name)
+    _check(name, car, mu)
     d = default_bounds(car, float(mu) * float(car.mb))
     c_crit = 2.0 * math.sqrt(float(car.ks) * float(car.mb))
     d.update(b_isd=(B_MIN, 5.0 * float(car.mb)), b_tmdi=(B_MIN, 5.0 * float(car.mb)), c_sky=(1e-3 * c_crit, 20.0 * c_crit))
@@ -137,13 +144,8 @@ def tune_device(name: str, car: QuarterCar | None = None, road=None, *, mu: floa
     Returns:
         :class:`~tmdopt.problem.PlantResult` (``params``: the tuned values).
     """
-    _check(name)
+    _check(name, QuarterCar.paper() if car is None else car, mu)
     car = QuarterCar.paper() if car is None else car
-    if not isinstance(car, QuarterCar):
-        raise ValueError(f"car must be a QuarterCar, got {type(car).__name__}")
-    car.check()
-    if name == "tmdi" and not float(mu) > 0:
-        raise ValueError(f"mu must be > 0 for the TMDI, got {mu!r}")
     bnd = device_bounds(name, car, mu)
     bnd.update(bounds or {})
     return tune_plant(device_plant(name), device_params(name, car, mu, **values), road, car=car,

@@ -31,6 +31,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from tmdopt import checks
 from tmdopt.builder import Force, Model, StateSpace, acc, force, rel
 from tmdopt.models import QuarterCar, quarter_car_model
 from tmdopt.problem import PASSIVE_CONSTRAINTS, Plant, PlantResult, quarter_car_metric_vector, tune_plant
@@ -97,7 +98,19 @@ def lq_plant() -> Plant:
 
 def lq_params(car: QuarterCar, reference: dict, q_sws: float = 1.0, q_dtl: float = 1.0) -> dict:
     """Parameter pytree of :func:`lq_plant`: the car, the weights and the reference RMS values
-    (``reference``: ``{"acc", "sws", "dtl"}``, SI)."""
+    (``reference``: ``{"acc", "sws", "dtl"}``, SI).
+
+    Raises:
+        ValueError: naming a bad car, reference or weight.
+    """
+    checks.instance("car", car, QuarterCar)
+    car.check()
+    if not isinstance(reference, dict) or not {"acc", "sws", "dtl"} <= set(reference):
+        raise ValueError(f"reference must be a dict with the RMS values 'acc', 'sws', 'dtl', got {reference!r}"[:300])
+    for k in ("acc", "sws", "dtl"):
+        checks.positive(f"reference['{k}']", reference[k], scalar=True)
+    checks.nonnegative("q_sws", q_sws, scalar=True)
+    checks.nonnegative("q_dtl", q_dtl, scalar=True)
     p = {k: float(v) for k, v in car._asdict().items()}
     p.update(q_sws=float(q_sws), q_dtl=float(q_dtl), lq_acc_ref=float(reference["acc"]),
              lq_sws_ref=float(reference["sws"]), lq_dtl_ref=float(reference["dtl"]))

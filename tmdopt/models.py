@@ -259,6 +259,8 @@ def invariant_points(car: QuarterCar) -> dict:
     Returns:
         ``{"acc": (f Hz, value 1/s²), "sws": (f Hz, value, dimensionless)}``.
     """
+    checks.instance("car", car, QuarterCar)
+    car.check()
     mb, mw, kt = float(car.mb), float(car.mw), float(car.kt)
     return {"acc": (math.sqrt(kt / mw) / (2 * math.pi), kt / mb),
             "sws": (math.sqrt(kt / (mb + mw)) / (2 * math.pi), (mb + mw) / mb)}

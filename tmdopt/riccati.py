@@ -40,7 +40,9 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
+from tmdopt import checks
 from tmdopt.h2 import gauss_solve, solve_lyapunov
 
 __all__ = ["NEWTON_STEPS", "SIGN_MAX_ITER", "SIGN_TOL", "care_residual", "lq_gain", "matrix_sign", "solve_care"]
@@ -160,8 +162,16 @@ def solve_care(A, B, Q, R, N=None) -> jnp.ndarray:
         to every argument (implicit function theorem; see the module docstring).
 
     Raises:
-        ValueError: on inconsistent shapes.
+        ValueError: naming the argument: not a real finite array, inconsistent shapes, or (concrete)
+            ``R`` not symmetric positive definite.
     """
+    for name, x in (("A", A), ("B", B), ("Q", Q), ("R", R)) + ((("N", N),) if N is not None else ()):
+        checks.finite(name, x)  # silent for traced values
+    r = checks.concrete(R)
+    if r is not None and r.ndim == 2 and r.shape[0] == r.shape[1] and r.size:
+        if not np.all(np.linalg.eigvalsh(0.5 * (r + r.T)) > 0):
+            raise ValueError(f"solve_care: R must be symmetric positive definite, got eigenvalues "
+                             f"{np.linalg.eigvalsh(0.5 * (r + r.T)).tolist()}"[:300])
     A, B, Q, R = (jnp.asarray(x, jnp.float64) for x in (A, B, Q, R))
     n, m = B.shape[-2], B.shape[-1]
     N = jnp.zeros((n, m)) if N is None else jnp.asarray(N, jnp.float64)
