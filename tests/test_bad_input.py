@@ -7,6 +7,8 @@ public function without input checks fails the suite.
 """
 
 import re
+import tomllib
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -22,8 +24,18 @@ ROAD = ISO8608("C", 20.0)
 X = np.zeros(200)
 SS = tmdopt.quarter_car_state_space(CAR, T)
 PROF = tmdopt.sampled_profile(np.zeros(50), 1e-3)
+HC = tmdopt.HalfCar()
+HT = tmdopt.HalfCarTMD(66.4, 3819.4, 100.7)
+_D = np.arange(400) * 0.5
+MP = tmdopt.measured_profile(_D, 1e-3 * np.sin(_D))
+MPSD = tmdopt.profile_psd(MP, band=(0.011, 0.9))
+LAW = tmdopt.SemiActiveSkyhook(1000.0, 100.0, 3000.0)
+QP = tmdopt.quarter_car_plant(True)
+QPARAMS = dict(tmdopt.quarter_car_params(CAR, T))
 
 # name -> [(call, text the ValueError names)]
+_VEHICLE = tomllib.loads((resources.files("tmdopt") / "data" / "vehicles" / "paper_car.toml").read_text(encoding="utf-8"))
+
 BAD = {
     "h2_metrics": [(lambda: tmdopt.h2_metrics(None, T, ROAD), "car"), (lambda: tmdopt.h2_metrics(CAR, (1.0, 2.0, 3.0), ROAD), "tmd"),
                    (lambda: tmdopt.h2_metrics(CAR, T, Sine()), "road"), (lambda: tmdopt.h2_metrics(CAR._replace(ks="1"), T, ROAD), "QuarterCar.ks"),
@@ -148,6 +160,91 @@ BAD = {
     "Model": [(lambda: tmdopt.Model(masses=(tmdopt.Mass("a", "m"),), springs=(tmdopt.Spring("s", "a", "nowhere", "k"),)), "nowhere")],
     "prepare": [(lambda: tmdopt.prepare(tmdopt.quarter_car_plant(False), dict(CAR._asdict()), ROAD, reference=tmdopt.quarter_car_plant(False),
                                         reference_params=dict(CAR._asdict()), tune=("foo",), defaults={}, x0=[[1.0]]), "foo")],
+    # half car (half_car.py, half_car_tuning.py)
+    "HalfCar": [(lambda: tmdopt.HalfCar(mb="1").check(), "HalfCar.mb"), (lambda: tmdopt.HalfCar(a=-1.0).check(), "HalfCar.a"),
+                (lambda: tmdopt.HalfCar(x_seat=np.nan).check(), "HalfCar.x_seat")],
+    "HalfCarTMD": [(lambda: tmdopt.HalfCarTMD(-1.0, 1.0, 1.0).check(), "TMD.m"),
+                   (lambda: tmdopt.HalfCarTMD(1.0, 1.0, 1.0, np.nan).check(), "HalfCarTMD.s")],
+    "half_car_metrics": [(lambda: tmdopt.half_car_metrics(None, ROAD), "car"), (lambda: tmdopt.half_car_metrics(HC._replace(mb=-1.0), ROAD), "HalfCar.mb"),
+                         (lambda: tmdopt.half_car_metrics(HC, ROAD, tmds=(T,)), "tmds"), (lambda: tmdopt.half_car_metrics(HC, None), "road"),
+                         (lambda: tmdopt.half_car_metrics(HC, Sine(), speed=-1.0), "speed")],
+    "half_car_params": [(lambda: tmdopt.half_car_params(CAR), "car"), (lambda: tmdopt.half_car_params(HC, tmds=[HT, HT, HT]), "tmds"),
+                        (lambda: tmdopt.half_car_params(HC, tmds=(HT._replace(k=np.nan),)), "TMD.k")],
+    "half_car_simulate": [(lambda: tmdopt.half_car_simulate(HC, np.zeros(100), 20.0), "profile"),
+                          (lambda: tmdopt.half_car_simulate(HC, PROF, -1.0), "speed"), (lambda: tmdopt.half_car_simulate(None, PROF, 20.0), "car")],
+    "half_car_problem": [(lambda: tmdopt.half_car_problem(mu=-0.1), "mu"), (lambda: tmdopt.half_car_problem(car=CAR), "car"),
+                         (lambda: tmdopt.half_car_problem(starts=0), "starts")],
+    "optimize_half_car": [(lambda: tmdopt.optimize_half_car(mu=np.nan), "mu"), (lambda: tmdopt.optimize_half_car(tune=("foo",)), "foo")],
+    "half_car_speed_sweep": [(lambda: tmdopt.half_car_speed_sweep([-1.0]), "speeds"), (lambda: tmdopt.half_car_speed_sweep("x"), "speeds"),
+                             (lambda: tmdopt.half_car_speed_sweep([10.0], road_class="Z"), "road_class")],
+    "half_car_start_points": [(lambda: tmdopt.half_car_start_points(10**9, HC, 66.4, ("k_tmd",)), "MAX_STARTS"),
+                              (lambda: tmdopt.half_car_start_points(4, HC, -1.0, ("k_tmd",)), "m_tmd")],
+    "half_car_default_bounds": [(lambda: tmdopt.half_car_default_bounds(HC, -1.0), "m_tmd"), (lambda: tmdopt.half_car_default_bounds(None, 1.0), "car")],
+    "heave_equivalent": [(lambda: tmdopt.heave_equivalent(CAR), "car"), (lambda: tmdopt.heave_equivalent(HC._replace(b=0.0)), "HalfCar.b")],
+    "half_car_model": [(lambda: tmdopt.half_car_model(3), "n_tmd")],
+    "half_car_outputs": [(lambda: tmdopt.half_car_outputs(-1), "n_tmd")],
+    "half_car_plant": [(lambda: tmdopt.half_car_plant(1.5), "n_tmd")],
+    # measured profiles (measured.py)
+    "measured_profile": [(lambda: tmdopt.measured_profile(_D, _D[:-1]), "elevation"), (lambda: tmdopt.measured_profile(_D[::-1], _D), "distance"),
+                         (lambda: tmdopt.measured_profile(_D, _D, units="x"), "units"), (lambda: tmdopt.measured_profile(_D, _D + np.nan), "elevation")],
+    "load_profile": [(lambda: tmdopt.load_profile("/nonexistent/x.csv"), "/nonexistent/x.csv: no such file"), (lambda: tmdopt.load_profile(5), "path"),
+                     (lambda: tmdopt.load_profile("/nonexistent/x.csv", units="furlong"), "units")],
+    "profile_psd": [(lambda: tmdopt.profile_psd(None), "profile"), (lambda: tmdopt.profile_psd(MP, band=(np.nan, 1.0)), "band"),
+                    (lambda: tmdopt.profile_psd(MP, segment=-1.0), "segment")],
+    "fit_iso8608": [(lambda: tmdopt.fit_iso8608(None), "psd"), (lambda: tmdopt.fit_iso8608(MPSD, band=(1.0, 0.1)), "band"),
+                    (lambda: tmdopt.fit_iso8608(MPSD, waviness=np.nan), "waviness")],
+    "time_profile": [(lambda: tmdopt.time_profile(MP, -1.0), "speed"), (lambda: tmdopt.time_profile(MP, 20.0, dt=np.nan), "dt"),
+                     (lambda: tmdopt.time_profile(None, 20.0), "profile")],
+    "third_octave": [(lambda: tmdopt.third_octave([1.0, 2.0], [1.0]), "psd"), (lambda: tmdopt.third_octave("x", [1.0]), "n")],
+    "plot_profile_psd": [(lambda: tmdopt.plot_profile_psd("unused.png", None), "psd"), (lambda: tmdopt.plot_profile_psd(5, MPSD), "path")],
+    # vehicle files (vehicles.py)
+    "load_vehicle": [(lambda: tmdopt.load_vehicle("no_such_car"), "no_such_car"), (lambda: tmdopt.load_vehicle(5), "name_or_path"),
+                     (lambda: tmdopt.load_vehicle("paper_car", overrides=("car.mb=-1",)), "car.mb")],
+    "parse_vehicle": [(lambda: tmdopt.parse_vehicle("x"), "data"),
+                      (lambda: tmdopt.parse_vehicle(dict(_VEHICLE, car=dict(_VEHICLE["car"], mb=-1.0))), "car.mb"),
+                      (lambda: tmdopt.parse_vehicle(dict(_VEHICLE, car=dict(_VEHICLE["car"], mb="heavy"))), "car.mb")],
+    "apply_overrides": [(lambda: tmdopt.apply_overrides({}, ("nokey",)), "--set nokey"), (lambda: tmdopt.apply_overrides("x", ()), "data"),
+                        (lambda: tmdopt.apply_overrides({}, 5), "overrides")],
+    "vehicle_json": [(lambda: tmdopt.vehicle_json(None), "vehicle")],
+    "vehicle_text": [(lambda: tmdopt.vehicle_text(CAR), "vehicle")],
+    # LQ limit, devices, Riccati, semi-active (lq.py, devices.py, riccati.py, nonlinear.py)
+    "lq_limit": [(lambda: tmdopt.lq_limit(starts=0), "starts"), (lambda: tmdopt.lq_limit(road=Sine()), "RoadPSD"),
+                 (lambda: tmdopt.lq_limit(car=CAR._replace(mb=-1.0)), "QuarterCar.mb"), (lambda: tmdopt.lq_limit(constraints=(1.0,)), "constraints")],
+    "lq_params": [(lambda: tmdopt.lq_params(CAR, {"acc": 1.0, "sws": 1.0, "dtl": 1.0}, q_sws=-1.0), "q_sws"),
+                  (lambda: tmdopt.lq_params(None, {}), "car"), (lambda: tmdopt.lq_params(CAR, {}), "reference")],
+    "tune_device": [(lambda: tmdopt.tune_device("nothing"), "name"), (lambda: tmdopt.tune_device("isd", mu=-1.0), "mu"),
+                    (lambda: tmdopt.tune_device("isd", starts=0), "starts")],
+    "device_params": [(lambda: tmdopt.device_params("nothing", CAR), "name"), (lambda: tmdopt.device_params("isd", CAR, mu=np.nan), "mu"),
+                      (lambda: tmdopt.device_params("isd", None), "car")],
+    "device_bounds": [(lambda: tmdopt.device_bounds("nothing", CAR), "name"), (lambda: tmdopt.device_bounds("isd", CAR, mu=-1.0), "mu")],
+    "device_model": [(lambda: tmdopt.device_model("nothing"), "name")],
+    "device_outputs": [(lambda: tmdopt.device_outputs("nothing"), "name")],
+    "device_plant": [(lambda: tmdopt.device_plant(None), "name")],
+    "solve_care": [(lambda: tmdopt.solve_care(np.eye(2), np.ones((2, 1)), np.eye(2), -np.eye(1)), "R"),
+                   (lambda: tmdopt.solve_care(np.eye(2), np.ones((3, 1)), np.eye(2), np.eye(1)), "A"),
+                   (lambda: tmdopt.solve_care(np.eye(2) * np.nan, np.ones((2, 1)), np.eye(2), np.eye(1)), "A"),
+                   (lambda: tmdopt.solve_care(np.eye(2), "x", np.eye(2), np.eye(1)), "B")],
+    "SemiActiveSkyhook": [(lambda: tmdopt.SemiActiveSkyhook(-1.0, 0.0, 1.0).check(), "law.c_sky"),
+                          (lambda: tmdopt.SemiActiveSkyhook(1.0, 2.0, 1.0).check(), "law.c_max")],
+    "simulate_semi_active": [(lambda: tmdopt.simulate_semi_active(CAR, T, X, (1, 2, 3), 1e-3), "law"),
+                             (lambda: tmdopt.simulate_semi_active(CAR, T, X, LAW._replace(c_sky=-1.0), 1e-3), "law.c_sky"),
+                             (lambda: tmdopt.simulate_semi_active(CAR, T, X, LAW, -1.0), "dt"),
+                             (lambda: tmdopt.simulate_semi_active(CAR, T, X, LAW, 1e-3, substeps=0), "substeps")],
+    # quarter-car helpers of models.py, problem.py, baselines.py, roads.py
+    "invariant_points": [(lambda: tmdopt.invariant_points(None), "car"), (lambda: tmdopt.invariant_points(CAR._replace(mb=-1.0)), "QuarterCar.mb")],
+    "iso_class": [(lambda: tmdopt.iso_class(-1.0), "gd0"), (lambda: tmdopt.iso_class("x"), "gd0"), (lambda: tmdopt.iso_class(np.nan), "gd0")],
+    "share_of_limit": [(lambda: tmdopt.share_of_limit("x", 1.0, 0.5), "passive"), (lambda: tmdopt.share_of_limit(1.0, [0.8, 0.7], 0.5), "value"),
+                       (lambda: tmdopt.share_of_limit(1.0, 0.8, -0.5), "limit")],
+    "design_plant": [(lambda: tmdopt.design_plant(None), "design")],
+    "tune_plant": [(lambda: tmdopt.tune_plant(None, QPARAMS, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}), "plant"),
+                   (lambda: tmdopt.tune_plant(QP, QPARAMS, tune=("k_tmd",), bounds={}), "k_tmd"),
+                   (lambda: tmdopt.tune_plant(QP, QPARAMS, ROAD, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}, starts=0), "starts")],
+    "box_start_points": [(lambda: tmdopt.box_start_points(10**9, ("k",), {"k": (1.0, 2.0)}), "MAX_STARTS"),
+                         (lambda: tmdopt.box_start_points(4, ("k",), {}), "bounds"),
+                         (lambda: tmdopt.box_start_points(4, ("k",), {"k": (1.0, 2.0)}, seed=-1), "seed")],
+    "halton": [(lambda: tmdopt.halton(-1, 2, 0), "n"), (lambda: tmdopt.halton(4, 17, 0), "dims"), (lambda: tmdopt.halton(4, 2, 1.5), "seed")],
+    "road_transmissibility": [(lambda: tmdopt.road_transmissibility(QP, QPARAMS, [-1.0]), "f"),
+                              (lambda: tmdopt.road_transmissibility(None, QPARAMS, [1.0]), "plant")],
 }
 
 _KERNEL = ("jit-level kernel: takes (possibly traced) arrays from the checked entry points and is documented as "
@@ -168,15 +265,21 @@ EXEMPT = {
         "quarter_car_params", "quarter_car_state_space", "sdof_params", "seat_params", "two_tmd_params", "wheel_tmd_params",
         "finalize", "pick_best", "metrics_dict", "design_of", "default_bounds", "result_of", "at_bound", "distinct_optima",
         "feasible_against", "plot_front", "seat_model", "seat_outputs", "two_tmd_model", "two_tmd_outputs",
-        "wheel_tmd_model", "wheel_tmd_outputs")},
+        "wheel_tmd_model", "wheel_tmd_outputs",
+        "solve_lyapunov_doubling", "solve_lyapunov_many", "delayed_h2_squared", "matrix_sign", "care_residual", "lq_gain",
+        "lq_gain_of", "lq_closed_loop", "road_inputs", "delayed_profile")},
     **{n: _RECORD for n in (
         "Baseline", "Design", "Detuning", "Discrete", "Front", "Harmonics", "LineSearchStep", "LoopState", "Matrices", "Metrics",
         "MultiplierUpdate", "OptimizeResult", "PlacementMetrics", "QuarterCarSetup", "RobustResult", "SeatMetrics", "SimOutput",
         "Simulation", "Solution", "SolveResult", "TuningProblem", "TwoTMDMetrics", "WkMetrics", "Profile", "StateSpace",
-        "SolverOptions", "WkParams")},
+        "SolverOptions", "WkParams",
+        "HalfCarDesign", "HalfCarResult", "HalfCarSetup", "LQResult", "PlantResult", "Iso8608Fit", "MeasuredProfile",
+        "ProfilePSD", "Vehicle")},
     **{n: _STATIC for n in ("Structure", "RobustStructure", "HarmonicStructure")},
-    **{n: _BUILDER for n in ("acc", "disp", "vel", "rel", "force", "Mass", "Spring", "Damper", "Force", "Output")},
-    **{n: _PURE for n in ("quarter_car_model", "quarter_car_outputs", "quarter_car_plant", "nonlinear_quarter_car_model")},
+    **{n: _BUILDER for n in ("acc", "disp", "vel", "rel", "force", "Mass", "Spring", "Damper", "Force", "Output",
+                             "Inerter", "Point", "RigidBody")},
+    **{n: _PURE for n in ("quarter_car_model", "quarter_car_outputs", "quarter_car_plant", "nonlinear_quarter_car_model",
+                          "active_quarter_car_model", "lq_plant", "vehicle_names")},
 }
 
 CASES = [(name, i) for name, calls in BAD.items() for i in range(len(calls))]
@@ -205,7 +308,8 @@ GOOD = {"car": CAR, "tmd": T, "road": ROAD, "roads": ROAD, "sine": Sine(), "mu":
         "m_tmd": 66.4, "tune": ("k_tmd",), "tmds": [T]}
 FUZZ_VALUES = (None, "x", 1j, [[1, 2], [3]], -1.0, np.nan, np.inf, True, {}, (), np.ones(3))
 HEAVY = {"optimize", "robust_optimize", "baselines", "epsilon_front", "weighted_sum_front", "harmonic_optimize",
-         "quarter_car_problem", "solve", "prepare", "sweep"}  # a bad value that is valid (a default) would start a solve
+         "quarter_car_problem", "solve", "prepare", "sweep", "half_car_problem", "optimize_half_car", "half_car_speed_sweep",
+         "lq_limit", "tune_device", "tune_plant", "simulate_semi_active"}  # a bad value that is valid (a default) would start a solve
 
 
 @pytest.mark.slow
