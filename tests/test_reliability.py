@@ -282,6 +282,26 @@ def test_start_points_halton_equals_the_digit_by_digit_definition():
     np.testing.assert_allclose(X[:, 2], CAR.ks * 2.0 ** (2 * h[:, 2] - 1), rtol=1e-12)
 
 
+def test_halton_every_column_is_the_radical_inverse_up_to_16_dims():
+    """Regression: with 6 primes, a 7-dim call (the half car tuning all 7 variables) left its last
+    column uninitialised (np.empty)."""
+    def radical_inverse(i, p):
+        f, r = 1.0, 0.0
+        while i:
+            f /= p
+            r += f * (i % p)
+            i //= p
+        return r
+
+    primes = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)
+    h = tmdopt.halton(30, 16, 0)
+    np.testing.assert_allclose(h, [[radical_inverse(i + 1, p) for p in primes] for i in range(30)], rtol=0, atol=1e-15)
+    X = tmdopt.half_car_start_points(20, tmdopt.HalfCar(), 66.4, tmdopt.HALF_CAR_VARIABLES)
+    car = tmdopt.HalfCar()
+    ratio = X[1:, 3:] / np.array([getattr(car, v) for v in tmdopt.HALF_CAR_VARIABLES[3:]])
+    assert np.all((ratio > 0.5) & (ratio < 2.0)) and np.all(np.std(np.log(ratio), axis=0) > 0.1)
+
+
 # ------------------------------------------------------------------ 9. overflowing weights
 @given(w=st.floats(1e6, 1e308), n=st.integers(1, 3))
 def test_huge_objective_weights_are_refused_or_finite(w, n):
