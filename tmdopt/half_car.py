@@ -235,6 +235,8 @@ def half_car_metrics(car: HalfCar, road, tmds=(), *, speed=None, band=None) -> d
         ValueError: bad car, TMD, road or speed.
     """
     params, n = _checked(car, tmds)
+    if speed is not None:
+        checks.positive("speed", speed)
     plant = half_car_plant(n)
     excitation = excitation_of(road)
     road.check() if hasattr(road, "check") else None
@@ -271,6 +273,7 @@ def half_car_simulate(car: HalfCar, profile, speed, tmds=(), *, history: bool = 
     """
     params, n = _checked(car, tmds)
     checks.positive("speed", speed)
+    checks.instance("history", history, (bool, np.bool_), "True or False")
     if not hasattr(profile, "x0") or excitation_of(profile) != "profile" or np.ndim(profile.x0) != 1:
         raise ValueError(f"profile must be a Profile of one realisation, x0 of shape (N,), got {type(profile).__name__}")
     plant = half_car_plant(n)

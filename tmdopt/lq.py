@@ -155,7 +155,7 @@ def lq_limit(car: QuarterCar | None = None, road=None, *, constraints=PASSIVE_CO
     car.check()
     road = ISO8608("C", 20.0) if road is None else road
     if type(road).__name__ not in ("RoadPSD",) or float(np.asarray(road.waviness)) != 2.0:
-        raise ValueError(f"lq_limit needs a waviness-2 RoadPSD (white road velocity), got {road!r}")
+        raise ValueError(f"road must be a waviness-2 RoadPSD for lq_limit (white road velocity), got {road!r}")
     ref = np.asarray(quarter_car_metric_vector(car, None, "random", road))
     reference = {"acc": ref[0], "sws": ref[1], "dtl": ref[2]}
     params = lq_params(car, reference)

@@ -410,7 +410,10 @@ def spectral_band(road: RoadPSD, band=None) -> tuple:
         checks.positive("road.speed", road.speed)
         v = float(road.speed)
         return (DEFAULT_BAND[0] * v, DEFAULT_BAND[1] * v)
-    lo, hi = (float(b) for b in band)
+    try:
+        lo, hi = (float(b) for b in band)
+    except (TypeError, ValueError):
+        raise ValueError(f"band must be (lo, hi) Hz, got {band!r}"[:300]) from None
     checks.positive("band lower", lo)
     if not (math.isfinite(hi) and hi > lo):
         raise ValueError(f"band must be (lo, hi) Hz with finite hi > lo, got {band!r}")
