@@ -285,6 +285,20 @@ EXEMPT = {
                           "active_quarter_car_model", "lq_plant", "vehicle_names")},
 }
 
+BAD.update({
+    "local_sweep": [(lambda: tmdopt.local_sweep(tmdopt.sweep_spec(2, 2, 2), processes=0), "processes"),
+                    (lambda: tmdopt.local_sweep(tmdopt.sweep_spec(2, 2, 2), devices=1.5), "devices"),
+                    (lambda: tmdopt.local_sweep([1, 2]), "spec")],
+    "sweep_spec": [(lambda: tmdopt.sweep_spec(0, 2, 2), "n_designs"), (lambda: tmdopt.sweep_spec(2, 2, 2, seed=-1), "seed")],
+    "enable_compile_cache": [(lambda: tmdopt.enable_compile_cache(3), "path")],
+    "cache_dir": [(lambda: tmdopt.cache_dir(3.0), "root")],
+})
+EXEMPT.update({
+    **{n: _KERNEL for n in ("road_is_stable", "road_transfer", "scalar_call", "sweep_of_spec")},
+    "VerifiedFileCache": "the cache object JAX calls (get/put of its own keys), installed by enable_compile_cache",
+    **{n: _PURE for n in ("cache_info", "cache_root", "cache_setting", "enable_for_cli", "enable_from_env")},
+})
+
 CASES = [(name, i) for name, calls in BAD.items() for i in range(len(calls))]
 
 

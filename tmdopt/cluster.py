@@ -27,6 +27,8 @@ import time
 
 import numpy as np
 
+from tmdopt import checks
+
 SPEC_FIELDS = ("m", "k", "c", "payloads", "gd0", "speed")
 """Arrays of a sweep spec: TMD mass / stiffness / damping per design (kg, N/m, N·s/m), payloads (kg),
 and per road the ISO 8608 Gd(n0) (m³) and speed (m/s); waviness 2, n0 0.1 cycles/m, the paper car."""
@@ -34,6 +36,9 @@ and per road the ISO 8608 Gd(n0) (m³) and speed (m/s); waviness 2, n0 0.1 cycle
 
 def sweep_spec(n_designs: int, n_payloads: int, n_roads: int, seed: int = 0) -> dict:
     """A reproducible random sweep on the paper car: ``{field: array}`` (see :data:`SPEC_FIELDS`)."""
+    for name, v in (("n_designs", n_designs), ("n_payloads", n_payloads), ("n_roads", n_roads)):
+        checks.integer(name, v, 1)
+    checks.integer("seed", seed, 0)
     rng = np.random.default_rng(seed)
     return {"m": np.full(n_designs, 66.4), "k": rng.uniform(1e3, 6e3, n_designs), "c": rng.uniform(20.0, 400.0, n_designs),
             "payloads": np.linspace(-30.0, 120.0, n_payloads), "gd0": np.geomspace(16e-6, 1024e-6, n_roads),
@@ -70,6 +75,12 @@ def local_sweep(spec: dict, processes: int = 2, devices: int = 2, chunk_size: in
         "sweep_s": the slowest process's time inside ``tmdopt.sweep`` (s), "wall_s": launch to
         finish (s), "error": None or the last lines of the failing process's stderr}``.
     """
+    if not isinstance(spec, dict) or not all(k in spec for k in ("m", "k", "c", "payloads", "gd0", "speed")):
+        raise ValueError(f"spec must be a dict from sweep_spec, got {type(spec).__name__}")
+    checks.integer("processes", processes, 1, 64, "64 local processes")
+    checks.integer("devices", devices, 1, 64, "64 devices")
+    checks.integer("chunk_size", chunk_size, 1)
+    checks.positive("timeout", timeout)
     with tempfile.TemporaryDirectory(prefix="tmdopt-cluster-") as tmp:
         spec_path, out_path = os.path.join(tmp, "spec.npz"), os.path.join(tmp, "out.npz")
         np.savez(spec_path, **{f: np.asarray(spec[f]) for f in SPEC_FIELDS}, chunk_size=chunk_size)

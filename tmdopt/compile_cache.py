@@ -106,6 +106,8 @@ def _cpu_signature() -> str:
 def cache_dir(root: str | None = None) -> str:
     """The folder of this tmdopt / JAX / jaxlib version set on this machine, under ``root``
     (default :func:`cache_root`)."""
+    if root is not None and not isinstance(root, (str, os.PathLike)):
+        raise ValueError(f"root must be a folder path (str) or None, got {type(root).__name__}")
     import jaxlib
 
     tmdopt_version = getattr(sys.modules.get("tmdopt"), "__version__", "unknown")
@@ -204,6 +206,8 @@ def enable_compile_cache(path: str | None = None) -> str | None:
     Raises:
         ValueError: ``TMDOPT_CACHE`` has a value other than on/off words.
     """
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"path must be a folder path (str) or None, got {type(path).__name__}")
     if cache_setting() is False:
         return None
     if path is None and _state["path"]:
