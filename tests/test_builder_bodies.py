@@ -193,3 +193,13 @@ def test_quarter_car_is_bit_for_bit_the_diagonal_mass_assembly(mb, mw, ks, cb, k
     B = np.concatenate([-np.ones(3), minv * np.array([0.0, ct, 0.0])])[:, None]
     np.testing.assert_array_equal(np.asarray(ss.A), A)
     np.testing.assert_array_equal(np.asarray(ss.B), B)
+
+
+def test_joint_needs_an_inerter_and_is_massless():
+    with pytest.raises(ValueError, match="joint 'j' has no inerter"):
+        Model(masses=(("a", "m"),), springs=(("s", "a", "road", "k"),), joints=("j",))
+    m = Model(masses=(("a", "m"),), springs=(("s", "a", "road", "k"),), joints=("j",),
+              inerters=(("i", "a", "j", "b"),), dampers=(("d", "j", "road", "c"),))
+    assert m.nodes == ("a", "j") and not m.simple
+    M = np.asarray(m.matrices(dict(m=2.0, k=10.0, b=3.0, c=1.0)).M)
+    np.testing.assert_array_equal(M, [[5.0, -3.0], [-3.0, 3.0]])

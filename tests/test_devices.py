@@ -29,6 +29,12 @@ def _hand_matrices(name, p):
         C = np.array([[cb + cd, -cb, -cd], [-cb, cb + ct, 0], [-cd, 0, cd]])
         Cr = np.array([0.0, ct, 0.0])
         return M, C, K, Cr
+    if name == "isd_series":  # [x_b, x_w, x_j]: inerter body-joint, damper joint-wheel, no spring on the joint
+        b, cs = p["b_ser"], p["c_ser"]
+        M = np.array([[mb + b, 0, -b], [0, mw, 0], [-b, 0, b]])
+        K = np.array([[ks, -ks, 0], [-ks, ks + kt, 0], [0, 0, 0]])
+        C = np.array([[cb, -cb, 0], [-cb, cb + ct + cs, -cs], [0, -cs, cs]])
+        return M, C, K, np.array([0.0, ct, 0.0])
     b = p.get("b_isd", 0.0)
     csky = p.get("c_sky", 0.0)
     M = np.array([[mb + b, -b], [-b, mw + b]])
@@ -47,6 +53,11 @@ def _hand_rms(name, p, W):
     if name == "tmdi":
         rows.append(np.eye(2 * n)[2] - np.eye(2 * n)[0])
     Cm = np.array(rows)
+    if name == "isd_series":  # the joint's displacement: an integrator no output sees (A's column is 0)
+        assert np.all(A[:, 2] == 0) and np.all(Cm[:, 2] == 0)
+        keep = [0, 1, 3, 4, 5]
+        A, bw, Cm = A[np.ix_(keep, keep)], bw[keep], Cm[:, keep]
+        n = 2  # body acceleration is row n of the reduced A (v_b sits at index 2)
     d_acc = bw[n]  # direct feedthrough of road velocity to body acceleration (ISD with tire damping)
     assert np.linalg.eigvals(A).real.max() < 0
     P = sl.solve_continuous_lyapunov(A, -W * np.outer(bw, bw))
@@ -66,7 +77,8 @@ _metrics = {name: jax.jit(lambda p, road, name=name: metric_vector(device_plant(
 def test_device_h2_equals_hand_built_scipy_model_at_random_parameters(name, u):
     car = QuarterCar(mb=250 + 200 * u[0], mw=30 + 30 * u[1], ks=1e4 + 3e4 * u[2], cb=500 + 3000 * u[3],
                      kt=1.5e5 + 1e5 * u[4], ct=100 * u[5] if u[5] > 0.01 else 0.0)
-    extra = {"isd": {"b_isd": 1e-3 + 300 * u[5]}, "skyhook": {"c_sky": 1e2 + 8e3 * u[1]},
+    extra = {"isd": {"b_isd": 1e-3 + 300 * u[5]}, "isd_series": {"b_ser": 0.5 + 300 * u[5], "c_ser": 200 + 4000 * u[0]},
+             "skyhook": {"c_sky": 1e2 + 8e3 * u[1]},
              "tmdi": {"k_tmd": 2e3 + 8e3 * u[2], "c_tmd": 50 + 1500 * u[0], "b_tmdi": 1e-3 + 200 * u[4]}}[name]
     p = device_params(name, car, 0.1 + 0.2 * u[3], **extra)
     got = np.asarray(_metrics[name](p, ROAD))

@@ -130,7 +130,7 @@ from tmdopt.riccati import NEWTON_STEPS, SIGN_MAX_ITER, SIGN_TOL, care_residual,
 from tmdopt.lq import LQ_BOUNDS, LQ_VARIABLES, LQResult, active_quarter_car_model, lq_closed_loop, lq_gain_of, lq_limit, lq_params, lq_plant  # noqa: E402
 from tmdopt.devices import (  # noqa: E402
     B_MIN, DEVICE_DESCRIPTIONS, DEVICE_LABELS, DEVICE_TUNE, DEVICES, device_bounds, device_model, device_outputs,
-    device_params, device_plant, tune_device,
+    device_params, device_plant, tune_device, without_joint_position,
 )
 from tmdopt.nonlinear import SemiActiveSkyhook, simulate_semi_active  # noqa: E402
 from tmdopt.models import invariant_points  # noqa: E402
@@ -209,7 +209,7 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'valid_design', 'VARIABLES',
     'Vehicle', 'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel', 'VerifiedFileCache', 'warburton_h2_force',
     'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch', 'wheel_tmd_metrics', 'wheel_tmd_model',
-    'wheel_tmd_outputs', 'wheel_tmd_params', 'without_stroke', 'WK', 'wk', 'wk_filter', 'wk_h2_squared',
-    'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space', 'WkMetrics',
-    'WkParams',
+    'wheel_tmd_outputs', 'wheel_tmd_params', 'without_joint_position', 'without_stroke', 'WK', 'wk', 'wk_filter',
+    'wk_h2_squared', 'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space',
+    'WkMetrics', 'WkParams',
 ]

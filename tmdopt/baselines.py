@@ -8,8 +8,8 @@
   constraints;
 * ``ks_cb``: ``K_s`` and ``C_b`` retuned together;
 * ``tmd_retune``: the TMD and ``K_s``, ``C_b`` tuned together;
-* ``isd``, ``tmdi``, ``skyhook``: the other devices of :mod:`tmdopt.devices` (parallel inerter
-  suspension, TMD-inerter, ideal skyhook damper), each tuned for the same objective under the same
+* ``isd``, ``isd_series``, ``tmdi``, ``skyhook``: the other devices of :mod:`tmdopt.devices` (parallel and
+  series inerter suspensions, TMD-inerter, ideal skyhook damper), each tuned for the same objective under the same
   constraints (:func:`tmdopt.devices.tune_device`);
 * ``lq``: the LQ limit (:func:`tmdopt.lq.lq_limit`), the best full-state-feedback active
   suspension (an actuator between body and wheel) with SWS and DTL no worse than passive — the
@@ -44,7 +44,7 @@ from tmdopt.problem import (PASSIVE_CONSTRAINTS, Constraint, METRICS, excitation
 __all__ = ["BASELINES", "BASELINE_DESCRIPTIONS", "BASELINE_LABELS", "RETUNE", "Baseline", "baselines", "design_plant",
            "parse_baselines", "share_of_limit", "without_stroke"]
 
-BASELINES = ("rigid", "ks", "ks_cb", "tmd_retune", "isd", "tmdi", "skyhook", "lq", "lq_mass")
+BASELINES = ("rigid", "ks", "ks_cb", "tmd_retune", "isd", "isd_series", "tmdi", "skyhook", "lq", "lq_mass")
 """Names of the fair baselines, in report order."""
 
 RETUNE = {"ks": ("ks",), "ks_cb": ("ks", "cb")}

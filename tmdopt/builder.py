@@ -220,6 +220,9 @@ class Model:
         points: named locations on rigid bodies.
         inerters: ideal inerters between locations or to :data:`GROUND`.
         roads: the names of the road inputs (default the one :data:`ROAD`).
+        joints: massless nodes (degrees of freedom after the masses, before the bodies) whose only
+            inertia comes from the inerters attached to them, e.g. the node between an inerter and a
+            damper in series. Each joint needs an inerter (else the mass matrix is singular).
 
     Raises:
         ValueError: on duplicate or unknown nodes / element names, an element
@@ -235,12 +238,14 @@ class Model:
     points: tuple[Point, ...] = ()
     inerters: tuple[Inerter, ...] = ()
     roads: tuple[str, ...] = (ROAD,)
+    joints: tuple[str, ...] = ()
 
     def __post_init__(self):
         for field, kind in (("masses", Mass), ("springs", Spring), ("dampers", Damper), ("forces", Force),
                             ("bodies", RigidBody), ("points", Point), ("inerters", Inerter)):
             object.__setattr__(self, field, _as_tuple(kind, getattr(self, field)))
         object.__setattr__(self, "roads", tuple(self.roads))
+        object.__setattr__(self, "joints", tuple(self.joints))
         self._check_topology()
 
     def _check_topology(self):
@@ -273,6 +278,9 @@ class Model:
             if e.b in self.roads:
                 raise ValueError(f"inerter {e.name!r} to road {e.b!r}: an inerter to a road feeds the road "
                                  "acceleration through (infinite on a random road); connect it to a node or ground")
+        for j in self.joints:
+            if not any(j in (e.a, e.b) for e in self.inerters):
+                raise ValueError(f"joint {j!r} has no inerter: a massless node needs one (its only inertia)")
         for f in self.forces:
             if f.node not in locations:
                 raise ValueError(f"force {f.name!r}: node {f.node!r} is not a mass node or point")
@@ -291,12 +299,12 @@ class Model:
     @property
     def nodes(self) -> tuple[str, ...]:
         """Degree-of-freedom node names, in state order: point masses, then (heave, pitch) per body."""
-        return tuple(m.node for m in self.masses) + tuple(
+        return tuple(m.node for m in self.masses) + self.joints + tuple(
             n for b in self.bodies for n in (b.name, b.name + PITCH))
 
     @property
     def n_dof(self) -> int:
-        return len(self.masses) + 2 * len(self.bodies)
+        return len(self.masses) + len(self.joints) + 2 * len(self.bodies)
 
     @property
     def used_roads(self) -> tuple[str, ...]:
@@ -311,7 +319,7 @@ class Model:
     @property
     def simple(self) -> bool:
         """Point masses on (at most) one road, no rigid body, no inerter: the closed-form fast paths apply."""
-        return not (self.bodies or self.points or self.inerters) and len(self.used_roads) <= 1
+        return not (self.bodies or self.points or self.inerters or self.joints) and len(self.used_roads) <= 1
 
     @property
     def inputs(self) -> tuple[str, ...]:
@@ -480,7 +488,9 @@ class Model:
         """
         n = self.n_dof
         p = {k: jnp.asarray(params[k], dtype=jnp.float64) for k in self.param_names}
-        diag = [p[m.param] for m in self.masses] + [p[x] for b in self.bodies for x in (b.mass, b.inertia)]
+        zero = jnp.zeros((), jnp.float64)
+        diag = [p[m.param] for m in self.masses] + [zero] * len(self.joints) + [
+            p[x] for b in self.bodies for x in (b.mass, b.inertia)]
         M = jnp.diag(jnp.stack(diag))
         if self.inerters:
             M = M + self._assemble(self.inerters, p, n)[0]

@@ -28,10 +28,19 @@ Devices (x_b body, x_w wheel, x_t TMD mass, x_0 road; an inerter of inertance b 
     ks, cb, c_sky. A damper to ground is not "simple" for the closed-form road fast path; it
     takes the Lyapunov Gramian (:attr:`tmdopt.problem.Plant.closed_form`).
 
-Series arrangements (e.g. inerter + damper in series, parallel to K_s) need an internal node
-whose only inertia is the inerter's; the builder has no massless node (every degree of freedom is
-a :class:`~tmdopt.builder.Mass` > 0), so they are not offered here (a tiny mass would be a
-different device).
+``isd_series``
+    Series ISD: an inerter ``b_ser`` and a damper ``c_ser`` in series (through the massless joint
+    ``isd_joint``, a builder joint whose only inertia is the inerter's), that branch in parallel
+    with K_s and C_b. Tuned ks, cb, b_ser, c_ser. At c_ser → 0 the branch carries no force (the
+    joint follows the body), so it contains the K_s/C_b retune::
+
+        M_b x_b'' + b (x_b'' − x_j'') = −K_s (x_b − x_w) − C_b (x_b' − x_w')
+        b (x_j'' − x_b'')             = −c_ser (x_j' − x_w')
+        M_w x_w''                     =  K_s (x_b − x_w) + C_b (x_b' − x_w') + c_ser (x_j' − x_w') − K_t (x_w − x_0)
+
+    No spring holds the joint, so its displacement is a pure integrator that no other state and no
+    output sees; the plant drops that state (:func:`without_joint_position`, the plant's
+    ``closed_loop`` hook) and keeps its velocity.
 """
 
 from __future__ import annotations
@@ -39,7 +48,9 @@ from __future__ import annotations
 import functools
 import math
 
-from tmdopt.builder import GROUND, Damper, Inerter, Model, replace
+import jax.numpy as jnp
+
+from tmdopt.builder import GROUND, Damper, Inerter, Model, StateSpace, replace
 from tmdopt import checks
 from tmdopt.models import QuarterCar, quarter_car_model, quarter_car_outputs
 from tmdopt.problem import PASSIVE_CONSTRAINTS, Plant, PlantResult, default_bounds, tune_plant
@@ -47,17 +58,18 @@ from tmdopt.solver import SolverOptions
 from tmdopt.tuning import paper_tmd
 
 __all__ = ["B_MIN", "DEVICES", "DEVICE_DESCRIPTIONS", "DEVICE_LABELS", "DEVICE_TUNE", "device_bounds", "device_model",
-           "device_outputs", "device_params", "device_plant", "tune_device"]
+           "device_outputs", "device_params", "device_plant", "tune_device", "without_joint_position"]
 
-DEVICES = ("isd", "tmdi", "skyhook")
+DEVICES = ("isd", "isd_series", "tmdi", "skyhook")
 """Device names."""
 
-DEVICE_TUNE = {"isd": ("ks", "cb", "b_isd"), "tmdi": ("k_tmd", "c_tmd", "b_tmdi"), "skyhook": ("ks", "cb", "c_sky")}
+DEVICE_TUNE = {"isd": ("ks", "cb", "b_isd"), "isd_series": ("ks", "cb", "b_ser", "c_ser"), "tmdi": ("k_tmd", "c_tmd", "b_tmdi"), "skyhook": ("ks", "cb", "c_sky")}
 """Tuned parameters of each device."""
 
-DEVICE_LABELS = {"isd": "ISD", "tmdi": "TMDI", "skyhook": "skyhook"}
+DEVICE_LABELS = {"isd": "ISD", "isd_series": "ISD series", "tmdi": "TMDI", "skyhook": "skyhook"}
 DEVICE_DESCRIPTIONS = {
     "isd": "inerter in parallel with K_s and C_b (ks, cb, b_isd tuned)",
+    "isd_series": "inerter and damper in series, in parallel with K_s and C_b (ks, cb, b_ser, c_ser tuned)",
     "tmdi": "TMD on the body also linked to the wheel by an inerter (k_tmd, c_tmd, b_tmdi tuned)",
     "skyhook": "ideal skyhook damper body-to-inertial-reference in parallel with K_s, C_b (ks, cb, c_sky tuned)",
 }
@@ -83,6 +95,10 @@ def device_model(name: str) -> Model:
     _check(name)
     if name == "isd":
         return replace(quarter_car_model(False), inerters=(Inerter("suspension_inerter", "body", "wheel", "b_isd"),))
+    if name == "isd_series":
+        base = quarter_car_model(False)
+        return replace(base, joints=("isd_joint",), inerters=(Inerter("series_inerter", "body", "isd_joint", "b_ser"),),
+                       dampers=base.dampers + (Damper("series_damper", "isd_joint", "wheel", "c_ser"),))
     if name == "tmdi":
         return replace(quarter_car_model(True), inerters=(Inerter("tmdi_inerter", "tmd", "wheel", "b_tmdi"),))
     base = quarter_car_model(False)
@@ -95,11 +111,21 @@ def device_outputs(name: str) -> tuple:
     return quarter_car_outputs(name == "tmdi")
 
 
+def without_joint_position(ss: StateSpace, params) -> StateSpace:
+    """The series ISD's state space without the joint's displacement (state 2 of [z_b, z_w, z_j, v_b,
+    v_w, v_j]): no spring acts on it, so its column of A and of every output row is 0 and it only
+    integrates v_j; dropping it leaves every output exactly as it was and the system Hurwitz."""
+    keep = jnp.asarray([0, 1, 3, 4, 5])
+    A, B, C, D = ss
+    return StateSpace(A[keep][:, keep], B[keep], C[:, keep], D)
+
+
 @functools.lru_cache(maxsize=None)
 def device_plant(name: str) -> Plant:
     """:class:`~tmdopt.problem.Plant` of device ``name``."""
     names = ("acc", "sws", "dtl") + (("stroke",) if name == "tmdi" else ())
-    return Plant(device_model(name), device_outputs(name), names)
+    return Plant(device_model(name), device_outputs(name), names,
+                 closed_loop=without_joint_position if name == "isd_series" else None)
 
 
 def device_params(name: str, car: QuarterCar, mu: float = 0.2, **values) -> dict:
@@ -109,6 +135,8 @@ def device_params(name: str, car: QuarterCar, mu: float = 0.2, **values) -> dict
     p = {k: float(v) for k, v in car._asdict().items()}
     if name == "isd":
         p["b_isd"] = 10.0
+    elif name == "isd_series":
+        p.update(b_ser=10.0, c_ser=float(car.cb))
     elif name == "skyhook":
         p["c_sky"] = float(car.cb)
     else:
@@ -123,11 +151,13 @@ def device_params(name: str, car: QuarterCar, mu: float = 0.2, **values) -> dict
 
 def device_bounds(name: str, car: QuarterCar, mu: float = 0.2) -> dict:
     """Box bounds of the tuned names: ks, cb, k_tmd, c_tmd as :func:`tmdopt.problem.default_bounds`;
-    inertances [:data:`B_MIN`, 5 M_b] kg; c_sky [1e-3, 20] × 2 sqrt(K_s M_b) N·s/m."""
+    inertances [:data:`B_MIN`, 5 M_b] kg (the series inerter [0.1, 5 M_b] kg: below, its joint mode c_ser/b_ser is
+    too stiff for the Gramian); c_sky and c_ser [1e-3, 20] × 2 sqrt(K_s M_b) N·s/m."""
     _check(name, car, mu)
     d = default_bounds(car, float(mu) * float(car.mb))
     c_crit = 2.0 * math.sqrt(float(car.ks) * float(car.mb))
-    d.update(b_isd=(B_MIN, 5.0 * float(car.mb)), b_tmdi=(B_MIN, 5.0 * float(car.mb)), c_sky=(1e-3 * c_crit, 20.0 * c_crit))
+    d.update(b_isd=(B_MIN, 5.0 * float(car.mb)), b_tmdi=(B_MIN, 5.0 * float(car.mb)), c_sky=(1e-3 * c_crit, 20.0 * c_crit),
+             b_ser=(0.1, 5.0 * float(car.mb)), c_ser=(1e-3 * c_crit, 20.0 * c_crit))
     return {v: d[v] for v in DEVICE_TUNE[name]}
 
 

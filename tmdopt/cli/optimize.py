@@ -70,7 +70,7 @@ def parser() -> argparse.ArgumentParser:
                     help="fair baselines (extra columns and JSON 'baselines'): comma list from rigid (the TMD mass added "
                     "rigidly to the body; free), ks (passive car, K_s retuned alone for the same objective under the same "
                     "constraints; one more compile), ks_cb (K_s and C_b retuned), tmd_retune (TMD and K_s, C_b together), isd "
-                    "(parallel inerter suspension), tmdi (TMD-inerter), skyhook (ideal skyhook damper), lq (the LQ limit of an "
+                    "(parallel inerter suspension), isd_series (inerter and damper in series, parallel to K_s, C_b), tmdi (TMD-inerter), skyhook (ideal skyhook damper), lq (the LQ limit of an "
                     "active suspension; acc objective on a random road; adds the row 'share of the LQ limit's improvement'), "
                     "lq_mass (the LQ limit on the car carrying the TMD mass rigidly), "
                     "'all' (every one: several compiles, ~3 min cold), or 'none' (default rigid)")
