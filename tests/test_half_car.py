@@ -233,3 +233,29 @@ def test_half_car_cli_in_process(tmp_path, capsys):
         assert main(bad) == 2
         err = capsys.readouterr().err
         assert msg in err and err.count("\n") == 1, err
+
+
+def test_half_car_vehicle_file(tmp_path, capsys):
+    """A vehicle file's [half_car] section drives --model half_car; a bad key is exit 2 naming file and key."""
+    import json
+
+    from tmdopt.cli.optimize import main
+
+    car = HalfCar(mb=900.0, iy=1300.0, a=1.1, b=1.5, x_seat=-0.2)
+    body = "\n".join(f"{k} = {float(v)!r}" for k, v in car._asdict().items())
+    f = tmp_path / "bus.toml"
+    f.write_text(f'name = "bus"\n[half_car]\n{body}\n')
+    v = tmdopt.load_vehicle(str(f))
+    assert v.half_car == car and v.car.mb == pytest.approx(900.0 * 1.5 / 2.6)
+    out = tmp_path / "o.json"
+    assert main(["--model", "half_car", "--car", str(f), "--set", "half_car.ks_rear=30000", "--starts", "2",
+                 "--json", str(out)]) == 0
+    j = json.loads(out.read_text())
+    assert j["config"]["car"]["mb"] == 900.0 and j["config"]["car"]["ks_rear"] == 30000.0
+    assert j["config"]["vehicle"]["half_car"]["iy"] == 1300.0
+    f.write_text('[half_car]\nmb = 900.0\niy = -1.0\n')
+    assert main(["--model", "half_car", "--car", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "bus.toml" in err and "half_car" in err and err.count("\n") == 1, err
+    assert main(["--model", "half_car", "--car", "golden_car"]) == 2
+    assert "no [half_car] section" in capsys.readouterr().err

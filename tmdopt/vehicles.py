@@ -25,6 +25,11 @@ A vehicle file holds one study::
     waviness = 2.0                  # w (optional, 2)
     speed = 20.0                    # m/s
 
+    [half_car]                      # optional: a half car for --model half_car (tmdopt.HalfCar's fields:
+    # mb, iy, a, b, ks_front, ks_rear, cb_front, cb_rear, mw_front, mw_rear, kt_front, kt_rear,
+    # ct_front, ct_rear (optional, 0), x_seat (optional, m from the CG, + forward)); a file with only
+    # [half_car] gets its front axle's quarter car as [car]
+
     [study]                         # optional: the tuning study (python -m tmdopt.optimize's options)
     tune = ["k_tmd", "c_tmd"]       # or "k_tmd,c_tmd"
     objective = "acc"               # or {acc = 1.0, sws = 0.5}
@@ -55,6 +60,7 @@ import tomllib
 from importlib import resources
 from typing import Mapping, NamedTuple
 
+from tmdopt.half_car import HalfCar
 from tmdopt.models import QuarterCar
 from tmdopt.problem import VARIABLES, Constraint, canonical_tune, parse_objective
 from tmdopt.roads import ISO8608_GD0
@@ -63,11 +69,12 @@ __all__ = ["SCHEMA_KEYS", "Vehicle", "apply_overrides", "load_vehicle", "parse_v
            "vehicle_names", "vehicle_text"]
 
 SCHEMA_KEYS = {
-    "": ("name", "description", "car", "tmd", "road", "study"),
+    "": ("name", "description", "car", "half_car", "tmd", "road", "study"),
     "car": ("mb", "mw", "ks", "cb", "kt", "ct"),
     "tmd": ("mu", "m", "k", "c"),
     "road": ("class", "gd0", "waviness", "speed"),
     "study": ("tune", "objective", "constraints", "bounds", "starts", "seed", "baselines"),
+    "half_car": tuple(HalfCar._fields),
 }
 """The keys a vehicle file may hold, per section (``""``: the top level)."""
 
@@ -88,6 +95,8 @@ class Vehicle(NamedTuple):
         source: the path, or ``"package:NAME"`` for a named vehicle.
         description: free text.
         overrides: the ``"section.key=value"`` overrides applied, in order.
+        half_car: the ``[half_car]`` section as a :class:`~tmdopt.half_car.HalfCar` (``--model half_car``),
+            or None. A file with only ``[half_car]`` gets, as ``car``, the quarter car of its front axle.
     """
 
     name: str
@@ -98,6 +107,7 @@ class Vehicle(NamedTuple):
     source: str
     description: str = ""
     overrides: tuple = ()
+    half_car: HalfCar | None = None
 
 
 def vehicle_names() -> tuple:
@@ -190,7 +200,32 @@ class _Checker:
                 self.fail(section, None, f"missing key {section + '.' if section else ''}{k}")
 
 
+_REQUIRED_HALF_CAR = tuple(k for k in HalfCar._fields if k not in ("ct_front", "ct_rear", "x_seat"))
+
+
+def _half_car(ck: _Checker, d) -> HalfCar | None:
+    if "half_car" not in d:
+        return None
+    ck.keys("half_car", d["half_car"], _REQUIRED_HALF_CAR)
+    vals = {}
+    for k, v in d["half_car"].items():
+        if k == "x_seat":  # a signed position, m
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+                ck.fail("half_car", k, f"must be a finite number (m from the CG, + forward), got {v!r}")
+            vals[k] = float(v)
+        else:
+            vals[k] = ck.number("half_car", k, v, positive=not k.startswith("ct_"))
+    return HalfCar(**vals)
+
+
+def _front_axle(h: HalfCar) -> QuarterCar:
+    """The quarter car of the half car's front axle (sprung mass mb·b/(a + b))."""
+    return QuarterCar(h.mb * h.b / (h.a + h.b), h.mw_front, h.ks_front, h.cb_front, h.kt_front, h.ct_front)
+
+
 def _car(ck: _Checker, d) -> QuarterCar:
+    if "car" not in d and "half_car" in d:
+        return _front_axle(_half_car(ck, d))
     if "car" not in d:
         ck.fail("", None, "missing section [car] (mb, mw, ks, cb, kt, optional ct)")
     ck.keys("car", d["car"], _REQUIRED_CAR)
@@ -306,7 +341,7 @@ def parse_vehicle(data: Mapping, source: str = "<vehicle>", text: str = "", over
     stem = os.path.splitext(os.path.basename(source.split(":", 1)[-1]))[0]
     return Vehicle(name=data.get("name", stem), car=car, tmd=_tmd(ck, data, car), road=_road(ck, data),
                    study=_study(ck, data), source=source, description=data.get("description", ""),
-                   overrides=tuple(overrides))
+                   overrides=tuple(overrides), half_car=_half_car(ck, data))
 
 
 def _parse_text(text: str, source: str, fmt: str) -> dict:
@@ -398,6 +433,7 @@ def vehicle_json(vehicle: Vehicle) -> dict:
     return {
         "name": vehicle.name, "source": vehicle.source, "description": vehicle.description,
         "overrides": list(vehicle.overrides), "car": {k: float(v) for k, v in vehicle.car._asdict().items()},
+        "half_car": None if vehicle.half_car is None else {k: float(v) for k, v in vehicle.half_car._asdict().items()},
         "tmd": dict(vehicle.tmd), "road": dict(vehicle.road),
         "study": {k: (list(v) if isinstance(v, tuple) else ({n: list(b) for n, b in v.items()} if k == "bounds" else v))
                   for k, v in vehicle.study.items()},

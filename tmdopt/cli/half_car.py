@@ -14,6 +14,7 @@ from tmdopt.half_car_tuning import (HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, ha
                                     optimize_half_car)
 from tmdopt.problem import Constraint, canonical_tune, parse_objective
 from tmdopt.report import SCHEMA, fmt
+from tmdopt.vehicles import vehicle_json
 
 __all__ = ["DEFAULT_TUNE", "MAX_SPEEDS", "body", "sweep_json", "text"]
 
@@ -25,9 +26,9 @@ MAX_SPEEDS = 40
 
 
 def _checked(args) -> dict:
-    if args.vehicle.source != "package:paper_car" or args.vehicle.overrides:
-        raise CliError("--model half_car: --car/--set describe a quarter car; the half car is tmdopt.HalfCar.example() "
-                       "(vehicle files have no half-car section yet)")
+    if args.vehicle.half_car is None and (args.vehicle.source != "package:paper_car" or args.vehicle.overrides):
+        raise CliError(f"--model half_car: the vehicle {args.vehicle.source} has no [half_car] section (without --car the "
+                       "half car is tmdopt.HalfCar.example())")
     if not (math.isfinite(args.mu) and 0 < args.mu < 10):
         raise CliError(f"--mu: must be > 0 and < 10, got {args.mu!r}")
     if args.starts < 1:
@@ -109,7 +110,7 @@ def text(r, road_txt: str, sweep=()) -> str:
 def body(args) -> int:
     """``--model half_car``: checked options, the tuning, the optional sweep, text/JSON/plot."""
     a = _checked(args)
-    car = HalfCar.example()
+    car = args.vehicle.half_car if args.vehicle.half_car is not None else HalfCar.example()
     kw = dict(tune=a["tune"], objective=args.objective, constraints=a["constraints"], bounds=a["bounds"] or None,
               starts=args.starts, seed=args.seed)
     r = option("--bound", optimize_half_car, args.mu, car, a["road"], **kw)
@@ -121,7 +122,8 @@ def body(args) -> int:
         "model": "half_car", "mu": args.mu, "tune": list(a["tune"]), "objective": args.objective,
         "constraints": [str(c) for c in a["constraints"]], "starts": args.starts, "seed": args.seed,
         "bounds": {v: list(a["bounds"].get(v, half_car_default_bounds(car, m_tmd)[v])) for v in a["tune"]},
-        "road": a["road_txt"], "speed": float(a["road"].speed), "car": {k: float(v) for k, v in car._asdict().items()}},
+        "road": a["road_txt"], "speed": float(a["road"].speed), "car": {k: float(v) for k, v in car._asdict().items()},
+        "vehicle": vehicle_json(args.vehicle)},
         "passive": _metrics_json(r.passive.metrics),
         "formula": {"tmd": r.formula.tmd._asdict(), "metrics": _metrics_json(r.formula.metrics)},
         "learned": {"status": r.status, "objective": r.objective, "params": r.params, "tmd": r.design.tmd._asdict(),
