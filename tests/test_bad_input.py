@@ -294,7 +294,8 @@ BAD.update({
     "cache_dir": [(lambda: tmdopt.cache_dir(3.0), "root")],
 })
 EXEMPT.update({
-    **{n: _KERNEL for n in ("road_is_stable", "road_transfer", "scalar_call", "sweep_of_spec", "without_joint_position")},
+    **{n: _KERNEL for n in ("road_is_stable", "road_transfer", "scalar_call", "sweep_of_spec", "without_joint_position",
+                            "profile_step_limit")},
     "VerifiedFileCache": "the cache object JAX calls (get/put of its own keys), installed by enable_compile_cache",
     **{n: _PURE for n in ("cache_info", "cache_root", "cache_setting", "enable_for_cli", "enable_from_env")},
 })

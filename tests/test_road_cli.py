@@ -120,8 +120,11 @@ def test_optimize_road_file_both_ways(tmp_path, capsys):
     assert j["config"]["road_file"] == path and j["road_file"]["fit"]["class"] == "C"
     assert j["road_file"]["fit"]["waviness"] == 2.0 and not j["road_file"]["fit"]["waviness_fitted"]
     assert j["learned"]["feasible"] and j["time_domain"]["learned"]["feasible"]
-    # (b)'s passive metrics are those of the profile at 20 m/s, own spacing
-    prof = time_profile(load_profile(path), 20.0)
+    # (b)'s passive metrics are those of the profile at 20 m/s: its own spacing (7.5 ms) is too coarse for the
+    # tuning box's fastest mode, so the CLI resampled it finer (dt * max|eig| <= 1 over the box)
+    dt = j["time_domain"]["dt_s"]
+    assert dt < 0.15 / 20.0
+    prof = time_profile(load_profile(path), 20.0, dt)
     ref = metrics_of(QuarterCar.paper(), None, prof)
     assert j["time_domain"]["passive"]["metrics"]["acc_rms"] == pytest.approx(ref["acc"], rel=1e-12)
     d = j["difference"]

@@ -143,7 +143,7 @@ from tmdopt.discretization import MIN_EIG_DT, MAX_OUTPUT, check_output_size, gri
 from tmdopt.simulate import empty_simulation, mask_simulation  # noqa: E402
 from tmdopt.profiles import MAX_SAMPLES  # noqa: E402
 from tmdopt.nonlinear import MAX_SUBSTEPS  # noqa: E402
-from tmdopt.problem import MAX_STARTS, MAX_WEIGHT, check_profile_step  # noqa: E402
+from tmdopt.problem import MAX_STARTS, MAX_WEIGHT, check_profile_step, profile_step_limit  # noqa: E402
 from tmdopt.robust import MAX_PAYLOAD_SAMPLES  # noqa: E402
 from tmdopt.pareto import MAX_FRONT_POINTS  # noqa: E402
 
@@ -191,23 +191,24 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'paper_tmd', 'parse_baselines', 'parse_constraints', 'parse_objective', 'parse_vehicle', 'parse_weights',
     'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses', 'peak_response', 'pick_best', 'PITCH', 'PlacementMetrics',
     'Plant', 'PlantResult', 'plot_front', 'plot_profile_psd', 'Point', 'prepare', 'Profile', 'profile_psd',
-    'ProfilePSD', 'quarter_car_metric_vector', 'quarter_car_model', 'quarter_car_outputs', 'quarter_car_params',
-    'quarter_car_plant', 'quarter_car_problem', 'quarter_car_state_matrix', 'quarter_car_state_space', 'QuarterCar',
-    'QuarterCarSetup', 'random_profile', 'rel', 'resolve_bounds', 'response_at', 'result_of', 'RETUNE', 'RigidBody',
-    'ROAD', 'road_h2_squared', 'road_inputs', 'road_is_stable', 'road_response', 'road_rms', 'road_rms_unchecked',
-    'road_samples', 'road_transfer', 'road_transmissibility', 'road_velocity', 'RoadPSD', 'robust_optimize',
-    'RobustResult', 'RobustStructure', 'safe_sqrt', 'sampled_profile', 'scalar_call', 'SCALE_AS', 'SCHEMA_KEYS',
-    'SDOF', 'sdof_model', 'sdof_params', 'Seat', 'seat_metrics', 'seat_model', 'seat_outputs', 'seat_params',
-    'SeatMetrics', 'SemiActiveSkyhook', 'share_of_limit', 'SIGN_MAX_ITER', 'SIGN_TOL', 'SimOutput', 'simulate',
-    'simulate_nonlinear', 'simulate_semi_active', 'simulate_ss', 'Simulation', 'Sine', 'sine_metrics',
-    'sine_profile', 'sine_story', 'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_care', 'solve_lyapunov',
-    'solve_lyapunov_doubling', 'solve_lyapunov_many', 'solve_one', 'SolveResult', 'SolverOptions',
-    'spatial_profile', 'SPEC_FIELDS', 'spectral_band', 'spectral_metrics', 'SPECTRAL_POINTS', 'spectral_radius',
-    'spectral_radius_bound', 'SPLIT_FROM', 'SPLIT_THREADS', 'Spring', 'start_points', 'StateSpace', 'Structure',
-    'sweep', 'SWEEP_METRICS', 'sweep_of_spec', 'sweep_spec', 'third_octave', 'time_profile', 'time_scale', 'TMD',
-    'tmd_from_ratios', 'transfer_coefficients', 'tune_device', 'tune_plant', 'TuningProblem', 'two_tmd_metrics',
-    'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'valid_design', 'VARIABLES',
-    'Vehicle', 'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel', 'VerifiedFileCache', 'warburton_h2_force',
+    'profile_step_limit', 'ProfilePSD', 'quarter_car_metric_vector', 'quarter_car_model', 'quarter_car_outputs',
+    'quarter_car_params', 'quarter_car_plant', 'quarter_car_problem', 'quarter_car_state_matrix',
+    'quarter_car_state_space', 'QuarterCar', 'QuarterCarSetup', 'random_profile', 'rel', 'resolve_bounds',
+    'response_at', 'result_of', 'RETUNE', 'RigidBody', 'ROAD', 'road_h2_squared', 'road_inputs', 'road_is_stable',
+    'road_response', 'road_rms', 'road_rms_unchecked', 'road_samples', 'road_transfer', 'road_transmissibility',
+    'road_velocity', 'RoadPSD', 'robust_optimize', 'RobustResult', 'RobustStructure', 'safe_sqrt',
+    'sampled_profile', 'scalar_call', 'SCALE_AS', 'SCHEMA_KEYS', 'SDOF', 'sdof_model', 'sdof_params', 'Seat',
+    'seat_metrics', 'seat_model', 'seat_outputs', 'seat_params', 'SeatMetrics', 'SemiActiveSkyhook',
+    'share_of_limit', 'SIGN_MAX_ITER', 'SIGN_TOL', 'SimOutput', 'simulate', 'simulate_nonlinear',
+    'simulate_semi_active', 'simulate_ss', 'Simulation', 'Sine', 'sine_metrics', 'sine_profile', 'sine_story',
+    'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_care', 'solve_lyapunov', 'solve_lyapunov_doubling',
+    'solve_lyapunov_many', 'solve_one', 'SolveResult', 'SolverOptions', 'spatial_profile', 'SPEC_FIELDS',
+    'spectral_band', 'spectral_metrics', 'SPECTRAL_POINTS', 'spectral_radius', 'spectral_radius_bound',
+    'SPLIT_FROM', 'SPLIT_THREADS', 'Spring', 'start_points', 'StateSpace', 'Structure', 'sweep', 'SWEEP_METRICS',
+    'sweep_of_spec', 'sweep_spec', 'third_octave', 'time_profile', 'time_scale', 'TMD', 'tmd_from_ratios',
+    'transfer_coefficients', 'tune_device', 'tune_plant', 'TuningProblem', 'two_tmd_metrics', 'two_tmd_model',
+    'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'valid_design', 'VARIABLES', 'Vehicle',
+    'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel', 'VerifiedFileCache', 'warburton_h2_force',
     'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch', 'wheel_tmd_metrics', 'wheel_tmd_model',
     'wheel_tmd_outputs', 'wheel_tmd_params', 'without_joint_position', 'without_stroke', 'WK', 'wk', 'wk_filter',
     'wk_h2_squared', 'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space',

@@ -57,7 +57,7 @@ __all__ = [
     "box_start_points", "canonical_tune", "check_profile_step", "Constraint", "default_bounds", "delayed_profile",
     "design_of", "excitation_of", "finalize", "halton", "MAX_STARTS", "MAX_WEIGHT", "metric_vector", "METRICS",
     "metrics_dict", "parse_constraints", "parse_objective", "parse_weights", "PASSIVE_CONSTRAINTS", "pick_best",
-    "Plant", "PlantResult", "prepare", "quarter_car_metric_vector", "quarter_car_plant", "quarter_car_problem",
+    "Plant", "PlantResult", "prepare", "profile_step_limit", "quarter_car_metric_vector", "quarter_car_plant", "quarter_car_problem",
     "QuarterCarSetup", "resolve_bounds", "road_inputs", "road_transmissibility", "SCALE_AS", "Solution", "solve",
     "spectral_band", "SPECTRAL_POINTS", "start_points", "Structure", "tune_plant", "TuningProblem", "UNITS",
     "VARIABLES",
@@ -715,24 +715,25 @@ def _check_profile(road, t_start) -> None:
         raise ValueError(f"t_start must be before the end of the profile, got {t_start!r}")
 
 
-def check_profile_step(plant: Plant, params: Mapping, tune: Sequence[str], bounds: Mapping, x0, dt: float,
-                       linear: Sequence[str] = ()) -> None:
-    """The step-size limit of a Profile (time-domain) problem over its whole search box, up front.
+def profile_step_limit(plant: Plant, params: Mapping, tune: Sequence[str], bounds: Mapping, x0,
+                       linear: Sequence[str] = ()) -> tuple:
+    """The largest profile step a Profile (time-domain) problem over this box can take, s.
 
-    :func:`tmdopt.simulate` refuses ``dt * max|eig(A)| > MAX_EIG_DT``; a tuning problem on a
-    sampled profile must not be able to converge to such a design. Every tuned variable needs
-    box bounds, and the limit is checked at the 3^n points {lower, geometric middle, upper}^n
-    of the box (its corners included: the fastest mode grows with the stiffnesses and the
-    dampings) and at the starts ``x0``.
+    :func:`tmdopt.simulate` refuses ``dt * max|eig(A)| > MAX_EIG_DT``; the fastest mode over the box
+    is taken at the 3^n points {lower, middle, upper}^n (its corners included: the fastest mode grows
+    with the stiffnesses and the dampings; the middle geometric, arithmetic for ``linear`` names) and
+    at the starts ``x0``.
 
     Args:
         plant, params: the tuned plant and its parameters (SI). tune: tuned names.
-        bounds: ``{name: (lo, hi) | None}``. x0: (S, n) starts (SI). dt: the profile's step, s.
-        linear: names on a linear scale (their middle is the arithmetic one).
+        bounds: ``{name: (lo, hi)}`` (every tuned name bounded). x0: (S, n) starts (SI).
+
+    Returns:
+        ``(dt_max, design, at_start)``: ``MAX_EIG_DT / max|eig|`` (s), the design that sets it
+        (``{name: value}``) and whether it is one of the starts.
 
     Raises:
-        ValueError: an unbounded variable, or bounds / starts that reach a design the step
-            cannot simulate (naming it and the largest ``dt`` that would do).
+        ValueError: an unbounded tuned variable.
     """
     free = [v for v in tune if bounds.get(v) is None]
     if free:
@@ -749,12 +750,24 @@ def check_profile_step(plant: Plant, params: Mapping, tune: Sequence[str], bound
             {k: jnp.asarray(v) for k, v in batch.items()})
         rho = np.asarray(spectral_radius(A))
     i = int(np.argmax(np.where(np.isfinite(rho), rho, -np.inf)))
-    if rho[i] * dt > MAX_EIG_DT:
-        at = ", ".join(f"{v}={pts[i, j]:.6g}" for j, v in enumerate(tune))
-        where = "the start" if i >= len(pts) - len(x0) else "the bounds allow"
+    return float(MAX_EIG_DT / rho[i]), dict(zip(tune, map(float, pts[i]))), bool(i >= len(pts) - len(x0))
+
+
+def check_profile_step(plant: Plant, params: Mapping, tune: Sequence[str], bounds: Mapping, x0, dt: float,
+                       linear: Sequence[str] = ()) -> None:
+    """Raise unless the profile step ``dt`` (s) holds over the whole search box (:func:`profile_step_limit`).
+
+    Raises:
+        ValueError: an unbounded variable, or bounds / starts that reach a design the step cannot
+            simulate (naming it and the largest ``dt`` that would do).
+    """
+    limit, design, at_start = profile_step_limit(plant, params, tune, bounds, x0, linear)
+    if dt > limit:
+        at = ", ".join(f"{v}={x:.6g}" for v, x in design.items())
+        where = "the start" if at_start else "the bounds allow"
         raise ValueError(f"the profile's dt={dt!r} s is too large for the designs {where} ({at}: max|eig(A)| = "
-                         f"{rho[i]:.4g} 1/s, dt * max|eig| = {rho[i] * dt:.3g} > {MAX_EIG_DT}); narrow the bounds "
-                         f"or sample the profile with dt <= {MAX_EIG_DT / rho[i]:.3g} s")
+                         f"{MAX_EIG_DT / limit:.4g} 1/s, dt * max|eig| = {dt * MAX_EIG_DT / limit:.3g} > {MAX_EIG_DT}); "
+                         f"narrow the bounds or sample the profile with dt <= {limit:.3g} s")
 
 
 def _check_metrics_available(plant: Plant, excitation: str, weights, constraints) -> None:

@@ -15,7 +15,7 @@ from tmdopt.measured import time_profile
 from tmdopt.models import TMD, QuarterCar
 from tmdopt.optimize import metrics_of, optimize
 from tmdopt.problem import (METRICS, MAX_STARTS, PASSIVE_CONSTRAINTS, UNITS, Constraint, canonical_tune, default_bounds,
-                            parse_objective, resolve_bounds)
+                            parse_objective, profile_step_limit, quarter_car_problem, resolve_bounds)
 from tmdopt.problem import road_transmissibility
 from tmdopt.report import (SCHEMA, baseline_json, design_json, device_json, plot_ride_diagram, plot_transmissibility,
                            result_json, table)
@@ -56,7 +56,8 @@ def parser() -> argparse.ArgumentParser:
     add_profile_options(ap, file_option=True)
     ap.add_argument("--td-starts", type=int, default=8, help="--road-file: starts of the time-domain tuning (default 8)")
     ap.add_argument("--td-dt", type=float, default=None, metavar="S",
-                    help="--road-file: time step of the time-domain tuning, s (default: the profile's own spacing / speed)")
+                    help="--road-file: time step of the time-domain tuning, s (default: the profile's own spacing / speed, or "
+                    "finer where the tuning box has faster modes: dt * max|eig| <= 1 over the box)")
     ap.add_argument("--starts", type=int, default=None, help="number of multi-start points (default 64; half car 16)")
     ap.add_argument("--speeds", default=None, metavar="V1,V2,...",
                     help="half car: also re-tune at each of these speeds, m/s (the speed sweep)")
@@ -132,7 +133,11 @@ def _checked_road_file(args, constraints) -> dict:
         raise CliError(f"--td-starts: must be >= 1, got {args.td_starts!r}")
     m = profile_from_args(args.road_file, args)
     road = m["fit"].road(args.speed)
-    prof = option("--td-dt", time_profile, m["profile"], args.speed, args.td_dt)
+    td_dt = args.td_dt
+    if td_dt is None:  # the profile's own spacing, or finer where the tuning box needs it
+        td_dt = min(float(m["profile"].dx) / args.speed, 0.99 * _td_step_limit(args, constraints, road))
+        td_dt = None if td_dt == float(m["profile"].dx) / args.speed else td_dt
+    prof = option("--td-dt", time_profile, m["profile"], args.speed, td_dt)
     if prof.n_samples > TD_MAX_SAMPLES:
         raise CliError(f"--road-file: the time-domain tuning takes at most {TD_MAX_SAMPLES} samples, this profile at "
                        f"{args.speed:g} m/s gives {prof.n_samples}; pass a larger --td-dt or a shorter record")
@@ -143,6 +148,16 @@ def _checked_road_file(args, constraints) -> dict:
     txt = (f"(a) tuned on the PSD fitted to {args.road_file}: Gd(n0) = {fit.gd0 * 1e6:.4g}e-6 m^3, w = {fit.waviness:.3f} (class "
            f"{fit.road_class}) at {args.speed:g} m/s; {how}")
     return dict(road=road, road_txt=txt, measured=m, profile=prof)
+
+
+def _td_step_limit(args, constraints, road) -> float:
+    """The largest time step the time-domain tuning's box allows (:func:`tmdopt.problem.profile_step_limit`)."""
+    tune = canonical_tune(args.tune or "k_tmd,c_tmd", True)
+    problem, _ = quarter_car_problem(args.mu, args.vehicle.car, road, tune=tune, constraints=constraints,
+                                     bounds=dict(parse_bound(b) for b in args.bound) or None, starts=args.td_starts,
+                                     seed=args.seed)
+    params = {k: float(v) for k, v in problem.data["params"].items()}
+    return profile_step_limit(problem.structure.plant, params, problem.tune, problem.bounds, problem.x0)[0]
 
 
 def parse_objective_names(text) -> list:
