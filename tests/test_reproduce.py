@@ -111,3 +111,20 @@ def test_report_sections_in_order(committed):
     assert heads[-1] == "## Errata of the paper" and "## Speed sweep" in heads
     assert "![" not in text  # no figures asked, no figure lines
     assert text.endswith(R.ERRATA + "\n")
+
+
+@pytest.mark.slow
+def test_half_car_report_quick(tmp_path):
+    """python -m tmdopt.reproduce --half-car --quick writes the half-car report; its numbers are those of
+    half_car.json, and the tuned design at 20 m/s is feasible and better than passive."""
+    import json
+
+    from tmdopt.reproduce import main
+
+    assert main(["--half-car", "--quick", "--out", str(tmp_path)]) == 0
+    j = json.loads((tmp_path / "half_car.json").read_text())
+    md = (tmp_path / "HALF_CAR.md").read_text()
+    at20 = j["at_20"]
+    assert at20["status"] == "converged, feasible" and at20["acc_rms"] < at20["passive_acc_rms"]
+    assert f"{at20['s_tmd']:+.3f}" in md and "-0.00 %" not in md
+    assert [r["speed"] for r in j["speed_sweep"]] == [10.0, 20.0]

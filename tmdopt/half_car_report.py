@@ -35,6 +35,12 @@ def compute_half_car(mu: float = 0.1, speeds=HALF_CAR_SPEEDS, starts: int = 16) 
     return dict(car=car, mu=mu, main=main, at_cg=at_cg, wide=wide, sweep=sweep)
 
 
+def _pct(x: float) -> str:
+    """``+1.23`` for a relative change ``x``, with no ``-0.00``."""
+    v = 100 * x
+    return f"{0.0 if abs(v) < 0.005 else v:+.2f}"
+
+
 def _row(r) -> dict:
     t = r.design.tmd
     return {"speed": r.speed, "delay_s": r.delay, "status": r.status, "k_tmd": t.k, "c_tmd": t.c, "s_tmd": t.s,
@@ -72,7 +78,7 @@ def half_car_report_text(d: dict, figs: dict) -> str:
         else:
             mm, t = r.design.metrics, r.design.tmd
         p = m.passive.metrics
-        rel = lambda k: f"{100 * (mm[k] / p[k] - 1):+.2f} %"  # noqa: E731
+        rel = lambda k: f"{_pct(mm[k] / p[k] - 1)} %"  # noqa: E731
         tt = ("-", "-", "-") if t is None else (f"{t.s:+.3f}", f"{math.sqrt(t.k / t.m) / (2 * math.pi):.3f}",
                                                  f"{t.c / (2 * math.sqrt(t.k * t.m)):.3f}")
         lines.append(f"| {name} | {tt[0]} | {tt[1]} | {tt[2]} | {mm['acc']:.4f} ({rel('acc')}) | {rel('heave_acc')} | "
