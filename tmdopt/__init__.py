@@ -76,7 +76,7 @@ from tmdopt.robust import Detuning, RobustResult, detuning, payload_masses, robu
 from tmdopt.pareto import Front, epsilon_front, nondominated, plot_front, weighted_sum_front  # noqa: E402
 from tmdopt.harmonic import harmonic_optimize, peak_response, response_at, sine_story  # noqa: E402
 
-from tmdopt.optimize import at_bound, distinct_optima, feasible_against, metrics_of, result_of  # noqa: E402
+from tmdopt.optimize import at_bound, distinct_optima, feasible_against, metrics_of, result_of, status_text  # noqa: E402
 from tmdopt.problem import (  # noqa: E402
     METRICS, PASSIVE_CONSTRAINTS, SCALE_AS, UNITS, VARIABLES, Plant, QuarterCarSetup, Solution, Structure,
     TuningProblem, canonical_tune, default_bounds, design_of, excitation_of, metric_vector, metrics_dict,
@@ -204,11 +204,11 @@ __all__ = [  # every public name of the library modules, sorted (the CLI mains l
     'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_care', 'solve_lyapunov', 'solve_lyapunov_doubling',
     'solve_lyapunov_many', 'solve_one', 'SolveResult', 'SolverOptions', 'spatial_profile', 'SPEC_FIELDS',
     'spectral_band', 'spectral_metrics', 'SPECTRAL_POINTS', 'spectral_radius', 'spectral_radius_bound',
-    'SPLIT_FROM', 'SPLIT_THREADS', 'Spring', 'start_points', 'StateSpace', 'Structure', 'sweep', 'SWEEP_METRICS',
-    'sweep_of_spec', 'sweep_spec', 'third_octave', 'time_profile', 'time_scale', 'TMD', 'tmd_from_ratios',
-    'transfer_coefficients', 'tune_device', 'tune_plant', 'TuningProblem', 'two_tmd_metrics', 'two_tmd_model',
-    'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'valid_design', 'VARIABLES', 'Vehicle',
-    'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel', 'VerifiedFileCache', 'warburton_h2_force',
+    'SPLIT_FROM', 'SPLIT_THREADS', 'Spring', 'start_points', 'StateSpace', 'status_text', 'Structure', 'sweep',
+    'SWEEP_METRICS', 'sweep_of_spec', 'sweep_spec', 'third_octave', 'time_profile', 'time_scale', 'TMD',
+    'tmd_from_ratios', 'transfer_coefficients', 'tune_device', 'tune_plant', 'TuningProblem', 'two_tmd_metrics',
+    'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'valid_design', 'VARIABLES',
+    'Vehicle', 'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel', 'VerifiedFileCache', 'warburton_h2_force',
     'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch', 'wheel_tmd_metrics', 'wheel_tmd_model',
     'wheel_tmd_outputs', 'wheel_tmd_params', 'without_joint_position', 'without_stroke', 'WK', 'wk', 'wk_filter',
     'wk_h2_squared', 'wk_magnitude', 'wk_metrics', 'wk_metrics_unchecked', 'wk_road_response', 'wk_state_space',

@@ -515,7 +515,6 @@ class Model:
 
         One road: the rigid translation (exact, no solve). Several: a linear solve.
         """
-        n = self.n_dof
         if len(self.used_roads) <= 1:
             return jnp.asarray(self.translation())[:, None]
         mats = self.matrices(params) if mats is None else mats

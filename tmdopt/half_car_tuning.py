@@ -29,6 +29,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_params, half_car_plant
 from tmdopt.models import QuarterCar
+from tmdopt.optimize import status_text
 from tmdopt.problem import MAX_STARTS, Constraint, canonical_tune, halton, prepare, resolve_bounds, solve
 from tmdopt.roads import ISO8608, RoadPSD
 from tmdopt.solver import SolverOptions
@@ -195,11 +196,7 @@ class HalfCarResult(NamedTuple):
 
     @property
     def status(self) -> str:
-        if self.feasible and self.converged:
-            return "converged, feasible"
-        if self.feasible:
-            return "feasible, NOT converged"
-        return "INFEASIBLE" + ("" if self.converged else ", not converged")
+        return status_text(self.feasible, self.converged)
 
 
 def _design(setup: HalfCarSetup, tune, x) -> tuple:

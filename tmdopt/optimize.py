@@ -68,8 +68,18 @@ from tmdopt.solver import SolveResult, SolverOptions, constrained_minimize
 __all__ = [
     "METRICS", "PASSIVE_CONSTRAINTS", "UNITS", "VARIABLES", "Constraint", "Design", "OptimizeResult", "SolveResult",
     "SolverOptions", "constrained_minimize", "default_bounds", "distinct_optima", "feasible_against", "main",
-    "metrics_of", "optimize", "result_of", "at_bound", "start_points",
+    "metrics_of", "optimize", "result_of", "at_bound", "start_points", "status_text",
 ]
+
+
+def status_text(feasible: bool, converged: bool) -> str:
+    """The one status line of a tuned result: "converged, feasible", "feasible, NOT converged" or
+    "INFEASIBLE[, not converged]"."""
+    if feasible and converged:
+        return "converged, feasible"
+    if feasible:
+        return "feasible, NOT converged"
+    return "INFEASIBLE" + ("" if converged else ", not converged")
 
 
 class Design(NamedTuple):
@@ -123,11 +133,7 @@ class OptimizeResult(NamedTuple):
 
     @property
     def status(self) -> str:
-        if self.feasible and self.converged:
-            return "converged, feasible"
-        if self.feasible:
-            return "feasible, NOT converged"
-        return "INFEASIBLE" + ("" if self.converged else ", not converged")
+        return status_text(self.feasible, self.converged)
 
 
 @functools.partial(jax.jit, static_argnums=(0, 4, 5, 6))
