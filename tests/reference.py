@@ -5,6 +5,7 @@ numpy, sharing no code with tmdopt.
 """
 
 import numpy as np
+import scipy.linalg as sla
 from hypothesis import strategies as st
 
 
@@ -87,3 +88,16 @@ def tmd_from(car, ratios):
     m = mu * car["mb"]
     k = m * f**2 * car["ks"] / car["mb"]
     return dict(mt=m, kd=k, cd=2 * zeta * np.sqrt(k * m))
+
+
+def scipy_delayed_variances(ss, tau, scale=False):
+    """C P Cᵀ with P = P_f + P_r + e^{Aτ}X + (e^{Aτ}X)ᵀ, each piece from scipy (and the scale
+    C (P_f + P_r) Cᵀ of each output, against which roundoff is measured)."""
+    A, B, C, D = (np.asarray(x) for x in ss)
+    bf, br = B[:, :1], B[:, 1:2]
+    Pf = sla.solve_continuous_lyapunov(A, -bf @ bf.T)
+    Pr = sla.solve_continuous_lyapunov(A, -br @ br.T)
+    X = sla.solve_sylvester(A, A.T, -bf @ br.T)
+    E = sla.expm(A * tau) @ X
+    out = np.einsum("qi,ij,qj->q", C, Pf + Pr + E + E.T, C)
+    return (out, np.einsum("qi,ij,qj->q", C, Pf + Pr, C)) if scale else out

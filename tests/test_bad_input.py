@@ -187,6 +187,26 @@ BAD = {
     "half_car_model": [(lambda: tmdopt.half_car_model(3), "n_tmd")],
     "half_car_outputs": [(lambda: tmdopt.half_car_outputs(-1), "n_tmd")],
     "half_car_plant": [(lambda: tmdopt.half_car_plant(1.5), "n_tmd")],
+    # half-car baselines (half_car_baselines.py)
+    "half_car_baselines": [(lambda: tmdopt.half_car_baselines(mu=np.nan), "mu"), (lambda: tmdopt.half_car_baselines(car=CAR), "car"),
+                           (lambda: tmdopt.half_car_baselines(which="rigid"), "rigid"),
+                           (lambda: tmdopt.half_car_baselines(road=Sine()), "road"),
+                           (lambda: tmdopt.half_car_baselines(starts=0, which="none"), "starts")],
+    "half_car_device_bounds": [(lambda: tmdopt.half_car_device_bounds("rigid", HC), "name"),
+                               (lambda: tmdopt.half_car_device_bounds("tmdi", HC, m_tmd=-1.0), "m_tmd"), (lambda: tmdopt.half_car_device_bounds("isd", CAR), "car")],
+    "half_car_device_model": [(lambda: tmdopt.half_car_device_model("rigid"), "name"), (lambda: tmdopt.half_car_device_model([1]), "name")],
+    "half_car_device_plant": [(lambda: tmdopt.half_car_device_plant(None), "name")],
+    # (half_car_device_params: a TMD only for the TMDI)
+    "half_car_device_params": [(lambda: tmdopt.half_car_device_params("isd", None), "car"),
+                               (lambda: tmdopt.half_car_device_params("isd", HC, b_tmdi=1.0), "b_tmdi"),
+                               (lambda: tmdopt.half_car_device_params("isd", HC, b_isd_front="x"), "b_isd_front"),
+                               (lambda: tmdopt.half_car_device_params("isd", HC, HT), "tmd"),
+                               (lambda: tmdopt.half_car_device_params("tmdi", HC, T), "tmd")],
+    "half_car_lq_params": [(lambda: tmdopt.half_car_lq_params(HC, {"acc": 1.0}), "reference"),
+                           (lambda: tmdopt.half_car_lq_params(HC, dict.fromkeys(("acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0), q_dtl_rear=np.nan), "q_dtl_rear"),
+                           (lambda: tmdopt.half_car_lq_params(None, dict.fromkeys(("acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0)), "car")],
+    "half_car_baselines_json": [(lambda: tmdopt.half_car_baselines_json(None), "bases"), (lambda: tmdopt.half_car_baselines_json({"a": 1}), "bases")],
+    "parse_half_car_baselines": [(lambda: tmdopt.parse_half_car_baselines("rigid"), "rigid"), (lambda: tmdopt.parse_half_car_baselines(None), "baselines")],
     # measured profiles (measured.py)
     "measured_profile": [(lambda: tmdopt.measured_profile(_D, _D[:-1]), "elevation"), (lambda: tmdopt.measured_profile(_D[::-1], _D), "distance"),
                          (lambda: tmdopt.measured_profile(_D, _D, units="x"), "units"), (lambda: tmdopt.measured_profile(_D, _D + np.nan), "elevation")],
@@ -270,14 +290,15 @@ EXEMPT = {
         "feasible_against", "plot_front", "seat_model", "seat_outputs", "two_tmd_model", "two_tmd_outputs",
         "wheel_tmd_model", "wheel_tmd_outputs",
         "solve_lyapunov_doubling", "solve_lyapunov_many", "delayed_h2_squared", "matrix_sign", "care_residual", "lq_gain",
-        "lq_gain_of", "lq_closed_loop", "road_inputs", "delayed_profile")},
+        "lq_gain_of", "lq_closed_loop", "road_inputs", "delayed_profile", "half_car_lq_gain", "half_car_lq_closed_loop",
+        "half_car_without_joint_positions")},
     **{n: _RECORD for n in (
         "Baseline", "Design", "Detuning", "Discrete", "Front", "Harmonics", "LineSearchStep", "LoopState", "Matrices", "Metrics",
         "MultiplierUpdate", "OptimizeResult", "PlacementMetrics", "QuarterCarSetup", "RobustResult", "SeatMetrics", "SimOutput",
         "Simulation", "Solution", "SolveResult", "TuningProblem", "TwoTMDMetrics", "WkMetrics", "Profile", "StateSpace",
         "SolverOptions", "WkParams",
         "HalfCarDesign", "HalfCarResult", "HalfCarSetup", "LQResult", "PlantResult", "Iso8608Fit", "MeasuredProfile",
-        "ProfilePSD", "Vehicle")},
+        "ProfilePSD", "Vehicle", "HalfCarBaseline")},
     **{n: _STATIC for n in ("Structure", "RobustStructure", "HarmonicStructure")},
     **{n: _BUILDER for n in ("acc", "disp", "vel", "rel", "force", "Mass", "Spring", "Damper", "Force", "Output",
                              "Inerter", "Point", "RigidBody")},
@@ -327,7 +348,7 @@ GOOD = {"car": CAR, "tmd": T, "road": ROAD, "roads": ROAD, "sine": Sine(), "mu":
 FUZZ_VALUES = (None, "x", 1j, [[1, 2], [3]], -1.0, np.nan, np.inf, True, {}, (), np.ones(3))
 HEAVY = {"optimize", "robust_optimize", "baselines", "epsilon_front", "weighted_sum_front", "harmonic_optimize",
          "quarter_car_problem", "solve", "prepare", "sweep", "half_car_problem", "optimize_half_car", "half_car_speed_sweep",
-         "lq_limit", "tune_device", "tune_plant", "simulate_semi_active"}  # a bad value that is valid (a default) would start a solve
+         "lq_limit", "tune_device", "tune_plant", "simulate_semi_active", "half_car_baselines"}  # a bad value that is valid (a default) would start a solve
 
 
 @pytest.mark.slow

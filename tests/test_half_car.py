@@ -17,6 +17,7 @@ from tmdopt.half_car import (HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_met
                              half_car_plant, half_car_simulate)
 from tmdopt.h2 import delayed_h2_squared
 from tmdopt.problem import delayed_profile
+from reference import scipy_delayed_variances
 
 cars = st.builds(
     HalfCar, mb=st.floats(400, 1500), iy=st.floats(300, 3000), a=st.floats(0.9, 1.6), b=st.floats(1.0, 1.8),
@@ -25,19 +26,6 @@ cars = st.builds(
     kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
     x_seat=st.floats(-0.5, 0.8))
 tmds = st.builds(HalfCarTMD, m=st.floats(10, 100), k=st.floats(1e3, 2e4), c=st.floats(50, 1500), s=st.floats(-1.5, 1.5))
-
-
-def scipy_delayed_variances(ss, tau, scale=False):
-    """C P Cᵀ with P = P_f + P_r + e^{Aτ}X + (e^{Aτ}X)ᵀ, each piece from scipy (and the scale
-    C (P_f + P_r) Cᵀ of each output, against which roundoff is measured)."""
-    A, B, C, D = (np.asarray(x) for x in ss)
-    bf, br = B[:, :1], B[:, 1:2]
-    Pf = sla.solve_continuous_lyapunov(A, -bf @ bf.T)
-    Pr = sla.solve_continuous_lyapunov(A, -br @ br.T)
-    X = sla.solve_sylvester(A, A.T, -bf @ br.T)
-    E = sla.expm(A * tau) @ X
-    out = np.einsum("qi,ij,qj->q", C, Pf + Pr + E + E.T, C)
-    return (out, np.einsum("qi,ij,qj->q", C, Pf + Pr, C)) if scale else out
 
 
 def quadrature_variances(ss, tau, n=400001):

@@ -128,3 +128,6 @@ def test_half_car_report_quick(tmp_path):
     assert at20["status"] == "converged, feasible" and at20["acc_rms"] < at20["passive_acc_rms"]
     assert f"{at20['s_tmd']:+.3f}" in md and "-0.00 %" not in md
     assert [r["speed"] for r in j["speed_sweep"]] == [10.0, 20.0]
+    b = j["baselines"]["retune"]
+    assert b["feasible"] and b["metrics"]["acc_rms"] < at20["passive_acc_rms"]
+    assert f"| {b['label']} (retune) | {b['metrics']['acc_rms']:.4f} (" in md

@@ -513,12 +513,26 @@ class Model:
     def road_shapes(self, params: Params, mats: Matrices | None = None) -> jnp.ndarray:
         """(n, r) static displacement ``s_k`` of every node when road ``k`` alone rises 1 m (``K s_k = Kr_k``).
 
-        One road: the rigid translation (exact, no solve). Several: a linear solve.
+        One road: the rigid translation (exact, no solve). Several: a linear solve. A joint that no
+        spring holds (e.g. between an inerter and a damper in series) has no static position of its
+        own; it is given the shape of the location its first damper or inerter links it to (the
+        choice moves only that joint's displacement state, which no element force and no output sees).
         """
         if len(self.used_roads) <= 1:
             return jnp.asarray(self.translation())[:, None]
         mats = self.matrices(params) if mats is None else mats
-        return gauss_solve(mats.K, mats.Kr)  # not jnp.linalg.solve: see tmdopt.linalg
+        held = {n for e in self.springs for n in (e.a, e.b)}
+        free = [self.index(j) for j in self.joints if j not in held]
+        if not free:
+            return gauss_solve(mats.K, mats.Kr)  # not jnp.linalg.solve: see tmdopt.linalg
+        keep = jnp.asarray([i for i in range(self.n_dof) if i not in free])
+        S = jnp.zeros(mats.Kr.shape, mats.Kr.dtype).at[keep].set(gauss_solve(mats.K[keep][:, keep], mats.Kr[keep]))
+        for j in self.joints:
+            if j in held:
+                continue
+            other = next(e.b if e.a == j else e.a for e in self.dampers + self.inerters if j in (e.a, e.b))
+            S = S.at[self.index(j)].set(self.location_vector(other, params) @ S)
+        return S
 
     def state_space(self, params: Params, outputs: tuple[Output, ...]) -> StateSpace:
         """First-order state space with state ``[z; v]`` and inputs :attr:`inputs`.

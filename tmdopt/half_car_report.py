@@ -12,6 +12,7 @@ import os
 
 from tmdopt.fileio import write_csv, write_json, write_text
 from tmdopt.half_car import HALF_CAR_METRICS, HalfCar
+from tmdopt.half_car_baselines import HALF_CAR_BASELINES, half_car_baselines, half_car_baselines_json
 from tmdopt.half_car_plots import plot_speed_sweep, plot_transmissibility
 from tmdopt.half_car_tuning import optimize_half_car
 from tmdopt.report import SCHEMA
@@ -23,16 +24,18 @@ HALF_CAR_SPEEDS = (5.0, 8.0, 10.0, 13.0, 16.0, 20.0, 25.0, 30.0)
 """Speeds of the report's sweep, m/s."""
 
 
-def compute_half_car(mu: float = 0.1, speeds=HALF_CAR_SPEEDS, starts: int = 16) -> dict:
+def compute_half_car(mu: float = 0.1, speeds=HALF_CAR_SPEEDS, starts: int = 16, baselines=HALF_CAR_BASELINES) -> dict:
     """The report's numbers: the tuned design at 20 m/s, the same with the TMD forced to the CG, a
-    wider position range (front overhang allowed), and the re-tuned speed sweep."""
+    wider position range (front overhang allowed), the re-tuned speed sweep and the baselines
+    (:func:`tmdopt.half_car_baselines.half_car_baselines`, names ``baselines``) at 20 m/s."""
     car = HalfCar.example()
     road = ISO8608("C", 20.0)
     main = optimize_half_car(mu, car, road, starts=starts)
     at_cg = optimize_half_car(mu, car, road, tune=("k_tmd", "c_tmd"), starts=starts)
     wide = optimize_half_car(mu, car, road, starts=starts, bounds={"s_tmd": (-car.b - 0.8, car.a + 0.8)})
     sweep = [optimize_half_car(mu, car, ISO8608("C", v), starts=starts) for v in speeds]
-    return dict(car=car, mu=mu, main=main, at_cg=at_cg, wide=wide, sweep=sweep)
+    bases = half_car_baselines(mu, car, road, which=baselines, starts=starts, result=main)
+    return dict(car=car, mu=mu, main=main, at_cg=at_cg, wide=wide, sweep=sweep, baselines=bases)
 
 
 def _pct(x: float) -> str:
@@ -112,7 +115,59 @@ def half_car_report_text(d: dict, figs: dict) -> str:
         lines.append(f"| {r.speed:g} | {1e3 * r.delay:.1f} | {t.s:+.3f} | {math.sqrt(t.k / t.m) / (2 * math.pi):.3f} | "
                      f"{t.c / (2 * math.sqrt(t.k * t.m)):.3f} | {-pct(r, 'acc'):+.2f} % | {r.status} |")
     lines += ["", f"![speed sweep]({figs['speed_sweep']})", ""]
-    return "\n".join(lines)
+    return "\n".join(lines + _baselines_lines(d))
+
+
+def _baselines_lines(d: dict) -> list:
+    """The section "Is the TMD worth its mass on the half car?"."""
+    m, bases = d["main"], d.get("baselines") or {}
+    if not bases:
+        return []
+    p = m.passive.metrics
+    rows = [("passive", p, True, math.nan, "-"), ("formula TMD at the CG", m.formula.metrics,
+                                                  all(m.formula.metrics[c.metric] <= b * (1 + 1e-6) for c, b in m.constraints),
+                                                  math.nan, "-"),
+            ("learned TMD (k, c, s)", m.design.metrics, m.feasible, math.nan,
+             ", ".join(f"{k} {v:.4g}" for k, v in m.params.items()))]
+    lq = bases.get("lq")
+    for b in bases.values():
+        rows.append((f"{b.label} ({b.name})", b.metrics, b.feasible, b.share,
+                     ", ".join(f"{k} {v:.4g}" for k, v in b.params.items())))
+    lines = [
+        "## Is the TMD worth its mass on the half car?",
+        "",
+        "The same question as REPORT.md's quarter-car table, with pitch and the wheelbase delay: every row tuned for the "
+        "seat acceleration under the same front/rear SWS and DTL constraints (`python -m tmdopt.optimize --model half_car "
+        "--baselines all`; `tmdopt.half_car_baselines`). Changes against passive; the share is of the LQ limit's "
+        "improvement of the seat acceleration.",
+        "",
+        "| design | seat acc (m/s²) | heave acc | pitch acc | feasible | share of LQ limit | tuned |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, mm, ok, share, tuned in rows:
+        if lq is not None and math.isnan(share):
+            share = (p["acc"] - mm["acc"]) / (p["acc"] - lq.metrics["acc"])
+        rel = lambda k: f"{_pct(mm[k] / p[k] - 1)} %"  # noqa: E731
+        sh = "-" if math.isnan(share) else f"{100 * share:.1f} %"
+        lines.append(f"| {name} | {mm['acc']:.4f} ({rel('acc')}) | {rel('heave_acc')} | {rel('pitch_acc')} | "
+                     f"{'yes' if ok else 'NO'} | {sh} | {tuned} |")
+    at = [f"{b.label}: {', '.join(b.result.at_bound)}" for b in bases.values() if getattr(b.result, "at_bound", ())]
+    lines += ["", "Bounds reached: " + ("; ".join(at) if at else "none") + " (suspension values ¼–4× the car's).", ""]
+    notes = []
+    if lq is not None:
+        notes.append("The LQ rows (an ideal actuator per axle, full-state feedback, five LQ weights tuned) also keep the CG "
+                     "heave and pitch acceleration no worse than passive: minimising the seat acceleration alone, the "
+                     "optimum pivots the body about the seat (pitch and heave far above passive). A column whose heave or "
+                     "pitch exceeds passive lies outside the LQ rows' feasible set, so its share is not bounded by 100 %. The "
+                     "gain is optimal for independent white front and rear road velocities; a controller that remembers the "
+                     "front wheel's road (rear preview) could do better with the delay.")
+    if "skyhook" in bases:
+        notes.append("The skyhook damper pushes on the inertial frame, which no suspension between body and wheel can.")
+    if "tmd_retune" in bases or "lq_mass" in bases:
+        notes.append("TMD + retune adds the TMD's mass; `LQ, +m_TMD` (the mass at the CG, the passive car's absolute bounds) "
+                     "is its yardstick.")
+    notes.append("Not on the half car: the series ISD and the TMDI (quarter car only, REPORT.md).")
+    return lines + [" ".join(notes), ""]
 
 
 def write_half_car_report(out: str, d: dict | None = None, figures: bool = True) -> list:
@@ -134,6 +189,6 @@ def write_half_car_report(out: str, d: dict | None = None, figures: bool = True)
         "schema": SCHEMA, "car": d["car"]._asdict(), "mu": d["mu"], "metrics": list(HALF_CAR_METRICS),
         "at_20": _row(m), "at_cg": _row(d["at_cg"]), "overhang": _row(d["wide"]),
         "formula": {"tmd": m.formula.tmd._asdict(), **{f"{k}_rms": v for k, v in m.formula.metrics.items()}},
-        "speed_sweep": rows})
+        "speed_sweep": rows, "baselines": half_car_baselines_json(d.get("baselines") or {})})
     write_text(os.path.join(out, "HALF_CAR.md"), half_car_report_text(d, figs))
     return files + ["half_car_speed_sweep.csv", "half_car.json", "HALF_CAR.md"]

@@ -1179,8 +1179,8 @@ def box_start_points(n: int, tune: Sequence[str], bounds: Mapping, seed: int = 0
     tune = tuple(tune)
     checks.integer("starts", n, 1, MAX_STARTS, "MAX_STARTS")
     checks.integer("seed", seed, 0)
-    if len(tune) > 6:
-        raise ValueError(f"box_start_points supports at most 6 tuned names, got {len(tune)}")
+    if len(tune) > 16:
+        raise ValueError(f"box_start_points supports at most 16 tuned names (the Halton primes), got {len(tune)}")
     for v in tune:
         if not isinstance(bounds, Mapping) or bounds.get(v) is None:
             raise ValueError(f"bounds must give (lo, hi) for every tuned name, missing {v!r}")
@@ -1196,18 +1196,23 @@ def box_start_points(n: int, tune: Sequence[str], bounds: Mapping, seed: int = 0
 
 def tune_plant(plant: Plant, params: Mapping, road=None, *, car: QuarterCar | None = None, tune: Sequence[str],
                bounds: Mapping, objective="acc", constraints=PASSIVE_CONSTRAINTS, starts: int = 16, seed: int = 0,
-               x0=None, options: SolverOptions = SolverOptions()) -> PlantResult:
+               x0=None, options: SolverOptions = SolverOptions(), reference: tuple | None = None,
+               speed=None) -> PlantResult:
     """Tune any :class:`Plant` against the passive quarter car ``car`` (the reference) on ``road``.
 
     The same problem as :func:`quarter_car_problem` (objective normalised by the passive car, "no
     worse than passive" constraints) for a plant that is not the quarter car + TMD: an inerter
-    suspension, a skyhook damper, an LQ-controlled active suspension.
+    suspension, a skyhook damper, an LQ-controlled active suspension — or, with ``reference``,
+    any plant against its own passive reference (the half car's devices,
+    :mod:`tmdopt.half_car_baselines`).
 
     Args:
         plant, params: the plant and its full parameter pytree (SI; the tuned names' values are the
             first start unless ``x0`` is given).
         road: RoadPSD / Sine / Profile (default ISO 8608 class C at 20 m/s). car: the reference car
-            (default the paper's).
+            (default the paper's; not with ``reference``).
+        reference: ``(Plant, params)`` of the reference (passive) design instead of the quarter car.
+        speed: m/s, for a plant with a wheelbase on a Sine or Profile.
         tune: tuned names. bounds: ``{name: (lo, hi)}`` for every tuned name (log scale).
         objective, constraints: as :func:`prepare`. starts, seed: :func:`box_start_points`.
         x0: (S, len(tune)) explicit starts, SI. options: :class:`~tmdopt.solver.SolverOptions`.
@@ -1217,10 +1222,17 @@ def tune_plant(plant: Plant, params: Mapping, road=None, *, car: QuarterCar | No
     """
     checks.instance("plant", plant, Plant)
     checks.instance("params", params, Mapping)
-    car = QuarterCar.paper() if car is None else car
-    if not isinstance(car, QuarterCar):
-        raise ValueError(f"car must be a QuarterCar, got {type(car).__name__}")
-    car.check()
+    if reference is None:
+        car = QuarterCar.paper() if car is None else car
+        if not isinstance(car, QuarterCar):
+            raise ValueError(f"car must be a QuarterCar, got {type(car).__name__}")
+        car.check()
+        reference = (quarter_car_plant(False), {k: float(v) for k, v in car._asdict().items()})
+    elif car is not None:
+        raise ValueError("tune_plant takes car or reference, not both")
+    if not (isinstance(reference, tuple) and len(reference) == 2 and isinstance(reference[0], Plant)
+            and isinstance(reference[1], Mapping)):
+        raise ValueError(f"reference must be a (Plant, params) pair, got {reference!r}"[:300])
     road = ISO8608("C", 20.0) if road is None else road
     tune = tuple(tune)
     checks.instance("bounds", bounds, Mapping)
@@ -1229,10 +1241,9 @@ def tune_plant(plant: Plant, params: Mapping, road=None, *, car: QuarterCar | No
             raise ValueError(f"tune_plant needs bounds for every tuned name, missing {v!r}")
     bnd = resolve_bounds(dict(bounds), tune, dict(bounds))
     X0 = box_start_points(starts, tune, bnd, seed, params) if x0 is None else x0
-    ref = {k: float(v) for k, v in car._asdict().items()}
-    problem = prepare(plant, {k: float(v) for k, v in params.items()}, road, reference=quarter_car_plant(False),
-                      reference_params=ref, tune=tune, objective=objective, constraints=constraints, bounds=bnd,
-                      defaults=bnd, x0=X0)
+    problem = prepare(plant, {k: float(v) for k, v in params.items()}, road, reference=reference[0],
+                      reference_params={k: float(v) for k, v in reference[1].items()}, tune=tune, objective=objective,
+                      constraints=constraints, bounds=bnd, defaults=bnd, x0=X0, speed=speed)
     sol = solve(problem, options)
     s = jax.tree_util.tree_map(np.asarray, sol.solve)
     b = sol.best

@@ -27,6 +27,7 @@ import sys
 import numpy as np
 
 from tmdopt.cli import check_output_folder, run
+from tmdopt.half_car_baselines import HALF_CAR_BASELINES
 from tmdopt.half_car_report import HALF_CAR_SPEEDS, compute_half_car, write_half_car_report
 
 MUS = (0.02, 0.05, 0.10, 0.20)
@@ -953,7 +954,8 @@ def main(argv=None) -> int:
 def _main_body(args) -> int:
     check_output_folder("--out", args.out)
     if args.half_car:
-        d = compute_half_car(speeds=(10.0, 20.0) if args.quick else HALF_CAR_SPEEDS, starts=4 if args.quick else 16)
+        d = compute_half_car(speeds=(10.0, 20.0) if args.quick else HALF_CAR_SPEEDS, starts=4 if args.quick else 16,
+                             baselines=("retune",) if args.quick else HALF_CAR_BASELINES)
         files = write_half_car_report(args.out, d, figures=not args.quick)
         print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(files))
         return 0

@@ -10,13 +10,15 @@ import numpy as np
 
 from tmdopt.cli.common import CliError, check_writable, emit_json, option, parse_bound, road_from_args
 from tmdopt.half_car import HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar
+from tmdopt.half_car_baselines import half_car_baselines, half_car_baselines_json, parse_half_car_baselines
 from tmdopt.half_car_tuning import (HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, half_car_default_bounds,
                                     optimize_half_car)
 from tmdopt.problem import Constraint, canonical_tune, parse_objective
+from tmdopt.baselines import share_of_limit
 from tmdopt.report import SCHEMA, fmt
 from tmdopt.vehicles import vehicle_json
 
-__all__ = ["DEFAULT_TUNE", "MAX_SPEEDS", "body", "sweep_json", "text"]
+__all__ = ["DEFAULT_TUNE", "MAX_SPEEDS", "baselines_text", "body", "sweep_json", "text"]
 
 DEFAULT_TUNE = ("k_tmd", "c_tmd", "s_tmd")
 """What ``--model half_car`` tunes unless ``--tune`` says otherwise."""
@@ -58,11 +60,17 @@ def _checked(args) -> dict:
             raise CliError(f"--speeds: expected comma-separated speeds in m/s, got {args.speeds!r}") from None
         if not speeds or len(speeds) > MAX_SPEEDS or not all(math.isfinite(v) and v > 0 for v in speeds):
             raise CliError(f"--speeds: 1 to {MAX_SPEEDS} finite speeds > 0 (m/s), got {args.speeds!r}")
+    which = option("--baselines", parse_half_car_baselines, "none" if args.baselines is None else args.baselines)
+    if which and (args.input != "random" or args.waviness != 2.0):
+        raise CliError(f"--baselines: the half-car baselines need a random road of waviness 2, got --input {args.input} "
+                       f"--waviness {args.waviness:g}")
+    if which and parse_objective(args.objective, HALF_CAR_METRICS)[HALF_CAR_METRICS.index("stroke")] > 0:
+        raise CliError(f"--baselines: the objective cannot weight the TMD stroke (the baselines have none), got {args.objective!r}")
     for name in ("json", "plot"):
         path = getattr(args, name)
         if path not in (None, "-"):
             check_writable(f"--{name}", path)
-    return dict(tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, speeds=speeds)
+    return dict(tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, speeds=speeds, which=which)
 
 
 def _metrics_json(m: dict) -> dict:
@@ -107,6 +115,33 @@ def text(r, road_txt: str, sweep=()) -> str:
     return "\n".join(lines)
 
 
+def baselines_text(r, bases: dict) -> str:
+    """The baselines table: passive | formula | learned | each baseline, metric rows, status and share rows."""
+    cols = [("passive", r.passive.metrics, None), ("formula@CG", r.formula.metrics, None),
+            ("learned", r.design.metrics, None)] + [(b.label, b.metrics, b) for b in bases.values()]
+    w = max(13, max(len(c[0]) for c in cols) + 2)
+    lines = ["baselines (the same objective and SWS/DTL constraints; every RMS exact with the wheelbase delay):",
+             f"{'metric':<12}{'unit':<9}" + "".join(f"{c[0]:>{w}}" for c in cols)]
+    for k in HALF_CAR_METRICS[:7]:
+        lines.append(f"{k:<12}{HALF_CAR_UNITS[k]:<9}" + "".join(f"{fmt(c[1].get(k), '.5g'):>{w}}" for c in cols))
+    p = r.passive.metrics["acc"]
+    lines.append(f"{'acc change':<21}" + "".join(f"{100 * (c[1]['acc'] / p - 1):>{w - 1}.2f}%" for c in cols))
+    ok = lambda m: all(m.get(c.metric, math.inf) <= b * (1 + 1e-6) for c, b in r.constraints)  # noqa: E731
+    feas = [r.feasible if c[0] == "learned" else ok(c[1]) if c[2] is None else c[2].feasible for c in cols]
+    lines.append(f"{'feasible':<21}" + "".join(f"{'yes' if f else 'NO':>{w}}" for f in feas))
+    lq = bases.get("lq")
+    if lq is not None:
+        lim = lq.metrics["acc"]
+        shares = [share_of_limit(p, c[1]["acc"], lim) for c in cols]
+        lines.append(f"{'share of LQ (%)':<21}" + "".join(f"{100 * s:>{w}.1f}" for s in shares))
+        lines.append("LQ rows: also heave_acc and pitch_acc <= passive (without them the optimum pivots the body about "
+                     "the seat); a column whose heave/pitch exceed passive lies outside their feasible set.")
+    at = [f"{b.label}: {', '.join(b.result.at_bound)}" for b in bases.values() if getattr(b.result, "at_bound", ())]
+    if at:
+        lines.append("at a bound: " + "; ".join(at))
+    return "\n".join(lines)
+
+
 def body(args) -> int:
     """``--model half_car``: checked options, the tuning, the optional sweep, text/JSON/plot."""
     a = _checked(args)
@@ -117,12 +152,14 @@ def body(args) -> int:
     sweep = []
     for v in a["speeds"]:
         sweep.append(optimize_half_car(args.mu, car, a["road"]._replace(speed=v), **kw))
+    bases = half_car_baselines(args.mu, car, a["road"], which=a["which"], objective=args.objective,
+                               constraints=a["constraints"], starts=args.starts, seed=args.seed, result=r) if a["which"] else {}
     m_tmd = args.mu * car.mb
     out = {"schema": SCHEMA, "config": {
         "model": "half_car", "mu": args.mu, "tune": list(a["tune"]), "objective": args.objective,
         "constraints": [str(c) for c in a["constraints"]], "starts": args.starts, "seed": args.seed,
         "bounds": {v: list(a["bounds"].get(v, half_car_default_bounds(car, m_tmd)[v])) for v in a["tune"]},
-        "road": a["road_txt"], "speed": float(a["road"].speed), "car": {k: float(v) for k, v in car._asdict().items()},
+        "road": a["road_txt"], "speed": float(a["road"].speed), "baselines": list(a["which"]), "car": {k: float(v) for k, v in car._asdict().items()},
         "vehicle": vehicle_json(args.vehicle)},
         "passive": _metrics_json(r.passive.metrics),
         "formula": {"tmd": r.formula.tmd._asdict(), "metrics": _metrics_json(r.formula.metrics)},
@@ -130,7 +167,10 @@ def body(args) -> int:
                     "metrics": _metrics_json(r.design.metrics), "delay_s": r.delay}}
     if sweep:
         out["speed_sweep"] = sweep_json(sweep)
-    emit_json(args.json, out, text(r, a["road_txt"], sweep))
+    if bases:
+        out["baselines"] = half_car_baselines_json(bases)
+    txt = text(r, a["road_txt"], sweep) + ("\n\n" + baselines_text(r, bases) if bases else "")
+    emit_json(args.json, out, txt)
     if args.plot:
         from tmdopt.half_car_plots import plot_transmissibility
         plot_transmissibility(args.plot, [("passive", car, ()), ("formula at CG", car, (r.formula.tmd,)),

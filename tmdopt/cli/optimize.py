@@ -67,14 +67,15 @@ def parser() -> argparse.ArgumentParser:
                     "body acceleration, SWS, DTL of every column, with the quarter car's invariant points marked")
     ap.add_argument("--ride-plot", default=None, metavar="PATH", help="write a PNG ride diagram (acc vs SWS, colour DTL) "
                     "of every column")
-    ap.add_argument("--baselines", default="rigid",
+    ap.add_argument("--baselines", default=None,
                     help="fair baselines (extra columns and JSON 'baselines'): comma list from rigid (the TMD mass added "
                     "rigidly to the body; free), ks (passive car, K_s retuned alone for the same objective under the same "
                     "constraints; one more compile), ks_cb (K_s and C_b retuned), tmd_retune (TMD and K_s, C_b together), isd "
                     "(parallel inerter suspension), isd_series (inerter and damper in series, parallel to K_s, C_b), tmdi (TMD-inerter), skyhook (ideal skyhook damper), lq (the LQ limit of an "
                     "active suspension; acc objective on a random road; adds the row 'share of the LQ limit's improvement'), "
                     "lq_mass (the LQ limit on the car carrying the TMD mass rigidly), "
-                    "'all' (every one: several compiles, ~3 min cold), or 'none' (default rigid)")
+                    "'all' (every one: several compiles, ~3 min cold), or 'none' (default rigid). With --model half_car: "
+                    "retune, tmd_retune, isd, skyhook, lq, lq_mass, all or none (default none)")
     return ap
 
 
@@ -114,7 +115,7 @@ def _checked_args(args) -> dict:
         check_writable("--plot", args.plot)
     if args.ride_plot is not None:
         check_writable("--ride-plot", args.ride_plot)
-    which = option("--baselines", parse_baselines, args.baselines)
+    which = option("--baselines", parse_baselines, "rigid" if args.baselines is None else args.baselines)
     out = dict(tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, which=which, measured=None)
     if args.road_file is not None:
         out.update(_checked_road_file(args, constraints))
