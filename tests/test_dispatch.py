@@ -96,3 +96,44 @@ def test_road_is_stable_matches_eigenvalues(k, c, cb):
 def test_sine_metrics_of_an_unstable_traced_design_is_inf():
     f = jax.jit(lambda c: tmdopt.sine_metrics(CAR, TMD(66.4, 4000.0, c), tmdopt.Sine(0.05, 2.0)).acc)
     assert np.isinf(float(f(-2000.0))) and np.isfinite(float(f(300.0)))
+
+
+_ANY_VALUE = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True), st.integers(-3, 3), st.booleans(), st.none(), st.just("1.0"),
+    st.floats(-1e3, 1e3).map(np.float64), st.floats(-1e3, 1e3).map(np.float32), st.just(np.ones(2)), st.just(-np.ones(2)),
+    st.just(1j), st.sampled_from([0.0, -0.0, 5e-324, 1.7976931348623157e308, float("inf"), float("nan")]))
+
+
+def _raises(fn, *args) -> bool:
+    try:
+        fn(*args)
+    except ValueError:
+        return True
+    return False
+
+
+@settings(deadline=None, max_examples=300)
+@given(values=st.lists(_ANY_VALUE, min_size=1, max_size=4))
+def test_plain_float_predicates_accept_only_what_the_full_checks_accept(values):
+    from tmdopt import checks
+
+    if checks.plain_positive(*values):
+        assert not any(_raises(checks.field, "x", v) or _raises(checks.positive, "x", v) for v in values)
+    if checks.plain_nonnegative(*values):
+        assert not any(_raises(checks.field, "x", v) or _raises(checks.nonnegative, "x", v) for v in values)
+
+
+@settings(deadline=None, max_examples=200)
+@given(values=st.lists(_ANY_VALUE, min_size=6, max_size=6), which=st.integers(-1, 5))
+def test_check_methods_with_the_fast_path_raise_exactly_when_the_field_checks_do(values, which):
+    """QuarterCar / TMD / RoadPSD / Sine .check(): the plain-float shortcut changes nothing (same
+    accept/reject as running checks.field + positive / nonnegative on every field)."""
+    from tmdopt import checks
+
+    good = [332.0, 40.0, 25000.0, 1500.0, 200000.0, 0.0]
+    fields = values if which < 0 else [values[i] if i == which else good[i] for i in range(6)]  # all random, or one
+    cases = [(tmdopt.QuarterCar(*fields), ["positive"] * 5 + ["nonnegative"]), (TMD(*fields[:3]), ["positive"] * 3),
+             (tmdopt.RoadPSD(*fields[:4]), ["positive"] * 4), (tmdopt.Sine(*fields[:2]), ["positive"] * 2)]
+    for obj, kinds in cases:
+        full = any(_raises(checks.field, "x", v) or _raises(getattr(checks, k), "x", v) for v, k in zip(obj, kinds))
+        assert _raises(obj.check) == full, obj

@@ -94,6 +94,27 @@ def nonnegative(name: str, value, scalar: bool = False) -> None:
     _require(name, value, lambda a: a >= 0, "finite and >= 0", scalar)
 
 
+def plain_positive(*values) -> bool:
+    """Whether every value is a Python ``float`` (not an int, bool or numpy scalar), finite and > 0.
+
+    A fast predicate for the all-float designs of the entry points: where it is True,
+    :func:`field` and :func:`positive` accept every value, so a ``check`` method may skip them
+    (where it is False, the full checks run and raise their usual messages)."""
+    for v in values:
+        if type(v) is not float or not 0.0 < v <= _MAX:
+            return False
+    return True
+
+
+def plain_nonnegative(*values) -> bool:
+    """As :func:`plain_positive` with ``>= 0`` (True only where :func:`field` and :func:`nonnegative`
+    accept every value)."""
+    for v in values:
+        if type(v) is not float or not 0.0 <= v <= _MAX:
+            return False
+    return True
+
+
 def finite(name: str, value) -> None:
     """Raise ValueError unless every entry of ``value`` is finite."""
     if type(value) is float and -_MAX <= value <= _MAX:

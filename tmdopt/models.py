@@ -66,6 +66,8 @@ class QuarterCar(NamedTuple):
 
     def check(self) -> None:
         """Raise ValueError naming the first non-physical concrete parameter."""
+        if checks.plain_positive(self.mb, self.mw, self.ks, self.cb, self.kt) and checks.plain_nonnegative(self.ct):
+            return  # all Python floats, all physical: what the checks below accept, without them
         for name in self._fields:
             checks.field(f"QuarterCar.{name}", getattr(self, name))
         for name in ("mb", "mw", "ks", "cb", "kt"):
@@ -99,6 +101,9 @@ class TMD(NamedTuple):
     c: jnp.ndarray | float
 
     def check(self) -> None:
+        """Raise ValueError naming the first non-physical concrete parameter."""
+        if checks.plain_positive(*self):
+            return  # all Python floats, finite and > 0: what the checks below accept
         for name in ("m", "k", "c"):
             checks.field(f"TMD.{name}", getattr(self, name))
             checks.positive(f"TMD.{name}", getattr(self, name))

@@ -65,6 +65,9 @@ class RoadPSD(NamedTuple):
         return cls(gd0=G / N0**p, speed=speed, waviness=p)
 
     def check(self) -> None:
+        """Raise ValueError naming the first non-physical concrete field."""
+        if checks.plain_positive(*self):
+            return  # all Python floats, finite and > 0: what the checks below accept
         for name in self._fields:
             checks.field(f"road.{name}", getattr(self, name))
         checks.positive("road.gd0", self.gd0)
@@ -145,6 +148,9 @@ class Sine(NamedTuple):
         return cls()
 
     def check(self) -> None:
+        """Raise ValueError naming the first non-physical concrete field."""
+        if checks.plain_positive(*self):
+            return  # all Python floats, finite and > 0: what the checks below accept
         for name in self._fields:
             checks.field(f"sine.{name}", getattr(self, name))
         checks.positive("sine.amplitude", self.amplitude)
