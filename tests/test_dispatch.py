@@ -98,6 +98,72 @@ def test_sine_metrics_of_an_unstable_traced_design_is_inf():
     assert np.isinf(float(f(-2000.0))) and np.isfinite(float(f(300.0)))
 
 
+def test_python_float_designs_come_back_as_numpy_scalars_and_arrays_as_jax():
+    road, sine, tmd = tmdopt.ISO8608("C", 20.0), tmdopt.Sine(0.05, 2.0), TMD(66.4, 4000.0, 300.0)
+    for m in (tmdopt.h2_metrics(CAR, tmd, road), tmdopt.h2_metrics(CAR, None, road), tmdopt.sine_metrics(CAR, tmd, sine)):
+        assert isinstance(m, tmdopt.Metrics) and all(type(x) is np.float64 for x in m)
+    m = tmdopt.h2_metrics(_as_arrays(CAR), tmd, road)
+    assert all(isinstance(x, jax.Array) for x in m)
+    p = tmdopt.h2_metrics(CAR, None, road)
+    assert np.isfinite(tmdopt.improvement(p, tmdopt.h2_metrics(CAR, tmd, road))).all()
+
+
+def test_python_float_design_inside_a_users_jit_stays_traced():
+    """A design of Python constants inside a user's jit takes the packed program; its output is
+    cut with jnp there, so the result is traced (no host transfer of a tracer)."""
+    road, tmd = tmdopt.ISO8608("C", 20.0), TMD(66.4, 4000.0, 300.0)
+    ref = tmdopt.h2_metrics(CAR, tmd, road)
+    got = jax.jit(lambda s: s * jnp.stack(tmdopt.h2_metrics(CAR, tmd, road)))(2.0)
+    np.testing.assert_allclose(np.asarray(got), 2.0 * np.asarray(ref), rtol=4 * np.finfo(float).eps)
+    v = jax.vmap(lambda s: s * tmdopt.sine_metrics(CAR, tmd, tmdopt.Sine(0.05, 2.0)).acc)(jnp.arange(3.0))
+    assert v.shape == (3,) and float(v[0]) == 0.0
+
+
+def test_host_outputs_keep_shapes_and_dtypes():
+    def fn(a, b):
+        return {"s": a * b, "v": jnp.stack([a, b, a + b]), "ok": a > b, "n": jnp.asarray(7), "m": jnp.eye(2) * a}
+
+    got = dispatch.scalar_call(fn, 2.0, 3.0, host=True)
+    want = fn(jnp.asarray(2.0), jnp.asarray(3.0))
+    for k in want:
+        assert isinstance(got[k], (np.ndarray, np.generic)) and not isinstance(got[k], jax.Array), k
+        assert np.shape(got[k]) == want[k].shape and np.asarray(got[k]).dtype == want[k].dtype, k
+        np.testing.assert_array_equal(np.asarray(got[k]), np.asarray(want[k]))
+    assert dispatch.scalar_call(lambda a: (), 1.0, host=True) == ()
+    with pytest.raises(ValueError, match="rest"):
+        dispatch.scalar_call(lambda a, x: a * x, 1.0, rest=(np.ones(2),), host=True)
+    with pytest.raises(ValueError, match="real outputs"):
+        dispatch.scalar_call(lambda a: a * 1j, 1.0, host=True)
+    assert isinstance(dispatch.scalar_call(jnp.multiply, np.ones(2), 1.0, host=True), jax.Array)  # not packed
+
+
+
+def test_namedtuples_nested_trees_and_none_pack_the_same_values():
+    """NamedTuples of numbers are flattened by hand (rebuilt with _make), anything else by JAX:
+    the packed function sees the same trees either way."""
+    from typing import NamedTuple
+
+    class Inner(NamedTuple):
+        a: float
+        b: float
+
+    class Outer(NamedTuple):
+        inner: Inner
+        c: float
+
+    seen = []
+
+    def fn(x, y, z):
+        seen.append((type(x), type(y), type(z)))
+        return x.inner.a + 2 * x.inner.b + 3 * x.c + (0.0 if y is None else 4 * y.a) + 5 * z[0]
+
+    got = dispatch.scalar_call(fn, Outer(Inner(1.0, 2.0), 3.0), None, (4.0,))
+    assert float(got) == 1 + 4 + 9 + 20
+    assert seen[-1] == (Outer, type(None), tuple)
+    got = dispatch.scalar_call(fn, Outer(Inner(1.0, 2.0), 3), Inner(1.0, 0.5), (2.0,), host=True)
+    assert type(got) is np.float64 and got == 1 + 4 + 9 + 4 + 10
+    assert float(dispatch.scalar_call(lambda t, u: t.a * u.b, Inner(2.0, 0.0), Inner(0.0, 3.0))) == 6.0
+
 _ANY_VALUE = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True), st.integers(-3, 3), st.booleans(), st.none(), st.just("1.0"),
     st.floats(-1e3, 1e3).map(np.float64), st.floats(-1e3, 1e3).map(np.float32), st.just(np.ones(2)), st.just(-np.ones(2)),

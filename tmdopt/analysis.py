@@ -168,7 +168,9 @@ def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "a
 
     Returns:
         :class:`Metrics` of RMS values (m/s², m, N), batch-shaped; ``inf`` for an
-        unstable design.
+        unstable design. JAX arrays; numpy ``float64`` scalars where every field of
+        ``car``, ``tmd`` and ``road`` is a Python number or numpy ``float64`` (one design,
+        one transfer to the host: see :mod:`tmdopt.dispatch`).
 
     Raises:
         ValueError: non-physical concrete parameters, or a waviness other than 2
@@ -183,8 +185,15 @@ def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "a
             "use tmdopt.spectral_metrics for other waviness"
         )
 
-    out = scalar_call(_h2_metrics, car, tmd, road, method=method)  # one packed argument for Python floats
-    if checks.traced((car, tmd, road)):  # values unseen by the checks: non-physical -> inf
+    # Python floats: one packed argument in, one vector out (numpy float64 scalars, see tmdopt.dispatch)
+    return scalar_call(_h2_masked, car, tmd, road, host=True, method=method)
+
+
+def _h2_masked(car, tmd, road, method):
+    """:func:`_h2_metrics`, ``inf`` where a traced design or road is non-physical (values the
+    checks could not see; in the packed program of :func:`scalar_call` a no-op on checked values)."""
+    out = _h2_metrics(car, tmd, road, method=method)
+    if checks.traced((car, tmd, road)):
         ok = valid_design(car, tmd) & road.valid()
         out = checks.inf_where_invalid(out, jnp.broadcast_to(ok, jnp.shape(out.acc)))
     return out
@@ -308,9 +317,16 @@ def sine_metrics(car: QuarterCar, tmd: TMD | None, sine: Sine) -> Metrics:
 
     Returns ``inf`` for an unstable design (no steady state exists), and, under a user's
     jit/vmap/grad, for a traced non-physical design or sine (e.g. a NaN frequency).
+    The :class:`Metrics` hold JAX arrays, or numpy ``float64`` scalars where every field of
+    ``car``, ``tmd`` and ``sine`` is a Python number or numpy ``float64`` (as :func:`h2_metrics`).
     """
     _check(car, tmd, sine, Sine)
-    out = scalar_call(_sine_metrics, car, tmd, sine)  # one packed argument for Python floats
+    return scalar_call(_sine_masked, car, tmd, sine, host=True)  # Python floats: as h2_metrics
+
+
+def _sine_masked(car, tmd, sine):
+    """:func:`_sine_metrics`, ``inf`` where a traced design or sine is non-physical."""
+    out = _sine_metrics(car, tmd, sine)
     if checks.traced((car, tmd, sine)):
         out = checks.inf_where_invalid(out, jnp.broadcast_to(valid_design(car, tmd) & sine.valid(), jnp.shape(out.acc)))
     return out

@@ -4,13 +4,28 @@ Calling a jitted function with a pytree of Python floats costs one host-to-devic
 conversion per leaf (a quarter car, a TMD and a road are 13 leaves: ~60-90 µs on a
 2-core CPU), several times the arithmetic. :func:`scalar_call` packs such leaves into
 one float64 vector and calls a jitted function of that vector (cached per function,
-pytree structure and static arguments), which costs one conversion: a single call of
-:func:`tmdopt.h2_metrics` from Python floats then takes ~10-20 µs instead of ~80 µs.
+pytree structure and static arguments), which costs one conversion. Trees that are
+NamedTuples of numbers (the parameter types) are flattened by hand, cheaper than JAX's
+pytree flattening; others by JAX.
+
+Each output buffer of a call costs too (~5 µs per leaf on CPU). With ``host=True`` the
+packed program returns its outputs as ONE float64 vector, copied to the host once and
+cut there into numpy values of the outputs' shapes and dtypes: a result of scalars
+(e.g. :class:`tmdopt.Metrics` of one design, as :func:`tmdopt.h2_metrics` and
+:func:`tmdopt.sine_metrics` return it) comes back as numpy ``float64`` scalars, not JAX
+arrays. Called inside a user's trace (a ``jit`` of a function whose design is Python
+constants), the packed program's output is a tracer and is cut with ``jnp`` instead:
+the results stay traced. On the 2-core CPU of the benchmarks a single
+:func:`tmdopt.h2_metrics` call from Python floats, input checks included, then costs
+~85-90 µs (it was ~110-120 µs with one output per metric and JAX's flattening): most of
+it is JAX's own dispatch (a bare ``jit`` call on a 13-element numpy vector costs ~35 µs
+alone, and each Python step after an XLA call runs slower than in a tight loop).
 
 Any other leaf (an array, a tracer inside a user's ``jit`` / ``grad`` / ``vmap``, a
-bool) takes the ordinary path, ``fn(*trees, **static)``. The packed program computes
-the same operations on the same float64 values; XLA may fuse the two programs
-differently, so results agree to an ulp or two (the tests compare both paths).
+bool) takes the ordinary path, ``fn(*trees, **static)``, which returns what ``fn``
+returns (JAX arrays). The packed program computes the same operations on the same
+float64 values; XLA may fuse the two programs differently, so results agree to an ulp
+or two (the tests compare both paths).
 """
 
 from __future__ import annotations
@@ -18,15 +33,17 @@ from __future__ import annotations
 import functools
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 _SCALAR_TYPES = (float, int, np.float64)
 _PACKED: dict = {}
+_NAMED: dict = {}  # tuple of tree types -> whether all are NamedTuples or None (flattened by hand)
 MAX_PACKED = 256
 """Distinct (function, structure, static arguments) kept compiled by :func:`scalar_call`."""
 
 
-def scalar_call(fn, *trees, rest=(), **static):
+def scalar_call(fn, *trees, rest=(), host=False, **static):
     """``fn(*trees, *rest, **static)``, the leaves of ``trees`` packed into one float64 vector
     when every one of them is a Python number.
 
@@ -35,24 +52,103 @@ def scalar_call(fn, *trees, rest=(), **static):
         *trees: its first positional arguments (pytrees; ``None`` allowed).
         rest: further positional arguments (arrays), passed through as arguments of the
             packed function.
+        host: on the packed path, return ``fn``'s outputs as numpy values (one transfer
+            for all outputs, see the module docstring). Outputs must be real (bool, int
+            or float; ints exact below 2^53); only without ``rest``.
         **static: hashable keyword arguments, passed as static values.
 
     Returns:
-        What ``fn`` returns (JAX arrays).
+        What ``fn`` returns: JAX arrays, or with ``host`` on the packed path numpy values
+        (numpy ``float64`` scalars for scalar float outputs) of the same pytree.
     """
-    leaves, treedef = jax.tree_util.tree_flatten(trees)
-    for x in leaves:
-        if type(x) not in _SCALAR_TYPES:
-            return fn(*trees, *rest, **static)
-    key = (fn, treedef, len(rest), tuple(static.items()) if len(static) < 2 else tuple(sorted(static.items())))
+    leaves, structure = _flatten(trees)
+    if leaves is None:
+        return fn(*trees, *rest, **static)
+    if host and rest:
+        raise ValueError("scalar_call: host=True takes no rest arguments")
+    key = (fn, structure, len(rest), host, tuple(static.items()) if len(static) < 2 else tuple(sorted(static.items())))
     packed = _PACKED.get(key)
     if packed is None:
         if len(_PACKED) >= MAX_PACKED:
             _PACKED.clear()
-        packed = _PACKED[key] = jax.jit(functools.partial(_unpack_trees, fn, treedef, key[3]))
-    return packed(np.array(leaves, dtype=np.float64), *rest)
+        packed = _PACKED[key] = _compile(fn, structure, len(leaves), key[4], host)
+    if not host:
+        return packed(np.array(leaves, dtype=np.float64), *rest)
+    jitted, out_def, specs, plain = packed
+    flat = jitted(np.array(leaves, dtype=np.float64))
+    if isinstance(flat, jax.core.Tracer):  # inside a user's trace: cut the traced vector
+        return out_def.unflatten(_cut(flat, specs, jnp))
+    if plain:  # float64 scalars (tolist + np.float64: cheaper than iterating the array)
+        return out_def.unflatten([*map(np.float64, np.asarray(flat).tolist())])
+    return out_def.unflatten(_cut(np.asarray(flat), specs, np))
 
 
-def _unpack_trees(fn, treedef, static, v, *rest):
-    trees = jax.tree_util.tree_unflatten(treedef, [v[i] for i in range(treedef.num_leaves)])
+def _flatten(trees):
+    """``(leaves, structure)`` of ``trees`` when every leaf is a Python number, else ``(None, None)``.
+
+    Trees that are all ``None`` or NamedTuples of numbers (the parameter types) are flattened by
+    hand, ``structure`` their types (rebuilt with ``_make``: the same values whatever pytree
+    rules apply); any other pytree by JAX, ``structure`` its treedef."""
+    types = tuple(map(type, trees))
+    named = _NAMED.get(types)
+    if named is None:
+        if len(_NAMED) >= MAX_PACKED:
+            _NAMED.clear()
+        named = _NAMED[types] = all(tp is type(None) or (issubclass(tp, tuple) and hasattr(tp, "_fields")) for tp in types)
+    if named:
+        leaves = [x for t in trees if t is not None for x in t]
+        for x in leaves:
+            if type(x) not in _SCALAR_TYPES:
+                break  # e.g. an array field, or a nested tree: JAX's flattening below
+        else:
+            return leaves, types
+    leaves, treedef = jax.tree_util.tree_flatten(trees)
+    for x in leaves:
+        if type(x) not in _SCALAR_TYPES:
+            return None, None
+    return leaves, treedef
+
+
+def _compile(fn, structure, n, static, host):
+    """The jitted packed program of ``fn`` on ``n`` leaves of ``structure`` (with ``host``: ``(jitted,
+    out treedef, [(shape, dtype)], all outputs float64 scalars)``, its outputs concatenated into one
+    float64 vector)."""
+    body = functools.partial(_unpack_trees, fn, structure, static)
+    if not host:
+        return jax.jit(body)
+    shapes = jax.eval_shape(body, jax.ShapeDtypeStruct((n,), np.float64))
+    out_leaves, out_def = jax.tree_util.tree_flatten(shapes)
+    specs = [(tuple(s.shape), np.dtype(s.dtype)) for s in out_leaves]
+    for shape, dtype in specs:
+        if dtype.kind not in "biuf":
+            raise ValueError(f"scalar_call: host=True needs real outputs, got {dtype}")
+    plain = all(shape == () and dtype == np.float64 for shape, dtype in specs)
+
+    def stacked(v):
+        outs = jax.tree_util.tree_leaves(body(v))
+        return jnp.concatenate([jnp.ravel(y).astype(jnp.float64) for y in outs]) if outs else jnp.zeros(0)
+
+    return jax.jit(stacked), out_def, specs, plain
+
+
+def _cut(flat, specs, xp):
+    """``flat`` cut into the leaves ``specs`` (shape, dtype) describes, with ``xp`` (numpy or jnp)."""
+    out, at = [], 0
+    for shape, dtype in specs:
+        size = int(np.prod(shape, dtype=int))
+        out.append(xp.asarray(flat[at:at + size].reshape(shape)).astype(dtype))
+        at += size
+    return out
+
+
+def _unpack_trees(fn, structure, static, v, *rest):
+    """``fn`` of the trees that :func:`_flatten` packed into ``v``."""
+    if isinstance(structure, tuple):  # NamedTuple types (or None)
+        trees, at = [], 0
+        for tp in structure:
+            n = 0 if tp is type(None) else len(tp._fields)
+            trees.append(None if tp is type(None) else tp._make([v[i] for i in range(at, at + n)]))
+            at += n
+    else:
+        trees = jax.tree_util.tree_unflatten(structure, [v[i] for i in range(structure.num_leaves)])
     return fn(*trees, *rest, **dict(static))
