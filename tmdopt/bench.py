@@ -76,7 +76,13 @@ M_TMD = 0.2 * CAR.mb  # μ = 0.2
 
 # ------------------------------------------------------------------ helpers
 def _block(x):
-    return jax.block_until_ready(x)
+    """``x``, once its JAX arrays are computed. Its other leaves are ready already (numpy values,
+    e.g. :func:`tmdopt.h2_metrics` of Python floats) and skipped: ``jax.block_until_ready`` would try
+    a method call on each and catch an AttributeError, ~3 µs a leaf timed as tmdopt's."""
+    arrays = [v for v in jax.tree_util.tree_leaves(x) if isinstance(v, jax.Array)]
+    if arrays:
+        jax.block_until_ready(arrays)
+    return x
 
 
 def _median_time(fn, repeats: int, min_repeat_s: float = 0.02) -> float:
