@@ -163,10 +163,14 @@ def _baselines_lines(d: dict) -> list:
                      "front wheel's road (rear preview) could do better with the delay.")
     if "skyhook" in bases:
         notes.append("The skyhook damper pushes on the inertial frame, which no suspension between body and wheel can.")
-    if "tmd_retune" in bases or "lq_mass" in bases:
-        notes.append("TMD + retune adds the TMD's mass; `LQ, +m_TMD` (the mass at the CG, the passive car's absolute bounds) "
+    if "tmd_retune" in bases:
+        t = bases["tmd_retune"].params
+        f = math.sqrt(t["k_tmd"] / (d["mu"] * d["car"].mb)) / (2 * math.pi)
+        notes.append(f"TMD + retune ends with a {f:.1f} Hz TMD at s = {t['s_tmd']:+.2f} m (stroke "
+                     f"{1e3 * bases['tmd_retune'].metrics['stroke']:.2f} mm RMS): nearly a rigid added mass, so its gain over "
+                     "the retune is mostly the mass's; `LQ, +m_TMD` (the mass at the CG, the passive car's absolute bounds) "
                      "is its yardstick.")
-    notes.append("Not on the half car: the series ISD and the TMDI (quarter car only, REPORT.md).")
+    notes.append("The TMDI keeps the learned TMD's position and links the TMD to the front wheel.")
     return lines + [" ".join(notes), ""]
 
 
