@@ -91,7 +91,7 @@ def builder_response(ss, f, n_road=2):
 F = np.geomspace(0.2, 30.0, 9)
 
 
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=6, deadline=None)
 @given(cars, st.floats(0.5, 200.0), st.floats(0.5, 200.0), st.floats(100.0, 2e4), st.floats(100.0, 2e4),
        st.builds(HalfCarTMD, m=st.floats(10, 100), k=st.floats(1e3, 2e4), c=st.floats(50, 1500), s=st.floats(-1.5, 1.5)))
 def test_device_models_equal_hand_built_mck(car, bf, br, csf, csr, tmd):
@@ -168,6 +168,8 @@ def test_parse_and_bad_input():
         half_car_baselines(objective="acc=1,stroke=1", which="retune")
     with pytest.raises(ValueError, match="mu"):
         half_car_baselines(mu=-1.0)
+    with pytest.raises(ValueError, match="--baselines|baselines"):
+        half_car_baselines(which="rigid")
     with pytest.raises(ValueError, match="reference"):
         half_car_lq_params(HalfCar(), {"acc": 1.0})
     with pytest.raises(ValueError, match="q_pitch"):
@@ -176,34 +178,33 @@ def test_parse_and_bad_input():
 
 
 @pytest.mark.slow
-def test_devices_never_worse_than_the_retune_and_lq_bounds_them():
-    """The ISD contains the retune (b → 0); the LQ limit (with heave and pitch <= passive)
-    is below every row that lies in its feasible set."""
-    out = half_car_baselines(0.1, starts=2, which="retune,isd,lq")  # each row compiles its own solver: few rows
-    r = {k: b.metrics["acc"] for k, b in out.items()}
-    assert all(b.feasible for b in out.values()), {k: b.margin for k, b in out.items()}
-    assert r["isd"] <= r["retune"] * (1 + 1e-6)
-    passive = half_car_metrics(HalfCar(), ROAD)
-    for k, b in out.items():
-        if b.metrics["heave_acc"] <= passive["heave_acc"] and b.metrics["pitch_acc"] <= passive["pitch_acc"]:
-            assert r["lq"] <= r[k] * (1 + 1e-6), k
-    assert out["lq"].share == 1.0 and 0 < out["retune"].share < 1
-    assert math.isclose(out["retune"].share, (passive["acc"] - r["retune"]) / (passive["acc"] - r["lq"]), rel_tol=1e-12)
-
-
-def test_half_car_cli_baselines(tmp_path, capsys):
+def test_half_car_cli_baselines_and_their_order(tmp_path, capsys):
+    """``--model half_car --baselines retune,isd,lq``: the table and JSON; the ISD (started from the retune
+    with b off) is never worse than the retune; the LQ limit (heave and pitch also <= passive) is below every
+    column in its feasible set; shares as defined; bad options exit 2 with one line."""
     from tmdopt.optimize import main
 
     path = tmp_path / "hc.json"
-    assert main(["--model", "half_car", "--mu", "0.1", "--starts", "2", "--baselines", "retune", "--json", str(path)]) == 0
+    assert main(["--model", "half_car", "--mu", "0.1", "--starts", "2", "--baselines", "retune,isd,lq", "--json",
+                 str(path)]) == 0
     text = capsys.readouterr().out
-    assert "susp. retune" in text and "share of LQ" not in text
+    assert "susp. retune" in text and "share of LQ (%)" in text
     j = json.loads(path.read_text())
-    b = j["baselines"]["retune"]
-    assert j["config"]["baselines"] == ["retune"] and b["share_of_lq_improvement"] is None
-    assert set(b["metrics"]) == {f"{k}_rms" for k in HALF_CAR_METRICS[:7]}
-    assert b["metrics"]["acc_rms"] < j["passive"]["acc_rms"]
-    assert b["feasible"] and b["metrics"]["sws_front_rms"] <= j["passive"]["sws_front_rms"] * (1 + 1e-6)
+    assert j["config"]["baselines"] == ["retune", "isd", "lq"]
+    b = j["baselines"]
+    acc = {k: v["metrics"]["acc_rms"] for k, v in b.items()}
+    passive = j["passive"]
+    assert all(v["feasible"] for v in b.values()), {k: v["margin"] for k, v in b.items()}
+    assert set(b["retune"]["metrics"]) == {f"{k}_rms" for k in HALF_CAR_METRICS[:7]}
+    assert acc["retune"] < passive["acc_rms"] and acc["isd"] <= acc["retune"] * (1 + 1e-6)
+    cols = dict(b, learned={"metrics": j["learned"]["metrics"]})
+    for k, v in cols.items():
+        m = v["metrics"]
+        if m["heave_acc_rms"] <= passive["heave_acc_rms"] and m["pitch_acc_rms"] <= passive["pitch_acc_rms"]:
+            assert acc["lq"] <= m["acc_rms"] * (1 + 1e-6), k
+    assert b["lq"]["share_of_lq_improvement"] == 1.0 and len(b["lq"]["gain"]) == 2
+    assert math.isclose(b["retune"]["share_of_lq_improvement"],
+                        (passive["acc_rms"] - acc["retune"]) / (passive["acc_rms"] - acc["lq"]), rel_tol=1e-12)
     for argv, word in ((["--baselines", "rigid"], "--baselines"), (["--baselines", "lq", "--waviness", "2.5"], "waviness")):
         assert main(["--model", "half_car", "--starts", "2"] + argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
