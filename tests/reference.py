@@ -101,3 +101,12 @@ def scipy_delayed_variances(ss, tau, scale=False):
     E = sla.expm(A * tau) @ X
     out = np.einsum("qi,ij,qj->q", C, Pf + Pr + E + E.T, C)
     return (out, np.einsum("qi,ij,qj->q", C, Pf + Pr, C)) if scale else out
+
+
+half_car_fields = st.fixed_dictionaries(dict(
+    mb=st.floats(400, 1500), iy=st.floats(300, 3000), a=st.floats(0.9, 1.6), b=st.floats(1.0, 1.8),
+    ks_front=st.floats(1.5e4, 5e4), ks_rear=st.floats(1.5e4, 5e4), cb_front=st.floats(800, 4000),
+    cb_rear=st.floats(800, 4000), mw_front=st.floats(25, 70), mw_rear=st.floats(25, 70),
+    kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
+    x_seat=st.floats(-0.5, 0.8)))
+"""Random half cars (the fields of tmdopt.HalfCar, SI) for the half-car tests."""

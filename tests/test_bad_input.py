@@ -206,6 +206,7 @@ BAD = {
                            (lambda: tmdopt.half_car_lq_params(HC, dict.fromkeys(("acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0), q_dtl_rear=np.nan), "q_dtl_rear"),
                            (lambda: tmdopt.half_car_lq_params(None, dict.fromkeys(("acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0)), "car")],
     "half_car_baselines_json": [(lambda: tmdopt.half_car_baselines_json(None), "bases"), (lambda: tmdopt.half_car_baselines_json({"a": 1}), "bases")],
+    "parse_names": [(lambda: tmdopt.parse_names("c", ("a", "b"), "things"), "things"), (lambda: tmdopt.parse_names(3, ("a",)), "baselines")],
     "parse_half_car_baselines": [(lambda: tmdopt.parse_half_car_baselines("rigid"), "rigid"), (lambda: tmdopt.parse_half_car_baselines(None), "baselines")],
     # measured profiles (measured.py)
     "measured_profile": [(lambda: tmdopt.measured_profile(_D, _D[:-1]), "elevation"), (lambda: tmdopt.measured_profile(_D[::-1], _D), "distance"),

@@ -20,16 +20,11 @@ from tmdopt.half_car_baselines import (HALF_CAR_LQ_VARIABLES, half_car_baselines
                                        parse_half_car_baselines)
 from tmdopt.problem import metric_vector
 from tmdopt.roads import ISO8608
-from reference import scipy_delayed_variances
+from reference import half_car_fields, scipy_delayed_variances
 
 ROAD = ISO8608("C", 20.0)
 
-cars = st.builds(
-    HalfCar, mb=st.floats(400, 1500), iy=st.floats(300, 3000), a=st.floats(0.9, 1.6), b=st.floats(1.0, 1.8),
-    ks_front=st.floats(1.5e4, 5e4), ks_rear=st.floats(1.5e4, 5e4), cb_front=st.floats(800, 4000),
-    cb_rear=st.floats(800, 4000), mw_front=st.floats(25, 70), mw_rear=st.floats(25, 70),
-    kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
-    x_seat=st.floats(-0.5, 0.8))
+cars = half_car_fields.map(lambda d: HalfCar(**d))
 
 
 def hand_response(car, f, extra):

@@ -135,7 +135,7 @@ from tmdopt.devices import (  # noqa: E402
 from tmdopt.nonlinear import SemiActiveSkyhook, simulate_semi_active  # noqa: E402
 from tmdopt.models import invariant_points  # noqa: E402
 from tmdopt.problem import PlantResult, box_start_points, road_transmissibility, tune_plant  # noqa: E402
-from tmdopt.baselines import design_plant, share_of_limit  # noqa: E402
+from tmdopt.baselines import design_plant, parse_names, share_of_limit  # noqa: E402
 from tmdopt.half_car_baselines import (  # noqa: E402
     HALF_CAR_BASELINES, HALF_CAR_BASELINE_DESCRIPTIONS, HALF_CAR_BASELINE_LABELS, HALF_CAR_DEVICE_TUNE, HALF_CAR_LQ_BOUNDS, HALF_CAR_LQ_VARIABLES, HalfCarBaseline, LQ_BODY_CONSTRAINTS, SUSPENSION, half_car_baselines, half_car_baselines_json, half_car_device_bounds, half_car_device_model, half_car_device_params, half_car_device_plant, half_car_lq_closed_loop, half_car_lq_gain, half_car_lq_params, parse_half_car_baselines, half_car_without_joint_positions,
 )
@@ -194,7 +194,7 @@ __all__ = [
     'Metrics', 'METRICS', 'metrics_dict', 'metrics_of', 'MIN_EIG_DT', 'MIN_SAMPLES', 'Model', 'multiplier_update',
     'MultiplierUpdate', 'N0', 'NEWTON_STEPS', 'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring',
     'optimize', 'optimize_half_car', 'OptimizeResult', 'Output', 'output_psd', 'OUTPUTS', 'paper_k_tmd',
-    'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints', 'parse_half_car_baselines',
+    'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints', 'parse_half_car_baselines', 'parse_names',
     'parse_objective', 'parse_vehicle', 'parse_weights', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses',
     'peak_response', 'pick_best', 'PITCH', 'PlacementMetrics', 'Plant', 'PlantResult', 'plot_front',
     'plot_profile_psd', 'Point', 'prepare', 'Profile', 'profile_psd', 'profile_step_limit', 'ProfilePSD',

@@ -42,7 +42,7 @@ from tmdopt.problem import (PASSIVE_CONSTRAINTS, Constraint, METRICS, excitation
                             quarter_car_plant)
 
 __all__ = ["BASELINES", "BASELINE_DESCRIPTIONS", "BASELINE_LABELS", "RETUNE", "Baseline", "baselines", "design_plant",
-           "parse_baselines", "share_of_limit", "without_stroke"]
+           "parse_baselines", "parse_names", "share_of_limit", "without_stroke"]
 
 BASELINES = ("rigid", "ks", "ks_cb", "tmd_retune", "isd", "isd_series", "tmdi", "skyhook", "lq", "lq_mass")
 """Names of the fair baselines, in report order."""
@@ -92,17 +92,26 @@ class Baseline(NamedTuple):
 
 def parse_baselines(text) -> tuple:
     """``"rigid,ks"``, ``"all"``, ``"none"`` or a sequence -> names in :data:`BASELINES` order."""
+    return parse_names(text, BASELINES)
+
+
+def parse_names(text, names: tuple, what: str = "baselines") -> tuple:
+    """``"a,b"``, ``"all"``, ``"none"`` or a sequence -> the named entries of ``names``, in ``names`` order.
+
+    Raises:
+        ValueError: naming ``what``, for a name not in ``names`` or a value that is not text / a sequence of text.
+    """
     if not isinstance(text, (str, list, tuple)) or any(not isinstance(p, str) for p in ([] if isinstance(text, str) else text)):
-        raise ValueError(f"baselines must be a comma string or a sequence of names among {', '.join(BASELINES)}, got {text!r}")
+        raise ValueError(f"{what} must be a comma string or a sequence of names among {', '.join(names)}, got {text!r}")
     parts = [p.strip().lower() for p in (text.split(",") if isinstance(text, str) else text) if p.strip()]
     if parts == ["none"]:
         return ()
     if parts == ["all"]:
-        return BASELINES
+        return tuple(names)
     for p in parts:
-        if p not in BASELINES:
-            raise ValueError(f"baselines must be among {', '.join(BASELINES)} (or 'all' / 'none'), got {p!r}")
-    return tuple(b for b in BASELINES if b in parts)
+        if p not in names:
+            raise ValueError(f"{what} must be among {', '.join(names)} (or 'all' / 'none'), got {p!r}")
+    return tuple(b for b in names if b in parts)
 
 
 def share_of_limit(passive: float, value: float, limit: float) -> float:

@@ -61,7 +61,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt import checks
-from tmdopt.baselines import share_of_limit
+from tmdopt.baselines import parse_names, share_of_limit
 from tmdopt.optimize import status_text
 from tmdopt.builder import GROUND, Damper, Force, Inerter, Model, StateSpace, replace
 from tmdopt.devices import B_MIN
@@ -302,19 +302,7 @@ def half_car_device_bounds(name: str, car: HalfCar, m_tmd: float | None = None) 
 
 def parse_half_car_baselines(text) -> tuple:
     """``"retune,lq"``, ``"all"``, ``"none"`` or a sequence -> names in :data:`HALF_CAR_BASELINES` order."""
-    if not isinstance(text, (str, list, tuple)) or any(not isinstance(p, str) for p in ([] if isinstance(text, str) else text)):
-        raise ValueError(f"baselines must be a comma string or a sequence of names among {', '.join(HALF_CAR_BASELINES)}, "
-                         f"got {text!r}")
-    parts = [p.strip().lower() for p in (text.split(",") if isinstance(text, str) else text) if p.strip()]
-    if parts == ["none"]:
-        return ()
-    if parts == ["all"]:
-        return HALF_CAR_BASELINES
-    for p in parts:
-        if p not in HALF_CAR_BASELINES:
-            raise ValueError(f"baselines (half car) must be among {', '.join(HALF_CAR_BASELINES)} (or 'all' / 'none'), "
-                             f"got {p!r}")
-    return tuple(b for b in HALF_CAR_BASELINES if b in parts)
+    return parse_names(text, HALF_CAR_BASELINES, "baselines (half car)")
 
 
 class HalfCarBaseline(NamedTuple):
