@@ -206,6 +206,7 @@ BAD = {
                            (lambda: tmdopt.half_car_lq_params(HC, dict.fromkeys(("acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0), q_dtl_rear=np.nan), "q_dtl_rear"),
                            (lambda: tmdopt.half_car_lq_params(None, dict.fromkeys(("acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0)), "car")],
     "half_car_baselines_json": [(lambda: tmdopt.half_car_baselines_json(None), "bases"), (lambda: tmdopt.half_car_baselines_json({"a": 1}), "bases")],
+    "half_car_feasible": [(lambda: tmdopt.half_car_feasible(None, ()), "metrics"), (lambda: tmdopt.half_car_feasible({}, [("sws", 1.0)]), "constraints")],
     "parse_names": [(lambda: tmdopt.parse_names("c", ("a", "b"), "things"), "things"), (lambda: tmdopt.parse_names(3, ("a",)), "baselines")],
     "parse_half_car_baselines": [(lambda: tmdopt.parse_half_car_baselines("rigid"), "rigid"), (lambda: tmdopt.parse_half_car_baselines(None), "baselines")],
     # measured profiles (measured.py)
@@ -291,7 +292,7 @@ EXEMPT = {
         "feasible_against", "plot_front", "seat_model", "seat_outputs", "two_tmd_model", "two_tmd_outputs",
         "wheel_tmd_model", "wheel_tmd_outputs",
         "solve_lyapunov_doubling", "solve_lyapunov_many", "delayed_h2_squared", "matrix_sign", "care_residual", "lq_gain",
-        "lq_gain_of", "lq_closed_loop", "road_inputs", "delayed_profile", "half_car_lq_gain", "half_car_lq_closed_loop",
+        "lq_gain_of", "lq_closed_loop", "road_inputs", "delayed_profile", "half_car_lq_gain", "half_car_lq_closed_loop", "output_weighted_gain",
         "half_car_without_joint_positions")},
     **{n: _RECORD for n in (
         "Baseline", "Design", "Detuning", "Discrete", "Front", "Harmonics", "LineSearchStep", "LoopState", "Matrices", "Metrics",

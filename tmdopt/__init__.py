@@ -127,7 +127,7 @@ from tmdopt.measured import (  # noqa: E402
 )
 
 from tmdopt.riccati import NEWTON_STEPS, SIGN_MAX_ITER, SIGN_TOL, care_residual, lq_gain, matrix_sign, solve_care  # noqa: E402
-from tmdopt.lq import LQ_BOUNDS, LQ_VARIABLES, LQResult, active_quarter_car_model, lq_closed_loop, lq_gain_of, lq_limit, lq_params, lq_plant  # noqa: E402
+from tmdopt.lq import LQ_BOUNDS, LQ_VARIABLES, LQResult, active_quarter_car_model, lq_closed_loop, lq_gain_of, lq_limit, lq_params, lq_plant, output_weighted_gain  # noqa: E402
 from tmdopt.devices import (  # noqa: E402
     B_MIN, DEVICE_DESCRIPTIONS, DEVICE_LABELS, DEVICE_TUNE, DEVICES, device_bounds, device_model, device_outputs,
     device_params, device_plant, tune_device, without_joint_position,
@@ -137,7 +137,7 @@ from tmdopt.models import invariant_points  # noqa: E402
 from tmdopt.problem import PlantResult, box_start_points, road_transmissibility, tune_plant  # noqa: E402
 from tmdopt.baselines import design_plant, parse_names, share_of_limit  # noqa: E402
 from tmdopt.half_car_baselines import (  # noqa: E402
-    HALF_CAR_BASELINES, HALF_CAR_BASELINE_DESCRIPTIONS, HALF_CAR_BASELINE_LABELS, HALF_CAR_DEVICE_TUNE, HALF_CAR_LQ_BOUNDS, HALF_CAR_LQ_VARIABLES, HalfCarBaseline, LQ_BODY_CONSTRAINTS, SUSPENSION, half_car_baselines, half_car_baselines_json, half_car_device_bounds, half_car_device_model, half_car_device_params, half_car_device_plant, half_car_lq_closed_loop, half_car_lq_gain, half_car_lq_params, parse_half_car_baselines, half_car_without_joint_positions,
+    HALF_CAR_BASELINES, HALF_CAR_BASELINE_DESCRIPTIONS, HALF_CAR_BASELINE_LABELS, HALF_CAR_DEVICE_TUNE, HALF_CAR_LQ_BOUNDS, HALF_CAR_LQ_VARIABLES, HalfCarBaseline, LQ_BODY_CONSTRAINTS, SUSPENSION, half_car_baselines, half_car_baselines_json, half_car_device_bounds, half_car_feasible, half_car_device_model, half_car_device_params, half_car_device_plant, half_car_lq_closed_loop, half_car_lq_gain, half_car_lq_params, parse_half_car_baselines, half_car_without_joint_positions,
 )
 
 from tmdopt.analysis import MAX_POINTS  # noqa: E402
@@ -177,7 +177,7 @@ __all__ = [
     'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against', 'finalize', 'fit_iso8608', 'force', 'Force',
     'freq_response', 'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve', 'grid_shape', 'GROUND', 'h2_metrics',
     'h2_squared', 'HALF_CAR_BASELINE_DESCRIPTIONS', 'HALF_CAR_BASELINE_LABELS', 'HALF_CAR_BASELINES',
-    'half_car_baselines', 'half_car_baselines_json', 'HALF_CAR_CONSTRAINTS', 'half_car_default_bounds', 'half_car_device_bounds',
+    'half_car_baselines', 'half_car_baselines_json', 'half_car_feasible', 'HALF_CAR_CONSTRAINTS', 'half_car_default_bounds', 'half_car_device_bounds',
     'half_car_device_model', 'half_car_device_params', 'half_car_device_plant', 'HALF_CAR_DEVICE_TUNE',
     'HALF_CAR_LQ_BOUNDS', 'half_car_lq_closed_loop', 'half_car_lq_gain', 'half_car_lq_params', 'half_car_without_joint_positions',
     'HALF_CAR_LQ_VARIABLES', 'half_car_metrics', 'HALF_CAR_METRICS', 'half_car_model', 'HALF_CAR_OPTIONS',
@@ -193,7 +193,7 @@ __all__ = [
     'MAX_SUBSTEPS', 'max_violation', 'MAX_WEIGHT', 'measured_profile', 'MeasuredProfile', 'METHODS', 'metric_vector',
     'Metrics', 'METRICS', 'metrics_dict', 'metrics_of', 'MIN_EIG_DT', 'MIN_SAMPLES', 'Model', 'multiplier_update',
     'MultiplierUpdate', 'N0', 'NEWTON_STEPS', 'nondominated', 'nonlinear_quarter_car_model', 'NonlinearSpring',
-    'optimize', 'optimize_half_car', 'OptimizeResult', 'Output', 'output_psd', 'OUTPUTS', 'paper_k_tmd',
+    'optimize', 'optimize_half_car', 'OptimizeResult', 'Output', 'output_psd', 'output_weighted_gain', 'OUTPUTS', 'paper_k_tmd',
     'PAPER_LENGTH', 'paper_tmd', 'parse_baselines', 'parse_constraints', 'parse_half_car_baselines', 'parse_names',
     'parse_objective', 'parse_vehicle', 'parse_weights', 'PASSIVE_CONSTRAINTS', 'PAYLOAD', 'payload_masses',
     'peak_response', 'pick_best', 'PITCH', 'PlacementMetrics', 'Plant', 'PlantResult', 'plot_front',

@@ -69,14 +69,14 @@ from tmdopt.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metr
 from tmdopt.half_car_tuning import (HALF_CAR_CONSTRAINTS, HALF_CAR_OPTIONS, HALF_CAR_VARIABLES, HalfCarResult,
                                     half_car_default_bounds, heave_equivalent, optimize_half_car)
 from tmdopt.problem import Constraint, Plant, PlantResult, box_start_points, parse_constraints, parse_objective, tune_plant
-from tmdopt.riccati import lq_gain
+from tmdopt.lq import output_weighted_gain
 from tmdopt.roads import ISO8608, RoadPSD
 from tmdopt.tuning import paper_tmd
 
 __all__ = [
     "HALF_CAR_BASELINES", "HALF_CAR_BASELINE_DESCRIPTIONS", "HALF_CAR_BASELINE_LABELS", "HALF_CAR_DEVICE_TUNE",
     "HALF_CAR_LQ_BOUNDS", "HALF_CAR_LQ_VARIABLES", "HalfCarBaseline", "LQ_BODY_CONSTRAINTS", "SUSPENSION", "half_car_baselines",
-    "half_car_baselines_json", "half_car_device_bounds", "half_car_device_model", "half_car_device_params", "half_car_device_plant",
+    "half_car_baselines_json", "half_car_device_bounds", "half_car_feasible", "half_car_device_model", "half_car_device_params", "half_car_device_plant",
     "half_car_lq_closed_loop", "half_car_lq_gain", "half_car_lq_params", "parse_half_car_baselines",
     "half_car_without_joint_positions",
 ]
@@ -180,10 +180,7 @@ def half_car_lq_gain(ss: StateSpace, params) -> jnp.ndarray:
     q = [jnp.asarray(params[k], jnp.float64) for k in HALF_CAR_LQ_VARIABLES]
     zero = jnp.zeros((), jnp.float64)
     w = jnp.stack([1.0 / r[0] ** 2, zero, q[0] / r[1] ** 2] + [q[i] / r[i + 1] ** 2 for i in range(1, 5)])
-    Q = (C.T * w) @ C
-    N = (C.T * w) @ du
-    R = (du.T * w) @ du
-    return lq_gain(A, bu, Q, R, N)
+    return output_weighted_gain(A, bu, C, du, w)
 
 
 def half_car_lq_closed_loop(ss: StateSpace, params) -> StateSpace:
@@ -332,7 +329,19 @@ class HalfCarBaseline(NamedTuple):
     gain: object = None
 
 
-def _margins(metrics: dict, constraints) -> tuple:
+def half_car_feasible(metrics: dict, constraints) -> tuple:
+    """``(feasible, {str(constraint): metric / bound - 1})`` of a half-car design's RMS ``metrics`` against
+    ``((Constraint, absolute bound), ...)`` (a :class:`~tmdopt.half_car_tuning.HalfCarResult`'s ``constraints``):
+    feasible where every metric is within 1e-6 relative of its bound (the rule of
+    :func:`tmdopt.optimize.feasible_against`).
+
+    Raises:
+        ValueError: ``metrics`` not a dict, or ``constraints`` not (Constraint, bound) pairs.
+    """
+    if not isinstance(metrics, dict):
+        raise ValueError(f"metrics must be a dict of RMS values, got {metrics!r}"[:300])
+    if not all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], Constraint) for p in constraints):
+        raise ValueError(f"constraints must be ((Constraint, bound), ...), got {constraints!r}"[:300])
     g = {str(c): metrics.get(c.metric, math.inf) / b - 1.0 for c, b in constraints}
     return all(v <= 1e-6 for v in g.values()), g
 
@@ -431,7 +440,7 @@ def half_car_baselines(mu: float = 0.1, car: HalfCar | None = None, road=None, *
             r = _tune_device(name, car, road, objective, cons, starts, seed, passive_ref, result.design.tmd,
                              out["retune"].result if "retune" in out else None)
             metrics, params = {k: r.metrics[k] for k in HALF_CAR_METRICS[:8 if name == "tmdi" else 7]}, dict(r.params)
-        ok, g = _margins(metrics, result.constraints)
+        ok, g = half_car_feasible(metrics, result.constraints)
         out[name] = HalfCarBaseline(name, HALF_CAR_BASELINE_LABELS[name], HALF_CAR_BASELINE_DESCRIPTIONS[name], metrics,
                                     params, ok, g, result=r, gain=gain)
     if "lq" in out:  # only for the acc objective

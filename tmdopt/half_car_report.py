@@ -12,7 +12,8 @@ import os
 
 from tmdopt.fileio import write_csv, write_json, write_text
 from tmdopt.half_car import HALF_CAR_METRICS, HalfCar
-from tmdopt.half_car_baselines import HALF_CAR_BASELINES, half_car_baselines, half_car_baselines_json
+from tmdopt.baselines import share_of_limit
+from tmdopt.half_car_baselines import HALF_CAR_BASELINES, half_car_baselines, half_car_baselines_json, half_car_feasible
 from tmdopt.half_car_plots import plot_speed_sweep, plot_transmissibility
 from tmdopt.half_car_tuning import optimize_half_car
 from tmdopt.report import SCHEMA
@@ -124,15 +125,12 @@ def _baselines_lines(d: dict) -> list:
     if not bases:
         return []
     p = m.passive.metrics
-    rows = [("passive", p, True, math.nan, "-"), ("formula TMD at the CG", m.formula.metrics,
-                                                  all(m.formula.metrics[c.metric] <= b * (1 + 1e-6) for c, b in m.constraints),
-                                                  math.nan, "-"),
-            ("learned TMD (k, c, s)", m.design.metrics, m.feasible, math.nan,
-             ", ".join(f"{k} {v:.4g}" for k, v in m.params.items()))]
+    tuned = lambda d: ", ".join(f"{k} {v:.4g}" for k, v in d.items()) or "-"  # noqa: E731
+    rows = [("passive", p, True, {}), ("formula TMD at the CG", m.formula.metrics,
+                                       half_car_feasible(m.formula.metrics, m.constraints)[0], {}),
+            ("learned TMD (k, c, s)", m.design.metrics, m.feasible, m.params)]
+    rows += [(f"{b.label} ({b.name})", b.metrics, b.feasible, b.params) for b in bases.values()]
     lq = bases.get("lq")
-    for b in bases.values():
-        rows.append((f"{b.label} ({b.name})", b.metrics, b.feasible, b.share,
-                     ", ".join(f"{k} {v:.4g}" for k, v in b.params.items())))
     lines = [
         "## Is the TMD worth its mass on the half car?",
         "",
@@ -144,13 +142,12 @@ def _baselines_lines(d: dict) -> list:
         "| design | seat acc (m/s²) | heave acc | pitch acc | feasible | share of LQ limit | tuned |",
         "|---|---|---|---|---|---|---|",
     ]
-    for name, mm, ok, share, tuned in rows:
-        if lq is not None and math.isnan(share):
-            share = (p["acc"] - mm["acc"]) / (p["acc"] - lq.metrics["acc"])
+    for name, mm, ok, values in rows:
+        share = math.nan if lq is None else share_of_limit(p["acc"], mm["acc"], lq.metrics["acc"])
         rel = lambda k: f"{_pct(mm[k] / p[k] - 1)} %"  # noqa: E731
         sh = "-" if math.isnan(share) else f"{100 * share:.1f} %"
         lines.append(f"| {name} | {mm['acc']:.4f} ({rel('acc')}) | {rel('heave_acc')} | {rel('pitch_acc')} | "
-                     f"{'yes' if ok else 'NO'} | {sh} | {tuned} |")
+                     f"{'yes' if ok else 'NO'} | {sh} | {tuned(values)} |")
     at = [f"{b.label}: {', '.join(b.result.at_bound)}" for b in bases.values() if getattr(b.result, "at_bound", ())]
     lines += ["", "Bounds reached: " + ("; ".join(at) if at else "none") + " (suspension values ¼–4× the car's).", ""]
     notes = []

@@ -40,7 +40,7 @@ from tmdopt.roads import ISO8608
 from tmdopt.solver import SolverOptions
 
 __all__ = ["LQ_BOUNDS", "LQ_VARIABLES", "LQResult", "active_quarter_car_model", "lq_closed_loop", "lq_gain_of",
-           "lq_limit", "lq_params", "lq_plant"]
+           "lq_limit", "lq_params", "lq_plant", "output_weighted_gain"]
 
 LQ_VARIABLES = ("q_sws", "q_dtl")
 """The tuned LQ weights: on (SWS / passive SWS)² and (DTL / passive DTL)², relative to (acc / passive acc)²."""
@@ -76,10 +76,19 @@ def lq_gain_of(ss: StateSpace, params) -> jnp.ndarray:
     A, _, bu, C, _, du = _split(ss)
     refs = [jnp.asarray(params[r], jnp.float64) for r in _REFS]
     w = jnp.stack([1.0 / refs[0] ** 2, params["q_sws"] / refs[1] ** 2, params["q_dtl"] / refs[2] ** 2])
-    Q = (C.T * w) @ C
-    N = ((C.T * w) @ du)[:, None]
-    R = jnp.reshape(jnp.sum(w * du * du), (1, 1))
-    return lq_gain(A, bu[:, None], Q, R, N)
+    return output_weighted_gain(A, bu[:, None], C, du[:, None], w)
+
+
+def output_weighted_gain(A, Bu, C, Du, w) -> jnp.ndarray:
+    """(m, n) LQ gain (``u = −K x``) for the cost ``Σ_i w_i z_i²`` of the outputs ``z = C x + Du u``:
+    ``Q = Cᵀ W C``, ``N = Cᵀ W Du``, ``R = Duᵀ W Du`` (``W = diag(w)``; R must be regular), solved by
+    :func:`tmdopt.riccati.lq_gain`.
+
+    Args:
+        A: (n, n). Bu: (n, m) actuator columns. C: (q, n). Du: (q, m) actuator feedthrough. w: (q,) weights >= 0.
+    """
+    CW = C.T * w
+    return lq_gain(A, Bu, CW @ C, (Du.T * w) @ Du, CW @ Du)
 
 
 def lq_closed_loop(ss: StateSpace, params) -> StateSpace:

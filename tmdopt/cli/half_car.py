@@ -10,7 +10,7 @@ import numpy as np
 
 from tmdopt.cli.common import CliError, check_writable, emit_json, option, parse_bound, road_from_args
 from tmdopt.half_car import HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar
-from tmdopt.half_car_baselines import half_car_baselines, half_car_baselines_json, parse_half_car_baselines
+from tmdopt.half_car_baselines import half_car_baselines, half_car_baselines_json, half_car_feasible, parse_half_car_baselines
 from tmdopt.half_car_tuning import (HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, half_car_default_bounds,
                                     optimize_half_car)
 from tmdopt.problem import Constraint, canonical_tune, parse_objective
@@ -126,8 +126,8 @@ def baselines_text(r, bases: dict) -> str:
         lines.append(f"{k:<12}{HALF_CAR_UNITS[k]:<9}" + "".join(f"{fmt(c[1].get(k), '.5g'):>{w}}" for c in cols))
     p = r.passive.metrics["acc"]
     lines.append(f"{'acc change':<21}" + "".join(f"{100 * (c[1]['acc'] / p - 1):>{w - 1}.2f}%" for c in cols))
-    ok = lambda m: all(m.get(c.metric, math.inf) <= b * (1 + 1e-6) for c, b in r.constraints)  # noqa: E731
-    feas = [r.feasible if c[0] == "learned" else ok(c[1]) if c[2] is None else c[2].feasible for c in cols]
+    feas = [r.feasible if c[0] == "learned" else half_car_feasible(c[1], r.constraints)[0] if c[2] is None
+            else c[2].feasible for c in cols]
     lines.append(f"{'feasible':<21}" + "".join(f"{'yes' if f else 'NO':>{w}}" for f in feas))
     lq = bases.get("lq")
     if lq is not None:
