@@ -22,6 +22,7 @@ outputs must resolve the model's dynamics; ``dt * max|eig(A)| <= 1`` means at le
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -80,6 +81,7 @@ class Discrete(NamedTuple):
     D: jnp.ndarray
 
 
+@functools.partial(jax.jit, inline=True)  # compiled once per shape when called eagerly; inlined under a trace
 def expm(M: jnp.ndarray) -> jnp.ndarray:
     """Matrix exponential by scaling and squaring with a degree-14 Taylor polynomial.
 

@@ -60,6 +60,7 @@ from tmdopt.linalg import gauss_solve
 from tmdopt.discretization import expm
 
 
+@_functools.partial(jax.jit, inline=True)
 def solve_lyapunov(A: jnp.ndarray, Q: jnp.ndarray) -> jnp.ndarray:
     """Solve ``A X + X Aᵀ + Q = 0`` for X (Kronecker method).
 
@@ -78,6 +79,7 @@ def solve_lyapunov(A: jnp.ndarray, Q: jnp.ndarray) -> jnp.ndarray:
     return x.reshape(n, n).T
 
 
+@_functools.partial(jax.jit, inline=True)
 def solve_lyapunov_many(A: jnp.ndarray, Qs: jnp.ndarray) -> jnp.ndarray:
     """Solve ``A X_i + X_i Aᵀ + Q_i = 0`` for several ``Q_i`` with one elimination (Kronecker method).
 
@@ -97,6 +99,7 @@ DOUBLINGS = 48
 for a Cayley-transformed spectral radius up to ``1 - 1e-12`` (damping ratios far below any physical TMD)."""
 
 
+@_functools.partial(jax.jit, static_argnames="doublings", inline=True)
 def solve_lyapunov_doubling(A: jnp.ndarray, Qs: jnp.ndarray, doublings: int = DOUBLINGS) -> jnp.ndarray:
     """Solve ``A X_i + X_i Aᵀ + Q_i = 0`` by the Cayley transform and Smith's doubling.
 
@@ -248,6 +251,7 @@ def astrom_integral(den: jnp.ndarray, num: jnp.ndarray):
     return jnp.where(stable, total, jnp.inf), stable
 
 
+@_functools.partial(jax.jit, inline=True)
 def is_stable(A: jnp.ndarray) -> jnp.ndarray:
     """True iff every eigenvalue of A has negative real part (Routh–Hurwitz)."""
     A = A / time_scale(A)

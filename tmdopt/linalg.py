@@ -6,12 +6,15 @@ mass-matrix inverse with inerters, the Lyapunov solvers of :mod:`tmdopt.h2`); se
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
 __all__ = ["gauss_solve"]
 
 
+@functools.partial(jax.jit, inline=True)  # compiled once per shape when called eagerly; inlined under a trace
 def gauss_solve(M, b):
     """Solve ``M x = b`` by Gaussian elimination with partial pivoting in plain XLA ops.
 

@@ -38,6 +38,8 @@ gives a non-finite or non-stabilising X: :func:`care_residual` and
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -69,6 +71,7 @@ def _lstsq(M, b):
     return jax.vmap(lambda c: gauss_solve(MtM, c), in_axes=1, out_axes=1)(M.T @ b)
 
 
+@functools.partial(jax.jit, inline=True)  # compiled once per shape when called eagerly; inlined under a trace
 def matrix_sign(Z: jnp.ndarray) -> jnp.ndarray:
     """sign(Z) of a matrix without eigenvalues on the imaginary axis (scaled Newton iteration).
 
@@ -178,6 +181,11 @@ def solve_care(A, B, Q, R, N=None) -> jnp.ndarray:
     for name, x, shape in (("A", A, (n, n)), ("Q", Q, (n, n)), ("R", R, (m, m)), ("N", N, (n, m))):
         if x.shape != shape:
             raise ValueError(f"solve_care: {name} must have shape {shape} for B of shape {B.shape}, got {x.shape}")
+    return _care_of(A, B, Q, R, N)
+
+
+@functools.partial(jax.jit, inline=True)
+def _care_of(A, B, Q, R, N):
     return _care(*_standard(A, B, Q, R, N))
 
 
@@ -186,9 +194,15 @@ def lq_gain(A, B, Q, R, N=None) -> jnp.ndarray:
     X = solve_care(A, B, Q, R, N)
     B = jnp.asarray(B, jnp.float64)
     N = jnp.zeros(B.shape) if N is None else jnp.asarray(N, jnp.float64)
-    return _inv(jnp.asarray(R, jnp.float64)) @ (B.T @ X + N.T)
+    return _gain_of(X, B, jnp.asarray(R, jnp.float64), N)
 
 
+@functools.partial(jax.jit, inline=True)
+def _gain_of(X, B, R, N):
+    return _inv(R) @ (B.T @ X + N.T)
+
+
+@functools.partial(jax.jit, inline=True)
 def care_residual(X, A, B, Q, R, N=None) -> jnp.ndarray:
     """``‖Aᵀ X + X A − (X B + N) R⁻¹ (Bᵀ X + Nᵀ) + Q‖_F`` (0 at a solution)."""
     N = jnp.zeros(jnp.shape(B)) if N is None else N
