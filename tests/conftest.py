@@ -6,13 +6,28 @@ Tiers: ``python -m pytest -q -m "not slow" -n 2`` is the everyday run; the whole
 reproduce, bench, forced multi-device runs and the long repetitions).
 """
 
+import atexit
 import os
+import shutil
+import tempfile
 
 import jax
 import pytest
 from hypothesis import HealthCheck, settings
 
 jax.config.update("jax_enable_x64", True)
+
+# The CLIs turn tmdopt's persistent compile cache on (TMDOPT_CACHE_DIR, else ~/.cache/tmdopt). Tests run
+# them in-process, where it would then stay on for every later test of that worker (hundreds of programs
+# in one long-lived process, beside the other worker): the suite keeps it off (TMDOPT_CACHE=0) unless the
+# caller set TMDOPT_CACHE, and gives each test process a fresh folder of its own, removed at exit, so it
+# never reads or fills the user's cache. The cache's own tests and the bench run whole commands in
+# subprocesses with their own settings and folders (tests/test_cache.py, tmdopt.bench).
+os.environ.setdefault("TMDOPT_CACHE", "0")
+if not os.environ.get("TMDOPT_CACHE_DIR"):
+    _CACHE = tempfile.mkdtemp(prefix="tmdopt-test-cache-")
+    os.environ["TMDOPT_CACHE_DIR"] = _CACHE
+    atexit.register(shutil.rmtree, _CACHE, True)
 
 settings.register_profile(
     "ci",

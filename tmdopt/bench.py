@@ -749,8 +749,8 @@ def bench_cache(repeats: int, log) -> dict:
         for i in range(repeats):
             folder = os.path.join(tmp, f"c{i}")
             for name, env in (("no cache (TMDOPT_CACHE=0)", {"TMDOPT_CACHE": "0"}),
-                              ("cold (empty cache folder)", {"TMDOPT_CACHE_DIR": folder}),
-                              ("warm (second run)", {"TMDOPT_CACHE_DIR": folder})):
+                              ("cold (empty cache folder)", {"TMDOPT_CACHE": "1", "TMDOPT_CACHE_DIR": folder}),
+                              ("warm (second run)", {"TMDOPT_CACHE": "1", "TMDOPT_CACHE_DIR": folder})):
                 t0 = time.perf_counter()
                 p = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, **env))
                 cases[name].append(time.perf_counter() - t0)
