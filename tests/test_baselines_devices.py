@@ -2,12 +2,13 @@
 share of the LQ limit's improvement; the figures are written."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from tmdopt.baselines import BASELINES, parse_baselines, share_of_limit
-from tmdopt.cli.optimize import main
 
 
 def test_share_of_limit():
@@ -17,13 +18,18 @@ def test_share_of_limit():
     assert parse_baselines("all") == BASELINES and "lq" in BASELINES and "isd" in BASELINES
 
 
+# The command as a user runs it (a fresh process, compile cache on): notebook 07 computes the same
+# baselines at the same settings, and runs after it in the same worker, so it reads these programs back.
 @pytest.mark.slow
-def test_cli_all_baselines(tmp_path, capsys):
+@pytest.mark.xdist_group("quarter-car-baselines")
+def test_cli_all_baselines(tmp_path, fresh_process_env):
     path = tmp_path / "out.json"
     plot, ride = tmp_path / "tr.png", tmp_path / "ride.png"
-    rc = main(["--starts", "4", "--baselines", "all", "--json", str(path), "--plot", str(plot), "--ride-plot", str(ride)])
-    assert rc == 0
-    text = capsys.readouterr().out
+    p = subprocess.run([sys.executable, "-m", "tmdopt.optimize", "--starts", "4", "--baselines", "all", "--json", str(path),
+                        "--plot", str(plot), "--ride-plot", str(ride)], capture_output=True, text=True, timeout=900,
+                       env=fresh_process_env)
+    assert p.returncode == 0, p.stderr[-3000:]
+    text = p.stdout
     assert "share of LQ limit (%)" in text and "LQ limit" in text and "ISD" in text and "skyhook" in text
     out = json.loads(path.read_text())
     b = out["baselines"]

@@ -12,6 +12,9 @@ import sys
 
 import pytest
 
+# one worker runs them all: the module fixture (one `--quick` bench run) is then computed once, not per worker
+pytestmark = pytest.mark.xdist_group("bench")
+
 
 def _run(*args, timeout=600):
     return subprocess.run([sys.executable, "-m", "tmdopt.bench", *args], capture_output=True, text=True, timeout=timeout)

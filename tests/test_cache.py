@@ -129,10 +129,9 @@ def test_second_run_is_bit_identical_and_compiles_nothing(cold_and_warm):
 
 @pytest.mark.slow
 def test_corrupt_and_foreign_entries_are_ignored_not_trusted(cold_and_warm, tmp_path):
-    _, _, cold, _, _ = cold_and_warm
-    first = _run({cc.CACHE_DIR_ENV: str(tmp_path)})
-    assert first.returncode == 0 and first.stdout == cold.stdout
-    (work,) = list(tmp_path.iterdir())
+    _, folder, cold, _, _ = cold_and_warm
+    work = tmp_path / os.path.basename(folder)  # a copy of the cold run's entries (same keys, same layout)
+    shutil.copytree(folder, work)
     files = sorted(p for p in work.iterdir() if p.name.endswith(cc.CACHE_SUFFIX))
     solve = [p for p in files if p.name.startswith("jit__solve_jit")][0]
     others = [p for p in files if p != solve]
@@ -171,7 +170,7 @@ def test_two_processes_share_an_empty_folder(tmp_path):
 
 @pytest.mark.slow
 def test_switched_off_writes_nothing(tmp_path):
-    p = _run({cc.CACHE_DIR_ENV: str(tmp_path), cc.CACHE_ENV: "0"})
+    p = _run({cc.CACHE_DIR_ENV: str(tmp_path), cc.CACHE_ENV: "0"}, cmd=[sys.executable, "-m", "tmdopt"])  # the first main job
     assert p.returncode == 0, p.stderr[-2000:]
     assert list(tmp_path.iterdir()) == []
     bad = _run({cc.CACHE_DIR_ENV: str(tmp_path), cc.CACHE_ENV: "sometimes"})

@@ -51,6 +51,7 @@ CASES = {
     "gauss_solve": lambda s: tmdopt.gauss_solve(_system(s)[0], np.ones(4)),
     "expm": lambda s: tmdopt.expm(0.01 * _system(s)[0]),
     "is_stable": lambda s: tmdopt.is_stable(_system(s)[0]),
+    "delayed_profile": lambda s: tmdopt.delayed_profile(np.sin(np.arange(40.0) + s), 0.01, 0.013 + 0.01 * s),
     "h2_metrics": lambda s: tmdopt.h2_metrics(tmdopt.QuarterCar.paper(), tmdopt.paper_tmd(0.05 + 0.01 * s),
                                               tmdopt.ISO8608("C", 20.0)),
 }
@@ -76,3 +77,12 @@ def test_eager_equals_jitted_and_traced_callers_inline():
     jaxpr = jax.make_jaxpr(lambda a: tmdopt.gauss_solve(a, jnp.ones(4)) + tmdopt.expm(0.01 * a)[0])(A)
     assert not [e for e in jaxpr.jaxpr.eqns if e.params.get("name") in ("gauss_solve", "expm")]
     assert [e for e in jax.make_jaxpr(jax.jit(tmdopt.expm))(A).jaxpr.eqns if e.params.get("name") == "expm"]  # the check can fail
+
+
+def test_a_new_length_is_one_program_not_one_per_operation():
+    """An eager ``delayed_profile`` of a length not seen before compiles one program (op by op, each of
+    its ~20 operations would compile for the new shape)."""
+    x = np.sin(np.arange(57.0))
+    before = _COMPILES[0]
+    jax.block_until_ready(tmdopt.delayed_profile(x, 0.01, 0.0137))
+    assert _COMPILES[0] - before == 1

@@ -17,13 +17,20 @@ def test_notebooks_exist():
         assert want in names
 
 
+# 07 runs in the worker of tests/test_baselines_devices.py's `--baselines all` command (same baselines, same
+# settings): its kernel then reads those compiled programs from the session's cache (see conftest).
+GROUPS = {"07_is_the_tmd_worth_it.ipynb": "quarter-car-baselines"}
+PARAMS = [pytest.param(p, id=os.path.basename(p), marks=[pytest.mark.xdist_group(GROUPS[os.path.basename(p)])]
+                       if os.path.basename(p) in GROUPS else []) for p in NOTEBOOKS]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[os.path.basename(p) for p in NOTEBOOKS])
-def test_notebook_runs(path, tmp_path):
+@pytest.mark.parametrize("path", PARAMS)
+def test_notebook_runs(path, tmp_path, fresh_process_env):
     nb = nbformat.read(path, as_version=4)
     # committed without outputs
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), "strip outputs before committing"
     client = NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}})
-    client.execute()
+    client.execute(env=fresh_process_env)  # the kernel runs as a user's would, compile cache on
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
     assert not errors

@@ -359,6 +359,7 @@ def quarter_car_plant(with_tmd: bool = True) -> Plant:
                  ("acc", "sws", "dtl") + (("stroke",) if with_tmd else ()))
 
 
+@functools.partial(jax.jit, inline=True)  # an eager call: one program per length, not one per operation
 def delayed_profile(x0, dt: float, tau):
     """The rear road of a vehicle whose rear axle meets profile ``x0`` ``tau`` seconds after the front.
 
