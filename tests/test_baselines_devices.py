@@ -22,12 +22,11 @@ def test_share_of_limit():
 # baselines at the same settings, and runs after it in the same worker, so it reads these programs back.
 @pytest.mark.slow
 @pytest.mark.xdist_group("quarter-car-baselines")
-def test_cli_all_baselines(tmp_path, fresh_process_env):
+def test_cli_all_baselines(tmp_path):
     path = tmp_path / "out.json"
     plot, ride = tmp_path / "tr.png", tmp_path / "ride.png"
     p = subprocess.run([sys.executable, "-m", "tmdopt.optimize", "--starts", "4", "--baselines", "all", "--json", str(path),
-                        "--plot", str(plot), "--ride-plot", str(ride)], capture_output=True, text=True, timeout=900,
-                       env=fresh_process_env)
+                        "--plot", str(plot), "--ride-plot", str(ride)], capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr[-3000:]
     text = p.stdout
     assert "share of LQ limit (%)" in text and "LQ limit" in text and "ISD" in text and "skyhook" in text

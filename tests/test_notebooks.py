@@ -26,11 +26,11 @@ PARAMS = [pytest.param(p, id=os.path.basename(p), marks=[pytest.mark.xdist_group
 
 @pytest.mark.slow
 @pytest.mark.parametrize("path", PARAMS)
-def test_notebook_runs(path, tmp_path, fresh_process_env):
+def test_notebook_runs(path, tmp_path):
     nb = nbformat.read(path, as_version=4)
     # committed without outputs
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), "strip outputs before committing"
     client = NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}})
-    client.execute(env=fresh_process_env)  # the kernel runs as a user's would, compile cache on
+    client.execute()  # the kernel inherits the session's compile cache (conftest)
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
     assert not errors
