@@ -97,7 +97,7 @@ def paper_optimum():
     return tmdopt.optimize(0.2, starts=8)
 
 
-# A worker that dies in the middle of a test (a fatal signal in native code: seen three times in long
+# A worker that dies in the middle of a test (a fatal signal in native code: seen in several long
 # whole-suite runs, never reproduced alone; README, Compilation cache) fails that test with "worker crashed"
 # and the run goes on in a new worker. At the end the controller runs each crashed test again, alone, in a
 # fresh process: if every failure of the run was such a crash and every rerun passes, the run passes, and
