@@ -207,6 +207,8 @@ BAD = {
                            (lambda: tmdopt.half_car_lq_params(None, dict.fromkeys(("acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0)), "car")],
     "half_car_baselines_json": [(lambda: tmdopt.half_car_baselines_json(None), "bases"), (lambda: tmdopt.half_car_baselines_json({"a": 1}), "bases")],
     "half_car_feasible": [(lambda: tmdopt.half_car_feasible(None, ()), "metrics"), (lambda: tmdopt.half_car_feasible({}, [("sws", 1.0)]), "constraints")],
+    "constraint_margins": [(lambda: tmdopt.constraint_margins([1.0], ()), "metrics"), (lambda: tmdopt.constraint_margins({}, [("sws", 1.0)]), "constraints"),
+                           (lambda: tmdopt.constraint_margins({}, (), tol=-1e-6), "tol"), (lambda: tmdopt.constraint_margins({}, (), tol=np.nan), "tol")],
     "parse_names": [(lambda: tmdopt.parse_names("c", ("a", "b"), "things"), "things"), (lambda: tmdopt.parse_names(3, ("a",)), "baselines")],
     "parse_half_car_baselines": [(lambda: tmdopt.parse_half_car_baselines("rigid"), "rigid"), (lambda: tmdopt.parse_half_car_baselines(None), "baselines")],
     # measured profiles (measured.py)

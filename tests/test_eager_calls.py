@@ -60,7 +60,6 @@ CASES = {
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_second_eager_call_compiles_nothing(name):
     call = CASES[name]
-    _system(0)
     jax.block_until_ready(call(1))  # first call: compiles (or finds the program already compiled)
     before = _COMPILES[0]
     out = jax.block_until_ready(call(2))  # other values, same shapes

@@ -96,6 +96,39 @@ def test_pick_best_matches_brute_force(case):
             not any(feasible) and max(max(x, 0) for x in g[got]) == max(max(x, 0) for x in g[want]))
 
 
+_VALUE = st.one_of(st.floats(1e-6, 1e3), st.just(math.inf), st.just(math.nan))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(("acc", "sws", "dtl", "stroke")), st.floats(1e-6, 1e3), st.floats(0.5, 2.0)),
+                max_size=4),
+       st.dictionaries(st.sampled_from(("acc", "sws", "dtl", "stroke")), _VALUE), st.booleans())
+def test_constraint_margins_is_the_solver_rule(cons, metrics, require):
+    """One feasibility rule for known metrics: a brute-force restatement of the solver's own test
+    (every g = metric / bound - 1 finite and <= feas_tol, f finite), and the quarter-car and half-car
+    front ends give the same answer through it."""
+    tol = tmdopt.SolverOptions().feas_tol
+    pairs = tuple((P.Constraint(m, b), b) for m, b, _ in cons)
+    required = ("acc", "sws", "dtl") if require else ()
+    ok, g = P.constraint_margins(metrics, pairs, required=required)
+    want_g = [metrics.get(m, math.inf) / b - 1.0 for m, b, _ in cons]
+    want = all(np.isfinite(want_g) & (np.asarray(want_g) <= tol)) and all(np.isfinite(metrics.get(k, np.inf)) for k in required)
+    assert ok == want
+    assert len(g) == len({str(c) for c, _ in pairs})
+    for (c, b), w in zip(pairs, want_g):
+        assert g[str(c)] == pytest.approx(w, nan_ok=True) or (math.isinf(w) and g[str(c)] == w)
+    assert tmdopt.half_car_feasible(dict(metrics), pairs)[0] == P.constraint_margins(metrics, pairs)[0]
+    if require:
+        design = tmdopt.Design(tmdopt.QuarterCar.paper(), None, dict(metrics))
+        assert tmdopt.feasible_against(design, pairs)[0] == ok
+    # a bound scaled by the ratio of a finite metric puts it just inside / outside the tolerance
+    for m, _, _ in cons:
+        v = metrics.get(m)
+        if v is not None and math.isfinite(v) and not required:
+            assert P.constraint_margins({m: v}, ((P.Constraint(m, v), v * (1 - 2 * tol)),))[0] is False
+            assert P.constraint_margins({m: v}, ((P.Constraint(m, v), v * (1 + tol / 2)),))[0] is True
+
+
 @pytest.mark.slow  # its own solver compile; the pick rule stays fast in test_pick_best_matches_brute_force
 def test_no_feasible_start_reports_least_violation_as_infeasible():
     r = tmdopt.optimize(0.2, constraints=("sws<=0.5*passive",), starts=4)

@@ -111,7 +111,7 @@ from tmdopt.builder import Matrices  # noqa: E402
 from tmdopt.vehicles import (  # noqa: E402
     SCHEMA_KEYS, Vehicle, apply_overrides, load_vehicle, parse_vehicle, vehicle_json, vehicle_names, vehicle_text,
 )
-from tmdopt.problem import delayed_profile, halton, road_inputs  # noqa: E402
+from tmdopt.problem import constraint_margins, delayed_profile, halton, road_inputs  # noqa: E402
 from tmdopt.h2 import DOUBLINGS, delayed_h2_squared, solve_lyapunov_doubling, solve_lyapunov_many  # noqa: E402
 from tmdopt.half_car import (  # noqa: E402
     HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar, HalfCarTMD, half_car_metrics, half_car_model, half_car_outputs,
@@ -168,7 +168,7 @@ __all__ = [
     'box_start_points', 'broadcast_map', 'cache_dir', 'CACHE_DIR_ENV', 'CACHE_ENV', 'cache_info', 'CACHE_MAGIC',
     'cache_root', 'cache_setting', 'CACHE_SUFFIX', 'canonical_tune', 'care_residual', 'check_design', 'check_dt',
     'check_options', 'check_output_size', 'check_profile_step', 'chunked_elementwise', 'COMFORT_BANDS',
-    'comfort_label', 'COMPACT_BELOW', 'constrained_minimize', 'Constraint', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK',
+    'comfort_label', 'COMPACT_BELOW', 'constrained_minimize', 'Constraint', 'constraint_margins', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK',
     'default_bounds', 'DEFAULT_CHUNK', 'DEFAULT_GRAM_BLOCK', 'DEFAULT_GRAM_GROUP', 'DEFAULT_GROUP',
     'delayed_h2_squared', 'delayed_profile', 'den_hartog', 'Design', 'design_of', 'design_plant', 'design_road_grid',
     'detuning', 'Detuning', 'device_bounds', 'DEVICE_DESCRIPTIONS', 'DEVICE_LABELS', 'device_model', 'device_outputs',

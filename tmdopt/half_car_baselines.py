@@ -68,7 +68,7 @@ from tmdopt.devices import B_MIN
 from tmdopt.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_model, half_car_outputs, half_car_params, half_car_plant
 from tmdopt.half_car_tuning import (HALF_CAR_CONSTRAINTS, HALF_CAR_OPTIONS, HALF_CAR_VARIABLES, HalfCarResult,
                                     half_car_default_bounds, heave_equivalent, optimize_half_car)
-from tmdopt.problem import Constraint, Plant, PlantResult, box_start_points, parse_constraints, parse_objective, tune_plant
+from tmdopt.problem import Constraint, Plant, constraint_margins, PlantResult, box_start_points, parse_constraints, parse_objective, tune_plant
 from tmdopt.lq import output_weighted_gain
 from tmdopt.roads import ISO8608, RoadPSD
 from tmdopt.tuning import paper_tmd
@@ -332,18 +332,15 @@ class HalfCarBaseline(NamedTuple):
 def half_car_feasible(metrics: dict, constraints) -> tuple:
     """``(feasible, {str(constraint): metric / bound - 1})`` of a half-car design's RMS ``metrics`` against
     ``((Constraint, absolute bound), ...)`` (a :class:`~tmdopt.half_car_tuning.HalfCarResult`'s ``constraints``):
-    feasible where every metric is within 1e-6 relative of its bound (the rule of
-    :func:`tmdopt.optimize.feasible_against`).
+    the one rule of :func:`tmdopt.problem.constraint_margins` (every bound met to the solver's
+    ``feas_tol`` relative, every margin finite), as :func:`tmdopt.optimize.feasible_against` applies it.
 
     Raises:
         ValueError: ``metrics`` not a dict, or ``constraints`` not (Constraint, bound) pairs.
     """
     if not isinstance(metrics, dict):
         raise ValueError(f"metrics must be a dict of RMS values, got {metrics!r}"[:300])
-    if not all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], Constraint) for p in constraints):
-        raise ValueError(f"constraints must be ((Constraint, bound), ...), got {constraints!r}"[:300])
-    g = {str(c): metrics.get(c.metric, math.inf) / b - 1.0 for c, b in constraints}
-    return all(v <= 1e-6 for v in g.values()), g
+    return constraint_margins(metrics, constraints)
 
 
 def _tune_device(name, car, road, objective, constraints, starts, seed, passive_ref, tmd, retune) -> PlantResult:

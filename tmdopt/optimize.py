@@ -53,6 +53,7 @@ from tmdopt.problem import (
     UNITS,
     VARIABLES,
     Constraint,
+    constraint_margins,
     default_bounds,
     design_of,
     excitation_of,
@@ -335,15 +336,13 @@ def distinct_optima(result: OptimizeResult, rtol: float = 1e-4) -> list:
 
 
 def feasible_against(design: Design, constraints) -> tuple:
-    """Whether ``design`` meets absolute constraints ``((Constraint, bound), ...)`` to ``feas_tol`` (1e-6) relative.
+    """Whether ``design`` meets absolute constraints ``((Constraint, bound), ...)`` to ``feas_tol`` (1e-6) relative
+    (:func:`tmdopt.problem.constraint_margins`, with acc, SWS and DTL required finite).
 
     Returns:
         ``(ok, {str(constraint): metric / bound - 1})`` (ok False for non-finite metrics).
     """
-    g = {str(c): design.metrics[c.metric] / b - 1.0 for c, b in constraints}
-    ok = all(math.isfinite(v) and v <= SolverOptions().feas_tol for v in g.values()) and all(
-        math.isfinite(design.metrics[k]) for k in ("acc", "sws", "dtl"))
-    return ok, g
+    return constraint_margins(design.metrics, constraints, required=("acc", "sws", "dtl"))
 
 
 def main(argv=None) -> int:

@@ -54,7 +54,7 @@ from tmdopt.solver import FAST_COMPILE, SolveResult, SolverOptions, solve_one
 from tmdopt.tuning import paper_tmd
 
 __all__ = [
-    "box_start_points", "canonical_tune", "check_profile_step", "Constraint", "default_bounds", "delayed_profile",
+    "box_start_points", "canonical_tune", "check_profile_step", "Constraint", "constraint_margins", "default_bounds", "delayed_profile",
     "design_of", "excitation_of", "finalize", "halton", "MAX_STARTS", "MAX_WEIGHT", "metric_vector", "METRICS",
     "metrics_dict", "parse_constraints", "parse_objective", "parse_weights", "PASSIVE_CONSTRAINTS", "pick_best",
     "Plant", "PlantResult", "prepare", "profile_step_limit", "quarter_car_metric_vector", "quarter_car_plant", "quarter_car_problem",
@@ -145,6 +145,38 @@ class Constraint(NamedTuple):
 
 PASSIVE_CONSTRAINTS = (Constraint("sws"), Constraint("dtl"))
 """The default: SWS and DTL RMS no worse than the passive car on the same input."""
+
+
+def constraint_margins(metrics: Mapping, constraints, required: Sequence[str] = (), tol: float | None = None) -> tuple:
+    """The one feasibility rule for a design whose metrics are known: every absolute constraint
+    ``metric <= bound`` met to ``tol`` relative (default :attr:`SolverOptions.feas_tol`, the
+    solver's own), and every metric finite.
+
+    Args:
+        metrics: metric name -> RMS value (SI); a constrained metric it lacks counts as ``inf``.
+        constraints: ``((Constraint, absolute bound), ...)``, as tuning results carry them.
+        required: further metric names that must be present and finite (e.g. acc, sws, dtl).
+        tol: relative tolerance, >= 0; ``None`` for ``SolverOptions().feas_tol``.
+
+    Returns:
+        ``(feasible, {str(constraint): metric / bound - 1})``; feasible is False when a margin or
+        a required metric is non-finite.
+
+    Raises:
+        ValueError: ``metrics`` not a mapping, ``constraints`` not (Constraint, bound) pairs, or a
+            negative or non-finite ``tol``.
+    """
+    if not isinstance(metrics, Mapping):
+        raise ValueError(f"metrics must be a mapping of metric name to RMS value, got {metrics!r}"[:300])
+    if not all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], Constraint) for p in constraints):
+        raise ValueError(f"constraints must be ((Constraint, bound), ...), got {constraints!r}"[:300])
+    if tol is None:
+        tol = SolverOptions().feas_tol
+    checks.nonnegative("tol", tol, scalar=True)
+    g = {str(c): float(metrics.get(c.metric, math.inf)) / float(b) - 1.0 for c, b in constraints}
+    ok = all(math.isfinite(v) and v <= tol for v in g.values()) and all(
+        math.isfinite(float(metrics.get(k, math.inf))) for k in required)
+    return ok, g
 
 
 def parse_constraints(constraints, metrics: Sequence[str] = METRICS) -> tuple:
