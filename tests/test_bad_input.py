@@ -317,12 +317,16 @@ BAD.update({
     "sweep_spec": [(lambda: tmdopt.sweep_spec(0, 2, 2), "n_designs"), (lambda: tmdopt.sweep_spec(2, 2, 2, seed=-1), "seed")],
     "enable_compile_cache": [(lambda: tmdopt.enable_compile_cache(3), "path")],
     "cache_dir": [(lambda: tmdopt.cache_dir(3.0), "root")],
+    "cached_executable": [(lambda: tmdopt.cached_executable(abs, "a b", "", (1.0,)), "name"),
+                          (lambda: tmdopt.cached_executable(abs, "f", None, (1.0,)), "static_key"),
+                          (lambda: tmdopt.cached_executable(abs, "f", "", (1.0,), path=3), "path")],
+    "executable_key": [(lambda: tmdopt.executable_key("x/y", "", ()), "name"), (lambda: tmdopt.executable_key("f", 3, ()), "static_key")],
 })
 EXEMPT.update({
     **{n: _KERNEL for n in ("road_is_stable", "road_transfer", "scalar_call", "sweep_of_spec", "without_joint_position",
                             "profile_step_limit")},
     "VerifiedFileCache": "the cache object JAX calls (get/put of its own keys), installed by enable_compile_cache",
-    **{n: _PURE for n in ("cache_info", "cache_root", "cache_setting", "enable_for_cli", "enable_from_env", "status_text")},
+    **{n: _PURE for n in ("cache_info", "cache_root", "cache_setting", "enable_for_cli", "enable_from_env", "forget_executables", "status_text")},
 })
 
 CASES = [(name, i) for name, calls in BAD.items() for i in range(len(calls))]

@@ -14,7 +14,9 @@ import subprocess
 import sys
 
 import jax
+import jax.numpy as jnp
 import jaxlib
+import numpy as np
 import pytest
 
 from tmdopt import compile_cache as cc
@@ -87,6 +89,73 @@ def test_entries_round_trip_and_reject_bad_ones(tmp_path):
     assert list((tmp_path / "c").iterdir()) == []
 
 
+# ------------------------------------------------------------------ whole programs (cached_executable)
+
+
+def _program():
+    traced = []
+
+    def fn(x, data):
+        traced.append(1)  # runs only while JAX traces fn
+        return {"y": jnp.sin(x) * data["a"] + jnp.cumsum(x), "n": jnp.sum(x > 0)}
+
+    return fn, traced
+
+
+def test_whole_program_is_stored_loaded_untraced_and_verified(tmp_path):
+    fn, traced = _program()
+    x, data = jnp.linspace(-1.0, 2.0, 7), {"a": jnp.asarray(3.0)}
+    ref_fn, _ = _program()  # the reference: its own function (JAX caches traces per function)
+    want = jax.jit(ref_fn)(x, data)
+    cc.forget_executables()
+    exe = cc.cached_executable(fn, "demo", "static", (x, data), path=str(tmp_path))
+    assert traced == [1]
+    (entry,) = [p for p in tmp_path.iterdir() if p.name.startswith(cc.EXECUTABLE_PREFIX + "demo-")]
+    assert entry.name.endswith(cc.CACHE_SUFFIX) and not [p for p in tmp_path.iterdir() if p.name.startswith(".tmp-")]
+    assert set(exe(x, data)) == {"y", "n"} and int(exe(x, data)["n"]) == int(want["n"])
+    # values are arguments, not part of the key
+    np.testing.assert_array_equal(np.asarray(exe(x, data)["y"]), np.asarray(want["y"]))
+    np.testing.assert_array_equal(np.asarray(exe(x + 1.0, {"a": jnp.asarray(-2.0)})["y"]),
+                                  np.asarray(jax.jit(ref_fn)(x + 1.0, {"a": jnp.asarray(-2.0)})["y"]))
+    traced.clear()
+    assert cc.cached_executable(fn, "demo", "static", (x, data), path=str(tmp_path)) is exe and traced == []  # in memory
+    cc.forget_executables()
+    loaded = cc.cached_executable(fn, "demo", "static", (x, data), path=str(tmp_path))
+    assert traced == [] and loaded is not exe  # read back from the folder: no trace
+    np.testing.assert_array_equal(np.asarray(loaded(x, data)["y"]), np.asarray(want["y"]))
+    # another static key, shape, dtype or tree is another program
+    keys = {cc.executable_key("demo", "static", (x, data)), cc.executable_key("demo", "other", (x, data)),
+            cc.executable_key("demo", "static", (x[:3], data)), cc.executable_key("demo", "static", (x.astype(jnp.float32), data)),
+            cc.executable_key("demo", "static", (x, {"b": data["a"]})), cc.executable_key("demo", "static", (x, data), {"a": 1})}
+    assert len(keys) == 6 and None not in keys
+    # a corrupt entry is a miss: compiled again (JAX keeps fn's trace), the entry rewritten, the result right
+    raw = bytearray(entry.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    entry.write_bytes(bytes(raw))
+    cc.forget_executables()
+    before = cc.cache_info()["rejected"]
+    again = cc.cached_executable(fn, "demo", "static", (x, data), path=str(tmp_path))
+    assert cc.cache_info()["rejected"] == before + 1 and again is not loaded
+    np.testing.assert_array_equal(np.asarray(again(x, data)["y"]), np.asarray(want["y"]))
+    assert cc.VerifiedFileCache(str(tmp_path)).get(entry.name[: -len(cc.CACHE_SUFFIX)]) is not None
+
+
+def test_no_whole_program_for_unstable_keys_or_traced_arguments(tmp_path):
+    fn, _ = _program()
+    x, data = jnp.ones(3), {"a": jnp.asarray(1.0)}
+    assert cc.executable_key("demo", repr(object()), (x, data)) is None  # an address is no key
+    assert cc.executable_key("demo", repr(np.zeros(2000)), (x, data)) is None  # nor an elided array
+    seen = []
+
+    @jax.jit
+    def outer(x):
+        seen.append(cc.cached_executable(fn, "demo", "static", (x, data), path=str(tmp_path)))
+        return fn(x, data)["y"]
+
+    outer(x)
+    assert seen == [None] and list(tmp_path.iterdir()) == []
+
+
 # ------------------------------------------------------------------ whole commands (slow)
 CMD = [sys.executable, "-m", "tmdopt.optimize", "--mu", "0.2", "--starts", "4"]
 
@@ -122,7 +191,7 @@ def cold_and_warm(tmp_path_factory):
 def test_second_run_is_bit_identical_and_compiles_nothing(cold_and_warm):
     _, folder, cold, warm, after_cold = cold_and_warm
     assert cold.stdout and warm.stdout == cold.stdout
-    assert any(n.startswith("jit__solve_jit") and n.endswith(cc.CACHE_SUFFIX) for n in after_cold)
+    assert any(n.startswith(cc.EXECUTABLE_PREFIX + "solve-") and n.endswith(cc.CACHE_SUFFIX) for n in after_cold)
     assert _entries(folder) == after_cold  # every program came from the cache: nothing rewritten
     assert not [n for n in after_cold if n.startswith(".tmp-")]
 
@@ -133,7 +202,7 @@ def test_corrupt_and_foreign_entries_are_ignored_not_trusted(cold_and_warm, tmp_
     work = tmp_path / os.path.basename(folder)  # a copy of the cold run's entries (same keys, same layout)
     shutil.copytree(folder, work)
     files = sorted(p for p in work.iterdir() if p.name.endswith(cc.CACHE_SUFFIX))
-    solve = [p for p in files if p.name.startswith("jit__solve_jit")][0]
+    solve = [p for p in files if p.name.startswith(cc.EXECUTABLE_PREFIX + "solve-")][0]
     others = [p for p in files if p != solve]
     # the solver's entry replaced by another program's valid entry (foreign), the rest
     # garbled in the middle or truncated
@@ -153,6 +222,23 @@ def test_corrupt_and_foreign_entries_are_ignored_not_trusted(cold_and_warm, tmp_
     good = cc.VerifiedFileCache(str(work))
     for f in files:
         assert good.get(f.name[: -len(cc.CACHE_SUFFIX)]) is not None, f.name
+
+
+@pytest.mark.slow
+def test_whole_program_rebuilt_beside_jax_entries_runs(cold_and_warm, tmp_path):
+    """The solver's whole-program entry lost while JAX's entries stay: the next run compiles it
+    afresh (not from JAX's cache, whose executables serialize without their kernels on CPU), and
+    the run after that loads the rewritten entry and prints the same."""
+    _, folder, cold, _, _ = cold_and_warm
+    work = tmp_path / os.path.basename(folder)
+    shutil.copytree(folder, work)
+    for p in work.iterdir():
+        if p.name.startswith(cc.EXECUTABLE_PREFIX):
+            p.unlink()
+    for _ in range(2):
+        p = _run({cc.CACHE_DIR_ENV: str(tmp_path)})
+        assert p.returncode == 0 and p.stdout == cold.stdout, p.stderr[-2000:]
+        assert [q for q in work.iterdir() if q.name.startswith(cc.EXECUTABLE_PREFIX + "solve-")]
 
 
 @pytest.mark.slow

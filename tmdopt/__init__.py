@@ -154,7 +154,8 @@ __version__ = "0.1.0"
 
 from tmdopt.compile_cache import (  # noqa: E402
     CACHE_DIR_ENV, CACHE_ENV, CACHE_MAGIC, CACHE_SUFFIX, VerifiedFileCache, cache_dir, cache_info, cache_root, cache_setting,
-    enable_compile_cache, enable_for_cli, enable_from_env,
+    enable_compile_cache, enable_for_cli, enable_from_env, EXECUTABLE_PREFIX, MAX_EXECUTABLES, cached_executable,
+    executable_key, forget_executables,
 )
 
 from tmdopt.cluster import SPEC_FIELDS, local_sweep, sweep_of_spec, sweep_spec  # noqa: E402
@@ -165,7 +166,7 @@ enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for librar
 __all__ = [
     'acc', 'active_quarter_car_model', 'append_wk', 'apply_overrides', 'astrom_integral', 'at_bound', 'attach_tmd',
     'B_MIN', 'Baseline', 'BASELINE_DESCRIPTIONS', 'BASELINE_LABELS', 'BASELINES', 'baselines', 'batch_shape',
-    'box_start_points', 'broadcast_map', 'cache_dir', 'CACHE_DIR_ENV', 'CACHE_ENV', 'cache_info', 'CACHE_MAGIC',
+    'box_start_points', 'broadcast_map', 'cache_dir', 'cached_executable', 'CACHE_DIR_ENV', 'CACHE_ENV', 'cache_info', 'CACHE_MAGIC',
     'cache_root', 'cache_setting', 'CACHE_SUFFIX', 'canonical_tune', 'care_residual', 'check_design', 'check_dt',
     'check_options', 'check_output_size', 'check_profile_step', 'chunked_elementwise', 'COMFORT_BANDS',
     'comfort_label', 'COMPACT_BELOW', 'constrained_minimize', 'Constraint', 'constraint_margins', 'Damper', 'DEFAULT_BAND', 'DEFAULT_BLOCK',
@@ -173,7 +174,7 @@ __all__ = [
     'delayed_h2_squared', 'delayed_profile', 'den_hartog', 'Design', 'design_of', 'design_plant', 'design_road_grid',
     'detuning', 'Detuning', 'device_bounds', 'DEVICE_DESCRIPTIONS', 'DEVICE_LABELS', 'device_model', 'device_outputs',
     'device_params', 'device_plant', 'DEVICE_TUNE', 'DEVICES', 'Discrete', 'discretize', 'disp', 'distinct_optima',
-    'DOUBLINGS', 'empty_simulation', 'enable_compile_cache', 'enable_for_cli', 'enable_from_env', 'epsilon_front',
+    'DOUBLINGS', 'empty_simulation', 'enable_compile_cache', 'enable_for_cli', 'enable_from_env', 'executable_key', 'EXECUTABLE_PREFIX', 'forget_executables', 'epsilon_front',
     'excitation_of', 'expm', 'FAST_COMPILE', 'feasible_against', 'finalize', 'fit_iso8608', 'force', 'Force',
     'freq_response', 'from_distance', 'Front', 'FRONT_METRICS', 'gauss_solve', 'grid_shape', 'GROUND', 'h2_metrics',
     'h2_squared', 'HALF_CAR_BASELINE_DESCRIPTIONS', 'HALF_CAR_BASELINE_LABELS', 'HALF_CAR_BASELINES',
@@ -188,7 +189,7 @@ __all__ = [
     'invariant_points', 'is_stable', 'ISO8608', 'ISO8608_GD0', 'Iso8608Fit', 'iso_class', 'lagrangian',
     'line_search_step', 'LineSearchStep', 'load_profile', 'load_vehicle', 'local_sweep', 'LoopState',
     'LQ_BODY_CONSTRAINTS', 'LQ_BOUNDS', 'lq_closed_loop', 'lq_gain', 'lq_gain_of', 'lq_limit', 'lq_params',
-    'lq_plant', 'LQ_VARIABLES', 'LQResult', 'mask_simulation', 'Mass', 'Matrices', 'matrix_sign', 'MAX_EIG_DT',
+    'lq_plant', 'LQ_VARIABLES', 'LQResult', 'mask_simulation', 'Mass', 'Matrices', 'matrix_sign', 'MAX_EIG_DT', 'MAX_EXECUTABLES',
     'MAX_FRONT_POINTS', 'MAX_OUTPUT', 'MAX_PACKED', 'MAX_PAYLOAD_SAMPLES', 'MAX_POINTS', 'MAX_SAMPLES', 'MAX_STARTS',
     'MAX_SUBSTEPS', 'max_violation', 'MAX_WEIGHT', 'measured_profile', 'MeasuredProfile', 'METHODS', 'metric_vector',
     'Metrics', 'METRICS', 'metrics_dict', 'metrics_of', 'MIN_EIG_DT', 'MIN_SAMPLES', 'Model', 'multiplier_update',

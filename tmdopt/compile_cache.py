@@ -33,6 +33,17 @@ Why it cannot give a wrong result
     folder: readers see either no file or a complete one, and concurrent writers of the same
     key write the same program.
 
+Whole programs
+    The cache above saves XLA's compile, not JAX's tracing and lowering, which a new process
+    repeats. :func:`cached_executable` also stores a whole compiled program (JAX's
+    ``serialize_executable``) under a key of its static description, argument shapes, tmdopt's
+    source files, the JAX/jaxlib/Python versions, JAX's configuration and ``XLA_FLAGS``
+    (:func:`executable_key`), in the same verified entry format (``exe-<name>-<hash>-tmdopt``);
+    a later process loads it without tracing. The tuning problem's solver
+    (:func:`tmdopt.problem.solve`, behind every front end) uses it. Loading an executable runs
+    code from the folder, as JAX's own cache does: the folder is private (0700), and a folder
+    anyone else can write to must not be used.
+
 JAX internals
     The verified entry format plugs into JAX's cache object (``jax._src.compilation_cache``,
     which has no public hook). If a future JAX changes those internals, tmdopt falls back
@@ -64,7 +75,7 @@ CACHE_SUFFIX = "-tmdopt"
 
 _ON = ("1", "on", "true", "yes")
 _OFF = ("0", "off", "false", "no")
-_state = {"path": None, "verified": False, "rejected": 0}
+_state = {"path": None, "verified": False, "rejected": 0, "bypass": False}
 
 
 def cache_setting() -> bool | None:
@@ -169,6 +180,20 @@ class VerifiedFileCache:
             p.unlink(missing_ok=True)
 
 
+class _JaxFacingCache(VerifiedFileCache):
+    """The cache JAX's compiler sees: a :class:`VerifiedFileCache` that is bypassed (every get a
+    miss, every put dropped) while :func:`cached_executable` compiles a program to store whole,
+    which must be compiled afresh (an executable JAX loaded from its cache serializes without
+    its kernels on CPU: the copy fails when run)."""
+
+    def get(self, key: str) -> bytes | None:
+        return None if _state["bypass"] else super().get(key)
+
+    def put(self, key: str, value: bytes) -> None:
+        if not _state["bypass"]:
+            super().put(key, value)
+
+
 def _install(path: str) -> bool:
     """Make JAX's compiler use a :class:`VerifiedFileCache` at ``path``; False if JAX's
     internals are not as expected (then nothing was changed)."""
@@ -179,7 +204,7 @@ def _install(path: str) -> bool:
         return False
     if not all(hasattr(cc, a) for a in ("_cache", "_cache_initialized", "_cache_initialized_mutex")):
         return False
-    cls = type("TmdoptVerifiedCache", (VerifiedFileCache, CacheInterface), {})
+    cls = type("TmdoptVerifiedCache", (_JaxFacingCache, CacheInterface), {})
     cache = cls(path)
     with cc._cache_initialized_mutex:
         cc._cache = cache
@@ -262,3 +287,142 @@ def cache_info() -> dict:
             pass
     return {"path": path, "verified": bool(path and _state["verified"]), "entries": len(files), "bytes": size,
             "rejected": _state["rejected"]}
+
+
+# ------------------------------------------------------------------ whole programs, trace included
+
+EXECUTABLE_PREFIX = "exe-"
+"""Key prefix of a stored whole program (:func:`cached_executable`): its file is
+``exe-<name>-<SHA-256>-tmdopt`` beside JAX's entries."""
+MAX_EXECUTABLES = 64
+"""Loaded programs :func:`cached_executable` keeps in memory per process (the oldest go first)."""
+_UNSTABLE = (" at 0x", "...")  # a repr with an address or numpy's elision is not a complete, stable key
+_CONFIG_SKIP = ("compilation_cache", "persistent_cache", "log", "dump", "explain", "pprint", "traceback", "timeout")
+_executables: dict = {}
+
+
+def _source_digest() -> str:
+    """SHA-256 of every ``.py`` file of the installed tmdopt package (computed once per process)."""
+    if "source" not in _state:
+        h = hashlib.sha256()
+        root = pathlib.Path(__file__).resolve().parent
+        for p in sorted(root.rglob("*.py")):
+            h.update(str(p.relative_to(root)).encode() + b"\0" + p.read_bytes() + b"\0")
+        _state["source"] = h.hexdigest()
+    return _state["source"]
+
+
+def _config_text() -> str:
+    """JAX's configuration values that can change a trace or a program (not the cache's own settings)."""
+    values = jax.config.values
+    return repr(sorted((k, repr(v)) for k, v in values.items() if not any(s in k for s in _CONFIG_SKIP)))
+
+
+def executable_key(name: str, static_key: str, args: tuple, compiler_options: dict | None = None) -> str | None:
+    """The key of a whole program: ``exe-<name>-<SHA-256>`` of the tmdopt sources, the JAX and
+    jaxlib versions, the Python version, the backend and its devices, JAX's configuration,
+    ``XLA_FLAGS``, the compiler options, ``static_key`` and the tree structure, shapes, dtypes and
+    weak types of ``args``; ``None`` when ``static_key`` is not a complete, stable text (it holds an
+    object address or an elided array) or ``args`` holds a tracer.
+
+    Args:
+        name: a short name of the program (letters, digits, ``_``), part of the file name.
+        static_key: ``repr`` of every static value the program is traced with.
+        args: the program's array arguments (a tuple of pytrees).
+        compiler_options: XLA compiler options it is compiled with.
+    """
+    if not isinstance(name, str) or not name.replace("_", "").isalnum():
+        raise ValueError(f"name must be letters, digits and '_', got {name!r}")
+    if not isinstance(static_key, str):
+        raise ValueError(f"static_key must be a str (repr of the static values), got {type(static_key).__name__}")
+    if any(s in static_key for s in _UNSTABLE):
+        return None
+    leaves, tree = jax.tree_util.tree_flatten(args)
+    if any(isinstance(x, jax.core.Tracer) for x in leaves):
+        return None
+    import jaxlib
+
+    avals = [repr(jax.typeof(x)) for x in leaves]
+    parts = [CACHE_MAGIC.decode(), _source_digest(), jax.__version__, jaxlib.__version__, sys.version,
+             jax.default_backend(), repr(jax.devices()), _config_text(), os.environ.get("XLA_FLAGS", ""),
+             repr(sorted((compiler_options or {}).items())), name, static_key, str(tree), repr(avals)]
+    return f"{EXECUTABLE_PREFIX}{name}-" + hashlib.sha256("\0".join(parts).encode()).hexdigest()
+
+
+def cached_executable(fn, name: str, static_key: str, args: tuple, compiler_options: dict | None = None,
+                      path: str | None = None):
+    """``jax.jit(fn)`` compiled for ``args``, kept on disk whole, so a later process skips tracing too.
+
+    The persistent compilation cache saves XLA's compile, but every process still traces and
+    lowers its programs (for the tuning problem's solver: ~2–3 s on 2 cores, most of a
+    re-run's wait). With the cache on, this stores the compiled executable of ``fn`` under
+    :func:`executable_key` (JAX's ``serialize_executable``, in a :class:`VerifiedFileCache`
+    entry: a corrupt or foreign entry is a miss, then recompiled and rewritten) and loads it in
+    later processes without tracing. A program that cannot be serialized is compiled and used
+    as usual, just not stored. Loaded programs are kept in memory (:data:`MAX_EXECUTABLES`).
+
+    The key must determine the program: ``fn`` must be a pure function of ``args`` whose trace
+    depends only on tmdopt's code (hashed into the key) and ``static_key``; the caller passes the
+    ``repr`` of every static value (frozen dataclasses and tuples of numbers and strings: their
+    reprs are complete).
+
+    Args:
+        fn: pure function of ``*args`` (pytrees of arrays).
+        name, static_key, compiler_options: as in :func:`executable_key`.
+        args: the arguments to compile for (shapes and dtypes; values are not part of the key).
+        path: the folder of the entries (default: the compile cache's, :func:`cache_info`).
+
+    Returns:
+        A ``jax.stages.Compiled`` to call with ``*args``, or ``None`` when the cache is off (and no
+        ``path`` is given), JIT is disabled, or :func:`executable_key` gives no key (the caller then
+        calls its ``jax.jit``).
+    """
+    if path is not None and not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"path must be a folder path (str) or None, got {type(path).__name__}")
+    path = _state["path"] if path is None else os.fspath(path)
+    if path is None or jax.config.jax_disable_jit:
+        return None
+    if _state["path"] is not None and not _state["verified"]:
+        return None  # JAX's own file cache (fallback): a fresh compile cannot be guaranteed
+    key = executable_key(name, static_key, args, compiler_options)
+    if key is None:
+        return None
+    exe = _executables.get((path, key))
+    if exe is not None:
+        return exe
+    import pickle
+    import zlib
+
+    from jax.experimental import serialize_executable
+
+    store = VerifiedFileCache(path)
+    blob = store.get(key)
+    if blob is not None:
+        try:
+            exe = serialize_executable.deserialize_and_load(*pickle.loads(zlib.decompress(blob)))
+        except Exception:  # a valid entry this jaxlib cannot load: a miss, rewritten below
+            _state["rejected"] += 1
+    if exe is None:
+        _state["bypass"] = True  # compiled afresh, never loaded from (nor stored in) JAX's cache
+        try:
+            exe = jax.jit(fn, compiler_options=compiler_options).lower(*args).compile()
+        finally:
+            _state["bypass"] = False
+        try:
+            blob = zlib.compress(pickle.dumps(serialize_executable.serialize(exe), protocol=pickle.HIGHEST_PROTOCOL), 1)
+        except Exception:  # not serializable (e.g. constants captured by the program): not stored
+            blob = None
+        if blob is not None:
+            try:
+                store.put(key, blob)
+            except OSError:  # a full or read-only disk never stops a computation
+                pass
+    if len(_executables) >= MAX_EXECUTABLES:
+        _executables.pop(next(iter(_executables)))
+    _executables[(path, key)] = exe
+    return exe
+
+
+def forget_executables() -> None:
+    """Drop the programs :func:`cached_executable` holds in memory (the next call reads its folder)."""
+    _executables.clear()

@@ -43,6 +43,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.analysis import freq_response
 from tmdopt.builder import GROUND, Model, StateSpace
+from tmdopt.compile_cache import cached_executable
 from tmdopt.comfort import wk, wk_h2_squared
 from tmdopt.h2 import delayed_h2_squared, h2_squared, is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
 from tmdopt.discretization import MAX_EIG_DT, road_velocity, spectral_radius
@@ -934,8 +935,7 @@ class Solution(NamedTuple):
     best: int
 
 
-@functools.partial(jax.jit, static_argnames=("st", "options"), compiler_options=FAST_COMPILE)
-def _solve_jit(st: Structure, X0, data, options: SolverOptions):
+def _solve_program(st: Structure, X0, data, options: SolverOptions):
     d, passive = st.finalize(data)
     U0 = jax.vmap(lambda x: st.to_u(x, d))(X0)
     sol = jax.vmap(lambda u: solve_one(st, u, d, options))(U0)
@@ -943,6 +943,9 @@ def _solve_jit(st: Structure, X0, data, options: SolverOptions):
     comp = [st.reference_metrics(d, p) for p in data["companions"]]
     comp = jnp.stack(comp) if comp else jnp.zeros((0, len(st.metric_names)))
     return sol, X, passive, d["constraint_bounds"], comp
+
+
+_solve_jit = jax.jit(_solve_program, static_argnames=("st", "options"), compiler_options=FAST_COMPILE)
 
 
 @functools.partial(jax.jit, static_argnames=("st",))
@@ -984,7 +987,13 @@ def solve(problem: TuningProblem, options: SolverOptions = SolverOptions()) -> S
     """
     if not isinstance(options, SolverOptions):
         raise ValueError(f"options must be a SolverOptions, got {type(options).__name__}")
-    sol, X, passive, cb, comp = _solve_jit(problem.structure, jnp.asarray(problem.x0), problem.data, options)
+    st, X0, data = problem.structure, jnp.asarray(problem.x0), problem.data
+    # with the compile cache on, the whole program is stored and a later process skips its trace
+    def solve_program(X0, data):
+        return _solve_program(st, X0, data, options)
+
+    exe = cached_executable(solve_program, "solve", repr((st, options)), (X0, data), FAST_COMPILE)
+    sol, X, passive, cb, comp = _solve_jit(st, X0, data, options) if exe is None else exe(X0, data)
     s = jax.tree_util.tree_map(np.asarray, sol)
     return Solution(sol, np.asarray(X), np.asarray(passive), np.asarray(cb), np.asarray(comp),
                     pick_best(s.feasible, s.f, s.g))
