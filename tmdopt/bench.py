@@ -535,6 +535,29 @@ def _spread(fn, repeats: int, min_repeat_s: float = 0.05) -> dict:
     return {"median": float(np.median(times)), "min": float(min(times)), "max": float(max(times)), "repeats": repeats}
 
 
+def _paired(fn, peer_fn, repeats: int, min_repeat_s: float = 0.05, peer_min_repeat_s: float = 0.05) -> tuple:
+    """:func:`_spread` of ``fn`` and of ``peer_fn``, timed in alternation (repeat i of one, then repeat i of
+    the other), so that a drift of the machine's speed reaches both alike; and the spread of the
+    per-repeat ratios ``peer / fn`` (``{"median", "min", "max", "repeats"}``)."""
+    inner = []
+    for f, floor in ((fn, min_repeat_s), (peer_fn, peer_min_repeat_s)):
+        f()
+        t0 = time.perf_counter()
+        f()
+        inner.append(max(1, int(floor / max(time.perf_counter() - t0, 1e-7))))
+    times = ([], [])
+    for _ in range(repeats):
+        for f, n, out in zip((fn, peer_fn), inner, times):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                f()
+            out.append((time.perf_counter() - t0) / n)
+    spread = [{"median": float(np.median(x)), "min": float(min(x)), "max": float(max(x)), "repeats": repeats} for x in times]
+    ratios = [b / a for a, b in zip(*times)]
+    return spread[0], spread[1], {"median": float(np.median(ratios)), "min": float(min(ratios)), "max": float(max(ratios)),
+                                  "repeats": repeats}
+
+
 def _single_peers(peer, tmd, sine, profile_u, t):
     """The peers of one design: scipy's Lyapunov solve, numpy's frequency response, ``lsim``."""
     import scipy.linalg
@@ -586,11 +609,10 @@ def bench_single(repeats: int, log, td: bool = True) -> dict:
     out = {"design": {"k_tmd": tmd.k, "c_tmd": tmd.c, "m_tmd": M_TMD}, "rows": []}
     for name, fn, peer_name, peer_fn, agree in cases:
         slow = peer_name == "scipy.signal.lsim"
-        mine = _spread(fn, repeats)
-        theirs = _spread(peer_fn, repeats, min_repeat_s=0.0 if slow else 0.05)
+        mine, theirs, ratio = _paired(fn, peer_fn, repeats, peer_min_repeat_s=0.0 if slow else 0.05)
         a, b = agree()
         row = {"impl": name, "peer": peer_name, "us_per_call": mine, "peer_us_per_call": theirs,
-               "speedup_median": theirs["median"] / mine["median"], "max_rel_diff": float(np.max(np.abs(a / b - 1.0)))}
+               "speedup_median": ratio["median"], "speedup": ratio, "max_rel_diff": float(np.max(np.abs(a / b - 1.0)))}
         for d in (mine, theirs):
             for k in ("median", "min", "max"):
                 d[k] *= 1e6
@@ -790,11 +812,14 @@ def _markdown_single(res) -> list:
     if "skipped" in sg:
         return L + [f"Skipped: {sg['skipped']}", ""]
     L += ["Public calls with every input check, against the scipy equivalent of the same design; median "
-          f"(min–max) of {sg['rows'][0]['us_per_call']['repeats']} repeats.", "",
-          "| call | tmdopt (µs) | peer | peer (µs) | × peer (medians) | max rel. diff |", "|---|---:|---|---:|---:|---:|"]
+          f"(min–max) of {sg['rows'][0]['us_per_call']['repeats']} repeats, tmdopt's and the peer's timed in "
+          "alternation; × peer is the median (min–max) of the per-repeat ratios.", "",
+          "| call | tmdopt (µs) | peer | peer (µs) | × peer | max rel. diff |", "|---|---:|---|---:|---:|---:|"]
     for r in sg["rows"]:
+        sp = r.get("speedup")
+        ratio = f"{sp['median']:.1f} ({sp['min']:.1f}–{sp['max']:.1f})" if sp else f"{r['speedup_median']:.1f}"
         L.append(f"| `{r['impl']}` | {_ms(r['us_per_call'])} | {r['peer']} | {_ms(r['peer_us_per_call'])} | "
-                 f"{r['speedup_median']:.1f} | {r['max_rel_diff']:.1e} |")
+                 f"{ratio} | {r['max_rel_diff']:.1e} |")
     fg = sg.get("first_value_and_grad")
     if fg and "first_call_s" in fg:
         L += ["", f"First `jax.jit(jax.value_and_grad(...))` call of one design's time-domain RMS objective "
