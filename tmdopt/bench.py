@@ -75,14 +75,27 @@ M_TMD = 0.2 * CAR.mb  # μ = 0.2
 
 
 # ------------------------------------------------------------------ helpers
+_READY = frozenset((np.float64, np.float32, np.int64, np.int32, np.bool_, np.ndarray, float, int, bool))
+
+
 def _block(x):
     """``x``, once its JAX arrays are computed. Its other leaves are ready already (numpy values,
-    e.g. :func:`tmdopt.h2_metrics` of Python floats) and skipped: ``jax.block_until_ready`` would try
-    a method call on each and catch an AttributeError, ~3 µs a leaf timed as tmdopt's."""
-    arrays = [v for v in jax.tree_util.tree_leaves(x) if isinstance(v, jax.Array)]
+    e.g. :func:`tmdopt.h2_metrics` of Python floats) and skipped by their exact type:
+    ``jax.block_until_ready`` would try a method call on each and catch an AttributeError, and
+    ``isinstance(v, jax.Array)`` (an abstract class) costs ~3 µs a leaf, both timed as tmdopt's."""
+    arrays = [v for v in jax.tree_util.tree_leaves(x) if type(v) not in _READY]
     if arrays:
         jax.block_until_ready(arrays)
     return x
+
+
+def _ready(fn):
+    """``fn`` itself where its result is host values only (numpy scalars and arrays: computed, nothing to
+    wait for), else ``fn`` followed by :func:`_block`. Timing even :func:`_block`'s tree walk after each
+    call would charge tmdopt for the harness (~10 µs per call after an XLA call on this 2-core VM)."""
+    if all(type(v) in _READY for v in jax.tree_util.tree_leaves(fn())):
+        return fn
+    return lambda: _block(fn())
 
 
 def _median_time(fn, repeats: int, min_repeat_s: float = 0.02) -> float:
@@ -597,9 +610,9 @@ def bench_single(repeats: int, log, td: bool = True) -> dict:
     u = np.concatenate([np.diff(x0) / 1e-3, [(x0[-1] - x0[-2]) / 1e-3]])
     t = np.arange(x0.size) * 1e-3
     lyap, freq, lsim = _single_peers(peer, tmd, sine, u, t)
-    cases = [("tmdopt.h2_metrics", lambda: _block(tmdopt.h2_metrics(CAR, tmd, ROAD)), "scipy solve_continuous_lyapunov", lyap,
+    cases = [("tmdopt.h2_metrics", _ready(lambda: tmdopt.h2_metrics(CAR, tmd, ROAD)), "scipy solve_continuous_lyapunov", lyap,
               lambda: (np.asarray(tmdopt.h2_metrics(CAR, tmd, ROAD)), lyap())),
-             ("tmdopt.sine_metrics", lambda: _block(tmdopt.sine_metrics(CAR, tmd, sine)), "scipy.linalg.solve + numpy eigvals", freq,
+             ("tmdopt.sine_metrics", _ready(lambda: tmdopt.sine_metrics(CAR, tmd, sine)), "scipy.linalg.solve + numpy eigvals", freq,
               lambda: (np.asarray(tmdopt.sine_metrics(CAR, tmd, sine)), freq()))]
     if td:
         cases.append(("tmdopt.simulate (1 design, 20 s at 1 kHz, RMS)",

@@ -382,8 +382,9 @@ def cached_executable(fn, name: str, static_key: str, args: tuple, compiler_opti
     path = _state["path"] if path is None else os.fspath(path)
     if path is None or jax.config.jax_disable_jit:
         return None
-    if _state["path"] is not None and not _state["verified"]:
-        return None  # JAX's own file cache (fallback): a fresh compile cannot be guaranteed
+    jax_cache = jax.config.jax_compilation_cache_dir
+    if jax_cache and not (_state["verified"] and jax_cache == _state["path"]):
+        return None  # a JAX cache tmdopt cannot bypass (the user's, or the fallback): no fresh compile guaranteed
     key = executable_key(name, static_key, args, compiler_options)
     if key is None:
         return None

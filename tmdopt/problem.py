@@ -993,7 +993,13 @@ def solve(problem: TuningProblem, options: SolverOptions = SolverOptions()) -> S
         return _solve_program(st, X0, data, options)
 
     exe = cached_executable(solve_program, "solve", repr((st, options)), (X0, data), FAST_COMPILE)
-    sol, X, passive, cb, comp = _solve_jit(st, X0, data, options) if exe is None else exe(X0, data)
+    out = None
+    if exe is not None:
+        try:
+            out = jax.block_until_ready(exe(X0, data))
+        except jax.errors.JaxRuntimeError:  # a stored program this runtime cannot run: trace it instead
+            out = None
+    sol, X, passive, cb, comp = _solve_jit(st, X0, data, options) if out is None else out
     s = jax.tree_util.tree_map(np.asarray, sol)
     return Solution(sol, np.asarray(X), np.asarray(passive), np.asarray(cb), np.asarray(comp),
                     pick_best(s.feasible, s.f, s.g))
