@@ -140,6 +140,39 @@ def test_whole_program_is_stored_loaded_untraced_and_verified(tmp_path):
     assert cc.VerifiedFileCache(str(tmp_path)).get(entry.name[: -len(cc.CACHE_SUFFIX)]) is not None
 
 
+def test_no_whole_program_entry_for_custom_calls(tmp_path):
+    """A program calling a LAPACK kernel (a custom call) is compiled and used but not stored: a loaded
+    program skips the lowering that registers such kernels, and running one crashed the process."""
+    def fn(a, b):
+        return jnp.linalg.solve(a, b)
+
+    a, b = jnp.asarray([[4.0, 1.0], [2.0, 3.0]]), jnp.asarray([1.0, 2.0])
+    exe = cc.cached_executable(fn, "lapack", "static", (a, b), path=str(tmp_path))
+    assert "custom_call_target" in exe.as_text()
+    np.testing.assert_allclose(np.asarray(exe(a, b)), np.linalg.solve(np.asarray(a), np.asarray(b)), rtol=1e-14)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(cc.EXECUTABLE_PREFIX)]
+
+
+def test_static_text_is_complete_or_none():
+    import functools
+
+    import tmdopt
+
+    lq = tmdopt.half_car_device_plant("lq")
+    assert cc.static_text(lq) is not None and "tmdopt.half_car_baselines.half_car_lq_closed_loop" in cc.static_text(lq)
+    assert cc.static_text(lq) == cc.static_text(tmdopt.half_car_device_plant("lq"))
+    assert cc.static_text(lq) != cc.static_text(tmdopt.half_car_device_plant("isd_series"))
+    for bad in (lambda x: x, object(), np.zeros(3), jnp.ones(2), (1.0, lambda: 0), {"a": object()},
+                functools.partial(lambda x: x, 1), tmdopt.QuarterCar(mb=np.float32(300.0)).check):
+        assert cc.static_text(bad) is None, bad
+    # every field counts, even one its repr would hide; types count; numbers are exact
+    car = tmdopt.QuarterCar.paper()
+    assert cc.static_text(car) != cc.static_text(car._replace(ks=float(np.nextafter(car.ks, np.inf))))
+    assert cc.static_text((1, 1.0, True, "1")) == "tuple(int:1,float:1.0,bool:True,str:'1')"
+    assert cc.static_text(tmdopt.SolverOptions()) != cc.static_text(tmdopt.SolverOptions(max_outer=3))
+    assert cc.static_text(functools.partial(tmdopt.h2_metrics, method="lyapunov")).startswith("partial(global:tmdopt.")
+
+
 def test_no_whole_program_for_unstable_keys_or_traced_arguments(tmp_path):
     fn, _ = _program()
     x, data = jnp.ones(3), {"a": jnp.asarray(1.0)}

@@ -155,7 +155,7 @@ __version__ = "0.1.0"
 from tmdopt.compile_cache import (  # noqa: E402
     CACHE_DIR_ENV, CACHE_ENV, CACHE_MAGIC, CACHE_SUFFIX, VerifiedFileCache, cache_dir, cache_info, cache_root, cache_setting,
     enable_compile_cache, enable_for_cli, enable_from_env, EXECUTABLE_PREFIX, MAX_EXECUTABLES, cached_executable,
-    executable_key, forget_executables,
+    executable_key, forget_executables, static_text,
 )
 
 from tmdopt.cluster import SPEC_FIELDS, local_sweep, sweep_of_spec, sweep_spec  # noqa: E402
@@ -209,7 +209,7 @@ __all__ = [
     'SeatMetrics', 'SemiActiveSkyhook', 'share_of_limit', 'SIGN_MAX_ITER', 'SIGN_TOL', 'SimOutput', 'simulate',
     'simulate_nonlinear', 'simulate_semi_active', 'simulate_ss', 'Simulation', 'Sine', 'sine_metrics', 'sine_profile',
     'sine_story', 'SMALL_GRAM_BLOCK', 'Solution', 'solve', 'solve_care', 'solve_lyapunov', 'solve_lyapunov_doubling',
-    'solve_lyapunov_many', 'solve_one', 'SolveResult', 'SolverOptions', 'spatial_profile', 'SPEC_FIELDS',
+    'solve_lyapunov_many', 'solve_one', 'SolveResult', 'SolverOptions', 'static_text', 'spatial_profile', 'SPEC_FIELDS',
     'spectral_band', 'spectral_metrics', 'SPECTRAL_POINTS', 'spectral_radius', 'spectral_radius_bound', 'SPLIT_FROM',
     'SPLIT_THREADS', 'Spring', 'start_points', 'StateSpace', 'status_text', 'Structure', 'SUSPENSION', 'sweep',
     'SWEEP_METRICS', 'sweep_of_spec', 'sweep_spec', 'third_octave', 'time_profile', 'time_scale', 'TMD',

@@ -318,6 +318,55 @@ def _config_text() -> str:
     return repr(sorted((k, repr(v)) for k, v in values.items() if not any(s in k for s in _CONFIG_SKIP)))
 
 
+def _named_global(obj) -> str | None:
+    """``module.qualname`` of an object importable under that name (a module-level function, class or
+    jitted function), else ``None`` (a lambda, a closure, a bound method, an instance)."""
+    module, qualname = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
+    if not isinstance(module, str) or not isinstance(qualname, str) or "<" in qualname:
+        return None
+    found = sys.modules.get(module)
+    for part in qualname.split("."):
+        found = getattr(found, part, None)
+    return f"{module}.{qualname}" if found is obj else None
+
+
+def static_text(obj) -> str | None:
+    """A complete text of a static value, stable across processes, or ``None`` where there is none.
+
+    Numbers, strings, bytes, ``None`` and enums by ``repr``; tuples, lists and dicts element by
+    element; NamedTuples and dataclasses by type and every field (whatever their ``repr`` shows);
+    module-level functions and classes (also jitted ones) and ``functools.partial`` of them by
+    their importable name (their code is in the key's source hash); anything else (a lambda, a
+    closure, an array, an arbitrary object) gives ``None``: no whole-program entry, never a key
+    that misses what the program depends on.
+    """
+    import dataclasses
+    import enum
+    import functools
+
+    if obj is None or isinstance(obj, (bool, int, float, complex, str, bytes, enum.Enum)):
+        return f"{type(obj).__name__}:{obj!r}"
+    if isinstance(obj, (tuple, list)):
+        parts = [static_text(x) for x in obj]
+        if None in parts:
+            return None
+        fields = getattr(type(obj), "_fields", None)
+        head = _named_global(type(obj)) if fields is not None else type(obj).__name__
+        return None if head is None else f"{head}({','.join(parts)})"
+    if isinstance(obj, dict):
+        parts = [(static_text(k), static_text(v)) for k, v in obj.items()]
+        return None if any(None in p for p in parts) else "{" + ",".join(f"{k}:{v}" for k, v in parts) + "}"
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        head = _named_global(type(obj))
+        parts = [static_text(getattr(obj, f.name)) for f in dataclasses.fields(obj)]
+        return None if head is None or None in parts else f"{head}({','.join(parts)})"
+    if isinstance(obj, functools.partial):
+        parts = [static_text(obj.func), static_text(obj.args), static_text(obj.keywords)]
+        return None if None in parts else f"partial({','.join(parts)})"
+    name = _named_global(obj)
+    return None if name is None else f"global:{name}"
+
+
 def executable_key(name: str, static_key: str, args: tuple, compiler_options: dict | None = None) -> str | None:
     """The key of a whole program: ``exe-<name>-<SHA-256>`` of the tmdopt sources, the JAX and
     jaxlib versions, the Python version, the backend and its devices, JAX's configuration,
@@ -327,7 +376,7 @@ def executable_key(name: str, static_key: str, args: tuple, compiler_options: di
 
     Args:
         name: a short name of the program (letters, digits, ``_``), part of the file name.
-        static_key: ``repr`` of every static value the program is traced with.
+        static_key: text of every static value the program is traced with (:func:`static_text`).
         args: the program's array arguments (a tuple of pytrees).
         compiler_options: XLA compiler options it is compiled with.
     """
@@ -362,9 +411,8 @@ def cached_executable(fn, name: str, static_key: str, args: tuple, compiler_opti
     as usual, just not stored. Loaded programs are kept in memory (:data:`MAX_EXECUTABLES`).
 
     The key must determine the program: ``fn`` must be a pure function of ``args`` whose trace
-    depends only on tmdopt's code (hashed into the key) and ``static_key``; the caller passes the
-    ``repr`` of every static value (frozen dataclasses and tuples of numbers and strings: their
-    reprs are complete).
+    depends only on tmdopt's code (hashed into the key) and ``static_key``; the caller passes
+    :func:`static_text` of every static value (and no entry is made where that is ``None``).
 
     Args:
         fn: pure function of ``*args`` (pytrees of arrays).
@@ -410,7 +458,10 @@ def cached_executable(fn, name: str, static_key: str, args: tuple, compiler_opti
         finally:
             _state["bypass"] = False
         try:
-            blob = zlib.compress(pickle.dumps(serialize_executable.serialize(exe), protocol=pickle.HIGHEST_PROTOCOL), 1)
+            # a program with custom calls (LAPACK kernels, ...) is not stored: JAX registers their
+            # handlers while lowering, which a loaded program skips (running it then crashes)
+            blob = None if "custom_call_target" in exe.as_text() else zlib.compress(
+                pickle.dumps(serialize_executable.serialize(exe), protocol=pickle.HIGHEST_PROTOCOL), 1)
         except Exception:  # not serializable (e.g. constants captured by the program): not stored
             blob = None
         if blob is not None:

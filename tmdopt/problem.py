@@ -43,7 +43,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.analysis import freq_response
 from tmdopt.builder import GROUND, Model, StateSpace
-from tmdopt.compile_cache import cached_executable
+from tmdopt.compile_cache import cached_executable, static_text
 from tmdopt.comfort import wk, wk_h2_squared
 from tmdopt.h2 import delayed_h2_squared, h2_squared, is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
 from tmdopt.discretization import MAX_EIG_DT, road_velocity, spectral_radius
@@ -992,7 +992,8 @@ def solve(problem: TuningProblem, options: SolverOptions = SolverOptions()) -> S
     def solve_program(X0, data):
         return _solve_program(st, X0, data, options)
 
-    exe = cached_executable(solve_program, "solve", repr((st, options)), (X0, data), FAST_COMPILE)
+    static = static_text((st, options))
+    exe = None if static is None else cached_executable(solve_program, "solve", static, (X0, data), FAST_COMPILE)
     out = None
     if exe is not None:
         try:
