@@ -140,16 +140,45 @@ def test_whole_program_is_stored_loaded_untraced_and_verified(tmp_path):
     assert cc.VerifiedFileCache(str(tmp_path)).get(entry.name[: -len(cc.CACHE_SUFFIX)]) is not None
 
 
-def test_no_whole_program_entry_for_custom_calls(tmp_path):
-    """A program calling a LAPACK kernel (a custom call) is compiled and used but not stored: a loaded
-    program skips the lowering that registers such kernels, and running one crashed the process."""
-    def fn(a, b):
-        return jnp.linalg.solve(a, b)
+_LAPACK_CHILD = """
+import sys, numpy as np, jax, jax.numpy as jnp
+from tmdopt import compile_cache as cc
+traced = []
+def fn(a, b):
+    traced.append(1)
+    return jnp.linalg.solve(a, b) + jnp.linalg.eigh(a @ a.T)[0].sum()
+a, b = jnp.asarray([[4.0, 1.0], [2.0, 3.0]]), jnp.asarray([1.0, 2.0])
+exe = cc.cached_executable(fn, "lapack", "static", (a, b), path=sys.argv[1])
+print(len(traced), repr(np.asarray(exe(a, b)).tolist()))
+"""
 
-    a, b = jnp.asarray([[4.0, 1.0], [2.0, 3.0]]), jnp.asarray([1.0, 2.0])
-    exe = cc.cached_executable(fn, "lapack", "static", (a, b), path=str(tmp_path))
-    assert "custom_call_target" in exe.as_text()
-    np.testing.assert_allclose(np.asarray(exe(a, b)), np.linalg.solve(np.asarray(a), np.asarray(b)), rtol=1e-14)
+
+@pytest.mark.slow  # two fresh processes
+def test_lapack_programs_are_stored_and_run_in_a_fresh_process(tmp_path):
+    """A program calling LAPACK kernels (custom calls) is stored with a mark; a fresh process, which has
+    lowered no LAPACK call (the lowering gives the kernels their function pointers), loads it
+    untraced, prepares LAPACK and runs it (without that, running it crashed the process)."""
+    env = _env({})
+    first, second = (subprocess.run([sys.executable, "-c", _LAPACK_CHILD, str(tmp_path)], capture_output=True,
+                                    text=True, env=env, timeout=300) for _ in range(2))
+    assert first.returncode == 0 and second.returncode == 0, (first.stderr + second.stderr)[-2000:]
+    assert [p.name.startswith(cc.EXECUTABLE_PREFIX + "lapack-") for p in tmp_path.iterdir()] == [True]
+    n1, v1 = first.stdout.split(" ", 1)
+    n2, v2 = second.stdout.split(" ", 1)
+    assert (n1, n2) == ("1", "0") and v1 == v2  # the second process did not trace: it loaded the entry
+    a = np.array([[4.0, 1.0], [2.0, 3.0]])
+    np.testing.assert_allclose(eval(v2), np.linalg.solve(a, [1.0, 2.0]) + np.linalg.eigvalsh(a @ a.T).sum(), rtol=1e-13)
+
+
+def test_no_whole_program_entry_for_other_custom_calls(tmp_path):
+    """A program with a custom call other than LAPACK's (here a host callback) is compiled and used
+    but not stored."""
+    def fn(x):
+        return jax.pure_callback(np.sin, jax.ShapeDtypeStruct(x.shape, x.dtype), x) * 2.0
+
+    x = jnp.linspace(0.0, 1.0, 5)
+    exe = cc.cached_executable(fn, "callback", "static", (x,), path=str(tmp_path))
+    np.testing.assert_allclose(np.asarray(exe(x)), 2.0 * np.sin(np.asarray(x)), rtol=1e-15)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(cc.EXECUTABLE_PREFIX)]
 
 

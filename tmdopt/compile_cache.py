@@ -58,6 +58,7 @@ import hashlib
 import os
 import pathlib
 import platform
+import re
 import sys
 import tempfile
 
@@ -407,8 +408,9 @@ def cached_executable(fn, name: str, static_key: str, args: tuple, compiler_opti
     re-run's wait). With the cache on, this stores the compiled executable of ``fn`` under
     :func:`executable_key` (JAX's ``serialize_executable``, in a :class:`VerifiedFileCache`
     entry: a corrupt or foreign entry is a miss, then recompiled and rewritten) and loads it in
-    later processes without tracing. A program that cannot be serialized is compiled and used
-    as usual, just not stored. Loaded programs are kept in memory (:data:`MAX_EXECUTABLES`).
+    later processes without tracing. A program that cannot be serialized, or has custom calls other
+    than LAPACK's, is compiled and used as usual, just not stored; an entry that calls LAPACK is
+    loaded after LAPACK is prepared (:func:`_prepare_lapack`). Loaded programs are kept in memory (:data:`MAX_EXECUTABLES`).
 
     The key must determine the program: ``fn`` must be a pure function of ``args`` whose trace
     depends only on tmdopt's code (hashed into the key) and ``static_key``; the caller passes
@@ -448,8 +450,12 @@ def cached_executable(fn, name: str, static_key: str, args: tuple, compiler_opti
     blob = store.get(key)
     if blob is not None:
         try:
-            exe = serialize_executable.deserialize_and_load(*pickle.loads(zlib.decompress(blob)))
+            payload, in_tree, out_tree, lapack = pickle.loads(zlib.decompress(blob))
+            if lapack:
+                _prepare_lapack()
+            exe = serialize_executable.deserialize_and_load(payload, in_tree, out_tree)
         except Exception:  # a valid entry this jaxlib cannot load: a miss, rewritten below
+            exe = None
             _state["rejected"] += 1
     if exe is None:
         _state["bypass"] = True  # compiled afresh, never loaded from (nor stored in) JAX's cache
@@ -458,10 +464,13 @@ def cached_executable(fn, name: str, static_key: str, args: tuple, compiler_opti
         finally:
             _state["bypass"] = False
         try:
-            # a program with custom calls (LAPACK kernels, ...) is not stored: JAX registers their
-            # handlers while lowering, which a loaded program skips (running it then crashes)
-            blob = None if "custom_call_target" in exe.as_text() else zlib.compress(
-                pickle.dumps(serialize_executable.serialize(exe), protocol=pickle.HIGHEST_PROTOCOL), 1)
+            # custom calls: LAPACK kernels get their function pointers while JAX lowers a program that
+            # calls them, which a loaded program skips (running it then crashes), so an entry records
+            # whether it calls LAPACK and loading it prepares LAPACK first; any other custom call is
+            # not stored
+            targets = set(re.findall(r'custom_call_target="([^"]+)"', exe.as_text()))
+            blob = None if any(not t.startswith("lapack_") for t in targets) else zlib.compress(pickle.dumps(
+                (*serialize_executable.serialize(exe), bool(targets)), protocol=pickle.HIGHEST_PROTOCOL), 1)
         except Exception:  # not serializable (e.g. constants captured by the program): not stored
             blob = None
         if blob is not None:
@@ -473,6 +482,20 @@ def cached_executable(fn, name: str, static_key: str, args: tuple, compiler_opti
         _executables.pop(next(iter(_executables)))
     _executables[(path, key)] = exe
     return exe
+
+
+def _prepare_lapack() -> None:
+    """Give JAX's CPU LAPACK kernels their function pointers, as lowering any LAPACK call does (once per
+    process): lowers, without compiling, a 2×2 solve, a Cholesky factor and an eigendecomposition."""
+    if _state.get("lapack"):
+        return
+    import jax.numpy as jnp
+    import numpy as np
+
+    eye = np.eye(2)
+    for fn, args in ((jnp.linalg.solve, (eye, np.ones(2))), (jnp.linalg.cholesky, (eye,)), (jnp.linalg.eigh, (eye,))):
+        jax.jit(fn).lower(*args)
+    _state["lapack"] = True
 
 
 def forget_executables() -> None:
