@@ -315,7 +315,7 @@ BAD.update({
                     (lambda: tmdopt.local_sweep(tmdopt.sweep_spec(2, 2, 2), devices=1.5), "devices"),
                     (lambda: tmdopt.local_sweep([1, 2]), "spec")],
     "sweep_spec": [(lambda: tmdopt.sweep_spec(0, 2, 2), "n_designs"), (lambda: tmdopt.sweep_spec(2, 2, 2, seed=-1), "seed")],
-    "enable_compile_cache": [(lambda: tmdopt.enable_compile_cache(3), "path")],
+    "enable_compile_cache": [(lambda: tmdopt.enable_compile_cache(3), "path"), (lambda: tmdopt.enable_compile_cache(None, whole_programs=1), "whole_programs")],
     "cache_dir": [(lambda: tmdopt.cache_dir(3.0), "root")],
     "cached_executable": [(lambda: tmdopt.cached_executable(abs, "a b", "", (1.0,)), "name"),
                           (lambda: tmdopt.cached_executable(abs, "f", None, (1.0,)), "static_key"),

@@ -182,6 +182,29 @@ def test_no_whole_program_entry_for_other_custom_calls(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(cc.EXECUTABLE_PREFIX)]
 
 
+def test_whole_programs_only_where_switched_on(tmp_path):
+    """The library's cache (the test session's, TMDOPT_CACHE=1) stores no whole programs: without a path,
+    cached_executable gives None there; the commands switch them on (enable_for_cli)."""
+    fn, _ = _program()
+    x, data = jnp.ones(3), {"a": jnp.asarray(1.0)}
+    if cc.cache_info()["path"] and not cc.cache_info()["whole_programs"]:
+        assert cc.cached_executable(fn, "demo", "static", (x, data)) is None
+    with pytest.raises(ValueError, match="whole_programs"):
+        cc.enable_compile_cache(str(tmp_path), whole_programs="yes")
+
+
+@pytest.mark.slow  # two fresh processes
+def test_commands_store_whole_programs_the_library_does_not(tmp_path):
+    code = ("import sys, tmdopt; from tmdopt import compile_cache as cc\n"
+            "if sys.argv[1] == 'cli': cc.enable_for_cli()\n"
+            "print(cc.cache_info()['path'] is not None, cc.cache_info()['whole_programs'])")
+    env = _env({cc.CACHE_DIR_ENV: str(tmp_path), cc.CACHE_ENV: "1"})
+    got = [subprocess.run([sys.executable, "-c", code, mode], capture_output=True, text=True, env=env, timeout=300)
+           for mode in ("library", "cli")]
+    assert [p.returncode for p in got] == [0, 0], got[0].stderr[-2000:]
+    assert [p.stdout.split() for p in got] == [["True", "False"], ["True", "True"]]
+
+
 def test_static_text_is_complete_or_none():
     import functools
 

@@ -40,7 +40,12 @@ Whole programs
     source files, the JAX/jaxlib/Python versions, JAX's configuration and ``XLA_FLAGS``
     (:func:`executable_key`), in the same verified entry format (``exe-<name>-<hash>-tmdopt``);
     a later process loads it without tracing. The tuning problem's solver
-    (:func:`tmdopt.problem.solve`, behind every front end) uses it. Loading an executable runs
+    (:func:`tmdopt.problem.solve`, behind every front end) uses it. On for the commands
+    (short processes, where a re-run's trace is most of the wait); off for the library unless
+    ``enable_compile_cache(whole_programs=True)`` (a long-lived process keeps its traces in
+    memory anyway, and the test suite's long-lived workers, which crash now and then for a
+    reason not known, saw it twice in two runs with whole programs loaded in them: kept out of
+    them until that is understood). Loading an executable runs
     code from the folder, as JAX's own cache does: the folder is private (0700), and a folder
     anyone else can write to must not be used.
 
@@ -76,7 +81,7 @@ CACHE_SUFFIX = "-tmdopt"
 
 _ON = ("1", "on", "true", "yes")
 _OFF = ("0", "off", "false", "no")
-_state = {"path": None, "verified": False, "rejected": 0, "bypass": False}
+_state = {"path": None, "verified": False, "rejected": 0, "bypass": False, "programs": False}
 
 
 def cache_setting() -> bool | None:
@@ -213,7 +218,7 @@ def _install(path: str) -> bool:
     return True
 
 
-def enable_compile_cache(path: str | None = None) -> str | None:
+def enable_compile_cache(path: str | None = None, whole_programs: bool = False) -> str | None:
     """Switch JAX's persistent compilation cache on, in tmdopt's folder.
 
     Call it before the first computation (programs compiled earlier in the process are not
@@ -225,6 +230,10 @@ def enable_compile_cache(path: str | None = None) -> str | None:
     Args:
         path: the folder to use as is (default :func:`cache_dir`; with no path, a cache
             already on stays where it is).
+        whole_programs: also store and load whole programs (:func:`cached_executable`, the
+            tuning problem's solver), which saves a new process its tracing too. The commands
+            switch it on (:func:`enable_for_cli`); the library's default is off (see the module
+            docstring).
 
     Returns:
         The folder in use, or ``None`` if the cache stays off.
@@ -234,9 +243,12 @@ def enable_compile_cache(path: str | None = None) -> str | None:
     """
     if path is not None and not isinstance(path, (str, os.PathLike)):
         raise ValueError(f"path must be a folder path (str) or None, got {type(path).__name__}")
+    if not isinstance(whole_programs, bool):
+        raise ValueError(f"whole_programs must be True or False, got {whole_programs!r}")
     if cache_setting() is False:
         return None
     if path is None and _state["path"]:
+        _state["programs"] = _state["programs"] or whole_programs
         return _state["path"]  # already on
     configured = jax.config.jax_compilation_cache_dir
     if configured and configured != _state["path"]:
@@ -253,12 +265,13 @@ def enable_compile_cache(path: str | None = None) -> str | None:
     jax.config.update("jax_compilation_cache_dir", path)
     _state["verified"] = _install(path)
     _state["path"] = path
+    _state["programs"] = _state["programs"] or whole_programs
     return path
 
 
 def enable_for_cli() -> str | None:
-    """The commands' default: :func:`enable_compile_cache` unless ``TMDOPT_CACHE`` is off."""
-    return enable_compile_cache()
+    """The commands' default: :func:`enable_compile_cache` with whole programs, unless ``TMDOPT_CACHE`` is off."""
+    return enable_compile_cache(whole_programs=True)
 
 
 def enable_from_env() -> str | None:
@@ -273,7 +286,7 @@ def enable_from_env() -> str | None:
 
 
 def cache_info() -> dict:
-    """``{"path", "verified", "entries", "bytes", "rejected"}`` of the cache in use (path ``None``: off).
+    """``{"path", "verified", "entries", "bytes", "rejected", "whole_programs"}`` of the cache in use (path ``None``: off).
 
     ``entries`` / ``bytes``: the folder's entries (JAX's own ``-cache`` files too, in the
     fallback); ``rejected`` counts the invalid entries met by this process (treated as misses).
@@ -287,7 +300,7 @@ def cache_info() -> dict:
         except OSError:
             pass
     return {"path": path, "verified": bool(path and _state["verified"]), "entries": len(files), "bytes": size,
-            "rejected": _state["rejected"]}
+            "rejected": _state["rejected"], "whole_programs": bool(path and _state["programs"])}
 
 
 # ------------------------------------------------------------------ whole programs, trace included
@@ -368,6 +381,13 @@ def static_text(obj) -> str | None:
     return None if name is None else f"global:{name}"
 
 
+def _check_key_args(name, static_key) -> None:
+    if not isinstance(name, str) or not name.replace("_", "").isalnum():
+        raise ValueError(f"name must be letters, digits and '_', got {name!r}")
+    if not isinstance(static_key, str):
+        raise ValueError(f"static_key must be a str (text of the static values), got {type(static_key).__name__}")
+
+
 def executable_key(name: str, static_key: str, args: tuple, compiler_options: dict | None = None) -> str | None:
     """The key of a whole program: ``exe-<name>-<SHA-256>`` of the tmdopt sources, the JAX and
     jaxlib versions, the Python version, the backend and its devices, JAX's configuration,
@@ -381,10 +401,7 @@ def executable_key(name: str, static_key: str, args: tuple, compiler_options: di
         args: the program's array arguments (a tuple of pytrees).
         compiler_options: XLA compiler options it is compiled with.
     """
-    if not isinstance(name, str) or not name.replace("_", "").isalnum():
-        raise ValueError(f"name must be letters, digits and '_', got {name!r}")
-    if not isinstance(static_key, str):
-        raise ValueError(f"static_key must be a str (repr of the static values), got {type(static_key).__name__}")
+    _check_key_args(name, static_key)
     if any(s in static_key for s in _UNSTABLE):
         return None
     leaves, tree = jax.tree_util.tree_flatten(args)
@@ -423,13 +440,14 @@ def cached_executable(fn, name: str, static_key: str, args: tuple, compiler_opti
         path: the folder of the entries (default: the compile cache's, :func:`cache_info`).
 
     Returns:
-        A ``jax.stages.Compiled`` to call with ``*args``, or ``None`` when the cache is off (and no
-        ``path`` is given), JIT is disabled, or :func:`executable_key` gives no key (the caller then
+        A ``jax.stages.Compiled`` to call with ``*args``, or ``None`` when the cache is off or on
+        without whole programs (and no ``path`` is given), JIT is disabled, or :func:`executable_key` gives no key (the caller then
         calls its ``jax.jit``).
     """
     if path is not None and not isinstance(path, (str, os.PathLike)):
         raise ValueError(f"path must be a folder path (str) or None, got {type(path).__name__}")
-    path = _state["path"] if path is None else os.fspath(path)
+    _check_key_args(name, static_key)  # whether or not the cache is on
+    path = (_state["path"] if _state["programs"] else None) if path is None else os.fspath(path)
     if path is None or jax.config.jax_disable_jit:
         return None
     jax_cache = jax.config.jax_compilation_cache_dir
