@@ -2,10 +2,11 @@
 
 import glob
 import os
+import subprocess
+import sys
 
 import nbformat
 import pytest
-from nbclient import NotebookClient
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NOTEBOOKS = sorted(glob.glob(os.path.join(ROOT, "notebooks", "*.ipynb")))
@@ -24,13 +25,28 @@ PARAMS = [pytest.param(p, id=os.path.basename(p), marks=[pytest.mark.xdist_group
                        if os.path.basename(p) in GROUPS else []) for p in NOTEBOOKS]
 
 
+_EXECUTE = """
+import sys, nbformat
+from nbclient import NotebookClient
+nb = nbformat.read(sys.argv[1], as_version=4)
+NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": sys.argv[2]}}).execute()
+nbformat.write(nb, sys.argv[3])
+"""
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("path", PARAMS)
 def test_notebook_runs(path, tmp_path):
     nb = nbformat.read(path, as_version=4)
     # committed without outputs
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), "strip outputs before committing"
-    client = NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}})
-    client.execute()  # the kernel inherits the session's compile cache (conftest)
+    # executed from a fresh process, not from this long-lived worker: in four whole-suite runs a worker died
+    # while nbclient ran a notebook's kernel from it (README, Compilation cache); the kernel inherits the
+    # session's compile cache (conftest)
+    out = tmp_path / "executed.ipynb"
+    p = subprocess.run([sys.executable, "-c", _EXECUTE, path, str(tmp_path), str(out)], capture_output=True, text=True,
+                       timeout=900)
+    assert p.returncode == 0, p.stderr[-3000:]
+    nb = nbformat.read(str(out), as_version=4)
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
     assert not errors
