@@ -323,7 +323,7 @@ BAD.update({
     "executable_key": [(lambda: tmdopt.executable_key("x/y", "", ()), "name"), (lambda: tmdopt.executable_key("f", 3, ()), "static_key")],
 })
 EXEMPT.update({
-    **{n: _KERNEL for n in ("road_is_stable", "road_transfer", "scalar_call", "sweep_of_spec", "without_joint_position",
+    **{n: _KERNEL for n in ("road_is_stable", "road_transfer", "scalar_call", "host_caller", "sweep_of_spec", "without_joint_position",
                             "profile_step_limit")},
     "VerifiedFileCache": "the cache object JAX calls (get/put of its own keys), installed by enable_compile_cache",
     **{n: _PURE for n in ("cache_info", "cache_root", "cache_setting", "enable_for_cli", "enable_from_env", "forget_executables", "static_text", "status_text")},

@@ -203,3 +203,58 @@ def test_check_methods_with_the_fast_path_raise_exactly_when_the_field_checks_do
     for obj, kinds in cases:
         full = any(_raises(checks.field, "x", v) or _raises(getattr(checks, k), "x", v) for v, k in zip(obj, kinds))
         assert _raises(obj.check) == full, obj
+
+
+@settings(deadline=None, max_examples=25)
+@given(k=st.floats(500.0, 2e4), c=st.floats(10.0, 2e3), speed=st.floats(5.0, 40.0), as_int=st.booleans(),
+       passive=st.booleans())
+def test_host_caller_short_path_equals_scalar_call_bitwise(k, c, speed, as_int, passive):
+    """host_caller's short path (a repeat call with the same NamedTuple types) runs the same packed
+    program as scalar_call: the same bits, numpy float64 scalars in a Metrics; arrays, bools and a
+    user's trace leave it for scalar_call."""
+    from typing import NamedTuple
+
+    class Pair(NamedTuple):
+        a: float
+        b: float
+
+    calls = []
+
+    def fn(p, q):
+        calls.append(1)
+        s = p.a * p.b + (0.0 if q is None else q.a / q.b)
+        return Pair(s, jnp.sqrt(jnp.abs(s)))
+
+    fn = jax.jit(fn)
+    call = dispatch.host_caller(fn)
+    p = Pair(float(round(k)) if as_int else k, speed)
+    p = p._replace(a=int(p.a)) if as_int else p
+    q = None if passive else Pair(c, 3.0)
+    first, again = call(p, q), call(p, q)
+    want = dispatch.scalar_call(fn, p, q, host=True)
+    for got in (first, again):
+        assert type(got) is Pair and all(type(x) is np.float64 for x in got)
+        assert np.asarray(got).tobytes() == np.asarray(want).tobytes()
+    n = len(calls)
+    call(p, q)
+    assert len(calls) == n  # the repeat ran the compiled program without tracing fn
+    arr = call(Pair(np.asarray(p.a, np.float64), p.b), q)  # an array field: the ordinary path
+    assert all(isinstance(x, jax.Array) for x in arr)
+    np.testing.assert_allclose(np.asarray(arr), np.asarray(want), rtol=4 * np.finfo(float).eps)
+    traced = jax.jit(lambda s: s * jnp.stack(call(p, q)))(2.0)  # inside a user's trace: stays traced
+    np.testing.assert_allclose(np.asarray(traced), 2.0 * np.asarray(want), rtol=4 * np.finfo(float).eps)
+
+
+def test_public_single_design_calls_repeat_bitwise():
+    """h2_metrics / sine_metrics called again with the same Python-float design (the short path of
+    host_caller) give the bits of the first call, for the TMD car and the passive car."""
+    road, sine, tmd = tmdopt.ISO8608("C", 20.0), tmdopt.Sine(0.05, 2.0), TMD(66.4, 4000.0, 300.0)
+    for fn, args in ((tmdopt.h2_metrics, (CAR, tmd, road)), (tmdopt.h2_metrics, (CAR, None, road)),
+                     (tmdopt.sine_metrics, (CAR, tmd, sine)), (tmdopt.sine_metrics, (CAR, None, sine))):
+        first = np.asarray(fn(*args)).tobytes()
+        for _ in range(3):
+            m = fn(*args)
+            assert type(m) is tmdopt.Metrics and all(type(x) is np.float64 for x in m)
+            assert np.asarray(m).tobytes() == first
+    with pytest.raises(ValueError, match="TMD.k"):  # the checks run before the short path
+        tmdopt.h2_metrics(CAR, TMD(66.4, -4000.0, 300.0), road)

@@ -159,7 +159,7 @@ from tmdopt.compile_cache import (  # noqa: E402
 )
 
 from tmdopt.cluster import SPEC_FIELDS, local_sweep, sweep_of_spec, sweep_spec  # noqa: E402
-from tmdopt.dispatch import MAX_PACKED, scalar_call  # noqa: E402
+from tmdopt.dispatch import MAX_PACKED, host_caller, scalar_call  # noqa: E402
 
 enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for library use too (see tmdopt.compile_cache)
 
@@ -204,7 +204,7 @@ __all__ = [
     'QuarterCarSetup', 'random_profile', 'rel', 'resolve_bounds', 'response_at', 'result_of', 'RETUNE', 'RigidBody',
     'ROAD', 'road_h2_squared', 'road_inputs', 'road_is_stable', 'road_response', 'road_rms', 'road_rms_unchecked',
     'road_samples', 'road_transfer', 'road_transmissibility', 'road_velocity', 'RoadPSD', 'robust_optimize',
-    'RobustResult', 'RobustStructure', 'safe_sqrt', 'sampled_profile', 'scalar_call', 'SCALE_AS', 'SCHEMA_KEYS',
+    'RobustResult', 'RobustStructure', 'safe_sqrt', 'sampled_profile', 'scalar_call', 'host_caller', 'SCALE_AS', 'SCHEMA_KEYS',
     'SDOF', 'sdof_model', 'sdof_params', 'Seat', 'seat_metrics', 'seat_model', 'seat_outputs', 'seat_params',
     'SeatMetrics', 'SemiActiveSkyhook', 'share_of_limit', 'SIGN_MAX_ITER', 'SIGN_TOL', 'SimOutput', 'simulate',
     'simulate_nonlinear', 'simulate_semi_active', 'simulate_ss', 'Simulation', 'Sine', 'sine_metrics', 'sine_profile',

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 
 from tmdopt import checks
 from tmdopt.builder import StateSpace
-from tmdopt.dispatch import scalar_call
+from tmdopt.dispatch import host_caller
 from tmdopt.h2 import astrom_integral, h2_squared, road_h2_squared, road_transfer, safe_sqrt
 from tmdopt.models import (
     TMD,
@@ -186,7 +186,7 @@ def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "a
         )
 
     # Python floats: one packed argument in, one vector out (numpy float64 scalars, see tmdopt.dispatch)
-    return scalar_call(_h2_masked, car, tmd, road, host=True, method=method)
+    return _H2_HOST[method](car, tmd, road)
 
 
 def _h2_masked(car, tmd, road, method):
@@ -197,6 +197,9 @@ def _h2_masked(car, tmd, road, method):
         ok = valid_design(car, tmd) & road.valid()
         out = checks.inf_where_invalid(out, jnp.broadcast_to(ok, jnp.shape(out.acc)))
     return out
+
+
+_H2_HOST = {m: host_caller(_h2_masked, method=m) for m in ("astrom", "lyapunov")}
 
 
 @functools.partial(jax.jit, static_argnames="method")
@@ -321,7 +324,7 @@ def sine_metrics(car: QuarterCar, tmd: TMD | None, sine: Sine) -> Metrics:
     ``car``, ``tmd`` and ``sine`` is a Python number or numpy ``float64`` (as :func:`h2_metrics`).
     """
     _check(car, tmd, sine, Sine)
-    return scalar_call(_sine_masked, car, tmd, sine, host=True)  # Python floats: as h2_metrics
+    return _SINE_HOST(car, tmd, sine)  # Python floats: as h2_metrics
 
 
 def _sine_masked(car, tmd, sine):
@@ -330,6 +333,9 @@ def _sine_masked(car, tmd, sine):
     if checks.traced((car, tmd, sine)):
         out = checks.inf_where_invalid(out, jnp.broadcast_to(valid_design(car, tmd) & sine.valid(), jnp.shape(out.acc)))
     return out
+
+
+_SINE_HOST = host_caller(_sine_masked)
 
 
 @jax.jit
