@@ -253,8 +253,12 @@ def _expm_dl(M):
     """:func:`~tmdopt.discretization.expm` for designs-last matrices ``(m, m, G)`` (the same
     algorithm, elementwise over G).
 
-    Squarings no design of the batch needs are skipped (``lax.cond`` on the batch's largest
-    scaling exponent), so a batch at a small ``dt`` does not pay for 30 masked squarings.
+    For :data:`COMPACT_BELOW` designs or more, squarings no design of the batch needs are
+    skipped (``lax.cond`` on the batch's largest scaling exponent), so a large batch at a small
+    ``dt`` does not pay for 30 masked squarings. Fewer designs (one design's gradient, a user's
+    small batch) take the 30 masked squarings, which cost microseconds there: a ``cond`` inside
+    the scan costs more to compile than it saves (the first ``jit(value_and_grad)`` call of one
+    design's 20 s RMS: ~5.7 s -> ~5.0 s, medians of 4 fresh processes on the 2-core VM).
     """
     m = M.shape[0]
     norm = jnp.max(jnp.sum(jnp.abs(M), axis=0), axis=0)  # (G,) 1-norms
@@ -269,6 +273,8 @@ def _expm_dl(M):
     s_max = jnp.max(s)
 
     def sq(E, i):
+        if _compact(M.shape[-1]):
+            return jnp.where(i < s, _mm(E, E), E), None
         return jax.lax.cond(i < s_max, lambda E: jnp.where(i < s, _mm(E, E), E), lambda E: E, E), None
 
     E, _ = jax.lax.scan(sq, E, jnp.arange(30))
