@@ -7,6 +7,7 @@ reproduce, bench, forced multi-device runs and the long repetitions).
 """
 
 import atexit
+import faulthandler
 import os
 import shutil
 import subprocess
@@ -103,7 +104,39 @@ def paper_optimum():
 # fresh process: if every failure of the run was such a crash and every rerun passes, the run passes, and
 # the summary says which tests crashed their worker. A failed assertion is never rerun, and a test that also
 # fails or crashes alone fails the run.
+#
+# To find that crash, every xdist worker writes Python's fault handler output (the stack of every thread at
+# a fatal signal) to its own file in a folder made here for the session (inherited by the workers, removed
+# at exit); the summary prints the file of each worker that died, so a crash leaves its native-crash
+# traceback in the CI log instead of nothing.
 _CRASHED, _FAILED, _RERUN = [], set(), {}
+if not os.environ.get("TMDOPT_TEST_FAULTS"):
+    _FAULTS = tempfile.mkdtemp(prefix="tmdopt-test-faults-")
+    os.environ["TMDOPT_TEST_FAULTS"] = _FAULTS
+    atexit.register(shutil.rmtree, _FAULTS, True)
+_FAULT_FILE = []  # the open file of this worker (kept open until the process ends)
+
+
+@pytest.hookimpl(trylast=True)  # after pytest's faulthandler plugin, which points it at stderr
+def pytest_configure(config):
+    worker = getattr(config, "workerinput", None)
+    if worker is not None and os.path.isdir(os.environ.get("TMDOPT_TEST_FAULTS", "")):
+        path = os.path.join(os.environ["TMDOPT_TEST_FAULTS"], f"{worker['workerid']}-{os.getpid()}.txt")
+        _FAULT_FILE.append(open(path, "w"))
+        faulthandler.enable(file=_FAULT_FILE[0], all_threads=True)
+
+
+def _fault_reports() -> list:
+    """Lines of every non-empty fault-handler file of this session's workers (at most 150 per file)."""
+    folder = os.environ.get("TMDOPT_TEST_FAULTS", "")
+    out = []
+    for name in sorted(os.listdir(folder)) if os.path.isdir(folder) else []:
+        with open(os.path.join(folder, name), errors="replace") as f:
+            text = f.read().strip()
+        if text:
+            lines = text.splitlines()
+            out += [f"fault handler of worker {name[:-4]}:"] + lines[:150] + (["..."] if len(lines) > 150 else [])
+    return out
 
 
 @pytest.hookimpl(optionalhook=True)
@@ -133,6 +166,9 @@ def pytest_sessionfinish(session, exitstatus):
 
 
 def pytest_terminal_summary(terminalreporter):
+    if _CRASHED:
+        for line in _fault_reports():
+            terminalreporter.write_line(line)
     for nodeid, (rc, last) in _RERUN.items():
         terminalreporter.write_line(f"worker crash: {nodeid} crashed its worker; alone in a fresh process it "
                                     f"{'passed' if rc == 0 else 'FAILED'} ({last[0]})")
