@@ -98,8 +98,9 @@ def paper_optimum():
     return tmdopt.optimize(0.2, starts=8)
 
 
-# A worker that dies in the middle of a test (a fatal signal in native code: seen in several long
-# whole-suite runs, never reproduced alone; README, Compilation cache) fails that test with "worker crashed"
+# A worker that dies in the middle of a test (seen in many whole-suite runs until a test's faulthandler
+# watchdog was found armed in the worker, see _no_watchdog_outlives_its_test; README, Compilation cache)
+# fails that test with "worker crashed"
 # and the run goes on in a new worker. At the end the controller runs each crashed test again, alone, in a
 # fresh process: if every failure of the run was such a crash and every rerun passes, the run passes, and
 # the summary says which tests crashed their worker. A failed assertion is never rerun, and a test that also
@@ -110,6 +111,17 @@ def paper_optimum():
 # at exit); the summary prints the file of each worker that died, so a crash leaves its native-crash
 # traceback in the CI log instead of nothing.
 _CRASHED, _FAILED, _RERUN = [], set(), {}
+
+
+@pytest.fixture(autouse=True)
+def _no_watchdog_outlives_its_test():
+    """A ``faulthandler.dump_traceback_later`` armed in a test's own process ends that process when it
+    fires, whatever test runs then: cancel any such watchdog when the test ends. (The crash above was
+    one: tests/test_sweep.py exec'd a script with a 240-s watchdog in the worker.)"""
+    yield
+    faulthandler.cancel_dump_traceback_later()
+
+
 if not os.environ.get("TMDOPT_TEST_FAULTS"):
     _FAULTS = tempfile.mkdtemp(prefix="tmdopt-test-faults-")
     os.environ["TMDOPT_TEST_FAULTS"] = _FAULTS

@@ -15,10 +15,14 @@ from tmdopt.sweep import _Progress
 
 # Grid of 5 designs x 3 payloads x 2 roads = 30 points; chunk_size=4 points per device makes
 # several chunks and a padded last chunk on both 1 and 4 devices.
+# In the subprocess only: a hang shows up as a traceback, not a timeout. Never in the test's own process
+# (test_four_devices_identical_to_one execs SCRIPT there): armed in a pytest worker, this watchdog ended the
+# worker with _exit(1) 240 s later, in the middle of whatever test ran then (the "unexplained worker crash"
+# of earlier whole-suite runs: no signal, its traceback written to the captured stderr).
+WATCHDOG = "import faulthandler; faulthandler.dump_traceback_later(240, exit=True)\n"
 SCRIPT = textwrap.dedent(
     """
-    import faulthandler, json, sys
-    faulthandler.dump_traceback_later(240, exit=True)  # a hang shows up as a traceback, not a timeout
+    import json, sys
     import numpy as np
     import jax
     import tmdopt
@@ -37,7 +41,7 @@ SCRIPT = textwrap.dedent(
 
 def run_devices(n):
     env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n}", JAX_PLATFORMS="cpu")
-    proc = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "-c", WATCHDOG + SCRIPT], env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return json.loads(proc.stdout)
 
@@ -54,6 +58,7 @@ def test_four_devices_identical_to_one(four_devices):
 
     assert jax.device_count() == 1  # this process: the default single CPU device
     exec_globals = {}
+    assert "faulthandler" not in SCRIPT  # no watchdog in this process (see WATCHDOG)
     exec(SCRIPT.replace("json.dump(out, sys.stdout)", ""), exec_globals)
     one = exec_globals["out"]
     for metric in ("h2", "wk"):
