@@ -106,10 +106,10 @@ def paper_optimum():
 # the summary says which tests crashed their worker. A failed assertion is never rerun, and a test that also
 # fails or crashes alone fails the run.
 #
-# To find that crash, every xdist worker writes Python's fault handler output (the stack of every thread at
-# a fatal signal) to its own file in a folder made here for the session (inherited by the workers, removed
-# at exit); the summary prints the file of each worker that died, so a crash leaves its native-crash
-# traceback in the CI log instead of nothing.
+# Kept as a safety net after that cause was found: every xdist worker writes Python's fault handler output
+# (the stack of every thread at a fatal signal) to its own file in a folder made here for the session
+# (inherited by the workers, removed at exit); the summary prints the file of each worker that died, so a
+# native crash leaves its traceback in the CI log instead of nothing.
 _CRASHED, _FAILED, _RERUN = [], set(), {}
 
 

@@ -40,9 +40,9 @@ def test_notebook_runs(path, tmp_path):
     nb = nbformat.read(path, as_version=4)
     # committed without outputs
     assert all(not c.get("outputs") for c in nb.cells if c.cell_type == "code"), "strip outputs before committing"
-    # executed from a fresh process, not from this long-lived worker: in four whole-suite runs a worker died
-    # while nbclient ran a notebook's kernel from it (README, Compilation cache); the kernel inherits the
-    # session's compile cache (conftest)
+    # executed from a fresh process, not from this long-lived worker (first done against a worker crash that
+    # turned out to be another test's watchdog, README, Compilation cache; kept: the worker stays lean); the
+    # kernel inherits the session's compile cache (conftest)
     out = tmp_path / "executed.ipynb"
     p = subprocess.run([sys.executable, "-c", _EXECUTE, path, str(tmp_path), str(out)], capture_output=True, text=True,
                        timeout=900)

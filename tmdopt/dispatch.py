@@ -112,7 +112,8 @@ def host_caller(fn, **static):
     items = tuple(sorted(static.items()))
 
     def call(*trees):
-        entry = short.get(tuple(map(type, trees)))
+        types = tuple(map(type, trees))
+        entry = short.get(types)
         if entry is not None:
             jitted, make, whole = entry
             leaves = [*chain.from_iterable(trees)] if whole else [x for t in trees if t is not None for x in t]
@@ -121,7 +122,6 @@ def host_caller(fn, **static):
                 if not isinstance(flat, jax.core.Tracer):
                     return make(np.asarray(flat))
         out = scalar_call(fn, *trees, host=True, **static)
-        types = tuple(map(type, trees))
         packed = _PACKED.get((fn, types, 0, True, items))  # set where the trees took the packed path
         if entry is None and packed is not None and packed[3][0] is not None:
             if len(short) >= MAX_PACKED:
