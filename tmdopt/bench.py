@@ -49,6 +49,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import importlib
+import json
 import math
 import os
 import platform
@@ -61,6 +62,7 @@ from tmdopt.cli import CliError, check_output_folder, emit_json
 from tmdopt.cli import run as run_cli
 from tmdopt.fileio import write_text
 from tmdopt.bench_half_car import bench_half_car, markdown_half_car
+from tmdopt.config import FAST_COMPILE_FLAG, fast_compile_in_effect, without_fast_compile
 
 import jax
 import jax.numpy as jnp
@@ -176,6 +178,8 @@ def machine_info() -> dict:
         "jax_device": f"{dev.platform}:{getattr(dev, 'device_kind', '')}".rstrip(":"),
         "jax_device_count": jax.device_count(),
         "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
+        "fast_compile": fast_compile_in_effect(),
     }
 
 
@@ -801,6 +805,73 @@ def bench_cache(repeats: int, log) -> dict:
     return out
 
 
+_MODE_SCRIPT = """
+import json, time, jax, jax.numpy as jnp, numpy as np, tmdopt
+from tmdopt import config
+def spread(f, n):
+    jax.block_until_ready(f())
+    ts = []
+    for _ in range(n):
+        t0 = time.perf_counter(); jax.block_until_ready(f()); ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
+car = tmdopt.QuarterCar.paper()
+p = tmdopt.random_profile(jax.random.PRNGKey(0), tmdopt.ISO8608('C', 20.0), length=400.0, dt=1e-3)
+jax.block_until_ready(p.x0)
+def f(th):
+    r = tmdopt.simulate(car, tmdopt.TMD(66.4, th[0], th[1]), p).rms
+    return r.acc + 100.0 * r.sws
+t0 = time.perf_counter(); g = jax.jit(jax.value_and_grad(f)); jax.block_until_ready(g(jnp.asarray([4000.0, 300.0])))
+out = {"fast_compile": config.fast_compile_in_effect(), "td_first_value_and_grad_s": time.perf_counter() - t0}
+k = jnp.linspace(3000.0, 5000.0, 1000); c = jnp.linspace(200.0, 400.0, 1000)
+h = jax.jit(lambda k, c: tmdopt.simulate(car, tmdopt.TMD(66.4, k, c), p).rms.acc)
+t0 = time.perf_counter(); jax.block_until_ready(h(k, c)); out["td_1000_first_call_s"] = time.perf_counter() - t0
+out["td_1000_run_s"] = spread(lambda: h(k, c), 7)
+road = tmdopt.ISO8608('C', 20.0)
+def obj(th):
+    m = tmdopt.h2_metrics(car._replace(ks=th[0]), tmdopt.TMD(66.4, th[1], th[2]), road)
+    return jnp.sum(m.acc + 100.0 * m.sws)
+for n in (1000, 100000):
+    th = jnp.stack([jnp.full(n, 25000.0), jnp.linspace(3000.0, 5000.0, n), jnp.linspace(200.0, 400.0, n)])
+    vg = jax.jit(jax.value_and_grad(obj))
+    t0 = time.perf_counter(); jax.block_until_ready(vg(th)); out[f"h2_{n}_vg_first_call_s"] = time.perf_counter() - t0
+    out[f"h2_{n}_vg_run_s"] = spread(lambda: vg(th), 7)
+print(json.dumps(out))
+"""
+MODE_KEYS = (("td_first_value_and_grad_s", "first TD value+grad call, 1 design (s)", 1.0),
+             ("td_1000_first_call_s", "TD RMS of 1000 designs: first call (s)", 1.0),
+             ("td_1000_run_s", "TD RMS of 1000 designs: run (ms)", 1e3),
+             ("h2_1000_vg_first_call_s", "H2 value+grad of 1000 designs: first call (s)", 1.0),
+             ("h2_1000_vg_run_s", "H2 value+grad of 1000 designs: run (ms)", 1e3),
+             ("h2_100000_vg_first_call_s", "H2 value+grad of 10^5 designs: first call (s)", 1.0),
+             ("h2_100000_vg_run_s", "H2 value+grad of 10^5 designs: run (ms)", 1e3))
+
+
+def bench_compile_mode(repeats: int, log) -> dict:
+    """The trade-off of :data:`tmdopt.config.FAST_COMPILE_FLAG`: first calls (trace + compile + run) and
+    runs of the same programs in fresh processes with the flag (the default) and without it
+    (``TMDOPT_FAST_COMPILE=0``), alternated, no persistent cache."""
+    base = dict(without_fast_compile(os.environ), TMDOPT_CACHE="0")
+    modes = {"fast compile (default)": dict(base, TMDOPT_FAST_COMPILE="1"), "XLA default (TMDOPT_FAST_COMPILE=0)": base}
+    runs = {m: [] for m in modes}
+    for _ in range(repeats):
+        for m, env in modes.items():
+            p = subprocess.run([sys.executable, "-c", _MODE_SCRIPT], capture_output=True, text=True, env=env)
+            if p.returncode != 0:
+                return {"error": p.stderr.strip().splitlines()[-1:]}
+            runs[m].append(json.loads(p.stdout.strip().splitlines()[-1]))
+    out = {"repeats": repeats, "modes": {}}
+    for m, rs in runs.items():
+        row = {"flag_applied": all(r["fast_compile"] for r in rs)}
+        for key, _, _ in MODE_KEYS:
+            v = [r[key] for r in rs]
+            row[key] = {"median": float(np.median(v)), "min": min(v), "max": max(v), "repeats": len(v)}
+        out["modes"][m] = row
+    (fa, fr), (sa, sr) = out["modes"].items()
+    for key, label, scale in MODE_KEYS:
+        log(f"compile mode: {label:<48} {fr[key]['median'] * scale:8.2f} vs {sr[key]['median'] * scale:8.2f}")
+    return out
+
+
 # ------------------------------------------------------------------ report
 def _fmt(x, spec=".3g"):
     if x is None:
@@ -866,6 +937,24 @@ def _markdown_sweep(res) -> list:
     return L + [""]
 
 
+def _markdown_compile_mode(res) -> list:
+    cm = res.get("compile_mode")
+    if not cm:
+        return []
+    if "error" in cm:
+        return ["## Compile mode", "", f"Failed: {cm['error']}", ""]
+    (fa, fr), (sa, sr) = cm["modes"].items()
+    L = ["## Compile mode: `tmdopt.config`'s fast-compile flag against XLA's default code generator", "",
+         f"Fresh processes, alternated, {cm['repeats']} each, no persistent cache; medians (min–max). "
+         f"Flag `{FAST_COMPILE_FLAG}` in effect in the first column: {_fmt(fr['flag_applied'])}, in the second: "
+         f"{_fmt(sr['flag_applied'])}.", "",
+         f"| measure | {fa} | {sa} | default / XLA default |", "|---|---:|---:|---:|"]
+    for key, label, scale in MODE_KEYS:
+        a, b = fr[key], sr[key]
+        L.append(f"| {label} | {_ms(a, scale, '.3g')} | {_ms(b, scale, '.3g')} | {a['median'] / b['median']:.2f} |")
+    return L + [""]
+
+
 def _markdown_memory_cache(res) -> list:
     L = []
     mem = res.get("memory")
@@ -895,7 +984,9 @@ def to_markdown(res: dict) -> str:
          f"- date: {m['date_utc']}; wall time of the run: {res['total_s']:.1f} s",
          f"- machine: {m['cpu']}, {m['cores']} cores; JAX device: **{m['jax_device']}** (backend {m['jax_backend']})",
          "- versions: " + ", ".join(f"{k} {v}" for k, v in m["versions"].items()),
-         f"- load average at start: {m['load_average']}", ""]
+         f"- load average at start: {m['load_average']}",
+         f"- XLA_FLAGS: `{m.get('xla_flags') or '(none)'}` (tmdopt's fast-compile flag in effect: {_fmt(m.get('fast_compile'))}; "
+         "see `tmdopt.config`)", ""]
     if m["jax_backend"] == "cpu":
         L += ["No GPU was available to this run, so there are no GPU figures; the benchmark runs unchanged "
               "on one (JAX picks the device, and it is named above).", ""]
@@ -955,7 +1046,8 @@ def to_markdown(res: dict) -> str:
                      f"{_fmt(s.get('run_s'))} | {_fmt(s.get('best_objective'), '.10f')} | {_fmt(r.get('objective_rel_diff'), '.1e')} | "
                      f"{_fmt(r.get('same_optimum_1e-6'))} | {_fmt(r.get('speedup_vs_slsqp'), '.1f')} |")
         L += [""]
-    L += _markdown_single(res) + _markdown_sweep(res) + _markdown_memory_cache(res) + markdown_half_car(res)
+    L += _markdown_single(res) + _markdown_sweep(res) + _markdown_memory_cache(res) + _markdown_compile_mode(res)
+    L += markdown_half_car(res)
     L += ["## Memory of this benchmark process", "", "| after section | max RSS (MiB) | device peak (MiB) |", "|---|---:|---:|"]
     for sec in ("h2", "time_domain", "optimize"):
         mem = res.get(sec, {}).get("memory")
@@ -980,7 +1072,7 @@ def _clean(x):
     return x
 
 
-SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep", "memory", "cache", "half_car")
+SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep", "memory", "cache", "compile_mode", "half_car")
 QUICK_SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep")
 
 
@@ -1008,6 +1100,8 @@ def run(quick: bool = False, sections=None, log=print) -> dict:
         res["memory"] = bench_memory(log)
     if "cache" in sections:
         res["cache"] = bench_cache(repeats=3, log=log)
+    if "compile_mode" in sections:
+        res["compile_mode"] = bench_compile_mode(repeats=3, log=log)
     if "half_car" in sections:
         res["half_car"] = bench_half_car(repeats=3 if quick else 7, log=log, quick=quick)
     res["total_s"] = time.perf_counter() - t0

@@ -43,9 +43,9 @@ Whole programs
     (:func:`tmdopt.problem.solve`, behind every front end) uses it. On for the commands
     (short processes, where a re-run's trace is most of the wait); off for the library unless
     ``enable_compile_cache(whole_programs=True)`` (a long-lived process keeps its traces in
-    memory anyway, and the test suite's long-lived workers, which crash now and then for a
-    reason not known, saw it twice in two runs with whole programs loaded in them: kept out of
-    them until that is understood). Loading an executable runs
+    memory anyway; they were also kept out of the test suite's workers while a worker crash was
+    unexplained, which was later traced to a test's watchdog, unrelated to the cache; the default
+    was not revisited). Loading an executable runs
     code from the folder, as JAX's own cache does: the folder is private (0700), and a folder
     anyone else can write to must not be used.
 
