@@ -536,13 +536,18 @@ def bench_optimize(start_counts, repeats: int, log) -> dict:
 
 
 # ------------------------------------------------------------------ section: single design, per call
-def _spread(fn, repeats: int, min_repeat_s: float = 0.05) -> dict:
-    """Per-call seconds of ``fn()`` over ``repeats`` repeats (each at least ``min_repeat_s``):
-    ``{"median", "min", "max", "repeats"}``."""
+def _calls_per_repeat(fn, min_repeat_s: float) -> int:
+    """Calls of ``fn`` (after a warm-up call) that one repeat of at least ``min_repeat_s`` takes."""
     fn()
     t0 = time.perf_counter()
     fn()
-    inner = max(1, int(min_repeat_s / max(time.perf_counter() - t0, 1e-7)))
+    return max(1, int(min_repeat_s / max(time.perf_counter() - t0, 1e-7)))
+
+
+def _spread(fn, repeats: int, min_repeat_s: float = 0.05) -> dict:
+    """Per-call seconds of ``fn()`` over ``repeats`` repeats (each at least ``min_repeat_s``):
+    ``{"median", "min", "max", "repeats"}``."""
+    inner = _calls_per_repeat(fn, min_repeat_s)
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -556,12 +561,7 @@ def _paired(fn, peer_fn, repeats: int, min_repeat_s: float = 0.05, peer_min_repe
     """:func:`_spread` of ``fn`` and of ``peer_fn``, timed in alternation (repeat i of one, then repeat i of
     the other), so that a drift of the machine's speed reaches both alike; and the spread of the
     per-repeat ratios ``peer / fn`` (``{"median", "min", "max", "repeats"}``)."""
-    inner = []
-    for f, floor in ((fn, min_repeat_s), (peer_fn, peer_min_repeat_s)):
-        f()
-        t0 = time.perf_counter()
-        f()
-        inner.append(max(1, int(floor / max(time.perf_counter() - t0, 1e-7))))
+    inner = [_calls_per_repeat(fn, min_repeat_s), _calls_per_repeat(peer_fn, peer_min_repeat_s)]
     times = ([], [])
     for _ in range(repeats):
         for f, n, out in zip((fn, peer_fn), inner, times):
@@ -837,7 +837,8 @@ for n in (1000, 100000):
     out[f"h2_{n}_vg_run_s"] = spread(lambda: vg(th), 7)
 print(json.dumps(out))
 """
-MODE_KEYS = (("td_first_value_and_grad_s", "first TD value+grad call, 1 design (s)", 1.0),
+MODE_KEYS = (("main_job_s", "`python -m tmdopt.optimize --mu 0.2`, no cache (s)", 1.0),
+             ("td_first_value_and_grad_s", "first TD value+grad call, 1 design (s)", 1.0),
              ("td_1000_first_call_s", "TD RMS of 1000 designs: first call (s)", 1.0),
              ("td_1000_run_s", "TD RMS of 1000 designs: run (ms)", 1e3),
              ("h2_1000_vg_first_call_s", "H2 value+grad of 1000 designs: first call (s)", 1.0),
@@ -847,19 +848,23 @@ MODE_KEYS = (("td_first_value_and_grad_s", "first TD value+grad call, 1 design (
 
 
 def bench_compile_mode(repeats: int, log) -> dict:
-    """The trade-off of :data:`tmdopt.config.FAST_COMPILE_FLAG`: first calls (trace + compile + run) and
-    runs of the same programs in fresh processes with the flag (the default) and without it
-    (``TMDOPT_FAST_COMPILE=0``), alternated, no persistent cache."""
+    """The trade-off of :data:`tmdopt.config.FAST_COMPILE_FLAG`: the main job's wall time, first calls
+    (trace + compile + run) and runs of the same programs in fresh processes with the flag (the default)
+    and without it (``TMDOPT_FAST_COMPILE=0``), alternated, no persistent cache; the main job's stdout compared."""
     base = dict(without_fast_compile(os.environ), TMDOPT_CACHE="0")
     modes = {"fast compile (default)": dict(base, TMDOPT_FAST_COMPILE="1"), "XLA default (TMDOPT_FAST_COMPILE=0)": base}
     runs = {m: [] for m in modes}
     for _ in range(repeats):
         for m, env in modes.items():
             p = subprocess.run([sys.executable, "-c", _MODE_SCRIPT], capture_output=True, text=True, env=env)
-            if p.returncode != 0:
-                return {"error": p.stderr.strip().splitlines()[-1:]}
-            runs[m].append(json.loads(p.stdout.strip().splitlines()[-1]))
-    out = {"repeats": repeats, "modes": {}}
+            t0 = time.perf_counter()
+            job = subprocess.run([sys.executable, "-m", "tmdopt.optimize", "--mu", "0.2"], capture_output=True, text=True,
+                                 env=env)
+            t_job = time.perf_counter() - t0
+            if p.returncode != 0 or job.returncode != 0:
+                return {"error": (p.stderr if p.returncode else job.stderr).strip().splitlines()[-1:]}
+            runs[m].append(dict(json.loads(p.stdout.strip().splitlines()[-1]), main_job_s=t_job, stdout=job.stdout))
+    out = {"repeats": repeats, "modes": {}, "main_job_identical_stdout": len({r["stdout"] for rs in runs.values() for r in rs}) == 1}
     for m, rs in runs.items():
         row = {"flag_applied": all(r["fast_compile"] for r in rs)}
         for key, _, _ in MODE_KEYS:
@@ -947,7 +952,8 @@ def _markdown_compile_mode(res) -> list:
     L = ["## Compile mode: `tmdopt.config`'s fast-compile flag against XLA's default code generator", "",
          f"Fresh processes, alternated, {cm['repeats']} each, no persistent cache; medians (min–max). "
          f"Flag `{FAST_COMPILE_FLAG}` in effect in the first column: {_fmt(fr['flag_applied'])}, in the second: "
-         f"{_fmt(sr['flag_applied'])}.", "",
+         f"{_fmt(sr['flag_applied'])}. The main job printed the same in every run: "
+         f"{_fmt(cm.get('main_job_identical_stdout'))}.", "",
          f"| measure | {fa} | {sa} | default / XLA default |", "|---|---:|---:|---:|"]
     for key, label, scale in MODE_KEYS:
         a, b = fr[key], sr[key]
