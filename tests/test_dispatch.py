@@ -29,8 +29,10 @@ def test_packed_path_equals_array_path(k, c, speed, freq):
                      (tmdopt.sine_metrics, (CAR, tmd, sine))):
         fast = fn(*args)
         slow = fn(*(None if a is None else _as_arrays(a) for a in args))
-        # the same float64 operations; XLA may fuse the two programs differently (an ulp or two)
-        np.testing.assert_allclose(np.asarray(fast), np.asarray(slow), rtol=4 * np.finfo(float).eps, atol=0)
+        # the same float64 operations; XLA may fuse the two programs differently: over 300 random designs
+        # the two paths differed by up to 21 eps (relative) with XLA's default CPU emitters and 8.5 eps with
+        # tmdopt.config's fast-compile flag (the 4 eps this test allowed before was hit by one example)
+        np.testing.assert_allclose(np.asarray(fast), np.asarray(slow), rtol=32 * np.finfo(float).eps, atol=0)
 
 
 def test_only_python_numbers_take_the_packed_path():
