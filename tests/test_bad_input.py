@@ -321,6 +321,13 @@ BAD.update({
                           (lambda: tmdopt.cached_executable(abs, "f", None, (1.0,)), "static_key"),
                           (lambda: tmdopt.cached_executable(abs, "f", "", (1.0,), path=3), "path")],
     "executable_key": [(lambda: tmdopt.executable_key("x/y", "", ()), "name"), (lambda: tmdopt.executable_key("f", 3, ()), "static_key")],
+    "undetermined_names": [(lambda: tmdopt.undetermined_names("ks", np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0), "tune"),
+                           (lambda: tmdopt.undetermined_names(("ks",), np.ones((2, 2)), np.ones(2), np.ones(2, bool), 0), "x"),
+                           (lambda: tmdopt.undetermined_names(("ks",), np.ones((2, 1)), np.ones(3), np.ones(2, bool), 0), "f"),
+                           (lambda: tmdopt.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(1, bool), 0), "ok"),
+                           (lambda: tmdopt.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 2), "best"),
+                           (lambda: tmdopt.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, rtol=-1.0), "rtol"),
+                           (lambda: tmdopt.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, spread=0.5), "spread")],
 })
 EXEMPT.update({
     **{n: _KERNEL for n in ("road_is_stable", "road_transfer", "scalar_call", "host_caller", "sweep_of_spec", "without_joint_position",

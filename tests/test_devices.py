@@ -14,6 +14,7 @@ from tmdopt.models import QuarterCar
 from tmdopt.optimize import optimize
 from tmdopt.problem import metric_vector
 from tmdopt.roads import ISO8608
+from tmdopt.report import undetermined_text
 
 ROAD = ISO8608("C", 20.0)
 
@@ -111,3 +112,45 @@ def test_skyhook_and_tmdi_tune_feasibly_and_beat_passive():
     tmdi = tune_device("tmdi", starts=4)
     assert sky.feasible and tmdi.feasible
     assert sky.objective < 0.8 and tmdi.objective < 0.95
+
+
+@given(st.integers(2, 12), st.integers(1, 4), st.integers(0, 2**31 - 1))
+def test_undetermined_names_equal_a_brute_force_count(S, n, seed):
+    """Against a loop over starts and names: the equally good starts (converged, feasible, objective
+    within rtol of the best) and the max/min ratio of each tuned value over them."""
+    rng = np.random.default_rng(seed)
+    tune = tuple(f"p{j}" for j in range(n))
+    x = np.exp(rng.normal(0.0, rng.choice([0.01, 0.5]), (S, n)))
+    f = 1.0 + rng.choice([0.0, 1e-12, 1e-3], S)
+    ok = rng.random(S) < 0.8
+    best = int(rng.integers(S))
+    ok[best] = True
+    want = {}
+    same = [i for i in range(S) if ok[i] and abs(f[i] - f[best]) <= 1e-9 * abs(f[best])]
+    if len(same) >= 2:
+        for j, v in enumerate(tune):
+            vals = [x[i, j] for i in same]
+            if max(vals) > 1.1 * min(vals):
+                want[v] = (min(vals), max(vals))
+    assert tmdopt.undetermined_names(tune, x, f, ok, best) == want
+
+
+def test_undetermined_names_needs_a_good_best_start():
+    x = np.array([[1.0], [5.0]])
+    assert tmdopt.undetermined_names(("b",), x, np.ones(2), np.array([False, True]), 0) == {}
+    assert tmdopt.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0) == {"b": (1.0, 5.0)}
+    assert tmdopt.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0, spread=6.0) == {}
+
+
+@pytest.mark.slow
+def test_series_inerter_valley_is_reported_and_a_sharp_optimum_is_not():
+    """On the paper's car the series inerter's branch ends up all but inactive (a tiny series damper), so the
+    starts reach the same objective at b_ser values far apart; the skyhook optimum is sharp."""
+    ser = tune_device("isd_series", starts=16)
+    assert ser.feasible and "b_ser" in ser.undetermined
+    lo, hi = ser.undetermined["b_ser"]
+    assert lo <= ser.params["b_ser"] <= hi and hi > 1.1 * lo
+    sky = tune_device("skyhook", starts=8)
+    assert sky.feasible and sky.undetermined == {}
+    text = undetermined_text({"ISD series": ser, "skyhook": sky})
+    assert text.startswith("not determined") and "ISD series: b_ser" in text and "skyhook" not in text

@@ -135,6 +135,7 @@ from tmdopt.devices import (  # noqa: E402
 from tmdopt.nonlinear import SemiActiveSkyhook, simulate_semi_active  # noqa: E402
 from tmdopt.models import invariant_points  # noqa: E402
 from tmdopt.problem import PlantResult, box_start_points, road_transmissibility, tune_plant  # noqa: E402
+from tmdopt.problem import UNDETERMINED_RTOL, UNDETERMINED_SPREAD, undetermined_names  # noqa: E402
 from tmdopt.baselines import design_plant, parse_names, share_of_limit  # noqa: E402
 from tmdopt.half_car_baselines import (  # noqa: E402
     HALF_CAR_BASELINES, HALF_CAR_BASELINE_DESCRIPTIONS, HALF_CAR_BASELINE_LABELS, HALF_CAR_DEVICE_TUNE, HALF_CAR_LQ_BOUNDS, HALF_CAR_LQ_VARIABLES, HalfCarBaseline, LQ_BODY_CONSTRAINTS, SUSPENSION, half_car_baselines, half_car_baselines_json, half_car_device_bounds, half_car_feasible, half_car_device_model, half_car_device_params, half_car_device_plant, half_car_lq_closed_loop, half_car_lq_gain, half_car_lq_params, parse_half_car_baselines, half_car_without_joint_positions,
@@ -213,7 +214,7 @@ __all__ = [
     'spectral_band', 'spectral_metrics', 'SPECTRAL_POINTS', 'spectral_radius', 'spectral_radius_bound', 'SPLIT_FROM',
     'SPLIT_THREADS', 'Spring', 'start_points', 'StateSpace', 'status_text', 'Structure', 'SUSPENSION', 'sweep',
     'SWEEP_METRICS', 'sweep_of_spec', 'sweep_spec', 'third_octave', 'time_profile', 'time_scale', 'TMD',
-    'tmd_from_ratios', 'transfer_coefficients', 'tune_device', 'tune_plant', 'TuningProblem', 'two_tmd_metrics',
+    'tmd_from_ratios', 'transfer_coefficients', 'tune_device', 'tune_plant', 'TuningProblem', 'UNDETERMINED_RTOL', 'UNDETERMINED_SPREAD', 'undetermined_names', 'two_tmd_metrics',
     'two_tmd_model', 'two_tmd_outputs', 'two_tmd_params', 'TwoTMDMetrics', 'UNITS', 'valid_design', 'VARIABLES',
     'Vehicle', 'vehicle_json', 'vehicle_names', 'vehicle_text', 'vel', 'VerifiedFileCache', 'warburton_h2_force',
     'weighted_h2_squared', 'weighted_rms', 'weighted_sum_front', 'welch', 'wheel_tmd_metrics', 'wheel_tmd_model',

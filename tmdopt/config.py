@@ -39,9 +39,10 @@ Faster XLA compiles on CPU
     :func:`fast_compile_applied` says whether this import set it.
 
 Compilation cache
-    The only other JAX setting tmdopt makes is the persistent compilation cache
+    The only other process-wide JAX setting tmdopt makes is the persistent compilation cache
     (:mod:`tmdopt.compile_cache`: on for the ``python -m tmdopt.*`` commands, opt-in for the
-    library), which changes no result.
+    library), which changes no result. Per program, the tuning solver is compiled with its own XLA
+    options (:data:`tmdopt.solver.FAST_COMPILE`: LLVM's expensive passes off), which touch no other program.
 """
 
 from __future__ import annotations

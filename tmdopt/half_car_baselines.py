@@ -458,7 +458,8 @@ def half_car_baselines_json(bases: dict) -> dict:
              "params": b.params, "metrics": {f"{k}_rms": float(v) for k, v in b.metrics.items()},
              "share_of_lq_improvement": None if math.isnan(b.share) else b.share}
         if hasattr(r, "at_bound"):
-            j.update(status=status_text(r.feasible, r.converged), at_bound=list(r.at_bound))
+            j.update(status=status_text(r.feasible, r.converged), at_bound=list(r.at_bound),
+                     undetermined={k: [lo, hi] for k, (lo, hi) in getattr(r, "undetermined", {}).items()})
         else:
             j["status"] = r.status
         if b.gain is not None:

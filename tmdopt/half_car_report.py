@@ -16,6 +16,7 @@ from tmdopt.baselines import share_of_limit
 from tmdopt.half_car_baselines import HALF_CAR_BASELINES, half_car_baselines, half_car_baselines_json, half_car_feasible
 from tmdopt.half_car_plots import plot_speed_sweep, plot_transmissibility
 from tmdopt.half_car_tuning import optimize_half_car
+from tmdopt.report import undetermined_text
 from tmdopt.report import SCHEMA
 from tmdopt.roads import ISO8608
 
@@ -150,6 +151,9 @@ def _baselines_lines(d: dict) -> list:
                      f"{'yes' if ok else 'NO'} | {sh} | {tuned(values)} |")
     at = [f"{b.label}: {', '.join(b.result.at_bound)}" for b in bases.values() if getattr(b.result, "at_bound", ())]
     lines += ["", "Bounds reached: " + ("; ".join(at) if at else "none") + " (suspension values ¼–4× the car's).", ""]
+    und = undetermined_text({b.label: b.result for b in bases.values()})
+    if und:
+        lines += [und[0].upper() + und[1:] + ".", ""]
     notes = []
     if lq is not None:
         notes.append("The LQ rows (an ideal actuator per axle, full-state feedback, five LQ weights tuned) also keep the CG "

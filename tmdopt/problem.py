@@ -61,7 +61,7 @@ __all__ = [
     "Plant", "PlantResult", "prepare", "profile_step_limit", "quarter_car_metric_vector", "quarter_car_plant", "quarter_car_problem",
     "QuarterCarSetup", "resolve_bounds", "road_inputs", "road_transmissibility", "SCALE_AS", "Solution", "solve",
     "spectral_band", "SPECTRAL_POINTS", "start_points", "Structure", "tune_plant", "TuningProblem", "UNITS",
-    "VARIABLES",
+    "UNDETERMINED_RTOL", "UNDETERMINED_SPREAD", "undetermined_names", "VARIABLES",
 ]
 
 METRICS = ("acc", "sws", "dtl", "stroke", "wk_acc")
@@ -1206,6 +1206,9 @@ class PlantResult(NamedTuple):
         multipliers: ``{str(constraint): Lagrange multiplier}`` of the best start (normalised problem).
         at_bound: tuned names on a bound. starts: ``(converged, feasible, total)`` counts.
         solution: the raw :class:`Solution`.
+        undetermined: ``{name: (min, max)}`` of the tuned names the starts did not pin down
+            (:func:`undetermined_names`): the objective is flat along them, so the value in ``params``
+            is one of many equally good ones.
     """
 
     params: dict
@@ -1220,6 +1223,57 @@ class PlantResult(NamedTuple):
     at_bound: tuple
     starts: tuple
     solution: Solution
+    undetermined: dict = {}
+
+
+UNDETERMINED_RTOL = 1e-9
+"""Starts whose objective is within this relative distance of the best count as equally good."""
+UNDETERMINED_SPREAD = 1.1
+"""A tuned value whose equally good starts span more than this ratio (max / min) is not determined."""
+
+
+def undetermined_names(tune: Sequence[str], x, f, ok, best: int, rtol: float = UNDETERMINED_RTOL,
+                       spread: float = UNDETERMINED_SPREAD) -> dict:
+    """Tuned names that equally good starts put at clearly different values (a flat objective).
+
+    A multistart solve that ends, from several starts, at the same objective (to ``rtol``) but at
+    values of a tuned name more than ``spread``-fold apart has found a valley of optima along that
+    name: the best start's value is then arbitrary (e.g. the series inerter's ``b_ser`` when its
+    series damper makes the branch all but inactive). Uses only the solve's end points: no
+    extra evaluation.
+
+    Args:
+        tune: tuned names (positive, log-scaled values). x: (S, len(tune)) end points, SI.
+        f: (S,) objectives. ok: (S,) bool, converged and feasible. best: index of the best start.
+        rtol: relative objective distance of an equally good start. spread: max / min ratio.
+
+    Returns:
+        ``{name: (min, max)}`` over the equally good starts, for each name whose ratio exceeds
+        ``spread`` (empty with fewer than two such starts).
+
+    Raises:
+        ValueError: naming the argument whose shape or value does not fit.
+    """
+    if isinstance(tune, str) or not all(isinstance(v, str) for v in tune):
+        raise ValueError(f"tune must be a sequence of names, got {tune!r}")
+    tune = tuple(tune)
+    x, f, ok = np.asarray(x, float), np.asarray(f, float), np.asarray(ok, bool)
+    if x.ndim != 2 or x.shape[1] != len(tune):
+        raise ValueError(f"x must be (starts, {len(tune)}) for tune {tune}, got shape {x.shape}")
+    for name, a in (("f", f), ("ok", ok)):
+        if a.shape != (x.shape[0],):
+            raise ValueError(f"{name} must be ({x.shape[0]},) like x's starts, got shape {a.shape}")
+    best = checks.integer("best", best, 0, x.shape[0] - 1)
+    checks.nonnegative("rtol", rtol, scalar=True)
+    if not (isinstance(spread, (int, float)) and not isinstance(spread, bool) and spread >= 1.0):
+        raise ValueError(f"spread must be a ratio >= 1, got {spread!r}")
+    if not (np.isfinite(f[best]) and ok[best]):
+        return {}
+    same = ok & np.isfinite(f) & (np.abs(f - f[best]) <= rtol * abs(f[best]))
+    if same.sum() < 2:
+        return {}
+    lo, hi = x[same].min(axis=0), x[same].max(axis=0)
+    return {v: (float(lo[j]), float(hi[j])) for j, v in enumerate(tune) if lo[j] > 0 and hi[j] > spread * lo[j]}
 
 
 def box_start_points(n: int, tune: Sequence[str], bounds: Mapping, seed: int = 0, first=None) -> np.ndarray:
@@ -1309,4 +1363,5 @@ def tune_plant(plant: Plant, params: Mapping, road=None, *, car: QuarterCar | No
         objective=float(s.f[b]), converged=bool(s.converged[b]), feasible=bool(s.feasible[b]),
         constraints=tuple((c, float(cb)) for c, cb in zip(problem.constraints, sol.constraint_bounds)),
         multipliers={str(c): float(m) for c, m in zip(problem.constraints, s.multipliers[b])}, at_bound=tuple(at),
-        starts=(int(s.converged.sum()), int(s.feasible.sum()), int(len(s.f))), solution=sol)
+        starts=(int(s.converged.sum()), int(s.feasible.sum()), int(len(s.f))), solution=sol,
+        undetermined=undetermined_names(tune, sol.x, s.f, s.converged & s.feasible, b))

@@ -14,7 +14,7 @@ from tmdopt.fileio import atomic_write
 from tmdopt.optimize import Design, OptimizeResult, distinct_optima, feasible_against
 
 __all__ = ["SCHEMA", "baseline_json", "design_json", "device_json", "fmt", "json_metrics", "plot_designs", "plot_ride_diagram",
-           "plot_transmissibility", "result_json", "table"]
+           "plot_transmissibility", "result_json", "table", "undetermined_text"]
 
 SCHEMA = 2
 """Version of the JSON documents (``"schema"`` key). 2: every metrics object uses ``<name>_rms``
@@ -43,6 +43,28 @@ def design_json(design: Design, with_stroke: bool = True) -> dict:
     return out
 
 
+def undetermined_text(results) -> str:
+    """One line naming the tuned values that equally good starts did not pin down
+    (:attr:`tmdopt.problem.PlantResult.undetermined`), ``""`` if none.
+
+    Args:
+        results: ``{label: result}``: a :class:`~tmdopt.problem.PlantResult`, or a result wrapping one
+            as ``.result`` (:class:`~tmdopt.lq.LQResult`); others (retunes, ``None``) are skipped.
+    """
+    parts = []
+    for label, r in results.items():
+        und = getattr(r, "undetermined", None)
+        if not isinstance(und, dict):
+            und = getattr(getattr(r, "result", None), "undetermined", None)
+        und = und if isinstance(und, dict) else {}
+        if und:
+            parts.append(f"{label}: " + ", ".join(f"{k} {lo:.4g}-{hi:.4g}" for k, (lo, hi) in und.items()))
+    if not parts:
+        return ""
+    return ("not determined (starts that reach the best objective to 1e-9 put these values over this range; "
+            "the printed value is one of them): " + "; ".join(parts))
+
+
 def device_json(baseline, constraints) -> dict:
     """A tuned device or the LQ limit (a :class:`tmdopt.baselines.Baseline`): its tuned values
     (``params``; the LQ weights for ``lq``, with its gain), metrics, status and feasibility."""
@@ -55,7 +77,8 @@ def device_json(baseline, constraints) -> dict:
     inner = getattr(r, "result", r)  # LQResult wraps the PlantResult of its weight search
     if inner is not None and hasattr(inner, "converged"):
         out.update(converged=bool(inner.converged), at_bound=list(inner.at_bound),
-                   multipliers={k: float(v) for k, v in inner.multipliers.items()})
+                   multipliers={k: float(v) for k, v in inner.multipliers.items()},
+                   undetermined={k: [lo, hi] for k, (lo, hi) in getattr(inner, "undetermined", {}).items()})
     if hasattr(r, "gain"):
         out["weights"] = {k: float(v) for k, v in r.weights.items()}
         out["gain"] = [float(x) for x in np.asarray(r.gain)]

@@ -15,7 +15,7 @@ from tmdopt.half_car_tuning import (HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, ha
                                     optimize_half_car)
 from tmdopt.problem import Constraint, canonical_tune, parse_objective
 from tmdopt.baselines import share_of_limit
-from tmdopt.report import SCHEMA, fmt
+from tmdopt.report import SCHEMA, fmt, undetermined_text
 from tmdopt.vehicles import vehicle_json
 
 __all__ = ["DEFAULT_TUNE", "MAX_SPEEDS", "baselines_text", "body", "sweep_json", "text"]
@@ -139,6 +139,9 @@ def baselines_text(r, bases: dict) -> str:
     at = [f"{b.label}: {', '.join(b.result.at_bound)}" for b in bases.values() if getattr(b.result, "at_bound", ())]
     if at:
         lines.append("at a bound: " + "; ".join(at))
+    und = undetermined_text({b.label: b.result for b in bases.values()})
+    if und:
+        lines.append(und)
     return "\n".join(lines)
 
 

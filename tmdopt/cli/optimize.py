@@ -18,7 +18,7 @@ from tmdopt.problem import (METRICS, MAX_STARTS, PASSIVE_CONSTRAINTS, UNITS, Con
                             parse_objective, profile_step_limit, quarter_car_problem, resolve_bounds)
 from tmdopt.problem import road_transmissibility
 from tmdopt.report import (SCHEMA, baseline_json, design_json, device_json, plot_ride_diagram, plot_transmissibility,
-                           result_json, table)
+                           result_json, table, undetermined_text)
 from tmdopt.solver import SolverOptions
 from tmdopt.tuning import paper_tmd
 from tmdopt.vehicles import vehicle_json, vehicle_text
@@ -323,6 +323,9 @@ def _text(args, a: dict, s: dict, out: dict) -> tuple:
         if b.params and n not in retunes and n != "tmd_retune":
             lines.append(f"baseline {b.label}: " + ", ".join(f"{k}={v:.6g}" for k, v in b.params.items())
                          + ("" if b.feasible else " (INFEASIBLE)"))
+    und = undetermined_text({b.label: b.result for b in s["baselines"].values()})
+    if und:
+        lines.append(und)
     if "lq" in a["which"] and "lq" not in s["baselines"]:
         lines.append("LQ limit not shown: it is computed for the acc objective on a random (waviness 2) road only")
     susp = any(v in tune for v in ("ks", "cb"))
