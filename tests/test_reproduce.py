@@ -121,9 +121,10 @@ def test_half_car_report_quick(tmp_path):
 
     from tmdopt.reproduce import main
 
-    assert main(["--half-car", "--quick", "--out", str(tmp_path)]) == 0
-    j = json.loads((tmp_path / "half_car.json").read_text())
-    md = (tmp_path / "HALF_CAR.md").read_text()
+    out = tmp_path / "new"  # not there yet (its parent is): made, as the full reproduction's writer does
+    assert main(["--half-car", "--quick", "--out", str(out)]) == 0
+    j = json.loads((out / "half_car.json").read_text())
+    md = (out / "HALF_CAR.md").read_text()
     at20 = j["at_20"]
     assert at20["status"] == "converged, feasible" and at20["acc_rms"] < at20["passive_acc_rms"]
     assert f"{at20['s_tmd']:+.3f}" in md and "-0.00 %" not in md

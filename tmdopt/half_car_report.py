@@ -178,6 +178,7 @@ def _baselines_lines(d: dict) -> list:
 def write_half_car_report(out: str, d: dict | None = None, figures: bool = True) -> list:
     """Write HALF_CAR.md, half_car.json, half_car_speed_sweep.csv (and the two PNGs) into ``out``."""
     d = compute_half_car() if d is None else d
+    os.makedirs(out, exist_ok=True)  # as write_outputs: a new folder is made, not a traceback after the work
     figs = {"transmissibility": "fig_half_car_transmissibility.png", "speed_sweep": "fig_half_car_speed_sweep.png"}
     m = d["main"]
     files = []

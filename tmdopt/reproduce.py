@@ -384,10 +384,13 @@ def device_study(tmdopt, starts: int = 8, mu: float = 0.2) -> dict:
              for n, d in zip(DEVICE_ROWS, (r.passive, r.formula, r.design))]
             + [(x.label, x.design, x.params, x.name, x.plant_params, x.feasible) for x in b.values()]):
         m = design.metrics
+        res = b[key].result if key in b else None
+        und = getattr(getattr(res, "result", res), "undetermined", None) or {}
         rows[name] = dict(metrics={k: float(m[k]) for k in ("acc", "sws", "dtl")}, params={k: float(v) for k, v in params.items()},
                           improvement=[100 * (1 - m[k] / r.passive.metrics[k]) for k in ("acc", "sws", "dtl")],
                           feasible=bool(ok), share=share_of_limit(p, m["acc"], limit), plant=key,
-                          tmd=design.tmd is not None, plant_params={k: float(v) for k, v in pp.items()})
+                          tmd=design.tmd is not None, plant_params={k: float(v) for k, v in pp.items()},
+                          undetermined={k: [float(lo), float(hi)] for k, (lo, hi) in und.items()})
     return dict(rows=rows, lq_weights=dict(b["lq"].params), lq_gain=[float(x) for x in b["lq"].result.gain],
                 lq_mass_weights=dict(b["lq_mass"].params), invariant_points=tmdopt.invariant_points(car))
 
@@ -839,6 +842,16 @@ def _report_beyond(d: dict, figs: dict) -> list:
     return L
 
 
+def _undetermined_sentence(rows: dict) -> str:
+    """The rows' tuned values that equally good starts left apart (``undetermined``), as a sentence."""
+    parts = [f"{n}: " + ", ".join(f"{k} {lo:.4g}–{hi:.4g}" for k, (lo, hi) in r["undetermined"].items())
+             for n, r in rows.items() if r.get("undetermined")]
+    if not parts:
+        return ""
+    return ("Not determined, since starts that reach the best objective to 1e-9 put them more than 10 % apart (the "
+            "table shows one of them): " + "; ".join(parts) + ". ")
+
+
 def _report_devices(d: dict, figs: dict) -> list:
     """Is the TMD worth its mass: every device and the LQ limit, one table at the same constraints."""
     dev = d.get("devices")
@@ -852,7 +865,8 @@ def _report_devices(d: dict, figs: dict) -> list:
          "(passive − LQ limit).", ""]
     L.append(_md_table(["design", "% acc / SWS / DTL", "SWS, DTL ≤ passive", "share of LQ limit", "tuned values"],
                        [(n, " / ".join(_fmt(x) for x in r["improvement"]), "yes" if r["feasible"] else "no",
-                         f"{100 * r['share']:.1f} %", ", ".join(f"{k} = {v:.4g}" for k, v in r["params"].items()) or "-")
+                         f"{100 * r['share']:.1f} %", ", ".join(f"{k} = {v:.4g}" + (" (not determined)" if k in r.get("undetermined", {})
+                                                                       else "") for k, v in r["params"].items()) or "-")
                         for n, r in rows.items()]))
     w, mw = dev["lq_weights"], dev["lq_mass_weights"]
     inv = dev["invariant_points"]
@@ -868,6 +882,7 @@ def _report_devices(d: dict, figs: dict) -> list:
           f"series through a massless joint, parallel to K_s and C_b) ends with its damper near its lower bound "
           f"(c_ser = {rows['ISD series']['params']['c_ser']:.3g} N·s/m): "
           f"{100 * rows['ISD series']['share']:.1f} % of the limit, no gain over the retune either. "
+          + _undetermined_sentence(rows) +
           "Two designs exceed 100 %: the ideal skyhook, "
           "which pushes on the inertial frame — no suspension between body and wheel can — and the TMD with a retuned "
           f"suspension, which adds 66.4 kg; with that mass rigidly on the body the LQ limit is "
