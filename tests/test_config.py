@@ -11,7 +11,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from tmdopt import config
 from tmdopt.config import FAST_COMPILE_ENV, FAST_COMPILE_FLAG, fast_compile_wanted, without_fast_compile
 
 pytestmark = pytest.mark.xdist_group("config")
@@ -106,6 +105,12 @@ def test_same_results_with_and_without_the_flag():
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-10, atol=0.0)
 
 
-def test_module_reports_its_own_decision():
-    assert config.fast_compile_applied() in (True, False)
-    assert config.fast_compile_in_effect() == (FAST_COMPILE_FLAG in os.environ.get("XLA_FLAGS", "").split())
+def test_in_effect_also_when_inherited():
+    """fast_compile_in_effect says whether the flag is in XLA_FLAGS, whoever put it there: this import
+    (applied), a parent process (inherited: not applied here), or nobody."""
+    if not fast_compile_wanted({}, __import__("jaxlib").__version__):
+        pytest.skip("this jaxlib is outside the flag's checked range: the flag is never set")
+    code = "from tmdopt import config; print(config.fast_compile_applied(), config.fast_compile_in_effect())"
+    assert _fresh(code, _clean_env()) == "True True"
+    assert _fresh(code, _clean_env(XLA_FLAGS=FAST_COMPILE_FLAG)) == "False True"
+    assert _fresh(code, _clean_env(**{FAST_COMPILE_ENV: "0"})) == "False False"

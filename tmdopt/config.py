@@ -12,13 +12,13 @@ Faster XLA compiles on CPU
     XLA's CPU compiler has two code generators for fused operations: the newer MLIR
     "fusion emitters" (jaxlib's default) and the older elemental emitters. For tmdopt's
     programs (many small fusions: scans over 4x4 to 8x8 matrices, closed-form
-    polynomials) the older ones compile about twice as fast: on the 2-core VM of the
-    benchmarks the first time-domain value+gradient call of one design takes ~2.4 s
-    instead of ~4.5 s, and a cold ``python -m tmdopt.optimize --mu 0.2`` ~8.3 s instead of
-    ~12 s, with the same output. The price is throughput of some large batches: a
-    1000-design time-domain RMS call runs ~1.3x slower, the value+gradient of 10^5 H2
-    designs ~1.5x slower (others are faster; ``python -m tmdopt.bench`` measures both
-    settings side by side). Most waits a person feels are compiles, so importing tmdopt
+    polynomials) the older ones compile in about two thirds of the time: in the committed
+    benchmark (2-core VM, fresh processes) the first time-domain value+gradient call of one
+    design took 1.9 s instead of 3.0 s, and a cold ``python -m tmdopt.optimize --mu 0.2``
+    5.2 s instead of 6.7 s, with the same output. The price is throughput of some large
+    batches: a 1000-design time-domain RMS call ran ~1.3x slower, the value+gradient of
+    10^5 H2 designs ~1.4x slower (others are faster; ``python -m tmdopt.bench`` measures
+    both settings side by side, section ``compile_mode``). Most waits a person feels are compiles, so importing tmdopt
     appends ``--xla_cpu_use_fusion_emitters=false`` (:data:`FAST_COMPILE_FLAG`) to the
     ``XLA_FLAGS`` environment variable, only when all of these hold:
 

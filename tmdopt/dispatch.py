@@ -44,7 +44,6 @@ _SCALAR_TYPES = (float, int, np.float64)
 _PACKED: dict = {}
 _NAMED: dict = {}  # tuple of tree types -> whether all are NamedTuples or None (flattened by hand)
 _SCALAR_SET = frozenset(_SCALAR_TYPES)
-_F64 = np.float64
 MAX_PACKED = 256
 """Distinct (function, structure, static arguments) kept compiled by :func:`scalar_call`."""
 
@@ -85,9 +84,9 @@ def scalar_call(fn, *trees, rest=(), host=False, **static):
     if isinstance(flat, jax.core.Tracer):  # inside a user's trace: cut the traced vector
         return out_def.unflatten(_cut(flat, specs, jnp))
     if make is not None:  # a NamedTuple of float64 scalars: its fields are the vector's entries
-        return make(map(_F64, np.asarray(flat).tolist()))  # (cheaper than iterating the array)
-    if plain:  # float64 scalars (tolist + np.float64: cheaper than iterating the array)
-        return out_def.unflatten([*map(np.float64, np.asarray(flat).tolist())])
+        return make(_host_scalars(flat))
+    if plain:  # float64 scalars
+        return out_def.unflatten([*_host_scalars(flat)])
     return out_def.unflatten(_cut(np.asarray(flat), specs, np))
 
 
@@ -121,7 +120,7 @@ def host_caller(fn, **static):
             if _SCALAR_SET.issuperset(map(type, leaves)):
                 flat = jitted(np.array(leaves, dtype=np.float64))
                 if not isinstance(flat, jax.core.Tracer):
-                    return make(map(_F64, np.asarray(flat).tolist()))
+                    return make(_host_scalars(flat))
         out = scalar_call(fn, *trees, host=True, **static)
         packed = _PACKED.get((fn, types, 0, True, items))  # set where the trees took the packed path
         if entry is None and packed is not None and packed[3][0] is not None:
@@ -131,6 +130,12 @@ def host_caller(fn, **static):
         return out
 
     return call
+
+
+def _host_scalars(flat):
+    """The entries of the JAX vector ``flat`` as numpy float64 scalars (one read-back; ``tolist`` and
+    ``np.float64`` are cheaper than iterating the array)."""
+    return map(np.float64, np.asarray(flat).tolist())
 
 
 def _flatten(trees):

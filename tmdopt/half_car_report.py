@@ -16,8 +16,7 @@ from tmdopt.baselines import share_of_limit
 from tmdopt.half_car_baselines import HALF_CAR_BASELINES, half_car_baselines, half_car_baselines_json, half_car_feasible
 from tmdopt.half_car_plots import plot_speed_sweep, plot_transmissibility
 from tmdopt.half_car_tuning import optimize_half_car
-from tmdopt.report import undetermined_text
-from tmdopt.report import SCHEMA
+from tmdopt.report import SCHEMA, undetermined_text
 from tmdopt.roads import ISO8608
 
 __all__ = ["HALF_CAR_SPEEDS", "compute_half_car", "half_car_report_text", "write_half_car_report"]

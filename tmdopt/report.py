@@ -12,9 +12,10 @@ import numpy as np
 
 from tmdopt.fileio import atomic_write
 from tmdopt.optimize import Design, OptimizeResult, distinct_optima, feasible_against
+from tmdopt.problem import UNDETERMINED_RTOL, UNDETERMINED_SPREAD
 
 __all__ = ["SCHEMA", "baseline_json", "design_json", "device_json", "fmt", "json_metrics", "plot_designs", "plot_ride_diagram",
-           "plot_transmissibility", "result_json", "table", "undetermined_text"]
+           "plot_transmissibility", "result_json", "table", "undetermined_note", "undetermined_of", "undetermined_text"]
 
 SCHEMA = 2
 """Version of the JSON documents (``"schema"`` key). 2: every metrics object uses ``<name>_rms``
@@ -43,25 +44,39 @@ def design_json(design: Design, with_stroke: bool = True) -> dict:
     return out
 
 
+def undetermined_of(result) -> dict:
+    """``{name: (min, max)}`` of :attr:`tmdopt.problem.PlantResult.undetermined` for a PlantResult or a
+    result wrapping one as ``.result`` (:class:`~tmdopt.lq.LQResult`); ``{}`` for any other (a retune,
+    ``None``)."""
+    for r in (result, getattr(result, "result", None)):
+        und = getattr(r, "undetermined", None)
+        if isinstance(und, dict):
+            return und
+    return {}
+
+
+def _rtol_text() -> str:
+    return f"{UNDETERMINED_RTOL:g}".replace("e-0", "e-")  # 1e-9, not 1e-09
+
+
+def undetermined_note() -> str:
+    """The rule of :func:`tmdopt.problem.undetermined_names` in words (its default tolerances)."""
+    return (f"starts that reach the best objective to {_rtol_text()} put them more than "
+            f"{round(100 * (UNDETERMINED_SPREAD - 1))} % apart")
+
+
 def undetermined_text(results) -> str:
     """One line naming the tuned values that equally good starts did not pin down
     (:attr:`tmdopt.problem.PlantResult.undetermined`), ``""`` if none.
 
     Args:
-        results: ``{label: result}``: a :class:`~tmdopt.problem.PlantResult`, or a result wrapping one
-            as ``.result`` (:class:`~tmdopt.lq.LQResult`); others (retunes, ``None``) are skipped.
+        results: ``{label: result}``, each as :func:`undetermined_of` takes it.
     """
-    parts = []
-    for label, r in results.items():
-        und = getattr(r, "undetermined", None)
-        if not isinstance(und, dict):
-            und = getattr(getattr(r, "result", None), "undetermined", None)
-        und = und if isinstance(und, dict) else {}
-        if und:
-            parts.append(f"{label}: " + ", ".join(f"{k} {lo:.4g}-{hi:.4g}" for k, (lo, hi) in und.items()))
+    parts = [f"{label}: " + ", ".join(f"{k} {lo:.4g}-{hi:.4g}" for k, (lo, hi) in und.items())
+             for label, und in ((label, undetermined_of(r)) for label, r in results.items()) if und]
     if not parts:
         return ""
-    return ("not determined (starts that reach the best objective to 1e-9 put these values over this range; "
+    return (f"not determined (starts that reach the best objective to {_rtol_text()} put these values over this range; "
             "the printed value is one of them): " + "; ".join(parts))
 
 
@@ -78,7 +93,7 @@ def device_json(baseline, constraints) -> dict:
     if inner is not None and hasattr(inner, "converged"):
         out.update(converged=bool(inner.converged), at_bound=list(inner.at_bound),
                    multipliers={k: float(v) for k, v in inner.multipliers.items()},
-                   undetermined={k: [lo, hi] for k, (lo, hi) in getattr(inner, "undetermined", {}).items()})
+                   undetermined={k: [lo, hi] for k, (lo, hi) in undetermined_of(inner).items()})
     if hasattr(r, "gain"):
         out["weights"] = {k: float(v) for k, v in r.weights.items()}
         out["gain"] = [float(x) for x in np.asarray(r.gain)]

@@ -29,6 +29,7 @@ import numpy as np
 from tmdopt.cli import check_output_folder, run
 from tmdopt.half_car_baselines import HALF_CAR_BASELINES
 from tmdopt.half_car_report import HALF_CAR_SPEEDS, compute_half_car, write_half_car_report
+from tmdopt.report import undetermined_note, undetermined_of
 
 MUS = (0.02, 0.05, 0.10, 0.20)
 #: The paper's Table 4 (random road): % improvement of acc, SWS, DTL.
@@ -384,8 +385,7 @@ def device_study(tmdopt, starts: int = 8, mu: float = 0.2) -> dict:
              for n, d in zip(DEVICE_ROWS, (r.passive, r.formula, r.design))]
             + [(x.label, x.design, x.params, x.name, x.plant_params, x.feasible) for x in b.values()]):
         m = design.metrics
-        res = b[key].result if key in b else None
-        und = getattr(getattr(res, "result", res), "undetermined", None) or {}
+        und = undetermined_of(b[key].result) if key in b else {}
         rows[name] = dict(metrics={k: float(m[k]) for k in ("acc", "sws", "dtl")}, params={k: float(v) for k, v in params.items()},
                           improvement=[100 * (1 - m[k] / r.passive.metrics[k]) for k in ("acc", "sws", "dtl")],
                           feasible=bool(ok), share=share_of_limit(p, m["acc"], limit), plant=key,
@@ -848,8 +848,7 @@ def _undetermined_sentence(rows: dict) -> str:
              for n, r in rows.items() if r.get("undetermined")]
     if not parts:
         return ""
-    return ("Not determined, since starts that reach the best objective to 1e-9 put them more than 10 % apart (the "
-            "table shows one of them): " + "; ".join(parts) + ". ")
+    return f"Not determined, since {undetermined_note()} (the table shows one of them): " + "; ".join(parts) + ". "
 
 
 def _report_devices(d: dict, figs: dict) -> list:
