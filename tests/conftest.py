@@ -10,8 +10,6 @@ import atexit
 import faulthandler
 import os
 import shutil
-import subprocess
-import sys
 import tempfile
 
 import jax
@@ -98,19 +96,12 @@ def paper_optimum():
     return tmdopt.optimize(0.2, starts=8)
 
 
-# A worker that dies in the middle of a test (seen in many whole-suite runs until a test's faulthandler
-# watchdog was found armed in the worker, see _no_watchdog_outlives_its_test; README, Compilation cache)
-# fails that test with "worker crashed"
-# and the run goes on in a new worker. At the end the controller runs each crashed test again, alone, in a
-# fresh process: if every failure of the run was such a crash and every rerun passes, the run passes, and
-# the summary says which tests crashed their worker. A failed assertion is never rerun, and a test that also
-# fails or crashes alone fails the run.
-#
-# Kept as a safety net after that cause was found: every xdist worker writes Python's fault handler output
-# (the stack of every thread at a fatal signal) to its own file in a folder made here for the session
-# (inherited by the workers, removed at exit); the summary prints the file of each worker that died, so a
-# native crash leaves its traceback in the CI log instead of nothing.
-_CRASHED, _FAILED, _RERUN = [], set(), {}
+# A worker that dies in the middle of a test fails that test with "worker crashed" (pytest-xdist), and
+# the run fails: a crash is never rerun into a pass. So that a native crash leaves its traceback in the CI
+# log instead of nothing, every xdist worker writes Python's fault handler output (the stack of every thread
+# at a fatal signal) to its own file in a folder made here for the session (inherited by the workers,
+# removed at exit); the summary prints the file of each worker that died.
+_CRASHED = []
 
 
 @pytest.fixture(autouse=True)
@@ -156,31 +147,9 @@ def pytest_handlecrashitem(crashitem, report, sched):  # pytest-xdist, in the co
     _CRASHED.append(crashitem)
 
 
-def pytest_runtest_logreport(report):
-    if report.failed and report.nodeid not in _CRASHED:
-        _FAILED.add(report.nodeid)
-
-
-def pytest_sessionfinish(session, exitstatus):
-    if not _CRASHED or _FAILED or hasattr(session.config, "workerinput") or exitstatus != pytest.ExitCode.TESTS_FAILED:
-        return
-    for nodeid in _CRASHED:
-        test = nodeid.rsplit("@", 1)[0] if "@" in nodeid.split("::")[-1] else nodeid  # xdist adds "@group"
-        p = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-n", "0", test],
-                           capture_output=True, text=True, cwd=str(session.config.rootpath))
-        _RERUN[nodeid] = (p.returncode, p.stdout.strip().splitlines()[-1:] or [""])
-    if all(rc == 0 for rc, _ in _RERUN.values()):
-        session.exitstatus = pytest.ExitCode.OK
-        stats = getattr(session.config.pluginmanager.get_plugin("terminalreporter"), "stats", {})
-        for rep in [r for r in stats.get("failed", []) if r.nodeid in _CRASHED]:  # counted apart in the last line
-            stats["failed"].remove(rep)
-            stats.setdefault("passed alone after a worker crash", []).append(rep)
-
-
 def pytest_terminal_summary(terminalreporter):
     if _CRASHED:
         for line in _fault_reports():
             terminalreporter.write_line(line)
-    for nodeid, (rc, last) in _RERUN.items():
-        terminalreporter.write_line(f"worker crash: {nodeid} crashed its worker; alone in a fresh process it "
-                                    f"{'passed' if rc == 0 else 'FAILED'} ({last[0]})")
+    for nodeid in _CRASHED:
+        terminalreporter.write_line(f"worker crash: {nodeid} crashed its worker (the run fails)")
