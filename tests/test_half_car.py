@@ -242,3 +242,25 @@ def test_half_car_vehicle_file(tmp_path, capsys):
     assert "bus.toml" in err and "half_car" in err and err.count("\n") == 1, err
     assert main(["--model", "half_car", "--car", "golden_car"]) == 2
     assert "no [half_car] section" in capsys.readouterr().err
+
+
+@given(st.floats(1.0, 60.0), st.floats(1.0, 60.0))
+def test_speed_lives_in_the_road(own, other):
+    """A RoadPSD carries its speed: a contradicting ``speed=`` is refused (it used to tune at the road's
+    speed and report the other, with its wheelbase delay), an equal one is accepted."""
+    road = tmdopt.ISO8608("C", own)
+    if own != other:
+        with pytest.raises(ValueError, match="contradicts the road's own speed"):
+            half_car_metrics(HalfCar(), road, speed=other)
+        with pytest.raises(ValueError, match="contradicts the road's own speed"):
+            tmdopt.half_car_problem(0.1, road=road, speed=other, starts=1)
+    m = half_car_metrics(HalfCar(), road, speed=own)
+    assert m == half_car_metrics(HalfCar(), road)
+
+
+def test_half_car_result_reports_the_speed_it_was_tuned_at():
+    road = tmdopt.ISO8608("C", 20.0)
+    with pytest.raises(ValueError, match="speed=30.0 contradicts"):
+        tmdopt.optimize_half_car(0.1, road=road, speed=30.0, starts=1)
+    problem, setup = tmdopt.half_car_problem(0.1, road=road, speed=20.0, starts=1)
+    assert setup.speed == 20.0 == float(problem.data["input"].speed)

@@ -36,7 +36,7 @@ import numpy as np
 from tmdopt import checks
 from tmdopt.builder import Damper, Mass, Model, Point, RigidBody, Spring, acc, force, rel
 from tmdopt.models import TMD
-from tmdopt.problem import Plant, excitation_of, metric_vector, road_inputs, spectral_band
+from tmdopt.problem import Plant, check_speed, excitation_of, metric_vector, road_inputs, spectral_band
 from tmdopt.simulate import SimOutput, simulate_ss
 
 __all__ = [
@@ -240,6 +240,7 @@ def half_car_metrics(car: HalfCar, road, tmds=(), *, speed=None, band=None) -> d
     plant = half_car_plant(n)
     excitation = excitation_of(road)
     road.check() if hasattr(road, "check") else None
+    check_speed(road, speed)
     if excitation in ("sine", "profile"):
         if speed is None:
             raise ValueError(f"speed (m/s) is needed for a {type(road).__name__} input")

@@ -30,7 +30,7 @@ from tmdopt import checks
 from tmdopt.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_params, half_car_plant
 from tmdopt.models import QuarterCar
 from tmdopt.optimize import status_text
-from tmdopt.problem import MAX_STARTS, Constraint, canonical_tune, halton, prepare, resolve_bounds, solve
+from tmdopt.problem import MAX_STARTS, Constraint, canonical_tune, check_speed, halton, prepare, resolve_bounds, solve
 from tmdopt.roads import ISO8608, RoadPSD
 from tmdopt.solver import SolverOptions
 from tmdopt.tuning import paper_tmd
@@ -142,7 +142,8 @@ def half_car_problem(mu: float = 0.1, car: HalfCar | None = None, road=None, *, 
     checks.positive("mu", mu, scalar=True)
     road = ISO8608("C", 20.0) if road is None else road
     if isinstance(road, RoadPSD):
-        speed = float(road.speed) if speed is None else speed
+        check_speed(road, speed)
+        speed = float(road.speed)
     tune = canonical_tune(tune, True, HALF_CAR_VARIABLES)
     m_tmd = float(mu) * float(car.mb)
     defaults = half_car_default_bounds(car, m_tmd)

@@ -816,6 +816,27 @@ def _check_metrics_available(plant: Plant, excitation: str, weights, constraints
         raise ValueError("wk_acc is not available for a plant with a wheelbase delay (the half car); use acc")
 
 
+def check_speed(road, speed) -> None:
+    """Refuse a ``speed`` that contradicts the speed a RoadPSD carries (the speed lives in one place).
+
+    A :class:`~tmdopt.roads.RoadPSD` is a spectrum *at* its ``speed``: passing another ``speed`` beside
+    it would tune at one speed and report another. ``speed=None``, a speed equal to the road's, and
+    traced values (checked by the caller's own program) pass.
+
+    Raises:
+        ValueError: ``speed`` differs from ``road.speed``.
+    """
+    if speed is None or not isinstance(road, RoadPSD):
+        return
+    try:
+        given, own = float(speed), float(road.speed)
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        return
+    if given != own:
+        raise ValueError(f"speed={speed!r} contradicts the road's own speed {own:g} m/s (a RoadPSD carries its speed: "
+                         f"pass the road at {given:g} m/s instead, e.g. road._replace(speed={given:g}))")
+
+
 def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_params: Mapping, tune: Sequence[str],
             objective="acc", constraints=PASSIVE_CONSTRAINTS, bounds=None, defaults: Mapping, x0,
             companions: Mapping | None = None, t_start: float = 0.0, band=None, linear: Sequence[str] = (),
@@ -852,6 +873,7 @@ def prepare(plant: Plant, params: Mapping, road, *, reference: Plant, reference_
         road.check()
     if excitation == "profile":
         _check_profile(road, t_start)
+    check_speed(road, speed)
     tune = tuple(tune)
     for v in tune:
         if v not in params:
