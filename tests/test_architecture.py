@@ -57,7 +57,7 @@ def test_no_module_imports_another_modules_private_names():
 
 def test_checker_can_fail(tmp_path):
     p = tmp_path / "x.py"
-    p.write_text("from tmdopt.optimize import _Structure\nimport tmdopt.simulate as s\ns._grid\nfrom tmdopt import _io\n")
+    p.write_text("from tmdopt.tuning.optimize import _Structure\nimport tmdopt.simulate as s\ns._grid\nfrom tmdopt import _io\n")
     bad = _private_imports(p, "tmdopt.x")
     assert len(bad) == 3, bad
     assert any("_Structure" in b for b in bad) and any("_grid" in b for b in bad) and any("_io" in b for b in bad)
@@ -77,22 +77,111 @@ def test_no_function_over_100_lines_outside_builder_model():
     assert not long, "\n".join(long)
 
 
-def test_every_public_name_of_shadowed_modules_is_reachable_from_tmdopt():
-    """tmdopt.optimize, tmdopt.simulate and tmdopt.sweep are functions at the top level; every public
-    name of those modules (and of the tuning layer) is reachable as tmdopt.NAME and listed in __all__."""
-    import importlib
-    import inspect
+LAYERS = ("cli", "reproduce", "bench", "reports", "devices", "studies", "files", "tuning", "models", "systems",
+          "roads", "core")
+"""The subpackages, top layer first (pyproject.toml's [tool.importlinter] contract orders them)."""
 
-    for mod_name in ("optimize", "simulate", "sweep", "problem", "solver", "baselines", "discretization"):
-        mod = importlib.import_module(f"tmdopt.{mod_name}")
-        for n, v in vars(mod).items():
-            if n.startswith("_") or inspect.ismodule(v) or n in ("main", "annotations"):
-                continue
-            if getattr(v, "__module__", mod.__name__) not in (mod.__name__, None) and not n.isupper():
-                continue  # imported from elsewhere (checked in its own module)
-            assert hasattr(tmdopt, n), f"tmdopt.{mod_name}.{n} is not reachable as tmdopt.{n}"
-            assert n in tmdopt.__all__, f"{n} missing from tmdopt.__all__"
+COMMAND_ENTRIES = {"tmdopt.optimize", "tmdopt.road", "tmdopt.validate", "tmdopt.__main__", "tmdopt.reproduce.__main__",
+                   "tmdopt.bench.__main__"}
+"""``python -m`` entry points: three lines each, into :mod:`tmdopt.cli`."""
+
+MAX_LINES = 600
+
+
+def test_imports_point_down_the_layers():
+    """pyproject.toml's import-linter contract: every import (direct or through a chain) points down."""
+    from importlinter.cli import lint_imports
+
+    assert lint_imports(config_filename=str(ROOT.parent / "pyproject.toml"), no_cache=True) == 0
+
+
+def test_no_import_cycles():
+    import grimp
+
+    graph = grimp.build_graph("tmdopt")
+    cycles = []
+    for a in sorted(graph.modules - {"tmdopt"}):
+        for b in graph.find_modules_directly_imported_by(a) - {"tmdopt"}:
+            chain = graph.find_shortest_chain(importer=b, imported=a)
+            if chain and "tmdopt" not in chain:
+                cycles.append(f"{a} -> " + " -> ".join(chain))
+    assert not cycles, "\n".join(cycles)
+
+
+def test_every_module_is_in_a_layer():
+    """The folder tree is the architecture: beside the subpackages only config and the command entries."""
+    top = {p.stem for p in ROOT.glob("*.py")} - {"__init__"}
+    assert top == {"config", "optimize", "road", "validate", "__main__"}, top
+    assert {p.name for p in ROOT.iterdir() if p.is_dir() and (p / "__init__.py").exists()} == set(LAYERS)
+
+
+def test_no_module_over_600_lines():
+    """Modules do one job (the builder's Model class aside: its lines are not counted)."""
+    long = []
+    for p in SOURCES:
+        tree = ast.parse(p.read_text())
+        n = len(p.read_text().splitlines())
+        for cls in [c for c in tree.body if isinstance(c, ast.ClassDef) and c.name == "Model"]:
+            n -= cls.end_lineno - cls.lineno + 1
+        if n > MAX_LINES:
+            long.append(f"{_module_name(p)}: {n} lines")
+    assert not long, "\n".join(long)
+
+
+def test_only_commands_have_a_main():
+    """No library module keeps a main(): the commands live in tmdopt.cli."""
+    bad = []
+    for p in SOURCES:
+        name = _module_name(p)
+        if name.startswith("tmdopt.cli.") or name in COMMAND_ENTRIES:
+            continue
+        tree = ast.parse(p.read_text())
+        if any(isinstance(n, ast.FunctionDef) and n.name == "main" for n in tree.body):
+            bad.append(name)
+        if any(isinstance(n, ast.If) and "__main__" in ast.unparse(n.test) for n in tree.body):
+            bad.append(f"{name} (if __name__ == '__main__')")
+    assert not bad, bad
+
+
+def test_command_entries_are_thin():
+    for name in COMMAND_ENTRIES:
+        path = ROOT.parent / (name.replace(".", "/") + ".py")
+        tree = ast.parse(path.read_text())
+        imports = [n for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))]
+        assert all(getattr(n, "module", "") in ("tmdopt.cli." + name.split(".")[-1], "tmdopt.cli.main", None)
+                   or n.module.startswith("tmdopt.cli.") for n in imports if isinstance(n, ast.ImportFrom)), name
+
+
+def test_curated_top_level():
+    """The top level holds what a notebook needs (at most ~80 names); no top-level name is also a
+    module of the package (``tmdopt.optimize`` aside: its module is only ``python -m tmdopt.optimize``'s
+    entry, never imported)."""
+    import importlib.util
+
+    assert len(tmdopt.__all__) <= 80, len(tmdopt.__all__)
+    assert sorted(set(tmdopt.__all__)) == sorted(tmdopt.__all__)
     assert all(hasattr(tmdopt, n) for n in tmdopt.__all__)
+    shadows = [n for n in tmdopt.__all__ if n != "optimize" and importlib.util.find_spec(f"tmdopt.{n}") is not None]
+    assert not shadows, shadows
+    public = {n for n in vars(tmdopt) if not n.startswith("_")}
+    assert public - set(tmdopt.__all__) <= set(LAYERS) | {"config"}, public - set(tmdopt.__all__) - set(LAYERS)
+
+
+def test_every_constant_has_one_value():
+    """A constant name bound in two modules is the same constant (one name, one value)."""
+    import importlib
+
+    values = {}
+    for p in SOURCES:
+        name = _module_name(p)
+        if name in COMMAND_ENTRIES:
+            continue
+        mod = importlib.import_module(name)
+        for k, v in vars(mod).items():
+            if k.isupper() and not k.startswith("_") and isinstance(v, (int, float, str, tuple)):
+                values.setdefault(k, {}).setdefault(repr(v), []).append(name)
+    clashes = {k: v for k, v in values.items() if len(v) > 1}
+    assert not clashes, clashes
 
 
 def test_optimize_help_names_only_paths_that_exist():

@@ -1,4 +1,4 @@
-"""wk_acc objective (ISO 2631-1 a_w) and the fair baselines of tmdopt.optimize.
+"""wk_acc objective (ISO 2631-1 a_w) and the fair baselines of tmdopt.tuning.optimize.
 
 References are independent: the Wk filter is rebuilt here from the standard's four analogue
 sections with scipy.signal.tf2ss, cascaded with tests/reference.py's quarter car (Newton's law) and
@@ -17,7 +17,8 @@ from scipy.optimize import minimize
 from scipy.signal import tf2ss
 
 import tmdopt
-from tmdopt.optimize import main, metrics_of, optimize
+from tmdopt.cli.optimize import main
+from tmdopt.tuning.optimize import metrics_of, optimize
 
 from reference import cars, qc_relative_ss, tmd_from, tmd_ratios
 
@@ -171,7 +172,7 @@ def test_cli_bad_baselines_exit_2(capsys):
 
 
 def test_wk_not_available_for_profile():
-    from tmdopt.profiles import sampled_profile
+    from tmdopt.roads.profiles import sampled_profile
 
     prof = sampled_profile(np.zeros(100), 1e-3)
     with pytest.raises(ValueError, match="wk_acc"):

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from tmdopt.baselines import BASELINES, parse_baselines, share_of_limit
+from tmdopt.devices.baselines import BASELINES, parse_baselines, share_of_limit
 
 
 def test_share_of_limit():

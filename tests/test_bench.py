@@ -140,7 +140,7 @@ def test_cli_errors_exit_2_without_traceback(tmp_path):
     (["--out", "/etc/passwd/sub"], "--out"),
 ])
 def test_bad_options_exit_2_before_work(argv, opt, capsys, monkeypatch):
-    import tmdopt.bench as B
+    import tmdopt.cli.bench as B
 
     def no_work(*a, **k):
         raise AssertionError("bench ran before checking its options")
@@ -154,7 +154,7 @@ def test_bad_options_exit_2_before_work(argv, opt, capsys, monkeypatch):
 
 def test_compile_mode_table_from_a_result():
     """The compile-mode section's table: one row per measure, the ratio of the two settings' medians."""
-    import tmdopt.bench as B
+    import tmdopt.bench.suite as B
 
     def spread(v):
         return {"median": v, "min": v * 0.9, "max": v * 1.1, "repeats": 3}

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tmdopt
-from tmdopt.builder import Damper, Inerter, Mass, Model, Point, RigidBody, Spring, acc, disp, force, rel, vel
+from tmdopt.systems.builder import Damper, Inerter, Mass, Model, Point, RigidBody, Spring, acc, disp, force, rel, vel
 
 ROADS = ("road_front", "road_rear")
 
@@ -110,7 +110,7 @@ def test_single_road_body_uses_translation():
     p = dict(M=1200.0, I=2000.0, mwf=40.0, mwr=45.0, mt=30.0, xf=1.2, xr=-1.4, s=0.3, ksf=3e4, ksr=2.5e4,
              ktf=2e5, ktr=2e5, kt=1e4, cf=2000.0, cr=1800.0, ctf=100.0, ct=300.0)
     two = half_car()
-    one = tmdopt.builder.replace(two, springs=tuple(s._replace(b="road") if s.b in ROADS else s for s in two.springs),
+    one = tmdopt.systems.builder.replace(two, springs=tuple(s._replace(b="road") if s.b in ROADS else s for s in two.springs),
                                  dampers=tuple(d._replace(b="road") if d.b in ROADS else d for d in two.dampers),
                                  roads=("road",))
     np.testing.assert_array_equal(np.asarray(one.road_shapes(p))[:, 0], [1, 1, 1, 1, 0])

@@ -1,4 +1,4 @@
-"""The persistent compilation cache (tmdopt.compile_cache).
+"""The persistent compilation cache (tmdopt.core.compile_cache).
 
 Fast tests: the folder rule, the environment switch, and the verified entry format (a
 truncated, garbled or foreign entry is a miss). Slow tests (subprocesses): a cached second
@@ -19,7 +19,7 @@ import jaxlib
 import numpy as np
 import pytest
 
-from tmdopt import compile_cache as cc
+from tmdopt.core import compile_cache as cc
 
 
 def test_folder_is_keyed_by_versions_and_machine(monkeypatch, tmp_path):
@@ -142,7 +142,7 @@ def test_whole_program_is_stored_loaded_untraced_and_verified(tmp_path):
 
 _LAPACK_CHILD = """
 import sys, numpy as np, jax, jax.numpy as jnp
-from tmdopt import compile_cache as cc
+from tmdopt.core import compile_cache as cc
 traced = []
 def fn(a, b):
     traced.append(1)
@@ -211,7 +211,7 @@ def test_static_text_is_complete_or_none():
     import tmdopt
 
     lq = tmdopt.half_car_device_plant("lq")
-    assert cc.static_text(lq) is not None and "tmdopt.half_car_baselines.half_car_lq_closed_loop" in cc.static_text(lq)
+    assert cc.static_text(lq) is not None and "tmdopt.devices.half_car.half_car_lq_closed_loop" in cc.static_text(lq)
     assert cc.static_text(lq) == cc.static_text(tmdopt.half_car_device_plant("lq"))
     assert cc.static_text(lq) != cc.static_text(tmdopt.half_car_device_plant("isd_series"))
     for bad in (lambda x: x, object(), np.zeros(3), jnp.ones(2), (1.0, lambda: 0), {"a": object()},

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import tmdopt
-from tmdopt.__main__ import main
+from tmdopt.cli.table import main
 
 
 def run(*args):

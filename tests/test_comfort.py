@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tmdopt
-from tmdopt import comfort
+from tmdopt.models import comfort
 from reference import cars, qc_relative_ss, qc_road_response, tmd_from, tmd_ratios
 
 ROAD = tmdopt.ISO8608("C", speed=20.0)

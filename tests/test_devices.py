@@ -1,4 +1,4 @@
-"""tmdopt.devices: ISD, TMDI and skyhook presets against independent scipy models built from M, C, K by
+"""tmdopt.devices.catalog: ISD, TMDI and skyhook presets against independent scipy models built from M, C, K by
 hand, and their tuning against the passive retune."""
 
 import jax
@@ -9,19 +9,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401
-from tmdopt.devices import DEVICES, device_params, device_plant, tune_device
-from tmdopt.models import QuarterCar
-from tmdopt.optimize import optimize
-from tmdopt.problem import metric_vector
-from tmdopt.roads import ISO8608
-from tmdopt.report import undetermined_text
+from tmdopt.devices.catalog import DEVICES, device_params, device_plant, tune_device
+from tmdopt.models.quarter_car import QuarterCar
+from tmdopt.tuning.optimize import optimize
+from tmdopt.models.plant import metric_vector
+from tmdopt.roads.psd import ISO8608
+from tmdopt.reports.report import undetermined_text
 
 ROAD = ISO8608("C", 20.0)
 
 
 def _hand_matrices(name, p):
     """M, C, K, the road damping vector Cr and the output rows (in [x; v], x relative to the road, v
-    absolute) written out from the equations of motion in tmdopt.devices' docstring."""
+    absolute) written out from the equations of motion in tmdopt.devices.catalog' docstring."""
     mb, mw, ks, cb, kt, ct = (p[k] for k in ("mb", "mw", "ks", "cb", "kt", "ct"))
     if name == "tmdi":
         mt, kd, cd, b = p["m_tmd"], p["k_tmd"], p["c_tmd"], p["b_tmdi"]

@@ -1,4 +1,4 @@
-"""tmdopt.dispatch.scalar_call: designs given as Python numbers take one packed argument,
+"""tmdopt.core.dispatch.scalar_call: designs given as Python numbers take one packed argument,
 with the same results as the ordinary path (arrays) to an ulp or two, and every input check kept."""
 
 import jax
@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tmdopt
-from tmdopt import dispatch
-from tmdopt.models import TMD
+from tmdopt.core import dispatch
+from tmdopt.models.quarter_car import TMD
 
 CAR = tmdopt.QuarterCar.paper()
 
@@ -183,7 +183,7 @@ def _raises(fn, *args) -> bool:
 @settings(deadline=None, max_examples=300)
 @given(values=st.lists(_ANY_VALUE, min_size=1, max_size=4))
 def test_plain_float_predicates_accept_only_what_the_full_checks_accept(values):
-    from tmdopt import checks
+    from tmdopt.core import checks
 
     if checks.plain_positive(*values):
         assert not any(_raises(checks.field, "x", v) or _raises(checks.positive, "x", v) for v in values)
@@ -196,7 +196,7 @@ def test_plain_float_predicates_accept_only_what_the_full_checks_accept(values):
 def test_check_methods_with_the_fast_path_raise_exactly_when_the_field_checks_do(values, which):
     """QuarterCar / TMD / RoadPSD / Sine .check(): the plain-float shortcut changes nothing (same
     accept/reject as running checks.field + positive / nonnegative on every field)."""
-    from tmdopt import checks
+    from tmdopt.core import checks
 
     good = [332.0, 40.0, 25000.0, 1500.0, 200000.0, 0.0]
     fields = values if which < 0 else [values[i] if i == which else good[i] for i in range(6)]  # all random, or one

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from tmdopt import cluster
+from tmdopt.studies import cluster
 
 
 def _check(run, expected):

@@ -142,6 +142,6 @@ def test_no_nan_gradient_at_zero_output():
     # use the generic API with a zero output row) has a finite zero gradient
     def f(c):
         ss = tmdopt.StateSpace(jnp.array([[-c]]), jnp.ones((1, 1)), jnp.zeros((1, 1)), jnp.zeros((1, 1)))
-        return tmdopt.analysis.safe_sqrt(tmdopt.h2_squared(ss))[0]
+        return tmdopt.models.analysis.safe_sqrt(tmdopt.h2_squared(ss))[0]
 
     assert float(jax.grad(f)(2.0)) == 0.0

@@ -12,9 +12,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tmdopt
-from tmdopt.analysis import chunked_elementwise
-from tmdopt.builder import acc, disp, force, rel, vel
-from tmdopt.h2 import road_h2_squared
+from tmdopt.core.batching import chunked_elementwise
+from tmdopt.systems.builder import acc, disp, force, rel, vel
+from tmdopt.systems.h2 import road_h2_squared
 from reference import cars, qc_relative_ss, tmd_from, tmd_ratios
 
 QC = tmdopt.quarter_car_model(True)
@@ -91,7 +91,7 @@ def test_batched_chunked_equals_unchunked_values_and_gradients():
     road = tmdopt.ISO8608("C", 20.0)
 
     def fn(car, tmd, road):
-        return tmdopt.analysis._h2_metrics.__wrapped__(car, tmd, road, "astrom")
+        return tmdopt.models.analysis._h2_metrics.__wrapped__(car, tmd, road, "astrom")
 
     def obj(x, chunk):
         tmd = tmdopt.TMD(33.2, x[0], x[1])

@@ -13,10 +13,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tmdopt
-from tmdopt.half_car import (HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_params,
+from tmdopt.models.half_car import (HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_params,
                              half_car_plant, half_car_simulate)
-from tmdopt.h2 import delayed_h2_squared
-from tmdopt.problem import delayed_profile
+from tmdopt.systems.h2 import delayed_h2_squared
+from tmdopt.models.plant import delayed_profile
 from reference import half_car_fields, scipy_delayed_variances
 
 cars = half_car_fields.map(lambda d: HalfCar(**d))
@@ -153,7 +153,7 @@ def test_optimizer_matches_multistart_scipy_slsqp():
     the same bounds) by scipy SLSQP on scipy's delayed-H2 variances, from the same starts."""
     from scipy.optimize import minimize
 
-    from tmdopt.half_car_tuning import half_car_problem, optimize_half_car
+    from tmdopt.tuning.half_car import half_car_problem, optimize_half_car
 
     car, road, mu = HalfCar.example(), tmdopt.ISO8608("C", 20.0), 0.1
     r = optimize_half_car(mu, car, road, starts=4)
@@ -205,7 +205,7 @@ def test_half_car_cli_in_process(tmp_path, capsys):
     assert main(["--model", "half_car", "--mu", "0.1", "--starts", "2", "--json", str(out)]) == 0
     import json
     j = json.loads(out.read_text())
-    assert j["schema"] == tmdopt.report.SCHEMA and j["config"]["model"] == "half_car"
+    assert j["schema"] == tmdopt.reports.report.SCHEMA and j["config"]["model"] == "half_car"
     assert set(j["learned"]["params"]) == {"k_tmd", "c_tmd", "s_tmd"}
     assert -1.4 <= j["learned"]["params"]["s_tmd"] <= 1.2
     for bad, msg in ((["--speeds", "10"], "only with --model half_car"),

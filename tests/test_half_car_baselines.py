@@ -1,4 +1,4 @@
-"""Half-car baselines (tmdopt.half_car_baselines): every device model against a hand-built absolute-
+"""Half-car baselines (tmdopt.devices.half_car): every device model against a hand-built absolute-
 coordinate M, C, K model; the LQ half car's gain and closed-loop RMS against scipy's Riccati solver and
 scipy's delayed Gramian; the tuned rows against each other (a device that contains the retune is
 never worse); the CLI's table and JSON."""
@@ -14,12 +14,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tmdopt
-from tmdopt.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics
-from tmdopt.half_car_baselines import (HALF_CAR_LQ_VARIABLES, half_car_baselines, half_car_device_params,
+from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics
+from tmdopt.devices.half_car import (HALF_CAR_LQ_VARIABLES, half_car_baselines, half_car_device_params,
                                        half_car_device_plant, half_car_lq_gain, half_car_lq_params,
                                        parse_half_car_baselines)
-from tmdopt.problem import metric_vector
-from tmdopt.roads import ISO8608
+from tmdopt.models.plant import metric_vector
+from tmdopt.roads.psd import ISO8608
 from reference import half_car_fields, scipy_delayed_variances
 
 ROAD = ISO8608("C", 20.0)
@@ -177,7 +177,7 @@ def test_half_car_cli_baselines_and_their_order(tmp_path, capsys):
     """``--model half_car --baselines retune,isd,lq``: the table and JSON; the ISD (started from the retune
     with b off) is never worse than the retune; the LQ limit (heave and pitch also <= passive) is below every
     column in its feasible set; shares as defined; bad options exit 2 with one line."""
-    from tmdopt.optimize import main
+    from tmdopt.cli.optimize import main
 
     path = tmp_path / "hc.json"
     assert main(["--model", "half_car", "--mu", "0.1", "--starts", "2", "--baselines", "retune,isd,lq", "--json",

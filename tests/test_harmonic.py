@@ -1,4 +1,4 @@
-"""tmdopt.harmonic: exact response peak vs a dense numpy grid of tests/reference.py responses refined
+"""tmdopt.studies.harmonic: exact response peak vs a dense numpy grid of tests/reference.py responses refined
 by scipy minimize_scalar, the 2 Hz-tuned TMD vs the absorber closed form, and the sine story."""
 
 import math
@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
 import tmdopt
-from tmdopt.harmonic import harmonic_optimize, peak_response, response_at, sine_story
+from tmdopt.studies.harmonic import harmonic_optimize, peak_response, response_at, sine_story
 
 from reference import cars, qc_road_response, tmd_from, tmd_ratios
 

@@ -1,4 +1,4 @@
-"""The quarter car's invariant points (tmdopt.models.invariant_points, the points the transmissibility
+"""The quarter car's invariant points (tmdopt.models.quarter_car.invariant_points, the points the transmissibility
 plot marks) checked numerically on random suspensions: passive, ISD, LQ-controlled; and how a TMD moves them."""
 
 import jax
@@ -8,10 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401
-from tmdopt.devices import device_params, device_plant
-from tmdopt.lq import lq_params, lq_plant
-from tmdopt.models import TMD, QuarterCar, invariant_points, quarter_car_params
-from tmdopt.problem import quarter_car_plant, road_transmissibility
+from tmdopt.devices.catalog import device_params, device_plant
+from tmdopt.devices.lq import lq_params, lq_plant
+from tmdopt.models.quarter_car import TMD, QuarterCar, invariant_points, quarter_car_params
+from tmdopt.models.plant import quarter_car_plant, road_transmissibility
 
 _H = jax.jit(road_transmissibility, static_argnums=0)
 

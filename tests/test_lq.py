@@ -1,4 +1,4 @@
-"""tmdopt.lq: the LQ-controlled active quarter car and the constrained LQ limit, against scipy."""
+"""tmdopt.devices.lq: the LQ-controlled active quarter car and the constrained LQ limit, against scipy."""
 
 import jax
 import numpy as np
@@ -9,10 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401
-from tmdopt.lq import lq_limit, lq_params, lq_plant
-from tmdopt.models import QuarterCar
-from tmdopt.problem import metric_vector
-from tmdopt.roads import ISO8608
+from tmdopt.devices.lq import lq_limit, lq_params, lq_plant
+from tmdopt.models.quarter_car import QuarterCar
+from tmdopt.models.plant import metric_vector
+from tmdopt.roads.psd import ISO8608
 
 ROAD = ISO8608("C", 20.0)
 

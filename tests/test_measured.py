@@ -1,11 +1,11 @@
-"""Measured road profiles (tmdopt.measured): reading, PSD, ISO 8608 fit, time-domain metrics of a file."""
+"""Measured road profiles (tmdopt.roads.measured): reading, PSD, ISO 8608 fit, time-domain metrics of a file."""
 
 import numpy as np
 import pytest
 import scipy.signal
 
 import tmdopt
-from tmdopt.measured import (MIN_SAMPLES, fit_iso8608, load_profile, measured_profile, profile_psd, third_octave,
+from tmdopt.roads.measured import (MIN_SAMPLES, fit_iso8608, load_profile, measured_profile, profile_psd, third_octave,
                              time_profile)
 
 CLASS_GD0 = {"B": 64e-6, "C": 256e-6, "D": 1024e-6, "E": 4096e-6}

@@ -1,6 +1,5 @@
 """Nonlinear suspension spring (cubic + bump stop), RK4 in lax.scan."""
 
-import importlib
 
 import jax
 import jax.numpy as jnp
@@ -11,9 +10,9 @@ from scipy.integrate import solve_ivp
 
 import tmdopt
 from reference import cars, qc_mck, tmd_from, tmd_ratios
-from tmdopt.nonlinear import NonlinearSpring, simulate_nonlinear
+from tmdopt.models.nonlinear import NonlinearSpring, simulate_nonlinear
 
-S = importlib.import_module("tmdopt.simulate")  # the module (tmdopt.simulate is the function)
+from tmdopt.models import simulate as S  # the module (tmdopt.simulate is the function)
 
 CAR = tmdopt.QuarterCar.paper()
 TMD = tmdopt.paper_tmd(0.2, CAR)

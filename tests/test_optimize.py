@@ -15,7 +15,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 
 import tmdopt
-from tmdopt.optimize import Constraint, default_bounds, metrics_of, optimize, start_points
+from tmdopt.tuning.optimize import Constraint, default_bounds, metrics_of, optimize, start_points
 
 from reference import cars, qc_mck, qc_relative_ss
 

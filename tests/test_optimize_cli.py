@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from tmdopt.optimize import main
+from tmdopt.cli.optimize import main
 
 S = "8"  # same start count as tests/test_optimize.py: the compiled solver is reused
 

@@ -8,7 +8,7 @@ import scipy.signal
 
 import tmdopt
 from reference import qc_relative_ss
-from tmdopt.profiles import random_profile
+from tmdopt.roads.profiles import random_profile
 
 CAR = tmdopt.QuarterCar.paper()
 

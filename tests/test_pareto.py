@@ -1,4 +1,4 @@
-"""tmdopt.pareto: weighted-sum and ε-constraint fronts (one compiled structure for both),
+"""tmdopt.studies.pareto: weighted-sum and ε-constraint fronts (one compiled structure for both),
 checked for non-domination and against scipy SLSQP on an independent reference."""
 
 import math
@@ -9,7 +9,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 
 import tmdopt
-from tmdopt.pareto import epsilon_front, nondominated, plot_front, weighted_sum_front
+from tmdopt.studies.pareto import epsilon_front, nondominated, plot_front, weighted_sum_front
 
 from reference import qc_relative_ss
 

@@ -139,7 +139,7 @@ def test_presets_batch_and_grad():
 
     def dtl(c):
         p = tmdopt.wheel_tmd_params(car, tmdopt.TMD(8.0, 2000.0, c))
-        return tmdopt.presets.road_rms_unchecked(model, p, outs, ROAD, 0)[2]
+        return tmdopt.models.presets.road_rms_unchecked(model, p, outs, ROAD, 0)[2]
 
     g = jax.jit(jax.grad(dtl))(60.0)
     up, down = (tmdopt.wheel_tmd_metrics(car, tmdopt.TMD(8.0, 2000.0, c), ROAD).dtl for c in (60.01, 59.99))

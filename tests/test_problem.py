@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from scipy.linalg import solve_continuous_lyapunov
 
 import tmdopt
-from tmdopt import problem as P
+from tmdopt.tuning import problem as P
 
 CAR = tmdopt.QuarterCar.paper()
 ROAD = tmdopt.ISO8608("C", 20.0)

@@ -9,8 +9,8 @@ from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
 import tmdopt
-from tmdopt import profiles as P
-from tmdopt.spectra import history_psd, welch
+from tmdopt.roads import profiles as P
+from tmdopt.roads.spectra import history_psd, welch
 
 roads = st.builds(
     tmdopt.RoadPSD,

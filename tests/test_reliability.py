@@ -393,10 +393,10 @@ UNWRITABLE = "/proc/tmdopt-not-here.json"
     ("tmdopt.cli.optimize", ["--plot", "/proc/x.png"]),
     ("tmdopt.cli.optimize", ["--starts", "100000000"]),
     ("tmdopt.cli.optimize", ["--objective", "acc=1e308,sws=1e308"]),
-    ("tmdopt.validate", ["--json", UNWRITABLE]),
-    ("tmdopt.bench", ["--out", "/proc/tmdopt-bench"]),
-    ("tmdopt.reproduce", ["--out", "/proc/tmdopt-results"]),
-    ("tmdopt.reproduce", ["--out", __file__]),
+    ("tmdopt.cli.validate", ["--json", UNWRITABLE]),
+    ("tmdopt.cli.bench", ["--out", "/proc/tmdopt-bench"]),
+    ("tmdopt.cli.reproduce", ["--out", "/proc/tmdopt-results"]),
+    ("tmdopt.cli.reproduce", ["--out", __file__]),
 ])
 def test_cli_refuses_unwritable_outputs_and_limits_before_work(module, argv, capsys):
     import importlib

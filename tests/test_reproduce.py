@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import tmdopt
-from tmdopt import reproduce as R
+from tmdopt.reproduce import paper as R
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, "results")
@@ -68,7 +68,7 @@ def test_time_domain_columns(committed):
 
 @pytest.mark.slow
 def test_learned_column_at_mu_20(committed):
-    from tmdopt.optimize import optimize
+    from tmdopt.tuning.optimize import optimize
 
     r = optimize(0.2, tmdopt.QuarterCar.paper(), tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED), starts=16, seed=R.SEED)
     assert r.feasible and r.converged
@@ -95,8 +95,10 @@ def test_bad_out_exit_2_before_work(out, capsys, monkeypatch):
     def no_work(*a, **k):
         raise AssertionError("reproduce computed before checking --out")
 
-    monkeypatch.setattr(R, "compute", no_work)
-    assert R.main(["--out", out, "--quick"]) == 2
+    import tmdopt.cli.reproduce as C
+
+    monkeypatch.setattr(C, "compute", no_work)
+    assert C.main(["--out", out, "--quick"]) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and len(captured.err.strip().splitlines()) == 1
     assert captured.err.startswith("python -m tmdopt.reproduce: error: --out: ") and "Traceback" not in captured.err
@@ -119,7 +121,7 @@ def test_half_car_report_quick(tmp_path):
     half_car.json, and the tuned design at 20 m/s is feasible and better than passive."""
     import json
 
-    from tmdopt.reproduce import main
+    from tmdopt.cli.reproduce import main
 
     out = tmp_path / "new"  # not there yet (its parent is): made, as the full reproduction's writer does
     assert main(["--half-car", "--quick", "--out", str(out)]) == 0

@@ -1,4 +1,4 @@
-"""tmdopt.riccati: the JAX Riccati solver against scipy, a finite difference and the 1-DOF closed form."""
+"""tmdopt.systems.riccati: the JAX Riccati solver against scipy, a finite difference and the 1-DOF closed form."""
 
 import jax
 import jax.numpy as jnp
@@ -9,8 +9,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401  (float64)
-from tmdopt.h2 import is_stable, solve_lyapunov
-from tmdopt.riccati import care_residual, lq_gain, matrix_sign, solve_care
+from tmdopt.systems.h2 import is_stable, solve_lyapunov
+from tmdopt.systems.riccati import care_residual, lq_gain, matrix_sign, solve_care
 
 
 def _system(seed, n, m, scale):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tmdopt.cli.road import main
-from tmdopt.measured import fit_iso8608, load_profile, profile_psd
+from tmdopt.roads.measured import fit_iso8608, load_profile, profile_psd
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -105,9 +105,9 @@ def test_optimize_road_file_rejects_before_work(tmp_path, capsys):
 @pytest.mark.slow
 def test_optimize_road_file_both_ways(tmp_path, capsys):
     from tmdopt.cli.optimize import main as opt_main
-    from tmdopt.optimize import metrics_of
-    from tmdopt.measured import time_profile
-    from tmdopt.models import QuarterCar
+    from tmdopt.tuning.optimize import metrics_of
+    from tmdopt.roads.measured import time_profile
+    from tmdopt.models.quarter_car import QuarterCar
 
     path = _profile(tmp_path / "p.csv", length=300.0, dx=0.15)
     out = tmp_path / "o.json"

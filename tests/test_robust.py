@@ -1,4 +1,4 @@
-"""tmdopt.robust: expected / worst-case tuning over payload, checked against scipy SLSQP on an
+"""tmdopt.studies.robust: expected / worst-case tuning over payload, checked against scipy SLSQP on an
 independent reference (tests/reference.py quarter car + scipy Lyapunov), and detuning curves."""
 
 import math
@@ -11,7 +11,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 
 import tmdopt
-from tmdopt.robust import detuning, payload_masses, robust_optimize
+from tmdopt.studies.robust import detuning, payload_masses, robust_optimize
 
 from reference import qc_relative_ss
 

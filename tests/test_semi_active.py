@@ -1,4 +1,4 @@
-"""tmdopt.nonlinear.simulate_semi_active: the clipped skyhook law, its linear limit and an independent
+"""tmdopt.models.nonlinear.simulate_semi_active: the clipped skyhook law, its linear limit and an independent
 numpy integration of the switched equations of motion."""
 
 import jax
@@ -9,11 +9,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401
-from tmdopt.models import QuarterCar
-from tmdopt.nonlinear import SemiActiveSkyhook, simulate_semi_active
-from tmdopt.profiles import random_profile
-from tmdopt.roads import ISO8608
-from tmdopt.simulate import simulate
+from tmdopt.models.quarter_car import QuarterCar
+from tmdopt.models.nonlinear import SemiActiveSkyhook, simulate_semi_active
+from tmdopt.roads.profiles import random_profile
+from tmdopt.roads.psd import ISO8608
+from tmdopt.models.simulate import simulate
 
 CAR = QuarterCar.paper()
 

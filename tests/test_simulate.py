@@ -1,6 +1,5 @@
 """Linear time-domain simulator: vs scipy lsim, sine steady state, random-road RMS, gradients, errors."""
 
-import importlib
 
 import jax
 import jax.numpy as jnp
@@ -13,10 +12,10 @@ from hypothesis import strategies as st
 
 import tmdopt
 from reference import cars, qc_mck, qc_relative_ss, tmd_from, tmd_ratios
-from tmdopt import discretization as Z
-from tmdopt import profiles as P
+from tmdopt.systems import discretization as Z
+from tmdopt.roads import profiles as P
 
-S = importlib.import_module("tmdopt.simulate")  # the module (tmdopt.simulate is the function)
+from tmdopt.models import simulate as S  # the module (tmdopt.simulate is the function)
 
 CAR = tmdopt.QuarterCar.paper()
 TMD = tmdopt.paper_tmd(0.2, CAR)

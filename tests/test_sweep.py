@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import tmdopt
-from tmdopt.sweep import _Progress
+from tmdopt.studies.sweep import _Progress
 
 # Grid of 5 designs x 3 payloads x 2 roads = 30 points; chunk_size=4 points per device makes
 # several chunks and a padded last chunk on both 1 and 4 devices.

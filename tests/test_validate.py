@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from tmdopt import den_hartog, warburton_h2_force
-from tmdopt.validate import MUS, exact_peak, main
+from tmdopt.cli.validate import main
+from tmdopt.reproduce.validate import MUS, exact_peak
 
 
 def nishihara_asami(mu):
@@ -88,7 +89,7 @@ def test_bad_json_path_exit_2(capsys):
 
 @pytest.mark.parametrize("path", ["/nonexistent-dir/v.json", "/etc/passwd/v.json", "{tmp}"])
 def test_bad_json_path_exit_2_before_work(path, tmp_path, capsys, monkeypatch):
-    import tmdopt.validate as V
+    import tmdopt.cli.validate as V
 
     def no_work(*a, **k):
         raise AssertionError("validate computed before checking --json")

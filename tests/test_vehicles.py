@@ -1,4 +1,4 @@
-"""Vehicle files (tmdopt.vehicles) and the CLIs' --car / --set, against an independent scipy model."""
+"""Vehicle files (tmdopt.files.vehicles) and the CLIs' --car / --set, against an independent scipy model."""
 
 import argparse
 import json
@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 import tmdopt
 from tmdopt.cli.common import add_road_options, add_vehicle_options, run_with_vehicle
-from tmdopt.vehicles import apply_overrides, load_vehicle, parse_vehicle, vehicle_json, vehicle_names
+from tmdopt.files.vehicles import apply_overrides, load_vehicle, parse_vehicle, vehicle_json, vehicle_names
 
 # ASTM E1926 Golden Car ratios (per unit sprung mass), at the sprung mass the package states (250 kg)
 MS = 250.0
@@ -223,7 +223,7 @@ def test_optimize_cli_echoes_vehicle(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_main_table_takes_a_vehicle(capsys):
-    from tmdopt.__main__ import main
+    from tmdopt.cli.table import main
 
     assert main(["--car", "heavy_truck", "--waviness", "2.5"]) == 0
     out = capsys.readouterr().out

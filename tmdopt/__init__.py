@@ -14,23 +14,15 @@ Quick start::
 """
 
 from tmdopt import config  # noqa: F401  (must come first: enables float64)
-from tmdopt.analysis import (
-    Metrics,
-    broadcast_map,
-    freq_response,
-    h2_metrics,
-    improvement,
-    output_psd,
-    road_response,
-    sine_metrics,
-    spectral_metrics,
-)
-from tmdopt.builder import (
+from tmdopt.models.analysis import (Metrics, freq_response, h2_metrics, improvement, output_psd, road_response,
+    sine_metrics, spectral_metrics)
+from tmdopt.core.batching import broadcast_map
+from tmdopt.systems.builder import (
     GROUND, PITCH, ROAD, Damper, Force, Inerter, Mass, Model, Output, Point, RigidBody, Spring, StateSpace, acc, disp,
     force, rel, vel,
 )
-from tmdopt.h2 import h2_squared, is_stable, solve_lyapunov
-from tmdopt.models import (
+from tmdopt.systems.h2 import h2_squared, is_stable, solve_lyapunov
+from tmdopt.models.quarter_car import (
     SDOF,
     TMD,
     QuarterCar,
@@ -42,13 +34,13 @@ from tmdopt.models import (
     sdof_model,
     sdof_params,
 )
-from tmdopt.roads import ISO8608, ISO8608_GD0, RoadPSD, Sine, iso_class
-from tmdopt.tuning import den_hartog, paper_k_tmd, paper_tmd, tmd_from_ratios, warburton_h2_force
+from tmdopt.roads.psd import ISO8608, ISO8608_GD0, RoadPSD, Sine, iso_class
+from tmdopt.models.formulas import den_hartog, paper_k_tmd, paper_tmd, tmd_from_ratios, warburton_h2_force
 
 import warnings as _warnings  # `python -m tmdopt.optimize` after the package imported it: runpy's harmless warning
 
 _warnings.filterwarnings("ignore", message="'tmdopt.optimize' found in sys.modules", category=RuntimeWarning)
-from tmdopt.optimize import (  # noqa: E402  (binds tmdopt.optimize to the function; the module stays in sys.modules)
+from tmdopt.tuning.optimize import (  # noqa: E402  (binds tmdopt.optimize to the function; the module stays in sys.modules)
     Constraint,
     Design,
     OptimizeResult,
@@ -57,112 +49,112 @@ from tmdopt.optimize import (  # noqa: E402  (binds tmdopt.optimize to the funct
     constrained_minimize,
     optimize,
 )
-from tmdopt.comfort import (  # noqa: E402
+from tmdopt.models.comfort import (  # noqa: E402
     COMFORT_BANDS, WK, WkMetrics, WkParams, append_wk, comfort_label, weighted_h2_squared, weighted_rms, wk,
     wk_filter, wk_magnitude, wk_metrics, wk_road_response, wk_state_space,
 )
-from tmdopt.presets import (  # noqa: E402
+from tmdopt.models.presets import (  # noqa: E402
     PlacementMetrics, Seat, SeatMetrics, TwoTMDMetrics, road_rms, seat_metrics, seat_model, seat_outputs,
     seat_params, two_tmd_metrics, two_tmd_model, two_tmd_outputs, two_tmd_params, wheel_tmd_metrics,
     wheel_tmd_model, wheel_tmd_outputs, wheel_tmd_params,
 )
-from tmdopt.sweep import sweep  # noqa: E402
-from tmdopt.h2 import road_h2_squared, road_is_stable, road_transfer  # noqa: E402,F401
-from tmdopt.profiles import Harmonics, Profile, from_distance, harmonics, random_profile, sampled_profile, sine_profile, spatial_profile  # noqa: E402,F401
-from tmdopt.simulate import SimOutput, Simulation, discretize, simulate, simulate_ss  # noqa: E402,F401  (tmdopt.simulate is the function; the module stays in sys.modules)
-from tmdopt.nonlinear import NonlinearSpring, simulate_nonlinear  # noqa: E402,F401
-from tmdopt.spectra import history_psd, welch  # noqa: E402,F401
-from tmdopt.robust import Detuning, RobustResult, detuning, payload_masses, robust_optimize  # noqa: E402
-from tmdopt.pareto import Front, epsilon_front, nondominated, plot_front, weighted_sum_front  # noqa: E402
-from tmdopt.harmonic import harmonic_optimize, peak_response, response_at, sine_story  # noqa: E402
+from tmdopt.studies.sweep import sweep  # noqa: E402
+from tmdopt.systems.h2 import road_h2_squared, road_is_stable, road_transfer  # noqa: E402,F401
+from tmdopt.roads.profiles import Harmonics, Profile, from_distance, harmonics, random_profile, sampled_profile, sine_profile, spatial_profile  # noqa: E402,F401
+from tmdopt.models.simulate import SimOutput, Simulation, discretize, simulate, simulate_ss  # noqa: E402,F401  (tmdopt.simulate is the function; the module stays in sys.modules)
+from tmdopt.models.nonlinear import NonlinearSpring, simulate_nonlinear  # noqa: E402,F401
+from tmdopt.roads.spectra import history_psd, welch  # noqa: E402,F401
+from tmdopt.studies.robust import Detuning, RobustResult, detuning, payload_masses, robust_optimize  # noqa: E402
+from tmdopt.studies.pareto import Front, epsilon_front, nondominated, plot_front, weighted_sum_front  # noqa: E402
+from tmdopt.studies.harmonic import harmonic_optimize, peak_response, response_at, sine_story  # noqa: E402
 
-from tmdopt.optimize import at_bound, distinct_optima, feasible_against, metrics_of, result_of, status_text  # noqa: E402
-from tmdopt.problem import (  # noqa: E402
-    METRICS, PASSIVE_CONSTRAINTS, SCALE_AS, UNITS, VARIABLES, Plant, QuarterCarSetup, Solution, Structure,
-    TuningProblem, canonical_tune, default_bounds, design_of, excitation_of, metric_vector, metrics_dict,
-    parse_constraints, parse_objective, parse_weights, pick_best, prepare, quarter_car_plant, quarter_car_problem,
-    resolve_bounds, solve, start_points, SPECTRAL_POINTS, spectral_band, finalize, quarter_car_metric_vector,
-)
-from tmdopt.solver import (  # noqa: E402
+from tmdopt.tuning.optimize import at_bound, distinct_optima, feasible_against, metrics_of, result_of, status_text  # noqa: E402
+from tmdopt.tuning.problem import (PASSIVE_CONSTRAINTS, VARIABLES, QuarterCarSetup, Solution, Structure,
+    TuningProblem, canonical_tune, default_bounds, design_of, parse_constraints, parse_objective, parse_weights,
+    pick_best, prepare, quarter_car_problem, resolve_bounds, solve, start_points, finalize)
+from tmdopt.models.plant import (METRICS, SCALE_AS, UNITS, Plant, excitation_of, metric_vector, metrics_dict,
+    quarter_car_plant, SPECTRAL_POINTS, spectral_band, quarter_car_metric_vector)
+from tmdopt.tuning.solver import (  # noqa: E402
     FAST_COMPILE, LineSearchStep, LoopState, MultiplierUpdate, lagrangian, line_search_step, max_violation,
     multiplier_update, solve_one,
 )
-from tmdopt.baselines import BASELINE_DESCRIPTIONS, BASELINE_LABELS, BASELINES, RETUNE, Baseline, baselines, parse_baselines, without_stroke  # noqa: E402
-from tmdopt.discretization import (  # noqa: E402
-    MAX_EIG_DT, METHODS, Discrete, batch_shape, check_dt, check_options, design_road_grid, expm,
-    quarter_car_state_matrix, road_samples, road_velocity, spectral_radius, spectral_radius_bound,
-)
-from tmdopt.simulate import (  # noqa: E402
+from tmdopt.devices.baselines import BASELINE_DESCRIPTIONS, BASELINE_LABELS, BASELINES, RETUNE, Baseline, baselines, parse_baselines, without_stroke  # noqa: E402
+from tmdopt.systems.discretization import (MAX_EIG_DT, METHODS, Discrete, batch_shape, check_dt, check_options,
+    design_road_grid, expm, road_samples, road_velocity, spectral_radius, spectral_radius_bound)
+from tmdopt.models.quarter_car import quarter_car_state_matrix
+from tmdopt.models.simulate import (  # noqa: E402
     COMPACT_BELOW, DEFAULT_BLOCK, DEFAULT_CHUNK, DEFAULT_GRAM_BLOCK, DEFAULT_GRAM_GROUP, DEFAULT_GROUP, SMALL_GRAM_BLOCK, SPLIT_FROM,
     SPLIT_THREADS,
 )
-from tmdopt.sweep import SWEEP_METRICS  # noqa: E402
-from tmdopt.robust import PAYLOAD, RobustStructure  # noqa: E402
-from tmdopt.pareto import FRONT_METRICS  # noqa: E402
-from tmdopt.harmonic import OUTPUTS, HarmonicStructure  # noqa: E402
-from tmdopt.analysis import chunked_elementwise  # noqa: E402
-from tmdopt.h2 import astrom_integral, gauss_solve, safe_sqrt, time_scale, transfer_coefficients  # noqa: E402
-from tmdopt.presets import road_rms_unchecked  # noqa: E402
-from tmdopt.roads import N0  # noqa: E402
-from tmdopt.profiles import DEFAULT_BAND, PAPER_LENGTH  # noqa: E402
-from tmdopt.comfort import wk_h2_squared, wk_metrics_unchecked  # noqa: E402
-from tmdopt.nonlinear import nonlinear_quarter_car_model  # noqa: E402
-from tmdopt.builder import Matrices  # noqa: E402
-from tmdopt.vehicles import (  # noqa: E402
+from tmdopt.studies.sweep import SWEEP_METRICS  # noqa: E402
+from tmdopt.studies.robust import PAYLOAD, RobustStructure  # noqa: E402
+from tmdopt.studies.pareto import FRONT_METRICS  # noqa: E402
+from tmdopt.studies.harmonic import OUTPUTS, HarmonicStructure  # noqa: E402
+from tmdopt.core.batching import chunked_elementwise  # noqa: E402
+from tmdopt.systems.h2 import astrom_integral, gauss_solve, safe_sqrt, time_scale, transfer_coefficients  # noqa: E402
+from tmdopt.models.presets import road_rms_unchecked  # noqa: E402
+from tmdopt.roads.psd import N0  # noqa: E402
+from tmdopt.roads.profiles import DEFAULT_BAND, PAPER_LENGTH  # noqa: E402
+from tmdopt.models.comfort import wk_h2_squared, wk_metrics_unchecked  # noqa: E402
+from tmdopt.models.nonlinear import nonlinear_quarter_car_model  # noqa: E402
+from tmdopt.systems.builder import Matrices  # noqa: E402
+from tmdopt.files.vehicles import (  # noqa: E402
     SCHEMA_KEYS, Vehicle, apply_overrides, load_vehicle, parse_vehicle, vehicle_json, vehicle_names, vehicle_text,
 )
-from tmdopt.problem import constraint_margins, delayed_profile, halton, road_inputs  # noqa: E402
-from tmdopt.h2 import DOUBLINGS, delayed_h2_squared, solve_lyapunov_doubling, solve_lyapunov_many  # noqa: E402
-from tmdopt.half_car import (  # noqa: E402
+from tmdopt.tuning.problem import constraint_margins, halton
+from tmdopt.models.plant import delayed_profile, road_inputs  # noqa: E402
+from tmdopt.systems.h2 import DOUBLINGS, delayed_h2_squared, solve_lyapunov_doubling, solve_lyapunov_many  # noqa: E402
+from tmdopt.models.half_car import (  # noqa: E402
     HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar, HalfCarTMD, half_car_metrics, half_car_model, half_car_outputs,
     half_car_params, half_car_plant, half_car_simulate,
 )
-from tmdopt.half_car_tuning import (  # noqa: E402
+from tmdopt.tuning.half_car import (  # noqa: E402
     HALF_CAR_CONSTRAINTS, HALF_CAR_OPTIONS, HALF_CAR_VARIABLES, HalfCarDesign, HalfCarResult, HalfCarSetup, half_car_default_bounds,
     half_car_problem, half_car_speed_sweep, half_car_start_points, heave_equivalent, optimize_half_car,
 )
-from tmdopt.measured import (  # noqa: E402
+from tmdopt.roads.measured import (  # noqa: E402
     MAX_SAMPLES, MIN_SAMPLES, Iso8608Fit, MeasuredProfile, ProfilePSD, fit_iso8608, load_profile, measured_profile, plot_profile_psd,
     profile_psd, third_octave, time_profile,
 )
 
-from tmdopt.riccati import NEWTON_STEPS, SIGN_MAX_ITER, SIGN_TOL, care_residual, lq_gain, matrix_sign, solve_care  # noqa: E402
-from tmdopt.lq import LQ_BOUNDS, LQ_VARIABLES, LQResult, active_quarter_car_model, lq_closed_loop, lq_gain_of, lq_limit, lq_params, lq_plant, output_weighted_gain  # noqa: E402
-from tmdopt.devices import (  # noqa: E402
+from tmdopt.systems.riccati import NEWTON_STEPS, SIGN_MAX_ITER, SIGN_TOL, care_residual, lq_gain, matrix_sign, solve_care  # noqa: E402
+from tmdopt.devices.lq import LQ_BOUNDS, LQ_VARIABLES, LQResult, active_quarter_car_model, lq_closed_loop, lq_gain_of, lq_limit, lq_params, lq_plant, output_weighted_gain  # noqa: E402
+from tmdopt.devices.catalog import (  # noqa: E402
     B_MIN, DEVICE_DESCRIPTIONS, DEVICE_LABELS, DEVICE_TUNE, DEVICES, device_bounds, device_model, device_outputs,
     device_params, device_plant, tune_device, without_joint_position,
 )
-from tmdopt.nonlinear import SemiActiveSkyhook, simulate_semi_active  # noqa: E402
-from tmdopt.models import invariant_points  # noqa: E402
-from tmdopt.problem import PlantResult, box_start_points, road_transmissibility, tune_plant  # noqa: E402
-from tmdopt.problem import UNDETERMINED_RTOL, UNDETERMINED_SPREAD, undetermined_names  # noqa: E402
-from tmdopt.baselines import design_plant, parse_names, share_of_limit  # noqa: E402
-from tmdopt.half_car_baselines import (  # noqa: E402
+from tmdopt.models.nonlinear import SemiActiveSkyhook, simulate_semi_active  # noqa: E402
+from tmdopt.models.quarter_car import invariant_points  # noqa: E402
+from tmdopt.tuning.problem import PlantResult, box_start_points, tune_plant
+from tmdopt.models.plant import road_transmissibility  # noqa: E402
+from tmdopt.tuning.problem import UNDETERMINED_RTOL, UNDETERMINED_SPREAD, undetermined_names  # noqa: E402
+from tmdopt.devices.baselines import design_plant, parse_names, share_of_limit  # noqa: E402
+from tmdopt.devices.half_car import (  # noqa: E402
     HALF_CAR_BASELINES, HALF_CAR_BASELINE_DESCRIPTIONS, HALF_CAR_BASELINE_LABELS, HALF_CAR_DEVICE_TUNE, HALF_CAR_LQ_BOUNDS, HALF_CAR_LQ_VARIABLES, HalfCarBaseline, LQ_BODY_CONSTRAINTS, SUSPENSION, half_car_baselines, half_car_baselines_json, half_car_device_bounds, half_car_feasible, half_car_device_model, half_car_device_params, half_car_device_plant, half_car_lq_closed_loop, half_car_lq_gain, half_car_lq_params, parse_half_car_baselines, half_car_without_joint_positions,
 )
 
-from tmdopt.analysis import MAX_POINTS  # noqa: E402
-from tmdopt.models import check_design, valid_design  # noqa: E402
-from tmdopt.discretization import MIN_EIG_DT, MAX_OUTPUT, check_output_size, grid_shape  # noqa: E402
-from tmdopt.simulate import empty_simulation, mask_simulation  # noqa: E402
-from tmdopt.profiles import MAX_SAMPLES  # noqa: E402
-from tmdopt.nonlinear import MAX_SUBSTEPS  # noqa: E402
-from tmdopt.problem import MAX_STARTS, MAX_WEIGHT, check_profile_step, profile_step_limit  # noqa: E402
-from tmdopt.robust import MAX_PAYLOAD_SAMPLES  # noqa: E402
-from tmdopt.pareto import MAX_FRONT_POINTS  # noqa: E402
+from tmdopt.models.analysis import MAX_POINTS  # noqa: E402
+from tmdopt.models.quarter_car import check_design, valid_design  # noqa: E402
+from tmdopt.systems.discretization import MIN_EIG_DT, MAX_OUTPUT, check_output_size, grid_shape  # noqa: E402
+from tmdopt.models.simulate import empty_simulation, mask_simulation  # noqa: E402
+from tmdopt.roads.profiles import MAX_SAMPLES  # noqa: E402
+from tmdopt.models.nonlinear import MAX_SUBSTEPS  # noqa: E402
+from tmdopt.tuning.problem import MAX_STARTS, MAX_WEIGHT, check_profile_step, profile_step_limit  # noqa: E402
+from tmdopt.studies.robust import MAX_PAYLOAD_SAMPLES  # noqa: E402
+from tmdopt.studies.pareto import MAX_FRONT_POINTS  # noqa: E402
 
 __version__ = "0.1.0"
 
-from tmdopt.compile_cache import (  # noqa: E402
+from tmdopt.core.compile_cache import (  # noqa: E402
     CACHE_DIR_ENV, CACHE_ENV, CACHE_MAGIC, CACHE_SUFFIX, VerifiedFileCache, cache_dir, cache_info, cache_root, cache_setting,
     enable_compile_cache, enable_for_cli, enable_from_env, EXECUTABLE_PREFIX, MAX_EXECUTABLES, cached_executable,
     executable_key, forget_executables, static_text,
 )
 
-from tmdopt.cluster import SPEC_FIELDS, local_sweep, sweep_of_spec, sweep_spec  # noqa: E402
-from tmdopt.dispatch import MAX_PACKED, host_caller, scalar_call  # noqa: E402
+from tmdopt.studies.cluster import SPEC_FIELDS, local_sweep, sweep_of_spec, sweep_spec  # noqa: E402
+from tmdopt.core.dispatch import MAX_PACKED, host_caller, scalar_call  # noqa: E402
 
-enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for library use too (see tmdopt.compile_cache)
+enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for library use too (see tmdopt.core.compile_cache)
 
 __all__ = [
     'acc', 'active_quarter_car_model', 'append_wk', 'apply_overrides', 'astrom_integral', 'at_bound', 'attach_tmd',

@@ -40,9 +40,9 @@ Faster XLA compiles on CPU
 
 Compilation cache
     The only other process-wide JAX setting tmdopt makes is the persistent compilation cache
-    (:mod:`tmdopt.compile_cache`: on for the ``python -m tmdopt.*`` commands, opt-in for the
+    (:mod:`tmdopt.core.compile_cache`: on for the ``python -m tmdopt.*`` commands, opt-in for the
     library), which changes no result. Per program, the tuning solver is compiled with its own XLA
-    options (:data:`tmdopt.solver.FAST_COMPILE`: LLVM's expensive passes off), which touch no other program.
+    options (:data:`tmdopt.tuning.solver.FAST_COMPILE`: LLVM's expensive passes off), which touch no other program.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ with its body to :func:`run`. The body checks its options and output paths
 :class:`CliError` (or lets a ``ValueError`` through) on a user error; :func:`run`
 turns either into one line ``PROG: error: MESSAGE`` on stderr and exit code 2,
 the way argparse reports its own errors. Results are written with
-:func:`emit_json` (atomically, through :mod:`tmdopt.fileio`).
+:func:`emit_json` (atomically, through :mod:`tmdopt.core.fileio`).
 """
 
 from __future__ import annotations
@@ -19,13 +19,13 @@ import os
 import sys
 import tempfile
 
-from tmdopt import checks
-from tmdopt.compile_cache import enable_for_cli
-from tmdopt.fileio import write_text
-from tmdopt.profiles import DEFAULT_BAND
-from tmdopt.problem import SPECTRAL_POINTS
-from tmdopt.roads import ISO8608, RoadPSD, Sine, iso_class
-from tmdopt.vehicles import load_vehicle
+from tmdopt.core import checks
+from tmdopt.core.compile_cache import enable_for_cli
+from tmdopt.core.fileio import write_text
+from tmdopt.roads.profiles import DEFAULT_BAND
+from tmdopt.models.plant import SPECTRAL_POINTS
+from tmdopt.roads.psd import ISO8608, RoadPSD, Sine, iso_class
+from tmdopt.files.vehicles import load_vehicle
 
 
 class CliError(Exception):
@@ -48,7 +48,7 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
         body: ``body(args) -> int`` (the exit code; ``None`` counts as 0).
         argv: the arguments (default ``sys.argv[1:]``).
         compile_cache: switch on the persistent compilation cache before ``body``
-            (:func:`tmdopt.compile_cache.enable_for_cli`; ``TMDOPT_CACHE=0`` keeps it off).
+            (:func:`tmdopt.core.compile_cache.enable_for_cli`; ``TMDOPT_CACHE=0`` keeps it off).
 
     Returns:
         The exit code: ``body``'s, or 2 when ``body`` raised :class:`CliError` or
@@ -235,7 +235,7 @@ def emit_json(path, obj, text: str | None = None) -> None:
     Args:
         path: ``'-'``: ``text`` goes to stderr and the JSON (indent 2) to
             stdout; a file name: ``text`` to stdout and the JSON written
-            atomically (:func:`tmdopt.fileio.write_text`); ``None``: ``text``
+            atomically (:func:`tmdopt.core.fileio.write_text`); ``None``: ``text``
             only.
         obj: the JSON-able result (``inf`` / ``nan`` allowed, as JSON
             extensions).
@@ -266,7 +266,7 @@ def add_vehicle_options(ap) -> None:
     """
     ap.add_argument("--car", default=None, metavar="NAME|PATH",
                     help="vehicle: a named one (golden_car, heavy_truck, paper_car) or a .toml/.json vehicle file "
-                    "(see tmdopt.vehicles; default paper_car); its [tmd], [road] and [study] become the defaults")
+                    "(see tmdopt.files.vehicles; default paper_car); its [tmd], [road] and [study] become the defaults")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override one value of the vehicle, e.g. car.ks=30000 or tmd.mu=0.1 (repeatable)")
 
@@ -295,7 +295,7 @@ def run_with_vehicle(prog: str, parser: argparse.ArgumentParser, body, argv=None
 
     The vehicle (``--car``, ``--set``) is read first; its file's ``[tmd]``, ``[road]`` and
     ``[study]`` become the parser's defaults (:func:`vehicle_defaults`), so an option given on the
-    command line still wins; ``body(args)`` finds the resolved :class:`tmdopt.vehicles.Vehicle` in
+    command line still wins; ``body(args)`` finds the resolved :class:`tmdopt.files.vehicles.Vehicle` in
     ``args.vehicle``. A bad vehicle file or override: exit 2, one line naming the file, line and key.
     """
     pre, _ = parser.parse_known_args(argv)

@@ -9,14 +9,14 @@ import math
 import numpy as np
 
 from tmdopt.cli.common import CliError, check_writable, emit_json, option, parse_bound, road_from_args
-from tmdopt.half_car import HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar
-from tmdopt.half_car_baselines import half_car_baselines, half_car_baselines_json, half_car_feasible, parse_half_car_baselines
-from tmdopt.half_car_tuning import (HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, half_car_default_bounds,
+from tmdopt.models.half_car import HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar
+from tmdopt.devices.half_car import half_car_baselines, half_car_baselines_json, half_car_feasible, parse_half_car_baselines
+from tmdopt.tuning.half_car import (HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, half_car_default_bounds,
                                     optimize_half_car)
-from tmdopt.problem import Constraint, canonical_tune, parse_objective
-from tmdopt.baselines import share_of_limit
-from tmdopt.report import SCHEMA, fmt, undetermined_text
-from tmdopt.vehicles import vehicle_json
+from tmdopt.tuning.problem import Constraint, canonical_tune, parse_objective
+from tmdopt.devices.baselines import share_of_limit
+from tmdopt.reports.report import SCHEMA, fmt, undetermined_text
+from tmdopt.files.vehicles import vehicle_json
 
 __all__ = ["DEFAULT_TUNE", "MAX_SPEEDS", "baselines_text", "body", "sweep_json", "text"]
 
@@ -175,7 +175,7 @@ def body(args) -> int:
     txt = text(r, a["road_txt"], sweep) + ("\n\n" + baselines_text(r, bases) if bases else "")
     emit_json(args.json, out, txt)
     if args.plot:
-        from tmdopt.half_car_plots import plot_transmissibility
+        from tmdopt.reports.half_car_plots import plot_transmissibility
         plot_transmissibility(args.plot, [("passive", car, ()), ("formula at CG", car, (r.formula.tmd,)),
                                           ("learned", r.design.car, (r.design.tmd,))], float(a["road"].speed))
     return 0

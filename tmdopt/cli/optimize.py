@@ -6,22 +6,23 @@ from __future__ import annotations
 import argparse
 import math
 
-from tmdopt.baselines import RETUNE, baselines, design_plant, parse_baselines, share_of_limit, without_stroke
+from tmdopt.devices.baselines import RETUNE, baselines, design_plant, parse_baselines, share_of_limit, without_stroke
 from tmdopt.cli.common import (CliError, add_json_option, add_road_options, add_vehicle_options, check_writable, emit_json,
                                option, parse_bound, road_from_args, run_with_vehicle)
 from tmdopt.cli.half_car import body as half_car_body
 from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json, profile_text
-from tmdopt.measured import time_profile
-from tmdopt.models import TMD, QuarterCar
-from tmdopt.optimize import metrics_of, optimize
-from tmdopt.problem import (METRICS, MAX_STARTS, PASSIVE_CONSTRAINTS, UNITS, Constraint, canonical_tune, default_bounds,
-                            parse_objective, profile_step_limit, quarter_car_problem, resolve_bounds)
-from tmdopt.problem import road_transmissibility
-from tmdopt.report import (SCHEMA, baseline_json, design_json, device_json, plot_ride_diagram, plot_transmissibility,
+from tmdopt.roads.measured import time_profile
+from tmdopt.models.quarter_car import TMD, QuarterCar
+from tmdopt.tuning.optimize import metrics_of, optimize
+from tmdopt.tuning.problem import (MAX_STARTS, PASSIVE_CONSTRAINTS, Constraint, canonical_tune, default_bounds,
+    parse_objective, profile_step_limit, quarter_car_problem, resolve_bounds)
+from tmdopt.models.plant import METRICS, UNITS
+from tmdopt.models.plant import road_transmissibility
+from tmdopt.reports.report import (SCHEMA, baseline_json, design_json, device_json, plot_ride_diagram, plot_transmissibility,
                            result_json, table, undetermined_text)
-from tmdopt.solver import SolverOptions
-from tmdopt.tuning import paper_tmd
-from tmdopt.vehicles import vehicle_json, vehicle_text
+from tmdopt.tuning.solver import SolverOptions
+from tmdopt.models.formulas import paper_tmd
+from tmdopt.files.vehicles import vehicle_json, vehicle_text
 
 __all__ = ["PROG", "TD_MAX_SAMPLES", "main", "parse_objective_names", "parser"]
 
@@ -152,7 +153,7 @@ def _checked_road_file(args, constraints) -> dict:
 
 
 def _td_step_limit(args, constraints, road) -> float:
-    """The largest time step the time-domain tuning's box allows (:func:`tmdopt.problem.profile_step_limit`)."""
+    """The largest time step the time-domain tuning's box allows (:func:`tmdopt.tuning.problem.profile_step_limit`)."""
     tune = canonical_tune(args.tune or "k_tmd,c_tmd", True)
     problem, _ = quarter_car_problem(args.mu, args.vehicle.car, road, tune=tune, constraints=constraints,
                                      bounds=dict(parse_bound(b) for b in args.bound) or None, starts=args.td_starts,

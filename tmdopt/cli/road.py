@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import argparse
 
-from tmdopt import checks
+from tmdopt.core import checks
 from tmdopt.cli.common import add_json_option, check_writable, emit_json, option, run
-from tmdopt.measured import fit_iso8608, load_profile, plot_profile_psd, profile_psd
-from tmdopt.profiles import DEFAULT_BAND
-from tmdopt.report import SCHEMA
+from tmdopt.roads.measured import fit_iso8608, load_profile, plot_profile_psd, profile_psd
+from tmdopt.roads.profiles import DEFAULT_BAND
+from tmdopt.reports.report import SCHEMA
 
 __all__ = ["PROG", "add_profile_options", "main", "parse_band", "parser", "profile_from_args", "profile_json",
            "profile_text"]

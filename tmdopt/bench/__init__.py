@@ -1,0 +1,1 @@
+"""The benchmark (an application on top of the library): ``python -m tmdopt.bench``."""

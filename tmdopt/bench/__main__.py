@@ -1,0 +1,7 @@
+"""``python -m tmdopt.bench``: the command ``tmdopt bench`` (:mod:`tmdopt.cli.bench`)."""
+
+import sys
+
+from tmdopt.cli.bench import main
+
+sys.exit(main())

@@ -1,0 +1,42 @@
+"""``tmdopt reproduce`` (``python -m tmdopt.reproduce``): recompute the paper's tables and figures with
+correct physics and write results/ (:mod:`tmdopt.reproduce.paper`, :mod:`tmdopt.reports.half_car`)."""
+
+from __future__ import annotations
+
+import argparse
+
+from tmdopt.cli.common import check_output_folder, run
+from tmdopt.devices.half_car import HALF_CAR_BASELINES
+from tmdopt.reports.half_car import HALF_CAR_SPEEDS, compute_half_car, write_half_car_report
+from tmdopt.reproduce.paper import (compute,
+                                    write_outputs)
+
+__all__ = ["PROG", "main"]
+
+DESCRIPTION = "Every table and figure of the paper, recomputed with correct physics (and the half car's report)."
+
+PROG = "python -m tmdopt.reproduce"
+
+
+def main(argv=None) -> int:
+    """CLI entry point: ``python -m tmdopt.reproduce [--out DIR] [--quick]``. Returns the exit code."""
+    ap = argparse.ArgumentParser(prog=PROG, description=DESCRIPTION)
+    ap.add_argument("--out", default="results", help="output folder (default results/)")
+    ap.add_argument("--quick", action="store_true", help="fewer seeds and starts, no figures (used by the tests)")
+    ap.add_argument("--half-car", action="store_true", help="write only the half-car report (HALF_CAR.md, half_car.json, "
+                    "its CSV and figures: the TMD position tuned, a speed sweep)")
+    return run(PROG, ap, _main_body, argv)
+
+
+def _main_body(args) -> int:
+    check_output_folder("--out", args.out)
+    if args.half_car:
+        d = compute_half_car(speeds=(10.0, 20.0) if args.quick else HALF_CAR_SPEEDS, starts=4 if args.quick else 16,
+                             baselines=("retune",) if args.quick else HALF_CAR_BASELINES)
+        files = write_half_car_report(args.out, d, figures=not args.quick)
+        print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(files))
+        return 0
+    d = compute(quick=args.quick)
+    files = write_outputs(d, args.out, figures=not args.quick)
+    print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(files))
+    return 0

@@ -1,0 +1,1 @@
+"""Devices and fair baselines: inerters, skyhook, the LQ active limit."""

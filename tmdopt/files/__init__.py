@@ -1,0 +1,1 @@
+"""Vehicle files: reading, writing and describing them."""

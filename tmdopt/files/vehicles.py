@@ -1,0 +1,450 @@
+"""Vehicle files: a quarter car (and optionally its TMD, road and study) in TOML or JSON, SI units.
+
+A vehicle file holds one study::
+
+    name = "my_bus"                 # optional
+    description = "..."             # optional
+
+    [car]                           # required: the quarter car, SI
+    mb = 3000.0                     # sprung (body) mass, kg            > 0
+    mw = 400.0                      # unsprung (wheel) mass, kg         > 0
+    ks = 150000.0                   # suspension stiffness, N/m         > 0
+    cb = 9000.0                     # suspension damping, N*s/m         > 0
+    kt = 1200000.0                  # tire stiffness, N/m               > 0
+    ct = 500.0                      # tire damping, N*s/m (optional, 0) >= 0
+
+    [tmd]                           # optional
+    mu = 0.1                        # mass ratio m_TMD / mb, or
+    # m = 300.0                     # the TMD mass, kg (not both)
+    k = 20000.0                     # optional: fixed stiffness when not tuned, N/m
+    c = 800.0                       # optional: fixed damping when not tuned, N*s/m
+
+    [road]                          # optional
+    class = "C"                     # ISO 8608 class A-H (geometric-mean Gd(n0)), or
+    # gd0 = 300e-6                  # Gd(n0), m^3 (not both)
+    waviness = 2.0                  # w (optional, 2)
+    speed = 20.0                    # m/s
+
+    [half_car]                      # optional: a half car for --model half_car (tmdopt.HalfCar's fields:
+    # mb, iy, a, b, ks_front, ks_rear, cb_front, cb_rear, mw_front, mw_rear, kt_front, kt_rear,
+    # ct_front, ct_rear (optional, 0), x_seat (optional, m from the CG, + forward)); a file with only
+    # [half_car] gets its front axle's quarter car as [car]
+
+    [study]                         # optional: the tuning study (python -m tmdopt.optimize's options)
+    tune = ["k_tmd", "c_tmd"]       # or "k_tmd,c_tmd"
+    objective = "acc"               # or {acc = 1.0, sws = 0.5}
+    constraints = ["sws<=passive", "dtl<=passive"]   # [] for none
+    bounds = {k_tmd = [100.0, 1e6]}
+    starts = 64
+    seed = 0
+    baselines = "rigid"
+
+Every key is checked: an unknown or missing key, a wrong type or a non-physical value raises one
+``ValueError`` that names the file, the line (where it can be found) and the key, e.g.
+``bus.toml:7: car.ks: must be finite and > 0, got -1.0``.
+
+Named vehicles ship with the package (:func:`vehicle_names`): ``paper_car`` (the paper's Table 1),
+``golden_car`` (ASTM E1926's Golden Car, whose ratios are per unit sprung mass, scaled to
+m_s = 250 kg) and ``heavy_truck`` (an illustrative truck axle end with tire damping).
+:func:`load_vehicle` takes a name or a path and a list of ``"section.key=value"`` overrides
+(the CLIs' ``--set``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import tomllib
+from importlib import resources
+from typing import Mapping, NamedTuple
+
+from tmdopt.models.half_car import HalfCar
+from tmdopt.models.quarter_car import QuarterCar
+from tmdopt.tuning.problem import VARIABLES, Constraint, canonical_tune, parse_objective
+from tmdopt.roads.psd import ISO8608_GD0
+
+__all__ = ["SCHEMA_KEYS", "Vehicle", "apply_overrides", "load_vehicle", "parse_vehicle", "vehicle_json",
+           "vehicle_names", "vehicle_text"]
+
+SCHEMA_KEYS = {
+    "": ("name", "description", "car", "half_car", "tmd", "road", "study"),
+    "car": ("mb", "mw", "ks", "cb", "kt", "ct"),
+    "tmd": ("mu", "m", "k", "c"),
+    "road": ("class", "gd0", "waviness", "speed"),
+    "study": ("tune", "objective", "constraints", "bounds", "starts", "seed", "baselines"),
+    "half_car": tuple(HalfCar._fields),
+}
+"""The keys a vehicle file may hold, per section (``""``: the top level)."""
+
+_REQUIRED_CAR = ("mb", "mw", "ks", "cb", "kt")
+_POSITIVE = {"car": ("mb", "mw", "ks", "cb", "kt"), "tmd": ("mu", "m", "k", "c"), "road": ("gd0", "waviness", "speed")}
+
+
+class Vehicle(NamedTuple):
+    """A resolved vehicle file.
+
+    Attributes:
+        name: the vehicle's name (file ``name``, else the file's stem).
+        car: the :class:`~tmdopt.models.quarter_car.QuarterCar` (SI).
+        tmd: ``{"mu", "k", "c"}`` (each optional; a file's ``m`` is turned into ``mu = m / mb``).
+        road: ``{"class" | "gd0", "waviness", "speed"}`` (each optional).
+        study: the ``[study]`` options, checked (``tune`` a tuple, ``constraints`` a list of
+            strings, ``bounds`` ``{name: (lo, hi)}``, ``objective`` a string or mapping).
+        source: the path, or ``"package:NAME"`` for a named vehicle.
+        description: free text.
+        overrides: the ``"section.key=value"`` overrides applied, in order.
+        half_car: the ``[half_car]`` section as a :class:`~tmdopt.models.half_car.HalfCar` (``--model half_car``),
+            or None. A file with only ``[half_car]`` gets, as ``car``, the quarter car of its front axle.
+    """
+
+    name: str
+    car: QuarterCar
+    tmd: dict
+    road: dict
+    study: dict
+    source: str
+    description: str = ""
+    overrides: tuple = ()
+    half_car: HalfCar | None = None
+
+
+def vehicle_names() -> tuple:
+    """Names of the vehicles shipped with tmdopt (``--car NAME``), sorted."""
+    folder = resources.files("tmdopt") / "data" / "vehicles"
+    return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml")))
+
+
+def _read_source(name_or_path: str) -> tuple:
+    """``(text, source label, format)`` of a named vehicle or a file."""
+    s = str(name_or_path)
+    if s in vehicle_names():
+        text = (resources.files("tmdopt") / "data" / "vehicles" / f"{s}.toml").read_text(encoding="utf-8")
+        return text, f"package:{s}", "toml"
+    if not os.path.exists(s):
+        raise ValueError(f"{s}: no such vehicle file, and not a named vehicle ({', '.join(vehicle_names())})")
+    if os.path.isdir(s):
+        raise ValueError(f"{s}: is a folder, not a vehicle file")
+    ext = os.path.splitext(s)[1].lower()
+    if ext not in (".toml", ".json"):
+        raise ValueError(f"{s}: vehicle files must end in .toml or .json, got {ext or 'no extension'!r}")
+    try:
+        with open(s, encoding="utf-8") as f:
+            text = f.read()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{s}: cannot read: {e}") from None
+    return text, s, ext[1:]
+
+
+def _line_of(text: str, section: str, key: str | None) -> int | None:
+    """1-based line of ``key`` in ``section`` of a TOML or JSON text (None if not found)."""
+    lines = text.splitlines()
+    start = 0
+    if section:
+        pat = re.compile(rf"^\s*(\[\s*{re.escape(section)}\s*\]|\"{re.escape(section)}\"\s*:)")
+        hits = [i for i, ln in enumerate(lines) if pat.search(ln)]
+        if not hits:
+            return None
+        start = hits[0]
+        if key is None:
+            return start + 1
+    if key is None:
+        return None
+    if not section:  # a top-level key may be a table
+        hits = [i for i, ln in enumerate(lines) if re.match(rf"^\s*\[\s*{re.escape(key)}\s*\]", ln)]
+        if hits:
+            return hits[0] + 1
+    pat = re.compile(rf"^\s*(\"?{re.escape(key)}\"?\s*[=:])|[{{,]\s*\"?{re.escape(key)}\"?\s*[=:]")
+    for i in range(start, len(lines)):
+        if (i > start or not section) and re.match(r"^\s*\[\s*[A-Za-z_]", lines[i]):
+            break  # the next TOML table
+        if pat.search(lines[i]):
+            return i + 1
+    return None
+
+
+class _Checker:
+    """Raises ValueError ``SOURCE[:LINE]: section.key: problem``."""
+
+    def __init__(self, source: str, text: str):
+        self.source, self.text = source, text
+
+    def fail(self, section: str, key: str | None, problem: str, shown: str | None = None):
+        line = _line_of(self.text, section, key)
+        where = f"{self.source}:{line}" if line else self.source
+        what = shown or ".".join(p for p in (section, key) if p)
+        raise ValueError(f"{where}: {what + ': ' if what else ''}{problem}")
+
+    def number(self, section, key, value, positive=True, shown=None) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(section, key, f"must be a number, got {type(value).__name__} {value!r}", shown)
+        v = float(value)
+        if not math.isfinite(v) or (v <= 0 if positive else v < 0):
+            self.fail(section, key, f"must be finite and {'>' if positive else '>='} 0, got {value!r}", shown)
+        return v
+
+    def integer(self, section, key, value, lo: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+            self.fail(section, key, f"must be an integer >= {lo}, got {value!r}")
+        return int(value)
+
+    def keys(self, section: str, table, required=()) -> None:
+        if not isinstance(table, Mapping):
+            self.fail("", section, f"must be a table, got {type(table).__name__}")
+        for k in table:
+            if k not in SCHEMA_KEYS[section]:
+                self.fail(section, k, f"unknown key (allowed: {', '.join(SCHEMA_KEYS[section])})")
+        for k in required:
+            if k not in table:
+                self.fail(section, None, f"missing key {section + '.' if section else ''}{k}")
+
+
+_REQUIRED_HALF_CAR = tuple(k for k in HalfCar._fields if k not in ("ct_front", "ct_rear", "x_seat"))
+
+
+def _half_car(ck: _Checker, d) -> HalfCar | None:
+    if "half_car" not in d:
+        return None
+    ck.keys("half_car", d["half_car"], _REQUIRED_HALF_CAR)
+    vals = {}
+    for k, v in d["half_car"].items():
+        if k == "x_seat":  # a signed position, m
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+                ck.fail("half_car", k, f"must be a finite number (m from the CG, + forward), got {v!r}")
+            vals[k] = float(v)
+        else:
+            vals[k] = ck.number("half_car", k, v, positive=not k.startswith("ct_"))
+    return HalfCar(**vals)
+
+
+def _front_axle(h: HalfCar) -> QuarterCar:
+    """The quarter car of the half car's front axle (sprung mass mb·b/(a + b))."""
+    return QuarterCar(h.mb * h.b / (h.a + h.b), h.mw_front, h.ks_front, h.cb_front, h.kt_front, h.ct_front)
+
+
+def _car(ck: _Checker, d) -> QuarterCar:
+    if "car" not in d and "half_car" in d:
+        return _front_axle(_half_car(ck, d))
+    if "car" not in d:
+        ck.fail("", None, "missing section [car] (mb, mw, ks, cb, kt, optional ct)")
+    ck.keys("car", d["car"], _REQUIRED_CAR)
+    vals = {k: ck.number("car", k, v, positive=k != "ct") for k, v in d["car"].items()}
+    return QuarterCar(**vals)
+
+
+def _tmd(ck: _Checker, d, car: QuarterCar) -> dict:
+    t = d.get("tmd", {})
+    ck.keys("tmd", t)
+    vals = {k: ck.number("tmd", k, v) for k, v in t.items()}
+    if "mu" in vals and "m" in vals:
+        ck.fail("tmd", "m", "give mu or m, not both")
+    if "m" in vals:
+        vals["mu"] = vals.pop("m") / float(car.mb)
+    if "mu" in vals and not vals["mu"] < 10:
+        ck.fail("tmd", "mu" if "mu" in t else "m", f"mass ratio must be < 10, got {vals['mu']!r}")
+    return vals
+
+
+def _road(ck: _Checker, d) -> dict:
+    r = d.get("road", {})
+    ck.keys("road", r)
+    out = {}
+    for k, v in r.items():
+        if k == "class":
+            if not isinstance(v, str) or v.strip().upper() not in ISO8608_GD0:
+                ck.fail("road", k, f"must be an ISO 8608 class A-H, got {v!r}")
+            out[k] = v.strip().upper()
+        else:
+            out[k] = ck.number("road", k, v)
+    if "class" in out and "gd0" in out:
+        ck.fail("road", "gd0", "give class or gd0, not both")
+    return out
+
+
+def _strings(ck: _Checker, key: str, v) -> list:
+    if isinstance(v, str):
+        return [p.strip() for p in v.split(",") if p.strip()]
+    if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+        ck.fail("study", key, f"must be a string or a list of strings, got {v!r}")
+    return list(v)
+
+
+def _study(ck: _Checker, d) -> dict:
+    s = d.get("study", {})
+    ck.keys("study", s)
+    out = {}
+    for k, v in s.items():
+        try:
+            if k == "tune":
+                out[k] = canonical_tune(_strings(ck, k, v), True)
+            elif k == "objective":
+                if not isinstance(v, (str, Mapping)):
+                    ck.fail("study", k, f"must be a metric name or a table of weights, got {v!r}")
+                parse_objective(dict(v) if isinstance(v, Mapping) else v)
+                out[k] = dict(v) if isinstance(v, Mapping) else v
+            elif k == "constraints":
+                out[k] = [str(Constraint.parse(c)) for c in _strings(ck, k, v) if c.strip().lower() != "none"]
+            elif k == "bounds":
+                out[k] = _bounds(ck, v)
+            elif k in ("starts", "seed"):
+                out[k] = ck.integer("study", k, v, 1 if k == "starts" else 0)
+            elif k == "baselines":
+                out[k] = ",".join(_strings(ck, k, v)) or "none"
+        except ValueError as e:
+            if str(e).startswith(ck.source):
+                raise
+            ck.fail("study", k, str(e))
+    return out
+
+
+def _bounds(ck: _Checker, v) -> dict:
+    if not isinstance(v, Mapping):
+        ck.fail("study", "bounds", f"must be a table {{name = [lo, hi]}}, got {v!r}")
+    out = {}
+    for name, b in v.items():
+        shown = f"study.bounds.{name}"
+        if name not in VARIABLES:
+            ck.fail("study", name, f"bounds name must be one of {', '.join(VARIABLES)}", shown)
+        if not isinstance(b, list) or len(b) != 2:
+            ck.fail("study", name, f"bound must be [lo, hi], got {b!r}", shown)
+        lo, hi = (ck.number("study", name, x, shown=shown) for x in b)
+        if not hi > lo:
+            ck.fail("study", name, f"bound needs hi > lo, got {b!r}", shown)
+        out[name] = (lo, hi)
+    return out
+
+
+def parse_vehicle(data: Mapping, source: str = "<vehicle>", text: str = "", overrides: tuple = ()) -> Vehicle:
+    """Check a vehicle's parsed contents (the TOML/JSON document as a dict) and resolve it.
+
+    Args:
+        data: the document: ``{"car": {...}, "tmd": {...}, ...}``.
+        source: the file (or label) named in error messages.
+        text: the file's text, to find the line of a bad key (optional).
+        overrides: recorded in :attr:`Vehicle.overrides`.
+
+    Returns:
+        :class:`Vehicle`.
+
+    Raises:
+        ValueError: ``SOURCE[:LINE]: section.key: problem`` for the first bad key.
+    """
+    ck = _Checker(source, text)
+    if not isinstance(data, Mapping):
+        ck.fail("", None, f"data must hold a table (object) at the top level, got {type(data).__name__}")
+    ck.keys("", data)
+    for k in ("name", "description"):
+        if k in data and not isinstance(data[k], str):
+            ck.fail("", k, f"must be a string, got {data[k]!r}")
+    car = _car(ck, data)
+    stem = os.path.splitext(os.path.basename(source.split(":", 1)[-1]))[0]
+    return Vehicle(name=data.get("name", stem), car=car, tmd=_tmd(ck, data, car), road=_road(ck, data),
+                   study=_study(ck, data), source=source, description=data.get("description", ""),
+                   overrides=tuple(overrides), half_car=_half_car(ck, data))
+
+
+def _parse_text(text: str, source: str, fmt: str) -> dict:
+    try:
+        if fmt == "json":
+            return json.loads(text)
+        return tomllib.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{source}:{e.lineno}: not valid JSON: {e.msg} (column {e.colno})") from None
+    except tomllib.TOMLDecodeError as e:
+        m = re.search(r"\(at line (\d+), column (\d+)\)", str(e))
+        where = f"{source}:{m.group(1)}" if m else source
+        raise ValueError(f"{where}: not valid TOML: {str(e).split(' (at line')[0]}") from None
+
+
+def _override_value(text: str):
+    """``"30000"`` -> 30000, ``"[1, 2]"`` -> [1, 2], ``'"C"'`` or ``C`` -> "C" (TOML value syntax, else a string)."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text.strip()
+
+
+def apply_overrides(data: Mapping, overrides) -> dict:
+    """A copy of a vehicle document with ``"section.key=value"`` overrides applied.
+
+    The value is read as a TOML value (``30000``, ``2.5``, ``"C"``, ``["k_tmd", "ks"]``); anything
+    that is not valid TOML is taken as a string (``--set road.class=D``).
+
+    Raises:
+        ValueError: ``--set TEXT: problem`` for a malformed override or an unknown key.
+    """
+    if not isinstance(data, Mapping):
+        raise ValueError(f"data must be a mapping (a parsed vehicle document), got {type(data).__name__}")
+    if isinstance(overrides, (str, bytes)) or not isinstance(overrides, (tuple, list)):
+        raise ValueError(f"overrides must be a tuple or list of 'section.key=value' strings, got {overrides!r}"[:300])
+    out = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()}
+    for text in overrides:
+        m = re.fullmatch(r"\s*([A-Za-z_]+)\.([A-Za-z_0-9]+)\s*=(.*)", str(text), re.S)
+        if not m:
+            raise ValueError(f"--set {text}: expected SECTION.KEY=VALUE, e.g. car.ks=30000")
+        section, key, value = m.group(1), m.group(2), m.group(3)
+        if section not in SCHEMA_KEYS or section == "":
+            raise ValueError(f"--set {text}: unknown section {section!r} (allowed: car, tmd, road, study)")
+        if key not in SCHEMA_KEYS[section]:
+            raise ValueError(f"--set {text}: unknown key {section}.{key} (allowed: {', '.join(SCHEMA_KEYS[section])})")
+        table = dict(out.get(section, {}))
+        table[key] = _override_value(value)
+        if section == "tmd" and key in ("mu", "m"):  # one replaces the other
+            table.pop("m" if key == "mu" else "mu", None)
+        if section == "road" and key in ("class", "gd0"):
+            table.pop("gd0" if key == "class" else "class", None)
+        out[section] = table
+    return out
+
+
+def load_vehicle(name_or_path: str | None = None, overrides=()) -> Vehicle:
+    """Load a named vehicle (:func:`vehicle_names`) or a ``.toml`` / ``.json`` vehicle file.
+
+    Args:
+        name_or_path: a name (``"golden_car"``), a path, or ``None`` for ``"paper_car"``.
+        overrides: ``"section.key=value"`` strings applied after reading (``--set``).
+
+    Returns:
+        :class:`Vehicle`.
+
+    Raises:
+        ValueError: naming the file (and line) or the override, and the key.
+    """
+    if name_or_path is not None and not isinstance(name_or_path, (str, os.PathLike)):
+        raise ValueError(f"name_or_path must be a vehicle name, a path or None, got {name_or_path!r}"[:300])
+    text, source, fmt = _read_source("paper_car" if name_or_path is None else name_or_path)
+    data = _parse_text(text, source, fmt)
+    base = parse_vehicle(data, source, text)  # the file alone: errors blame the file
+    overrides = tuple(overrides or ())
+    if not overrides:
+        return base
+    merged = apply_overrides(data, overrides)
+    try:
+        return parse_vehicle(merged, source, "", overrides)._replace(name=base.name)
+    except ValueError as e:
+        raise ValueError(f"--set {' --set '.join(overrides)}: {str(e).split(': ', 1)[1]}") from None
+
+
+def vehicle_json(vehicle: Vehicle) -> dict:
+    """The resolved vehicle as JSON-able data (echoed by the CLIs' JSON output)."""
+    if not isinstance(vehicle, Vehicle):
+        raise ValueError(f"vehicle must be a Vehicle (load_vehicle / parse_vehicle), got {type(vehicle).__name__}")
+    return {
+        "name": vehicle.name, "source": vehicle.source, "description": vehicle.description,
+        "overrides": list(vehicle.overrides), "car": {k: float(v) for k, v in vehicle.car._asdict().items()},
+        "half_car": None if vehicle.half_car is None else {k: float(v) for k, v in vehicle.half_car._asdict().items()},
+        "tmd": dict(vehicle.tmd), "road": dict(vehicle.road),
+        "study": {k: (list(v) if isinstance(v, tuple) else ({n: list(b) for n, b in v.items()} if k == "bounds" else v))
+                  for k, v in vehicle.study.items()},
+    }
+
+
+def vehicle_text(vehicle: Vehicle) -> str:
+    """One line: ``golden_car (package:golden_car): mb 250 kg, mw 37.5 kg, ks 15825 N/m, ...``."""
+    if not isinstance(vehicle, Vehicle):
+        raise ValueError(f"vehicle must be a Vehicle (load_vehicle / parse_vehicle), got {type(vehicle).__name__}")
+    c = vehicle.car
+    ov = f"; --set {', '.join(vehicle.overrides)}" if vehicle.overrides else ""
+    return (f"{vehicle.name} ({vehicle.source}): mb {float(c.mb):g} kg, mw {float(c.mw):g} kg, ks {float(c.ks):g} N/m, "
+            f"cb {float(c.cb):g} N*s/m, kt {float(c.kt):g} N/m, ct {float(c.ct):g} N*s/m{ov}")

@@ -1,0 +1,1 @@
+"""Vehicle models and their metrics: quarter car, half car, presets, comfort, simulation."""

@@ -1,0 +1,352 @@
+"""Plants: a builder model and which of its outputs are the metrics, and the metrics of a plant on a road.
+
+A :class:`Plant` is what every vehicle family hands the tuning layer: the model (through the one
+builder), the names of its metric outputs, and, for a plant with a wheelbase, which parameters give
+the delay of the rear road. :func:`metric_vector` computes a plant's RMS metrics on any road input:
+exact H2 (with the wheelbase delay) on a white-velocity RoadPSD, band-limited quadrature on any other
+waviness, steady state on a Sine, the time domain on a sampled profile."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Callable, Sequence
+import jax
+import jax.numpy as jnp
+import numpy as np
+from tmdopt.core import checks
+from tmdopt.systems.builder import GROUND, Model, StateSpace
+from tmdopt.models.comfort import wk, wk_h2_squared
+from tmdopt.systems.h2 import delayed_h2_squared, h2_squared, is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
+from tmdopt.systems.discretization import road_velocity
+from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
+from tmdopt.roads.profiles import DEFAULT_BAND
+from tmdopt.roads.psd import RoadPSD, Sine
+from tmdopt.models.simulate import simulate_ss
+
+__all__ = [
+    "METRICS", "UNITS", "SCALE_AS", "excitation_of", "Plant", "quarter_car_plant", "delayed_profile", "road_inputs",
+    "SPECTRAL_POINTS", "spectral_band", "road_transmissibility", "metric_vector", "quarter_car_metric_vector",
+    "metrics_dict", "check_speed",
+]
+
+
+METRICS = ("acc", "sws", "dtl", "stroke", "wk_acc")
+"""Metric names (the one vocabulary: Python keys, CLI, tables; JSON adds ``_rms``): body
+acceleration (m/s²), suspension working space (m), dynamic tire load (N), TMD stroke
+x_t - x_b (m), ISO 2631-1 Wk-weighted body acceleration a_w (m/s², :mod:`tmdopt.models.comfort`) — all
+RMS. ``wk_acc`` is computed only by problems that use it (objective or constraint)."""
+
+
+UNITS = {"acc": "m/s^2", "wk_acc": "m/s^2", "sws": "m", "dtl": "N", "stroke": "m", "k_tmd": "N/m",
+         "c_tmd": "N*s/m", "ks": "N/m", "cb": "N*s/m", "m_tmd": "kg", "mb": "kg"}
+"""SI unit of every metric and parameter name."""
+
+
+SCALE_AS = {"stroke": "sws"}
+"""Metrics the reference plant lacks are normalised by another of its metrics (the TMD stroke by
+the passive SWS)."""
+
+
+def excitation_of(road) -> str:
+    """``"random"`` (RoadPSD, waviness 2: exact H2), ``"spectral"`` (RoadPSD of any other waviness:
+    band-limited RMS by quadrature), ``"sine"`` (Sine) or ``"profile"`` (a sampled Profile)."""
+    if isinstance(road, RoadPSD):
+        w = checks.concrete(road.waviness)
+        if w is not None and np.ndim(w) != 0:
+            raise ValueError(f"road.waviness must be one number for a tuning problem, got shape {np.shape(w)}")
+        return "random" if w is None or float(w) == 2.0 else "spectral"
+    if isinstance(road, Sine):
+        return "sine"
+    if type(road).__name__ == "Profile" and hasattr(road, "x0") and hasattr(road, "dt"):
+        return "profile"
+    raise ValueError(f"road must be a RoadPSD, Sine or Profile, got {type(road).__name__}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Plant:
+    """A builder model and its metric outputs (static, hashable: part of the jit cache key).
+
+    Attributes:
+        model: the :class:`~tmdopt.systems.builder.Model` (road input 0 = road velocity).
+        outputs: one :class:`~tmdopt.systems.builder.Output` per entry of ``names``.
+        names: metric names (from ``metrics``, without ``wk_acc``, which is derived from
+            ``acc``) of the outputs; metrics the plant lacks are reported 0.
+        metrics: the vocabulary, in metric-vector order (default :data:`METRICS`; the half car
+            has its own, :data:`tmdopt.models.half_car.HALF_CAR_METRICS`). A problem's tuned and
+            reference plants share it.
+        wheelbase: ``()`` (one road input), or the names of the front and rear axle offset
+            parameters (m): the model's road input 1 (rear) is then input 0 (front) delayed by
+            ``τ = (x_front - x_rear) / V`` (exact H2 by :func:`tmdopt.systems.h2.delayed_h2_squared`).
+        scale_as: ``((metric, other), ...)``: metrics the reference plant lacks are normalised
+            by ``other`` (default :data:`SCALE_AS`).
+        closed_loop: ``None``, or a hashable function ``(state_space, params) -> StateSpace`` that
+            closes the model's force inputs with a controller (e.g. LQ state feedback,
+            :func:`tmdopt.devices.lq.lq_closed_loop`) and returns a state space whose inputs are the road
+            velocities only. Such a plant (like one with an element to ground) takes the general
+            Lyapunov path on a random road.
+    """
+
+    model: Model
+    outputs: tuple
+    names: tuple
+    metrics: tuple = METRICS
+    wheelbase: tuple = ()
+    scale_as: tuple = tuple(SCALE_AS.items())
+    closed_loop: Callable | None = None
+
+    def __post_init__(self):
+        if len(self.outputs) != len(self.names):
+            raise ValueError(f"Plant needs one output per name, got {len(self.outputs)} outputs for {self.names}")
+        for n in self.names:
+            if n not in self.metrics or n == "wk_acc":
+                raise ValueError(f"Plant metric names must be among {self.metrics}, got {n!r}")
+        if self.wheelbase and (len(self.wheelbase) != 2 or len(self.model.used_roads) != 2):
+            raise ValueError("Plant.wheelbase needs (front offset, rear offset) names and a model with two roads")
+
+    def tau(self, params, speed):
+        """The rear road's delay ``(x_front - x_rear) / V``, s (0 without a wheelbase)."""
+        if not self.wheelbase:
+            return jnp.zeros(())
+        f, r = self.wheelbase
+        return (jnp.asarray(params[f], jnp.float64) - jnp.asarray(params[r], jnp.float64)) / speed
+
+    def scale_of(self, name: str) -> str:
+        """The reference metric that normalises ``name``."""
+        return dict(self.scale_as).get(name, name)
+
+    def state_space(self, params) -> StateSpace:
+        """State space with the metric outputs, in ``names`` order (closed by :attr:`closed_loop` if set)."""
+        ss = self.model.state_space(params, self.outputs)
+        return ss if self.closed_loop is None else self.closed_loop(ss, params)
+
+    @property
+    def closed_form(self) -> bool:
+        """Whether the closed-form road fast path (:func:`tmdopt.systems.h2.road_h2_squared`) applies: a simple
+        model, no element to ground (e.g. a skyhook damper), no controller."""
+        m = self.model
+        return m.simple and self.closed_loop is None and not any(e.b == GROUND for e in m.springs + m.dampers)
+
+
+@functools.lru_cache(maxsize=None)
+def quarter_car_plant(with_tmd: bool = True) -> Plant:
+    """The quarter car (+ TMD on the body): acc, sws, dtl[, stroke]."""
+    return Plant(quarter_car_model(with_tmd), quarter_car_outputs(with_tmd),
+                 ("acc", "sws", "dtl") + (("stroke",) if with_tmd else ()))
+
+
+@functools.partial(jax.jit, inline=True)  # an eager call: one program per length, not one per operation
+def delayed_profile(x0, dt: float, tau):
+    """The rear road of a vehicle whose rear axle meets profile ``x0`` ``tau`` seconds after the front.
+
+    ``x_r(t_k) = x0(t_k - τ)``: exact at whole samples (``τ/dt`` within 1e-9 of an integer is
+    taken as that integer), linear interpolation between samples otherwise; before the profile's
+    start (``t < τ``) the rear wheel stands at ``x0[0]``. Differentiable in ``tau``.
+
+    Args:
+        x0: (N,) front road displacement at ``t_k = k dt``, m. dt: s. tau: s (>= 0, may be traced).
+
+    Returns:
+        (N,) rear road displacement, m.
+    """
+    x0 = jnp.asarray(x0, jnp.float64)
+    m = jnp.asarray(tau, jnp.float64) / dt
+    m = jnp.where(jnp.abs(m - jnp.round(m)) < 1e-9, jnp.round(m), m)
+    pos = jnp.arange(x0.shape[-1], dtype=jnp.float64) - m
+    i = jnp.floor(pos)
+    frac = pos - i
+    lo = jnp.clip(i, 0, x0.shape[-1] - 1).astype(jnp.int32)
+    hi = jnp.clip(i + 1, 0, x0.shape[-1] - 1).astype(jnp.int32)
+    val = x0[lo] + frac * (x0[hi] - x0[lo])
+    return jnp.where(pos < 0, x0[0], val)
+
+
+def road_inputs(plant: Plant, params, x0, dt: float, speed=None):
+    """(N, p) velocity inputs of ``plant`` for the sampled road ``x0`` (front road; the rear one
+    delayed by :meth:`Plant.tau` where the plant has a wheelbase)."""
+    v = road_velocity(x0, dt)
+    if not plant.wheelbase:
+        return v
+    return jnp.concatenate([v, road_velocity(delayed_profile(x0, dt, plant.tau(params, speed)), dt)], axis=1)
+
+
+def _profile_rms(plant: Plant, params, x0, dt: float, t_start: float, speed=None):
+    ss = plant.state_space(params)
+    return simulate_ss(ss, road_inputs(plant, params, x0, dt, speed), dt, t_start=t_start).rms
+
+
+SPECTRAL_POINTS = 2001
+"""Log-spaced quadrature points of the ``"spectral"`` excitation (trapezoid rule in log f)."""
+
+
+def spectral_band(road: RoadPSD, band=None) -> tuple:
+    """Temporal band (Hz) of the spectral excitation: ``band`` (Hz) if given, else ISO 8608's
+    classification range 0.011–2.83 cycles/m at the road's speed."""
+    checks.instance("road", road, RoadPSD)
+    if band is None:
+        checks.positive("road.speed", road.speed)
+        v = float(road.speed)
+        return (DEFAULT_BAND[0] * v, DEFAULT_BAND[1] * v)
+    try:
+        lo, hi = (float(b) for b in band)
+    except (TypeError, ValueError):
+        raise ValueError(f"band must be (lo, hi) Hz, got {band!r}"[:300]) from None
+    checks.positive("band lower", lo)
+    if not (math.isfinite(hi) and hi > lo):
+        raise ValueError(f"band must be (lo, hi) Hz with finite hi > lo, got {band!r}")
+    return lo, hi
+
+
+def _road_frequency_response(ss: StateSpace, f, tau=None):
+    """(nf, q) response to input 0 at ``f`` Hz, from the transfer-function polynomials (Faddeev–LeVerrier
+    in the time-scaled variable s/ω_s, as :func:`tmdopt.systems.h2.h2_squared` does): one polynomial evaluation per
+    frequency instead of one complex linear solve. With ``tau``: ``H_0 + H_1 e^{-jωτ}`` (rear road
+    delayed)."""
+    A, B, C, D = ss
+    scale = time_scale(A)
+    k = 1 if tau is None else 2
+    den, num = transfer_coefficients(A / scale, B[:, :k], C)
+    s = (2j * jnp.pi * f) / scale
+    n = den.shape[0] - 1
+    powers = s[:, None] ** jnp.arange(n, -1, -1)  # (nf, n+1), highest first
+    d = powers @ den.astype(powers.dtype)
+    if tau is None:
+        nm = powers[:, 1:] @ num[:, :, 0].astype(powers.dtype)  # (nf, q)
+        return nm / (scale * d[:, None]) + D[:, 0][None, :]
+    H = jnp.einsum("fi,iqp->fqp", powers[:, 1:], num.astype(powers.dtype)) / (scale * d[:, None, None]) + D[None, :, :k]
+    return H[:, :, 0] + H[:, :, 1] * jnp.exp(-2j * jnp.pi * f * tau)[:, None]
+
+
+def road_transmissibility(plant: Plant, params, f) -> jnp.ndarray:
+    """(nf, q) complex response of the plant's outputs per unit road *displacement* at ``f`` Hz
+    (input 0: ``H_x0 = H_v0 · 2πjf``), e.g. body acceleration in (m/s²)/m; single-road plants.
+
+    Args:
+        plant: :class:`Plant` (with :attr:`Plant.closed_loop` if any). params: its parameters (SI).
+        f: (nf,) frequencies, Hz (> 0).
+    """
+    checks.instance("plant", plant, Plant)
+    if plant.wheelbase:
+        raise ValueError("road_transmissibility is for single-road plants (no wheelbase)")
+    checks.positive("f", f)
+    f = jnp.asarray(f, jnp.float64)
+    return _road_frequency_response(plant.state_space(params), f) * (2j * jnp.pi * f)[:, None]
+
+
+def _spectral_rms(ss, road, band, num: int, wk_acc: bool, acc_index: int, tau=None):
+    """Band-limited RMS per output on a RoadPSD of any waviness: ``sqrt(∫ |H_x0|² G(f) df)``
+    (trapezoid in log f), and the Wk-weighted RMS of output ``acc_index``."""
+    lf = jnp.linspace(jnp.log(band[0]), jnp.log(band[1]), num)
+    f = jnp.exp(lf)
+    H = _road_frequency_response(ss, f, tau) * (2j * jnp.pi * f)[:, None]  # per metre of road displacement
+    G = road.temporal_psd(f) * f  # d f = f d(log f)
+    S = jnp.abs(H) ** 2 * G[:, None]
+    ok = is_stable(ss.A)
+    rms = jnp.where(ok, jnp.sqrt(jnp.trapezoid(S, lf, axis=0)), jnp.inf)
+    wk_rms = jnp.zeros((1,), rms.dtype)
+    if wk_acc:
+        Sw = S[:, acc_index] * jnp.abs(wk(2j * jnp.pi * f)) ** 2
+        wk_rms = jnp.reshape(jnp.where(ok, jnp.sqrt(jnp.trapezoid(Sw, lf)), jnp.inf), (1,))
+    return rms, wk_rms
+
+
+def _road_variance(plant: Plant, params, road) -> jnp.ndarray:
+    """(q,) output variances on a waviness-2 RoadPSD: the closed-form fast path for simple models,
+    the delayed-input Gramian for a plant with a wheelbase, the Lyapunov Gramian otherwise."""
+    W = road.velocity_intensity
+    if plant.closed_form:
+        return road_h2_squared(plant.model, params, plant.outputs) * W
+    ss = plant.state_space(params)
+    if plant.wheelbase:
+        return delayed_h2_squared(ss, plant.tau(params, road.speed)) * W
+    return sum(h2_squared(ss, i, method="lyapunov") for i in range(len(plant.model.used_roads))) * W
+
+
+def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t_start: float = 0.0,
+                  wk_acc: bool = False, band=None, num: int = SPECTRAL_POINTS, speed=None) -> jnp.ndarray:
+    """(len(plant.metrics),) RMS metrics of one design; 0 for a metric the plant lacks (``wk_acc``
+    unless asked for); ``inf`` if unstable.
+
+    Args:
+        plant: :class:`Plant`. params: its parameter pytree (SI).
+        excitation: ``"random"`` (``inp`` a RoadPSD: exact H2 by closed-form transfer
+            coefficients, :func:`tmdopt.systems.h2.road_h2_squared`, or with a wheelbase delay by
+            :func:`tmdopt.systems.h2.delayed_h2_squared`), ``"sine"`` (``inp`` a Sine:
+            steady state) or ``"profile"`` (``inp`` the (N,) road displacement, m, sampled at
+            ``dt``: time-domain RMS over ``t >= t_start`` through :func:`tmdopt.simulate_ss`;
+            stroke and ``wk_acc`` not available there), or ``"spectral"`` (``inp`` a RoadPSD of
+            any waviness: RMS over ``band`` = (lo, hi) Hz by ``num``-point quadrature).
+        wk_acc: also compute the ISO 2631-1 Wk-weighted acceleration of the ``acc`` output.
+        speed: vehicle speed, m/s, for a plant with a wheelbase on a Sine or a profile (a
+            RoadPSD carries its own).
+    """
+    names = plant.names
+    wk_rms = jnp.zeros((1,), jnp.float64)
+    if plant.wheelbase and excitation in ("sine", "profile") and speed is None:
+        raise ValueError(f"a plant with a wheelbase needs the speed for a {excitation} input")
+    if plant.wheelbase and wk_acc:
+        raise ValueError("wk_acc is not available for a plant with a wheelbase delay")
+    if excitation == "random":
+        rms = safe_sqrt(_road_variance(plant, params, inp))
+        if wk_acc:
+            ss = plant.state_space(params)
+            i = names.index("acc")
+            ss = StateSpace(ss.A, ss.B, ss.C[i:i + 1], ss.D[i:i + 1])
+            wk_rms = safe_sqrt(jnp.reshape(wk_h2_squared(ss), (1,)) * inp.velocity_intensity)
+    elif excitation == "sine":
+        ss = plant.state_space(params)
+        tau = plant.tau(params, speed) if plant.wheelbase else None
+        H = _road_frequency_response(ss, jnp.reshape(inp.freq, (1,)), tau)[0] * (2j * jnp.pi * inp.freq)
+        rms = jnp.where(is_stable(ss.A), inp.amplitude * jnp.abs(H) / jnp.sqrt(2.0), jnp.inf)
+        if wk_acc:
+            wk_rms = jnp.reshape(rms[names.index("acc")] * jnp.abs(wk(2j * jnp.pi * inp.freq)), (1,))
+    elif excitation == "spectral":
+        idx = names.index("acc") if "acc" in names else 0
+        tau = plant.tau(params, inp.speed) if plant.wheelbase else None
+        rms, wk_rms = _spectral_rms(plant.state_space(params), inp, band, num, wk_acc, idx, tau)
+    elif excitation == "profile":
+        r = _profile_rms(plant, params, inp, dt, t_start, speed)
+        rms = jnp.where(jnp.asarray([n == "stroke" for n in names]), 0.0, r)
+    else:
+        raise ValueError(f"excitation must be 'random', 'spectral', 'sine' or 'profile', got {excitation!r}")
+    zero = jnp.zeros((), rms.dtype)
+    wk_rms = wk_rms.astype(rms.dtype)
+    return jnp.stack([wk_rms[0] if n == "wk_acc" else rms[names.index(n)] if n in names else zero
+                      for n in plant.metrics])
+
+
+def quarter_car_metric_vector(car: QuarterCar, tmd: TMD | None, excitation: str, inp, dt: float = 0.0,
+                              t_start: float = 0.0, wk_acc: bool = False, band=None) -> jnp.ndarray:
+    """:func:`metric_vector` of the quarter car (+ TMD on the body; ``tmd=None``: passive)."""
+    return metric_vector(quarter_car_plant(tmd is not None), quarter_car_params(car, tmd), excitation, inp, dt, t_start,
+                         wk_acc, band)
+
+
+def metrics_dict(vec, wk_acc: bool, metrics: Sequence[str] = METRICS) -> dict:
+    """Metric vector (len(metrics),) -> ``{name: float}``; ``wk_acc`` only where it was computed."""
+    d = dict(zip(metrics, map(float, np.asarray(vec))))
+    if not wk_acc:
+        d.pop("wk_acc", None)
+    return d
+
+
+def check_speed(road, speed) -> None:
+    """Refuse a ``speed`` that contradicts the speed a RoadPSD carries (the speed lives in one place).
+
+    A :class:`~tmdopt.roads.psd.RoadPSD` is a spectrum *at* its ``speed``: passing another ``speed`` beside
+    it would tune at one speed and report another. ``speed=None``, a speed equal to the road's, and
+    traced values (checked by the caller's own program) pass.
+
+    Raises:
+        ValueError: ``speed`` differs from ``road.speed``.
+    """
+    if speed is None or not isinstance(road, RoadPSD):
+        return
+    try:
+        given, own = float(speed), float(road.speed)
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        return
+    if given != own:
+        raise ValueError(f"speed={speed!r} contradicts the road's own speed {own:g} m/s (a RoadPSD carries its speed: "
+                         f"pass the road at {given:g} m/s instead, e.g. road._replace(speed={given:g}))")

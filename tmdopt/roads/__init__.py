@@ -1,0 +1,1 @@
+"""Roads: ISO 8608 spectra, sine roads, sampled and measured profiles, spectra."""

@@ -1,0 +1,1 @@
+"""Studies over designs: robust, Pareto, harmonic, sweeps."""

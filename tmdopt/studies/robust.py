@@ -1,0 +1,361 @@
+"""Robust TMD tuning over payload: expected and worst-case objective over sprung-mass samples.
+
+A real car's sprung mass varies with passengers and cargo; a TMD tuned for the
+nominal body mass ``M_b`` is detuned when it changes. This module tunes the TMD
+(and optionally the suspension) for a set of payload samples at once:
+
+* samples: body masses ``M_b,p = (1 + δ_p) M_b`` with ``δ_p`` evenly spaced over
+  ``payload`` (default −10 % … +40 % around the paper's 332 kg), the TMD mass
+  fixed at ``μ M_b`` (nominal);
+* per sample ``p``: the objective ``f_p = Σ_i w_i m_{i,p} / s_{i,p}`` with the
+  metrics ``m`` (as :mod:`tmdopt.optimize`: acc, sws, dtl, stroke, wk_acc) on the
+  same road and ``s_{i,p}`` the **passive car at the same payload** (so ``f_p`` is
+  "fraction of passive at this load");
+* ``mode="mean"``: minimise ``Σ_p π_p f_p`` (π uniform by default: the expected
+  value under a uniform payload distribution);
+* ``mode="worst"``: minimise ``max_p f_p`` by the **epigraph** form — an extra
+  variable ``t`` (log-parametrised), objective ``t``, constraints
+  ``f_p / t − 1 <= 0`` — which the augmented-Lagrangian solver handles exactly
+  (no smoothing; the max is attained with KKT multipliers on the worst samples);
+* constraints apply **per payload sample**: ``metric_p <= factor × passive_p`` (or
+  an absolute bound), i.e. default "SWS and DTL no worse than the passive car at
+  every load".
+
+All samples are evaluated with ``vmap`` inside one objective; the solve is
+:func:`tmdopt.tuning.optimize.constrained_minimize` (vmapped over multi-starts), compiled
+once per structure. :func:`detuning` gives metric-vs-payload curves of any designs
+in one call.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tmdopt.core import checks
+from tmdopt.models.quarter_car import TMD, QuarterCar
+from tmdopt.tuning.optimize import Design
+from tmdopt.tuning.problem import PASSIVE_CONSTRAINTS, Structure, design_of, pick_best, quarter_car_problem
+from tmdopt.models.plant import METRICS, excitation_of, quarter_car_metric_vector
+from tmdopt.roads.psd import ISO8608
+from tmdopt.tuning.solver import SolverOptions, constrained_minimize
+
+__all__ = ["MAX_PAYLOAD_SAMPLES", "PAYLOAD", "Detuning", "RobustResult", "RobustStructure", "detuning", "payload_masses", "robust_optimize"]
+
+PAYLOAD = (-0.10, 0.40)
+"""Default payload range: relative change of the body mass, −10 % to +40 %."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustStructure(Structure):
+    """A :class:`~tmdopt.tuning.problem.Structure` whose metrics are vmapped over samples of one
+    parameter (``vary``, default the body mass ``mb``: ``data["samples"]`` (P,)), for the
+    design and the reference alike; ``mode`` "mean" or "worst" (epigraph variable ``t`` last)."""
+
+    mode: str = "mean"
+    vary: str = "mb"
+    n_design: int = 0
+
+    def params_of(self, x, data) -> dict:
+        p = dict(data["params"])
+        p.update(zip(self.tune[: self.n_design], [x[i] for i in range(self.n_design)]))
+        return p
+
+    def per_sample(self, u, data):
+        x = self.physical(u, data)
+        params = self.params_of(x, data)
+        return x, jax.vmap(lambda v: self.evaluate(self.plant, dict(params, **{self.vary: v}), data))(data["samples"])
+
+    def __call__(self, u, data):
+        x, m = self.per_sample(u, data)
+        fp = jnp.sum(data["weights"] * m / data["scales"], axis=1)  # (P,)
+        idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
+        g = (m[:, idx] / data["constraint_bounds"] - 1.0).reshape(-1) if self.constrained else jnp.zeros((0,), u.dtype)
+        if self.mode == "worst":
+            t = x[-1]
+            f = t
+            g = jnp.concatenate([fp / t - 1.0, g])
+        else:
+            f = jnp.sum(data["pweights"] * fp)
+        return f, g, jnp.concatenate([fp, m.reshape(-1)])
+
+    def finalize(self, data):
+        """Per-sample normalisation (P, 5) and constraint bounds (P, m): the base rule
+        (:meth:`~tmdopt.tuning.problem.Structure.finalize`) with the reference at each sample."""
+        ref = data["reference"]
+
+        def one(v):
+            d, passive = Structure.finalize(self, dict(data, reference=dict(ref, **{self.vary: v})))
+            return d["scales"], d["constraint_bounds"], passive
+
+        scales, bounds_abs, passive = jax.vmap(one)(data["samples"])
+        return dict(data, scales=scales, constraint_bounds=bounds_abs), passive
+
+
+@functools.partial(jax.jit, static_argnames=("st",))
+def _robust_prepare(st: RobustStructure, X0, data):
+    """Passive metrics per sample, normalisation, per-sample bounds, starts in u (small program)."""
+    d, passive = st.finalize(data)
+    n = st.n_design
+    U0 = jax.vmap(lambda x: st.to_u(x, d))(X0)
+    if st.mode == "worst":  # epigraph variable t starts 1 % above the start's worst sample
+        def t0(u):
+            x, m = st.per_sample(jnp.concatenate([u[:n], jnp.zeros((1,))]), d)
+            return jnp.log(1.01 * jnp.max(jnp.sum(d["weights"] * m / d["scales"], axis=1)))
+        U0 = U0.at[:, n].set(jax.vmap(t0)(U0))
+    return U0, d, passive
+
+
+def _robust_solve(st, X0, data, options):
+    U0, d, passive = _robust_prepare(st, X0, data)
+    sol = constrained_minimize(st, U0, d, options)  # the generic solver, compiled once per structure
+    X = jax.vmap(lambda u: st.physical(u, d))(sol.u)
+    return sol, X, passive, d["constraint_bounds"]
+
+
+class RobustResult(NamedTuple):
+    """Result of :func:`robust_optimize`.
+
+    Attributes:
+        design: best start's :class:`~tmdopt.tuning.optimize.Design` with metrics at the nominal
+            body mass (``car`` is the nominal car).
+        params: tuned values, ``{name: SI}``.
+        objective: expected (mode "mean") or worst-case ("worst") fraction of passive.
+        mode: "mean" | "worst". converged, feasible: flags of the best start.
+        mb: (P,) body-mass samples, kg. pweights: (P,) expectation weights.
+        per_sample: (P,) objective f_p at each sample (fraction of passive at that load).
+        metrics: ``{name: (P,) array}`` RMS metrics per sample (SI).
+        passive: ``{name: (P,) array}`` the passive car's metrics per sample.
+        starts: ``{"x": (S, n), "objective": (S,), "feasible": (S,), "converged": (S,)}``.
+        tune: tuned variable names. solve: raw :class:`~tmdopt.tuning.optimize.SolveResult`.
+    """
+
+    design: Design
+    params: dict
+    objective: float
+    mode: str
+    converged: bool
+    feasible: bool
+    mb: np.ndarray
+    pweights: np.ndarray
+    per_sample: np.ndarray
+    metrics: dict
+    passive: dict
+    starts: dict
+    tune: tuple
+    solve: object
+
+
+def payload_masses(car: QuarterCar, payload=PAYLOAD, samples: int = 7) -> np.ndarray:
+    """(samples,) body masses ``(1 + δ) M_b`` for δ evenly spaced over ``payload`` (kg).
+
+    Raises:
+        ValueError: ``samples < 1``, a range with ``1 + δ <= 0`` or lower > upper.
+    """
+    checks.instance("car", car, QuarterCar)
+    car.check()
+    if np.ndim(car.mb) != 0:
+        raise ValueError(f"car.mb must be one number, got shape {np.shape(car.mb)}")
+    samples = checks.integer("samples", samples, 1, MAX_PAYLOAD_SAMPLES, "MAX_PAYLOAD_SAMPLES")
+    try:
+        lo, hi = (float(v) for v in payload)
+    except (TypeError, ValueError):
+        raise ValueError(f"payload must be (lo, hi) relative changes of the body mass, got {payload!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and -1.0 < lo <= hi):
+        raise ValueError(f"payload must be (lo, hi) with -1 < lo <= hi, got {payload!r}")
+    return float(car.mb) * (1.0 + np.linspace(lo, hi, samples))
+
+
+MAX_PAYLOAD_SAMPLES = 100_000
+"""Most payload samples (body masses) of :func:`payload_masses`, :func:`robust_optimize` and :func:`detuning`."""
+
+
+def _masses(name: str, masses) -> np.ndarray:
+    """(P,) body masses, kg, checked: real, finite, > 0, one axis, 1 <= P <= MAX_PAYLOAD_SAMPLES."""
+    checks.real(name, masses)
+    mbs = np.atleast_1d(np.asarray(masses, dtype=float))
+    if mbs.ndim != 1 or not 1 <= mbs.shape[0] <= MAX_PAYLOAD_SAMPLES:
+        raise ValueError(f"{name} must be a 1-D (P,) array of body masses (kg) with 1 <= P <= {MAX_PAYLOAD_SAMPLES}, "
+                         f"got shape {mbs.shape}")
+    checks.positive(name, mbs)
+    return mbs
+
+
+def robust_optimize(
+    mu: float = 0.2,
+    car: QuarterCar | None = None,
+    road=None,
+    *,
+    mode: str = "mean",
+    payload=PAYLOAD,
+    samples: int = 7,
+    masses=None,
+    pweights=None,
+    tune=("k_tmd", "c_tmd"),
+    objective="acc",
+    constraints=PASSIVE_CONSTRAINTS,
+    bounds="default",
+    starts: int = 16,
+    seed: int = 0,
+    x0=None,
+    options: SolverOptions = SolverOptions(),
+) -> RobustResult:
+    """Tune for the expected (``mode="mean"``) or worst-case (``"worst"``) objective over payload.
+
+    Args:
+        mu: TMD mass ratio to the *nominal* body mass (> 0).
+        car: nominal quarter car (default :meth:`QuarterCar.paper`).
+        road: :class:`~tmdopt.roads.psd.RoadPSD` (w = 2, exact H2; default ISO C, 20 m/s)
+            or :class:`~tmdopt.roads.psd.Sine`.
+        mode: "mean" (weighted mean over samples) or "worst" (epigraph minimax).
+        payload, samples: body-mass range (relative) and number of samples
+            (:func:`payload_masses`); or give ``masses`` (P,) in kg directly.
+        pweights: (P,) nonnegative expectation weights (normalised; default uniform).
+        tune, objective, constraints, bounds, starts, seed, x0, options: as in
+            :func:`tmdopt.tuning.optimize.optimize`; constraints hold at every sample, with
+            "passive" meaning the passive car at the same payload.
+
+    Returns:
+        :class:`RobustResult`.
+
+    Raises:
+        ValueError: bad argument (named).
+    """
+    road = ISO8608("C", 20.0) if road is None else road
+    if excitation_of(road) == "profile":
+        raise ValueError("robust_optimize supports a RoadPSD or a Sine road, not a Profile")
+    if mode not in ("mean", "worst"):
+        raise ValueError(f"mode must be 'mean' or 'worst', got {mode!r}")
+    checks.positive("mu", mu, scalar=True)
+    problem, setup = quarter_car_problem(mu, car, road, tune=tune, objective=objective, constraints=constraints,
+                                         bounds=bounds, starts=starts, seed=seed, x0=x0, rigid_mass=False)
+    car = setup.car
+    mbs, pw = _samples(car, payload, samples, masses, pweights)
+    tune, worst, n = problem.tune, mode == "worst", len(problem.tune)
+    base = problem.structure
+    st = RobustStructure(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)}, mode=mode, vary="mb", n_design=n)
+    data = dict(problem.data, pweights=jnp.asarray(pw), samples=jnp.asarray(mbs))
+    X0 = problem.x0
+    if worst:
+        st = dataclasses.replace(st, tune=tune + ("t",), bounded=st.bounded + (False,))
+        data.update({k: jnp.concatenate([data[k], jnp.zeros((1,))]) for k in ("log_lo", "log_hi", "log_ref")})
+        X0 = np.concatenate([X0, np.ones((X0.shape[0], 1))], axis=1)
+    sol, X, passive, _ = _robust_solve(st, jnp.asarray(X0), data, options)
+    s = jax.tree_util.tree_map(np.asarray, sol)
+    X = np.asarray(X)
+    best = pick_best(s.feasible, s.f, s.g)
+    params = dict(zip(tune, map(float, X[best, :n])))
+    car_b, tmd_b = design_of(setup, tune, X[best, :n])
+    P = mbs.shape[0]
+    fp, m = s.aux[best][:P], s.aux[best][P:].reshape(P, len(METRICS))
+    keep = METRICS if st.wk_acc else METRICS[:4]
+    one = lambda nt, x: nt(*(jnp.asarray([float(v)]) for v in x))
+    nominal = np.asarray(_detuning_jit(st.excitation, car, one(QuarterCar, car_b), one(TMD, tmd_b), data["input"],
+                                       jnp.asarray([float(car.mb)]), st.wk_acc)[0])[0, 0]
+    design = Design(car_b, tmd_b, {k: float(nominal[METRICS.index(k)]) for k in keep})
+    return RobustResult(
+        design=design, params=params, objective=float(s.f[best]), mode=mode, converged=bool(s.converged[best]),
+        feasible=bool(s.feasible[best]), mb=mbs, pweights=pw, per_sample=fp,
+        metrics={k: m[:, METRICS.index(k)] for k in keep},
+        passive={k: np.asarray(passive)[:, METRICS.index(k)] for k in keep},
+        starts={"x": X[:, :n], "objective": s.f, "feasible": s.feasible, "converged": s.converged},
+        tune=tune, solve=sol)
+
+
+def _samples(car, payload, samples, masses, pweights):
+    """(P,) body masses (kg) and (P,) normalised expectation weights, checked."""
+    mbs = payload_masses(car, payload, samples) if masses is None else _masses("masses", masses)
+    P = mbs.shape[0]
+    if pweights is not None:
+        checks.real("pweights", pweights)
+    pw = np.full(P, 1.0 / P) if pweights is None else np.asarray(pweights, dtype=float)
+    checks.nonnegative("pweights", pw)
+    if pw.shape != (P,) or not pw.sum() > 0:
+        raise ValueError(f"pweights must have shape ({P},) and a positive sum, got {pweights!r}")
+    return mbs, pw / pw.sum()
+
+
+class Detuning(NamedTuple):
+    """Metric-vs-payload curves of one or more designs.
+
+    Attributes:
+        mb: (P,) body masses, kg.
+        metrics: ``{name: (D, P)}`` RMS metrics of each design at each body mass (SI).
+        passive: ``{name: (P,)}`` the passive car at each body mass.
+        ratio: ``{name: (D, P)}`` metrics / passive at the same mass (1 = passive).
+    """
+
+    mb: np.ndarray
+    metrics: dict
+    passive: dict
+    ratio: dict
+
+
+@functools.partial(jax.jit, static_argnums=(0, 6))
+def _detuning_jit(excitation, car0, cars, tmds, inp, mbs, wk):
+    """(D, P, 5) metrics of designs (cars, tmds batched (D,)) at body masses mbs (P,); (P, 5) passive car0."""
+    def mv(car, tmd):
+        return quarter_car_metric_vector(car, tmd, excitation, inp, 0.0, 0.0, wk)
+
+    def at(car, tmd):
+        return jax.vmap(lambda mb: mv(car._replace(mb=mb), tmd))(mbs)
+
+    design = jax.vmap(at)(cars, tmds)
+    passive = jax.vmap(lambda mb: mv(car0._replace(mb=mb), None))(mbs)
+    return design, passive
+
+
+def detuning(car: QuarterCar, tmds, road=None, masses=None, *, payload=PAYLOAD, samples: int = 51,
+             wk: bool = False) -> Detuning:
+    """Metrics of each design over body mass (the TMD mass stays fixed): detuning curves.
+
+    Args:
+        car: nominal car (its ks/cb are used for every design).
+        tmds: a :class:`~tmdopt.models.quarter_car.TMD` or a sequence of them (D designs), or a list of
+            :class:`~tmdopt.tuning.optimize.Design` (their car's ks/cb are then used).
+        road: RoadPSD (default ISO C, 20 m/s) or Sine.
+        masses: (P,) body masses, kg (default :func:`payload_masses` over ``payload``).
+        wk: also compute ``wk_acc`` (ISO 2631-1 a_w).
+
+    Returns:
+        :class:`Detuning`.
+    """
+    checks.instance("car", car, QuarterCar)
+    car.check()
+    road = ISO8608("C", 20.0) if road is None else road
+    exc = excitation_of(road)
+    if exc == "profile":
+        raise ValueError("detuning supports a RoadPSD or a Sine road")
+    mbs = payload_masses(car, payload, samples) if masses is None else _masses("masses", masses)
+    if isinstance(tmds, (TMD, Design)):
+        items = [tmds]
+    elif isinstance(tmds, (list, tuple)) and tmds and not hasattr(tmds, "_fields"):
+        items = list(tmds)
+    else:
+        raise ValueError(f"tmds must be a TMD, a Design or a non-empty sequence of them, got {tmds!r}"[:300])
+    cars, ts = [], []
+    for it in items:
+        c, t = (it.car, it.tmd) if isinstance(it, Design) else (car, it)
+        checks.instance("tmds entry", t, TMD, "a TMD (or a Design with a TMD)")
+        checks.instance("tmds entry car", c, QuarterCar)
+        c.check()
+        t.check()
+        for nt, name in ((c, "car"), (t, "tmd")):
+            if any(np.ndim(x) != 0 for x in nt):
+                raise ValueError(f"tmds: each design's {name} must have scalar fields (one design each), got {nt!r}"[:300])
+        cars.append(c)
+        ts.append(t)
+    stack = lambda seq, cls: cls(*(jnp.asarray([float(getattr(x, f)) for x in seq]) for f in cls._fields))
+    inp = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float64), road)
+    d, p = _detuning_jit(exc, car, stack(cars, QuarterCar), stack(ts, TMD), inp, jnp.asarray(mbs), bool(wk))
+    d, p = np.asarray(d), np.asarray(p)
+    keep = METRICS[:3] + (("wk_acc",) if wk else ())
+    return Detuning(mb=mbs, metrics={k: d[:, :, METRICS.index(k)] for k in keep},
+                    passive={k: p[:, METRICS.index(k)] for k in keep},
+                    ratio={k: d[:, :, METRICS.index(k)] / p[None, :, METRICS.index(k)] for k in keep})

@@ -1,0 +1,1 @@
+"""Linear systems: the model builder, H2 norms (with delays), Riccati equations, discretization."""

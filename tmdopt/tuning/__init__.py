@@ -1,0 +1,1 @@
+"""Tuning: the problem, the solver, the front ends."""
