@@ -4,11 +4,12 @@ Each command builds an :class:`argparse.ArgumentParser` (with the shared
 options of :func:`add_road_options` and :func:`add_json_option`), and hands it
 with its body to :func:`run`. The body checks its options and output paths
 *before* any computation (:func:`option`, :func:`road_from_args`,
-:func:`check_writable`, :func:`check_output_folder`) and raises
-:class:`CliError` (or lets a ``ValueError`` through) on a user error; :func:`run`
-turns either into one line ``PROG: error: MESSAGE`` on stderr and exit code 2,
-the way argparse reports its own errors. Results are written with
-:func:`emit_json` (atomically, through :mod:`tmdopt.fileio`).
+:func:`check_writable`, :func:`check_output_folder`, :func:`check_distinct_outputs`)
+and raises :class:`CliError` (or lets a ``ValueError`` through) on a user error;
+:func:`run` turns either into one line ``PROG: error: MESSAGE`` on stderr and exit
+code 2, the way argparse reports its own errors. Results are written with
+:func:`emit_json` (through :mod:`tmdopt.fileio`: atomically for a file, through
+for a device or pipe, never replacing a link).
 """
 
 from __future__ import annotations
@@ -16,16 +17,17 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import stat
 import sys
 import tempfile
 
 from tmdopt import checks
 from tmdopt.compile_cache import enable_for_cli
-from tmdopt.fileio import write_text
+from tmdopt.fileio import output_kind, write_text
 from tmdopt.profiles import DEFAULT_BAND
 from tmdopt.problem import SPECTRAL_POINTS
 from tmdopt.roads import ISO8608, RoadPSD, Sine, iso_class
-from tmdopt.vehicles import load_vehicle
+from tmdopt.vehicles import load_vehicle, vehicle_names
 
 
 class CliError(Exception):
@@ -165,28 +167,102 @@ def add_json_option(ap, help: str = "write the result as JSON ('-' for stdout)")
 def check_writable(opt: str, path: str) -> None:
     """Check, before any work, that the file ``path`` can be written.
 
-    ``'-'`` (stdout) and ``None`` (no output) are always fine.
+    ``'-'`` (stdout) and ``None`` (no output) are always fine. A character or
+    block device or a FIFO (``/dev/null``, ``/dev/stdout`` on a terminal or
+    pipe) is written through (:func:`tmdopt.fileio.atomic_write`): only its own
+    write permission counts. A symbolic link is followed: its target's folder
+    must be writable (the target is written there, the link is kept).
 
     Args:
         opt: the option, for the message (``"--json"``).
         path: the output file.
 
     Raises:
-        CliError: the folder of ``path`` does not exist (or is not a folder),
-            ``path`` is a folder, or the folder / existing file is not writable.
+        CliError: the folder of ``path`` (of its link's target) does not exist
+            (or is not a folder), ``path`` is a folder or a socket, its links
+            cannot be followed, or the folder / existing file is not writable.
     """
     if path is None or path == "-":
         return
-    folder = os.path.dirname(os.path.abspath(path))
+    try:
+        kind = output_kind(path)
+    except OSError as e:
+        raise CliError(f"{opt}: cannot follow {path!r}: {e.strerror or e}") from None
+    if kind == "folder":
+        raise CliError(f"{opt}: is a folder: {path!r}")
+    if kind == "stream":
+        if stat.S_ISSOCK(os.stat(path).st_mode):
+            raise CliError(f"{opt}: is a socket, not a file: {path!r}")
+        if not os.access(path, os.W_OK):
+            raise CliError(f"{opt}: file is not writable: {path!r}")
+        return
+    target = os.path.realpath(path) if os.path.islink(path) else path
+    folder = os.path.dirname(os.path.abspath(target))
     if not os.path.isdir(folder):
         what = "is not a folder" if os.path.exists(folder) else "folder does not exist"
         raise CliError(f"{opt}: {what}: {folder!r}")
-    if os.path.isdir(path):
-        raise CliError(f"{opt}: is a folder: {path!r}")
     if not os.access(folder, os.W_OK | os.X_OK) or not _can_create(folder):
         raise CliError(f"{opt}: folder is not writable: {folder!r}")
-    if os.path.exists(path) and not os.access(path, os.W_OK):
+    if os.path.exists(target) and not os.access(target, os.W_OK):
         raise CliError(f"{opt}: file is not writable: {path!r}")
+
+
+def _file_identity(path: str):
+    """What ``path`` names, for :func:`check_distinct_outputs`: ``None`` for a device, FIFO or socket
+    (written through, never replaced), ``("inode", st_dev, st_ino)`` for an existing file or folder
+    (links and hard links give the same), else ``("path", realpath)`` (a new file, also through a
+    dangling link)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return ("path", os.path.realpath(path))
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):
+        return None
+    return ("inode", st.st_dev, st.st_ino)
+
+
+def check_distinct_outputs(outputs, inputs=()) -> None:
+    """Check, before any work, that no output would overwrite an input or another output.
+
+    Files are compared by identity: an existing file by ``(st_dev, st_ino)``
+    (so a symbolic or hard link to it is the same file), a new one by
+    :func:`os.path.realpath` (so is a dangling link to it). A character or
+    block device, FIFO or socket is never replaced (it is written through,
+    :func:`tmdopt.fileio.atomic_write`), so ``/dev/null`` or ``/dev/stdout``
+    may serve as several outputs, or as an output and an input.
+
+    Args:
+        outputs: ``(option, path)`` pairs of the files the command writes, in
+            the order of the messages; ``None`` and ``'-'`` (stdout) are skipped.
+        inputs: ``(option, path)`` pairs of the files it reads (``None``
+            skipped), e.g. ``("--car", "car.toml")``.
+
+    Raises:
+        CliError: naming both options and the path, e.g. ``--json: 'car.toml'
+            is also the input of --car; refusing to overwrite it``.
+    """
+    seen_in = [(opt, p, _file_identity(p)) for opt, p in inputs if p is not None and p != "-"]
+    seen_out = []
+    for opt, path in outputs:
+        if path is None or path == "-":
+            continue
+        ident = _file_identity(path)
+        if ident is None:
+            continue
+        for other, _, o_ident in seen_in:
+            if ident == o_ident:
+                raise CliError(f"{opt}: {path!r} is also the input of {other}; refusing to overwrite it")
+        for other, _, o_ident in seen_out:
+            if ident == o_ident:
+                raise CliError(f"{opt}: {path!r} is also the output of {other}; refusing to write both to one file")
+        seen_out.append((opt, path, ident))
+
+
+def vehicle_input(args) -> list:
+    """The ``inputs`` entry of ``--car`` for :func:`check_distinct_outputs`: ``[("--car", path)]``
+    when it names a vehicle file, ``[]`` without ``--car`` or for a named vehicle (``golden_car``)."""
+    car = getattr(args, "car", None)
+    return [("--car", car)] if car is not None and str(car) not in vehicle_names() else []
 
 
 def _can_create(folder: str, folder_too: bool = False) -> bool:
@@ -234,9 +310,10 @@ def emit_json(path, obj, text: str | None = None) -> None:
 
     Args:
         path: ``'-'``: ``text`` goes to stderr and the JSON (indent 2) to
-            stdout; a file name: ``text`` to stdout and the JSON written
-            atomically (:func:`tmdopt.fileio.write_text`); ``None``: ``text``
-            only.
+            stdout; a file name: ``text`` to stdout and the JSON written by
+            :func:`tmdopt.fileio.write_text` (atomically for a file, through
+            for a device or pipe, a link's target for a link); ``None``:
+            ``text`` only.
         obj: the JSON-able result (``inf`` / ``nan`` allowed, as JSON
             extensions).
         text: the report to print, if any.

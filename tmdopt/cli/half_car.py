@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 
-from tmdopt.cli.common import CliError, check_writable, emit_json, option, parse_bound, road_from_args
+from tmdopt.cli.common import (CliError, check_distinct_outputs, check_writable, emit_json, option, parse_bound,
+                               road_from_args, vehicle_input)
 from tmdopt.half_car import HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar
 from tmdopt.half_car_baselines import half_car_baselines, half_car_baselines_json, half_car_feasible, parse_half_car_baselines
 from tmdopt.half_car_tuning import (HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, half_car_default_bounds,
@@ -70,6 +71,7 @@ def _checked(args) -> dict:
         path = getattr(args, name)
         if path not in (None, "-"):
             check_writable(f"--{name}", path)
+    check_distinct_outputs([("--json", args.json), ("--plot", args.plot)], vehicle_input(args))
     return dict(tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, speeds=speeds, which=which)
 
 

@@ -7,8 +7,9 @@ import argparse
 import math
 
 from tmdopt.baselines import RETUNE, baselines, design_plant, parse_baselines, share_of_limit, without_stroke
-from tmdopt.cli.common import (CliError, add_json_option, add_road_options, add_vehicle_options, check_writable, emit_json,
-                               option, parse_bound, road_from_args, run_with_vehicle)
+from tmdopt.cli.common import (CliError, add_json_option, add_road_options, add_vehicle_options, check_distinct_outputs,
+                               check_writable, emit_json, option, parse_bound, road_from_args, run_with_vehicle,
+                               vehicle_input)
 from tmdopt.cli.half_car import body as half_car_body
 from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json, profile_text
 from tmdopt.measured import time_profile
@@ -115,6 +116,8 @@ def _checked_args(args) -> dict:
         check_writable("--plot", args.plot)
     if args.ride_plot is not None:
         check_writable("--ride-plot", args.ride_plot)
+    check_distinct_outputs([("--json", args.json), ("--plot", args.plot), ("--ride-plot", args.ride_plot)],
+                           vehicle_input(args) + [("--road-file", args.road_file)])
     which = option("--baselines", parse_baselines, "rigid" if args.baselines is None else args.baselines)
     out = dict(tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, which=which, measured=None)
     if args.road_file is not None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from tmdopt import checks
-from tmdopt.cli.common import add_json_option, check_writable, emit_json, option, run
+from tmdopt.cli.common import add_json_option, check_distinct_outputs, check_writable, emit_json, option, run
 from tmdopt.measured import fit_iso8608, load_profile, plot_profile_psd, profile_psd
 from tmdopt.profiles import DEFAULT_BAND
 from tmdopt.report import SCHEMA
@@ -122,6 +122,7 @@ def _body(args) -> int:
     check_writable("--json", args.json)
     if args.plot is not None:
         check_writable("--plot", args.plot)
+    check_distinct_outputs([("--json", args.json), ("--plot", args.plot)], [("FILE", args.file)])
     m = profile_from_args(args.file, args)
     out = {"schema": SCHEMA, **profile_json(m, args.speed)}
     emit_json(args.json, out, profile_text(m, args.speed))
