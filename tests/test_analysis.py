@@ -9,6 +9,7 @@ from hypothesis import given
 
 import tmdopt
 from reference import cars, qc_relative_ss, qc_road_response, tmd_from, tmd_ratios
+import tmdopt.models.quarter_car
 
 ROAD = tmdopt.ISO8608("C", speed=20.0)
 CAR = tmdopt.QuarterCar.paper()
@@ -26,7 +27,7 @@ def test_road_response_vs_second_order_solution(car, ratios):
 
 @pytest.mark.slow  # freq_response stays fast against scipy.signal per output
 def test_freq_response_vs_python_control():
-    ss = tmdopt.quarter_car_state_space(CAR, tmdopt.paper_tmd(0.1))
+    ss = tmdopt.models.quarter_car.quarter_car_state_space(CAR, tmdopt.paper_tmd(0.1))
     A, B, C, D = (np.asarray(x) for x in ss)
     w = 2 * np.pi * np.array([0.1, 1.2, 10.0])
     sys = control.ss(A, B, C, D)
@@ -141,7 +142,7 @@ def test_freq_response_vs_scipy_signal_per_output():
     """scipy.signal evaluates through a transfer-function conversion (less accurate: 1e-6)."""
     import scipy.signal
 
-    ss = tmdopt.quarter_car_state_space(CAR, tmdopt.paper_tmd(0.05))
+    ss = tmdopt.models.quarter_car.quarter_car_state_space(CAR, tmdopt.paper_tmd(0.05))
     A, B, C, D = (np.asarray(x) for x in ss)
     w = 2 * np.pi * np.array([0.3, 1.3, 4.0, 11.0])
     got = np.asarray(tmdopt.freq_response(ss, w / (2 * np.pi)))

@@ -156,19 +156,18 @@ def test_curated_top_level():
     """The top level holds what a notebook needs (at most ~80 names); no top-level name is also a
     module of the package (``tmdopt.optimize`` aside: its module is only ``python -m tmdopt.optimize``'s
     entry, never imported)."""
-    import importlib.util
-
     assert len(tmdopt.__all__) <= 80, len(tmdopt.__all__)
     assert sorted(set(tmdopt.__all__)) == sorted(tmdopt.__all__)
     assert all(hasattr(tmdopt, n) for n in tmdopt.__all__)
-    shadows = [n for n in tmdopt.__all__ if n != "optimize" and importlib.util.find_spec(f"tmdopt.{n}") is not None]
+    shadows = [n for n in tmdopt.__all__ if n != "optimize" and ((ROOT / f"{n}.py").exists() or (ROOT / n).is_dir())]
     assert not shadows, shadows
     public = {n for n in vars(tmdopt) if not n.startswith("_")}
     assert public - set(tmdopt.__all__) <= set(LAYERS) | {"config"}, public - set(tmdopt.__all__) - set(LAYERS)
 
 
 def test_every_constant_has_one_value():
-    """A constant name bound in two modules is the same constant (one name, one value)."""
+    """A constant name bound in two modules is the same constant (one name, one value); a command's
+    PROG and DESCRIPTION are its own."""
     import importlib
 
     values = {}
@@ -178,7 +177,8 @@ def test_every_constant_has_one_value():
             continue
         mod = importlib.import_module(name)
         for k, v in vars(mod).items():
-            if k.isupper() and not k.startswith("_") and isinstance(v, (int, float, str, tuple)):
+            if (k.isupper() and not k.startswith("_") and isinstance(v, (int, float, str, tuple))
+                    and k not in ("PROG", "DESCRIPTION")):
                 values.setdefault(k, {}).setdefault(repr(v), []).append(name)
     clashes = {k: v for k, v in values.items() if len(v) > 1}
     assert not clashes, clashes

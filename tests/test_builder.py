@@ -9,12 +9,13 @@ from hypothesis import strategies as st
 
 import tmdopt
 from reference import cars, qc_mck, qc_relative_ss, tmd_from, tmd_ratios
+import tmdopt.models.quarter_car
 
 
 @given(cars, tmd_ratios, st.floats(0.0, 500.0))
 def test_quarter_car_mck_matches_newton(car, ratios, ct):
     t = tmd_from(car, ratios)
-    model = tmdopt.quarter_car_model(True)
+    model = tmdopt.models.quarter_car.quarter_car_model(True)
     params = dict(car, ct=ct, m_tmd=t["mt"], k_tmd=t["kd"], c_tmd=t["cd"])
     mats = model.matrices(params)
     M, C, K, Kr, Cr = qc_mck(**car, ct=ct, **t)
@@ -25,7 +26,7 @@ def test_quarter_car_mck_matches_newton(car, ratios, ct):
 @given(cars, tmd_ratios, st.floats(0.0, 500.0))
 def test_quarter_car_state_space_matches_hand_written(car, ratios, ct):
     t = tmd_from(car, ratios)
-    ss = tmdopt.quarter_car_state_space(
+    ss = tmdopt.models.quarter_car.quarter_car_state_space(
         tmdopt.QuarterCar(**car, ct=ct), tmdopt.TMD(t["mt"], t["kd"], t["cd"])
     )
     A, B, C = qc_relative_ss(**car, ct=ct, **t)
@@ -39,14 +40,14 @@ def test_quarter_car_state_space_matches_hand_written(car, ratios, ct):
 
 def test_passive_state_space_matches_hand_written():
     car = tmdopt.QuarterCar.paper()
-    ss = tmdopt.quarter_car_state_space(car, None)
+    ss = tmdopt.models.quarter_car.quarter_car_state_space(car, None)
     A, B, C = qc_relative_ss(332.0, 40.0, 25000.0, 1500.0, 200000.0)
     np.testing.assert_allclose(np.asarray(ss.A), A, rtol=1e-14)
     np.testing.assert_allclose(np.asarray(ss.C), C, rtol=1e-14)
 
 
 def test_outputs_disp_vel_acc_force_feedthrough():
-    model = tmdopt.quarter_car_model(False)
+    model = tmdopt.models.quarter_car.quarter_car_model(False)
     p = dict(tmdopt.QuarterCar(ct=100.0)._asdict())
     outs = (tmdopt.disp("wheel"), tmdopt.vel("body"), tmdopt.acc("wheel"), tmdopt.force("tire_damper"),
             tmdopt.force("suspension_damper"), tmdopt.rel("wheel", "road"))
@@ -63,7 +64,7 @@ def test_outputs_disp_vel_acc_force_feedthrough():
 
 
 def test_sdof_force_model():
-    model = tmdopt.sdof_model("force", with_tmd=True)
+    model = tmdopt.models.quarter_car.sdof_model("force", with_tmd=True)
     assert model.inputs == ("force",)
     p = dict(m=2.0, k=8.0, c=0.5, m_tmd=0.1, k_tmd=0.3, c_tmd=0.05)
     ss = model.state_space(p, (tmdopt.disp("primary"),))
@@ -76,8 +77,8 @@ def test_sdof_force_model():
 
 
 def test_tmd_on_any_mass_through_builder():
-    base = tmdopt.quarter_car_model(False)
-    m = tmdopt.attach_tmd(base, "wheel", name="wtmd")
+    base = tmdopt.models.quarter_car.quarter_car_model(False)
+    m = tmdopt.models.quarter_car.attach_tmd(base, "wheel", name="wtmd")
     assert m.nodes == ("body", "wheel", "wtmd")
     p = dict(tmdopt.QuarterCar()._asdict(), m_wtmd=4.0, k_wtmd=2.0e4, c_wtmd=100.0)
     K = np.asarray(m.matrices(p).K)
@@ -86,8 +87,8 @@ def test_tmd_on_any_mass_through_builder():
 
 
 def test_jit_vmap_grad_through_builder():
-    model = tmdopt.quarter_car_model(True)
-    outs = tmdopt.quarter_car_outputs(True)
+    model = tmdopt.models.quarter_car.quarter_car_model(True)
+    outs = tmdopt.models.quarter_car.quarter_car_outputs(True)
 
     def trace_a(k):
         p = dict(tmdopt.QuarterCar()._asdict(), m_tmd=10.0, k_tmd=k, c_tmd=50.0)
@@ -117,7 +118,7 @@ def test_bad_topology(kwargs, match):
 
 
 def test_bad_params_named():
-    model = tmdopt.quarter_car_model(False)
+    model = tmdopt.models.quarter_car.quarter_car_model(False)
     p = dict(tmdopt.QuarterCar()._asdict())
     p["ks"] = -5.0
     with pytest.raises(ValueError, match=r"ks .* -5\.0"):

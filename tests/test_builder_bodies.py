@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 import tmdopt
 from tmdopt.systems.builder import Damper, Inerter, Mass, Model, Point, RigidBody, Spring, acc, disp, force, rel, vel
+import tmdopt.models.quarter_car
 
 ROADS = ("road_front", "road_rear")
 
@@ -184,7 +185,7 @@ def test_jit_vmap_over_offsets():
 def test_quarter_car_is_bit_for_bit_the_diagonal_mass_assembly(mb, mw, ks, cb, kt, ct, mt, kd, cd):
     """The generalised builder keeps the point-mass path: A = [[0, I], [-(1/m) K, -(1/m) C]] and
     B = [-1; (1/m) Cr] entry by entry, exactly (rtol 0), as before rigid bodies and inerters existed."""
-    ss = tmdopt.quarter_car_state_space(tmdopt.QuarterCar(mb, mw, ks, cb, kt, ct), tmdopt.TMD(mt, kd, cd))
+    ss = tmdopt.models.quarter_car.quarter_car_state_space(tmdopt.QuarterCar(mb, mw, ks, cb, kt, ct), tmdopt.TMD(mt, kd, cd))
     m = np.array([mb, mw, mt])
     K = np.array([[ks + kd, -ks, -kd], [-ks, ks + kt, 0.0], [-kd, 0.0, kd]])
     C = np.array([[cb + cd, -cb, -cd], [-cb, cb + ct, 0.0], [-cd, 0.0, cd]])

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 import tmdopt
 from tmdopt.models import comfort
 from reference import cars, qc_relative_ss, qc_road_response, tmd_from, tmd_ratios
+import tmdopt.models.quarter_car
 
 ROAD = tmdopt.ISO8608("C", speed=20.0)
 DT, N_SIM = 2e-3, 100_000  # one signal length for all time-domain tests: compile once (200 s at 2 ms)
@@ -119,7 +120,7 @@ def test_wk_metrics_public_api_batched_and_passive():
 
 def test_append_wk_frequency_response_is_wk_times_output():
     car = tmdopt.QuarterCar.paper()
-    ss = tmdopt.quarter_car_state_space(car, tmdopt.paper_tmd(0.1, car))
+    ss = tmdopt.models.quarter_car.quarter_car_state_space(car, tmdopt.paper_tmd(0.1, car))
     aug = comfort.append_wk(ss, 0)
     assert aug.A.shape == (14, 14) and aug.C.shape == (5, 14) and np.all(np.asarray(aug.D[-1]) == 0)
     f = np.array([0.3, 1.1, 4.0, 9.0, 40.0])
@@ -264,4 +265,4 @@ def test_bad_filter_inputs():
     with pytest.raises(ValueError, match="hold"):
         comfort.wk_filter(np.zeros(10), 1e-3, hold="cubic")
     with pytest.raises(ValueError, match="output_index"):
-        comfort.append_wk(tmdopt.quarter_car_state_space(tmdopt.QuarterCar.paper(), None), 5)
+        comfort.append_wk(tmdopt.models.quarter_car.quarter_car_state_space(tmdopt.QuarterCar.paper(), None), 5)

@@ -15,6 +15,7 @@ from tmdopt.tuning.optimize import optimize
 from tmdopt.models.plant import metric_vector
 from tmdopt.roads.psd import ISO8608
 from tmdopt.reports.report import undetermined_text
+import tmdopt.tuning.problem
 
 ROAD = ISO8608("C", 20.0)
 
@@ -132,14 +133,14 @@ def test_undetermined_names_equal_a_brute_force_count(S, n, seed):
             vals = [x[i, j] for i in same]
             if max(vals) > 1.1 * min(vals):
                 want[v] = (min(vals), max(vals))
-    assert tmdopt.undetermined_names(tune, x, f, ok, best) == want
+    assert tmdopt.tuning.problem.undetermined_names(tune, x, f, ok, best) == want
 
 
 def test_undetermined_names_needs_a_good_best_start():
     x = np.array([[1.0], [5.0]])
-    assert tmdopt.undetermined_names(("b",), x, np.ones(2), np.array([False, True]), 0) == {}
-    assert tmdopt.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0) == {"b": (1.0, 5.0)}
-    assert tmdopt.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0, spread=6.0) == {}
+    assert tmdopt.tuning.problem.undetermined_names(("b",), x, np.ones(2), np.array([False, True]), 0) == {}
+    assert tmdopt.tuning.problem.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0) == {"b": (1.0, 5.0)}
+    assert tmdopt.tuning.problem.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0, spread=6.0) == {}
 
 
 @pytest.mark.slow

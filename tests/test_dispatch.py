@@ -11,6 +11,8 @@ from hypothesis import strategies as st
 import tmdopt
 from tmdopt.core import dispatch
 from tmdopt.models.quarter_car import TMD
+import tmdopt.models.quarter_car
+import tmdopt.systems.h2
 
 CAR = tmdopt.QuarterCar.paper()
 
@@ -86,13 +88,13 @@ def test_road_is_stable_matches_eigenvalues(k, c, cb):
     """The closed-form Routh test of sine_metrics against numpy's eigenvalues of A (any sign)."""
     car = CAR._replace(cb=cb)
     tmd = TMD(66.4, k, c)
-    A = np.asarray(tmdopt.quarter_car_state_space(car, tmd).A)
+    A = np.asarray(tmdopt.models.quarter_car.quarter_car_state_space(car, tmd).A)
     re = np.linalg.eigvals(A).real
     if np.min(np.abs(re)) < 1e-6 * np.max(np.abs(np.linalg.eigvals(A))):
         return  # a mode on the imaginary axis: either answer is a rounding
-    got = bool(tmdopt.road_is_stable(tmdopt.quarter_car_model(True), tmdopt.quarter_car_params(car, tmd)))
+    got = bool(tmdopt.systems.h2.road_is_stable(tmdopt.models.quarter_car.quarter_car_model(True), tmdopt.models.quarter_car.quarter_car_params(car, tmd)))
     assert got == bool(np.all(re < 0))
-    assert got == bool(tmdopt.is_stable(jnp.asarray(A)))
+    assert got == bool(tmdopt.systems.h2.is_stable(jnp.asarray(A)))
 
 
 def test_sine_metrics_of_an_unstable_traced_design_is_inf():

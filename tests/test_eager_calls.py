@@ -14,6 +14,10 @@ import pytest
 from jax import monitoring
 
 import tmdopt
+import tmdopt.models.plant
+import tmdopt.systems.discretization
+import tmdopt.systems.h2
+import tmdopt.systems.riccati
 
 _COMPILES = [0]
 
@@ -37,21 +41,21 @@ def _system(seed, n=4, m=1):
 
 def _care_x(seed):
     A, B, Q, R = _system(seed)
-    return np.asarray(tmdopt.solve_care(A, B, Q, R))
+    return np.asarray(tmdopt.systems.riccati.solve_care(A, B, Q, R))
 
 
 CASES = {
-    "solve_care": lambda s: tmdopt.solve_care(*_system(s)),
-    "lq_gain": lambda s: tmdopt.lq_gain(*_system(s)),
-    "matrix_sign": lambda s: tmdopt.matrix_sign(_system(s)[0]),
-    "care_residual": lambda s: tmdopt.care_residual(_care_x(s), *_system(s)),
-    "solve_lyapunov": lambda s: tmdopt.solve_lyapunov(_system(s)[0], _system(s)[2]),
-    "solve_lyapunov_many": lambda s: tmdopt.solve_lyapunov_many(_system(s)[0], _system(s)[2][None]),
-    "solve_lyapunov_doubling": lambda s: tmdopt.solve_lyapunov_doubling(_system(s)[0], _system(s)[2][None]),
-    "gauss_solve": lambda s: tmdopt.gauss_solve(_system(s)[0], np.ones(4)),
-    "expm": lambda s: tmdopt.expm(0.01 * _system(s)[0]),
-    "is_stable": lambda s: tmdopt.is_stable(_system(s)[0]),
-    "delayed_profile": lambda s: tmdopt.delayed_profile(np.sin(np.arange(40.0) + s), 0.01, 0.013 + 0.01 * s),
+    "solve_care": lambda s: tmdopt.systems.riccati.solve_care(*_system(s)),
+    "lq_gain": lambda s: tmdopt.systems.riccati.lq_gain(*_system(s)),
+    "matrix_sign": lambda s: tmdopt.systems.riccati.matrix_sign(_system(s)[0]),
+    "care_residual": lambda s: tmdopt.systems.riccati.care_residual(_care_x(s), *_system(s)),
+    "solve_lyapunov": lambda s: tmdopt.systems.h2.solve_lyapunov(_system(s)[0], _system(s)[2]),
+    "solve_lyapunov_many": lambda s: tmdopt.systems.h2.solve_lyapunov_many(_system(s)[0], _system(s)[2][None]),
+    "solve_lyapunov_doubling": lambda s: tmdopt.systems.h2.solve_lyapunov_doubling(_system(s)[0], _system(s)[2][None]),
+    "gauss_solve": lambda s: tmdopt.systems.h2.gauss_solve(_system(s)[0], np.ones(4)),
+    "expm": lambda s: tmdopt.systems.discretization.expm(0.01 * _system(s)[0]),
+    "is_stable": lambda s: tmdopt.systems.h2.is_stable(_system(s)[0]),
+    "delayed_profile": lambda s: tmdopt.models.plant.delayed_profile(np.sin(np.arange(40.0) + s), 0.01, 0.013 + 0.01 * s),
     "h2_metrics": lambda s: tmdopt.h2_metrics(tmdopt.QuarterCar.paper(), tmdopt.paper_tmd(0.05 + 0.01 * s),
                                               tmdopt.ISO8608("C", 20.0)),
 }
@@ -70,12 +74,12 @@ def test_second_eager_call_compiles_nothing(name):
 def test_eager_equals_jitted_and_traced_callers_inline():
     """The eager result is the jitted one; under a user's jit the kernels are inlined (no nested call)."""
     A, B, Q, R = _system(3)
-    X = np.asarray(tmdopt.solve_care(A, B, Q, R))
-    Xj = np.asarray(jax.jit(tmdopt.solve_care)(A, B, Q, R))
+    X = np.asarray(tmdopt.systems.riccati.solve_care(A, B, Q, R))
+    Xj = np.asarray(jax.jit(tmdopt.systems.riccati.solve_care)(A, B, Q, R))
     np.testing.assert_allclose(X, Xj, rtol=1e-12, atol=1e-12)
-    jaxpr = jax.make_jaxpr(lambda a: tmdopt.gauss_solve(a, jnp.ones(4)) + tmdopt.expm(0.01 * a)[0])(A)
+    jaxpr = jax.make_jaxpr(lambda a: tmdopt.systems.h2.gauss_solve(a, jnp.ones(4)) + tmdopt.systems.discretization.expm(0.01 * a)[0])(A)
     assert not [e for e in jaxpr.jaxpr.eqns if e.params.get("name") in ("gauss_solve", "expm")]
-    assert [e for e in jax.make_jaxpr(jax.jit(tmdopt.expm))(A).jaxpr.eqns if e.params.get("name") == "expm"]  # the check can fail
+    assert [e for e in jax.make_jaxpr(jax.jit(tmdopt.systems.discretization.expm))(A).jaxpr.eqns if e.params.get("name") == "expm"]  # the check can fail
 
 
 def test_a_new_length_is_one_program_not_one_per_operation():
@@ -83,5 +87,5 @@ def test_a_new_length_is_one_program_not_one_per_operation():
     its ~20 operations would compile for the new shape)."""
     x = np.sin(np.arange(57.0))
     before = _COMPILES[0]
-    jax.block_until_ready(tmdopt.delayed_profile(x, 0.01, 0.0137))
+    jax.block_until_ready(tmdopt.models.plant.delayed_profile(x, 0.01, 0.0137))
     assert _COMPILES[0] - before == 1

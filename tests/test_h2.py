@@ -11,6 +11,8 @@ from hypothesis import strategies as st
 
 import tmdopt
 from reference import cars, qc_relative_ss, qc_road_response, tmd_from, tmd_ratios
+import tmdopt.models.quarter_car
+import tmdopt.systems.h2
 
 ROAD = tmdopt.ISO8608("C", speed=20.0)
 
@@ -70,7 +72,7 @@ def test_generic_h2_random_systems(n):
         ss = tmdopt.StateSpace(jnp.array(A), jnp.array(B), jnp.array(C), jnp.zeros((2, 1)))
         for method in ("astrom", "lyapunov"):
             np.testing.assert_allclose(tmdopt.h2_squared(ss, method=method), np.diag(C @ P @ C.T), rtol=1e-9)
-        np.testing.assert_allclose(tmdopt.solve_lyapunov(jnp.array(A), jnp.array(B @ B.T)), P, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(tmdopt.systems.h2.solve_lyapunov(jnp.array(A), jnp.array(B @ B.T)), P, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("shift", [1e-6, 1e-3, 0.5])
@@ -81,14 +83,14 @@ def test_unstable_gives_inf_not_a_number(shift):
     ss = tmdopt.StateSpace(jnp.array(A), jnp.ones((4, 1)), jnp.ones((1, 4)), jnp.zeros((1, 1)))
     for method in ("astrom", "lyapunov"):
         assert np.isinf(tmdopt.h2_squared(ss, method=method)).all()
-    assert not bool(tmdopt.is_stable(jnp.array(A)))
-    assert bool(tmdopt.is_stable(jnp.array(A) - (shift + 0.1) * jnp.eye(4)))
+    assert not bool(tmdopt.systems.h2.is_stable(jnp.array(A)))
+    assert bool(tmdopt.systems.h2.is_stable(jnp.array(A) - (shift + 0.1) * jnp.eye(4)))
 
 
 def test_marginally_stable_is_inf():
     A = jnp.array([[0.0, 1.0], [-4.0, 0.0]])  # undamped oscillator: poles on the imaginary axis
     ss = tmdopt.StateSpace(A, jnp.array([[0.0], [1.0]]), jnp.eye(2), jnp.zeros((2, 1)))
-    assert np.isinf(tmdopt.h2_squared(ss)).all() and not bool(tmdopt.is_stable(A))
+    assert np.isinf(tmdopt.h2_squared(ss)).all() and not bool(tmdopt.systems.h2.is_stable(A))
 
 
 def test_unstable_quarter_car_is_inf():
@@ -100,7 +102,7 @@ def test_unstable_quarter_car_is_inf():
 
 
 def test_feedthrough_gives_inf():
-    model = tmdopt.quarter_car_model(False)
+    model = tmdopt.models.quarter_car.quarter_car_model(False)
     ss = model.state_space(dict(tmdopt.QuarterCar(ct=50.0)._asdict()), (tmdopt.acc("wheel"), tmdopt.acc("body")))
     v = np.array(tmdopt.h2_squared(ss))
     assert np.isinf(v[0]) and np.isfinite(v[1])

@@ -16,8 +16,10 @@ from tmdopt.core.batching import chunked_elementwise
 from tmdopt.systems.builder import acc, disp, force, rel, vel
 from tmdopt.systems.h2 import road_h2_squared
 from reference import cars, qc_relative_ss, tmd_from, tmd_ratios
+import tmdopt.models.quarter_car
+import tmdopt.systems.builder
 
-QC = tmdopt.quarter_car_model(True)
+QC = tmdopt.models.quarter_car.quarter_car_model(True)
 QC_OUTPUTS = (
     acc("body"), acc("wheel"), acc("tmd"), vel("body"), vel("tmd"), disp("wheel"), rel("tmd", "body"),
     rel("body", "road"), force("tire_spring"), force("tmd_spring"), force("suspension_damper"),
@@ -71,7 +73,7 @@ def test_h2_metrics_fast_path_vs_independent_state_space(car, ratios, speed):
 
 @pytest.mark.parametrize("with_tmd", [False, True])
 def test_other_builder_model_base_excited_sdof(with_tmd):
-    model = tmdopt.sdof_model("base", with_tmd)
+    model = tmdopt.models.quarter_car.sdof_model("base", with_tmd)
     outs = (acc("primary"), disp("primary"), force("primary_spring")) + ((rel("tmd", "primary"),) if with_tmd else ())
     rng = np.random.default_rng(7)
     for _ in range(10):
@@ -126,12 +128,12 @@ def test_unstable_designs_in_a_batch_are_inf_with_finite_gradients_elsewhere():
 
 def test_bad_models_are_rejected():
     with pytest.raises(ValueError, match="road"):
-        road_h2_squared(tmdopt.sdof_model("force", True), dict(m=1.0, k=1.0, c=0.1, m_tmd=0.1, k_tmd=0.1, c_tmd=0.01),
+        road_h2_squared(tmdopt.models.quarter_car.sdof_model("force", True), dict(m=1.0, k=1.0, c=0.1, m_tmd=0.1, k_tmd=0.1, c_tmd=0.01),
                         (disp("primary"),))
     grounded = tmdopt.Model(
         masses=(tmdopt.Mass("a", "m"),),
-        springs=(tmdopt.Spring("s", "a", tmdopt.ROAD, "k"),),
-        dampers=(tmdopt.Damper("sky", "a", tmdopt.GROUND, "c"),),
+        springs=(tmdopt.Spring("s", "a", tmdopt.systems.builder.ROAD, "k"),),
+        dampers=(tmdopt.Damper("sky", "a", tmdopt.systems.builder.GROUND, "c"),),
     )
     with pytest.raises(ValueError, match="ground"):
         road_h2_squared(grounded, dict(m=1.0, k=1.0, c=0.1), (disp("a"),))

@@ -18,6 +18,8 @@ from tmdopt.models.half_car import (HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_
 from tmdopt.systems.h2 import delayed_h2_squared
 from tmdopt.models.plant import delayed_profile
 from reference import half_car_fields, scipy_delayed_variances
+import tmdopt.models.plant
+import tmdopt.tuning.half_car
 
 cars = half_car_fields.map(lambda d: HalfCar(**d))
 tmds = st.builds(HalfCarTMD, m=st.floats(10, 100), k=st.floats(1e3, 2e4), c=st.floats(50, 1500), s=st.floats(-1.5, 1.5))
@@ -127,7 +129,7 @@ def test_gradient_wrt_tmd_position_is_central_difference():
     def seat_var(s):
         p = half_car_params(car, HalfCarTMD(50.0, 5000.0, 600.0, 0.0))
         p["s_tmd"] = s
-        return tmdopt.metric_vector(plant, p, "random", road)[0]
+        return tmdopt.models.plant.metric_vector(plant, p, "random", road)[0]
 
     f = jax.jit(seat_var)
     g = jax.jit(jax.grad(seat_var))
@@ -253,7 +255,7 @@ def test_speed_lives_in_the_road(own, other):
         with pytest.raises(ValueError, match="contradicts the road's own speed"):
             half_car_metrics(HalfCar(), road, speed=other)
         with pytest.raises(ValueError, match="contradicts the road's own speed"):
-            tmdopt.half_car_problem(0.1, road=road, speed=other, starts=1)
+            tmdopt.tuning.half_car.half_car_problem(0.1, road=road, speed=other, starts=1)
     m = half_car_metrics(HalfCar(), road, speed=own)
     assert m == half_car_metrics(HalfCar(), road)
 
@@ -262,5 +264,5 @@ def test_half_car_result_reports_the_speed_it_was_tuned_at():
     road = tmdopt.ISO8608("C", 20.0)
     with pytest.raises(ValueError, match="speed=30.0 contradicts"):
         tmdopt.optimize_half_car(0.1, road=road, speed=30.0, starts=1)
-    problem, setup = tmdopt.half_car_problem(0.1, road=road, speed=20.0, starts=1)
+    problem, setup = tmdopt.tuning.half_car.half_car_problem(0.1, road=road, speed=20.0, starts=1)
     assert setup.speed == 20.0 == float(problem.data["input"].speed)

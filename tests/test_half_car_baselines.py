@@ -21,6 +21,7 @@ from tmdopt.devices.half_car import (HALF_CAR_LQ_VARIABLES, half_car_baselines, 
 from tmdopt.models.plant import metric_vector
 from tmdopt.roads.psd import ISO8608
 from reference import half_car_fields, scipy_delayed_variances
+import tmdopt.devices.half_car
 
 ROAD = ISO8608("C", 20.0)
 
@@ -151,7 +152,7 @@ def test_lq_half_car_equals_scipy_riccati_and_delayed_gramian(car, q, speed):
 
 
 def test_parse_and_bad_input():
-    assert parse_half_car_baselines("all") == tmdopt.HALF_CAR_BASELINES
+    assert parse_half_car_baselines("all") == tmdopt.devices.half_car.HALF_CAR_BASELINES
     assert parse_half_car_baselines("lq, retune") == ("retune", "lq")
     assert parse_half_car_baselines("none") == ()
     for bad, word in (("rigid", "rigid"), (3, "3")):

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 import tmdopt
 from reference import cars, tmd_from, tmd_ratios
 from test_comfort import scipy_lyapunov_rms, scipy_wk_ss
+import tmdopt.models.presets
 
 ROAD = tmdopt.ISO8608("C", speed=20.0)
 Q = float(ROAD.velocity_intensity)
@@ -60,7 +61,7 @@ def test_wheel_tmd_vs_hand_written(car, ratios):
     A, B = relative_ss(M, C, K, np.zeros(3))
     rows = np.array([A[3], unit(6, 0) - unit(6, 1), unit(6, 1, kt), unit(6, 2) - unit(6, 1)])
     want = scipy_rms(A, B, rows, A[3])
-    got = tmdopt.wheel_tmd_metrics(tmdopt.QuarterCar(**car), tmdopt.TMD(mt, kd, cd), ROAD)
+    got = tmdopt.models.presets.wheel_tmd_metrics(tmdopt.QuarterCar(**car), tmdopt.TMD(mt, kd, cd), ROAD)
     np.testing.assert_allclose(np.array(got), want, rtol=1e-8)  # Kronecker vs balanced Bartels-Stewart: ~1e-9 apart
 
 
@@ -82,7 +83,7 @@ def test_two_tmds_vs_hand_written(car, r1, r2, hosts):
     A, B = relative_ss(M, C, K, np.zeros(4))
     rows = np.array([A[4], unit(8, 0) - unit(8, 1), unit(8, 1, kt), unit(8, 2) - unit(8, 0), unit(8, 3) - unit(8, h2)])
     want = scipy_rms(A, B, rows, A[4])
-    got = tmdopt.two_tmd_metrics(tmdopt.QuarterCar(**car), tmdopt.TMD(m1, k1, c1), tmdopt.TMD(m2, k2, c2), ROAD,
+    got = tmdopt.models.presets.two_tmd_metrics(tmdopt.QuarterCar(**car), tmdopt.TMD(m1, k1, c1), tmdopt.TMD(m2, k2, c2), ROAD,
                                  hosts=hosts)
     np.testing.assert_allclose(np.array(got), want, rtol=1e-8)  # Kronecker vs balanced Bartels-Stewart: ~1e-9 apart
 
@@ -116,7 +117,7 @@ def test_seat_vs_hand_written(car, ratios, seat, with_tmd):
 def test_builder_matrices_of_presets_match_hand_written():
     car = tmdopt.QuarterCar.paper()
     seat = tmdopt.Seat.example()
-    mats = tmdopt.seat_model(False).matrices(tmdopt.seat_params(car, None, seat))
+    mats = tmdopt.models.presets.seat_model(False).matrices(tmdopt.models.presets.seat_params(car, None, seat))
     ms, kss, css = seat
     np.testing.assert_allclose(np.asarray(mats.K), [[25000 + kss, -25000, -kss], [-25000, 225000, 0], [-kss, 0, kss]])
     np.testing.assert_allclose(np.asarray(mats.C), [[1500 + css, -1500, -css], [-1500, 1500, 0], [-css, 0, css]])
@@ -130,19 +131,19 @@ def test_presets_batch_and_grad():
     car = tmdopt.QuarterCar.paper()
     k = jnp.array([200.0, 2000.0, 20000.0])
     tmd = tmdopt.TMD(8.0, k, 60.0)
-    m = tmdopt.wheel_tmd_metrics(car, tmd, ROAD)
+    m = tmdopt.models.presets.wheel_tmd_metrics(car, tmd, ROAD)
     assert m.acc.shape == (3,)
     for i in range(3):
-        one = tmdopt.wheel_tmd_metrics(car, tmdopt.TMD(8.0, float(k[i]), 60.0), ROAD)
+        one = tmdopt.models.presets.wheel_tmd_metrics(car, tmdopt.TMD(8.0, float(k[i]), 60.0), ROAD)
         np.testing.assert_allclose([x[i] for x in m], np.array(one), rtol=1e-12)
-    model, outs = tmdopt.wheel_tmd_model(), tmdopt.wheel_tmd_outputs()
+    model, outs = tmdopt.models.presets.wheel_tmd_model(), tmdopt.models.presets.wheel_tmd_outputs()
 
     def dtl(c):
-        p = tmdopt.wheel_tmd_params(car, tmdopt.TMD(8.0, 2000.0, c))
+        p = tmdopt.models.presets.wheel_tmd_params(car, tmdopt.TMD(8.0, 2000.0, c))
         return tmdopt.models.presets.road_rms_unchecked(model, p, outs, ROAD, 0)[2]
 
     g = jax.jit(jax.grad(dtl))(60.0)
-    up, down = (tmdopt.wheel_tmd_metrics(car, tmdopt.TMD(8.0, 2000.0, c), ROAD).dtl for c in (60.01, 59.99))
+    up, down = (tmdopt.models.presets.wheel_tmd_metrics(car, tmdopt.TMD(8.0, 2000.0, c), ROAD).dtl for c in (60.01, 59.99))
     np.testing.assert_allclose(float(g), float(up - down) / 0.02, rtol=1e-5)
 
 
@@ -151,11 +152,11 @@ def test_preset_bad_inputs():
     with pytest.raises(ValueError, match="Seat.k"):
         tmdopt.seat_metrics(car, None, tmdopt.Seat(50.0, -1.0, 100.0), ROAD)
     with pytest.raises(ValueError, match="host"):
-        tmdopt.two_tmd_model("body", "roof")
+        tmdopt.models.presets.two_tmd_model("body", "roof")
     with pytest.raises(ValueError, match="waviness"):
-        tmdopt.wheel_tmd_metrics(car, tmdopt.TMD(8.0, 2000.0, 60.0), tmdopt.RoadPSD(256e-6, 20.0, 3.0))
+        tmdopt.models.presets.wheel_tmd_metrics(car, tmdopt.TMD(8.0, 2000.0, 60.0), tmdopt.RoadPSD(256e-6, 20.0, 3.0))
     with pytest.raises(ValueError, match="weighted"):
-        tmdopt.road_rms(tmdopt.wheel_tmd_model(), tmdopt.wheel_tmd_params(car, tmdopt.TMD(8.0, 2000.0, 60.0)),
-                        tmdopt.wheel_tmd_outputs(), ROAD, weighted=7)
+        tmdopt.models.presets.road_rms(tmdopt.models.presets.wheel_tmd_model(), tmdopt.models.presets.wheel_tmd_params(car, tmdopt.TMD(8.0, 2000.0, 60.0)),
+                        tmdopt.models.presets.wheel_tmd_outputs(), ROAD, weighted=7)
     with pytest.raises(ValueError, match="missing parameter"):
-        tmdopt.road_rms(tmdopt.wheel_tmd_model(), dict(car._asdict()), tmdopt.wheel_tmd_outputs(), ROAD)
+        tmdopt.models.presets.road_rms(tmdopt.models.presets.wheel_tmd_model(), dict(car._asdict()), tmdopt.models.presets.wheel_tmd_outputs(), ROAD)

@@ -15,6 +15,11 @@ from scipy.linalg import solve_continuous_lyapunov
 
 import tmdopt
 from tmdopt.tuning import problem as P
+import tmdopt.devices.half_car
+import tmdopt.models.comfort
+import tmdopt.models.presets
+import tmdopt.models.quarter_car
+import tmdopt.tuning.optimize
 
 CAR = tmdopt.QuarterCar.paper()
 ROAD = tmdopt.ISO8608("C", 20.0)
@@ -117,10 +122,10 @@ def test_constraint_margins_is_the_solver_rule(cons, metrics, require):
     assert len(g) == len({str(c) for c, _ in pairs})
     for (c, b), w in zip(pairs, want_g):
         assert g[str(c)] == pytest.approx(w, nan_ok=True) or (math.isinf(w) and g[str(c)] == w)
-    assert tmdopt.half_car_feasible(dict(metrics), pairs)[0] == P.constraint_margins(metrics, pairs)[0]
+    assert tmdopt.devices.half_car.half_car_feasible(dict(metrics), pairs)[0] == P.constraint_margins(metrics, pairs)[0]
     if require:
-        design = tmdopt.Design(tmdopt.QuarterCar.paper(), None, dict(metrics))
-        assert tmdopt.feasible_against(design, pairs)[0] == ok
+        design = tmdopt.tuning.optimize.Design(tmdopt.QuarterCar.paper(), None, dict(metrics))
+        assert tmdopt.tuning.optimize.feasible_against(design, pairs)[0] == ok
     # a bound scaled by the ratio of a finite metric puts it just inside / outside the tolerance
     for m, _, _ in cons:
         v = metrics.get(m)
@@ -144,10 +149,10 @@ def test_no_feasible_start_reports_least_violation_as_infeasible():
 def test_prepare_tunes_a_tmd_on_the_wheel():
     """The layer is model-agnostic: the wheel-TMD preset through prepare/solve; its metrics at the
     optimum agree with scipy on the builder's state space, and the result beats a brute-force grid."""
-    model, outs = tmdopt.wheel_tmd_model(), tmdopt.wheel_tmd_outputs()
+    model, outs = tmdopt.models.presets.wheel_tmd_model(), tmdopt.models.presets.wheel_tmd_outputs()
     plant = P.Plant(model, outs, ("acc", "sws", "dtl", "stroke"))
     tmd = tmdopt.TMD(4.0, 4.0 * (2 * math.pi * 10.0) ** 2, 60.0)
-    params = tmdopt.wheel_tmd_params(CAR, tmd)
+    params = tmdopt.models.presets.wheel_tmd_params(CAR, tmd)
     ref = CAR._asdict()
     bounds = {"k_tmd": (4.0 * (2 * math.pi * 3) ** 2, 4.0 * (2 * math.pi * 30) ** 2), "c_tmd": (1.0, 2000.0)}
     k0 = np.exp(np.linspace(np.log(bounds["k_tmd"][0] * 1.01), np.log(bounds["k_tmd"][1] * 0.99), 4))
@@ -160,12 +165,12 @@ def test_prepare_tunes_a_tmd_on_the_wheel():
     best = dict(params, k_tmd=x[0], c_tmd=x[1])
     want = _scipy_rms(model.state_space(best, outs), ROAD.velocity_intensity)
     np.testing.assert_allclose(np.asarray(sol.solve.aux)[sol.best][:4], want, rtol=1e-9)
-    passive = _scipy_rms(tmdopt.quarter_car_state_space(CAR, None), ROAD.velocity_intensity)
+    passive = _scipy_rms(tmdopt.models.quarter_car.quarter_car_state_space(CAR, None), ROAD.velocity_intensity)
     np.testing.assert_allclose(sol.reference[:3], passive, rtol=1e-9)
     ks = np.exp(np.linspace(*np.log(bounds["k_tmd"]), 25))
     cs = np.exp(np.linspace(*np.log(bounds["c_tmd"]), 25))
     K, C = np.meshgrid(ks, cs)
-    grid = tmdopt.wheel_tmd_metrics(CAR, tmdopt.TMD(4.0, K.ravel(), C.ravel()), ROAD).dtl
+    grid = tmdopt.models.presets.wheel_tmd_metrics(CAR, tmdopt.TMD(4.0, K.ravel(), C.ravel()), ROAD).dtl
     assert want[2] <= float(np.min(grid)) * (1 + 1e-9)
 
 
@@ -175,9 +180,9 @@ def test_prepare_tunes_a_tmd_on_the_wheel():
 @settings(max_examples=8)
 @given(k=st.floats(1e3, 2e4), c=st.floats(20.0, 2000.0))
 def test_wk_h2_squared_vs_scipy_cascade(k, c):
-    ss = tmdopt.quarter_car_state_space(CAR, tmdopt.TMD(66.4, k, c))
-    got = float(tmdopt.wk_h2_squared(ss))
-    A, B, C, D = (np.asarray(x) for x in tmdopt.append_wk(ss, 0))
+    ss = tmdopt.models.quarter_car.quarter_car_state_space(CAR, tmdopt.TMD(66.4, k, c))
+    got = float(tmdopt.models.comfort.wk_h2_squared(ss))
+    A, B, C, D = (np.asarray(x) for x in tmdopt.models.comfort.append_wk(ss, 0))
     X = solve_continuous_lyapunov(A, -B @ B.T)
     want = float((C @ X @ C.T)[-1, -1])
     np.testing.assert_allclose(got, want, rtol=1e-8)
@@ -233,7 +238,7 @@ def test_spectral_metrics_any_waviness_vs_quadrature(k, c, w):
     band = P.spectral_band(road)
     np.testing.assert_allclose(band, (0.011 * 20.0, 2.83 * 20.0))
     got = tmdopt.metrics_of(CAR, tmd, road)
-    want = _quad_rms(tmdopt.quarter_car_state_space(CAR, tmd), road, band)
+    want = _quad_rms(tmdopt.models.quarter_car.quarter_car_state_space(CAR, tmd), road, band)
     np.testing.assert_allclose([got[m] for m in ("acc", "sws", "dtl", "stroke")], want, rtol=2e-6)
 
 
@@ -243,10 +248,10 @@ def test_spectral_tuning_meets_its_constraints_by_quadrature():
     r = tmdopt.optimize(0.2, road=road, starts=4)
     assert r.feasible
     band = P.spectral_band(road)
-    got = _quad_rms(tmdopt.quarter_car_state_space(CAR, r.design.tmd), road, band)
-    passive = _quad_rms(tmdopt.quarter_car_state_space(CAR, None), road, band)
+    got = _quad_rms(tmdopt.models.quarter_car.quarter_car_state_space(CAR, r.design.tmd), road, band)
+    passive = _quad_rms(tmdopt.models.quarter_car.quarter_car_state_space(CAR, None), road, band)
     assert got[1] <= passive[1] * (1 + 1e-5) and got[2] <= passive[2] * (1 + 1e-5)
-    formula = _quad_rms(tmdopt.quarter_car_state_space(CAR, tmdopt.paper_tmd(0.2, CAR)), road, band)
+    formula = _quad_rms(tmdopt.models.quarter_car.quarter_car_state_space(CAR, tmdopt.paper_tmd(0.2, CAR)), road, band)
     assert got[0] < formula[0]
     with pytest.raises(ValueError, match="band"):
         tmdopt.optimize(0.2, band=(1.0, 10.0), starts=1)  # band on a w = 2 road: exact H2 needs none

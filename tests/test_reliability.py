@@ -17,6 +17,15 @@ from hypothesis import strategies as st
 
 import tmdopt
 from tmdopt import TMD, ISO8608, QuarterCar, RoadPSD, Sine
+import tmdopt.models.comfort
+import tmdopt.models.formulas
+import tmdopt.models.plant
+import tmdopt.models.presets
+import tmdopt.models.quarter_car
+import tmdopt.studies.pareto
+import tmdopt.systems.discretization
+import tmdopt.tuning.half_car
+import tmdopt.tuning.problem
 
 CAR = QuarterCar.paper()
 T = TMD(66.4, 3819.4, 100.7)
@@ -103,16 +112,16 @@ def test_profile_problem_rejects_bounds_that_reach_a_dt_violation_before_solving
 @given(lk=st.floats(2.0, 7.0), span=st.floats(0.1, 2.0), dt=st.sampled_from([1e-3, 3e-3, 1e-2]))
 def test_profile_step_check_passes_only_when_every_box_design_simulates(lk, span, dt):
     """Property: when the up-front check accepts the box, simulate accepts its corners too."""
-    plant = tmdopt.quarter_car_plant(True)
-    params = dict(tmdopt.quarter_car_params(CAR, T))
+    plant = tmdopt.models.plant.quarter_car_plant(True)
+    params = dict(tmdopt.models.quarter_car.quarter_car_params(CAR, T))
     b = {"k_tmd": (10**lk, 10 ** (lk + span)), "c_tmd": (50.0, 500.0)}
     try:
-        tmdopt.check_profile_step(plant, params, ("k_tmd", "c_tmd"), b, np.array([[10 ** (lk + span / 2), 100.0]]), dt)
+        tmdopt.tuning.problem.check_profile_step(plant, params, ("k_tmd", "c_tmd"), b, np.array([[10 ** (lk + span / 2), 100.0]]), dt)
     except ValueError:
         return
     for k in b["k_tmd"]:
         for c in b["c_tmd"]:
-            tmdopt.check_dt(tmdopt.quarter_car_state_matrix, (CAR, TMD(66.4, k, c)), dt)
+            tmdopt.systems.discretization.check_dt(tmdopt.models.quarter_car.quarter_car_state_matrix, (CAR, TMD(66.4, k, c)), dt)
 
 
 @pytest.mark.slow
@@ -123,7 +132,7 @@ def test_profile_stroke_is_unavailable_not_zero():
 
 
 # ------------------------------------------------------------------ 4. silent garbage: pytrees that are not roads
-NOT_ROADS = [ROAD, T, CAR, tmdopt.Metrics(1.0, 2.0, 3.0), {"x0": X}, None, "road", 3.0, tmdopt.WK]
+NOT_ROADS = [ROAD, T, CAR, tmdopt.Metrics(1.0, 2.0, 3.0), {"x0": X}, None, "road", 3.0, tmdopt.models.comfort.WK]
 
 
 @pytest.mark.parametrize("bad", NOT_ROADS, ids=lambda b: type(b).__name__)
@@ -242,7 +251,7 @@ def test_paper_tmd_never_overflows_into_a_traceback(mu):
         assert "out of range" in str(e)
         return
     assert all(np.isfinite(float(x)) and float(x) > 0 for x in t)
-    assert float(tmdopt.paper_k_tmd(mu, 25000.0)) == pytest.approx(0.5 * (mu + 2) * 25000.0 * mu / (mu + 1) ** 2
+    assert float(tmdopt.models.formulas.paper_k_tmd(mu, 25000.0)) == pytest.approx(0.5 * (mu + 2) * 25000.0 * mu / (mu + 1) ** 2
                                                                     if mu < 1e100 else 12500.0, rel=1e-12)
 
 
@@ -252,9 +261,9 @@ def test_paper_tmd_never_overflows_into_a_traceback(mu):
     lambda: tmdopt.simulate(CAR, T, Sine(), dt=1e-12, duration=1.0),
     lambda: tmdopt.random_profile(jax.random.PRNGKey(0), ROAD, length=1e12),
     lambda: tmdopt.random_profile(jax.random.PRNGKey(0), ROAD, length=400.0, num=10**6),
-    lambda: tmdopt.start_points(10**8, CAR, 66.4, ("k_tmd", "c_tmd")),
+    lambda: tmdopt.tuning.problem.start_points(10**8, CAR, 66.4, ("k_tmd", "c_tmd")),
     lambda: tmdopt.simulate(CAR, T._replace(k=jnp.ones(10**5)), jnp.zeros(10**4), history=True),
-    lambda: tmdopt.nondominated(np.zeros((10**6, 2))),
+    lambda: tmdopt.studies.pareto.nondominated(np.zeros((10**6, 2))),
 ])
 def test_unbounded_requests_are_refused_quickly_stating_the_limit(call):
     t0 = time.perf_counter()
@@ -264,7 +273,7 @@ def test_unbounded_requests_are_refused_quickly_stating_the_limit(call):
 
 
 def test_start_points_halton_equals_the_digit_by_digit_definition():
-    X = tmdopt.start_points(40, CAR, 66.4, ("k_tmd", "c_tmd", "ks", "cb"), include_formula=False)
+    X = tmdopt.tuning.problem.start_points(40, CAR, 66.4, ("k_tmd", "c_tmd", "ks", "cb"), include_formula=False)
 
     def radical_inverse(i, p):
         f, r = 1.0, 0.0
@@ -294,11 +303,11 @@ def test_halton_every_column_is_the_radical_inverse_up_to_16_dims():
         return r
 
     primes = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)
-    h = tmdopt.halton(30, 16, 0)
+    h = tmdopt.tuning.problem.halton(30, 16, 0)
     np.testing.assert_allclose(h, [[radical_inverse(i + 1, p) for p in primes] for i in range(30)], rtol=0, atol=1e-15)
-    X = tmdopt.half_car_start_points(20, tmdopt.HalfCar(), 66.4, tmdopt.HALF_CAR_VARIABLES)
+    X = tmdopt.tuning.half_car.half_car_start_points(20, tmdopt.HalfCar(), 66.4, tmdopt.tuning.half_car.HALF_CAR_VARIABLES)
     car = tmdopt.HalfCar()
-    ratio = X[1:, 3:] / np.array([getattr(car, v) for v in tmdopt.HALF_CAR_VARIABLES[3:]])
+    ratio = X[1:, 3:] / np.array([getattr(car, v) for v in tmdopt.tuning.half_car.HALF_CAR_VARIABLES[3:]])
     assert np.all((ratio > 0.5) & (ratio < 2.0)) and np.all(np.std(np.log(ratio), axis=0) > 0.1)
 
 
@@ -307,11 +316,11 @@ def test_halton_every_column_is_the_radical_inverse_up_to_16_dims():
 def test_huge_objective_weights_are_refused_or_finite(w, n):
     text = ",".join(f"{m}={w!r}" for m in ("acc", "sws", "dtl")[:n])
     try:
-        v = tmdopt.parse_objective(text)
+        v = tmdopt.tuning.problem.parse_objective(text)
     except ValueError as e:
         assert "MAX_WEIGHT" in str(e)
         return
-    assert np.isfinite(v.sum()) and v.sum() <= tmdopt.MAX_WEIGHT
+    assert np.isfinite(v.sum()) and v.sum() <= tmdopt.tuning.problem.MAX_WEIGHT
 
 
 # ------------------------------------------------------------------ 10. wrong types name the argument
@@ -331,7 +340,7 @@ def test_a_wrongly_typed_field_names_the_field(cls, data, bad):
 @given(bad=st.sampled_from([None, (66.4, 3819.4, 100.7), [1.0, 2.0, 3.0], "tmd", CAR, ROAD]))
 def test_a_wrong_design_type_names_car_or_tmd(bad):
     with pytest.raises(ValueError, match="tmd"):
-        tmdopt.h2_metrics(CAR, bad, ROAD) if bad is not None else tmdopt.check_design(CAR, bad, tmd_required=True)
+        tmdopt.h2_metrics(CAR, bad, ROAD) if bad is not None else tmdopt.models.quarter_car.check_design(CAR, bad, tmd_required=True)
     if not isinstance(bad, QuarterCar):
         with pytest.raises(ValueError, match="car"):
             tmdopt.simulate(bad, T, X)
@@ -343,7 +352,7 @@ def test_no_complex_warning_and_no_silent_truncation():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         for call in (lambda: tmdopt.sampled_profile(X + 0j, 1e-3), lambda: tmdopt.h2_metrics(CAR, T._replace(k=1.0 + 0j), ROAD),
-                     lambda: tmdopt.simulate_ss(tmdopt.quarter_car_state_space(CAR, T), X + 1j, 1e-3)):
+                     lambda: tmdopt.simulate_ss(tmdopt.models.quarter_car.quarter_car_state_space(CAR, T), X + 1j, 1e-3)):
             with pytest.raises(ValueError, match="complex"):
                 call()
 
@@ -363,7 +372,7 @@ def test_empty_design_and_road_batches_give_empty_results(history):
         assert sim.rms.acc.shape == h2.acc.shape == (0,) and sim.stable.shape == (0,)
         if history:
             assert sim.history.acc.shape == (0, N)
-    out = tmdopt.simulate_ss(tmdopt.quarter_car_state_space(CAR, T), np.zeros((0, N, 1)), 1e-3)
+    out = tmdopt.simulate_ss(tmdopt.models.quarter_car.quarter_car_state_space(CAR, T), np.zeros((0, N, 1)), 1e-3)
     assert out.rms.shape == (0, 4)
     assert tmdopt.simulate(CAR, T._replace(k=jnp.zeros((3, 0))), np.zeros((2, 1, 1, N))).rms.acc.shape == (2, 3, 0)
 
@@ -435,13 +444,13 @@ def _presets_inf(fn):
 
 
 def test_traced_nonphysical_wheel_tmd_gives_inf():
-    _presets_inf(lambda v: jnp.stack(tmdopt.wheel_tmd_metrics(CAR, T._replace(k=v), ROAD)))
+    _presets_inf(lambda v: jnp.stack(tmdopt.models.presets.wheel_tmd_metrics(CAR, T._replace(k=v), ROAD)))
 
 
 @pytest.mark.slow
 def test_traced_nonphysical_seat_and_two_tmd_give_inf():
     seat = tmdopt.Seat.example()
     _presets_inf(lambda v: jnp.stack(tmdopt.seat_metrics(CAR, T, seat._replace(k=v), ROAD)))
-    _presets_inf(lambda v: jnp.stack(tmdopt.two_tmd_metrics(CAR, T, T._replace(k=v), ROAD)))
-    _presets_inf(lambda v: tmdopt.road_rms(tmdopt.quarter_car_model(False), dict(CAR._asdict(), ks=v),
-                                           tmdopt.quarter_car_outputs(False), ROAD))
+    _presets_inf(lambda v: jnp.stack(tmdopt.models.presets.two_tmd_metrics(CAR, T, T._replace(k=v), ROAD)))
+    _presets_inf(lambda v: tmdopt.models.presets.road_rms(tmdopt.models.quarter_car.quarter_car_model(False), dict(CAR._asdict(), ks=v),
+                                           tmdopt.models.quarter_car.quarter_car_outputs(False), ROAD))

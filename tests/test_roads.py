@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 import tmdopt
+import tmdopt.roads.psd
 
 
 def test_iso8608_geometric_mean_classes():
-    lo_mean_hi = tmdopt.ISO8608_GD0
+    lo_mean_hi = tmdopt.roads.psd.ISO8608_GD0
     for cls, (lo, mean, hi) in lo_mean_hi.items():
         if lo is not None and hi is not None:
             assert mean == pytest.approx(np.sqrt(lo * hi), rel=1e-12)

@@ -16,6 +16,7 @@ from tmdopt.systems import discretization as Z
 from tmdopt.roads import profiles as P
 
 from tmdopt.models import simulate as S  # the module (tmdopt.simulate is the function)
+import tmdopt.models.quarter_car
 
 CAR = tmdopt.QuarterCar.paper()
 TMD = tmdopt.paper_tmd(0.2, CAR)
@@ -78,7 +79,7 @@ def test_vs_lsim_zoh_relative_with_tire_damping(car):
 
 
 def test_simulate_ss_force_input_with_feedthrough_vs_lsim():
-    model = tmdopt.sdof_model("force", with_tmd=True)
+    model = tmdopt.models.quarter_car.sdof_model("force", with_tmd=True)
     ss = model.state_space(dict(m=2.0, k=300.0, c=1.5, m_tmd=0.2, k_tmd=28.0, c_tmd=0.4), (tmdopt.acc("primary"), tmdopt.disp("tmd")))
     dt, n = 2e-3, 2500
     u = np.random.default_rng(5).standard_normal(n)
@@ -106,7 +107,7 @@ def test_sine_steady_state_rms_vs_sine_metrics(car, ratios):
     t = tmd_from(car, ratios)
     tc, tt = tmdopt.QuarterCar(**car), tmdopt.TMD(t["mt"], t["kd"], t["cd"])
     sine = tmdopt.Sine(0.06, 2.0)
-    A = np.asarray(tmdopt.quarter_car_state_space(tc, tt).A)
+    A = np.asarray(tmdopt.models.quarter_car.quarter_car_state_space(tc, tt).A)
     assume(np.min(-np.linalg.eigvals(A).real) > 0.5)  # transient below e^-18 after 36 s
     dt = 1e-4  # piecewise-linear sampling of the sine is within (pi f dt)^2 / 3 = 1.3e-7 of it
     # metrics over [36 s, 40 s): exactly 8 periods of 2 Hz
@@ -229,7 +230,7 @@ def test_rms_only_batch_vs_lsim_loop(car, ratios):
     r = S.simulate(tc, tmdopt.TMD(t["mt"], t["kd"] * jnp.asarray(scale), t["cd"]), x0, dt, t_start=0.25)
     assert r.rms.acc.shape == (3,)
     for i, s_ in enumerate(scale):
-        ss = tmdopt.quarter_car_state_space(tc, tmdopt.TMD(t["mt"], t["kd"] * s_, t["cd"]))
+        ss = tmdopt.models.quarter_car.quarter_car_state_space(tc, tmdopt.TMD(t["mt"], t["kd"] * s_, t["cd"]))
         A, B, Cm, D = (np.asarray(x) for x in ss)
         _, y, _ = sig.lsim((A, B, Cm[:3], D[:3]), v, np.arange(n) * dt, interp=False)
         np.testing.assert_allclose([float(m[i]) for m in r.rms], np.sqrt(np.mean(y[250:] ** 2, 0)), rtol=1e-9)
@@ -266,8 +267,8 @@ def test_spectral_radius_bound_is_an_upper_bound(seed, n, spread):
 @pytest.mark.slow
 def test_dt_limit_is_exact_where_the_bound_is_loose():
     # between the exact limit 1/max|eig| and the (looser) bound's, the eigenvalues decide
-    rho = np.abs(np.linalg.eigvals(np.asarray(tmdopt.quarter_car_state_space(CAR, TMD).A))).max()
-    bound = float(Z.spectral_radius_bound(tmdopt.quarter_car_state_space(CAR, TMD).A))
+    rho = np.abs(np.linalg.eigvals(np.asarray(tmdopt.models.quarter_car.quarter_car_state_space(CAR, TMD).A))).max()
+    bound = float(Z.spectral_radius_bound(tmdopt.models.quarter_car.quarter_car_state_space(CAR, TMD).A))
     assert bound > 1.05 * rho
     ok = 0.99 / rho
     assert ok * bound > 1.0  # the bound alone would have refused it
@@ -296,7 +297,7 @@ def test_split_batches_match_one_call(n_designs, mode, road_batch, seed):
         one = S.simulate(CAR, tmd, x0, 1e-3, **kw)
         S.SPLIT_FROM = 4
         split = S.simulate(CAR, tmd, x0, 1e-3, **kw)
-        ss = jax.vmap(lambda k, c: tmdopt.quarter_car_state_space(CAR, TMD._replace(k=k, c=c)))(tmd.k, tmd.c)
+        ss = jax.vmap(lambda k, c: tmdopt.models.quarter_car.quarter_car_state_space(CAR, TMD._replace(k=k, c=c)))(tmd.k, tmd.c)
         u = np.diff(_road(301, 1e-3, 1)) / 1e-3
         ss_split = S.simulate_ss(ss, u, 1e-3, **kw)
         S.SPLIT_FROM = 10**9

@@ -7,6 +7,7 @@ import pytest
 import scipy.optimize
 
 import tmdopt
+import tmdopt.models.formulas
 
 # The paper's Table 3, as printed: mu, M_TMD, K_TMD, C_TMD
 TABLE3 = [(0.02, "6.64", "485", "12"), (0.05, "16.6", "1160", "27"), (0.10, "33.2", "2170", "54"),
@@ -40,7 +41,7 @@ def test_eq11_is_warburton_frequency_on_body_mode():
     for mu in (0.01, 0.1, 0.3):
         f, _ = tmdopt.warburton_h2_force(mu)
         tmd = tmdopt.tmd_from_ratios(mu, f, 0.1, car.mb, car.ks)
-        assert float(tmd.k) == pytest.approx(float(tmdopt.paper_k_tmd(mu, car.ks)), rel=1e-13)
+        assert float(tmd.k) == pytest.approx(float(tmdopt.models.formulas.paper_k_tmd(mu, car.ks)), rel=1e-13)
 
 
 def _sdof_force_h2(mu, f, zeta):

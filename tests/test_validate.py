@@ -13,7 +13,7 @@ import pytest
 
 from tmdopt import den_hartog, warburton_h2_force
 from tmdopt.cli.validate import main
-from tmdopt.reproduce.validate import MUS, exact_peak
+from tmdopt.reproduce.validate import VALIDATION_MUS, exact_peak
 
 
 def nishihara_asami(mu):
@@ -43,7 +43,7 @@ def cases(tmp_path_factory):
 @pytest.mark.slow  # the cases fixture runs the whole validation (several optimizer compiles)
 def test_json_layout(cases):
     rules = {(c["rule"], c["mu"]) for c in cases}
-    assert rules == {(r, m) for r in ("warburton_h2_force_displacement", "den_hartog_hinf_force_displacement") for m in MUS}
+    assert rules == {(r, m) for r in ("warburton_h2_force_displacement", "den_hartog_hinf_force_displacement") for m in VALIDATION_MUS}
     for c in cases:
         assert set(c) >= {"rule", "mu", "closed_form", "learned", "rel_err"}
         for k in ("closed_form", "learned", "rel_err"):

@@ -12,6 +12,8 @@ from hypothesis import strategies as st
 import tmdopt
 from tmdopt.cli.common import add_road_options, add_vehicle_options, run_with_vehicle
 from tmdopt.files.vehicles import apply_overrides, load_vehicle, parse_vehicle, vehicle_json, vehicle_names
+import tmdopt.models.plant
+import tmdopt.models.quarter_car
 
 # ASTM E1926 Golden Car ratios (per unit sprung mass), at the sprung mass the package states (250 kg)
 MS = 250.0
@@ -258,5 +260,5 @@ def test_any_waviness_on_named_vehicles_vs_adaptive_quadrature(name, w, speed):
     tmd = tmdopt.paper_tmd(0.1, car)
     road = tmdopt.RoadPSD(300e-6, speed, w)
     got = tmdopt.metrics_of(car, tmd, road)
-    want = _quad_rms(tmdopt.quarter_car_state_space(car, tmd), road, tmdopt.spectral_band(road))
+    want = _quad_rms(tmdopt.models.quarter_car.quarter_car_state_space(car, tmd), road, tmdopt.models.plant.spectral_band(road))
     np.testing.assert_allclose([got[m] for m in ("acc", "sws", "dtl", "stroke")], want, rtol=1e-6)

@@ -67,7 +67,7 @@ import numpy as np
 import tmdopt
 from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_state_space
 
-ROAD = tmdopt.ISO8608("C", speed=20.0)
+BENCH_ROAD = tmdopt.ISO8608("C", speed=20.0)
 CAR = QuarterCar.paper()
 M_TMD = 0.2 * CAR.mb  # μ = 0.2
 
@@ -212,7 +212,7 @@ class _ScipyQC:
         self._lyap = scipy.linalg.solve_continuous_lyapunov
         self.A0, self.dA, self.B, self.C0, self.dC, self.D = _affine_quarter_car()
         self.BB = self.B @ self.B.T
-        self.q = float(ROAD.velocity_intensity)
+        self.q = float(BENCH_ROAD.velocity_intensity)
 
     def matrices(self, ks, k, c):
         th = np.array([ks, k, c])
@@ -240,12 +240,12 @@ def _objective_np(m):
 
 # ------------------------------------------------------------------ section: H2
 def _h2_value(ks, k, c):
-    return tmdopt.h2_metrics(CAR._replace(ks=ks), TMD(M_TMD, k, c), ROAD)
+    return tmdopt.h2_metrics(CAR._replace(ks=ks), TMD(M_TMD, k, c), BENCH_ROAD)
 
 
 def _h2_grad(ks, k, c):
     def obj(th):
-        m = tmdopt.h2_metrics(CAR._replace(ks=th[0]), TMD(M_TMD, th[1], th[2]), ROAD)
+        m = tmdopt.h2_metrics(CAR._replace(ks=th[0]), TMD(M_TMD, th[1], th[2]), BENCH_ROAD)
         return jnp.sum(m.acc + 100.0 * m.sws + 1e-3 * m.dtl)
 
     return jax.value_and_grad(obj)((ks, k, c))
@@ -254,7 +254,7 @@ def _h2_grad(ks, k, c):
 def _generic_metrics(ks, k, c):
     def one(ks, k, c):
         v = tmdopt.h2_squared(quarter_car_state_space(CAR._replace(ks=ks), TMD(M_TMD, k, c)), 0)[:3]
-        return tmdopt.models.analysis.safe_sqrt(v * ROAD.velocity_intensity)
+        return tmdopt.models.analysis.safe_sqrt(v * BENCH_ROAD.velocity_intensity)
 
     return jax.vmap(one)(ks, k, c)
 
@@ -326,8 +326,8 @@ def bench_h2(batches, repeats: int, scipy_designs: int, generic_batches, log) ->
     # public API call overhead at batch 1 (input checks + dispatch), for the record
     tmd1 = TMD(M_TMD, float(K[0]), float(C[0]))
     car1 = CAR._replace(ks=float(KS[0]))
-    _block(tmdopt.h2_metrics(car1, tmd1, ROAD))
-    out["public_call_batch1_us"] = _median_time(lambda: _block(tmdopt.h2_metrics(car1, tmd1, ROAD)), repeats) * 1e6
+    _block(tmdopt.h2_metrics(car1, tmd1, BENCH_ROAD))
+    out["public_call_batch1_us"] = _median_time(lambda: _block(tmdopt.h2_metrics(car1, tmd1, BENCH_ROAD)), repeats) * 1e6
     out["memory"] = _memory()
     return out
 
@@ -378,7 +378,7 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
     except Exception as e:  # noqa: BLE001 - the module may be missing or incomplete
         return {"skipped": f"tmdopt.simulate not available ({type(e).__name__}: {e})"}
     out = {"duration_s": 20.0, "dt_s": 1e-3, "rows": [], "peers": {}, "notes": []}
-    profile = random_profile(jax.random.PRNGKey(0), ROAD, length=400.0, dt=1e-3)
+    profile = random_profile(jax.random.PRNGKey(0), BENCH_ROAD, length=400.0, dt=1e-3)
     x0 = np.asarray(profile.x0)
     n_samples = x0.shape[-1]
     out["samples"] = int(n_samples)
@@ -605,13 +605,13 @@ def bench_single(repeats: int, log, td: bool = True) -> dict:
         return {"skipped": f"scipy not available: {e}"}
     tmd = TMD(M_TMD, 4000.0, 300.0)
     sine = tmdopt.Sine(0.06, 2.0)
-    profile = tmdopt.random_profile(jax.random.PRNGKey(0), ROAD, length=400.0, dt=1e-3)
+    profile = tmdopt.random_profile(jax.random.PRNGKey(0), BENCH_ROAD, length=400.0, dt=1e-3)
     x0 = np.asarray(profile.x0)
     u = np.concatenate([np.diff(x0) / 1e-3, [(x0[-1] - x0[-2]) / 1e-3]])
     t = np.arange(x0.size) * 1e-3
     lyap, freq, lsim = _single_peers(peer, tmd, sine, u, t)
-    cases = [("tmdopt.h2_metrics", _ready(lambda: tmdopt.h2_metrics(CAR, tmd, ROAD)), "scipy solve_continuous_lyapunov", lyap,
-              lambda: (np.asarray(tmdopt.h2_metrics(CAR, tmd, ROAD)), lyap())),
+    cases = [("tmdopt.h2_metrics", _ready(lambda: tmdopt.h2_metrics(CAR, tmd, BENCH_ROAD)), "scipy solve_continuous_lyapunov", lyap,
+              lambda: (np.asarray(tmdopt.h2_metrics(CAR, tmd, BENCH_ROAD)), lyap())),
              ("tmdopt.sine_metrics", _ready(lambda: tmdopt.sine_metrics(CAR, tmd, sine)), "scipy.linalg.solve + numpy eigvals", freq,
               lambda: (np.asarray(tmdopt.sine_metrics(CAR, tmd, sine)), freq()))]
     if td:

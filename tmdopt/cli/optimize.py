@@ -24,6 +24,7 @@ from tmdopt.reports.report import (SCHEMA, baseline_json, design_json, device_js
 from tmdopt.tuning.solver import SolverOptions
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.files.vehicles import vehicle_json, vehicle_text
+import tmdopt.tuning.problem
 
 __all__ = ["PROG", "TD_MAX_SAMPLES", "main", "parse_objective_names", "parser"]
 
@@ -53,7 +54,7 @@ def parser() -> argparse.ArgumentParser:
                     help="METRIC<=BOUND, repeatable; BOUND a number (SI), 'passive' or 'F*passive'; 'none' for none "
                     "(default: sws<=passive and dtl<=passive)")
     ap.add_argument("--bound", action="append", default=[], help="NAME=LO:HI box bound in SI units, repeatable "
-                    "(default: tmdopt.default_bounds)")
+                    "(default: tmdopt.tuning.problem.default_bounds)")
     add_road_options(ap, sine=True)
     add_profile_options(ap, file_option=True)
     ap.add_argument("--td-starts", type=int, default=8, help="--road-file: starts of the time-domain tuning (default 8)")

@@ -25,6 +25,9 @@ import os
 import numpy as np
 
 from tmdopt.reports.report import undetermined_note, undetermined_of
+import tmdopt.models.plant
+import tmdopt.models.quarter_car
+import tmdopt.tuning.optimize
 
 MUS = (0.02, 0.05, 0.10, 0.20)
 #: The paper's Table 4 (random road): % improvement of acc, SWS, DTL.
@@ -376,7 +379,7 @@ def device_study(tmdopt, starts: int = 8, mu: float = 0.2) -> dict:
     p, limit = r.passive.metrics["acc"], b["lq"].design.metrics["acc"]
     rows = {}
     for name, design, params, key, pp, ok in (
-            [(n, d, {}, "quarter_car", design_plant(d)[1], tmdopt.feasible_against(d, r.constraints)[0])
+            [(n, d, {}, "quarter_car", design_plant(d)[1], tmdopt.tuning.optimize.feasible_against(d, r.constraints)[0])
              for n, d in zip(DEVICE_ROWS, (r.passive, r.formula, r.design))]
             + [(x.label, x.design, x.params, x.name, x.plant_params, x.feasible) for x in b.values()]):
         m = design.metrics
@@ -387,7 +390,7 @@ def device_study(tmdopt, starts: int = 8, mu: float = 0.2) -> dict:
                           tmd=design.tmd is not None, plant_params={k: float(v) for k, v in pp.items()},
                           undetermined={k: [float(lo), float(hi)] for k, (lo, hi) in und.items()})
     return dict(rows=rows, lq_weights=dict(b["lq"].params), lq_gain=[float(x) for x in b["lq"].result.gain],
-                lq_mass_weights=dict(b["lq_mass"].params), invariant_points=tmdopt.invariant_points(car))
+                lq_mass_weights=dict(b["lq_mass"].params), invariant_points=tmdopt.models.quarter_car.invariant_points(car))
 
 
 def _device_plant(tmdopt, row):
@@ -398,7 +401,7 @@ def _device_plant(tmdopt, row):
         return device_plant(row["plant"])
     if row["plant"] in ("lq", "lq_mass"):
         return lq_plant()
-    return tmdopt.quarter_car_plant(row["tmd"])
+    return tmdopt.models.plant.quarter_car_plant(row["tmd"])
 
 
 def fig_devices(tmdopt, out, dev) -> tuple:
@@ -407,7 +410,7 @@ def fig_devices(tmdopt, out, dev) -> tuple:
 
     f = np.logspace(np.log10(0.3), np.log10(40.0), 400)
     show = ("passive", "learned TMD", "Ks,Cb retuned", "TMD+retune", "ISD", "skyhook", "LQ limit")
-    curves = [(n, tmdopt.road_transmissibility(_device_plant(tmdopt, row), row["plant_params"], f))
+    curves = [(n, tmdopt.models.plant.road_transmissibility(_device_plant(tmdopt, row), row["plant_params"], f))
               for n, row in dev["rows"].items() if n in show]
     plot_transmissibility(os.path.join(out, "fig_transmissibility.png"), curves, tmdopt.QuarterCar.paper(), f)
     rows = [(n, row["metrics"]) for n, row in dev["rows"].items()]

@@ -43,7 +43,7 @@ from tmdopt.tuning.problem import pick_best
 from tmdopt.tuning.solver import SolverOptions, constrained_minimize
 from tmdopt.models.formulas import den_hartog, warburton_h2_force
 
-MUS = (0.01, 0.02, 0.05, 0.1, 0.2)
+VALIDATION_MUS = (0.01, 0.02, 0.05, 0.1, 0.2)
 PRIMARY = SDOF(m=1.0, k=1.0, c=0.0)
 _OUT = (disp("primary"),)
 
@@ -195,7 +195,7 @@ def den_hartog_case(mu: float) -> dict:
     }
 
 
-def run(mus=MUS) -> dict:
+def run(mus=VALIDATION_MUS) -> dict:
     """All cases; the JSON layout of ``--json``."""
     return {"cases": [warburton_case(m) for m in mus] + [den_hartog_case(m) for m in mus]}
 

@@ -56,13 +56,13 @@ from tmdopt.roads.profiles import DEFAULT_BAND, Profile, from_distance
 from tmdopt.roads.psd import N0, ISO8608_GD0, RoadPSD, iso_class
 from tmdopt.roads.spectra import welch
 
-__all__ = ["MAX_SAMPLES", "MIN_SAMPLES", "Iso8608Fit", "MeasuredProfile", "ProfilePSD", "fit_iso8608", "load_profile",
+__all__ = ["MAX_PROFILE_SAMPLES", "MIN_SAMPLES", "Iso8608Fit", "MeasuredProfile", "ProfilePSD", "fit_iso8608", "load_profile",
            "measured_profile", "plot_profile_psd", "profile_psd", "third_octave", "time_profile"]
 
 MIN_SAMPLES = 64
 """Fewest samples a profile file may hold."""
 
-MAX_SAMPLES = 5_000_000
+MAX_PROFILE_SAMPLES = 5_000_000
 """Most samples a profile may hold (50 km at 1 cm); longer records are refused, not truncated."""
 
 _COMMENT = ("#", "%", "//")
@@ -125,8 +125,8 @@ def measured_profile(distance, elevation, source: str = "<array>", units: str = 
         raise ValueError(f"{source}: distance and elevation differ in length ({s.size} vs {z.size})")
     if s.size < MIN_SAMPLES:
         raise ValueError(f"{source}: {s.size} samples; a profile needs at least {MIN_SAMPLES}")
-    if s.size > MAX_SAMPLES:
-        raise ValueError(f"{source}: {s.size} samples; at most {MAX_SAMPLES} are accepted (split the record)")
+    if s.size > MAX_PROFILE_SAMPLES:
+        raise ValueError(f"{source}: {s.size} samples; at most {MAX_PROFILE_SAMPLES} are accepted (split the record)")
     for name, a in (("distance", s), ("elevation", z)):
         bad = np.flatnonzero(~np.isfinite(a))
         if bad.size:
@@ -147,9 +147,9 @@ def _uniform(s, z, source, units) -> MeasuredProfile:
         return MeasuredProfile(z.copy(), float(dx), source, False, spacing, units)
     dx = spacing[1]
     n = int(math.floor((s[-1] - s[0]) / dx + 1e-9)) + 1
-    if n > MAX_SAMPLES:
+    if n > MAX_PROFILE_SAMPLES:
         raise ValueError(f"{source}: resampling at the median spacing {dx:g} m would give {n} samples; at most "
-                         f"{MAX_SAMPLES} are accepted")
+                         f"{MAX_PROFILE_SAMPLES} are accepted")
     grid = s[0] + dx * np.arange(n)
     return MeasuredProfile(np.interp(grid, s, z), float(dx), source, True, spacing, units)
 
@@ -195,8 +195,8 @@ def _read_text(path: str, units):
                              f"{rows[-1][0]!r} (line {where[-1]})")
         rows.append(vals)
         where.append(i)
-        if len(rows) > MAX_SAMPLES:
-            raise ValueError(f"{path}:{i}: more than {MAX_SAMPLES} samples; split the record")
+        if len(rows) > MAX_PROFILE_SAMPLES:
+            raise ValueError(f"{path}:{i}: more than {MAX_PROFILE_SAMPLES} samples; split the record")
     if len(rows) < MIN_SAMPLES:
         raise ValueError(f"{path}: {len(rows)} samples; a profile needs at least {MIN_SAMPLES}")
     a = np.asarray(rows)

@@ -56,6 +56,9 @@ def sweep_of_spec(spec: dict, chunk_size: int = 8192):
     return sweep(QuarterCar.paper(), designs, spec["payloads"], roads, chunk_size=chunk_size)
 
 
+_WORKER = "import sys; from tmdopt.studies.cluster import run_worker; sys.exit(run_worker(sys.argv[1:]))"
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -89,7 +92,7 @@ def local_sweep(spec: dict, processes: int = 2, devices: int = 2, chunk_size: in
         env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={int(devices)}", TMDOPT_CACHE="0")
         port = str(_free_port())
         t0 = time.perf_counter()
-        procs = [subprocess.Popen([sys.executable, "-m", "tmdopt.studies.cluster", spec_path, out_path, str(i), str(processes), port],
+        procs = [subprocess.Popen([sys.executable, "-c", _WORKER, spec_path, out_path, str(i), str(processes), port],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
                  for i in range(processes)]
         outs = []
@@ -113,7 +116,9 @@ def local_sweep(spec: dict, processes: int = 2, devices: int = 2, chunk_size: in
         return {"ok": True, "result": result, "sweep_s": max(times), "wall_s": wall, "error": None}
 
 
-def _worker(argv) -> int:
+def run_worker(argv) -> int:
+    """One process of :func:`local_sweep` (run in a fresh interpreter): ``argv`` = spec path, output path,
+    process id, number of processes, coordinator port. Returns the exit code."""
     spec_path, out_path, pid, n = argv[0], argv[1], int(argv[2]), int(argv[3])
     port = argv[4]
     import jax
@@ -135,7 +140,3 @@ def _worker(argv) -> int:
     if n > 1:
         jax.distributed.shutdown()
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(_worker(sys.argv[1:]))
