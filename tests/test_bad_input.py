@@ -121,28 +121,28 @@ BAD = {
                                           bounds={"k_tmd": (1e6, 2e6), "c_tmd": (10.0, 100.0)}), "dt"),
                  (lambda: tmdopt.optimize(road=tmdopt.sampled_profile(np.zeros(100), 1e-3),
                                           bounds={"k_tmd": None, "c_tmd": (10.0, 100.0)}), "bounds")],
-    "quarter_car_problem": [(lambda: tmdopt.tuning.problem.quarter_car_problem(tmd=(1, 2, 3)), "tmd"), (lambda: tmdopt.tuning.problem.quarter_car_problem(car=None, mu=-1), "mu")],
+    "quarter_car_problem": [(lambda: tmdopt.tuning.quarter_car.quarter_car_problem(tmd=(1, 2, 3)), "tmd"), (lambda: tmdopt.tuning.quarter_car.quarter_car_problem(car=None, mu=-1), "mu")],
     "robust_optimize": [(lambda: tmdopt.robust_optimize(masses=[]), "masses"), (lambda: tmdopt.robust_optimize(mode="x"), "mode"),
                         (lambda: tmdopt.robust_optimize(pweights="a"), "pweights")],
     "detuning": [(lambda: tmdopt.studies.robust.detuning(CAR, None, ROAD), "tmds"), (lambda: tmdopt.studies.robust.detuning(CAR, [T], ROAD, masses=[]), "masses"),
                  (lambda: tmdopt.studies.robust.detuning(None, [T]), "car")],
     "payload_masses": [(lambda: tmdopt.studies.robust.payload_masses(CAR, 0.4), "payload"), (lambda: tmdopt.studies.robust.payload_masses(CAR, samples=2.0), "samples")],
-    "start_points": [(lambda: tmdopt.tuning.problem.start_points(10**9, CAR, 66.4, ("k_tmd",)), "starts"),
-                     (lambda: tmdopt.tuning.problem.start_points(4, CAR, 66.4, ("k_tmd",), seed=-1), "seed")],
-    "parse_objective": [(lambda: tmdopt.tuning.problem.parse_objective("acc=1e308,sws=1e308"), "MAX_WEIGHT"), (lambda: tmdopt.tuning.problem.parse_objective({"x": 1}), "objective"),
-                        (lambda: tmdopt.tuning.problem.parse_objective({"acc": -1}), "objective weight acc")],
-    "parse_weights": [(lambda: tmdopt.tuning.problem.parse_weights("acc=x"), "objective weight"), (lambda: tmdopt.tuning.problem.parse_weights("foo"), "objective metric")],
-    "parse_constraints": [(lambda: tmdopt.tuning.problem.parse_constraints([1.0]), "constraints"), (lambda: tmdopt.tuning.problem.parse_constraints("sws<x"), "constraint")],
-    "canonical_tune": [(lambda: tmdopt.tuning.problem.canonical_tune("foo"), "tune"), (lambda: tmdopt.tuning.problem.canonical_tune(()), "tune")],
-    "resolve_bounds": [(lambda: tmdopt.tuning.problem.resolve_bounds(5, ("k_tmd",), {"k_tmd": (1.0, 2.0)}), "bounds"),
-                       (lambda: tmdopt.tuning.problem.resolve_bounds({"k_tmd": (2.0, 1.0)}, ("k_tmd",), {"k_tmd": (1.0, 2.0)}), "bounds['k_tmd']")],
+    "start_points": [(lambda: tmdopt.tuning.quarter_car.start_points(10**9, CAR, 66.4, ("k_tmd",)), "starts"),
+                     (lambda: tmdopt.tuning.quarter_car.start_points(4, CAR, 66.4, ("k_tmd",), seed=-1), "seed")],
+    "parse_objective": [(lambda: tmdopt.tuning.spec.parse_objective("acc=1e308,sws=1e308"), "MAX_WEIGHT"), (lambda: tmdopt.tuning.spec.parse_objective({"x": 1}), "objective"),
+                        (lambda: tmdopt.tuning.spec.parse_objective({"acc": -1}), "objective weight acc")],
+    "parse_weights": [(lambda: tmdopt.tuning.spec.parse_weights("acc=x"), "objective weight"), (lambda: tmdopt.tuning.spec.parse_weights("foo"), "objective metric")],
+    "parse_constraints": [(lambda: tmdopt.tuning.spec.parse_constraints([1.0]), "constraints"), (lambda: tmdopt.tuning.spec.parse_constraints("sws<x"), "constraint")],
+    "canonical_tune": [(lambda: tmdopt.tuning.spec.canonical_tune("foo"), "tune"), (lambda: tmdopt.tuning.spec.canonical_tune(()), "tune")],
+    "resolve_bounds": [(lambda: tmdopt.tuning.spec.resolve_bounds(5, ("k_tmd",), {"k_tmd": (1.0, 2.0)}), "bounds"),
+                       (lambda: tmdopt.tuning.spec.resolve_bounds({"k_tmd": (2.0, 1.0)}, ("k_tmd",), {"k_tmd": (1.0, 2.0)}), "bounds['k_tmd']")],
     "excitation_of": [(lambda: tmdopt.models.plant.excitation_of(None), "road"), (lambda: tmdopt.models.plant.excitation_of(X), "road")],
     "spectral_band": [(lambda: tmdopt.models.plant.spectral_band(ROAD, (1.0, np.inf)), "band"), (lambda: tmdopt.models.plant.spectral_band(ROAD, (-1.0, 2.0)), "band")],
     "check_profile_step": [(lambda: tmdopt.tuning.problem.check_profile_step(tmdopt.models.plant.quarter_car_plant(True), dict(tmdopt.models.quarter_car.quarter_car_params(CAR, T)),
                                                               ("k_tmd",), {"k_tmd": None}, np.ones((1, 1)), 1e-3), "bounds")],
     "metrics_of": [(lambda: tmdopt.metrics_of(CAR, T, None), "road"), (lambda: tmdopt.metrics_of(CAR, 5, ROAD), "tmd"),
                    (lambda: tmdopt.metrics_of(CAR, T, PROF, wk=True), "wk_acc")],
-    "solve": [(lambda: tmdopt.tuning.problem.solve(tmdopt.tuning.problem.quarter_car_problem(starts=1)[0], options=None), "options")],
+    "solve": [(lambda: tmdopt.tuning.problem.solve(tmdopt.tuning.quarter_car.quarter_car_problem(starts=1)[0], options=None), "options")],
     "weighted_sum_front": [(lambda: tmdopt.studies.pareto.weighted_sum_front([]), "weights")],
     "epsilon_front": [(lambda: tmdopt.epsilon_front([]), "eps")],
     "nondominated": [(lambda: tmdopt.studies.pareto.nondominated("x"), "points"), (lambda: tmdopt.studies.pareto.nondominated(np.zeros((10**5, 2))), "MAX_FRONT_POINTS")],
@@ -229,8 +229,8 @@ BAD = {
                            (lambda: tmdopt.devices.half_car.half_car_lq_params(None, dict.fromkeys(("acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0)), "car")],
     "half_car_baselines_json": [(lambda: tmdopt.devices.half_car.half_car_baselines_json(None), "bases"), (lambda: tmdopt.devices.half_car.half_car_baselines_json({"a": 1}), "bases")],
     "half_car_feasible": [(lambda: tmdopt.devices.half_car.half_car_feasible(None, ()), "metrics"), (lambda: tmdopt.devices.half_car.half_car_feasible({}, [("sws", 1.0)]), "constraints")],
-    "constraint_margins": [(lambda: tmdopt.tuning.problem.constraint_margins([1.0], ()), "metrics"), (lambda: tmdopt.tuning.problem.constraint_margins({}, [("sws", 1.0)]), "constraints"),
-                           (lambda: tmdopt.tuning.problem.constraint_margins({}, (), tol=-1e-6), "tol"), (lambda: tmdopt.tuning.problem.constraint_margins({}, (), tol=np.nan), "tol")],
+    "constraint_margins": [(lambda: tmdopt.tuning.spec.constraint_margins([1.0], ()), "metrics"), (lambda: tmdopt.tuning.spec.constraint_margins({}, [("sws", 1.0)]), "constraints"),
+                           (lambda: tmdopt.tuning.spec.constraint_margins({}, (), tol=-1e-6), "tol"), (lambda: tmdopt.tuning.spec.constraint_margins({}, (), tol=np.nan), "tol")],
     "parse_names": [(lambda: tmdopt.devices.baselines.parse_names("c", ("a", "b"), "things"), "things"), (lambda: tmdopt.devices.baselines.parse_names(3, ("a",)), "baselines")],
     "parse_half_car_baselines": [(lambda: tmdopt.devices.half_car.parse_half_car_baselines("rigid"), "rigid"), (lambda: tmdopt.devices.half_car.parse_half_car_baselines(None), "baselines")],
     # measured profiles (measured.py)
@@ -285,13 +285,13 @@ BAD = {
     "share_of_limit": [(lambda: tmdopt.devices.baselines.share_of_limit("x", 1.0, 0.5), "passive"), (lambda: tmdopt.devices.baselines.share_of_limit(1.0, [0.8, 0.7], 0.5), "value"),
                        (lambda: tmdopt.devices.baselines.share_of_limit(1.0, 0.8, -0.5), "limit")],
     "design_plant": [(lambda: tmdopt.devices.baselines.design_plant(None), "design")],
-    "tune_plant": [(lambda: tmdopt.tuning.problem.tune_plant(None, QPARAMS, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}), "plant"),
-                   (lambda: tmdopt.tuning.problem.tune_plant(QP, QPARAMS, tune=("k_tmd",), bounds={}), "k_tmd"),
-                   (lambda: tmdopt.tuning.problem.tune_plant(QP, QPARAMS, ROAD, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}, starts=0), "starts")],
-    "box_start_points": [(lambda: tmdopt.tuning.problem.box_start_points(10**9, ("k",), {"k": (1.0, 2.0)}), "MAX_STARTS"),
-                         (lambda: tmdopt.tuning.problem.box_start_points(4, ("k",), {}), "bounds"),
-                         (lambda: tmdopt.tuning.problem.box_start_points(4, ("k",), {"k": (1.0, 2.0)}, seed=-1), "seed")],
-    "halton": [(lambda: tmdopt.tuning.problem.halton(-1, 2, 0), "n"), (lambda: tmdopt.tuning.problem.halton(4, 17, 0), "dims"), (lambda: tmdopt.tuning.problem.halton(4, 2, 1.5), "seed")],
+    "tune_plant": [(lambda: tmdopt.tuning.plants.tune_plant(None, QPARAMS, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}), "plant"),
+                   (lambda: tmdopt.tuning.plants.tune_plant(QP, QPARAMS, tune=("k_tmd",), bounds={}), "k_tmd"),
+                   (lambda: tmdopt.tuning.plants.tune_plant(QP, QPARAMS, ROAD, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}, starts=0), "starts")],
+    "box_start_points": [(lambda: tmdopt.tuning.starts.box_start_points(10**9, ("k",), {"k": (1.0, 2.0)}), "MAX_STARTS"),
+                         (lambda: tmdopt.tuning.starts.box_start_points(4, ("k",), {}), "bounds"),
+                         (lambda: tmdopt.tuning.starts.box_start_points(4, ("k",), {"k": (1.0, 2.0)}, seed=-1), "seed")],
+    "halton": [(lambda: tmdopt.tuning.starts.halton(-1, 2, 0), "n"), (lambda: tmdopt.tuning.starts.halton(4, 17, 0), "dims"), (lambda: tmdopt.tuning.starts.halton(4, 2, 1.5), "seed")],
     "road_transmissibility": [(lambda: tmdopt.models.plant.road_transmissibility(QP, QPARAMS, [-1.0]), "f"),
                               (lambda: tmdopt.models.plant.road_transmissibility(None, QPARAMS, [1.0]), "plant")],
 }
@@ -343,13 +343,13 @@ BAD.update({
                           (lambda: tmdopt.core.compile_cache.cached_executable(abs, "f", None, (1.0,)), "static_key"),
                           (lambda: tmdopt.core.compile_cache.cached_executable(abs, "f", "", (1.0,), path=3), "path")],
     "executable_key": [(lambda: tmdopt.core.compile_cache.executable_key("x/y", "", ()), "name"), (lambda: tmdopt.core.compile_cache.executable_key("f", 3, ()), "static_key")],
-    "undetermined_names": [(lambda: tmdopt.tuning.problem.undetermined_names("ks", np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0), "tune"),
-                           (lambda: tmdopt.tuning.problem.undetermined_names(("ks",), np.ones((2, 2)), np.ones(2), np.ones(2, bool), 0), "x"),
-                           (lambda: tmdopt.tuning.problem.undetermined_names(("ks",), np.ones((2, 1)), np.ones(3), np.ones(2, bool), 0), "f"),
-                           (lambda: tmdopt.tuning.problem.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(1, bool), 0), "ok"),
-                           (lambda: tmdopt.tuning.problem.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 2), "best"),
-                           (lambda: tmdopt.tuning.problem.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, rtol=-1.0), "rtol"),
-                           (lambda: tmdopt.tuning.problem.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, spread=0.5), "spread")],
+    "undetermined_names": [(lambda: tmdopt.tuning.plants.undetermined_names("ks", np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0), "tune"),
+                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 2)), np.ones(2), np.ones(2, bool), 0), "x"),
+                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(3), np.ones(2, bool), 0), "f"),
+                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(1, bool), 0), "ok"),
+                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 2), "best"),
+                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, rtol=-1.0), "rtol"),
+                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, spread=0.5), "spread")],
 })
 EXEMPT.update({
     **{n: _KERNEL for n in ("road_is_stable", "road_transfer", "scalar_call", "host_caller", "sweep_of_spec", "without_joint_position",
@@ -366,7 +366,14 @@ def test_every_public_callable_is_covered():
     missing = sorted(public - set(BAD) - set(EXEMPT))
     assert not missing, f"public callables without a bad-input entry or a justified exemption: {missing}"
     assert not (set(BAD) & set(EXEMPT))
-    assert set(BAD) | set(EXEMPT) <= public | {"simulate", "optimize"}, sorted((set(BAD) | set(EXEMPT)) - public)
+    # the table also covers public functions of the subpackages (tmdopt.tuning.problem.prepare, ...)
+    import importlib
+    import pkgutil
+
+    modules = [importlib.import_module(m.name) for m in pkgutil.walk_packages(tmdopt.__path__, "tmdopt.")
+               if not m.name.endswith("__main__") and m.name not in ("tmdopt.optimize", "tmdopt.road", "tmdopt.validate")]
+    anywhere = {n for mod in modules for n in vars(mod) if not n.startswith("_")}
+    assert set(BAD) | set(EXEMPT) <= public | anywhere, sorted((set(BAD) | set(EXEMPT)) - public - anywhere)
 
 
 @pytest.mark.parametrize("name,i", CASES, ids=[f"{n}-{i}" for n, i in CASES])

@@ -154,19 +154,19 @@ def test_bad_options_exit_2_before_work(argv, opt, capsys, monkeypatch):
 
 def test_compile_mode_table_from_a_result():
     """The compile-mode section's table: one row per measure, the ratio of the two settings' medians."""
-    import tmdopt.bench.suite as B
+    from tmdopt.bench import common, markdown, processes
 
     def spread(v):
         return {"median": v, "min": v * 0.9, "max": v * 1.1, "repeats": 3}
 
-    fast = {"flag_applied": True, **{k: spread(2.0) for k, _, _ in B.MODE_KEYS}}
-    slow = {"flag_applied": False, **{k: spread(4.0) for k, _, _ in B.MODE_KEYS}}
-    res = {"quick": False, "machine": B.machine_info(), "total_s": 1.0, "sections": ["compile_mode"],
+    fast = {"flag_applied": True, **{k: spread(2.0) for k, _, _ in processes.MODE_KEYS}}
+    slow = {"flag_applied": False, **{k: spread(4.0) for k, _, _ in processes.MODE_KEYS}}
+    res = {"quick": False, "machine": common.machine_info(), "total_s": 1.0, "sections": ["compile_mode"],
            "compile_mode": {"repeats": 3, "main_job_identical_stdout": True,
                             "modes": {"fast compile (default)": fast, "XLA default (TMDOPT_FAST_COMPILE=0)": slow}}}
-    md = B.to_markdown(res)
-    rows = [line for line in md.splitlines() if any(line.startswith(f"| {label} |") for _, label, _ in B.MODE_KEYS)]
-    assert len(rows) == len(B.MODE_KEYS)
+    md = markdown.to_markdown(res)
+    rows = [line for line in md.splitlines() if any(line.startswith(f"| {label} |") for _, label, _ in processes.MODE_KEYS)]
+    assert len(rows) == len(processes.MODE_KEYS)
     assert all(line.rstrip().endswith("| 0.50 |") for line in rows)
     assert "in effect in the first column: yes, in the second: no" in md
     assert "printed the same in every run: yes" in md

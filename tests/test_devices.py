@@ -133,14 +133,14 @@ def test_undetermined_names_equal_a_brute_force_count(S, n, seed):
             vals = [x[i, j] for i in same]
             if max(vals) > 1.1 * min(vals):
                 want[v] = (min(vals), max(vals))
-    assert tmdopt.tuning.problem.undetermined_names(tune, x, f, ok, best) == want
+    assert tmdopt.tuning.plants.undetermined_names(tune, x, f, ok, best) == want
 
 
 def test_undetermined_names_needs_a_good_best_start():
     x = np.array([[1.0], [5.0]])
-    assert tmdopt.tuning.problem.undetermined_names(("b",), x, np.ones(2), np.array([False, True]), 0) == {}
-    assert tmdopt.tuning.problem.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0) == {"b": (1.0, 5.0)}
-    assert tmdopt.tuning.problem.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0, spread=6.0) == {}
+    assert tmdopt.tuning.plants.undetermined_names(("b",), x, np.ones(2), np.array([False, True]), 0) == {}
+    assert tmdopt.tuning.plants.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0) == {"b": (1.0, 5.0)}
+    assert tmdopt.tuning.plants.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0, spread=6.0) == {}
 
 
 @pytest.mark.slow

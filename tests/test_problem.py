@@ -15,6 +15,8 @@ from scipy.linalg import solve_continuous_lyapunov
 
 import tmdopt
 from tmdopt.tuning import problem as P
+from tmdopt.tuning import quarter_car as QC
+from tmdopt.tuning import spec as SP
 import tmdopt.devices.half_car
 import tmdopt.models.comfort
 import tmdopt.models.presets
@@ -35,12 +37,12 @@ def _scipy_rms(ss, intensity):
 
 
 def test_bounds_none_default_and_mapping():
-    d = P.default_bounds(CAR, 66.4)
+    d = QC.default_bounds(CAR, 66.4)
     tune = ("k_tmd", "c_tmd")
-    assert P.resolve_bounds(None, tune, d) == P.resolve_bounds("default", tune, d) == {v: d[v] for v in tune}
-    got = P.resolve_bounds({"k_tmd": None}, tune, d)
+    assert SP.resolve_bounds(None, tune, d) == SP.resolve_bounds("default", tune, d) == {v: d[v] for v in tune}
+    got = SP.resolve_bounds({"k_tmd": None}, tune, d)
     assert got["k_tmd"] is None and got["c_tmd"] == d["c_tmd"]
-    got = P.resolve_bounds({"c_tmd": (1.0, 2.0)}, tune, d)
+    got = SP.resolve_bounds({"c_tmd": (1.0, 2.0)}, tune, d)
     assert got["c_tmd"] == (1.0, 2.0) and got["k_tmd"] == d["k_tmd"]
 
 
@@ -54,7 +56,7 @@ def test_bounds_none_default_and_mapping():
 ])
 def test_bad_bounds_named(bounds, match):
     with pytest.raises(ValueError, match=match):
-        P.resolve_bounds(bounds, ("k_tmd", "c_tmd"), P.default_bounds(CAR, 66.4))
+        SP.resolve_bounds(bounds, ("k_tmd", "c_tmd"), QC.default_bounds(CAR, 66.4))
 
 
 def test_every_front_end_validates_bounds_the_same():
@@ -113,16 +115,16 @@ def test_constraint_margins_is_the_solver_rule(cons, metrics, require):
     (every g = metric / bound - 1 finite and <= feas_tol, f finite), and the quarter-car and half-car
     front ends give the same answer through it."""
     tol = tmdopt.SolverOptions().feas_tol
-    pairs = tuple((P.Constraint(m, b), b) for m, b, _ in cons)
+    pairs = tuple((SP.Constraint(m, b), b) for m, b, _ in cons)
     required = ("acc", "sws", "dtl") if require else ()
-    ok, g = P.constraint_margins(metrics, pairs, required=required)
+    ok, g = SP.constraint_margins(metrics, pairs, required=required)
     want_g = [metrics.get(m, math.inf) / b - 1.0 for m, b, _ in cons]
     want = all(np.isfinite(want_g) & (np.asarray(want_g) <= tol)) and all(np.isfinite(metrics.get(k, np.inf)) for k in required)
     assert ok == want
     assert len(g) == len({str(c) for c, _ in pairs})
     for (c, b), w in zip(pairs, want_g):
         assert g[str(c)] == pytest.approx(w, nan_ok=True) or (math.isinf(w) and g[str(c)] == w)
-    assert tmdopt.devices.half_car.half_car_feasible(dict(metrics), pairs)[0] == P.constraint_margins(metrics, pairs)[0]
+    assert tmdopt.devices.half_car.half_car_feasible(dict(metrics), pairs)[0] == SP.constraint_margins(metrics, pairs)[0]
     if require:
         design = tmdopt.tuning.optimize.Design(tmdopt.QuarterCar.paper(), None, dict(metrics))
         assert tmdopt.tuning.optimize.feasible_against(design, pairs)[0] == ok
@@ -130,8 +132,8 @@ def test_constraint_margins_is_the_solver_rule(cons, metrics, require):
     for m, _, _ in cons:
         v = metrics.get(m)
         if v is not None and math.isfinite(v) and not required:
-            assert P.constraint_margins({m: v}, ((P.Constraint(m, v), v * (1 - 2 * tol)),))[0] is False
-            assert P.constraint_margins({m: v}, ((P.Constraint(m, v), v * (1 + tol / 2)),))[0] is True
+            assert SP.constraint_margins({m: v}, ((SP.Constraint(m, v), v * (1 - 2 * tol)),))[0] is False
+            assert SP.constraint_margins({m: v}, ((SP.Constraint(m, v), v * (1 + tol / 2)),))[0] is True
 
 
 @pytest.mark.slow  # its own solver compile; the pick rule stays fast in test_pick_best_matches_brute_force

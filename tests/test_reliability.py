@@ -261,7 +261,7 @@ def test_paper_tmd_never_overflows_into_a_traceback(mu):
     lambda: tmdopt.simulate(CAR, T, Sine(), dt=1e-12, duration=1.0),
     lambda: tmdopt.random_profile(jax.random.PRNGKey(0), ROAD, length=1e12),
     lambda: tmdopt.random_profile(jax.random.PRNGKey(0), ROAD, length=400.0, num=10**6),
-    lambda: tmdopt.tuning.problem.start_points(10**8, CAR, 66.4, ("k_tmd", "c_tmd")),
+    lambda: tmdopt.tuning.quarter_car.start_points(10**8, CAR, 66.4, ("k_tmd", "c_tmd")),
     lambda: tmdopt.simulate(CAR, T._replace(k=jnp.ones(10**5)), jnp.zeros(10**4), history=True),
     lambda: tmdopt.studies.pareto.nondominated(np.zeros((10**6, 2))),
 ])
@@ -273,7 +273,7 @@ def test_unbounded_requests_are_refused_quickly_stating_the_limit(call):
 
 
 def test_start_points_halton_equals_the_digit_by_digit_definition():
-    X = tmdopt.tuning.problem.start_points(40, CAR, 66.4, ("k_tmd", "c_tmd", "ks", "cb"), include_formula=False)
+    X = tmdopt.tuning.quarter_car.start_points(40, CAR, 66.4, ("k_tmd", "c_tmd", "ks", "cb"), include_formula=False)
 
     def radical_inverse(i, p):
         f, r = 1.0, 0.0
@@ -303,7 +303,7 @@ def test_halton_every_column_is_the_radical_inverse_up_to_16_dims():
         return r
 
     primes = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)
-    h = tmdopt.tuning.problem.halton(30, 16, 0)
+    h = tmdopt.tuning.starts.halton(30, 16, 0)
     np.testing.assert_allclose(h, [[radical_inverse(i + 1, p) for p in primes] for i in range(30)], rtol=0, atol=1e-15)
     X = tmdopt.tuning.half_car.half_car_start_points(20, tmdopt.HalfCar(), 66.4, tmdopt.tuning.half_car.HALF_CAR_VARIABLES)
     car = tmdopt.HalfCar()
@@ -316,11 +316,11 @@ def test_halton_every_column_is_the_radical_inverse_up_to_16_dims():
 def test_huge_objective_weights_are_refused_or_finite(w, n):
     text = ",".join(f"{m}={w!r}" for m in ("acc", "sws", "dtl")[:n])
     try:
-        v = tmdopt.tuning.problem.parse_objective(text)
+        v = tmdopt.tuning.spec.parse_objective(text)
     except ValueError as e:
         assert "MAX_WEIGHT" in str(e)
         return
-    assert np.isfinite(v.sum()) and v.sum() <= tmdopt.tuning.problem.MAX_WEIGHT
+    assert np.isfinite(v.sum()) and v.sum() <= tmdopt.tuning.spec.MAX_WEIGHT
 
 
 # ------------------------------------------------------------------ 10. wrong types name the argument

@@ -14,6 +14,7 @@ import pytest
 
 import tmdopt
 from tmdopt.reproduce import paper as R
+from tmdopt.reproduce import report as RR
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, "results")
@@ -33,25 +34,25 @@ def test_paper_numbers_and_tables_1_3(committed):
     for mu in R.MUS:
         assert committed["table4"][str(mu)]["paper"] == list(R.PAPER_TABLE4[mu])
         assert committed["table5"][str(mu)]["paper"] == list(R.PAPER_TABLE5[mu])
-    close([r[1:] for r in committed["table1"]][0][:2], [r[1:] for r in R.table1(tmdopt)[1]][0][:2])
-    close(committed["table3"], R.table3(tmdopt)[1])
+    close([r[1:] for r in committed["table1"]][0][:2], [r[1:] for r in R.table1()[1]][0][:2])
+    close(committed["table3"], R.table3()[1])
 
 
 @pytest.mark.slow
 def test_exact_columns(committed):
     car, road, sine = tmdopt.QuarterCar.paper(), tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED), tmdopt.Sine()
     formula = [tmdopt.paper_tmd(mu, car) for mu in R.MUS]
-    h2 = R.h2_improvements(tmdopt, car, formula, road)
-    band = R.band_improvements(tmdopt, car, formula, road)
-    steady = R.sine_improvements(tmdopt, car, formula, sine)
+    h2 = R.h2_improvements(car, formula, road)
+    band = R.band_improvements(car, formula, road)
+    steady = R.sine_improvements(car, formula, sine)
     for i, mu in enumerate(R.MUS):
         close(committed["table4"][str(mu)]["formula_h2"], h2[i])
         close(committed["table4"][str(mu)]["formula_band"], band[i], rtol=1e-7)
         close(committed["table5"][str(mu)]["formula_steady"], steady[i])
-    study = R.stiffness_ratio_study(tmdopt)
+    study = R.stiffness_ratio_study()
     for k, v in study.items():
         close(committed["stiffness_ratio"][k], v)
-    close(committed["speed_sweep"], R.speed_sweep(tmdopt)[1], rtol=1e-7)
+    close(committed["speed_sweep"], R.speed_sweep()[1], rtol=1e-7)
     assert committed["paper_max_real_eig"] == pytest.approx(R.paper_matrices_max_real_eig(), rel=1e-9)
 
 
@@ -59,8 +60,8 @@ def test_exact_columns(committed):
 def test_time_domain_columns(committed):
     car, road = tmdopt.QuarterCar.paper(), tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED)
     formula = [tmdopt.paper_tmd(mu, car) for mu in R.MUS]
-    seed0, _, _ = R.time_domain_improvements(tmdopt, formula, road, (R.SEED,))
-    rest = R.sine_from_rest(tmdopt, formula)
+    seed0, _, _ = R.time_domain_improvements(formula, road, (R.SEED,))
+    rest = R.sine_from_rest(formula)
     for i, mu in enumerate(R.MUS):
         close(committed["table4"][str(mu)]["formula_td_seed0"], seed0[i], rtol=1e-6, atol=1e-6)
         close(committed["table5"][str(mu)]["formula_from_rest"], rest[i], rtol=1e-6, atol=1e-6)
@@ -72,7 +73,7 @@ def test_learned_column_at_mu_20(committed):
 
     r = optimize(0.2, tmdopt.QuarterCar.paper(), tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED), starts=16, seed=R.SEED)
     assert r.feasible and r.converged
-    imp = R.h2_improvements(tmdopt, tmdopt.QuarterCar.paper(), [r.design.tmd], tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED))[0]
+    imp = R.h2_improvements(tmdopt.QuarterCar.paper(), [r.design.tmd], tmdopt.ISO8608(R.ROAD_CLASS, R.SPEED))[0]
     # fewer starts than the committed run: the same optimum to 1e-4 percentage points
     close(committed["table4"]["0.2"]["learned_h2"], imp, rtol=0, atol=1e-4)
     assert committed["table4"]["0.2"]["learned_feasible"]
@@ -105,14 +106,14 @@ def test_bad_out_exit_2_before_work(out, capsys, monkeypatch):
 
 
 def test_report_sections_in_order(committed):
-    text = R.report(committed, {})
+    text = RR.report(committed, {})
     heads = [line for line in text.splitlines() if line.startswith("## ")]
     assert heads[:4] == ["## Table 1 and Table 3", "## Table 4 — random road, % RMS improvement over the passive car",
                          "## Table 5 — 0.06 m, 2 Hz sine, % RMS improvement over the passive car",
                          "## Section 4.3 — stiffness ratio K_s / M_b (Figures 12–17 analogue)"]
     assert heads[-1] == "## Errata of the paper" and "## Speed sweep" in heads
     assert "![" not in text  # no figures asked, no figure lines
-    assert text.endswith(R.ERRATA + "\n")
+    assert text.endswith(RR.ERRATA + "\n")
 
 
 @pytest.mark.slow

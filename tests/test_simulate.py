@@ -16,6 +16,7 @@ from tmdopt.systems import discretization as Z
 from tmdopt.roads import profiles as P
 
 from tmdopt.models import simulate as S  # the module (tmdopt.simulate is the function)
+from tmdopt.systems import simulate as SS
 import tmdopt.models.quarter_car
 
 CAR = tmdopt.QuarterCar.paper()
@@ -85,7 +86,7 @@ def test_simulate_ss_force_input_with_feedthrough_vs_lsim():
     u = np.random.default_rng(5).standard_normal(n)
     _, y, _ = sig.lsim(tuple(np.asarray(x) for x in ss), u, np.arange(n) * dt, interp=False)
     for method, block, chunk in (("blocked", 7, 5), ("scan", 1, 1)):
-        out = S.simulate_ss(ss, u, dt, history=True, peak=True, method=method, block=block, chunk=chunk, t_start=0.5)
+        out = SS.simulate_ss(ss, u, dt, history=True, peak=True, method=method, block=block, chunk=chunk, t_start=0.5)
         sc = np.abs(y).max(0)
         np.testing.assert_allclose(np.asarray(out.y) / sc, y / sc, rtol=0, atol=1e-9)
         k0 = 250
@@ -212,7 +213,7 @@ def test_rms_only_block_gram_vs_lsim(seed, npq, block, n_samples, k_start):
     _, y, _ = sig.lsim((A, B, Cm, D), u, np.arange(n_samples) * dt, interp=False)
     y = y.reshape(n_samples, -1)
     ss = tmdopt.StateSpace(*(jnp.asarray(x) for x in (A, B, Cm, D)))
-    out = S.simulate_ss(ss, u, dt, t_start=k_start * dt, block=block)
+    out = SS.simulate_ss(ss, u, dt, t_start=k_start * dt, block=block)
     assert out.peak is None and out.y is None and bool(out.stable)
     np.testing.assert_allclose(np.asarray(out.rms), np.sqrt(np.mean(y[k_start:] ** 2, 0)), rtol=1e-9)
 
@@ -238,9 +239,9 @@ def test_rms_only_batch_vs_lsim_loop(car, ratios):
 
 def test_unstable_is_flagged_inf():
     ss = tmdopt.StateSpace(jnp.array([[0.5]]), jnp.array([[1.0]]), jnp.array([[1.0]]), jnp.array([[0.0]]))
-    out = S.simulate_ss(ss, np.ones(100), 1e-2, peak=True)
+    out = SS.simulate_ss(ss, np.ones(100), 1e-2, peak=True)
     assert not bool(out.stable) and np.isinf(np.asarray(out.rms)).all() and np.isinf(np.asarray(out.peak)).all()
-    fast = S.simulate_ss(ss, np.ones(100), 1e-2)  # RMS alone
+    fast = SS.simulate_ss(ss, np.ones(100), 1e-2)  # RMS alone
     assert not bool(fast.stable) and np.isinf(np.asarray(fast.rms)).all()
     # a batch of random 4-state systems, some unstable: flags match numpy's eigenvalues
     rng = np.random.default_rng(11)
@@ -248,7 +249,7 @@ def test_unstable_is_flagged_inf():
     want = np.linalg.eigvals(A).real.max(-1) < 0
     assert 0 < want.sum() < len(want)
     batch = tmdopt.StateSpace(jnp.asarray(A), jnp.ones((24, 4, 1)), jnp.ones((24, 1, 4)), jnp.zeros((24, 1, 1)))
-    out = S.simulate_ss(batch, np.ones(50), 1e-3)
+    out = SS.simulate_ss(batch, np.ones(50), 1e-3)
     np.testing.assert_array_equal(np.asarray(out.stable), want)
     assert np.isinf(np.asarray(out.rms)[~want]).all() and np.isfinite(np.asarray(out.rms)[want]).all()
 
@@ -291,19 +292,19 @@ def test_split_batches_match_one_call(n_designs, mode, road_batch, seed):
     if road_batch:
         x0 = np.concatenate([x0] * 3)  # 6 roads, so the leading axis (6) is the one split
     kw = {"peak": mode == "peak", "history": mode == "history"}
-    old = (S.SPLIT_FROM, S.SPLIT_THREADS)
+    old = (SS.SPLIT_FROM, SS.SPLIT_THREADS)
     try:
-        S.SPLIT_FROM, S.SPLIT_THREADS = 10**9, 2
+        SS.SPLIT_FROM, SS.SPLIT_THREADS = 10**9, 2
         one = S.simulate(CAR, tmd, x0, 1e-3, **kw)
-        S.SPLIT_FROM = 4
+        SS.SPLIT_FROM = 4
         split = S.simulate(CAR, tmd, x0, 1e-3, **kw)
         ss = jax.vmap(lambda k, c: tmdopt.models.quarter_car.quarter_car_state_space(CAR, TMD._replace(k=k, c=c)))(tmd.k, tmd.c)
         u = np.diff(_road(301, 1e-3, 1)) / 1e-3
-        ss_split = S.simulate_ss(ss, u, 1e-3, **kw)
-        S.SPLIT_FROM = 10**9
-        ss_one = S.simulate_ss(ss, u, 1e-3, **kw)
+        ss_split = SS.simulate_ss(ss, u, 1e-3, **kw)
+        SS.SPLIT_FROM = 10**9
+        ss_one = SS.simulate_ss(ss, u, 1e-3, **kw)
     finally:
-        S.SPLIT_FROM, S.SPLIT_THREADS = old
+        SS.SPLIT_FROM, SS.SPLIT_THREADS = old
     assert split.rms.acc.shape == one.rms.acc.shape == ((6, n_designs) if road_batch else (n_designs,))
     pairs = list(zip(jax.tree_util.tree_leaves(split), jax.tree_util.tree_leaves(one)))
     pairs += list(zip(jax.tree_util.tree_leaves(ss_split), jax.tree_util.tree_leaves(ss_one)))
@@ -314,7 +315,7 @@ def test_split_batches_match_one_call(n_designs, mode, road_batch, seed):
 
 @pytest.mark.slow  # with test_split_batches_match_one_call
 def test_split_batch_still_checks_dt(monkeypatch):
-    monkeypatch.setattr(S, "SPLIT_FROM", 2)
+    monkeypatch.setattr(SS, "SPLIT_FROM", 2)
     tmd = TMD._replace(k=TMD.k * np.ones(5))
     with pytest.raises(ValueError, match="fastest mode"):
         S.simulate(CAR, tmd, _road(200, 0.05), 0.05)

@@ -27,7 +27,8 @@ from tmdopt.models.analysis import (
 )
 from tmdopt.models.comfort import comfort_label, wk_metrics
 from tmdopt.models.formulas import den_hartog, paper_tmd, tmd_from_ratios, warburton_h2_force
-from tmdopt.tuning.problem import Constraint, PlantResult
+from tmdopt.tuning.plants import PlantResult
+from tmdopt.tuning.spec import Constraint
 from tmdopt.tuning.solver import SolverOptions
 from tmdopt.tuning.optimize import metrics_of, optimize, OptimizeResult
 from tmdopt.tuning.half_car import HalfCarResult, optimize_half_car
@@ -39,7 +40,8 @@ from tmdopt.studies.robust import robust_optimize
 from tmdopt.studies.pareto import epsilon_front
 from tmdopt.studies.harmonic import harmonic_optimize
 from tmdopt.studies.sweep import sweep
-from tmdopt.models.simulate import simulate, simulate_ss, Simulation
+from tmdopt.models.simulate import simulate, Simulation
+from tmdopt.systems.simulate import simulate_ss
 from tmdopt.models.nonlinear import NonlinearSpring, SemiActiveSkyhook, simulate_nonlinear, simulate_semi_active
 from tmdopt.systems.builder import (
     acc, Damper, disp, Force, force, Inerter, Mass, Model, Point, rel, RigidBody, Spring, StateSpace, vel,

@@ -46,196 +46,39 @@ written atomically.
 
 from __future__ import annotations
 
-import datetime
 import importlib
-import json
-import math
 import os
-import platform
-import resource
 import subprocess
 import sys
 import time
 
-from tmdopt.bench.half_car import bench_half_car, markdown_half_car
-from tmdopt.config import FAST_COMPILE_FLAG, fast_compile_in_effect, without_fast_compile
+from tmdopt.bench.half_car import bench_half_car
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 import tmdopt
-from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_state_space
+from tmdopt.models.quarter_car import TMD, quarter_car_state_space
+from tmdopt.bench.common import (
+    random_designs,
+    BENCH_ROAD, CAR, M_TMD, ScipyQuarterCar, block_ready, compile_time, machine_info, median_time, memory_now,
+    objective_np, paired_ratio, ready_callable, spread_of,
+)
+from tmdopt.bench.processes import bench_cache, bench_compile_mode, bench_memory
 
-BENCH_ROAD = tmdopt.ISO8608("C", speed=20.0)
-CAR = QuarterCar.paper()
-M_TMD = 0.2 * CAR.mb  # μ = 0.2
+__all__ = [
+    "bench_h2", "bench_optimize", "bench_single", "bench_sweep", "bench_time_domain", "QUICK_SECTIONS", "run",
+    "SECTIONS",
+]
 
 
 # ------------------------------------------------------------------ helpers
-_READY = frozenset((np.float64, np.float32, np.int64, np.int32, np.bool_, np.ndarray, float, int, bool))
 
-
-def _block(x):
-    """``x``, once its JAX arrays are computed. Its other leaves are ready already (numpy values,
-    e.g. :func:`tmdopt.h2_metrics` of Python floats) and skipped by their exact type:
-    ``jax.block_until_ready`` would try a method call on each and catch an AttributeError, and
-    ``isinstance(v, jax.Array)`` (an abstract class) costs ~3 µs a leaf, both timed as tmdopt's."""
-    arrays = [v for v in jax.tree_util.tree_leaves(x) if type(v) not in _READY]
-    if arrays:
-        jax.block_until_ready(arrays)
-    return x
-
-
-def _ready(fn):
-    """``fn`` itself where its result is host values only (numpy scalars and arrays: computed, nothing to
-    wait for), else ``fn`` followed by :func:`_block`. Timing even :func:`_block`'s tree walk after each
-    call would charge tmdopt for the harness (~10 µs per call after an XLA call on this 2-core VM)."""
-    if all(type(v) in _READY for v in jax.tree_util.tree_leaves(fn())):
-        return fn
-    return lambda: _block(fn())
-
-
-def _median_time(fn, repeats: int, min_repeat_s: float = 0.02) -> float:
-    """Median wall time of one ``fn()`` call (s) over ``repeats`` repeats.
-
-    Fast calls are grouped so that each repeat lasts at least ``min_repeat_s``.
-    """
-    t0 = time.perf_counter()
-    fn()
-    once = time.perf_counter() - t0
-    inner = max(1, int(min_repeat_s / max(once, 1e-7)))
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(inner):
-            fn()
-        times.append((time.perf_counter() - t0) / inner)
-    return float(np.median(times))
-
-
-def _compile(fn, *args):
-    """jit-compile ``fn`` for ``args``: (compiled, seconds for trace + lower + compile)."""
-    t0 = time.perf_counter()
-    compiled = jax.jit(fn).lower(*args).compile()
-    return compiled, time.perf_counter() - t0
-
-
-def _rss_mb() -> float:
-    """Peak resident set size of this process so far, MiB."""
-    r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return r / 1024.0 if sys.platform != "darwin" else r / 2**20
-
-
-def _device_peak_mb():
-    try:
-        stats = jax.devices()[0].memory_stats()
-    except Exception:  # noqa: BLE001 - not every backend has memory stats
-        return None
-    if not stats or "peak_bytes_in_use" not in stats:
-        return None
-    return stats["peak_bytes_in_use"] / 2**20
-
-
-def _memory():
-    return {"max_rss_mib": round(_rss_mb(), 1), "device_peak_mib": _device_peak_mb()}
-
-
-def _cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.lower().startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def _version(mod: str):
-    try:
-        return importlib.import_module(mod).__version__
-    except Exception:  # noqa: BLE001
-        return None
-
-
-def machine_info() -> dict:
-    """Machine, versions and JAX device, as recorded in the results."""
-    dev = jax.devices()[0]
-    return {
-        "date_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "cpu": _cpu_model(),
-        "cores": os.cpu_count(),
-        "affinity_cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-        "platform": platform.platform(),
-        "python": platform.python_version(),
-        "versions": {m: _version(m) for m in ("tmdopt", "jax", "jaxlib", "numpy", "scipy", "control", "optax")},
-        "jax_backend": jax.default_backend(),
-        "jax_device": f"{dev.platform}:{getattr(dev, 'device_kind', '')}".rstrip(":"),
-        "jax_device_count": jax.device_count(),
-        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-        "xla_flags": os.environ.get("XLA_FLAGS", ""),
-        "fast_compile": fast_compile_in_effect(),
-    }
 
 
 # ------------------------------------------------------------------ scipy peer model
-def _affine_quarter_car(names=("ks", "k", "c")):
-    """Quarter car + TMD (μ = 0.2) state space as numpy arrays affine in (ks, k_tmd, c_tmd).
 
-    ``A = A0 + Σ θ_i A_i`` (likewise C; B is constant), evaluated once from
-    tmdopt's builder at 4 points: exact, because every entry of A and C is
-    linear in each stiffness and damping for fixed masses. The peers then
-    assemble their matrices in numpy for any design.
-    """
-    def ss(th):
-        s = quarter_car_state_space(CAR._replace(ks=th[0]), TMD(M_TMD, th[1], th[2]))
-        return np.asarray(s.A), np.asarray(s.B[:, :1]), np.asarray(s.C[:3]), np.asarray(s.D[:3, :1])
-
-    A0, B, C0, D = ss((0.0, 0.0, 0.0))
-    dA, dC = [], []
-    for i in range(3):
-        e = [0.0, 0.0, 0.0]
-        e[i] = 1.0
-        Ai, _, Ci, _ = ss(tuple(e))
-        dA.append(Ai - A0)
-        dC.append(Ci - C0)
-    return A0, np.stack(dA), B, C0, np.stack(dC), D
-
-
-class _ScipyQC:
-    """Quarter car + TMD metrics with scipy's Lyapunov solver (numpy assembly)."""
-
-    def __init__(self):
-        import scipy.linalg
-
-        self._lyap = scipy.linalg.solve_continuous_lyapunov
-        self.A0, self.dA, self.B, self.C0, self.dC, self.D = _affine_quarter_car()
-        self.BB = self.B @ self.B.T
-        self.q = float(BENCH_ROAD.velocity_intensity)
-
-    def matrices(self, ks, k, c):
-        th = np.array([ks, k, c])
-        return self.A0 + np.tensordot(th, self.dA, 1), self.C0 + np.tensordot(th, self.dC, 1)
-
-    def rms(self, ks, k, c):
-        """(3,) RMS acc, SWS, DTL (positive parameters only: always stable, so no eigenvalue check)."""
-        A, C = self.matrices(ks, k, c)
-        P = self._lyap(A, -self.BB)  # scipy: A X + X A^H = Q
-        return np.sqrt(self.q * np.maximum(np.einsum("qi,ij,qj->q", C, P, C), 0.0))
-
-
-def _designs(n: int, seed: int = 0):
-    """n random designs: ks, TMD k, TMD c (TMD mass μ M_b)."""
-    rng = np.random.default_rng(seed)
-    ks = rng.uniform(1.5e4, 4.0e4, n)
-    k = rng.uniform(1.0e3, 6.0e3, n)
-    c = rng.uniform(20.0, 400.0, n)
-    return ks, k, c
-
-
-def _objective_np(m):
-    return m[0] + 100.0 * m[1] + 1e-3 * m[2]
 
 
 # ------------------------------------------------------------------ section: H2
@@ -274,9 +117,9 @@ def _generic_grad(ks, k, c):
 def bench_h2(batches, repeats: int, scipy_designs: int, generic_batches, log) -> dict:
     out = {"batches": list(batches), "rows": [], "scipy": None, "notes": []}
     big = max(batches)
-    KS, K, C = _designs(big)
+    KS, K, C = random_designs(big)
     try:
-        peer = _ScipyQC()
+        peer = ScipyQuarterCar()
     except ImportError as e:
         peer = None
         out["notes"].append(f"scipy not available: {e}")
@@ -290,8 +133,8 @@ def bench_h2(batches, repeats: int, scipy_designs: int, generic_batches, log) ->
         t0 = time.perf_counter()
         for i in range(nf):  # forward differences in (ks, k, c): 1 + 3 solves per design
             th = np.array([KS[i], K[i], C[i]])
-            f0 = _objective_np(peer.rms(*th))
-            [(_objective_np(peer.rms(*(th + h * th[j] * np.eye(3)[j]))) - f0) / (h * th[j]) for j in range(3)]
+            f0 = objective_np(peer.rms(*th))
+            [(objective_np(peer.rms(*(th + h * th[j] * np.eye(3)[j]))) - f0) / (h * th[j]) for j in range(3)]
         t_fd = (time.perf_counter() - t0) / nf
         got = np.array(_h2_value(jnp.asarray(KS[:n]), jnp.asarray(K[:n]), jnp.asarray(C[:n]))).T
         rel = float(np.max(np.abs(got / ref - 1.0)))
@@ -313,8 +156,8 @@ def bench_h2(batches, repeats: int, scipy_designs: int, generic_batches, log) ->
             if name != "tmdopt" and b not in generic_batches:
                 continue
             for mode, fn in (("value", fv), ("value+grad", fg)):
-                compiled, t_c = _compile(fn, *args)
-                t_r = _median_time(lambda: _block(compiled(*args)), repeats)
+                compiled, t_c = compile_time(fn, *args)
+                t_r = median_time(lambda: block_ready(compiled(*args)), repeats)
                 row = {"impl": name, "batch": b, "mode": mode, "compile_s": t_c, "run_s": t_r,
                        "us_per_design": t_r / b * 1e6, "designs_per_s": b / t_r}
                 if out["scipy"] is not None:
@@ -326,9 +169,9 @@ def bench_h2(batches, repeats: int, scipy_designs: int, generic_batches, log) ->
     # public API call overhead at batch 1 (input checks + dispatch), for the record
     tmd1 = TMD(M_TMD, float(K[0]), float(C[0]))
     car1 = CAR._replace(ks=float(KS[0]))
-    _block(tmdopt.h2_metrics(car1, tmd1, BENCH_ROAD))
-    out["public_call_batch1_us"] = _median_time(lambda: _block(tmdopt.h2_metrics(car1, tmd1, BENCH_ROAD)), repeats) * 1e6
-    out["memory"] = _memory()
+    block_ready(tmdopt.h2_metrics(car1, tmd1, BENCH_ROAD))
+    out["public_call_batch1_us"] = median_time(lambda: block_ready(tmdopt.h2_metrics(car1, tmd1, BENCH_ROAD)), repeats) * 1e6
+    out["memory"] = memory_now()
     return out
 
 
@@ -386,7 +229,7 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
     u = np.diff(x0) / 1e-3
     u = np.concatenate([u, u[-1:]])  # piecewise-constant road velocity, as tmdopt.simulate uses
     big = max(designs_list)
-    KS, K, C = _designs(big, seed=1)
+    KS, K, C = random_designs(big, seed=1)
     KS[:] = float(CAR.ks)  # the car is the paper's; TMDs vary
     n_peer = min(peer_designs, big)
     peer_mats = []
@@ -402,9 +245,9 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
             tmd = TMD(M_TMD, jnp.asarray(K[:n]), jnp.asarray(C[:n]))
             t0 = time.perf_counter()
             r = simulate(CAR, tmd, profile, **kw)
-            _block(r.rms)
+            block_ready(r.rms)
             first = time.perf_counter() - t0
-            t_r = _median_time(lambda: _block(simulate(CAR, tmd, profile, **kw).rms), repeats, min_repeat_s=0.05)
+            t_r = median_time(lambda: block_ready(simulate(CAR, tmd, profile, **kw).rms), repeats, min_repeat_s=0.05)
             row = {"impl": impl, "designs": n, "first_call_s": first, "compile_s": max(first - t_r, 0.0),
                    "run_s": t_r, "ms_per_design": t_r / n * 1e3}
             out["rows"].append(row)
@@ -422,9 +265,9 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
         g = jax.jit(jax.value_and_grad(td_obj))
         th0 = jnp.asarray([float(K[0]), float(C[0])])
         t0 = time.perf_counter()
-        _block(g(th0))
+        block_ready(g(th0))
         first = time.perf_counter() - t0
-        t_r = _median_time(lambda: _block(g(th0)), repeats, min_repeat_s=0.05)
+        t_r = median_time(lambda: block_ready(g(th0)), repeats, min_repeat_s=0.05)
         out["value_and_grad_1_design"] = {"first_call_s": first, "run_s": t_r}
         log(f"time: value+grad 1 design  first call {first:6.2f} s  run {t_r * 1e3:9.2f} ms")
     # peers, per design, on the first designs: timed before and after tmdopt's rows (this
@@ -447,7 +290,7 @@ def bench_time_domain(designs_list, repeats: int, peer_designs: int, log, full: 
     for row in out["rows"]:
         for name, p in out["peers"].items():
             row[f"speedup_vs_{name}"] = p["ms_per_design"] / row["ms_per_design"]
-    out["memory"] = _memory()
+    out["memory"] = memory_now()
     return out
 
 
@@ -494,7 +337,7 @@ def bench_optimize(start_counts, repeats: int, log) -> dict:
     out = {"problem": "mu=0.2, tune k_tmd,c_tmd, minimize acc/passive s.t. SWS, DTL <= passive, ISO 8608 C at 20 m/s",
            "rows": [], "notes": []}
     try:
-        peer = _ScipyQC()
+        peer = ScipyQuarterCar()
     except ImportError as e:
         peer = None
         out["notes"].append(f"scipy not available: {e}")
@@ -502,7 +345,7 @@ def bench_optimize(start_counts, repeats: int, log) -> dict:
         t0 = time.perf_counter()
         r = optimize(0.2, starts=S)
         first = time.perf_counter() - t0
-        t_r = _median_time(lambda: optimize(0.2, starts=S), repeats, min_repeat_s=0.0)
+        t_r = median_time(lambda: optimize(0.2, starts=S), repeats, min_repeat_s=0.0)
         row = {"starts": S, "first_call_s": first, "compile_s": max(first - t_r, 0.0), "run_s": t_r,
                "objective": float(r.objective), "status": r.status,
                "params": {k: float(v) for k, v in r.params.items()}}
@@ -527,48 +370,12 @@ def bench_optimize(start_counts, repeats: int, log) -> dict:
             log(f"opt: SLSQP  {S:>3} starts  run {t_s:7.3f} s  best {row['slsqp']['best_objective']}  "
                 f"rel diff {row.get('objective_rel_diff')}  x{row['speedup_vs_slsqp']:.1f}")
         out["rows"].append(row)
-    out["memory"] = _memory()
+    out["memory"] = memory_now()
     return out
 
 
 # ------------------------------------------------------------------ section: single design, per call
-def _calls_per_repeat(fn, min_repeat_s: float) -> int:
-    """Calls of ``fn`` (after a warm-up call) that one repeat of at least ``min_repeat_s`` takes."""
-    fn()
-    t0 = time.perf_counter()
-    fn()
-    return max(1, int(min_repeat_s / max(time.perf_counter() - t0, 1e-7)))
 
-
-def _spread(fn, repeats: int, min_repeat_s: float = 0.05) -> dict:
-    """Per-call seconds of ``fn()`` over ``repeats`` repeats (each at least ``min_repeat_s``):
-    ``{"median", "min", "max", "repeats"}``."""
-    inner = _calls_per_repeat(fn, min_repeat_s)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(inner):
-            fn()
-        times.append((time.perf_counter() - t0) / inner)
-    return {"median": float(np.median(times)), "min": float(min(times)), "max": float(max(times)), "repeats": repeats}
-
-
-def _paired(fn, peer_fn, repeats: int, min_repeat_s: float = 0.05, peer_min_repeat_s: float = 0.05) -> tuple:
-    """:func:`_spread` of ``fn`` and of ``peer_fn``, timed in alternation (repeat i of one, then repeat i of
-    the other), so that a drift of the machine's speed reaches both alike; and the spread of the
-    per-repeat ratios ``peer / fn`` (``{"median", "min", "max", "repeats"}``)."""
-    inner = [_calls_per_repeat(fn, min_repeat_s), _calls_per_repeat(peer_fn, peer_min_repeat_s)]
-    times = ([], [])
-    for _ in range(repeats):
-        for f, n, out in zip((fn, peer_fn), inner, times):
-            t0 = time.perf_counter()
-            for _ in range(n):
-                f()
-            out.append((time.perf_counter() - t0) / n)
-    spread = [{"median": float(np.median(x)), "min": float(min(x)), "max": float(max(x)), "repeats": repeats} for x in times]
-    ratios = [b / a for a, b in zip(*times)]
-    return spread[0], spread[1], {"median": float(np.median(ratios)), "min": float(min(ratios)), "max": float(max(ratios)),
-                                  "repeats": repeats}
 
 
 def _single_peers(peer, tmd, sine, profile_u, t):
@@ -600,7 +407,7 @@ def bench_single(repeats: int, log, td: bool = True) -> dict:
     """One design from Python floats through the public API (every input check included) against
     the scipy equivalent of the same design, per call; and the first time-domain value+gradient call."""
     try:
-        peer = _ScipyQC()
+        peer = ScipyQuarterCar()
     except ImportError as e:
         return {"skipped": f"scipy not available: {e}"}
     tmd = TMD(M_TMD, 4000.0, 300.0)
@@ -610,19 +417,19 @@ def bench_single(repeats: int, log, td: bool = True) -> dict:
     u = np.concatenate([np.diff(x0) / 1e-3, [(x0[-1] - x0[-2]) / 1e-3]])
     t = np.arange(x0.size) * 1e-3
     lyap, freq, lsim = _single_peers(peer, tmd, sine, u, t)
-    cases = [("tmdopt.h2_metrics", _ready(lambda: tmdopt.h2_metrics(CAR, tmd, BENCH_ROAD)), "scipy solve_continuous_lyapunov", lyap,
+    cases = [("tmdopt.h2_metrics", ready_callable(lambda: tmdopt.h2_metrics(CAR, tmd, BENCH_ROAD)), "scipy solve_continuous_lyapunov", lyap,
               lambda: (np.asarray(tmdopt.h2_metrics(CAR, tmd, BENCH_ROAD)), lyap())),
-             ("tmdopt.sine_metrics", _ready(lambda: tmdopt.sine_metrics(CAR, tmd, sine)), "scipy.linalg.solve + numpy eigvals", freq,
+             ("tmdopt.sine_metrics", ready_callable(lambda: tmdopt.sine_metrics(CAR, tmd, sine)), "scipy.linalg.solve + numpy eigvals", freq,
               lambda: (np.asarray(tmdopt.sine_metrics(CAR, tmd, sine)), freq()))]
     if td:
         cases.append(("tmdopt.simulate (1 design, 20 s at 1 kHz, RMS)",
-                      lambda: _block(tmdopt.simulate(CAR, tmd, profile).rms), "scipy.signal.lsim", lsim,
+                      lambda: block_ready(tmdopt.simulate(CAR, tmd, profile).rms), "scipy.signal.lsim", lsim,
                       lambda: (np.asarray(tmdopt.simulate(CAR, tmd, profile).rms),
                                np.sqrt(np.mean(lsim()[1] ** 2, axis=0)))))
     out = {"design": {"k_tmd": tmd.k, "c_tmd": tmd.c, "m_tmd": M_TMD}, "rows": []}
     for name, fn, peer_name, peer_fn, agree in cases:
         slow = peer_name == "scipy.signal.lsim"
-        mine, theirs, ratio = _paired(fn, peer_fn, repeats, peer_min_repeat_s=0.0 if slow else 0.05)
+        mine, theirs, ratio = paired_ratio(fn, peer_fn, repeats, peer_min_repeat_s=0.0 if slow else 0.05)
         a, b = agree()
         row = {"impl": name, "peer": peer_name, "us_per_call": mine, "peer_us_per_call": theirs,
                "speedup_median": ratio["median"], "speedup": ratio, "max_rel_diff": float(np.max(np.abs(a / b - 1.0)))}
@@ -700,7 +507,7 @@ def bench_sweep(shape, repeats: int, log, multi: bool = True) -> dict:
     points = int(np.prod(shape))
     out = {"shape": list(shape), "points": points, "rows": [], "notes": []}
     ref = np.stack(cluster.sweep_of_spec(spec))
-    t = _spread(lambda: cluster.sweep_of_spec(spec), repeats, min_repeat_s=0.0)
+    t = spread_of(lambda: cluster.sweep_of_spec(spec), repeats, min_repeat_s=0.0)
     out["rows"].append({"impl": "tmdopt.sweep, 1 device (this process)", "devices": jax.device_count(), "processes": 1,
                         "s": t, "points_per_s": points / t["median"], "bitwise_equal_to_1_device": True})
     runs = [("tmdopt.sweep, 4 forced CPU devices", 1, 4)] + ([("tmdopt.sweep, 2 processes x 2 devices (jax.distributed, 127.0.0.1)", 2, 2)]
@@ -720,7 +527,7 @@ def bench_sweep(shape, repeats: int, log, multi: bool = True) -> dict:
             row["points_per_s"] = points / row["s"]["median"]
         out["rows"].append(row)
     try:
-        rate = _scipy_sweep_rate(_ScipyQC(), spec)
+        rate = _scipy_sweep_rate(ScipyQuarterCar(), spec)
         out["scipy_loop_points_per_s"] = rate
     except ImportError as e:
         out["notes"].append(f"scipy not available: {e}")
@@ -737,341 +544,11 @@ def bench_sweep(shape, repeats: int, log, multi: bool = True) -> dict:
 
 # ------------------------------------------------------------------ section: memory and the compile cache
 # VmHWM (Linux): the peak RSS of this process image; ru_maxrss would include the parent's peak at fork
-_RSS_WRAPPER = ("import atexit, resource, runpy, sys\n"
-                "def _rss():\n"
-                "    try:\n"
-                "        kib = [int(l.split()[1]) for l in open('/proc/self/status') if l.startswith('VmHWM:')][0]\n"
-                "    except (OSError, IndexError):\n"
-                "        kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
-                "    sys.stderr.write('\\nmax_rss_kib %d\\n' % kib)\n"
-                "atexit.register(_rss)\n")
 
-
-def _peak_rss(code: str, env=None):
-    """Peak RSS (MiB) of a fresh Python process running ``code`` (its ``VmHWM``; ``ru_maxrss`` off Linux)."""
-    p = subprocess.run([sys.executable, "-c", _RSS_WRAPPER + code], capture_output=True, text=True,
-                       env=dict(os.environ, **(env or {})))
-    for line in p.stderr.splitlines()[::-1]:
-        if line.startswith("max_rss_kib "):
-            return int(line.split()[1]) / 1024.0, p.returncode
-    return None, p.returncode
-
-
-def bench_memory(log) -> dict:
-    main_job = "sys.argv = ['tmdopt.optimize', '--mu', '0.2']\nrunpy.run_module('tmdopt.optimize', run_name='__main__')\n"
-    h2 = ("import numpy as np, jax, tmdopt\nrng = np.random.default_rng(0)\n"
-          "tmd = tmdopt.TMD(66.4, rng.uniform(1e3, 6e3, 100000), rng.uniform(20.0, 400.0, 100000))\n"
-          "jax.block_until_ready(tmdopt.h2_metrics(tmdopt.QuarterCar.paper(), tmd, tmdopt.ISO8608('C', 20.0)))\n")
-    base = "import tmdopt\n"
-    out = {}
-    for key, code in (("import_tmdopt", base), ("main_job", main_job), ("h2_batch_1e5", h2)):
-        rss, rc = _peak_rss(code, {"TMDOPT_CACHE": "0"})
-        out[key] = {"max_rss_mib": rss, "returncode": rc}
-        log(f"memory: {key:<14} peak RSS {rss if rss is None else round(rss)} MiB (rc {rc})")
-    return out
-
-
-def bench_cache(repeats: int, log) -> dict:
-    """Wall time of ``python -m tmdopt.optimize --mu 0.2`` without the cache, with an empty cache
-    folder (cold) and with the folder a previous run filled (warm); stdout compared."""
-    import tempfile
-
-    cmd = [sys.executable, "-m", "tmdopt.optimize", "--mu", "0.2"]
-    out = {"command": "python -m tmdopt.optimize --mu 0.2", "rows": []}
-    stdouts = set()
-    with tempfile.TemporaryDirectory(prefix="tmdopt-bench-cache-") as tmp:
-        cases = {"no cache (TMDOPT_CACHE=0)": [], "cold (empty cache folder)": [], "warm (second run)": []}
-        for i in range(repeats):
-            folder = os.path.join(tmp, f"c{i}")
-            for name, env in (("no cache (TMDOPT_CACHE=0)", {"TMDOPT_CACHE": "0"}),
-                              ("cold (empty cache folder)", {"TMDOPT_CACHE": "1", "TMDOPT_CACHE_DIR": folder}),
-                              ("warm (second run)", {"TMDOPT_CACHE": "1", "TMDOPT_CACHE_DIR": folder})):
-                t0 = time.perf_counter()
-                p = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, **env))
-                cases[name].append(time.perf_counter() - t0)
-                stdouts.add(p.stdout if p.returncode == 0 else f"rc {p.returncode}")
-        for name, ts in cases.items():
-            row = {"case": name, "wall_s": {"median": float(np.median(ts)), "min": min(ts), "max": max(ts), "repeats": len(ts)}}
-            out["rows"].append(row)
-            log(f"cache: {name:<28} {row['wall_s']['median']:6.2f} s (min {min(ts):.2f}, max {max(ts):.2f})")
-        out["identical_stdout"] = len(stdouts) == 1
-        sizes = [os.path.getsize(os.path.join(r, f)) for r, _, fs in os.walk(tmp) for f in fs]
-        out["cache_folder_mib"] = sum(sizes) / repeats / 2**20
-    log(f"cache: identical stdout in every run: {out['identical_stdout']}; folder {out['cache_folder_mib']:.2f} MiB")
-    return out
-
-
-_MODE_SCRIPT = """
-import json, time, jax, jax.numpy as jnp, numpy as np, tmdopt
-from tmdopt import config
-def spread(f, n):
-    jax.block_until_ready(f())
-    ts = []
-    for _ in range(n):
-        t0 = time.perf_counter(); jax.block_until_ready(f()); ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
-car = tmdopt.QuarterCar.paper()
-p = tmdopt.random_profile(jax.random.PRNGKey(0), tmdopt.ISO8608('C', 20.0), length=400.0, dt=1e-3)
-jax.block_until_ready(p.x0)
-def f(th):
-    r = tmdopt.simulate(car, tmdopt.TMD(66.4, th[0], th[1]), p).rms
-    return r.acc + 100.0 * r.sws
-t0 = time.perf_counter(); g = jax.jit(jax.value_and_grad(f)); jax.block_until_ready(g(jnp.asarray([4000.0, 300.0])))
-out = {"fast_compile": config.fast_compile_in_effect(), "td_first_value_and_grad_s": time.perf_counter() - t0}
-k = jnp.linspace(3000.0, 5000.0, 1000); c = jnp.linspace(200.0, 400.0, 1000)
-h = jax.jit(lambda k, c: tmdopt.simulate(car, tmdopt.TMD(66.4, k, c), p).rms.acc)
-t0 = time.perf_counter(); jax.block_until_ready(h(k, c)); out["td_1000_first_call_s"] = time.perf_counter() - t0
-out["td_1000_run_s"] = spread(lambda: h(k, c), 7)
-road = tmdopt.ISO8608('C', 20.0)
-def obj(th):
-    m = tmdopt.h2_metrics(car._replace(ks=th[0]), tmdopt.TMD(66.4, th[1], th[2]), road)
-    return jnp.sum(m.acc + 100.0 * m.sws)
-for n in (1000, 100000):
-    th = jnp.stack([jnp.full(n, 25000.0), jnp.linspace(3000.0, 5000.0, n), jnp.linspace(200.0, 400.0, n)])
-    vg = jax.jit(jax.value_and_grad(obj))
-    t0 = time.perf_counter(); jax.block_until_ready(vg(th)); out[f"h2_{n}_vg_first_call_s"] = time.perf_counter() - t0
-    out[f"h2_{n}_vg_run_s"] = spread(lambda: vg(th), 7)
-print(json.dumps(out))
-"""
-MODE_KEYS = (("main_job_s", "`python -m tmdopt.optimize --mu 0.2`, no cache (s)", 1.0),
-             ("td_first_value_and_grad_s", "first TD value+grad call, 1 design (s)", 1.0),
-             ("td_1000_first_call_s", "TD RMS of 1000 designs: first call (s)", 1.0),
-             ("td_1000_run_s", "TD RMS of 1000 designs: run (ms)", 1e3),
-             ("h2_1000_vg_first_call_s", "H2 value+grad of 1000 designs: first call (s)", 1.0),
-             ("h2_1000_vg_run_s", "H2 value+grad of 1000 designs: run (ms)", 1e3),
-             ("h2_100000_vg_first_call_s", "H2 value+grad of 10^5 designs: first call (s)", 1.0),
-             ("h2_100000_vg_run_s", "H2 value+grad of 10^5 designs: run (ms)", 1e3))
-
-
-def bench_compile_mode(repeats: int, log) -> dict:
-    """The trade-off of :data:`tmdopt.config.FAST_COMPILE_FLAG`: the main job's wall time, first calls
-    (trace + compile + run) and runs of the same programs in fresh processes with the flag (the default)
-    and without it (``TMDOPT_FAST_COMPILE=0``), alternated, no persistent cache; the main job's stdout compared."""
-    base = dict(without_fast_compile(os.environ), TMDOPT_CACHE="0")
-    modes = {"fast compile (default)": dict(base, TMDOPT_FAST_COMPILE="1"), "XLA default (TMDOPT_FAST_COMPILE=0)": base}
-    runs = {m: [] for m in modes}
-    for _ in range(repeats):
-        for m, env in modes.items():
-            p = subprocess.run([sys.executable, "-c", _MODE_SCRIPT], capture_output=True, text=True, env=env)
-            t0 = time.perf_counter()
-            job = subprocess.run([sys.executable, "-m", "tmdopt.optimize", "--mu", "0.2"], capture_output=True, text=True,
-                                 env=env)
-            t_job = time.perf_counter() - t0
-            if p.returncode != 0 or job.returncode != 0:
-                return {"error": (p.stderr if p.returncode else job.stderr).strip().splitlines()[-1:]}
-            runs[m].append(dict(json.loads(p.stdout.strip().splitlines()[-1]), main_job_s=t_job, stdout=job.stdout))
-    out = {"repeats": repeats, "modes": {}, "main_job_identical_stdout": len({r["stdout"] for rs in runs.values() for r in rs}) == 1}
-    for m, rs in runs.items():
-        row = {"flag_applied": all(r["fast_compile"] for r in rs)}
-        for key, _, _ in MODE_KEYS:
-            v = [r[key] for r in rs]
-            row[key] = {"median": float(np.median(v)), "min": min(v), "max": max(v), "repeats": len(v)}
-        out["modes"][m] = row
-    (fa, fr), (sa, sr) = out["modes"].items()
-    for key, label, scale in MODE_KEYS:
-        log(f"compile mode: {label:<48} {fr[key]['median'] * scale:8.2f} vs {sr[key]['median'] * scale:8.2f}")
-    return out
 
 
 # ------------------------------------------------------------------ report
-def _fmt(x, spec=".3g"):
-    if x is None:
-        return "–"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    if isinstance(x, (int, np.integer)):
-        return str(x)
-    return format(x, spec)
 
-
-def _ms(d, scale=1.0, spec=".3g"):
-    """'median (min–max)' of a spread dict."""
-    return f"{format(d['median'] * scale, spec)} ({format(d['min'] * scale, spec)}–{format(d['max'] * scale, spec)})"
-
-
-def _markdown_single(res) -> list:
-    sg = res.get("single")
-    if not sg:
-        return []
-    L = ["## One design per call, from Python floats (what a person waits for)", ""]
-    if "skipped" in sg:
-        return L + [f"Skipped: {sg['skipped']}", ""]
-    L += ["Public calls with every input check, against the scipy equivalent of the same design; median "
-          f"(min–max) of {sg['rows'][0]['us_per_call']['repeats']} repeats, tmdopt's and the peer's timed in "
-          "alternation; × peer is the median (min–max) of the per-repeat ratios.", "",
-          "| call | tmdopt (µs) | peer | peer (µs) | × peer | max rel. diff |", "|---|---:|---|---:|---:|---:|"]
-    for r in sg["rows"]:
-        sp = r.get("speedup")
-        ratio = f"{sp['median']:.1f} ({sp['min']:.1f}–{sp['max']:.1f})" if sp else f"{r['speedup_median']:.1f}"
-        L.append(f"| `{r['impl']}` | {_ms(r['us_per_call'])} | {r['peer']} | {_ms(r['peer_us_per_call'])} | "
-                 f"{ratio} | {r['max_rel_diff']:.1e} |")
-    fg = sg.get("first_value_and_grad")
-    if fg and "first_call_s" in fg:
-        L += ["", f"First `jax.jit(jax.value_and_grad(...))` call of one design's time-domain RMS objective "
-              f"(20 s at 1 kHz; trace + compile + run, fresh process, no persistent cache): "
-              f"{_ms(fg['first_call_s'], spec='.2f')} s; then {fg['run_ms']:.2f} ms per call."]
-    elif fg:
-        L += ["", f"First time-domain value+gradient call failed: {fg.get('error')}"]
-    return L + [""]
-
-
-def _markdown_sweep(res) -> list:
-    sw = res.get("sweep")
-    if not sw:
-        return []
-    L = [f"## Sweep throughput (`tmdopt.sweep`, {' × '.join(map(str, sw['shape']))} designs × payloads × roads "
-         f"= {sw['points']:,} points, exact H2)", "",
-         "| run | devices | processes | time (s), median (min–max) | points/s | × scipy loop | = 1 device bitwise |",
-         "|---|---:|---:|---:|---:|---:|---|"]
-    for r in sw["rows"]:
-        if "s" in r:
-            L.append(f"| {r['impl']} | {r['devices']} | {r['processes']} | {_ms(r['s'])} | {r['points_per_s']:.3g} | "
-                     f"{_fmt(r.get('speedup_vs_scipy'), '.0f')} | {_fmt(r['bitwise_equal_to_1_device'])} |")
-        else:
-            L.append(f"| {r['impl']} | {r['devices']} | {r['processes']} | failed: {r['error']} | – | – | – |")
-    if sw.get("scipy_loop_points_per_s"):
-        L += ["", f"scipy loop: {sw['scipy_loop_points_per_s']:.3g} points/s (one `solve_continuous_lyapunov` per "
-              "design and payload, scaled for each road). Forced CPU devices share this machine's cores, so more "
-              "devices add no arithmetic here; the rows show that the sharded and the multi-process paths run and "
-              "agree bit for bit. The multi-process times are inside `tmdopt.sweep` (after one warm-up sweep), "
-              "gathering included."]
-    return L + [""]
-
-
-def _markdown_compile_mode(res) -> list:
-    cm = res.get("compile_mode")
-    if not cm:
-        return []
-    if "error" in cm:
-        return ["## Compile mode", "", f"Failed: {cm['error']}", ""]
-    (fa, fr), (sa, sr) = cm["modes"].items()
-    L = ["## Compile mode: `tmdopt.config`'s fast-compile flag against XLA's default code generator", "",
-         f"Fresh processes, alternated, {cm['repeats']} each, no persistent cache; medians (min–max). "
-         f"Flag `{FAST_COMPILE_FLAG}` in effect in the first column: {_fmt(fr['flag_applied'])}, in the second: "
-         f"{_fmt(sr['flag_applied'])}. The main job printed the same in every run: "
-         f"{_fmt(cm.get('main_job_identical_stdout'))}.", "",
-         f"| measure | {fa} | {sa} | default / XLA default |", "|---|---:|---:|---:|"]
-    for key, label, scale in MODE_KEYS:
-        a, b = fr[key], sr[key]
-        L.append(f"| {label} | {_ms(a, scale, '.3g')} | {_ms(b, scale, '.3g')} | {a['median'] / b['median']:.2f} |")
-    return L + [""]
-
-
-def _markdown_memory_cache(res) -> list:
-    L = []
-    mem = res.get("memory")
-    if mem:
-        L += ["## Peak memory of whole jobs (fresh processes: peak RSS, `VmHWM`; no persistent cache)", "",
-              "| job | peak RSS (MiB) |", "|---|---:|"]
-        labels = {"import_tmdopt": "`import tmdopt`", "main_job": "`python -m tmdopt.optimize --mu 0.2`",
-                  "h2_batch_1e5": "`tmdopt.h2_metrics` of 10^5 designs"}
-        for k, v in mem.items():
-            L.append(f"| {labels.get(k, k)} | {_fmt(v['max_rss_mib'], '.0f')} |")
-        L += [""]
-    ca = res.get("cache")
-    if ca:
-        L += [f"## Persistent compilation cache: `{ca['command']}`", "",
-              "| run | wall time (s), median (min–max) |", "|---|---:|"]
-        for r in ca["rows"]:
-            L.append(f"| {r['case']} | {_ms(r['wall_s'], spec='.2f')} |")
-        L += ["", f"Identical stdout in every run: {_fmt(ca['identical_stdout'])}; cache folder after one command "
-              f"{ca['cache_folder_mib']:.2f} MiB."]
-        L += [""]
-    return L
-
-
-def to_markdown(res: dict) -> str:
-    m = res["machine"]
-    L = [f"# tmdopt benchmarks{' (quick)' if res['quick'] else ''}", "",
-         f"- date: {m['date_utc']}; wall time of the run: {res['total_s']:.1f} s",
-         f"- machine: {m['cpu']}, {m['cores']} cores; JAX device: **{m['jax_device']}** (backend {m['jax_backend']})",
-         "- versions: " + ", ".join(f"{k} {v}" for k, v in m["versions"].items()),
-         f"- load average at start: {m['load_average']}",
-         f"- XLA_FLAGS: `{m.get('xla_flags') or '(none)'}` (tmdopt's fast-compile flag in effect: {_fmt(m.get('fast_compile'))}; "
-         "see `tmdopt.config`)", ""]
-    if m["jax_backend"] == "cpu":
-        L += ["No GPU was available to this run, so there are no GPU figures; the benchmark runs unchanged "
-              "on one (JAX picks the device, and it is named above).", ""]
-    L += ["Ratios are against the peers measured in the same run. Times: median of repeats after compile.", ""]
-    h = res.get("h2", {})
-    L += ["## H2 metrics (acc, SWS, DTL; exact RMS on ISO 8608 C, 20 m/s)", ""]
-    sp = h.get("scipy")
-    if sp:
-        L += [f"scipy loop (`solve_continuous_lyapunov`, {sp['designs_timed']} designs): "
-              f"{sp['value_us_per_design']:.1f} µs/design value, {sp['fd_gradient_us_per_design']:.1f} µs/design "
-              f"with a forward-difference gradient; max relative difference tmdopt vs scipy "
-              f"{sp['max_rel_diff_tmdopt_vs_scipy']:.1e}.", ""]
-    L += ["| implementation | batch | mode | compile (s) | run (ms) | µs/design | designs/s | × scipy |",
-          "|---|---:|---|---:|---:|---:|---:|---:|"]
-    for r in h.get("rows", []):
-        L.append(f"| {r['impl']} | {r['batch']} | {r['mode']} | {r['compile_s']:.2f} | {r['run_s'] * 1e3:.3f} | "
-                 f"{r['us_per_design']:.3f} | {r['designs_per_s']:.3g} | {_fmt(r.get('speedup_vs_scipy'), '.0f')} |")
-    if "public_call_batch1_us" in h:
-        L += ["", f"Public `tmdopt.h2_metrics` call on one design from Python floats (input checks + dispatch): "
-              f"{h['public_call_batch1_us']:.0f} µs."]
-    L += [""]
-    td = res.get("time_domain", {})
-    L += ["## Time domain (20 s at 1 kHz, one ISO 8608 C road at 20 m/s)", ""]
-    if "skipped" in td:
-        L += [f"Skipped: {td['skipped']}", ""]
-    elif td:
-        peers = list(td.get("peers", {}))
-        L += ["| implementation | designs | first call (s) | run (ms) | ms/design | " + " | ".join(f"× {p}" for p in peers) + " |",
-              "|---|---:|---:|---:|---:|" + "---:|" * len(peers)]
-        for r in td["rows"]:
-            L.append(f"| {r.get('impl', 'tmdopt.simulate')} | {r['designs']} | {r['first_call_s']:.2f} | {r['run_s'] * 1e3:.2f} | "
-                     f"{r['ms_per_design']:.4f} | " + " | ".join(_fmt(r.get(f"speedup_vs_{p}"), ".0f") for p in peers) + " |")
-        L += ["", "RMS: the block-Gram method (RMS from Gram sums of block states and inputs; no output "
-              "sample is formed). RMS + peak: explicit blocks of outputs (`peak=True`), the default before "
-              "the block-Gram method."]
-        vg = td.get("value_and_grad_1_design")
-        if vg:
-            L += ["", f"Value and gradient of one design's time-domain RMS objective (20 s): first call "
-                  f"{vg['first_call_s']:.2f} s, then {vg['run_s'] * 1e3:.1f} ms."]
-        for p, v in td.get("peers", {}).items():
-            L.append(f"\n- `{p}`: {v['ms_per_design']:.1f} ms/design, the median of {v['designs_timed']} designs each "
-                     f"timed before and after tmdopt's rows ({v['ms_per_design_before']:.1f} and "
-                     f"{v['ms_per_design_after']:.1f} ms: this machine's speed drifts); {v['input']}; max relative RMS "
-                     f"difference vs tmdopt {v['max_rel_rms_diff_vs_tmdopt']:.1e}")
-        L += [""]
-    op = res.get("optimize", {})
-    L += ["## Constrained optimization (μ = 0.2, default problem)", ""]
-    if "skipped" in op:
-        L += [f"Skipped: {op['skipped']}", ""]
-    elif op:
-        L += [f"Problem: {op['problem']}.", "",
-              "| starts | tmdopt first call (s) | tmdopt run (s) | tmdopt objective | SLSQP+FD run (s) | SLSQP objective | rel. diff | same (1e-6) | × SLSQP |",
-              "|---:|---:|---:|---:|---:|---:|---:|---|---:|"]
-        for r in op["rows"]:
-            s = r.get("slsqp", {})
-            L.append(f"| {r['starts']} | {r['first_call_s']:.2f} | {r['run_s']:.3f} | {r['objective']:.10f} | "
-                     f"{_fmt(s.get('run_s'))} | {_fmt(s.get('best_objective'), '.10f')} | {_fmt(r.get('objective_rel_diff'), '.1e')} | "
-                     f"{_fmt(r.get('same_optimum_1e-6'))} | {_fmt(r.get('speedup_vs_slsqp'), '.1f')} |")
-        L += [""]
-    L += _markdown_single(res) + _markdown_sweep(res) + _markdown_memory_cache(res) + _markdown_compile_mode(res)
-    L += markdown_half_car(res)
-    L += ["## Memory of this benchmark process", "", "| after section | max RSS (MiB) | device peak (MiB) |", "|---|---:|---:|"]
-    for sec in ("h2", "time_domain", "optimize"):
-        mem = res.get(sec, {}).get("memory")
-        if mem:
-            L.append(f"| {sec} | {mem['max_rss_mib']:.0f} | {_fmt(mem['device_peak_mib'], '.0f')} |")
-    return "\n".join(L) + "\n"
-
-
-def clean_results(x):
-    """JSON-safe: inf/nan -> strings, numpy scalars -> Python."""
-    if isinstance(x, dict):
-        return {str(k): clean_results(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [clean_results(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        x = float(x)
-        return x if math.isfinite(x) else str(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
 
 
 SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep", "memory", "cache", "compile_mode", "half_car")

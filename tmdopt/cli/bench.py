@@ -6,7 +6,8 @@ from __future__ import annotations
 import argparse
 import os
 
-from tmdopt.bench.suite import QUICK_SECTIONS, SECTIONS, clean_results, run, to_markdown
+from tmdopt.bench.markdown import clean_results, to_markdown
+from tmdopt.bench.suite import QUICK_SECTIONS, SECTIONS, run
 from tmdopt.cli.common import CliError, check_output_folder, emit_json
 from tmdopt.cli.common import run as run_cli
 from tmdopt.core.fileio import write_text

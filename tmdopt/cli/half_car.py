@@ -14,7 +14,7 @@ from tmdopt.models.half_car import HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar
 from tmdopt.devices.half_car import half_car_baselines, half_car_baselines_json, half_car_feasible, parse_half_car_baselines
 from tmdopt.tuning.half_car import (HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, half_car_default_bounds,
                                     optimize_half_car)
-from tmdopt.tuning.problem import Constraint, canonical_tune, parse_objective
+from tmdopt.tuning.spec import Constraint, canonical_tune, parse_objective
 from tmdopt.devices.baselines import share_of_limit
 from tmdopt.reports.report import SCHEMA, fmt, undetermined_text
 from tmdopt.files.vehicles import vehicle_json

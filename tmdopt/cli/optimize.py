@@ -15,8 +15,10 @@ from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json
 from tmdopt.roads.measured import time_profile
 from tmdopt.models.quarter_car import TMD, QuarterCar
 from tmdopt.tuning.optimize import metrics_of, optimize
-from tmdopt.tuning.problem import (MAX_STARTS, PASSIVE_CONSTRAINTS, Constraint, canonical_tune, default_bounds,
-    parse_objective, profile_step_limit, quarter_car_problem, resolve_bounds)
+from tmdopt.tuning.problem import profile_step_limit
+from tmdopt.tuning.quarter_car import default_bounds, quarter_car_problem
+from tmdopt.tuning.starts import MAX_STARTS
+from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS, Constraint, canonical_tune, parse_objective, resolve_bounds
 from tmdopt.models.plant import METRICS, UNITS
 from tmdopt.models.plant import road_transmissibility
 from tmdopt.reports.report import (SCHEMA, baseline_json, design_json, device_json, plot_ride_diagram, plot_transmissibility,
@@ -54,7 +56,7 @@ def parser() -> argparse.ArgumentParser:
                     help="METRIC<=BOUND, repeatable; BOUND a number (SI), 'passive' or 'F*passive'; 'none' for none "
                     "(default: sws<=passive and dtl<=passive)")
     ap.add_argument("--bound", action="append", default=[], help="NAME=LO:HI box bound in SI units, repeatable "
-                    "(default: tmdopt.tuning.problem.default_bounds)")
+                    "(default: tmdopt.tuning.quarter_car.default_bounds)")
     add_road_options(ap, sine=True)
     add_profile_options(ap, file_option=True)
     ap.add_argument("--td-starts", type=int, default=8, help="--road-file: starts of the time-domain tuning (default 8)")

@@ -8,8 +8,8 @@ import argparse
 from tmdopt.cli.common import check_output_folder, run
 from tmdopt.devices.half_car import HALF_CAR_BASELINES
 from tmdopt.reports.half_car import HALF_CAR_SPEEDS, compute_half_car, write_half_car_report
-from tmdopt.reproduce.paper import (compute,
-                                    write_outputs)
+from tmdopt.reproduce.paper import compute
+from tmdopt.reproduce.report import write_outputs
 
 __all__ = ["PROG", "main"]
 

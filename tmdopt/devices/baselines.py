@@ -38,7 +38,7 @@ from tmdopt.devices.catalog import DEVICE_DESCRIPTIONS, DEVICE_LABELS, DEVICES, 
 from tmdopt.devices.lq import lq_limit, lq_plant
 from tmdopt.models.quarter_car import TMD, quarter_car_params
 from tmdopt.tuning.optimize import Design, OptimizeResult, feasible_against, optimize
-from tmdopt.tuning.problem import PASSIVE_CONSTRAINTS, Constraint, parse_constraints, parse_objective
+from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS, Constraint, parse_constraints, parse_objective
 from tmdopt.models.plant import METRICS, excitation_of, quarter_car_plant
 
 __all__ = ["BASELINES", "BASELINE_DESCRIPTIONS", "BASELINE_LABELS", "RETUNE", "Baseline", "baselines", "design_plant",
@@ -72,7 +72,7 @@ class Baseline(NamedTuple):
         feasible: meets the TMD problem's absolute constraints (1e-6 relative).
         margin: ``{str(constraint): metric / bound - 1}``.
         result: the :class:`~tmdopt.tuning.optimize.OptimizeResult` of a retune (None for ``rigid``), the
-            :class:`~tmdopt.tuning.problem.PlantResult` of a device, or the :class:`~tmdopt.devices.lq.LQResult`.
+            :class:`~tmdopt.tuning.plants.PlantResult` of a device, or the :class:`~tmdopt.devices.lq.LQResult`.
         params: the tuned values (SI; for ``lq`` the weights ``q_sws``, ``q_dtl``), ``{}`` for ``rigid``.
         plant, plant_params: the :class:`~tmdopt.models.plant.Plant` and full parameter pytree of the
             design (for :func:`tmdopt.models.plant.road_transmissibility` and plots).

@@ -1,7 +1,7 @@
 """Other suspension devices as tuned baselines: inerters (ISD, TMDI) and the ideal skyhook damper.
 
 Every device is a builder model (:class:`tmdopt.systems.builder.Model`) and a :class:`tmdopt.models.plant.Plant`,
-tuned by :func:`tmdopt.tuning.problem.tune_plant` — the same constrained problem, solver and passive
+tuned by :func:`tmdopt.tuning.plants.tune_plant` — the same constrained problem, solver and passive
 reference as the TMD (:func:`tmdopt.optimize`).
 
 Devices (x_b body, x_w wheel, x_t TMD mass, x_0 road; an inerter of inertance b exerts
@@ -53,7 +53,9 @@ import jax.numpy as jnp
 from tmdopt.systems.builder import GROUND, Damper, Inerter, Model, StateSpace, replace
 from tmdopt.core import checks
 from tmdopt.models.quarter_car import QuarterCar, quarter_car_model, quarter_car_outputs
-from tmdopt.tuning.problem import PASSIVE_CONSTRAINTS, PlantResult, default_bounds, tune_plant
+from tmdopt.tuning.plants import PlantResult, tune_plant
+from tmdopt.tuning.quarter_car import default_bounds
+from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS
 from tmdopt.models.plant import Plant
 from tmdopt.tuning.solver import SolverOptions
 from tmdopt.models.formulas import paper_tmd
@@ -151,7 +153,7 @@ def device_params(name: str, car: QuarterCar, mu: float = 0.2, **values) -> dict
 
 
 def device_bounds(name: str, car: QuarterCar, mu: float = 0.2) -> dict:
-    """Box bounds of the tuned names: ks, cb, k_tmd, c_tmd as :func:`tmdopt.tuning.problem.default_bounds`;
+    """Box bounds of the tuned names: ks, cb, k_tmd, c_tmd as :func:`tmdopt.tuning.quarter_car.default_bounds`;
     inertances [:data:`B_MIN`, 5 M_b] kg (the series inerter [0.1, 5 M_b] kg: below, its joint mode c_ser/b_ser is
     too stiff for the Gramian); c_sky and c_ser [1e-3, 20] × 2 sqrt(K_s M_b) N·s/m."""
     _check(name, car, mu)
@@ -169,11 +171,11 @@ def tune_device(name: str, car: QuarterCar | None = None, road=None, *, mu: floa
 
     Args:
         name: one of :data:`DEVICES`. car, road: as :func:`tmdopt.optimize`. mu: TMD mass ratio (tmdi).
-        objective, constraints, starts, seed, options: as :func:`tmdopt.tuning.problem.tune_plant`.
+        objective, constraints, starts, seed, options: as :func:`tmdopt.tuning.plants.tune_plant`.
         bounds: overrides of :func:`device_bounds`. values: fixed parameter values (:func:`device_params`).
 
     Returns:
-        :class:`~tmdopt.tuning.problem.PlantResult` (``params``: the tuned values).
+        :class:`~tmdopt.tuning.plants.PlantResult` (``params``: the tuned values).
     """
     _check(name, QuarterCar.paper() if car is None else car, mu)
     car = QuarterCar.paper() if car is None else car

@@ -1,7 +1,7 @@
 """Is the TMD worth its mass on the half car? The other devices and the LQ limit, with pitch and the wheelbase delay.
 
 The half-car counterpart of :mod:`tmdopt.devices.baselines` (quarter car): the same question, the same
-constrained problem (:func:`tmdopt.tuning.problem.tune_plant` against the passive half car), the same
+constrained problem (:func:`tmdopt.tuning.plants.tune_plant` against the passive half car), the same
 units. Every row minimises the seat's RMS acceleration (or the given objective) with front and
 rear SWS and DTL no worse than the passive half car (:data:`~tmdopt.tuning.half_car.HALF_CAR_CONSTRAINTS`),
 exactly (H2 with the delay, :func:`tmdopt.systems.h2.delayed_h2_squared`).
@@ -68,8 +68,9 @@ from tmdopt.devices.catalog import B_MIN
 from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_model, half_car_outputs, half_car_params, half_car_plant
 from tmdopt.tuning.half_car import (HALF_CAR_CONSTRAINTS, HALF_CAR_OPTIONS, HALF_CAR_VARIABLES, HalfCarResult,
                                     half_car_default_bounds, heave_equivalent, optimize_half_car)
-from tmdopt.tuning.problem import (Constraint, constraint_margins, PlantResult, box_start_points, parse_constraints,
-    parse_objective, tune_plant)
+from tmdopt.tuning.plants import PlantResult, tune_plant
+from tmdopt.tuning.starts import box_start_points
+from tmdopt.tuning.spec import Constraint, constraint_margins, parse_constraints, parse_objective
 from tmdopt.models.plant import Plant
 from tmdopt.devices.lq import output_weighted_gain
 from tmdopt.roads.psd import ISO8608, RoadPSD
@@ -315,7 +316,7 @@ class HalfCarBaseline(NamedTuple):
         margin: ``{str(constraint): metric / bound - 1}``.
         share: share of the LQ limit's improvement of the seat acceleration
             (:func:`tmdopt.devices.baselines.share_of_limit`; NaN without the ``lq`` row).
-        result: the :class:`~tmdopt.tuning.problem.PlantResult` or :class:`~tmdopt.tuning.half_car.HalfCarResult`.
+        result: the :class:`~tmdopt.tuning.plants.PlantResult` or :class:`~tmdopt.tuning.half_car.HalfCarResult`.
         gain: the LQ rows' (2, n) state-feedback gain, N per state unit (None otherwise).
     """
 
@@ -334,7 +335,7 @@ class HalfCarBaseline(NamedTuple):
 def half_car_feasible(metrics: dict, constraints) -> tuple:
     """``(feasible, {str(constraint): metric / bound - 1})`` of a half-car design's RMS ``metrics`` against
     ``((Constraint, absolute bound), ...)`` (a :class:`~tmdopt.tuning.half_car.HalfCarResult`'s ``constraints``):
-    the one rule of :func:`tmdopt.tuning.problem.constraint_margins` (every bound met to the solver's
+    the one rule of :func:`tmdopt.tuning.spec.constraint_margins` (every bound met to the solver's
     ``feas_tol`` relative, every margin finite), as :func:`tmdopt.tuning.optimize.feasible_against` applies it.
 
     Raises:

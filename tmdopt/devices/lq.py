@@ -14,7 +14,7 @@ weight ``N = C_aᵀ D_a / acc_p²`` and ``R = D_a² / acc_p²``.
 The constrained limit "minimise E[acc²] subject to SWS and DTL RMS no worse than passive" is an
 LQ problem with weights equal to its Lagrange multipliers (strong duality: in terms of the
 closed-loop covariance the problem is convex). It is found here by tuning ``(q_sws, q_dtl)`` with
-the same constrained solver as every other design (:func:`tmdopt.tuning.problem.tune_plant`): each
+the same constrained solver as every other design (:func:`tmdopt.tuning.plants.tune_plant`): each
 evaluation solves the Riccati equation, closes the loop (:func:`lq_closed_loop`, the
 :attr:`tmdopt.models.plant.Plant.closed_loop` hook) and takes the exact H2 norms; gradients come from
 the Riccati solver's implicit derivative.
@@ -34,7 +34,8 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.systems.builder import Force, Model, StateSpace, acc, force, rel
 from tmdopt.models.quarter_car import QuarterCar, quarter_car_model
-from tmdopt.tuning.problem import PASSIVE_CONSTRAINTS, PlantResult, tune_plant
+from tmdopt.tuning.plants import PlantResult, tune_plant
+from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS
 from tmdopt.models.plant import Plant, quarter_car_metric_vector
 from tmdopt.systems.riccati import lq_gain
 from tmdopt.roads.psd import ISO8608
@@ -136,7 +137,7 @@ class LQResult(NamedTuple):
         gain: (4,) state-feedback gain K (``u = −K x``; state ``[x_b − x_0, x_w − x_0, x_b', x_w']``;
             N/m, N/m, N·s/m, N·s/m).
         metrics: RMS metrics ``{"acc", "sws", "dtl"}`` (SI). passive: the passive car's.
-        result: the :class:`~tmdopt.tuning.problem.PlantResult` of the weight search.
+        result: the :class:`~tmdopt.tuning.plants.PlantResult` of the weight search.
     """
 
     weights: dict

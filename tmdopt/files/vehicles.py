@@ -62,7 +62,7 @@ from typing import Mapping, NamedTuple
 
 from tmdopt.models.half_car import HalfCar
 from tmdopt.models.quarter_car import QuarterCar
-from tmdopt.tuning.problem import VARIABLES, Constraint, canonical_tune, parse_objective
+from tmdopt.tuning.spec import VARIABLES, Constraint, canonical_tune, parse_objective
 from tmdopt.roads.psd import ISO8608_GD0
 
 __all__ = ["SCHEMA_KEYS", "Vehicle", "apply_overrides", "load_vehicle", "parse_vehicle", "vehicle_json",

@@ -37,7 +37,7 @@ from tmdopt.core import checks
 from tmdopt.systems.builder import Damper, Mass, Model, Point, RigidBody, Spring, acc, force, rel
 from tmdopt.models.quarter_car import TMD
 from tmdopt.models.plant import Plant, check_speed, excitation_of, metric_vector, road_inputs, spectral_band
-from tmdopt.models.simulate import SimOutput, simulate_ss
+from tmdopt.systems.simulate import SimOutput, simulate_ss
 
 __all__ = [
     "HALF_CAR_METRICS", "HALF_CAR_UNITS", "HalfCar", "HalfCarTMD", "half_car_model", "half_car_outputs",
@@ -270,7 +270,7 @@ def half_car_simulate(car: HalfCar, profile, speed, tmds=(), *, history: bool = 
         t_start: RMS over samples with ``t >= t_start``, s.
 
     Returns:
-        :class:`~tmdopt.models.simulate.SimOutput` with outputs in :func:`half_car_outputs` order.
+        :class:`~tmdopt.systems.simulate.SimOutput` with outputs in :func:`half_car_outputs` order.
     """
     params, n = _checked(car, tmds)
     checks.positive("speed", speed)

@@ -23,7 +23,7 @@ from tmdopt.systems.discretization import road_velocity
 from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
 from tmdopt.roads.profiles import DEFAULT_BAND
 from tmdopt.roads.psd import RoadPSD, Sine
-from tmdopt.models.simulate import simulate_ss
+from tmdopt.systems.simulate import simulate_ss
 
 __all__ = [
     "METRICS", "UNITS", "SCALE_AS", "excitation_of", "Plant", "quarter_car_plant", "delayed_profile", "road_inputs",

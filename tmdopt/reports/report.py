@@ -12,7 +12,7 @@ import numpy as np
 
 from tmdopt.core.fileio import atomic_write
 from tmdopt.tuning.optimize import Design, OptimizeResult, distinct_optima, feasible_against
-from tmdopt.tuning.problem import UNDETERMINED_RTOL, UNDETERMINED_SPREAD
+from tmdopt.tuning.plants import UNDETERMINED_RTOL, UNDETERMINED_SPREAD
 
 __all__ = ["SCHEMA", "baseline_json", "design_json", "device_json", "fmt", "json_metrics", "plot_designs", "plot_ride_diagram",
            "plot_transmissibility", "result_json", "table", "undetermined_note", "undetermined_of", "undetermined_text"]
@@ -45,7 +45,7 @@ def design_json(design: Design, with_stroke: bool = True) -> dict:
 
 
 def undetermined_of(result) -> dict:
-    """``{name: (min, max)}`` of :attr:`tmdopt.tuning.problem.PlantResult.undetermined` for a PlantResult or a
+    """``{name: (min, max)}`` of :attr:`tmdopt.tuning.plants.PlantResult.undetermined` for a PlantResult or a
     result wrapping one as ``.result`` (:class:`~tmdopt.devices.lq.LQResult`); ``{}`` for any other (a retune,
     ``None``)."""
     for r in (result, getattr(result, "result", None)):
@@ -60,14 +60,14 @@ def _rtol_text() -> str:
 
 
 def undetermined_note() -> str:
-    """The rule of :func:`tmdopt.tuning.problem.undetermined_names` in words (its default tolerances)."""
+    """The rule of :func:`tmdopt.tuning.plants.undetermined_names` in words (its default tolerances)."""
     return (f"starts that reach the best objective to {_rtol_text()} put them more than "
             f"{round(100 * (UNDETERMINED_SPREAD - 1))} % apart")
 
 
 def undetermined_text(results) -> str:
     """One line naming the tuned values that equally good starts did not pin down
-    (:attr:`tmdopt.tuning.problem.PlantResult.undetermined`), ``""`` if none.
+    (:attr:`tmdopt.tuning.plants.PlantResult.undetermined`), ``""`` if none.
 
     Args:
         results: ``{label: result}``, each as :func:`undetermined_of` takes it.

@@ -37,7 +37,8 @@ from tmdopt.models.analysis import MAX_POINTS, freq_response, h2_metrics, sine_m
 from tmdopt.systems.h2 import is_stable
 from tmdopt.models.quarter_car import TMD, QuarterCar, check_design, quarter_car_state_space
 from tmdopt.tuning.optimize import Design
-from tmdopt.tuning.problem import Structure, design_of, finalize, pick_best, quarter_car_problem
+from tmdopt.tuning.problem import Structure, finalize, pick_best
+from tmdopt.tuning.quarter_car import design_of, quarter_car_problem
 from tmdopt.models.plant import METRICS, excitation_of
 from tmdopt.roads.psd import ISO8608, Sine
 from tmdopt.tuning.solver import SolverOptions, constrained_minimize

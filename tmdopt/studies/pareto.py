@@ -31,7 +31,9 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.tuning.optimize import metrics_of
-from tmdopt.tuning.problem import Constraint, finalize, quarter_car_problem
+from tmdopt.tuning.problem import finalize
+from tmdopt.tuning.quarter_car import quarter_car_problem
+from tmdopt.tuning.spec import Constraint
 from tmdopt.models.plant import METRICS, excitation_of, metrics_dict
 from tmdopt.roads.psd import ISO8608
 from tmdopt.tuning.solver import SolverOptions, constrained_minimize

@@ -41,7 +41,9 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.models.quarter_car import TMD, QuarterCar
 from tmdopt.tuning.optimize import Design
-from tmdopt.tuning.problem import PASSIVE_CONSTRAINTS, Structure, design_of, pick_best, quarter_car_problem
+from tmdopt.tuning.problem import Structure, pick_best
+from tmdopt.tuning.quarter_car import design_of, quarter_car_problem
+from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS
 from tmdopt.models.plant import METRICS, excitation_of, quarter_car_metric_vector
 from tmdopt.roads.psd import ISO8608
 from tmdopt.tuning.solver import SolverOptions, constrained_minimize

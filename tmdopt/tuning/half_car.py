@@ -30,7 +30,9 @@ from tmdopt.core import checks
 from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_params, half_car_plant
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.tuning.optimize import status_text
-from tmdopt.tuning.problem import MAX_STARTS, Constraint, canonical_tune, halton, prepare, resolve_bounds, solve
+from tmdopt.tuning.problem import prepare, solve
+from tmdopt.tuning.starts import MAX_STARTS, halton
+from tmdopt.tuning.spec import Constraint, canonical_tune, resolve_bounds
 from tmdopt.models.plant import check_speed
 from tmdopt.roads.psd import ISO8608, RoadPSD
 from tmdopt.tuning.solver import SolverOptions

@@ -1,16 +1,16 @@
 """Constrained gradient tuning of the TMD and the suspension of the quarter car, multi-start, in one jit.
 
 :func:`optimize` is the front end of the quarter-car tuning problem
-(:func:`tmdopt.tuning.problem.quarter_car_problem`) solved by the generic augmented-Lagrangian /
+(:func:`tmdopt.tuning.quarter_car.quarter_car_problem`) solved by the generic augmented-Lagrangian /
 L-BFGS solver (:func:`tmdopt.tuning.solver.constrained_minimize`):
 
 * decision variables: any subset of ``{k_tmd, c_tmd, ks, cb}`` (N/m, N·s/m), optimised in log
-  space inside box bounds (:func:`tmdopt.tuning.problem.default_bounds`);
+  space inside box bounds (:func:`tmdopt.tuning.quarter_car.default_bounds`);
 * objective: a weighted sum ``Σ w_i m_i / s_i`` of RMS metrics (acc, sws, dtl, stroke,
   wk_acc), each divided by the passive car's value (the stroke by the passive SWS) on the same
   input: a :class:`~tmdopt.roads.psd.RoadPSD` (exact H2), a :class:`~tmdopt.roads.psd.Sine` (steady
   state) or a :class:`tmdopt.roads.profiles.Profile` (time-domain RMS through the simulator);
-* constraints ``metric <= bound`` (:class:`~tmdopt.tuning.problem.Constraint`), by default SWS and
+* constraints ``metric <= bound`` (:class:`~tmdopt.tuning.spec.Constraint`), by default SWS and
   DTL no worse than passive.
 
 The whole solve is ``vmap``-ed over the starts and compiled once per problem *structure*
@@ -46,8 +46,9 @@ import jax
 import numpy as np
 
 from tmdopt.models.quarter_car import TMD, QuarterCar, check_design
-from tmdopt.tuning.problem import (PASSIVE_CONSTRAINTS, VARIABLES, Constraint, constraint_margins, default_bounds,
-    design_of, quarter_car_problem, solve, start_points)
+from tmdopt.tuning.problem import solve
+from tmdopt.tuning.quarter_car import default_bounds, design_of, quarter_car_problem, start_points
+from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS, VARIABLES, Constraint, constraint_margins
 from tmdopt.models.plant import METRICS, UNITS, excitation_of, metrics_dict, quarter_car_metric_vector, spectral_band
 from tmdopt.tuning.solver import SolveResult, SolverOptions, constrained_minimize
 
@@ -194,7 +195,7 @@ def optimize(
             ``None``/``()`` for none. Default: SWS and DTL <= passive.
         bounds: ``None`` or ``"default"`` (:func:`default_bounds`), or
             ``{name: (lo, hi) | None}`` overriding the defaults per variable (``None``:
-            that variable unbounded); see :func:`tmdopt.tuning.problem.resolve_bounds`.
+            that variable unbounded); see :func:`tmdopt.tuning.spec.resolve_bounds`.
         starts: number of multi-start points (:func:`start_points`), ignored if
             x0 is given.
         seed: shifts the start points.
@@ -235,7 +236,7 @@ def result_of(problem, setup, sol) -> OptimizeResult:
     """Assemble the :class:`OptimizeResult` of a solved quarter-car problem.
 
     Args:
-        problem, setup: from :func:`tmdopt.tuning.problem.quarter_car_problem`.
+        problem, setup: from :func:`tmdopt.tuning.quarter_car.quarter_car_problem`.
         sol: :class:`tmdopt.tuning.problem.Solution` from :func:`tmdopt.tuning.problem.solve`.
     """
     s = jax.tree_util.tree_map(np.asarray, sol.solve)
@@ -322,7 +323,7 @@ def distinct_optima(result: OptimizeResult, rtol: float = 1e-4) -> list:
 
 def feasible_against(design: Design, constraints) -> tuple:
     """Whether ``design`` meets absolute constraints ``((Constraint, bound), ...)`` to ``feas_tol`` (1e-6) relative
-    (:func:`tmdopt.tuning.problem.constraint_margins`, with acc, SWS and DTL required finite).
+    (:func:`tmdopt.tuning.spec.constraint_margins`, with acc, SWS and DTL required finite).
 
     Returns:
         ``(ok, {str(constraint): metric / bound - 1})`` (ok False for non-finite metrics).
