@@ -37,7 +37,8 @@ import tmdopt.studies.pareto
 import tmdopt.studies.robust
 import tmdopt.systems.discretization
 import tmdopt.systems.riccati
-import tmdopt.tuning.half_car
+import tmdopt.models.families
+import tmdopt.tuning.optimize
 import tmdopt.tuning.problem
 
 CAR = QuarterCar.paper()
@@ -109,6 +110,8 @@ BAD = {
     "warburton_h2_force": [(lambda: tmdopt.warburton_h2_force(-1.0), "mu")],
     "den_hartog": [(lambda: tmdopt.den_hartog("0.1"), "mu")],
     "optimize": [(lambda: tmdopt.optimize(seed=1.5), "seed"), (lambda: tmdopt.optimize(starts=True), "starts"),
+                 (lambda: tmdopt.optimize(np.nan, HC), "mu"), (lambda: tmdopt.optimize(0.1, HC, tune=("foo",)), "foo"),
+                 (lambda: tmdopt.optimize(0.0, HC), "mu"),
                  (lambda: tmdopt.optimize(starts=10**9), "starts"), (lambda: tmdopt.optimize(bounds={"k_tmd": 5.0}), "bounds"),
                  (lambda: tmdopt.optimize(x0=np.zeros((0, 2))), "x0"), (lambda: tmdopt.optimize(constraints=(1.0,)), "constraints"),
                  (lambda: tmdopt.optimize(bounds={"ks": (1e4, 2e4)}), "bounds['ks']"),
@@ -121,14 +124,16 @@ BAD = {
                                           bounds={"k_tmd": (1e6, 2e6), "c_tmd": (10.0, 100.0)}), "dt"),
                  (lambda: tmdopt.optimize(road=tmdopt.sampled_profile(np.zeros(100), 1e-3),
                                           bounds={"k_tmd": None, "c_tmd": (10.0, 100.0)}), "bounds")],
-    "quarter_car_problem": [(lambda: tmdopt.tuning.quarter_car.quarter_car_problem(tmd=(1, 2, 3)), "tmd"), (lambda: tmdopt.tuning.quarter_car.quarter_car_problem(car=None, mu=-1), "mu")],
+    "problem_of": [(lambda: tmdopt.tuning.optimize.problem_of(tmd=(1, 2, 3)), "tmd"), (lambda: tmdopt.tuning.optimize.problem_of(car=None, mu=-1), "mu"),
+                   (lambda: tmdopt.tuning.optimize.problem_of(family="half_car", mu=-0.1), "mu"), (lambda: tmdopt.tuning.optimize.problem_of(car="x"), "car"),
+                   (lambda: tmdopt.tuning.optimize.problem_of(family="half_car", starts=0), "starts"), (lambda: tmdopt.tuning.optimize.problem_of(family="full"), "model")],
     "robust_optimize": [(lambda: tmdopt.robust_optimize(masses=[]), "masses"), (lambda: tmdopt.robust_optimize(mode="x"), "mode"),
                         (lambda: tmdopt.robust_optimize(pweights="a"), "pweights")],
     "detuning": [(lambda: tmdopt.studies.robust.detuning(CAR, None, ROAD), "tmds"), (lambda: tmdopt.studies.robust.detuning(CAR, [T], ROAD, masses=[]), "masses"),
                  (lambda: tmdopt.studies.robust.detuning(None, [T]), "car")],
     "payload_masses": [(lambda: tmdopt.studies.robust.payload_masses(CAR, 0.4), "payload"), (lambda: tmdopt.studies.robust.payload_masses(CAR, samples=2.0), "samples")],
-    "start_points": [(lambda: tmdopt.tuning.quarter_car.start_points(10**9, CAR, 66.4, ("k_tmd",)), "starts"),
-                     (lambda: tmdopt.tuning.quarter_car.start_points(4, CAR, 66.4, ("k_tmd",), seed=-1), "seed")],
+    "quarter_car_start_points": [(lambda: tmdopt.models.families.quarter_car_start_points(10**9, CAR, 66.4, ("k_tmd",)), "starts"),
+                     (lambda: tmdopt.models.families.quarter_car_start_points(4, CAR, 66.4, ("k_tmd",), seed=-1), "seed")],
     "parse_objective": [(lambda: tmdopt.tuning.spec.parse_objective("acc=1e308,sws=1e308"), "MAX_WEIGHT"), (lambda: tmdopt.tuning.spec.parse_objective({"x": 1}), "objective"),
                         (lambda: tmdopt.tuning.spec.parse_objective({"acc": -1}), "objective weight acc")],
     "parse_weights": [(lambda: tmdopt.tuning.spec.parse_weights("acc=x"), "objective weight"), (lambda: tmdopt.tuning.spec.parse_weights("foo"), "objective metric")],
@@ -142,7 +147,7 @@ BAD = {
                                                               ("k_tmd",), {"k_tmd": None}, np.ones((1, 1)), 1e-3), "bounds")],
     "metrics_of": [(lambda: tmdopt.metrics_of(CAR, T, None), "road"), (lambda: tmdopt.metrics_of(CAR, 5, ROAD), "tmd"),
                    (lambda: tmdopt.metrics_of(CAR, T, PROF, wk=True), "wk_acc")],
-    "solve": [(lambda: tmdopt.tuning.problem.solve(tmdopt.tuning.quarter_car.quarter_car_problem(starts=1)[0], options=None), "options")],
+    "solve": [(lambda: tmdopt.tuning.problem.solve(tmdopt.tuning.optimize.problem_of(starts=1)[0], options=None), "options")],
     "weighted_sum_front": [(lambda: tmdopt.studies.pareto.weighted_sum_front([]), "weights")],
     "epsilon_front": [(lambda: tmdopt.epsilon_front([]), "eps")],
     "nondominated": [(lambda: tmdopt.studies.pareto.nondominated("x"), "points"), (lambda: tmdopt.studies.pareto.nondominated(np.zeros((10**5, 2))), "MAX_FRONT_POINTS")],
@@ -197,15 +202,13 @@ BAD = {
     "half_car_simulate": [(lambda: tmdopt.models.half_car.half_car_simulate(HC, np.zeros(100), 20.0), "profile"),
                           (lambda: tmdopt.models.half_car.half_car_simulate(HC, PROF, -1.0), "speed"), (lambda: tmdopt.models.half_car.half_car_simulate(None, PROF, 20.0), "car"),
                           (lambda: tmdopt.models.half_car.half_car_simulate(HC, PROF, 20.0, history="x"), "history")],
-    "half_car_problem": [(lambda: tmdopt.tuning.half_car.half_car_problem(mu=-0.1), "mu"), (lambda: tmdopt.tuning.half_car.half_car_problem(car=CAR), "car"),
-                         (lambda: tmdopt.tuning.half_car.half_car_problem(starts=0), "starts")],
-    "optimize_half_car": [(lambda: tmdopt.optimize_half_car(mu=np.nan), "mu"), (lambda: tmdopt.optimize_half_car(tune=("foo",)), "foo")],
-    "half_car_speed_sweep": [(lambda: tmdopt.tuning.half_car.half_car_speed_sweep([-1.0]), "speeds"), (lambda: tmdopt.tuning.half_car.half_car_speed_sweep("x"), "speeds"),
-                             (lambda: tmdopt.tuning.half_car.half_car_speed_sweep([10.0], road_class="Z"), "road_class")],
-    "half_car_start_points": [(lambda: tmdopt.tuning.half_car.half_car_start_points(10**9, HC, 66.4, ("k_tmd",)), "MAX_STARTS"),
-                              (lambda: tmdopt.tuning.half_car.half_car_start_points(4, HC, -1.0, ("k_tmd",)), "m_tmd")],
-    "half_car_default_bounds": [(lambda: tmdopt.tuning.half_car.half_car_default_bounds(HC, -1.0), "m_tmd"), (lambda: tmdopt.tuning.half_car.half_car_default_bounds(None, 1.0), "car")],
-    "heave_equivalent": [(lambda: tmdopt.tuning.half_car.heave_equivalent(CAR), "car"), (lambda: tmdopt.tuning.half_car.heave_equivalent(HC._replace(b=0.0)), "HalfCar.b")],
+    "speed_sweep": [(lambda: tmdopt.tuning.optimize.speed_sweep([-1.0], car=HC), "speeds"), (lambda: tmdopt.tuning.optimize.speed_sweep("x", car=HC), "speeds"),
+                    (lambda: tmdopt.tuning.optimize.speed_sweep([10.0], car=HC, road_class="Z"), "road_class")],
+    "half_car_start_points": [(lambda: tmdopt.models.families.half_car_start_points(10**9, HC, 66.4, ("k_tmd",)), "MAX_POINTS"),
+                              (lambda: tmdopt.models.families.half_car_start_points(4, HC, -1.0, ("k_tmd",)), "m_tmd")],
+    "half_car_default_bounds": [(lambda: tmdopt.models.families.half_car_default_bounds(HC, -1.0), "m_tmd"), (lambda: tmdopt.models.families.half_car_default_bounds(None, 1.0), "car")],
+    "heave_equivalent": [(lambda: tmdopt.models.families.heave_equivalent(CAR), "car"), (lambda: tmdopt.models.families.heave_equivalent(HC._replace(b=0.0)), "HalfCar.b")],
+    "family_of": [(lambda: tmdopt.models.families.family_of(3.0), "car"), (lambda: tmdopt.models.families.family_of("tricycle"), "model")],
     "half_car_model": [(lambda: tmdopt.models.half_car.half_car_model(3), "n_tmd")],
     "half_car_outputs": [(lambda: tmdopt.models.half_car.half_car_outputs(-1), "n_tmd")],
     "half_car_plant": [(lambda: tmdopt.models.half_car.half_car_plant(1.5), "n_tmd")],
@@ -291,7 +294,7 @@ BAD = {
     "box_start_points": [(lambda: tmdopt.tuning.starts.box_start_points(10**9, ("k",), {"k": (1.0, 2.0)}), "MAX_STARTS"),
                          (lambda: tmdopt.tuning.starts.box_start_points(4, ("k",), {}), "bounds"),
                          (lambda: tmdopt.tuning.starts.box_start_points(4, ("k",), {"k": (1.0, 2.0)}, seed=-1), "seed")],
-    "halton": [(lambda: tmdopt.tuning.starts.halton(-1, 2, 0), "n"), (lambda: tmdopt.tuning.starts.halton(4, 17, 0), "dims"), (lambda: tmdopt.tuning.starts.halton(4, 2, 1.5), "seed")],
+    "halton": [(lambda: tmdopt.core.sequences.halton(-1, 2, 0), "n"), (lambda: tmdopt.core.sequences.halton(4, 17, 0), "dims"), (lambda: tmdopt.core.sequences.halton(4, 2, 1.5), "seed")],
     "road_transmissibility": [(lambda: tmdopt.models.plant.road_transmissibility(QP, QPARAMS, [-1.0]), "f"),
                               (lambda: tmdopt.models.plant.road_transmissibility(None, QPARAMS, [1.0]), "plant")],
 }
@@ -312,7 +315,7 @@ EXEMPT = {
         "is_stable", "h2_squared", "freq_response", "wk", "metric_vector", "quarter_car_metric_vector", "weighted_h2_squared",
         "append_wk", "wk_state_space", "constrained_minimize", "valid_design", "empty_simulation", "mask_simulation",
         "quarter_car_params", "quarter_car_state_space", "sdof_params", "seat_params", "two_tmd_params", "wheel_tmd_params",
-        "finalize", "pick_best", "metrics_dict", "design_of", "default_bounds", "result_of", "at_bound", "distinct_optima",
+        "finalize", "pick_best", "metrics_dict", "design_of", "quarter_car_default_bounds", "result_of", "register", "at_bound", "distinct_optima",
         "feasible_against", "plot_front", "seat_model", "seat_outputs", "two_tmd_model", "two_tmd_outputs",
         "wheel_tmd_model", "wheel_tmd_outputs",
         "solve_lyapunov_doubling", "solve_lyapunov_many", "delayed_h2_squared", "matrix_sign", "care_residual", "lq_gain",
@@ -320,10 +323,10 @@ EXEMPT = {
         "half_car_without_joint_positions")},
     **{n: _RECORD for n in (
         "Baseline", "Design", "Detuning", "Discrete", "Front", "Harmonics", "LineSearchStep", "LoopState", "Matrices", "Metrics",
-        "MultiplierUpdate", "OptimizeResult", "PlacementMetrics", "QuarterCarSetup", "RobustResult", "SeatMetrics", "SimOutput",
+        "MultiplierUpdate", "OptimizeResult", "PlacementMetrics", "Setup", "RobustResult", "SeatMetrics", "SimOutput",
         "Simulation", "Solution", "SolveResult", "TuningProblem", "TwoTMDMetrics", "WkMetrics", "Profile", "StateSpace",
         "SolverOptions", "WkParams",
-        "HalfCarDesign", "HalfCarResult", "HalfCarSetup", "LQResult", "PlantResult", "Iso8608Fit", "MeasuredProfile",
+        "LQResult", "PlantResult", "Iso8608Fit", "MeasuredProfile",
         "ProfilePSD", "Vehicle", "HalfCarBaseline")},
     **{n: _STATIC for n in ("Structure", "RobustStructure", "HarmonicStructure")},
     **{n: _BUILDER for n in ("acc", "disp", "vel", "rel", "force", "Mass", "Spring", "Damper", "Force", "Output",
@@ -391,8 +394,23 @@ GOOD = {"car": CAR, "tmd": T, "road": ROAD, "roads": ROAD, "sine": Sine(), "mu":
         "m_tmd": 66.4, "tune": ("k_tmd",), "tmds": [T]}
 FUZZ_VALUES = (None, "x", 1j, [[1, 2], [3]], -1.0, np.nan, np.inf, True, {}, (), np.ones(3))
 HEAVY = {"optimize", "robust_optimize", "baselines", "epsilon_front", "weighted_sum_front", "harmonic_optimize",
-         "quarter_car_problem", "solve", "prepare", "sweep", "half_car_problem", "optimize_half_car", "half_car_speed_sweep",
+         "problem_of", "solve", "prepare", "sweep", "speed_sweep",
          "lq_limit", "tune_device", "tune_plant", "simulate_semi_active", "half_car_baselines"}  # a bad value that is valid (a default) would start a solve
+
+
+def _public(name: str):
+    """The public callable ``name``: at the top level, else the one subpackage module that defines it."""
+    import importlib
+    import pkgutil
+
+    if name in tmdopt.__all__:
+        return getattr(tmdopt, name)
+    found = {id(getattr(mod, name)): getattr(mod, name) for mod in (
+        importlib.import_module(m.name) for m in pkgutil.walk_packages(tmdopt.__path__, "tmdopt.")
+        if not m.name.endswith("__main__") and m.name not in ("tmdopt.optimize", "tmdopt.road", "tmdopt.validate"))
+        if callable(getattr(mod, name, None))}
+    assert len(found) == 1, f"{name}: {len(found)} definitions"
+    return next(iter(found.values()))
 
 
 @pytest.mark.slow
@@ -402,7 +420,7 @@ def test_fuzz_one_bad_argument_never_gives_another_exception(name):
     succeeds (the value happens to be valid) or raises ValueError; never TypeError, AttributeError, ..."""
     import inspect
 
-    f = getattr(tmdopt, name)
+    f = _public(name)
     try:
         params = [p for p in inspect.signature(f).parameters.values() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
     except (TypeError, ValueError):

@@ -18,7 +18,8 @@ from scipy.signal import tf2ss
 
 import tmdopt
 from tmdopt.cli.optimize import main
-from tmdopt.tuning.optimize import metrics_of, optimize
+from tmdopt.tuning.optimize import optimize
+from tmdopt.models.plant import metrics_of
 
 from reference import cars, qc_relative_ss, tmd_from, tmd_ratios
 

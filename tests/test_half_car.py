@@ -19,7 +19,7 @@ from tmdopt.systems.h2 import delayed_h2_squared
 from tmdopt.models.plant import delayed_profile
 from reference import half_car_fields, scipy_delayed_variances
 import tmdopt.models.plant
-import tmdopt.tuning.half_car
+import tmdopt.tuning.optimize
 
 cars = half_car_fields.map(lambda d: HalfCar(**d))
 tmds = st.builds(HalfCarTMD, m=st.floats(10, 100), k=st.floats(1e3, 2e4), c=st.floats(50, 1500), s=st.floats(-1.5, 1.5))
@@ -155,12 +155,12 @@ def test_optimizer_matches_multistart_scipy_slsqp():
     the same bounds) by scipy SLSQP on scipy's delayed-H2 variances, from the same starts."""
     from scipy.optimize import minimize
 
-    from tmdopt.tuning.half_car import half_car_problem, optimize_half_car
+    from tmdopt.tuning.optimize import optimize, problem_of
 
     car, road, mu = HalfCar.example(), tmdopt.ISO8608("C", 20.0), 0.1
-    r = optimize_half_car(mu, car, road, starts=4)
+    r = optimize(mu, car, road, starts=4)
     assert r.feasible and r.converged
-    problem, setup = half_car_problem(mu, car, road, starts=4)
+    problem, setup = problem_of(mu, car, road, starts=4)
     W, tau = float(road.velocity_intensity), car.delay(20.0)
     passive = scipy_delayed_variances(half_car_plant(0).state_space(half_car_params(car)), tau) * W
     lo, hi = zip(*[problem.bounds[v] for v in problem.tune])
@@ -255,7 +255,7 @@ def test_speed_lives_in_the_road(own, other):
         with pytest.raises(ValueError, match="contradicts the road's own speed"):
             half_car_metrics(HalfCar(), road, speed=other)
         with pytest.raises(ValueError, match="contradicts the road's own speed"):
-            tmdopt.tuning.half_car.half_car_problem(0.1, road=road, speed=other, starts=1)
+            tmdopt.tuning.optimize.problem_of(0.1, HalfCar(), road, speed=other, starts=1)
     m = half_car_metrics(HalfCar(), road, speed=own)
     assert m == half_car_metrics(HalfCar(), road)
 
@@ -263,6 +263,18 @@ def test_speed_lives_in_the_road(own, other):
 def test_half_car_result_reports_the_speed_it_was_tuned_at():
     road = tmdopt.ISO8608("C", 20.0)
     with pytest.raises(ValueError, match="speed=30.0 contradicts"):
-        tmdopt.optimize_half_car(0.1, road=road, speed=30.0, starts=1)
-    problem, setup = tmdopt.tuning.half_car.half_car_problem(0.1, road=road, speed=20.0, starts=1)
+        tmdopt.optimize(0.1, HalfCar(), road, speed=30.0, starts=1)
+    problem, setup = tmdopt.tuning.optimize.problem_of(0.1, HalfCar(), road, speed=20.0, starts=1)
     assert setup.speed == 20.0 == float(problem.data["input"].speed)
+
+
+def test_one_result_type_carries_the_road_and_speed_of_the_tuning():
+    """Every family's tuning returns the same OptimizeResult; its speed and delay come from the problem."""
+    car = HalfCar()
+    r = tmdopt.optimize(0.1, car, tmdopt.ISO8608("C", 30.0), starts=2)
+    q = tmdopt.optimize(0.2, None, tmdopt.ISO8608("C", 30.0), starts=2)
+    assert type(r) is type(q) is tmdopt.OptimizeResult and r._fields == q._fields
+    assert (r.family, q.family) == ("half_car", "quarter_car")
+    assert r.speed == q.speed == 30.0 and r.road.speed == 30.0
+    assert r.delay == pytest.approx((car.a + car.b) / 30.0) and q.delay is None
+    assert set(r.design.metrics) == set(HALF_CAR_METRICS) and "stroke" not in r.passive.metrics

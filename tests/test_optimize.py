@@ -15,7 +15,11 @@ from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 
 import tmdopt
-from tmdopt.tuning.optimize import Constraint, default_bounds, metrics_of, optimize, start_points
+from tmdopt.models.families import quarter_car_default_bounds as default_bounds
+from tmdopt.models.families import quarter_car_start_points as start_points
+from tmdopt.tuning.optimize import optimize
+from tmdopt.tuning.spec import Constraint
+from tmdopt.models.plant import metrics_of
 
 from reference import cars, qc_mck, qc_relative_ss
 

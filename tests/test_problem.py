@@ -15,7 +15,7 @@ from scipy.linalg import solve_continuous_lyapunov
 
 import tmdopt
 from tmdopt.tuning import problem as P
-from tmdopt.tuning import quarter_car as QC
+from tmdopt.models import families as QC
 from tmdopt.tuning import spec as SP
 import tmdopt.devices.half_car
 import tmdopt.models.comfort
@@ -37,7 +37,7 @@ def _scipy_rms(ss, intensity):
 
 
 def test_bounds_none_default_and_mapping():
-    d = QC.default_bounds(CAR, 66.4)
+    d = QC.quarter_car_default_bounds(CAR, 66.4)
     tune = ("k_tmd", "c_tmd")
     assert SP.resolve_bounds(None, tune, d) == SP.resolve_bounds("default", tune, d) == {v: d[v] for v in tune}
     got = SP.resolve_bounds({"k_tmd": None}, tune, d)
@@ -56,7 +56,7 @@ def test_bounds_none_default_and_mapping():
 ])
 def test_bad_bounds_named(bounds, match):
     with pytest.raises(ValueError, match=match):
-        SP.resolve_bounds(bounds, ("k_tmd", "c_tmd"), QC.default_bounds(CAR, 66.4))
+        SP.resolve_bounds(bounds, ("k_tmd", "c_tmd"), QC.quarter_car_default_bounds(CAR, 66.4))
 
 
 def test_every_front_end_validates_bounds_the_same():

@@ -24,7 +24,7 @@ import tmdopt.models.presets
 import tmdopt.models.quarter_car
 import tmdopt.studies.pareto
 import tmdopt.systems.discretization
-import tmdopt.tuning.half_car
+import tmdopt.models.families
 import tmdopt.tuning.problem
 
 CAR = QuarterCar.paper()
@@ -261,7 +261,7 @@ def test_paper_tmd_never_overflows_into_a_traceback(mu):
     lambda: tmdopt.simulate(CAR, T, Sine(), dt=1e-12, duration=1.0),
     lambda: tmdopt.random_profile(jax.random.PRNGKey(0), ROAD, length=1e12),
     lambda: tmdopt.random_profile(jax.random.PRNGKey(0), ROAD, length=400.0, num=10**6),
-    lambda: tmdopt.tuning.quarter_car.start_points(10**8, CAR, 66.4, ("k_tmd", "c_tmd")),
+    lambda: tmdopt.models.families.quarter_car_start_points(10**8, CAR, 66.4, ("k_tmd", "c_tmd")),
     lambda: tmdopt.simulate(CAR, T._replace(k=jnp.ones(10**5)), jnp.zeros(10**4), history=True),
     lambda: tmdopt.studies.pareto.nondominated(np.zeros((10**6, 2))),
 ])
@@ -273,7 +273,7 @@ def test_unbounded_requests_are_refused_quickly_stating_the_limit(call):
 
 
 def test_start_points_halton_equals_the_digit_by_digit_definition():
-    X = tmdopt.tuning.quarter_car.start_points(40, CAR, 66.4, ("k_tmd", "c_tmd", "ks", "cb"), include_formula=False)
+    X = tmdopt.models.families.quarter_car_start_points(40, CAR, 66.4, ("k_tmd", "c_tmd", "ks", "cb"), include_formula=False)
 
     def radical_inverse(i, p):
         f, r = 1.0, 0.0
@@ -303,11 +303,11 @@ def test_halton_every_column_is_the_radical_inverse_up_to_16_dims():
         return r
 
     primes = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)
-    h = tmdopt.tuning.starts.halton(30, 16, 0)
+    h = tmdopt.core.sequences.halton(30, 16, 0)
     np.testing.assert_allclose(h, [[radical_inverse(i + 1, p) for p in primes] for i in range(30)], rtol=0, atol=1e-15)
-    X = tmdopt.tuning.half_car.half_car_start_points(20, tmdopt.HalfCar(), 66.4, tmdopt.tuning.half_car.HALF_CAR_VARIABLES)
+    X = tmdopt.models.families.half_car_start_points(20, tmdopt.HalfCar(), 66.4, tmdopt.models.families.HALF_CAR_VARIABLES)
     car = tmdopt.HalfCar()
-    ratio = X[1:, 3:] / np.array([getattr(car, v) for v in tmdopt.tuning.half_car.HALF_CAR_VARIABLES[3:]])
+    ratio = X[1:, 3:] / np.array([getattr(car, v) for v in tmdopt.models.families.HALF_CAR_VARIABLES[3:]])
     assert np.all((ratio > 0.5) & (ratio < 2.0)) and np.all(np.std(np.log(ratio), axis=0) > 0.1)
 
 

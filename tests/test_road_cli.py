@@ -105,7 +105,7 @@ def test_optimize_road_file_rejects_before_work(tmp_path, capsys):
 @pytest.mark.slow
 def test_optimize_road_file_both_ways(tmp_path, capsys):
     from tmdopt.cli.optimize import main as opt_main
-    from tmdopt.tuning.optimize import metrics_of
+    from tmdopt.models.plant import metrics_of
     from tmdopt.roads.measured import time_profile
     from tmdopt.models.quarter_car import QuarterCar
 

@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt.models.half_car import HalfCar, HalfCarTMD, half_car_params, half_car_plant
-from tmdopt.tuning.half_car import half_car_problem, optimize_half_car
+from tmdopt.tuning.optimize import optimize, problem_of
 from tmdopt.models.plant import metric_vector
 from tmdopt.roads.psd import ISO8608
 
@@ -75,12 +75,12 @@ def _tuning_row(starts: int) -> dict:
 
     car, road, mu = HalfCar.example(), ISO8608("C", 20.0), 0.1
     t0 = time.perf_counter()
-    r = optimize_half_car(mu, car, road, starts=starts)
+    r = optimize(mu, car, road, starts=starts)
     first = time.perf_counter() - t0
     t0 = time.perf_counter()
-    r = optimize_half_car(mu, car, road, starts=starts)
+    r = optimize(mu, car, road, starts=starts)
     run = time.perf_counter() - t0
-    problem, setup = half_car_problem(mu, car, road, starts=starts)
+    problem, setup = problem_of(mu, car, road, starts=starts)
     W, tau = float(road.velocity_intensity), car.delay(20.0)
     ss_of = jax.jit(half_car_plant(1).state_space)
     passive = _scipy_variances(jax.jit(half_car_plant(0).state_space)(half_car_params(car)), tau, W)

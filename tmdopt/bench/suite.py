@@ -59,6 +59,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import tmdopt
+from tmdopt.models.families import quarter_car_default_bounds
 from tmdopt.models.quarter_car import TMD, quarter_car_state_space
 from tmdopt.bench.common import (
     random_designs,
@@ -353,7 +354,7 @@ def bench_optimize(start_counts, repeats: int, log) -> dict:
         if peer is not None:
             passive = np.array([r.passive.metrics[m] for m in ("acc", "sws", "dtl")])
             x0 = np.asarray(r.starts["x0"])
-            res, t_s = _slsqp(peer, x0, opt.default_bounds(CAR, M_TMD), passive)
+            res, t_s = _slsqp(peer, x0, quarter_car_default_bounds(CAR, M_TMD), passive)
             feas = [x for x in res if x["feasible"]]
             best = min(feas, key=lambda x: x["objective"]) if feas else None
             row["slsqp"] = {"run_s": t_s, "best_objective": best and best["objective"],

@@ -12,8 +12,9 @@ from tmdopt.cli.common import (CliError, check_distinct_outputs, check_writable,
                                road_from_args, vehicle_input)
 from tmdopt.models.half_car import HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar
 from tmdopt.devices.half_car import half_car_baselines, half_car_baselines_json, half_car_feasible, parse_half_car_baselines
-from tmdopt.tuning.half_car import (HALF_CAR_CONSTRAINTS, HALF_CAR_VARIABLES, half_car_default_bounds,
-                                    optimize_half_car)
+from tmdopt.models.families import HALF_CAR, HALF_CAR_VARIABLES, half_car_default_bounds
+from tmdopt.tuning.optimize import optimize
+from tmdopt.tuning.spec import passive_constraints
 from tmdopt.tuning.spec import Constraint, canonical_tune, parse_objective
 from tmdopt.devices.baselines import share_of_limit
 from tmdopt.reports.report import SCHEMA, fmt, undetermined_text
@@ -42,7 +43,7 @@ def _checked(args) -> dict:
         raise CliError("--model half_car: --road-file is not supported yet (quarter car only)")
     tune = option("--tune", canonical_tune, args.tune or ",".join(DEFAULT_TUNE), True, HALF_CAR_VARIABLES)
     option("--objective", parse_objective, args.objective, HALF_CAR_METRICS)
-    cons_txt = args.constraint if args.constraint is not None else [str(c) for c in HALF_CAR_CONSTRAINTS]
+    cons_txt = args.constraint if args.constraint is not None else [str(c) for c in passive_constraints(HALF_CAR)]
     if any(c.strip().lower() == "none" for c in cons_txt):
         if len(cons_txt) > 1:
             raise CliError(f"--constraint: 'none' cannot be combined with others, got {cons_txt!r}")
@@ -153,10 +154,10 @@ def body(args) -> int:
     car = args.vehicle.half_car if args.vehicle.half_car is not None else HalfCar.example()
     kw = dict(tune=a["tune"], objective=args.objective, constraints=a["constraints"], bounds=a["bounds"] or None,
               starts=args.starts, seed=args.seed)
-    r = option("--bound", optimize_half_car, args.mu, car, a["road"], **kw)
+    r = option("--bound", optimize, args.mu, car, a["road"], **kw)
     sweep = []
     for v in a["speeds"]:
-        sweep.append(optimize_half_car(args.mu, car, a["road"]._replace(speed=v), **kw))
+        sweep.append(optimize(args.mu, car, a["road"]._replace(speed=v), **kw))
     bases = half_car_baselines(args.mu, car, a["road"], which=a["which"], objective=args.objective,
                                constraints=a["constraints"], starts=args.starts, seed=args.seed, result=r) if a["which"] else {}
     m_tmd = args.mu * car.mb

@@ -14,9 +14,11 @@ from tmdopt.cli.half_car import body as half_car_body
 from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json, profile_text
 from tmdopt.roads.measured import time_profile
 from tmdopt.models.quarter_car import TMD, QuarterCar
-from tmdopt.tuning.optimize import metrics_of, optimize
+from tmdopt.tuning.optimize import optimize
+from tmdopt.models.plant import metrics_of
 from tmdopt.tuning.problem import profile_step_limit
-from tmdopt.tuning.quarter_car import default_bounds, quarter_car_problem
+from tmdopt.models.families import quarter_car_default_bounds
+from tmdopt.tuning.optimize import problem_of
 from tmdopt.tuning.starts import MAX_STARTS
 from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS, Constraint, canonical_tune, parse_objective, resolve_bounds
 from tmdopt.models.plant import METRICS, UNITS
@@ -56,7 +58,7 @@ def parser() -> argparse.ArgumentParser:
                     help="METRIC<=BOUND, repeatable; BOUND a number (SI), 'passive' or 'F*passive'; 'none' for none "
                     "(default: sws<=passive and dtl<=passive)")
     ap.add_argument("--bound", action="append", default=[], help="NAME=LO:HI box bound in SI units, repeatable "
-                    "(default: tmdopt.tuning.quarter_car.default_bounds)")
+                    "(default: tmdopt.models.families.quarter_car_default_bounds)")
     add_road_options(ap, sine=True)
     add_profile_options(ap, file_option=True)
     ap.add_argument("--td-starts", type=int, default=8, help="--road-file: starts of the time-domain tuning (default 8)")
@@ -112,7 +114,7 @@ def _checked_args(args) -> dict:
     if extra:
         raise CliError(f"--bound: {extra[0]!r} is not tuned (--tune {','.join(tune)})")
     car = QuarterCar.paper()
-    option("--bound", resolve_bounds, bounds, tune, default_bounds(car, args.mu * float(car.mb)))
+    option("--bound", resolve_bounds, bounds, tune, quarter_car_default_bounds(car, args.mu * float(car.mb)))
     road, road_txt = road_from_args(args)
     if args.json not in (None, "-"):
         check_writable("--json", args.json)
@@ -161,7 +163,7 @@ def _checked_road_file(args, constraints) -> dict:
 def _td_step_limit(args, constraints, road) -> float:
     """The largest time step the time-domain tuning's box allows (:func:`tmdopt.tuning.problem.profile_step_limit`)."""
     tune = canonical_tune(args.tune or "k_tmd,c_tmd", True)
-    problem, _ = quarter_car_problem(args.mu, args.vehicle.car, road, tune=tune, constraints=constraints,
+    problem, _ = problem_of(args.mu, args.vehicle.car, road, tune=tune, constraints=constraints,
                                      bounds=dict(parse_bound(b) for b in args.bound) or None, starts=args.td_starts,
                                      seed=args.seed)
     params = {k: float(v) for k, v in problem.data["params"].items()}
@@ -238,7 +240,7 @@ def _json(args, a: dict, s: dict) -> dict:
     r, car, tune, bnd = s["r"], s["car"], a["tune"], a["bounds"]
     config = {
         "mu": args.mu, "tune": list(tune), "objective": args.objective, "constraints": [str(c) for c in a["constraints"]],
-        "bounds": {v: list(default_bounds(car, args.mu * float(car.mb))[v]) if v not in bnd else list(bnd[v]) for v in tune},
+        "bounds": {v: list(quarter_car_default_bounds(car, args.mu * float(car.mb))[v]) if v not in bnd else list(bnd[v]) for v in tune},
         "input": args.input, "road_class": args.road_class.upper(), "speed": args.speed, "sine_amp": args.sine_amp,
         "sine_freq": args.sine_freq, "starts": args.starts, "seed": args.seed, "car": {k: float(v) for k, v in car._asdict().items()},
         "gd0": args.gd0, "waviness": args.waviness, "road_file": args.road_file, "vehicle": vehicle_json(args.vehicle),

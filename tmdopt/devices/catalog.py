@@ -54,7 +54,7 @@ from tmdopt.systems.builder import GROUND, Damper, Inerter, Model, StateSpace, r
 from tmdopt.core import checks
 from tmdopt.models.quarter_car import QuarterCar, quarter_car_model, quarter_car_outputs
 from tmdopt.tuning.plants import PlantResult, tune_plant
-from tmdopt.tuning.quarter_car import default_bounds
+from tmdopt.models.families import quarter_car_default_bounds
 from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS
 from tmdopt.models.plant import Plant
 from tmdopt.tuning.solver import SolverOptions
@@ -153,11 +153,11 @@ def device_params(name: str, car: QuarterCar, mu: float = 0.2, **values) -> dict
 
 
 def device_bounds(name: str, car: QuarterCar, mu: float = 0.2) -> dict:
-    """Box bounds of the tuned names: ks, cb, k_tmd, c_tmd as :func:`tmdopt.tuning.quarter_car.default_bounds`;
+    """Box bounds of the tuned names: ks, cb, k_tmd, c_tmd as :func:`tmdopt.models.families.quarter_car_default_bounds`;
     inertances [:data:`B_MIN`, 5 M_b] kg (the series inerter [0.1, 5 M_b] kg: below, its joint mode c_ser/b_ser is
     too stiff for the Gramian); c_sky and c_ser [1e-3, 20] × 2 sqrt(K_s M_b) N·s/m."""
     _check(name, car, mu)
-    d = default_bounds(car, float(mu) * float(car.mb))
+    d = quarter_car_default_bounds(car, float(mu) * float(car.mb))
     c_crit = 2.0 * math.sqrt(float(car.ks) * float(car.mb))
     d.update(b_isd=(B_MIN, 5.0 * float(car.mb)), b_tmdi=(B_MIN, 5.0 * float(car.mb)), c_sky=(1e-3 * c_crit, 20.0 * c_crit),
              b_ser=(0.1, 5.0 * float(car.mb)), c_ser=(1e-3 * c_crit, 20.0 * c_crit))

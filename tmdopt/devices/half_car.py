@@ -3,7 +3,7 @@
 The half-car counterpart of :mod:`tmdopt.devices.baselines` (quarter car): the same question, the same
 constrained problem (:func:`tmdopt.tuning.plants.tune_plant` against the passive half car), the same
 units. Every row minimises the seat's RMS acceleration (or the given objective) with front and
-rear SWS and DTL no worse than the passive half car (:data:`~tmdopt.tuning.half_car.HALF_CAR_CONSTRAINTS`),
+rear SWS and DTL no worse than the passive half car (:data:`~tmdopt.models.families.HALF_CAR`'s ``constraints``),
 exactly (H2 with the delay, :func:`tmdopt.systems.h2.delayed_h2_squared`).
 
 Rows (:data:`HALF_CAR_BASELINES`):
@@ -12,7 +12,7 @@ Rows (:data:`HALF_CAR_BASELINES`):
     No TMD; the four suspension values ``ks_front``, ``ks_rear``, ``cb_front``, ``cb_rear`` retuned.
 ``tmd_retune``
     The TMD (stiffness, damping, position) and the four suspension values together
-    (:func:`tmdopt.tuning.half_car.optimize_half_car` with every variable).
+    (:func:`tmdopt.optimize` with every variable).
 ``isd``
     A parallel inerter per axle (``b_isd_front``, ``b_isd_rear``, kg, between the body's axle point
     and the wheel) with the four suspension values: six tuned. At b → 0 it is the passive car: with
@@ -66,8 +66,10 @@ from tmdopt.tuning.optimize import status_text
 from tmdopt.systems.builder import GROUND, Damper, Force, Inerter, Model, StateSpace, replace
 from tmdopt.devices.catalog import B_MIN
 from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_model, half_car_outputs, half_car_params, half_car_plant
-from tmdopt.tuning.half_car import (HALF_CAR_CONSTRAINTS, HALF_CAR_OPTIONS, HALF_CAR_VARIABLES, HalfCarResult,
-                                    half_car_default_bounds, heave_equivalent, optimize_half_car)
+from tmdopt.models.families import HALF_CAR, HALF_CAR_VARIABLES, half_car_default_bounds, heave_equivalent
+from tmdopt.tuning.optimize import OptimizeResult, optimize
+from tmdopt.tuning.solver import SolverOptions
+from tmdopt.tuning.spec import passive_constraints
 from tmdopt.tuning.plants import PlantResult, tune_plant
 from tmdopt.tuning.starts import box_start_points
 from tmdopt.tuning.spec import Constraint, constraint_margins, parse_constraints, parse_objective
@@ -279,7 +281,7 @@ def half_car_lq_params(car: HalfCar, reference: dict, **weights) -> dict:
 
 def half_car_device_bounds(name: str, car: HalfCar, m_tmd: float | None = None) -> dict:
     """Box bounds of the tuned names: suspension ¼–4× the car's values, k_tmd and c_tmd as
-    :func:`~tmdopt.tuning.half_car.half_car_default_bounds` for a TMD of ``m_tmd`` kg (default 10 % of
+    :func:`~tmdopt.models.families.half_car_default_bounds` for a TMD of ``m_tmd`` kg (default 10 % of
     mb); inertances [:data:`~tmdopt.devices.catalog.B_MIN`, 5 mb] kg (the series inerters [0.1, 5 mb] kg, as the
     quarter car's); skyhook and series dampers [1e-3, 20] × the axle's critical damping
     2 sqrt(K_s · mb/2) N·s/m; LQ weights :data:`HALF_CAR_LQ_BOUNDS`."""
@@ -316,7 +318,7 @@ class HalfCarBaseline(NamedTuple):
         margin: ``{str(constraint): metric / bound - 1}``.
         share: share of the LQ limit's improvement of the seat acceleration
             (:func:`tmdopt.devices.baselines.share_of_limit`; NaN without the ``lq`` row).
-        result: the :class:`~tmdopt.tuning.plants.PlantResult` or :class:`~tmdopt.tuning.half_car.HalfCarResult`.
+        result: the :class:`~tmdopt.tuning.plants.PlantResult` or :class:`~tmdopt.tuning.optimize.OptimizeResult`.
         gain: the LQ rows' (2, n) state-feedback gain, N per state unit (None otherwise).
     """
 
@@ -334,7 +336,7 @@ class HalfCarBaseline(NamedTuple):
 
 def half_car_feasible(metrics: dict, constraints) -> tuple:
     """``(feasible, {str(constraint): metric / bound - 1})`` of a half-car design's RMS ``metrics`` against
-    ``((Constraint, absolute bound), ...)`` (a :class:`~tmdopt.tuning.half_car.HalfCarResult`'s ``constraints``):
+    ``((Constraint, absolute bound), ...)`` (a :class:`~tmdopt.tuning.optimize.OptimizeResult`'s ``constraints``):
     the one rule of :func:`tmdopt.tuning.spec.constraint_margins` (every bound met to the solver's
     ``feas_tol`` relative, every margin finite), as :func:`tmdopt.tuning.optimize.feasible_against` applies it.
 
@@ -359,7 +361,7 @@ def _tune_device(name, car, road, objective, constraints, starts, seed, passive_
         first = {**params, **{k: bounds[k][0] for k in tune}, **retune.params}
     X0 = box_start_points(starts, tune, bounds, seed, first)
     return tune_plant(plant, params, road, reference=passive_ref, tune=tune, bounds=bounds, objective=objective,
-                      constraints=constraints, x0=X0, options=HALF_CAR_OPTIONS)
+                      constraints=constraints, x0=X0, options=SolverOptions(**HALF_CAR.solver))
 
 
 def _lq(car, road, constraints, starts, seed, passive_ref) -> PlantResult:
@@ -367,7 +369,7 @@ def _lq(car, road, constraints, starts, seed, passive_ref) -> PlantResult:
     params = half_car_lq_params(car, passive)
     return tune_plant(half_car_device_plant("lq"), params, road, reference=passive_ref, tune=HALF_CAR_LQ_VARIABLES,
                       bounds=HALF_CAR_LQ_BOUNDS, objective="acc", constraints=constraints, starts=starts, seed=seed,
-                      options=HALF_CAR_OPTIONS)
+                      options=SolverOptions(**HALF_CAR.solver))
 
 
 def _check_args(mu, car, road, objective, constraints, result):
@@ -383,24 +385,24 @@ def _check_args(mu, car, road, objective, constraints, result):
     if "stroke" in weights:
         raise ValueError(f"objective: the half-car baselines have no TMD stroke (a passive car has none), got {objective!r}")
     parse_constraints(constraints, HALF_CAR_METRICS)
-    if result is not None and not isinstance(result, HalfCarResult):
-        raise ValueError(f"result must be a HalfCarResult (from optimize_half_car), got {type(result).__name__}")
+    if result is not None and not isinstance(result, OptimizeResult):
+        raise ValueError(f"result must be an OptimizeResult (from tmdopt.optimize), got {type(result).__name__}")
     return car, road, weights
 
 
 def half_car_baselines(mu: float = 0.1, car: HalfCar | None = None, road=None, *, which=HALF_CAR_BASELINES,
-                       objective="acc", constraints=HALF_CAR_CONSTRAINTS, starts: int = 16, seed: int = 0,
-                       result: HalfCarResult | None = None) -> dict:
+                       objective="acc", constraints=passive_constraints(HALF_CAR), starts: int = 16, seed: int = 0,
+                       result: OptimizeResult | None = None) -> dict:
     """The half car's baselines for a TMD of mass ratio ``mu`` under the TMD problem's constraints.
 
     Args:
         mu: TMD mass / body mass (> 0; sets ``tmd_retune`` and ``lq_mass``). car: :class:`~tmdopt.models.half_car.HalfCar`
             (default the example). road: a waviness-2 RoadPSD (default ISO 8608 class C at 20 m/s).
         which: names (:func:`parse_half_car_baselines` accepts text).
-        objective: as :func:`~tmdopt.tuning.half_car.optimize_half_car` (no stroke); the ``lq`` rows
+        objective: as :func:`~tmdopt.optimize` (no stroke); the ``lq`` rows
             always minimise the seat acceleration ``acc``. constraints: the TMD problem's.
         starts, seed: multi-starts of each tuning.
-        result: the TMD's :class:`~tmdopt.tuning.half_car.HalfCarResult` if already solved (its absolute
+        result: the TMD's :class:`~tmdopt.tuning.optimize.OptimizeResult` if already solved (its absolute
             constraint bounds are reused); otherwise it is solved here (k, c, s tuned).
 
     Returns:
@@ -414,14 +416,14 @@ def half_car_baselines(mu: float = 0.1, car: HalfCar | None = None, road=None, *
     car, road, weights = _check_args(mu, car, road, objective, constraints, result)
     checks.integer("starts", starts, 1)
     if result is None:
-        result = optimize_half_car(mu, car, road, objective=objective, constraints=constraints, starts=starts, seed=seed)
+        result = optimize(mu, car, road, objective=objective, constraints=constraints, starts=starts, seed=seed)
     passive_ref = (half_car_plant(0), half_car_params(car))
     cons = tuple(c for c, _ in result.constraints)
     out = {}
     for name in which:
         gain = None
         if name == "tmd_retune":
-            r = optimize_half_car(mu, car, road, tune=HALF_CAR_VARIABLES, objective=objective, constraints=cons,
+            r = optimize(mu, car, road, tune=HALF_CAR_VARIABLES, objective=objective, constraints=cons,
                                   starts=starts, seed=seed)
             metrics, params = dict(r.design.metrics), dict(r.params)
         elif name in ("lq", "lq_mass"):

@@ -62,7 +62,8 @@ from typing import Mapping, NamedTuple
 
 from tmdopt.models.half_car import HalfCar
 from tmdopt.models.quarter_car import QuarterCar
-from tmdopt.tuning.spec import VARIABLES, Constraint, canonical_tune, parse_objective
+from tmdopt.models.families import QUARTER_CAR_VARIABLES
+from tmdopt.tuning.spec import Constraint, canonical_tune, parse_objective
 from tmdopt.roads.psd import ISO8608_GD0
 
 __all__ = ["SCHEMA_KEYS", "Vehicle", "apply_overrides", "load_vehicle", "parse_vehicle", "vehicle_json",
@@ -304,8 +305,8 @@ def _bounds(ck: _Checker, v) -> dict:
     out = {}
     for name, b in v.items():
         shown = f"study.bounds.{name}"
-        if name not in VARIABLES:
-            ck.fail("study", name, f"bounds name must be one of {', '.join(VARIABLES)}", shown)
+        if name not in QUARTER_CAR_VARIABLES:
+            ck.fail("study", name, f"bounds name must be one of {', '.join(QUARTER_CAR_VARIABLES)}", shown)
         if not isinstance(b, list) or len(b) != 2:
             ck.fail("study", name, f"bound must be [lo, hi], got {b!r}", shown)
         lo, hi = (ck.number("study", name, x, shown=shown) for x in b)

@@ -24,11 +24,12 @@ from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_model, quarte
 from tmdopt.roads.profiles import DEFAULT_BAND
 from tmdopt.roads.psd import RoadPSD, Sine
 from tmdopt.systems.simulate import simulate_ss
+from tmdopt.models.quarter_car import check_design
 
 __all__ = [
-    "METRICS", "UNITS", "SCALE_AS", "excitation_of", "Plant", "quarter_car_plant", "delayed_profile", "road_inputs",
-    "SPECTRAL_POINTS", "spectral_band", "road_transmissibility", "metric_vector", "quarter_car_metric_vector",
-    "metrics_dict", "check_speed",
+    "check_speed", "delayed_profile", "excitation_of", "metric_vector", "METRICS", "metrics_dict", "metrics_of",
+    "Plant", "quarter_car_metric_vector", "quarter_car_plant", "road_inputs", "road_transmissibility",
+    "SCALE_AS", "spectral_band", "SPECTRAL_POINTS", "UNITS",
 ]
 
 
@@ -350,3 +351,39 @@ def check_speed(road, speed) -> None:
     if given != own:
         raise ValueError(f"speed={speed!r} contradicts the road's own speed {own:g} m/s (a RoadPSD carries its speed: "
                          f"pass the road at {given:g} m/s instead, e.g. road._replace(speed={given:g}))")
+
+
+@functools.partial(jax.jit, static_argnums=(0, 4, 5, 6))
+def _metrics_jit(excitation, car, tmd, inp, dt=0.0, t_start=0.0, wk_acc=False, band=None):
+    return quarter_car_metric_vector(car, tmd, excitation, inp, dt, t_start, wk_acc, band)
+
+
+def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk: bool = False, band=None) -> dict:
+    """RMS metrics of one design on ``road`` (RoadPSD / Sine / tmdopt.roads.profiles.Profile), as floats.
+
+    For a Profile the RMS is over samples with ``t >= t_start`` (:func:`tmdopt.simulate_ss`);
+    the TMD stroke is not simulated there (reported NaN: unavailable). For a RoadPSD of waviness ≠ 2 the RMS is
+    band-limited, over ``band`` Hz (default :func:`tmdopt.models.plant.spectral_band`).
+
+    Args:
+        wk: also compute ``"wk_acc"``, the ISO 2631-1 Wk-weighted body acceleration a_w
+            (random road: exact H2 of the Wk-augmented model; sine: steady state;
+            not available for a Profile).
+
+    Returns:
+        ``{"acc": m/s², "sws": m, "dtl": N, "stroke": m[, "wk_acc": m/s²]}`` (stroke 0
+        without TMD; inf everywhere for an unstable design).
+    """
+    check_design(car, tmd)
+    exc = excitation_of(road)
+    if exc == "profile":
+        if wk:
+            raise ValueError("wk_acc is not available for a Profile (use tmdopt.models.comfort.wk_road_response)")
+        v = np.array(_metrics_jit(exc, car, tmd, road.x0, float(road.dt), float(t_start)))
+        if tmd is not None:
+            v[METRICS.index("stroke")] = np.nan  # not simulated: unavailable, not 0
+    elif exc == "spectral":
+        v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk), np.asarray(spectral_band(road, band))))
+    else:
+        v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk)))
+    return metrics_dict(v, bool(wk))

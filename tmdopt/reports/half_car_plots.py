@@ -9,7 +9,7 @@ import numpy as np
 
 from tmdopt.core.fileio import save_figure
 from tmdopt.models.half_car import half_car_response
-import tmdopt.tuning.half_car
+
 
 __all__ = ["PLOTTED", "plot_speed_sweep", "plot_transmissibility"]
 
@@ -54,7 +54,7 @@ def plot_transmissibility(path: str, designs, speed: float, f=None) -> None:
 
 
 def plot_speed_sweep(path: str, results) -> None:
-    """Best TMD position, frequency and seat-acceleration gain against speed (:func:`tmdopt.tuning.half_car.half_car_speed_sweep`)."""
+    """Best TMD position, frequency and seat-acceleration gain against speed (:func:`tmdopt.tuning.optimize.speed_sweep`)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

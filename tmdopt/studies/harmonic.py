@@ -38,7 +38,7 @@ from tmdopt.systems.h2 import is_stable
 from tmdopt.models.quarter_car import TMD, QuarterCar, check_design, quarter_car_state_space
 from tmdopt.tuning.optimize import Design
 from tmdopt.tuning.problem import Structure, finalize, pick_best
-from tmdopt.tuning.quarter_car import design_of, quarter_car_problem
+from tmdopt.tuning.optimize import design_of, problem_of
 from tmdopt.models.plant import METRICS, excitation_of
 from tmdopt.roads.psd import ISO8608, Sine
 from tmdopt.tuning.solver import SolverOptions, constrained_minimize
@@ -195,7 +195,7 @@ def harmonic_optimize(
     road = Sine(0.06, float(freq_hz)) if road is None else road
     if excitation_of(road) == "profile":
         raise ValueError("harmonic_optimize constraints need a RoadPSD or Sine road")
-    problem, setup = quarter_car_problem(mu, car, road, tune=tune, constraints=constraints or (), bounds=bounds,
+    problem, setup = problem_of(mu, car, road, tune=tune, constraints=constraints or (), bounds=bounds,
                                          starts=starts, seed=seed, rigid_mass=False)
     car, form = setup.car, setup.formula
     base = problem.structure

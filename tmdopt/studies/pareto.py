@@ -30,9 +30,9 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.models.quarter_car import QuarterCar
-from tmdopt.tuning.optimize import metrics_of
+from tmdopt.models.plant import metrics_of
 from tmdopt.tuning.problem import finalize
-from tmdopt.tuning.quarter_car import quarter_car_problem
+from tmdopt.tuning.optimize import problem_of
 from tmdopt.tuning.spec import Constraint
 from tmdopt.models.plant import METRICS, excitation_of, metrics_dict
 from tmdopt.roads.psd import ISO8608
@@ -113,7 +113,7 @@ def _setup(mu, car, road, tune, bounds, starts, seed, constrained):
     if excitation_of(road) == "profile":
         raise ValueError("Pareto fronts support a RoadPSD or Sine road, not a Profile")
     checks.positive("mu", mu)
-    problem, setup = quarter_car_problem(mu, car, road, tune=tune, constraints=[Constraint(c) for c in constrained],
+    problem, setup = problem_of(mu, car, road, tune=tune, constraints=[Constraint(c) for c in constrained],
                                          bounds=bounds, starts=starts, seed=seed, rigid_mass=False)
     data, passive = finalize(problem)  # the passive normalisation; bounds are set per row
     formula = metrics_of(setup.car, setup.formula, road)

@@ -42,7 +42,7 @@ from tmdopt.core import checks
 from tmdopt.models.quarter_car import TMD, QuarterCar
 from tmdopt.tuning.optimize import Design
 from tmdopt.tuning.problem import Structure, pick_best
-from tmdopt.tuning.quarter_car import design_of, quarter_car_problem
+from tmdopt.tuning.optimize import design_of, problem_of
 from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS
 from tmdopt.models.plant import METRICS, excitation_of, quarter_car_metric_vector
 from tmdopt.roads.psd import ISO8608
@@ -235,7 +235,7 @@ def robust_optimize(
     if mode not in ("mean", "worst"):
         raise ValueError(f"mode must be 'mean' or 'worst', got {mode!r}")
     checks.positive("mu", mu, scalar=True)
-    problem, setup = quarter_car_problem(mu, car, road, tune=tune, objective=objective, constraints=constraints,
+    problem, setup = problem_of(mu, car, road, tune=tune, objective=objective, constraints=constraints,
                                          bounds=bounds, starts=starts, seed=seed, x0=x0, rigid_mass=False)
     car = setup.car
     mbs, pw = _samples(car, payload, samples, masses, pweights)

@@ -1,17 +1,19 @@
-"""Constrained gradient tuning of the TMD and the suspension of the quarter car, multi-start, in one jit.
+"""Constrained gradient tuning of any vehicle family's device and suspension, multi-start, in one jit.
 
-:func:`optimize` is the front end of the quarter-car tuning problem
-(:func:`tmdopt.tuning.quarter_car.quarter_car_problem`) solved by the generic augmented-Lagrangian /
-L-BFGS solver (:func:`tmdopt.tuning.solver.constrained_minimize`):
+:func:`optimize` is the one front end of every family's tuning problem (:func:`problem_of`: the
+family's own part comes from :mod:`tmdopt.models.families`), solved by the generic augmented-Lagrangian /
+L-BFGS solver (:func:`tmdopt.tuning.solver.constrained_minimize`), and :class:`OptimizeResult` the one
+result type, the same fields for every family:
 
-* decision variables: any subset of ``{k_tmd, c_tmd, ks, cb}`` (N/m, N·s/m), optimised in log
-  space inside box bounds (:func:`tmdopt.tuning.quarter_car.default_bounds`);
-* objective: a weighted sum ``Σ w_i m_i / s_i`` of RMS metrics (acc, sws, dtl, stroke,
-  wk_acc), each divided by the passive car's value (the stroke by the passive SWS) on the same
-  input: a :class:`~tmdopt.roads.psd.RoadPSD` (exact H2), a :class:`~tmdopt.roads.psd.Sine` (steady
-  state) or a :class:`tmdopt.roads.profiles.Profile` (time-domain RMS through the simulator);
-* constraints ``metric <= bound`` (:class:`~tmdopt.tuning.spec.Constraint`), by default SWS and
-  DTL no worse than passive.
+* decision variables: any subset of the family's variables (quarter car ``{k_tmd, c_tmd, ks, cb}``;
+  half car also the TMD's position ``s_tmd`` and the axles' suspension), optimised in log space
+  (positions on a linear scale) inside box bounds (the family's defaults);
+* objective: a weighted sum ``Σ w_i m_i / s_i`` of RMS metrics, each divided by the passive car's
+  value (the stroke by the passive SWS) on the same input: a :class:`~tmdopt.roads.psd.RoadPSD`
+  (exact H2, with the wheelbase delay where there is one), a :class:`~tmdopt.roads.psd.Sine`
+  (steady state) or a :class:`tmdopt.roads.profiles.Profile` (time-domain RMS through the simulator);
+* constraints ``metric <= bound`` (:class:`~tmdopt.tuning.spec.Constraint`), by default the
+  family's (quarter car: SWS and DTL; half car: front and rear SWS and DTL) no worse than passive.
 
 The whole solve is ``vmap``-ed over the starts and compiled once per problem *structure*
 (which variables, which metrics, which input kind); the numbers are arguments.
@@ -29,33 +31,29 @@ What the optimiser finds on the paper's car (μ = 0.2, ISO C, 20 m/s, H2)
   (≈ 1.36 Hz, ζ ≈ 0.35, acc −6.9 %, SWS inactive) also exists.
 * Default bounds keep the TMD between 0.1 Hz and 30 Hz (above 30 Hz it is a rigid added mass
   for every mode of the quarter car); results on a bound are flagged (``at_bound``).
-
-CLI
----
-``python -m tmdopt.optimize --mu 0.2`` prints passive | formula | learned; see
-:mod:`tmdopt.cli.optimize` and ``--help``.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from typing import NamedTuple
 
 import jax
 import numpy as np
 
-from tmdopt.models.quarter_car import TMD, QuarterCar, check_design
-from tmdopt.tuning.problem import solve
-from tmdopt.tuning.quarter_car import default_bounds, design_of, quarter_car_problem, start_points
-from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS, VARIABLES, Constraint, constraint_margins
-from tmdopt.models.plant import METRICS, UNITS, excitation_of, metrics_dict, quarter_car_metric_vector, spectral_band
-from tmdopt.tuning.solver import SolveResult, SolverOptions, constrained_minimize
+from tmdopt.core import checks
+from tmdopt.models.families import Family, family_of
+from tmdopt.models.plant import check_speed, excitation_of, metrics_dict
+from tmdopt.roads.psd import ISO8608, RoadPSD, Sine
+from tmdopt.tuning.plants import undetermined_names
+from tmdopt.tuning.problem import TuningProblem, prepare, solve
+from tmdopt.tuning.solver import SolveResult, SolverOptions
+from tmdopt.tuning.spec import Constraint, canonical_tune, constraint_margins, resolve_bounds
+from tmdopt.tuning.starts import MAX_STARTS
 
 __all__ = [
-    "METRICS", "PASSIVE_CONSTRAINTS", "UNITS", "VARIABLES", "Constraint", "Design", "OptimizeResult", "SolveResult",
-    "SolverOptions", "constrained_minimize", "default_bounds", "distinct_optima", "feasible_against",
-    "metrics_of", "optimize", "result_of", "at_bound", "start_points", "status_text",
+    "at_bound", "Design", "distinct_optima", "feasible_against", "optimize", "OptimizeResult", "problem_of",
+    "result_of", "Setup", "design_of", "speed_sweep", "status_text",
 ]
 
 
@@ -70,34 +68,42 @@ def status_text(feasible: bool, converged: bool) -> str:
 
 
 class Design(NamedTuple):
-    """One design with its RMS metrics (floats, SI; keys from :data:`~tmdopt.models.plant.METRICS`)."""
+    """One design with its RMS metrics (floats, SI; keys from the family's metric vocabulary)."""
 
-    car: QuarterCar
-    tmd: TMD | None
+    car: object
+    tmd: object | None
     metrics: dict
 
 
 class OptimizeResult(NamedTuple):
-    """Result of :func:`optimize`.
+    """Result of :func:`optimize`: the same fields for every vehicle family.
 
     Attributes:
-        design: best start's :class:`Design` (car with tuned ks/cb, TMD).
+        design: best start's :class:`Design` (car with the tuned suspension, tuned device).
         params: tuned values of the best start, ``{name: SI value}``.
         objective: its objective (weighted, passive-normalised; 1 = passive).
         converged, feasible: flags of the best start (see :mod:`tmdopt.tuning.solver`).
         iterations: outer (augmented-Lagrangian) iterations of the best start.
         inner_iterations: total L-BFGS iterations of the best start.
         history: objective after each outer iteration (index 0: the start), list.
-        at_bound: tuned variables of the best start on a bound (within 1e-6 in log).
+        at_bound: tuned variables of the best start on a bound (within 1e-6 of the span).
         best_index: which start.
-        passive, formula: :class:`Design` of the passive car and the paper's TMD.
+        passive, formula: :class:`Design` of the passive car and of the family's formula device
+            (the paper's Eq. 11 TMD; on the heave-equivalent quarter car at the CG for the half car).
         constraints: tuple of (Constraint, absolute bound) used.
         starts: per start, ``{"x0": (S, n), "x": (S, n), "objective", "g",
             "converged", "feasible", "iterations", "inner_iterations",
             "history", "violation_history", "metrics", "metrics0", "evaluations"}`` numpy arrays.
         tune: names of the tuned variables. solve: raw :class:`~tmdopt.tuning.solver.SolveResult`.
-        rigid_mass: fair baseline: the passive car with the TMD mass added rigidly
-            to the body (``M_b + m_tmd``, no TMD) on the same input (None without TMD).
+        rigid_mass: fair baseline: the passive car with the device mass added rigidly
+            to the body on the same input (the quarter car's companion; None where there is none).
+        family: the vehicle family's name.
+        road: the road the tuning ran on; speed: the speed it ran at, m/s (the road's own for a
+            RoadPSD; None where no speed enters, e.g. the quarter car on a Sine). Both come from the
+            problem, so they are the ones the objective used.
+        undetermined: ``{name: (min, max)}`` of the log-scale tuned names that the starts reaching the
+            best objective put more than 10 % apart (a flat optimum: the value in ``params`` is one of
+            many equally good; :func:`tmdopt.tuning.plants.undetermined_names`).
     """
 
     design: Design
@@ -117,95 +123,180 @@ class OptimizeResult(NamedTuple):
     tune: tuple
     solve: SolveResult
     rigid_mass: Design | None = None
+    family: str = "quarter_car"
+    road: object = None
+    speed: float | None = None
+    undetermined: dict = {}
 
     @property
     def status(self) -> str:
         return status_text(self.feasible, self.converged)
 
+    @property
+    def delay(self) -> float | None:
+        """The wheelbase delay of the tuned car at the tuning's speed, s (None without a wheelbase)."""
+        car = self.design.car
+        return car.delay(self.speed) if hasattr(car, "delay") and self.speed else None
 
-@functools.partial(jax.jit, static_argnums=(0, 4, 5, 6))
-def _metrics_jit(excitation, car, tmd, inp, dt=0.0, t_start=0.0, wk_acc=False, band=None):
-    return quarter_car_metric_vector(car, tmd, excitation, inp, dt, t_start, wk_acc, band)
+
+class Setup(NamedTuple):
+    """What :func:`problem_of` resolved besides the problem.
+
+    Attributes:
+        family: the :class:`~tmdopt.models.families.Family`. car: the car.
+        tmd: the base device (fixed values of what is not tuned; None: no device).
+        formula: the family's formula device (None without a device).
+        formula_first: whether start 0 is exactly the formula design.
+        road: the road. speed: the speed, m/s (the road's own for a RoadPSD; None where none enters).
+    """
+
+    family: Family
+    car: object
+    tmd: object | None
+    formula: object | None
+    formula_first: bool
+    road: object
+    speed: float | None
 
 
-def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk: bool = False, band=None) -> dict:
-    """RMS metrics of one design on ``road`` (RoadPSD / Sine / tmdopt.roads.profiles.Profile), as floats.
+def _one_design(name: str, nt) -> None:
+    """Refuse a batched NamedTuple (a tuning problem tunes one design on one input)."""
+    for f in nt._fields:
+        if np.ndim(getattr(nt, f)) != 0:
+            raise ValueError(f"{name}.{f} must be one number for a tuning problem (tune one design on one "
+                             f"input; loop or vmap over designs outside), got shape {np.shape(getattr(nt, f))}")
 
-    For a Profile the RMS is over samples with ``t >= t_start`` (:func:`tmdopt.simulate_ss`);
-    the TMD stroke is not simulated there (reported NaN: unavailable). For a RoadPSD of waviness ≠ 2 the RMS is
-    band-limited, over ``band`` Hz (default :func:`tmdopt.models.plant.spectral_band`).
 
-    Args:
-        wk: also compute ``"wk_acc"``, the ISO 2631-1 Wk-weighted body acceleration a_w
-            (random road: exact H2 of the Wk-augmented model; sine: steady state;
-            not available for a Profile).
+def problem_of(mu: float = 0.2, car=None, road=None, *, tune=None, objective="acc", constraints="passive",
+               bounds=None, starts: int | None = None, seed: int = 0, x0=None, tmd=None, speed: float | None = None,
+               t_start: float = 0.0, band=None, rigid_mass: bool = True, family: Family | str | None = None) -> tuple:
+    """The tuning problem of ``car``'s family with a device of mass ``mu·M_b`` on the body.
+
+    Args: as :func:`optimize`.
+        rigid_mass: evaluate the family's fair companions (the device mass added rigidly to the body)
+            in the same compiled program (free).
+        family: the family (default: ``car``'s; the quarter car without a car).
 
     Returns:
-        ``{"acc": m/s², "sws": m, "dtl": N, "stroke": m[, "wk_acc": m/s²]}`` (stroke 0
-        without TMD; inf everywhere for an unstable design).
+        ``(TuningProblem, Setup)``.
     """
-    check_design(car, tmd)
-    exc = excitation_of(road)
-    if exc == "profile":
-        if wk:
-            raise ValueError("wk_acc is not available for a Profile (use tmdopt.models.comfort.wk_road_response)")
-        v = np.array(_metrics_jit(exc, car, tmd, road.x0, float(road.dt), float(t_start)))
-        if tmd is not None:
-            v[METRICS.index("stroke")] = np.nan  # not simulated: unavailable, not 0
-    elif exc == "spectral":
-        v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk), np.asarray(spectral_band(road, band))))
+    fam = family_of(family if family is not None else (car if car is not None else "quarter_car"))
+    car = fam.example() if car is None else car
+    checks.instance("car", car, fam.car_type)
+    car.check()
+    _one_design("car", car)
+    road = ISO8608("C", 20.0) if road is None else road
+    if isinstance(road, (RoadPSD, Sine)):
+        _one_design("road", road)
+    checks.field("mu", mu)
+    (checks.positive if fam.needs_device else checks.nonnegative)("mu", mu, scalar=True)
+    if np.ndim(mu) != 0:
+        raise ValueError(f"mu must be one number, got shape {np.shape(mu)}")
+    starts = fam.default_starts if starts is None else starts
+    checks.integer("starts", starts, 1, MAX_STARTS, "MAX_STARTS")
+    checks.integer("seed", seed, 0)
+    excitation_of(road)
+    check_speed(road, speed)
+    if isinstance(road, RoadPSD):
+        speed = float(road.speed)
+    elif speed is not None:
+        checks.positive("speed", speed)
+        speed = float(speed)
+    if tmd is not None:
+        checks.instance("tmd", tmd, fam.tmd_type)
+        tmd.check()
+        _one_design("tmd", tmd)
+    with_tmd = float(mu) > 0
+    tune = canonical_tune(fam.default_tune if tune is None else tune, with_tmd, fam.variables)
+    m_tmd = fam.device_mass(mu, car) if with_tmd else None
+    formula = fam.formula(float(mu), car) if with_tmd else None
+    base = None
+    if with_tmd:
+        base = formula if tmd is None else tmd._replace(m=m_tmd)
+        base.check()
+    defaults = fam.default_bounds(car, m_tmd if with_tmd else 1.0)
+    linear = tuple(v for v in fam.linear if v in tune)
+    bnd = resolve_bounds(bounds, tune, defaults, fam.linear)
+    formula_first = fam.formula_is_start and x0 is None and with_tmd and tmd is None
+    if x0 is None:
+        X0 = fam.start_points(starts, car, m_tmd, tune, seed, bnd)
+        if formula_first:
+            form = fam.params(car, formula)
+            in_box = all(bnd[v] is None or bnd[v][0] < X0[0, j] < bnd[v][1] for j, v in enumerate(tune))
+            formula_first = in_box and np.allclose(X0[0], [form[v] for v in tune], rtol=1e-12)
     else:
-        v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk)))
-    return metrics_dict(v, bool(wk))
+        X0 = x0
+    ref = fam.params(car, None)
+    companions = ({name: fam.params(c, None) for name, c in fam.companions(car, m_tmd).items()}
+                  if (with_tmd and rigid_mass) else {})
+    constraints = tuple(Constraint(m) for m in fam.constraints) if constraints == "passive" else constraints
+    problem = prepare(fam.plant(1 if with_tmd else 0), fam.params(car, base), road, reference=fam.plant(0),
+                      reference_params=ref, tune=tune, objective=objective, constraints=constraints, bounds=bnd,
+                      defaults=defaults, x0=X0, companions=companions, t_start=t_start, band=band, linear=linear,
+                      speed=speed if fam.plant(0).wheelbase else None)
+    return problem, Setup(fam, car, base, formula, bool(formula_first), road, speed)
+
+
+def design_of(setup: Setup, tune: tuple, x) -> tuple:
+    """(car, tmd) with the tuned values ``x`` (SI) applied to the set-up's car and base device."""
+    return setup.family.apply(setup.car, setup.tmd, dict(zip(tune, map(float, x))))
 
 
 def optimize(
     mu: float = 0.2,
-    car: QuarterCar | None = None,
+    car=None,
     road=None,
     *,
-    tune=("k_tmd", "c_tmd"),
+    tune=None,
     objective="acc",
-    constraints=PASSIVE_CONSTRAINTS,
+    constraints="passive",
     bounds=None,
-    starts: int = 64,
+    starts: int | None = None,
     seed: int = 0,
     x0=None,
-    tmd: TMD | None = None,
+    tmd=None,
+    speed: float | None = None,
     t_start: float = 0.0,
     band=None,
-    options: SolverOptions = SolverOptions(),
+    options: SolverOptions | None = None,
 ) -> OptimizeResult:
-    """Tune the TMD (and optionally the suspension) for minimum weighted RMS, subject to constraints.
+    """Tune the device (and optionally the suspension) of any vehicle family for minimum weighted RMS,
+    subject to constraints.
 
     Args:
-        mu: TMD mass ratio m_tmd / M_b (>= 0; 0 = no TMD, then tune only ks/cb).
-        car: quarter car (default :meth:`QuarterCar.paper`).
+        mu: device mass ratio m_tmd / M_b (>= 0; 0 = no device, then tune only the suspension; the
+            half car needs a device).
+        car: the car; its type picks the family (:func:`tmdopt.models.families.family_of`):
+            a :class:`~tmdopt.models.quarter_car.QuarterCar` (default :meth:`QuarterCar.paper`) or a
+            :class:`~tmdopt.models.half_car.HalfCar`.
         road: :class:`RoadPSD` (exact H2 for waviness 2, default ISO 8608 class C at 20 m/s;
             band-limited quadrature RMS for any other waviness, see ``band``),
             :class:`Sine` (steady state) or :class:`tmdopt.roads.profiles.Profile`
             (time-domain RMS through :func:`tmdopt.simulate_ss`, exact ZOH on the
             road velocity; a change of ``dt`` or of the number of samples
             recompiles). The stroke metric is not available for a Profile.
-        tune: subset of :data:`VARIABLES` (sequence or comma string).
+        tune: names among the family's variables (sequence or comma string; default the family's:
+            quarter car ``k_tmd, c_tmd``, half car ``k_tmd, c_tmd, s_tmd``).
         objective: metric name, ``"acc=1,sws=0.5"`` or ``{metric: weight}``;
             each metric is divided by its passive value (stroke: by passive SWS).
-        constraints: iterable of :class:`Constraint` or strings
-            (``"sws<=passive"``, ``"dtl<=1.05*passive"``, ``"stroke<=0.05"``);
-            ``None``/``()`` for none. Default: SWS and DTL <= passive.
-        bounds: ``None`` or ``"default"`` (:func:`default_bounds`), or
+        constraints: ``"passive"`` (default: the family's, no worse than passive), an iterable of
+            :class:`Constraint` or strings (``"sws<=passive"``, ``"dtl<=1.05*passive"``,
+            ``"stroke<=0.05"``); ``None``/``()`` for none.
+        bounds: ``None`` or ``"default"`` (the family's default bounds), or
             ``{name: (lo, hi) | None}`` overriding the defaults per variable (``None``:
             that variable unbounded); see :func:`tmdopt.tuning.spec.resolve_bounds`.
-        starts: number of multi-start points (:func:`start_points`), ignored if
-            x0 is given.
+        starts: number of multi-start points (the family's rule; default 64 for the quarter car,
+            32 for the half car), ignored if x0 is given.
         seed: shifts the start points.
         x0: optional (S, len(tune)) explicit start designs, SI units.
-        tmd: TMD supplying the fixed values of k/c when not tuned (default: the
-            paper's formula TMD for mu). Its mass is ``mu M_b`` regardless.
+        tmd: device supplying the fixed values of what is not tuned (default: the family's formula
+            device for mu). Its mass is ``mu M_b`` regardless.
+        speed: m/s, for a car with a wheelbase on a Sine or Profile (a RoadPSD carries its own:
+            a different ``speed`` is refused).
         t_start: Profile only: RMS over samples with t >= t_start, s.
         band: RoadPSD of waviness ≠ 2 only: (lo, hi) Hz of the band-limited RMS (default: ISO
             8608's 0.011–2.83 cycles/m at the road's speed).
-        options: :class:`SolverOptions`.
+        options: :class:`SolverOptions` (default the family's).
 
     Returns:
         :class:`OptimizeResult`. If no start is feasible the least-violating one
@@ -214,11 +305,25 @@ def optimize(
     Raises:
         ValueError: bad argument (message names it).
     """
-    problem, setup = quarter_car_problem(mu, car, road, tune=tune, objective=objective, constraints=constraints,
-                                         bounds=bounds, starts=starts, seed=seed, x0=x0, tmd=tmd, t_start=t_start,
-                                         band=band)
+    problem, setup = problem_of(mu, car, road, tune=tune, objective=objective, constraints=constraints,
+                                bounds=bounds, starts=starts, seed=seed, x0=x0, tmd=tmd, speed=speed, t_start=t_start,
+                                band=band)
+    options = SolverOptions(**setup.family.solver) if options is None else options
     sol = solve(problem, options)
     return result_of(problem, setup, sol)
+
+
+def speed_sweep(speeds, mu: float = 0.1, car=None, road_class: str = "C", **kwargs) -> list:
+    """Re-tune at each speed on an ISO 8608 road of ``road_class``: ``[OptimizeResult, ...]``.
+
+    For a car with a wheelbase the delay ``(a + b)/V`` shifts the frequencies where front and rear
+    inputs add in heave (``f = k V/L``) and in pitch (``f = (k + ½) V/L``), so the best device moves
+    with speed. Every speed reuses one compiled program (the speed is data, not structure).
+    """
+    speeds = [float(v) for v in np.atleast_1d(checks.real("speeds", speeds))]
+    for v in speeds:
+        checks.positive("speeds", v)
+    return [optimize(mu, car, ISO8608(road_class, v), **kwargs) for v in speeds]
 
 
 def _formula_design(problem, setup, s) -> Design | None:
@@ -226,60 +331,81 @@ def _formula_design(problem, setup, s) -> Design | None:
         return None
     wk_acc = problem.structure.wk_acc
     if setup.formula_first:
-        return Design(setup.car, setup.formula, metrics_dict(s.aux0[0], wk_acc))
+        return Design(setup.car, setup.formula, metrics_dict(s.aux0[0], wk_acc, setup.family.metrics))
     band = problem.data.get("band")
-    return Design(setup.car, setup.formula, metrics_of(setup.car, setup.formula, setup.road, problem.structure.t_start,
-                                                       wk=wk_acc, band=None if band is None else tuple(np.asarray(band))))
+    excitation = problem.structure.excitation
+    m = setup.family.design_metrics(setup.car, setup.formula, setup.road, t_start=problem.structure.t_start,
+                                    wk=wk_acc, band=None if band is None else tuple(np.asarray(band)),
+                                    speed=setup.speed if excitation in ("sine", "profile") else None)
+    return Design(setup.car, setup.formula, m)
 
 
-def result_of(problem, setup, sol) -> OptimizeResult:
-    """Assemble the :class:`OptimizeResult` of a solved quarter-car problem.
+def _undetermined(tune, x, f, ok, best, linear) -> dict:
+    cols = [j for j, v in enumerate(tune) if v not in linear]  # a ratio spread means nothing for a position
+    return undetermined_names(tuple(tune[j] for j in cols), np.asarray(x)[:, cols], f, ok, best) if cols else {}
+
+
+def result_of(problem: TuningProblem, setup: Setup, sol) -> OptimizeResult:
+    """Assemble the :class:`OptimizeResult` of a solved problem of any family.
 
     Args:
-        problem, setup: from :func:`tmdopt.tuning.quarter_car.quarter_car_problem`.
+        problem, setup: from :func:`problem_of`.
         sol: :class:`tmdopt.tuning.problem.Solution` from :func:`tmdopt.tuning.problem.solve`.
     """
+    fam = setup.family
+    vocab = fam.metrics
     s = jax.tree_util.tree_map(np.asarray, sol.solve)
-    if problem.structure.excitation == "profile" and "stroke" in problem.structure.plant.names:
+    profile = problem.structure.excitation == "profile"
+    if profile and "stroke" in problem.structure.plant.names:
         # the time-domain objective does not simulate the TMD stroke: unavailable (NaN), not 0
         def no_stroke(a):
             a = np.array(a, dtype=float)
-            a[..., METRICS.index("stroke")] = np.nan
+            a[..., vocab.index("stroke")] = np.nan
             return a
         s = s._replace(aux=no_stroke(s.aux), aux0=no_stroke(s.aux0))
     tune, wk_acc, best = problem.tune, problem.structure.wk_acc, sol.best
     car = setup.car
     x = sol.x[best]
     car_b, tmd_b = design_of(setup, tune, x)
-    passive = Design(car, None, metrics_dict(sol.reference, wk_acc))
+    passive_keys = set(fam.passive_metrics)
+    passive = Design(car, None, {k: v for k, v in metrics_dict(sol.reference, wk_acc, vocab).items() if k in passive_keys})
     rigid = None
     if "rigid_mass" in problem.companions:
-        mb = float(car.mb) + float(setup.tmd.m)
-        rigid = Design(car._replace(mb=mb), None, metrics_dict(sol.companions[problem.companions.index("rigid_mass")], wk_acc))
+        rigid_car = fam.companions(car, float(setup.tmd.m))["rigid_mass"]
+        rigid = Design(rigid_car, None,
+                       metrics_dict(sol.companions[problem.companions.index("rigid_mass")], wk_acc, vocab))
     starts = {
         "x0": problem.x0, "x": sol.x, "objective": s.f, "g": s.g, "converged": s.converged, "feasible": s.feasible,
         "iterations": s.outer_iterations, "inner_iterations": s.inner_iterations,
         "history": s.history, "violation_history": s.violation_history,
         "metrics": s.aux, "metrics0": s.aux0, "evaluations": s.evaluations,
     }
+    metrics = metrics_dict(s.aux[best], wk_acc, vocab)
+    if profile and fam.name != "quarter_car":
+        metrics.pop("stroke", None)
+    ok = np.asarray(s.feasible) & np.asarray(s.converged)
     return OptimizeResult(
-        design=Design(car_b, tmd_b, metrics_dict(s.aux[best], wk_acc)), params=dict(zip(tune, map(float, x))),
+        design=Design(car_b, tmd_b, metrics), params=dict(zip(tune, map(float, x))),
         objective=float(s.f[best]), converged=bool(s.converged[best]), feasible=bool(s.feasible[best]),
         iterations=int(s.outer_iterations[best]), inner_iterations=int(s.inner_iterations[best]),
-        history=[float(h) for h in s.history[best] if np.isfinite(h)], at_bound=at_bound(problem.bounds, tune, x),
+        history=[float(h) for h in s.history[best] if np.isfinite(h)],
+        at_bound=at_bound(problem.bounds, tune, x, fam.linear),
         best_index=best, passive=passive, formula=_formula_design(problem, setup, s),
         constraints=tuple((c, float(b)) for c, b in zip(problem.constraints, sol.constraint_bounds)),
-        starts=starts, tune=tune, solve=sol.solve, rigid_mass=rigid,
+        starts=starts, tune=tune, solve=sol.solve, rigid_mass=rigid, family=fam.name, road=setup.road,
+        speed=setup.speed, undetermined=_undetermined(tune, sol.x, s.f, ok, best, fam.linear),
     )
 
 
-def at_bound(bounds: dict, tune: tuple, x) -> tuple:
-    """Tuned variables within 1e-6 (relative to the log span) of a bound: ``("k_tmd=upper", ...)``."""
+def at_bound(bounds: dict, tune: tuple, x, linear=()) -> tuple:
+    """Tuned variables within 1e-6 (relative to the span; the log span for log-scale ones) of a bound:
+    ``("k_tmd=upper", ...)``."""
     out = []
     for j, v in enumerate(tune):
         if bounds[v] is not None:
-            lo, hi = np.log(bounds[v][0]), np.log(bounds[v][1])
-            lx = np.log(x[j])
+            f = (lambda y: y) if v in linear else np.log
+            lo, hi = f(bounds[v][0]), f(bounds[v][1])
+            lx = f(x[j])
             if min(lx - lo, hi - lx) <= 1e-6 * (hi - lo):
                 out.append(f"{v}={'lower' if lx - lo < hi - lx else 'upper'}")
     return tuple(out)

@@ -6,17 +6,15 @@ import math
 from typing import Mapping, NamedTuple, Sequence
 import numpy as np
 from tmdopt.core import checks
+from tmdopt.models.families import QUARTER_CAR_VARIABLES
 from tmdopt.tuning.solver import SolverOptions
 from tmdopt.models.plant import METRICS
 
 __all__ = [
     "canonical_tune", "Constraint", "constraint_margins", "MAX_WEIGHT", "parse_constraints", "parse_objective",
-    "parse_weights", "PASSIVE_CONSTRAINTS", "resolve_bounds", "VARIABLES",
+    "parse_weights", "passive_constraints", "PASSIVE_CONSTRAINTS", "resolve_bounds",
 ]
 
-
-VARIABLES = ("k_tmd", "c_tmd", "ks", "cb")
-"""Tunable parameters of the quarter-car problem, in canonical order (N/m, N·s/m, N/m, N·s/m)."""
 
 
 class Constraint(NamedTuple):
@@ -175,7 +173,7 @@ MAX_WEIGHT = 1e6
 solver's arithmetic; their ratios are what matters)."""
 
 
-def canonical_tune(tune, with_tmd: bool = True, variables: Sequence[str] = VARIABLES) -> tuple:
+def canonical_tune(tune, with_tmd: bool = True, variables: Sequence[str] = QUARTER_CAR_VARIABLES) -> tuple:
     """Sequence or comma string of tuned names -> tuple in the canonical order of ``variables``."""
     if isinstance(tune, str):
         tune = [t.strip() for t in tune.split(",") if t.strip()]
@@ -230,3 +228,9 @@ def resolve_bounds(bounds, tune: tuple, defaults: Mapping, linear: Sequence[str]
         elif v in linear:
             raise ValueError(f"bounds[{v!r}] is required: {v!r} is tuned on a linear scale (a position)")
     return bnd
+
+
+def passive_constraints(family) -> tuple:
+    """A family's default constraints: each of its constrained metrics no worse than the passive car
+    (the quarter car's: :data:`PASSIVE_CONSTRAINTS`)."""
+    return tuple(Constraint(m) for m in family.constraints)

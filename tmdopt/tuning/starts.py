@@ -1,40 +1,19 @@
-"""Start points of the multi-start tuning: scrambled Halton points, in a box or by a family's rule."""
+"""Start points of the multi-start tuning in a box (a family's own rule: :mod:`tmdopt.models.families`)."""
 
 from __future__ import annotations
 
 from typing import Mapping, Sequence
 import numpy as np
 from tmdopt.core import checks
+from tmdopt.core.sequences import halton
 
 __all__ = [
-    "box_start_points", "halton", "MAX_STARTS",
+    "box_start_points", "MAX_STARTS",
 ]
 
 
 MAX_STARTS = 100_000
 """Most starting designs of one tuning problem (``starts`` or rows of ``x0``)."""
-
-
-_PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)
-
-
-def halton(n: int, dims: int, seed: int) -> np.ndarray:
-    """(n, dims) Halton points in [0, 1) with a seeded random shift (Cranley–Patterson); ``dims`` <= 16."""
-    checks.integer("n", n, 0, MAX_STARTS, "MAX_STARTS")
-    checks.integer("dims", dims, 1, len(_PRIMES))
-    checks.integer("seed", seed, 0)
-    primes = _PRIMES[:dims]
-    out = np.empty((n, dims))
-    for d, p in enumerate(primes):  # radical inverse of 1..n in base p, digit by digit over all points at once
-        k = np.arange(1, n + 1, dtype=np.int64)
-        f, r = 1.0, np.zeros(n)
-        while k.any():
-            f /= p
-            r += f * (k % p)
-            k //= p
-        out[:, d] = r
-    shift = np.random.default_rng(seed).random(dims) if seed else np.zeros(dims)
-    return (out + shift) % 1.0
 
 
 def box_start_points(n: int, tune: Sequence[str], bounds: Mapping, seed: int = 0, first=None) -> np.ndarray:

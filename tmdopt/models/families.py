@@ -1,0 +1,349 @@
+"""The vehicle families, each described once: what a family supplies to every front end above it.
+
+A :class:`Family` is a vehicle model's own part of a tuning: its car and device types and its
+example car, its plant (through the one builder, :mod:`tmdopt.models.plant`), its metric vocabulary
+and units, its tunable variables (canonical order; which of them are on a linear scale), their
+default bounds and the rule for multi-start points, its passive reference, its closed-form start
+(the paper's formula, on the heave-equivalent quarter car for a car with more than one axle), how
+tuned values become a design, and how one design's metrics are computed on any road. Tuning,
+baselines, reports and the commands take a family and never ask which one it is.
+
+* :data:`QUARTER_CAR`: :class:`~tmdopt.models.quarter_car.QuarterCar` + :class:`~tmdopt.models.quarter_car.TMD`.
+* :data:`HALF_CAR`: :class:`~tmdopt.models.half_car.HalfCar` + :class:`~tmdopt.models.half_car.HalfCarTMD`
+  (pitch, the rear road delayed by the wheelbase, the TMD's position ``s_tmd`` tuned on a linear scale).
+
+:func:`family_of` finds the family of a car; :func:`register` adds one (a new family needs nothing
+outside its own module and this call).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from tmdopt.core import checks
+from tmdopt.core.sequences import MAX_POINTS, halton
+from tmdopt.models.formulas import paper_tmd
+from tmdopt.models.half_car import (HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar, HalfCarTMD, half_car_metrics,
+                                    half_car_params, half_car_plant)
+from tmdopt.models.plant import METRICS, UNITS, Plant, metrics_of, quarter_car_plant
+from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_params
+
+__all__ = [
+    "FAMILIES", "Family", "HALF_CAR", "HALF_CAR_VARIABLES", "QUARTER_CAR", "QUARTER_CAR_VARIABLES", "family_of",
+    "half_car_default_bounds", "half_car_start_points", "heave_equivalent", "quarter_car_default_bounds",
+    "quarter_car_start_points", "register",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class Family:
+    """What one vehicle family supplies to the tuning layer (SI units throughout).
+
+    Attributes:
+        name: the family's name (``--model``, JSON ``config.model``).
+        car_type, tmd_type: its car and device (TMD) parameter types (NamedTuples).
+        example: ``() -> car``, the default car.
+        variables: tunable names in canonical order. linear: those on a linear scale (positions, m:
+            may be negative; bounds required); the others are tuned in log space.
+        default_tune: what is tuned by default.
+        metrics: the metric vocabulary (RMS values; keys of every metrics dict of the family).
+        units: SI unit of every metric and variable name.
+        constraints: metrics constrained by default to be no worse than the passive car.
+        passive_metrics: the metrics a passive (device-less) design reports.
+        solver: solver options of the family (``SolverOptions`` fields), e.g. a stiffer first penalty.
+        needs_device: whether a tuning needs a device (``mu > 0``); else ``mu = 0`` tunes the suspension alone.
+        default_starts: multi-start points of a tuning by default.
+        plant: ``(n_devices) -> Plant``; ``plant(0)`` is the passive reference.
+        params: ``(car, tmd | None) -> {name: value}``, the plant's parameter pytree.
+        device_mass: ``(mu, car) -> kg``, the device mass of a mass ratio.
+        formula: ``(mu, car) -> tmd``, the closed-form design (start 0 of the tuning).
+        default_bounds: ``(car, m_tmd) -> {name: (lo, hi)}``.
+        start_points: ``(n, car, m_tmd, tune, seed, bounds) -> (n, len(tune))`` starts, SI (row 0 the formula).
+        apply: ``(car, tmd, {name: value}) -> (car, tmd)``, tuned values on a design.
+        design_metrics: ``(car, tmd, road, *, speed, t_start, band, wk) -> {metric: value}`` of one design.
+        companions: ``(car, m_tmd) -> {name: (car, params)}``, fair reference designs evaluated with the
+            tuning (e.g. the device mass added rigidly to the body).
+        formula_is_start: whether start 0 is exactly the formula design (its metrics are then read
+            from the solve instead of computed again).
+    """
+
+    name: str
+    car_type: type
+    tmd_type: type
+    example: Callable
+    variables: tuple
+    linear: tuple
+    default_tune: tuple
+    metrics: tuple
+    units: Mapping
+    constraints: tuple
+    passive_metrics: tuple
+    solver: Mapping
+    needs_device: bool
+    default_starts: int
+    plant: Callable[[int], Plant]
+    params: Callable
+    device_mass: Callable
+    formula: Callable
+    default_bounds: Callable
+    start_points: Callable
+    apply: Callable
+    design_metrics: Callable
+    companions: Callable
+    formula_is_start: bool
+
+    def __repr__(self) -> str:
+        return f"Family({self.name!r})"
+
+
+FAMILIES: dict = {}
+"""Registered families by name."""
+
+
+def register(family: Family) -> Family:
+    """Add ``family`` to :data:`FAMILIES` (by its name; its car type must be new). Returns it."""
+    checks.instance("family", family, Family)
+    for other in FAMILIES.values():
+        if other.car_type is family.car_type and other.name != family.name:
+            raise ValueError(f"family {family.name!r}: car type {family.car_type.__name__} is already {other.name!r}'s")
+    FAMILIES[family.name] = family
+    return family
+
+
+def family_of(car) -> Family:
+    """The family of ``car`` (an instance of a registered family's car type), or of a family name.
+
+    Raises:
+        ValueError: ``car`` is of no registered family.
+    """
+    if isinstance(car, str):
+        if car not in FAMILIES:
+            raise ValueError(f"model must be one of {', '.join(FAMILIES)}, got {car!r}")
+        return FAMILIES[car]
+    for f in FAMILIES.values():
+        if isinstance(car, f.car_type):
+            return f
+    raise ValueError(f"car must be one of {', '.join(f.car_type.__name__ for f in FAMILIES.values())}, "
+                     f"got {type(car).__name__}")
+
+
+# ---------------------------------------------------------------------------------------------
+# The quarter car (+ TMD on the body)
+# ---------------------------------------------------------------------------------------------
+
+QUARTER_CAR_VARIABLES = ("k_tmd", "c_tmd", "ks", "cb")
+"""Tunable parameters of the quarter car, in canonical order (N/m, N·s/m, N/m, N·s/m)."""
+
+
+def _names(name: str, value, allowed: Sequence[str]) -> tuple:
+    """``value`` (a sequence of names or a comma string) as a tuple of names from ``allowed``."""
+    if isinstance(value, str):
+        value = [v.strip() for v in value.split(",") if v.strip()]
+    if not isinstance(value, (tuple, list)) or not value or not all(isinstance(v, str) for v in value):
+        raise ValueError(f"{name} must be names from {', '.join(allowed)}, got {value!r}"[:300])
+    bad = [v for v in value if v not in allowed]
+    if bad:
+        raise ValueError(f"{name}: unknown variable {bad[0]!r} (choose from {', '.join(allowed)})")
+    return tuple(value)
+
+
+def quarter_car_default_bounds(car: QuarterCar, m_tmd: float) -> dict:
+    """Documented physical box bounds per variable, ``{name: (lo, hi)}`` in SI units.
+
+    * ``k_tmd``: TMD natural frequency 0.1–30 Hz, ``k = m (2π f)²``. Above 30 Hz
+      (≈ 2.5× the paper car's wheel hop) the TMD moves with the body at every
+      mode of the quarter car: a rigid added mass. Below 0.1 Hz it is a free
+      mass on a damper.
+    * ``c_tmd``: ``[1e-3, 20] × 2 m_tmd ω_body`` with ``ω_body = sqrt(K_s/M_b)``
+      (TMD damping ratio 0.001–20 at the body mode).
+    * ``ks``, ``cb``: ``[1/4, 4] ×`` the car's value.
+    """
+    wb = math.sqrt(float(car.ks) / float(car.mb))
+    cref = 2.0 * m_tmd * wb
+    return {
+        "k_tmd": (m_tmd * (2 * math.pi * 0.1) ** 2, m_tmd * (2 * math.pi * 30.0) ** 2),
+        "c_tmd": (1e-3 * cref, 20.0 * cref),
+        "ks": (float(car.ks) / 4.0, float(car.ks) * 4.0),
+        "cb": (float(car.cb) / 4.0, float(car.cb) * 4.0),
+    }
+
+
+def quarter_car_start_points(n: int, car: QuarterCar, m_tmd: float | None, tune: Sequence[str], seed: int = 0,
+                             bounds: Mapping | None = None, include_formula: bool = True) -> np.ndarray:
+    """(n, len(tune)) starting designs in SI units.
+
+    TMD frequency log-uniform from ¼ of the body mode ``sqrt(K_s/M_b)`` to 1.5× the
+    wheel-hop frequency ``sqrt((K_s+K_t)/M_w)`` (0.35–17.7 Hz for the paper's car),
+    TMD damping ratio log-uniform in [0.02, 1], ``ks``/``cb`` log-uniform in
+    [0.5, 2] × the car's value; scrambled Halton points (``seed`` shifts them).
+    Start 0 is the paper's formula design (Eq. 11, δ = 0.2, the car's ks/cb) when
+    ``include_formula``. Points are moved 0.1 % inside ``bounds``.
+    """
+    n = checks.integer("starts", n, 1, MAX_POINTS, "MAX_POINTS")
+    seed = checks.integer("seed", seed, 0)
+    checks.instance("car", car, QuarterCar)
+    car.check()
+    tune = _names("tune", tune, QUARTER_CAR_VARIABLES)
+    for v in tune:
+        if v not in QUARTER_CAR_VARIABLES or (m_tmd is None and v in ("k_tmd", "c_tmd")):
+            raise ValueError(f"tune: unknown or unavailable variable {v!r} (choose from {', '.join(QUARTER_CAR_VARIABLES)})")
+    if m_tmd is not None:
+        checks.positive("m_tmd", m_tmd)
+    fb = math.sqrt(float(car.ks) / float(car.mb)) / (2 * math.pi)
+    fw = math.sqrt((float(car.ks) + float(car.kt)) / float(car.mw)) / (2 * math.pi)
+    h = halton(n, 4, seed)
+    f = np.exp(np.log(fb / 4) + h[:, 0] * (np.log(1.5 * fw) - np.log(fb / 4)))
+    z = np.exp(np.log(0.02) + h[:, 1] * (np.log(1.0) - np.log(0.02)))
+    pts = {"ks": float(car.ks) * 2.0 ** (2 * h[:, 2] - 1), "cb": float(car.cb) * 2.0 ** (2 * h[:, 3] - 1)}
+    if m_tmd is not None:
+        k = m_tmd * (2 * np.pi * f) ** 2
+        pts.update(k_tmd=k, c_tmd=2 * z * np.sqrt(k * m_tmd))
+    X = np.stack([pts[v] for v in tune], axis=1)
+    if include_formula and n > 1 or n == 1:
+        form = {"ks": float(car.ks), "cb": float(car.cb)}
+        if m_tmd is not None:
+            t = paper_tmd(m_tmd / float(car.mb), car)
+            form.update(k_tmd=float(t.k), c_tmd=float(t.c))
+        X[0] = [form[v] for v in tune]
+    if bounds:
+        for j, v in enumerate(tune):
+            if bounds.get(v) is not None:
+                lo, hi = np.log(bounds[v][0]), np.log(bounds[v][1])
+                X[:, j] = np.exp(np.clip(np.log(X[:, j]), lo + 1e-3 * (hi - lo), hi - 1e-3 * (hi - lo)))
+    return X
+
+
+def _quarter_car_apply(car: QuarterCar, tmd: TMD | None, p: Mapping) -> tuple:
+    car = car._replace(ks=p.get("ks", float(car.ks)), cb=p.get("cb", float(car.cb)))
+    if tmd is None:
+        return car, None
+    return car, TMD(tmd.m, p.get("k_tmd", tmd.k), p.get("c_tmd", tmd.c))
+
+
+def _quarter_car_metrics(car, tmd, road, *, speed=None, t_start: float = 0.0, band=None, wk: bool = False) -> dict:
+    return metrics_of(car, tmd, road, t_start, wk=wk, band=band)
+
+
+QUARTER_CAR = register(Family(
+    name="quarter_car", car_type=QuarterCar, tmd_type=TMD, example=QuarterCar.paper,
+    variables=QUARTER_CAR_VARIABLES, linear=(), default_tune=("k_tmd", "c_tmd"), metrics=METRICS,
+    units=UNITS, constraints=("sws", "dtl"), passive_metrics=tuple(m for m in METRICS), solver={},
+    needs_device=False, default_starts=64, plant=lambda n: quarter_car_plant(bool(n)),
+    params=lambda car, tmd: {k: float(v) for k, v in
+                             (quarter_car_params(car, tmd) if tmd is not None else car._asdict()).items()},
+    device_mass=lambda mu, car: float(mu) * float(car.mb),
+    formula=lambda mu, car: paper_tmd(float(mu), car),
+    default_bounds=quarter_car_default_bounds,
+    start_points=lambda n, car, m, tune, seed, bounds: quarter_car_start_points(
+        n, car, m, tune, seed, {v: b for v, b in bounds.items() if b is not None}),
+    apply=_quarter_car_apply, design_metrics=_quarter_car_metrics,
+    companions=lambda car, m: {"rigid_mass": car._replace(mb=float(car.mb) + m)},
+    formula_is_start=True,
+))
+"""The quarter car: body, wheel, tire; a TMD on the body (the paper's model, with correct physics)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# The half car (+ TMD at a position along the body)
+# ---------------------------------------------------------------------------------------------
+
+HALF_CAR_VARIABLES = ("k_tmd", "c_tmd", "s_tmd", "ks_front", "ks_rear", "cb_front", "cb_rear")
+"""Tunable half-car parameters in canonical order (N/m, N·s/m, m, N/m, N/m, N·s/m, N·s/m)."""
+
+_HALF_CAR_LINEAR = ("s_tmd",)
+
+
+def heave_equivalent(car: HalfCar) -> QuarterCar:
+    """The quarter car with the half car's body and the sum of its axles (heave only): the
+    reference the paper's formula is applied to."""
+    checks.instance("car", car, HalfCar)
+    car.check()
+    return QuarterCar(mb=car.mb, mw=car.mw_front + car.mw_rear, ks=car.ks_front + car.ks_rear,
+                      cb=car.cb_front + car.cb_rear, kt=car.kt_front + car.kt_rear, ct=car.ct_front + car.ct_rear)
+
+
+def half_car_default_bounds(car: HalfCar, m_tmd: float) -> dict:
+    """Box bounds per variable, SI: ``k_tmd`` for 0.1–30 Hz, ``c_tmd`` damping ratio 0.001–20 at the
+    heave mode, ``s_tmd`` between the axles ``[-b, a]``, suspension values ¼–4× the car's."""
+    q = heave_equivalent(car)
+    checks.positive("m_tmd", m_tmd, scalar=True)
+    cref = 2.0 * m_tmd * math.sqrt(q.ks / q.mb)
+    out = {"k_tmd": (m_tmd * (2 * math.pi * 0.1) ** 2, m_tmd * (2 * math.pi * 30.0) ** 2),
+           "c_tmd": (1e-3 * cref, 20.0 * cref), "s_tmd": (-float(car.b), float(car.a))}
+    for k in HALF_CAR_VARIABLES[3:]:
+        out[k] = (float(getattr(car, k)) / 4.0, float(getattr(car, k)) * 4.0)
+    return out
+
+
+def half_car_start_points(n: int, car: HalfCar, m_tmd: float, tune: Sequence[str], seed: int = 0,
+                          bounds=None) -> np.ndarray:
+    """(n, len(tune)) starts, SI: start 0 the formula TMD at the CG with the car's suspension; the
+    rest scrambled Halton points (TMD frequency ¼ heave mode … 1.5× wheel hop, damping ratio
+    0.02–1, position uniform over its bounds, suspension 0.5–2× the car's)."""
+    n = checks.integer("starts", n, 1, MAX_POINTS, "MAX_POINTS")
+    tune = _names("tune", tune, HALF_CAR_VARIABLES)
+    q = heave_equivalent(car)
+    checks.positive("m_tmd", m_tmd, scalar=True)
+    bounds = half_car_default_bounds(car, m_tmd) if bounds is None else bounds
+    fb = math.sqrt(q.ks / q.mb) / (2 * math.pi)
+    fw = math.sqrt((car.ks_front + car.kt_front) / car.mw_front) / (2 * math.pi)
+    h = halton(n, 3 + 4, seed) if len(tune) > 3 else halton(n, 3, seed)
+    f = np.exp(np.log(fb / 4) + h[:, 0] * np.log(1.5 * fw / (fb / 4)))
+    z = np.exp(np.log(0.02) + h[:, 1] * np.log(1 / 0.02))
+    k = m_tmd * (2 * np.pi * f) ** 2
+    lo, hi = bounds["s_tmd"] if bounds.get("s_tmd") else (-car.b, car.a)
+    pts = {"k_tmd": k, "c_tmd": 2 * z * np.sqrt(k * m_tmd), "s_tmd": lo + (hi - lo) * (0.02 + 0.96 * h[:, 2])}
+    for j, name in enumerate(HALF_CAR_VARIABLES[3:]):
+        pts[name] = float(getattr(car, name)) * 2.0 ** (2 * h[:, 3 + j] - 1) if h.shape[1] > 3 else np.full(n, getattr(car, name))
+    X = np.stack([pts[v] for v in tune], axis=1)
+    t = paper_tmd(m_tmd / car.mb, q)
+    form = {"k_tmd": float(t.k), "c_tmd": float(t.c), "s_tmd": min(max(0.0, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo)),
+            **{name: float(getattr(car, name)) for name in HALF_CAR_VARIABLES[3:]}}
+    X[0] = [form[v] for v in tune]
+    for j, v in enumerate(tune):
+        if bounds.get(v) is not None and v not in _HALF_CAR_LINEAR:
+            a, b = np.log(bounds[v][0]), np.log(bounds[v][1])
+            X[:, j] = np.exp(np.clip(np.log(X[:, j]), a + 1e-3 * (b - a), b - 1e-3 * (b - a)))
+    return X
+
+
+def _half_car_formula(mu: float, car: HalfCar) -> HalfCarTMD:
+    t = paper_tmd(float(mu), heave_equivalent(car))
+    return HalfCarTMD(float(mu) * float(car.mb), float(t.k), float(t.c), 0.0)
+
+
+def _half_car_apply(car: HalfCar, tmd: HalfCarTMD | None, p: Mapping) -> tuple:
+    car = car._replace(**{k: p[k] for k in HALF_CAR_VARIABLES[3:] if k in p})
+    if tmd is None:
+        return car, None
+    return car, HalfCarTMD(tmd.m, p.get("k_tmd", tmd.k), p.get("c_tmd", tmd.c), p.get("s_tmd", tmd.s))
+
+
+def _half_car_metrics(car, tmd, road, *, speed=None, t_start: float = 0.0, band=None, wk: bool = False) -> dict:
+    if wk:
+        raise ValueError("wk_acc is not available for the half car")
+    return half_car_metrics(car, road, () if tmd is None else tmd, speed=speed, band=band)
+
+
+HALF_CAR = register(Family(
+    name="half_car", car_type=HalfCar, tmd_type=HalfCarTMD, example=HalfCar.example,
+    variables=HALF_CAR_VARIABLES, linear=_HALF_CAR_LINEAR, default_tune=("k_tmd", "c_tmd", "s_tmd"),
+    metrics=HALF_CAR_METRICS, units=HALF_CAR_UNITS, constraints=("sws_front", "sws_rear", "dtl_front", "dtl_rear"),
+    passive_metrics=tuple(m for m in HALF_CAR_METRICS if m != "stroke"),
+    # a stiffer first penalty than the quarter car's: with rho0 = 10, at low speed (8 m/s) every start first
+    # ran to the rigid-mass corner (k and c on their upper bounds, 3 % over the SWS/DTL bounds), where the
+    # bound transform's flat gradient held them
+    solver={"rho0": 1e3},
+    needs_device=True, default_starts=32, plant=half_car_plant,
+    params=lambda car, tmd: {k: float(v) for k, v in half_car_params(car, () if tmd is None else tmd).items()},
+    device_mass=lambda mu, car: float(mu) * float(car.mb),
+    formula=_half_car_formula, default_bounds=half_car_default_bounds, start_points=half_car_start_points,
+    apply=_half_car_apply, design_metrics=_half_car_metrics, companions=lambda car, m: {},
+    formula_is_start=False,
+))
+"""The half car: body heave and pitch, two axles, the rear road delayed by the wheelbase; a TMD at a
+tuned position along the body."""
