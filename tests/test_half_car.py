@@ -88,7 +88,7 @@ def test_dynamic_index_one_decouples_into_quarter_cars(mb, a, b, speed):
     L = a + b
     qc = tmdopt.h2_metrics(tmdopt.QuarterCar(mb * b / L, car.mw_front, car.ks_front, car.cb_front, car.kt_front), None, road)
     qr = tmdopt.h2_metrics(tmdopt.QuarterCar(mb * a / L, car.mw_rear, car.ks_rear, car.cb_rear, car.kt_rear), None, road)
-    np.testing.assert_allclose([hc["acc"], hc["sws_front"], hc["dtl_front"], hc["sws_rear"], hc["dtl_rear"]],
+    np.testing.assert_allclose([hc["seat_acc"], hc["sws_front"], hc["dtl_front"], hc["sws_rear"], hc["dtl_rear"]],
                                [float(qc.acc), float(qc.sws), float(qc.dtl), float(qr.sws), float(qr.dtl)], rtol=1e-9)
 
 

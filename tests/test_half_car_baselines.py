@@ -122,7 +122,7 @@ def scipy_lq(ss, params):
     A, B, C, D = (np.asarray(x) for x in ss)
     bu = np.stack([B[:, 2] - B[:, 3], B[:, 4] - B[:, 5]], 1)
     du = np.stack([D[:, 2] - D[:, 3], D[:, 4] - D[:, 5]], 1)
-    ref = [params[k] for k in ("lq_ref_acc", "lq_ref_pitch_acc", "lq_ref_sws_front", "lq_ref_sws_rear",
+    ref = [params[k] for k in ("lq_ref_seat_acc", "lq_ref_pitch_acc", "lq_ref_sws_front", "lq_ref_sws_rear",
                                "lq_ref_dtl_front", "lq_ref_dtl_rear")]
     q = [params[k] for k in HALF_CAR_LQ_VARIABLES]
     w = np.array([1 / ref[0] ** 2, 0.0, q[0] / ref[1] ** 2] + [q[i] / ref[i + 1] ** 2 for i in range(1, 5)])
@@ -167,9 +167,9 @@ def test_parse_and_bad_input():
     with pytest.raises(ValueError, match="--baselines|baselines"):
         half_car_baselines(which="rigid")
     with pytest.raises(ValueError, match="reference"):
-        half_car_lq_params(HalfCar(), {"acc": 1.0})
+        half_car_lq_params(HalfCar(), {"seat_acc": 1.0})
     with pytest.raises(ValueError, match="q_pitch"):
-        half_car_lq_params(HalfCar(), dict.fromkeys(("acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0),
+        half_car_lq_params(HalfCar(), dict.fromkeys(("seat_acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0),
                            q_pitch=-1.0)
 
 
@@ -196,7 +196,7 @@ def test_half_car_cli_baselines_and_their_order(tmp_path, capsys):
     cols = dict(b, learned={"metrics": j["learned"]["metrics"]})
     for k, v in cols.items():
         m = v["metrics"]
-        if m["heave_acc_rms"] <= passive["heave_acc_rms"] and m["pitch_acc_rms"] <= passive["pitch_acc_rms"]:
+        if m["acc_rms"] <= passive["acc_rms"] and m["pitch_acc_rms"] <= passive["pitch_acc_rms"]:
             assert acc["lq"] <= m["acc_rms"] * (1 + 1e-6), k
     assert b["lq"]["share_of_lq_improvement"] == 1.0 and len(b["lq"]["gain"]) == 2
     assert math.isclose(b["retune"]["share_of_lq_improvement"],

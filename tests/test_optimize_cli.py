@@ -26,7 +26,7 @@ def test_json_contract(run_json):
     rc, out, _, _ = run_json
     assert rc == 0
     assert set(out) >= {"schema", "config", "passive", "formula", "learned"}
-    assert out["schema"] == 2
+    assert out["schema"] == 3
     assert set(out["passive"]["params"]) == {"ks", "cb"}
     assert set(out["formula"]["params"]) == {"m_tmd", "k_tmd", "c_tmd", "ks", "cb"}
     assert set(out["passive"]["metrics"]) == {"acc_rms", "sws_rms", "dtl_rms"}

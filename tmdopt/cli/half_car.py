@@ -114,7 +114,7 @@ def text(r, road_txt: str, sweep=()) -> str:
             tq = q.design.tmd
             lines.append(f"{q.speed:>7g}{q.delay * 1e3:>10.1f}{math.sqrt(tq.k / tq.m) / (2 * math.pi):>10.3f}"
                          f"{tq.c / (2 * math.sqrt(tq.k * tq.m)):>8.3f}{tq.s:>+9.3f}"
-                         f"{q.design.metrics['acc'] / q.passive.metrics['acc']:>13.4f}  {q.status}")
+                         f"{q.design.metrics['seat_acc'] / q.passive.metrics['seat_acc']:>13.4f}  {q.status}")
     return "\n".join(lines)
 
 
@@ -127,17 +127,17 @@ def baselines_text(r, bases: dict) -> str:
              f"{'metric':<12}{'unit':<9}" + "".join(f"{c[0]:>{w}}" for c in cols)]
     for k in HALF_CAR_METRICS[:7]:
         lines.append(f"{k:<12}{HALF_CAR_UNITS[k]:<9}" + "".join(f"{fmt(c[1].get(k), '.5g'):>{w}}" for c in cols))
-    p = r.passive.metrics["acc"]
-    lines.append(f"{'acc change':<21}" + "".join(f"{100 * (c[1]['acc'] / p - 1):>{w - 1}.2f}%" for c in cols))
+    p = r.passive.metrics["seat_acc"]
+    lines.append(f"{'acc change':<21}" + "".join(f"{100 * (c[1]['seat_acc'] / p - 1):>{w - 1}.2f}%" for c in cols))
     feas = [r.feasible if c[0] == "learned" else half_car_feasible(c[1], r.constraints)[0] if c[2] is None
             else c[2].feasible for c in cols]
     lines.append(f"{'feasible':<21}" + "".join(f"{'yes' if f else 'NO':>{w}}" for f in feas))
     lq = bases.get("lq")
     if lq is not None:
-        lim = lq.metrics["acc"]
-        shares = [share_of_limit(p, c[1]["acc"], lim) for c in cols]
+        lim = lq.metrics["seat_acc"]
+        shares = [share_of_limit(p, c[1]["seat_acc"], lim) for c in cols]
         lines.append(f"{'share of LQ (%)':<21}" + "".join(f"{100 * s:>{w}.1f}" for s in shares))
-        lines.append("LQ rows: also heave_acc and pitch_acc <= passive (without them the optimum pivots the body about "
+        lines.append("LQ rows: also acc (at the CG) and pitch_acc <= passive (without them the optimum pivots the body about "
                      "the seat); a column whose heave/pitch exceed passive lies outside their feasible set.")
     at = [f"{b.label}: {', '.join(b.result.at_bound)}" for b in bases.values() if getattr(b.result, "at_bound", ())]
     if at:

@@ -17,7 +17,7 @@ from tmdopt.models.quarter_car import TMD, QuarterCar
 from tmdopt.tuning.optimize import optimize
 from tmdopt.models.plant import metrics_of
 from tmdopt.tuning.problem import profile_step_limit
-from tmdopt.models.families import quarter_car_default_bounds
+from tmdopt.models.families import family_of, quarter_car_default_bounds
 from tmdopt.tuning.optimize import problem_of
 from tmdopt.tuning.starts import MAX_STARTS
 from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS, Constraint, canonical_tune, parse_objective, resolve_bounds
@@ -52,7 +52,8 @@ def parser() -> argparse.ArgumentParser:
                     "position tuned; tmdopt.HalfCar.example())")
     ap.add_argument("--tune", default=None, help="comma list from k_tmd,c_tmd,ks,cb (default k_tmd,c_tmd); half car: "
                     "from k_tmd,c_tmd,s_tmd,ks_front,ks_rear,cb_front,cb_rear (default k_tmd,c_tmd,s_tmd)")
-    ap.add_argument("--objective", default="acc", help="metric or weights over passive-normalised RMS, e.g. acc or "
+    ap.add_argument("--objective", default=None, help="metric or weights over passive-normalised RMS (default acc; "
+                    "half car seat_acc, the body at the seat: its acc is at the CG), e.g. acc or "
                     "acc=1,sws=0.5 (metrics: acc, sws, dtl, stroke, wk_acc)")
     ap.add_argument("--constraint", action="append", default=None,
                     help="METRIC<=BOUND, repeatable; BOUND a number (SI), 'passive' or 'F*passive'; 'none' for none "
@@ -371,6 +372,8 @@ def _td_text(args, a: dict, s: dict) -> str:
 def _body(args) -> int:
     if args.starts is None:
         args.starts = 16 if args.model == "half_car" else 64
+    if args.objective is None:
+        args.objective = family_of(args.model).default_objective
     if args.model == "half_car":
         return half_car_body(args)
     a = _checked_args(args)

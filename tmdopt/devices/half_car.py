@@ -98,7 +98,7 @@ HALF_CAR_DEVICE_TUNE = {"retune": SUSPENSION, "isd": SUSPENSION + ("b_isd_front"
 """Tuned parameters of each passive half-car device (``retune``: the suspension alone)."""
 
 HALF_CAR_LQ_VARIABLES = ("q_pitch", "q_sws_front", "q_sws_rear", "q_dtl_front", "q_dtl_rear")
-"""The tuned LQ weights (dimensionless, relative to (acc / passive acc)²)."""
+"""The tuned LQ weights (dimensionless, relative to (seat_acc / passive seat_acc)²)."""
 
 HALF_CAR_LQ_BOUNDS = {"q_pitch": (1e-4, 1e4), **{q: (1e-6, 1e6) for q in HALF_CAR_LQ_VARIABLES[1:]}}
 """Box bounds of the LQ weights; the pitch weight keeps the control weight R regular."""
@@ -119,11 +119,11 @@ HALF_CAR_BASELINE_DESCRIPTIONS = {
     "lq_mass": "LQ limit on the car with the TMD mass added at the CG (mb + m_TMD), passive car's SWS/DTL bounds",
 }
 
-LQ_BODY_CONSTRAINTS = (Constraint("heave_acc"), Constraint("pitch_acc"))
+LQ_BODY_CONSTRAINTS = (Constraint("acc"), Constraint("pitch_acc"))
 """The LQ rows' constraints beyond the TMD problem's: CG heave and pitch acceleration no worse than
 passive (without them the seat-acceleration optimum pivots the body about the seat)."""
 
-_LQ_REFS = ("lq_ref_acc", "lq_ref_pitch_acc", "lq_ref_sws_front", "lq_ref_sws_rear", "lq_ref_dtl_front", "lq_ref_dtl_rear")
+_LQ_REFS = ("lq_ref_seat_acc", "lq_ref_pitch_acc", "lq_ref_sws_front", "lq_ref_sws_rear", "lq_ref_dtl_front", "lq_ref_dtl_rear")
 _DEVICES = ("retune", "isd", "isd_series", "tmdi", "skyhook", "lq")
 
 
@@ -177,7 +177,7 @@ def half_car_lq_gain(ss: StateSpace, params) -> jnp.ndarray:
         ss: open-loop state space of ``half_car_device_model("lq")`` with the outputs of
             :func:`tmdopt.models.half_car.half_car_outputs` ``(0)`` (seat acc, heave acc, pitch acc, SWS f/r, DTL f/r).
         params: with the weights :data:`HALF_CAR_LQ_VARIABLES` and the passive reference RMS values
-            ``lq_ref_acc`` (m/s²), ``lq_ref_pitch_acc`` (rad/s²), ``lq_ref_sws_front``/``_rear`` (m),
+            ``lq_ref_seat_acc`` (m/s²), ``lq_ref_pitch_acc`` (rad/s²), ``lq_ref_sws_front``/``_rear`` (m),
             ``lq_ref_dtl_front``/``_rear`` (N).
     """
     A, _, bu, C, _, du = _split(ss)
@@ -262,7 +262,7 @@ def half_car_device_params(name: str, car: HalfCar, tmd: HalfCarTMD | None = Non
 
 def half_car_lq_params(car: HalfCar, reference: dict, **weights) -> dict:
     """Parameter pytree of the LQ half car: the car, the weights (default 1) and the passive reference
-    RMS values ``reference`` (``{"acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"}``, SI).
+    RMS values ``reference`` (``{"seat_acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"}``, SI).
 
     Raises:
         ValueError: naming a bad car, reference value or weight.
@@ -368,7 +368,7 @@ def _lq(car, road, constraints, starts, seed, passive_ref) -> PlantResult:
     passive = half_car_metrics(car, road)
     params = half_car_lq_params(car, passive)
     return tune_plant(half_car_device_plant("lq"), params, road, reference=passive_ref, tune=HALF_CAR_LQ_VARIABLES,
-                      bounds=HALF_CAR_LQ_BOUNDS, objective="acc", constraints=constraints, starts=starts, seed=seed,
+                      bounds=HALF_CAR_LQ_BOUNDS, objective="seat_acc", constraints=constraints, starts=starts, seed=seed,
                       options=SolverOptions(**HALF_CAR.solver))
 
 
@@ -391,7 +391,7 @@ def _check_args(mu, car, road, objective, constraints, result):
 
 
 def half_car_baselines(mu: float = 0.1, car: HalfCar | None = None, road=None, *, which=HALF_CAR_BASELINES,
-                       objective="acc", constraints=passive_constraints(HALF_CAR), starts: int = 16, seed: int = 0,
+                       objective="seat_acc", constraints=passive_constraints(HALF_CAR), starts: int = 16, seed: int = 0,
                        result: OptimizeResult | None = None) -> dict:
     """The half car's baselines for a TMD of mass ratio ``mu`` under the TMD problem's constraints.
 
@@ -400,14 +400,14 @@ def half_car_baselines(mu: float = 0.1, car: HalfCar | None = None, road=None, *
             (default the example). road: a waviness-2 RoadPSD (default ISO 8608 class C at 20 m/s).
         which: names (:func:`parse_half_car_baselines` accepts text).
         objective: as :func:`~tmdopt.optimize` (no stroke); the ``lq`` rows
-            always minimise the seat acceleration ``acc``. constraints: the TMD problem's.
+            always minimise the seat acceleration ``seat_acc``. constraints: the TMD problem's.
         starts, seed: multi-starts of each tuning.
         result: the TMD's :class:`~tmdopt.tuning.optimize.OptimizeResult` if already solved (its absolute
             constraint bounds are reused); otherwise it is solved here (k, c, s tuned).
 
     Returns:
         ``{name: HalfCarBaseline}`` in :data:`HALF_CAR_BASELINES` order; ``share`` filled in when ``lq``
-        is among them and the objective is ``acc``.
+        is among them and the objective is ``seat_acc``.
 
     Raises:
         ValueError: naming the bad argument.
@@ -427,7 +427,7 @@ def half_car_baselines(mu: float = 0.1, car: HalfCar | None = None, road=None, *
                                   starts=starts, seed=seed)
             metrics, params = dict(r.design.metrics), dict(r.params)
         elif name in ("lq", "lq_mass"):
-            if set(weights) != {"acc"}:
+            if set(weights) != {"seat_acc"}:
                 continue
             c, cs = car, cons + LQ_BODY_CONSTRAINTS
             if name == "lq_mass":
@@ -445,9 +445,9 @@ def half_car_baselines(mu: float = 0.1, car: HalfCar | None = None, road=None, *
         ok, g = half_car_feasible(metrics, result.constraints)
         out[name] = HalfCarBaseline(name, HALF_CAR_BASELINE_LABELS[name], HALF_CAR_BASELINE_DESCRIPTIONS[name], metrics,
                                     params, ok, g, result=r, gain=gain)
-    if "lq" in out:  # only for the acc objective
-        p, lim = result.passive.metrics["acc"], out["lq"].metrics["acc"]
-        out = {k: b._replace(share=share_of_limit(p, b.metrics["acc"], lim)) for k, b in out.items()}
+    if "lq" in out:  # only for the seat_acc objective
+        p, lim = result.passive.metrics["seat_acc"], out["lq"].metrics["seat_acc"]
+        out = {k: b._replace(share=share_of_limit(p, b.metrics["seat_acc"], lim)) for k, b in out.items()}
     return out
 
 

@@ -50,6 +50,7 @@ class Family:
         variables: tunable names in canonical order. linear: those on a linear scale (positions, m:
             may be negative; bounds required); the others are tuned in log space.
         default_tune: what is tuned by default.
+        default_objective: the metric minimised by default.
         metrics: the metric vocabulary (RMS values; keys of every metrics dict of the family).
         units: SI unit of every metric and variable name.
         constraints: metrics constrained by default to be no worse than the passive car.
@@ -78,6 +79,7 @@ class Family:
     variables: tuple
     linear: tuple
     default_tune: tuple
+    default_objective: str
     metrics: tuple
     units: Mapping
     constraints: tuple
@@ -230,7 +232,7 @@ def _quarter_car_metrics(car, tmd, road, *, speed=None, t_start: float = 0.0, ba
 
 QUARTER_CAR = register(Family(
     name="quarter_car", car_type=QuarterCar, tmd_type=TMD, example=QuarterCar.paper,
-    variables=QUARTER_CAR_VARIABLES, linear=(), default_tune=("k_tmd", "c_tmd"), metrics=METRICS,
+    variables=QUARTER_CAR_VARIABLES, linear=(), default_tune=("k_tmd", "c_tmd"), default_objective="acc", metrics=METRICS,
     units=UNITS, constraints=("sws", "dtl"), passive_metrics=tuple(m for m in METRICS), solver={},
     needs_device=False, default_starts=64, plant=lambda n: quarter_car_plant(bool(n)),
     params=lambda car, tmd: {k: float(v) for k, v in
@@ -331,7 +333,7 @@ def _half_car_metrics(car, tmd, road, *, speed=None, t_start: float = 0.0, band=
 
 HALF_CAR = register(Family(
     name="half_car", car_type=HalfCar, tmd_type=HalfCarTMD, example=HalfCar.example,
-    variables=HALF_CAR_VARIABLES, linear=_HALF_CAR_LINEAR, default_tune=("k_tmd", "c_tmd", "s_tmd"),
+    variables=HALF_CAR_VARIABLES, linear=_HALF_CAR_LINEAR, default_tune=("k_tmd", "c_tmd", "s_tmd"), default_objective="seat_acc",
     metrics=HALF_CAR_METRICS, units=HALF_CAR_UNITS, constraints=("sws_front", "sws_rear", "dtl_front", "dtl_rear"),
     passive_metrics=tuple(m for m in HALF_CAR_METRICS if m != "stroke"),
     # a stiffer first penalty than the quarter car's: with rho0 = 10, at low speed (8 m/s) every start first

@@ -15,8 +15,8 @@ This preset builds the half (bicycle) car through the one builder (:mod:`tmdopt.
 * the road: the rear input is the front input delayed by ``τ = (a + b)/V`` (wheelbase filtering);
   :func:`tmdopt.systems.h2.delayed_h2_squared` gives the exact H2 norms with the delay.
 
-Metrics (:data:`HALF_CAR_METRICS`, RMS): ``acc`` vertical acceleration at the seat (``x_seat``),
-``heave_acc`` at the CG, ``pitch_acc`` (rad/s²), ``sws_front``/``sws_rear`` suspension working
+Metrics (:data:`HALF_CAR_METRICS`, RMS; the same names as every family's): ``seat_acc`` the body's
+vertical acceleration at the seat (``x_seat``), ``acc`` at the CG (the quarter car's ``acc``), ``pitch_acc`` (rad/s²), ``sws_front``/``sws_rear`` suspension working
 space, ``dtl_front``/``dtl_rear`` dynamic tire load, ``stroke`` TMD stroke (the first TMD).
 
 Conventions as the quarter car: SI units; road-velocity inputs; a body point's displacement is
@@ -47,11 +47,11 @@ __all__ = [
 ROADS = ("road_front", "road_rear")
 """The half car's two road inputs (front, rear); the rear is the front delayed by the wheelbase."""
 
-HALF_CAR_METRICS = ("acc", "heave_acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear", "stroke")
-"""Half-car metric names (RMS): seat acceleration (m/s²), CG heave acceleration (m/s²), pitch
+HALF_CAR_METRICS = ("seat_acc", "acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear", "stroke")
+"""Half-car metric names (RMS): the body's vertical acceleration at the seat and at the CG (m/s²), pitch
 acceleration (rad/s²), front/rear SWS (m), front/rear dynamic tire load (N), TMD stroke (m)."""
 
-HALF_CAR_UNITS = {"acc": "m/s^2", "heave_acc": "m/s^2", "pitch_acc": "rad/s^2", "sws_front": "m", "sws_rear": "m",
+HALF_CAR_UNITS = {"seat_acc": "m/s^2", "acc": "m/s^2", "pitch_acc": "rad/s^2", "sws_front": "m", "sws_rear": "m",
                   "dtl_front": "N", "dtl_rear": "N", "stroke": "m", "k_tmd": "N/m", "c_tmd": "N*s/m", "s_tmd": "m",
                   "ks_front": "N/m", "ks_rear": "N/m", "cb_front": "N*s/m", "cb_rear": "N*s/m"}
 """SI unit of every half-car metric and tunable parameter."""
@@ -286,7 +286,7 @@ def half_car_simulate(car: HalfCar, profile, speed, tmds=(), *, history: bool = 
 def half_car_response(car: HalfCar, f, speed, tmds=()) -> np.ndarray:
     """(nf, q) complex frequency response per metre of road displacement at ``f`` (Hz), the rear road
     delayed by ``(a + b)/V``: ``jω (H_f(jω) + H_r(jω) e^{-jωτ})`` for the outputs of
-    :func:`half_car_outputs` (seat acc, heave acc, pitch acc, SWS f/r, DTL f/r[, stroke])."""
+    :func:`half_car_outputs` (seat_acc, acc at the CG, pitch_acc, SWS f/r, DTL f/r[, stroke])."""
     params, n = _checked(car, tmds)
     checks.positive("speed", speed)
     f = np.asarray(f, dtype=float)

@@ -85,20 +85,20 @@ def half_car_report_text(d: dict, figs: dict) -> str:
         rel = lambda k: f"{_pct(mm[k] / p[k] - 1)} %"  # noqa: E731
         tt = ("-", "-", "-") if t is None else (f"{t.s:+.3f}", f"{math.sqrt(t.k / t.m) / (2 * math.pi):.3f}",
                                                  f"{t.c / (2 * math.sqrt(t.k * t.m)):.3f}")
-        lines.append(f"| {name} | {tt[0]} | {tt[1]} | {tt[2]} | {mm['acc']:.4f} ({rel('acc')}) | {rel('heave_acc')} | "
+        lines.append(f"| {name} | {tt[0]} | {tt[1]} | {tt[2]} | {mm['seat_acc']:.4f} ({rel('seat_acc')}) | {rel('acc')} | "
                      f"{rel('pitch_acc')} | {rel('sws_front')} / {rel('sws_rear')} | {rel('dtl_front')} / {rel('dtl_rear')} |")
     lines += [
         "",
-        f"Percentages are against passive (seat acc in m/s², passive {m.passive.metrics['acc']:.4f}). The tuned TMD "
+        f"Percentages are against passive (seat acc in m/s², passive {m.passive.metrics['seat_acc']:.4f}). The tuned TMD "
         f"ends at s = {m.design.tmd.s:+.3f} m ({'the front axle, its bound' if abs(m.design.tmd.s - car.a) < 1e-6 else 'inside the range'}); "
-        f"it reduces the seat acceleration by {pct(m, 'acc'):.2f} % against {pct(cg, 'acc'):.2f} % for the best TMD at the CG. "
-        f"With 0.8 m of overhang allowed it goes to s = {wide.design.tmd.s:+.3f} m ({pct(wide, 'acc'):.2f} %).",
+        f"it reduces the seat acceleration by {pct(m, 'seat_acc'):.2f} % against {pct(cg, 'seat_acc'):.2f} % for the best TMD at the CG. "
+        f"With 0.8 m of overhang allowed it goes to s = {wide.design.tmd.s:+.3f} m ({pct(wide, 'seat_acc'):.2f} %).",
         "",
         "Why it leaves the CG: a vertical force at s enters heave with 1 and pitch with s, so a TMD away from the CG "
         "couples to both body modes; the seat is ahead of the CG, and the front constraints (SWS, DTL) bind first, "
         "so the tuned TMD works where it also relieves the front axle. It trades a little pitch acceleration "
         f"({100 * (m.design.metrics['pitch_acc'] / m.passive.metrics['pitch_acc'] - 1):+.2f} %) for heave "
-        f"({100 * (m.design.metrics['heave_acc'] / m.passive.metrics['heave_acc'] - 1):+.2f} %).",
+        f"({100 * (m.design.metrics['acc'] / m.passive.metrics['acc'] - 1):+.2f} %).",
         "",
         f"![transmissibility]({figs['transmissibility']})",
         "",
@@ -114,7 +114,7 @@ def half_car_report_text(d: dict, figs: dict) -> str:
     for r in d["sweep"]:
         t = r.design.tmd
         lines.append(f"| {r.speed:g} | {1e3 * r.delay:.1f} | {t.s:+.3f} | {math.sqrt(t.k / t.m) / (2 * math.pi):.3f} | "
-                     f"{t.c / (2 * math.sqrt(t.k * t.m)):.3f} | {-pct(r, 'acc'):+.2f} % | {r.status} |")
+                     f"{t.c / (2 * math.sqrt(t.k * t.m)):.3f} | {-pct(r, 'seat_acc'):+.2f} % | {r.status} |")
     lines += ["", f"![speed sweep]({figs['speed_sweep']})", ""]
     return "\n".join(lines + _baselines_lines(d))
 
@@ -143,10 +143,10 @@ def _baselines_lines(d: dict) -> list:
         "|---|---|---|---|---|---|---|",
     ]
     for name, mm, ok, values in rows:
-        share = math.nan if lq is None else share_of_limit(p["acc"], mm["acc"], lq.metrics["acc"])
+        share = math.nan if lq is None else share_of_limit(p["seat_acc"], mm["seat_acc"], lq.metrics["seat_acc"])
         rel = lambda k: f"{_pct(mm[k] / p[k] - 1)} %"  # noqa: E731
         sh = "-" if math.isnan(share) else f"{100 * share:.1f} %"
-        lines.append(f"| {name} | {mm['acc']:.4f} ({rel('acc')}) | {rel('heave_acc')} | {rel('pitch_acc')} | "
+        lines.append(f"| {name} | {mm['seat_acc']:.4f} ({rel('seat_acc')}) | {rel('acc')} | {rel('pitch_acc')} | "
                      f"{'yes' if ok else 'NO'} | {sh} | {tuned(values)} |")
     at = [f"{b.label}: {', '.join(b.result.at_bound)}" for b in bases.values() if getattr(b.result, "at_bound", ())]
     lines += ["", "Bounds reached: " + ("; ".join(at) if at else "none") + " (suspension values ¼–4× the car's).", ""]

@@ -62,7 +62,7 @@ def plot_speed_sweep(path: str, results) -> None:
     v = np.array([r.speed for r in results])
     s = np.array([r.design.tmd.s for r in results])
     ft = np.array([math.sqrt(r.design.tmd.k / r.design.tmd.m) / (2 * math.pi) for r in results])
-    gain = np.array([100 * (1 - r.design.metrics["acc"] / r.passive.metrics["acc"]) for r in results])
+    gain = np.array([100 * (1 - r.design.metrics["seat_acc"] / r.passive.metrics["seat_acc"]) for r in results])
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.4))
     car = results[0].design.car
     axes[0].plot(v, s, "o-")

@@ -17,10 +17,13 @@ from tmdopt.tuning.plants import UNDETERMINED_RTOL, UNDETERMINED_SPREAD
 __all__ = ["SCHEMA", "baseline_json", "design_json", "device_json", "fmt", "json_metrics", "plot_designs", "plot_ride_diagram",
            "plot_transmissibility", "result_json", "table", "undetermined_note", "undetermined_of", "undetermined_text"]
 
-SCHEMA = 2
-"""Version of the JSON documents (``"schema"`` key). 2: every metrics object uses ``<name>_rms``
-keys (also ``optima[].metrics``), the TMD stroke moved into ``metrics`` as ``stroke_rms``, the TMD
-frequency is ``tmd_freq_hz`` / ``tmd_zeta`` everywhere."""
+SCHEMA = 3
+"""Version of the JSON documents (``"schema"`` key). 3: one vocabulary across families: the half
+car's ``acc_rms`` is the body's acceleration at the CG (as the quarter car's; 2 called it
+``heave_acc_rms``) and ``seat_acc_rms`` the body's at the seat (2: ``acc_rms``); the half car's
+default objective is ``seat_acc``. 2: every metrics object uses ``<name>_rms`` keys (also
+``optima[].metrics``), the TMD stroke moved into ``metrics`` as ``stroke_rms``, the TMD frequency is
+``tmd_freq_hz`` / ``tmd_zeta`` everywhere."""
 
 
 def json_metrics(metrics: dict) -> dict:

@@ -167,7 +167,7 @@ def _one_design(name: str, nt) -> None:
                              f"input; loop or vmap over designs outside), got shape {np.shape(getattr(nt, f))}")
 
 
-def problem_of(mu: float = 0.2, car=None, road=None, *, tune=None, objective="acc", constraints="passive",
+def problem_of(mu: float = 0.2, car=None, road=None, *, tune=None, objective=None, constraints="passive",
                bounds=None, starts: int | None = None, seed: int = 0, x0=None, tmd=None, speed: float | None = None,
                t_start: float = 0.0, band=None, rigid_mass: bool = True, family: Family | str | None = None) -> tuple:
     """The tuning problem of ``car``'s family with a device of mass ``mu·M_b`` on the body.
@@ -230,6 +230,7 @@ def problem_of(mu: float = 0.2, car=None, road=None, *, tune=None, objective="ac
     companions = ({name: fam.params(c, None) for name, c in fam.companions(car, m_tmd).items()}
                   if (with_tmd and rigid_mass) else {})
     constraints = tuple(Constraint(m) for m in fam.constraints) if constraints == "passive" else constraints
+    objective = fam.default_objective if objective is None else objective
     problem = prepare(fam.plant(1 if with_tmd else 0), fam.params(car, base), road, reference=fam.plant(0),
                       reference_params=ref, tune=tune, objective=objective, constraints=constraints, bounds=bnd,
                       defaults=defaults, x0=X0, companions=companions, t_start=t_start, band=band, linear=linear,
@@ -248,7 +249,7 @@ def optimize(
     road=None,
     *,
     tune=None,
-    objective="acc",
+    objective=None,
     constraints="passive",
     bounds=None,
     starts: int | None = None,
@@ -278,7 +279,8 @@ def optimize(
         tune: names among the family's variables (sequence or comma string; default the family's:
             quarter car ``k_tmd, c_tmd``, half car ``k_tmd, c_tmd, s_tmd``).
         objective: metric name, ``"acc=1,sws=0.5"`` or ``{metric: weight}``;
-            each metric is divided by its passive value (stroke: by passive SWS).
+            each metric is divided by its passive value (stroke: by passive SWS). Default the
+            family's (quarter car ``acc``, the body; half car ``seat_acc``, the body at the seat).
         constraints: ``"passive"`` (default: the family's, no worse than passive), an iterable of
             :class:`Constraint` or strings (``"sws<=passive"``, ``"dtl<=1.05*passive"``,
             ``"stroke<=0.05"``); ``None``/``()`` for none.
