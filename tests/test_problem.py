@@ -112,8 +112,8 @@ _VALUE = st.one_of(st.floats(1e-6, 1e3), st.just(math.inf), st.just(math.nan))
        st.dictionaries(st.sampled_from(("acc", "sws", "dtl", "stroke")), _VALUE), st.booleans())
 def test_constraint_margins_is_the_solver_rule(cons, metrics, require):
     """One feasibility rule for known metrics: a brute-force restatement of the solver's own test
-    (every g = metric / bound - 1 finite and <= feas_tol, f finite), and the quarter-car and half-car
-    front ends give the same answer through it."""
+    (every g = metric / bound - 1 finite and <= feas_tol, f finite), and a metrics dict and a
+    quarter car's Design give the same answer through the one feasible_against."""
     tol = tmdopt.SolverOptions().feas_tol
     pairs = tuple((SP.Constraint(m, b), b) for m, b, _ in cons)
     required = ("acc", "sws", "dtl") if require else ()
@@ -124,7 +124,7 @@ def test_constraint_margins_is_the_solver_rule(cons, metrics, require):
     assert len(g) == len({str(c) for c, _ in pairs})
     for (c, b), w in zip(pairs, want_g):
         assert g[str(c)] == pytest.approx(w, nan_ok=True) or (math.isinf(w) and g[str(c)] == w)
-    assert tmdopt.devices.half_car.half_car_feasible(dict(metrics), pairs)[0] == SP.constraint_margins(metrics, pairs)[0]
+    assert tmdopt.tuning.optimize.feasible_against(dict(metrics), pairs)[0] == SP.constraint_margins(metrics, pairs)[0]
     if require:
         design = tmdopt.tuning.optimize.Design(tmdopt.QuarterCar.paper(), None, dict(metrics))
         assert tmdopt.tuning.optimize.feasible_against(design, pairs)[0] == ok

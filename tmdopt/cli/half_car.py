@@ -11,9 +11,9 @@ import numpy as np
 from tmdopt.cli.common import (CliError, check_distinct_outputs, check_writable, emit_json, option, parse_bound,
                                road_from_args, vehicle_input)
 from tmdopt.models.half_car import HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar
-from tmdopt.devices.half_car import half_car_baselines, half_car_baselines_json, half_car_feasible, parse_half_car_baselines
+from tmdopt.devices.half_car import half_car_baselines, half_car_baselines_json, parse_half_car_baselines
 from tmdopt.models.families import HALF_CAR, HALF_CAR_VARIABLES, half_car_default_bounds
-from tmdopt.tuning.optimize import optimize
+from tmdopt.tuning.optimize import feasible_against, optimize
 from tmdopt.tuning.spec import passive_constraints
 from tmdopt.tuning.spec import Constraint, canonical_tune, parse_objective
 from tmdopt.devices.baselines import share_of_limit
@@ -129,7 +129,7 @@ def baselines_text(r, bases: dict) -> str:
         lines.append(f"{k:<12}{HALF_CAR_UNITS[k]:<9}" + "".join(f"{fmt(c[1].get(k), '.5g'):>{w}}" for c in cols))
     p = r.passive.metrics["seat_acc"]
     lines.append(f"{'acc change':<21}" + "".join(f"{100 * (c[1]['seat_acc'] / p - 1):>{w - 1}.2f}%" for c in cols))
-    feas = [r.feasible if c[0] == "learned" else half_car_feasible(c[1], r.constraints)[0] if c[2] is None
+    feas = [r.feasible if c[0] == "learned" else feasible_against(c[1], r.constraints)[0] if c[2] is None
             else c[2].feasible for c in cols]
     lines.append(f"{'feasible':<21}" + "".join(f"{'yes' if f else 'NO':>{w}}" for f in feas))
     lq = bases.get("lq")

@@ -67,7 +67,7 @@ from tmdopt.systems.builder import GROUND, Damper, Force, Inerter, Model, StateS
 from tmdopt.devices.catalog import B_MIN
 from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_model, half_car_outputs, half_car_params, half_car_plant
 from tmdopt.models.families import HALF_CAR, HALF_CAR_VARIABLES, half_car_default_bounds, heave_equivalent
-from tmdopt.tuning.optimize import OptimizeResult, optimize
+from tmdopt.tuning.optimize import OptimizeResult, feasible_against, optimize
 from tmdopt.tuning.solver import SolverOptions
 from tmdopt.tuning.spec import passive_constraints
 from tmdopt.tuning.plants import PlantResult, tune_plant
@@ -81,7 +81,7 @@ from tmdopt.models.formulas import paper_tmd
 __all__ = [
     "HALF_CAR_BASELINES", "HALF_CAR_BASELINE_DESCRIPTIONS", "HALF_CAR_BASELINE_LABELS", "HALF_CAR_DEVICE_TUNE",
     "HALF_CAR_LQ_BOUNDS", "HALF_CAR_LQ_VARIABLES", "HalfCarBaseline", "LQ_BODY_CONSTRAINTS", "SUSPENSION", "half_car_baselines",
-    "half_car_baselines_json", "half_car_device_bounds", "half_car_feasible", "half_car_device_model", "half_car_device_params", "half_car_device_plant",
+    "half_car_baselines_json", "half_car_device_bounds", "half_car_device_model", "half_car_device_params", "half_car_device_plant",
     "half_car_lq_closed_loop", "half_car_lq_gain", "half_car_lq_params", "parse_half_car_baselines",
     "half_car_without_joint_positions",
 ]
@@ -334,20 +334,6 @@ class HalfCarBaseline(NamedTuple):
     gain: object = None
 
 
-def half_car_feasible(metrics: dict, constraints) -> tuple:
-    """``(feasible, {str(constraint): metric / bound - 1})`` of a half-car design's RMS ``metrics`` against
-    ``((Constraint, absolute bound), ...)`` (a :class:`~tmdopt.tuning.optimize.OptimizeResult`'s ``constraints``):
-    the one rule of :func:`tmdopt.tuning.spec.constraint_margins` (every bound met to the solver's
-    ``feas_tol`` relative, every margin finite), as :func:`tmdopt.tuning.optimize.feasible_against` applies it.
-
-    Raises:
-        ValueError: ``metrics`` not a dict, or ``constraints`` not (Constraint, bound) pairs.
-    """
-    if not isinstance(metrics, dict):
-        raise ValueError(f"metrics must be a dict of RMS values, got {metrics!r}"[:300])
-    return constraint_margins(metrics, constraints)
-
-
 def _tune_device(name, car, road, objective, constraints, starts, seed, passive_ref, tmd, retune) -> PlantResult:
     """Tune one passive device; with the retune's result, start 0 is the retune's suspension with the
     device switched off (every device value on its lower bound), so the device contains the retune."""
@@ -442,7 +428,7 @@ def half_car_baselines(mu: float = 0.1, car: HalfCar | None = None, road=None, *
             r = _tune_device(name, car, road, objective, cons, starts, seed, passive_ref, result.design.tmd,
                              out["retune"].result if "retune" in out else None)
             metrics, params = {k: r.metrics[k] for k in HALF_CAR_METRICS[:8 if name == "tmdi" else 7]}, dict(r.params)
-        ok, g = half_car_feasible(metrics, result.constraints)
+        ok, g = feasible_against(metrics, result.constraints)
         out[name] = HalfCarBaseline(name, HALF_CAR_BASELINE_LABELS[name], HALF_CAR_BASELINE_DESCRIPTIONS[name], metrics,
                                     params, ok, g, result=r, gain=gain)
     if "lq" in out:  # only for the seat_acc objective

@@ -13,9 +13,9 @@ import os
 from tmdopt.core.fileio import write_csv, write_json, write_text
 from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar
 from tmdopt.devices.baselines import share_of_limit
-from tmdopt.devices.half_car import HALF_CAR_BASELINES, half_car_baselines, half_car_baselines_json, half_car_feasible
+from tmdopt.devices.half_car import HALF_CAR_BASELINES, half_car_baselines, half_car_baselines_json
 from tmdopt.reports.half_car_plots import plot_speed_sweep, plot_transmissibility
-from tmdopt.tuning.optimize import optimize
+from tmdopt.tuning.optimize import feasible_against, optimize
 from tmdopt.reports.report import SCHEMA, undetermined_text
 from tmdopt.roads.psd import ISO8608
 
@@ -127,7 +127,7 @@ def _baselines_lines(d: dict) -> list:
     p = m.passive.metrics
     tuned = lambda d: ", ".join(f"{k} {v:.4g}" for k, v in d.items()) or "-"  # noqa: E731
     rows = [("passive", p, True, {}), ("formula TMD at the CG", m.formula.metrics,
-                                       half_car_feasible(m.formula.metrics, m.constraints)[0], {}),
+                                       feasible_against(m.formula, m.constraints)[0], {}),
             ("learned TMD (k, c, s)", m.design.metrics, m.feasible, m.params)]
     rows += [(f"{b.label} ({b.name})", b.metrics, b.feasible, b.params) for b in bases.values()]
     lq = bases.get("lq")

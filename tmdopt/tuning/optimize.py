@@ -449,11 +449,25 @@ def distinct_optima(result: OptimizeResult, rtol: float = 1e-4) -> list:
     return out
 
 
-def feasible_against(design: Design, constraints) -> tuple:
-    """Whether ``design`` meets absolute constraints ``((Constraint, bound), ...)`` to ``feas_tol`` (1e-6) relative
-    (:func:`tmdopt.tuning.spec.constraint_margins`, with acc, SWS and DTL required finite).
+def feasible_against(design, constraints) -> tuple:
+    """Whether a design meets absolute constraints ``((Constraint, bound), ...)`` to ``feas_tol`` (1e-6)
+    relative: the one rule of :func:`tmdopt.tuning.spec.constraint_margins`, for every family.
+
+    Args:
+        design: a :class:`Design` (its family's default objective and constrained metrics must also be
+            finite: the quarter car's acc, SWS and DTL), or a dict of RMS values.
+        constraints: ``((Constraint, absolute bound), ...)``, e.g. an :class:`OptimizeResult`'s.
 
     Returns:
         ``(ok, {str(constraint): metric / bound - 1})`` (ok False for non-finite metrics).
+
+    Raises:
+        ValueError: ``design`` neither a Design nor a dict, or ``constraints`` not (Constraint, bound) pairs.
     """
-    return constraint_margins(design.metrics, constraints, required=("acc", "sws", "dtl"))
+    if isinstance(design, Design):
+        fam = family_of(design.car)
+        return constraint_margins(design.metrics, constraints,
+                                  required=tuple(dict.fromkeys((fam.default_objective,) + fam.constraints)))
+    if not isinstance(design, dict):
+        raise ValueError(f"design must be a Design or a dict of RMS values, got {design!r}"[:300])
+    return constraint_margins(design, constraints)

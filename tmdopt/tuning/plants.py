@@ -110,7 +110,7 @@ def tune_plant(plant: Plant, params: Mapping, road=None, *, car: QuarterCar | No
                speed=None) -> PlantResult:
     """Tune any :class:`Plant` against the passive quarter car ``car`` (the reference) on ``road``.
 
-    The same problem as :func:`quarter_car_problem` (objective normalised by the passive car, "no
+    The same problem as :func:`tmdopt.tuning.optimize.problem_of` (objective normalised by the passive car, "no
     worse than passive" constraints) for a plant that is not the quarter car + TMD: an inerter
     suspension, a skyhook damper, an LQ-controlled active suspension — or, with ``reference``,
     any plant against its own passive reference (the half car's devices,

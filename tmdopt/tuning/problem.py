@@ -17,7 +17,7 @@ A tuning problem is
 one meaning of ``bounds=None``); :func:`solve` runs :func:`tmdopt.tuning.solver.constrained_minimize`
 from every start in one compiled program; :func:`pick_best` applies the one rule for choosing
 a start (best feasible objective; if no start is feasible, the least violation, reported as
-infeasible). :func:`quarter_car_problem` builds the problem of the paper's quarter car + TMD;
+infeasible). :func:`tmdopt.tuning.optimize.problem_of` builds the problem of any vehicle family;
 optimize, robust, pareto, harmonic and baselines are front ends over these functions.
 
 Decision variables are optimised in log space; a variable with box bounds ``[lo, hi]`` is mapped
