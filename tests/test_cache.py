@@ -196,7 +196,7 @@ def test_whole_programs_only_where_switched_on(tmp_path):
 
 @pytest.mark.slow  # two fresh processes
 def test_commands_store_whole_programs_the_library_does_not(tmp_path):
-    code = ("import sys, tmdopt; from tmdopt import compile_cache as cc\n"
+    code = ("import sys, tmdopt; from tmdopt.core import compile_cache as cc\n"
             "if sys.argv[1] == 'cli': cc.enable_for_cli()\n"
             "print(cc.cache_info()['path'] is not None, cc.cache_info()['whole_programs'])")
     env = _env({cc.CACHE_DIR_ENV: str(tmp_path), cc.CACHE_ENV: "1"})

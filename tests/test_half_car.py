@@ -172,7 +172,7 @@ def test_optimizer_matches_multistart_scipy_slsqp():
         key = tuple(np.asarray(z, float))
         if key not in cache:  # the objective and the four constraints at one point: one scipy evaluation
             k, c, s = np.exp(z[0]), np.exp(z[1]), z[2]
-            ss = ss_of(half_car_params(car, HalfCarTMD(setup.m_tmd, k, c, s)))
+            ss = ss_of(half_car_params(car, HalfCarTMD(setup.tmd.m, k, c, s)))
             cache[key] = scipy_delayed_variances(ss, tau) * W
         return cache[key]
 

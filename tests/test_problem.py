@@ -159,7 +159,7 @@ def test_prepare_tunes_a_tmd_on_the_wheel():
     bounds = {"k_tmd": (4.0 * (2 * math.pi * 3) ** 2, 4.0 * (2 * math.pi * 30) ** 2), "c_tmd": (1.0, 2000.0)}
     k0 = np.exp(np.linspace(np.log(bounds["k_tmd"][0] * 1.01), np.log(bounds["k_tmd"][1] * 0.99), 4))
     x0 = np.stack([k0, np.full(4, 60.0)], axis=1)
-    prob = P.prepare(plant, params, ROAD, reference=P.quarter_car_plant(False), reference_params=ref,
+    prob = P.prepare(plant, params, ROAD, reference=tmdopt.models.plant.quarter_car_plant(False), reference_params=ref,
                      tune=("k_tmd", "c_tmd"), objective="dtl", constraints=(), bounds=bounds, defaults=bounds, x0=x0)
     sol = P.solve(prob)
     x = sol.x[sol.best]
@@ -235,9 +235,9 @@ def _quad_rms(ss, road, band):
 @given(k=st.floats(2e3, 2e4), c=st.floats(30.0, 1500.0), w=st.floats(1.5, 3.5))
 def test_spectral_metrics_any_waviness_vs_quadrature(k, c, w):
     road = tmdopt.ISO8608("C", 20.0, waviness=w)
-    assert P.excitation_of(road) == "spectral"
+    assert tmdopt.models.plant.excitation_of(road) == "spectral"
     tmd = tmdopt.TMD(66.4, k, c)
-    band = P.spectral_band(road)
+    band = tmdopt.models.plant.spectral_band(road)
     np.testing.assert_allclose(band, (0.011 * 20.0, 2.83 * 20.0))
     got = tmdopt.metrics_of(CAR, tmd, road)
     want = _quad_rms(tmdopt.models.quarter_car.quarter_car_state_space(CAR, tmd), road, band)
@@ -249,7 +249,7 @@ def test_spectral_tuning_meets_its_constraints_by_quadrature():
     road = tmdopt.ISO8608("C", 20.0, waviness=2.5)
     r = tmdopt.optimize(0.2, road=road, starts=4)
     assert r.feasible
-    band = P.spectral_band(road)
+    band = tmdopt.models.plant.spectral_band(road)
     got = _quad_rms(tmdopt.models.quarter_car.quarter_car_state_space(CAR, r.design.tmd), road, band)
     passive = _quad_rms(tmdopt.models.quarter_car.quarter_car_state_space(CAR, None), road, band)
     assert got[1] <= passive[1] * (1 + 1e-5) and got[2] <= passive[2] * (1 + 1e-5)

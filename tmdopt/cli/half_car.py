@@ -109,7 +109,7 @@ def text(r, road_txt: str, sweep=()) -> str:
                  f"at s = {t.s:+.4f} m ({where})")
     if sweep:
         lines.append("speed sweep (re-tuned at each speed):")
-        lines.append(f"{'V m/s':>7}{'delay ms':>10}{'f_tmd Hz':>10}{'zeta':>8}{'s m':>9}{'acc/passive':>13}  status")
+        lines.append(f"{'V m/s':>7}{'delay ms':>10}{'f_tmd Hz':>10}{'zeta':>8}{'s m':>9}{'seat_acc/pass.':>14}  status")
         for q in sweep:
             tq = q.design.tmd
             lines.append(f"{q.speed:>7g}{q.delay * 1e3:>10.1f}{math.sqrt(tq.k / tq.m) / (2 * math.pi):>10.3f}"
@@ -128,7 +128,7 @@ def baselines_text(r, bases: dict) -> str:
     for k in HALF_CAR_METRICS[:7]:
         lines.append(f"{k:<12}{HALF_CAR_UNITS[k]:<9}" + "".join(f"{fmt(c[1].get(k), '.5g'):>{w}}" for c in cols))
     p = r.passive.metrics["seat_acc"]
-    lines.append(f"{'acc change':<21}" + "".join(f"{100 * (c[1]['seat_acc'] / p - 1):>{w - 1}.2f}%" for c in cols))
+    lines.append(f"{'seat_acc change':<21}" + "".join(f"{100 * (c[1]['seat_acc'] / p - 1):>{w - 1}.2f}%" for c in cols))
     feas = [r.feasible if c[0] == "learned" else feasible_against(c[1], r.constraints)[0] if c[2] is None
             else c[2].feasible for c in cols]
     lines.append(f"{'feasible':<21}" + "".join(f"{'yes' if f else 'NO':>{w}}" for f in feas))
