@@ -114,7 +114,7 @@ def text(r, road_txt: str, sweep=()) -> str:
             tq = q.design.tmd
             lines.append(f"{q.speed:>7g}{q.delay * 1e3:>10.1f}{math.sqrt(tq.k / tq.m) / (2 * math.pi):>10.3f}"
                          f"{tq.c / (2 * math.sqrt(tq.k * tq.m)):>8.3f}{tq.s:>+9.3f}"
-                         f"{q.design.metrics['seat_acc'] / q.passive.metrics['seat_acc']:>13.4f}  {q.status}")
+                         f"{q.design.metrics['seat_acc'] / q.passive.metrics['seat_acc']:>14.4f}  {q.status}")
     return "\n".join(lines)
 
 
