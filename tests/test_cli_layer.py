@@ -211,3 +211,47 @@ def test_emit_json_to_file_prints_text(tmp_path, capsys):
 def test_emit_json_without_path_prints_text_only(capsys):
     emit_json(None, {"x": 1}, "only text")
     assert capsys.readouterr() == ("only text\n", "")
+
+
+def test_json_is_strict_null_for_non_finite(capsys):
+    """Strict JSON for every parser: inf and NaN (a value that diverged or does not exist) are null."""
+    import json as _json
+    import math as _math
+
+    from tmdopt.cli.common import emit_json, strict_json
+
+    obj = {"a": _math.inf, "b": [1.0, _math.nan, -_math.inf], "c": {"d": 2.5, "e": "x"}, "f": 3}
+    assert strict_json(obj) == {"a": None, "b": [1.0, None, None], "c": {"d": 2.5, "e": "x"}, "f": 3}
+    emit_json("-", obj)
+    text = capsys.readouterr().out
+    assert "Infinity" not in text and "NaN" not in text
+    assert _json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c))) == strict_json(obj)
+
+
+def test_closed_pipe_and_ctrl_c_are_one_line(capsys):
+    import argparse as _argparse
+
+    from tmdopt.cli.common import run
+
+    def pipe(args):
+        raise BrokenPipeError
+
+    def interrupt(args):
+        raise KeyboardInterrupt
+
+    ap = _argparse.ArgumentParser()
+    assert run("prog", ap, interrupt, [], compile_cache=False) == 130
+    err = capsys.readouterr().err
+    assert err.strip() == "prog: interrupted"
+    import subprocess as _sp
+    import sys as _sys
+
+    code = ("import argparse, sys; from tmdopt.cli.common import run\n"
+            "def body(a):\n    [print('x' * 100) for _ in range(100000)]\n"
+            "sys.exit(run('prog', argparse.ArgumentParser(), body, [], compile_cache=False))\n")
+    p = _sp.Popen([_sys.executable, "-c", code], stdout=_sp.PIPE, stderr=_sp.PIPE)
+    p.stdout.read(10)
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141
+    assert err.strip() == "prog: stopped: the output pipe was closed" and "Traceback" not in err

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import stat
 import sys
@@ -55,7 +56,8 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
     Returns:
         The exit code: ``body``'s, or 2 when ``body`` raised :class:`CliError` or
         ``ValueError``; the message is then printed as one line
-        ``prog: error: message`` on stderr, never as a traceback.
+        ``prog: error: message`` on stderr, never as a traceback. Ctrl-C: one line, 130; a
+        closed output pipe (``| head``): one line, 141.
     """
     args = parser.parse_args(argv)
     try:
@@ -64,7 +66,25 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
         rc = body(args)
     except (CliError, ValueError) as e:
         return _fail(prog, e)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        _quiet_stdout()
+        print(f"{prog}: stopped: the output pipe was closed", file=sys.stderr)
+        return 141
     return 0 if rc is None else int(rc)
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at the null device: the reader of a pipe has gone, and the interpreter's last
+    flush of stdout would otherwise raise again (a traceback at exit)."""
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+    except (OSError, ValueError):
+        pass
 
 
 def _fail(prog: str, e) -> int:
@@ -305,6 +325,23 @@ def check_output_folder(opt: str, path: str) -> None:
         raise CliError(f"{opt}: parent folder is not writable: {parent!r}")
 
 
+def strict_json(obj):
+    """``obj`` with every non-finite float (inf, NaN: a value that does not exist or diverged) as
+    ``None``, so that it serialises to strict JSON (``null``), which every parser reads."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict_json(v) for v in obj]
+    return obj
+
+
+def json_text(obj) -> str:
+    """The strict JSON text (indent 2) of a command's result: non-finite numbers are ``null``."""
+    return json.dumps(strict_json(obj), indent=2, allow_nan=False)
+
+
 def emit_json(path, obj, text: str | None = None) -> None:
     """Print the human-readable ``text`` and write ``obj`` as JSON.
 
@@ -314,19 +351,19 @@ def emit_json(path, obj, text: str | None = None) -> None:
             :func:`tmdopt.core.fileio.write_text` (atomically for a file, through
             for a device or pipe, a link's target for a link); ``None``:
             ``text`` only.
-        obj: the JSON-able result (``inf`` / ``nan`` allowed, as JSON
-            extensions).
+        obj: the JSON-able result; ``inf`` / ``nan`` are written as ``null`` (strict JSON,
+            :func:`strict_json`).
         text: the report to print, if any.
     """
     if path == "-":
         if text is not None:
             print(text, file=sys.stderr)
-        print(json.dumps(obj, indent=2, allow_nan=True))
+        print(json_text(obj))
         return
     if text is not None:
         print(text)
     if path:
-        write_text(path, json.dumps(obj, indent=2, allow_nan=True) + "\n")
+        write_text(path, json_text(obj) + "\n")
 
 
 # ---------------------------------------------------------------------------------------------

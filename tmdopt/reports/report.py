@@ -21,7 +21,9 @@ SCHEMA = 3
 """Version of the JSON documents (``"schema"`` key). 3: one vocabulary across families: the half
 car's ``acc_rms`` is the body's acceleration at the CG (as the quarter car's; 2 called it
 ``heave_acc_rms``) and ``seat_acc_rms`` the body's at the seat (2: ``acc_rms``); the half car's
-default objective is ``seat_acc``. 2: every metrics object uses ``<name>_rms`` keys (also
+default objective is ``seat_acc``; the files are strict JSON: a non-finite value (a diverged or
+unavailable one, e.g. the time-domain tuning's ``stroke_rms``) is ``null`` (2 wrote ``Infinity`` /
+``NaN``, which strict parsers reject). 2: every metrics object uses ``<name>_rms`` keys (also
 ``optima[].metrics``), the TMD stroke moved into ``metrics`` as ``stroke_rms``, the TMD frequency is
 ``tmd_freq_hz`` / ``tmd_zeta`` everywhere."""
 
