@@ -195,8 +195,8 @@ def test_emit_json_to_stdout_puts_text_on_stderr(capsys):
     emit_json("-", {"a": 1.5, "b": float("inf")}, "report text")
     out, err = capsys.readouterr()
     assert err == "report text\n"
-    assert json.loads(out) == {"a": 1.5, "b": float("inf")}
-    assert out == json.dumps({"a": 1.5, "b": float("inf")}, indent=2) + "\n"
+    assert json.loads(out) == {"a": 1.5, "b": None}  # strict JSON: a non-finite value is null
+    assert out == json.dumps({"a": 1.5, "b": None}, indent=2) + "\n"
 
 
 def test_emit_json_to_file_prints_text(tmp_path, capsys):
@@ -218,7 +218,8 @@ def test_json_is_strict_null_for_non_finite(capsys):
     import json as _json
     import math as _math
 
-    from tmdopt.cli.common import emit_json, strict_json
+    from tmdopt.cli.common import emit_json
+    from tmdopt.core.fileio import strict_json
 
     obj = {"a": _math.inf, "b": [1.0, _math.nan, -_math.inf], "c": {"d": 2.5, "e": "x"}, "f": 3}
     assert strict_json(obj) == {"a": None, "b": [1.0, None, None], "c": {"d": 2.5, "e": "x"}, "f": 3}

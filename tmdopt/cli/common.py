@@ -15,8 +15,6 @@ for a device or pipe, never replacing a link).
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import os
 import stat
 import sys
@@ -24,7 +22,7 @@ import tempfile
 
 from tmdopt.core import checks
 from tmdopt.core.compile_cache import enable_for_cli
-from tmdopt.core.fileio import output_kind, write_text
+from tmdopt.core.fileio import json_text, output_kind, write_text
 from tmdopt.roads.profiles import DEFAULT_BAND
 from tmdopt.models.plant import SPECTRAL_POINTS
 from tmdopt.roads.psd import ISO8608, RoadPSD, Sine, iso_class
@@ -325,23 +323,6 @@ def check_output_folder(opt: str, path: str) -> None:
         raise CliError(f"{opt}: parent folder is not writable: {parent!r}")
 
 
-def strict_json(obj):
-    """``obj`` with every non-finite float (inf, NaN: a value that does not exist or diverged) as
-    ``None``, so that it serialises to strict JSON (``null``), which every parser reads."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: strict_json(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [strict_json(v) for v in obj]
-    return obj
-
-
-def json_text(obj) -> str:
-    """The strict JSON text (indent 2) of a command's result: non-finite numbers are ``null``."""
-    return json.dumps(strict_json(obj), indent=2, allow_nan=False)
-
-
 def emit_json(path, obj, text: str | None = None) -> None:
     """Print the human-readable ``text`` and write ``obj`` as JSON.
 
@@ -352,7 +333,7 @@ def emit_json(path, obj, text: str | None = None) -> None:
             for a device or pipe, a link's target for a link); ``None``:
             ``text`` only.
         obj: the JSON-able result; ``inf`` / ``nan`` are written as ``null`` (strict JSON,
-            :func:`strict_json`).
+            :func:`tmdopt.core.fileio.strict_json`).
         text: the report to print, if any.
     """
     if path == "-":

@@ -24,6 +24,7 @@ import csv
 import errno
 import io
 import json
+import math
 import os
 import shutil
 import stat
@@ -131,9 +132,26 @@ def write_text(path: str, text: str) -> None:
     atomic_write(path, write)
 
 
+def strict_json(obj):
+    """``obj`` with every non-finite float (inf, NaN: a value that does not exist or diverged) as
+    ``None``, so that it serialises to strict JSON (``null``), which every parser reads."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict_json(v) for v in obj]
+    return obj
+
+
+def json_text(obj) -> str:
+    """Strict JSON text (indent 2) of ``obj``: non-finite numbers are ``null`` (:func:`strict_json`)."""
+    return json.dumps(strict_json(obj), indent=2, sort_keys=False, allow_nan=False)
+
+
 def write_json(path: str, obj) -> None:
-    """Write ``obj`` as JSON (indent 2) to ``path`` through :func:`atomic_write`."""
-    write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+    """Write ``obj`` as strict JSON (indent 2; non-finite numbers ``null``) to ``path`` through :func:`atomic_write`."""
+    write_text(path, json_text(obj) + "\n")
 
 
 def write_csv(path: str, header, rows) -> None:
