@@ -188,19 +188,19 @@ def test_half_car_cli_baselines_and_their_order(tmp_path, capsys):
     j = json.loads(path.read_text())
     assert j["config"]["baselines"] == ["retune", "isd", "lq"]
     b = j["baselines"]
-    acc = {k: v["metrics"]["acc_rms"] for k, v in b.items()}
+    acc = {k: v["metrics"]["seat_acc_rms"] for k, v in b.items()}
     passive = j["passive"]
     assert all(v["feasible"] for v in b.values()), {k: v["margin"] for k, v in b.items()}
     assert set(b["retune"]["metrics"]) == {f"{k}_rms" for k in HALF_CAR_METRICS[:7]}
-    assert acc["retune"] < passive["acc_rms"] and acc["isd"] <= acc["retune"] * (1 + 1e-6)
+    assert acc["retune"] < passive["seat_acc_rms"] and acc["isd"] <= acc["retune"] * (1 + 1e-6)
     cols = dict(b, learned={"metrics": j["learned"]["metrics"]})
     for k, v in cols.items():
         m = v["metrics"]
         if m["acc_rms"] <= passive["acc_rms"] and m["pitch_acc_rms"] <= passive["pitch_acc_rms"]:
-            assert acc["lq"] <= m["acc_rms"] * (1 + 1e-6), k
+            assert acc["lq"] <= m["seat_acc_rms"] * (1 + 1e-6), k
     assert b["lq"]["share_of_lq_improvement"] == 1.0 and len(b["lq"]["gain"]) == 2
     assert math.isclose(b["retune"]["share_of_lq_improvement"],
-                        (passive["acc_rms"] - acc["retune"]) / (passive["acc_rms"] - acc["lq"]), rel_tol=1e-12)
+                        (passive["seat_acc_rms"] - acc["retune"]) / (passive["seat_acc_rms"] - acc["lq"]), rel_tol=1e-12)
     for argv, word in ((["--baselines", "rigid"], "--baselines"), (["--baselines", "lq", "--waviness", "2.5"], "waviness")):
         assert main(["--model", "half_car", "--starts", "2"] + argv) == 2
         err = capsys.readouterr().err.strip().splitlines()

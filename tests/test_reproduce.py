@@ -129,9 +129,9 @@ def test_half_car_report_quick(tmp_path):
     j = json.loads((out / "half_car.json").read_text())
     md = (out / "HALF_CAR.md").read_text()
     at20 = j["at_20"]
-    assert at20["status"] == "converged, feasible" and at20["acc_rms"] < at20["passive_acc_rms"]
+    assert at20["status"] == "converged, feasible" and at20["seat_acc_rms"] < at20["passive_seat_acc_rms"]
     assert f"{at20['s_tmd']:+.3f}" in md and "-0.00 %" not in md
     assert [r["speed"] for r in j["speed_sweep"]] == [10.0, 20.0]
     b = j["baselines"]["retune"]
-    assert b["feasible"] and b["metrics"]["acc_rms"] < at20["passive_acc_rms"]
-    assert f"| {b['label']} (retune) | {b['metrics']['acc_rms']:.4f} (" in md
+    assert b["feasible"] and b["metrics"]["seat_acc_rms"] < at20["passive_seat_acc_rms"]
+    assert f"| {b['label']} (retune) | {b['metrics']['seat_acc_rms']:.4f} (" in md
