@@ -23,7 +23,7 @@ jax.config.update("jax_enable_x64", True)
 # (TMDOPT_CACHE=1, unless the caller set TMDOPT_CACHE) in a fresh folder for the whole session (unless the
 # caller set TMDOPT_CACHE_DIR): made by the first test process before the workers start (they, and every
 # process a test starts, inherit both variables), removed at its exit. Nothing is read from or written to
-# the user's ~/.cache/tmdopt, and every session starts empty. tests/test_cache.py and the bench set their own.
+# the user's ~/.cache/tmdopt, and every session starts empty. tests/core/test_cache.py and the bench set their own.
 os.environ.setdefault("TMDOPT_CACHE", "1")
 if not os.environ.get("TMDOPT_CACHE_DIR"):
     _CACHE = tempfile.mkdtemp(prefix="tmdopt-test-cache-")
@@ -108,7 +108,7 @@ _CRASHED = []
 def _no_watchdog_outlives_its_test():
     """A ``faulthandler.dump_traceback_later`` armed in a test's own process ends that process when it
     fires, whatever test runs then: cancel any such watchdog when the test ends. (The crash above was
-    one: tests/test_sweep.py exec'd a script with a 240-s watchdog in the worker.)"""
+    one: tests/studies/test_sweep.py exec'd a script with a 240-s watchdog in the worker.)"""
     yield
     faulthandler.cancel_dump_traceback_later()
 

@@ -110,3 +110,17 @@ half_car_fields = st.fixed_dictionaries(dict(
     kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
     x_seat=st.floats(-0.5, 0.8)))
 """Random half cars (the fields of tmdopt.HalfCar, SI) for the half-car tests."""
+
+
+# ASTM E1926 Golden Car ratios (per unit sprung mass), at the sprung mass the package states (250 kg)
+MS = 250.0
+GOLDEN = dict(mb=MS, mw=0.15 * MS, ks=63.3 * MS, cb=6.0 * MS, kt=653.0 * MS, ct=0.0)
+
+
+def golden_toml(tmp_path, extra=""):
+    """A vehicle file (TOML, SI) of the ASTM E1926 Golden Car (``GOLDEN``, 250 kg sprung mass), with
+    ``extra`` TOML appended; returns its path."""
+    p = tmp_path / "golden.toml"
+    body = "\n".join(f"{k} = {v!r}" for k, v in GOLDEN.items())
+    p.write_text(f'name = "golden_file"\n\n[car]\n{body}\n{extra}')
+    return str(p)

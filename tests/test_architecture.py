@@ -194,3 +194,14 @@ def test_optimize_help_names_only_paths_that_exist():
         obj = tmdopt
         for part in path.split(".")[1:]:
             obj = getattr(obj, part)  # raises AttributeError if the help points nowhere
+
+
+def test_tests_mirror_the_layout():
+    """A layer's tests live in tests/<layer>/; tests/ itself holds only the cross-cutting ones (the
+    architecture, the bad-input table, reliability, notebooks, eager calls, the float64 configuration)."""
+    tests = pathlib.Path(__file__).parent
+    folders = {p.name for p in tests.iterdir() if p.is_dir() and any(p.glob("test_*.py"))}
+    assert folders <= set(LAYERS), folders - set(LAYERS)
+    top = {p.stem for p in tests.glob("test_*.py")}
+    assert top == {"test_architecture", "test_bad_input", "test_reliability", "test_notebooks", "test_eager_calls",
+                   "test_config"}, top

@@ -51,7 +51,7 @@ def test_committed_executed(path):
     assert nb.metadata["kernelspec"]["name"] == "python3"
 
 
-# 07 runs in the worker of tests/test_baselines_devices.py's `--baselines all` command (same baselines, same
+# 07 runs in the worker of tests/devices/test_baselines_devices.py's `--baselines all` command (same baselines, same
 # settings): its kernel then reads those compiled programs from the session's cache (see conftest).
 GROUPS = {"07_is_the_tmd_worth_it.ipynb": "quarter-car-baselines"}
 PARAMS = [pytest.param(p, id=os.path.basename(p), marks=[pytest.mark.xdist_group(GROUPS[os.path.basename(p)])]

@@ -378,7 +378,7 @@ def _report_devices(d: dict, figs: dict) -> list:
           f"{_fmt(rows['LQ, +m_TMD']['improvement'][0])} % (q_sws = {mw['q_sws']:.4g}, q_dtl = {mw['q_dtl']:.4g}), "
           "again above every passive device. The skyhook's realisable form, a clipped semi-active damper "
           "(`tmdopt.simulate_semi_active`), is simulated in the notebook.", "",
-          f"Invariant points (marked in the figure, checked numerically in `tests/test_invariant_points.py`): body "
+          f"Invariant points (marked in the figure, checked numerically in `tests/models/test_invariant_points.py`): body "
           f"acceleration per unit road displacement is K_t/M_b = {inv['acc'][1]:.1f} s⁻² at √(K_t/M_w) = "
           f"{inv['acc'][0]:.2f} Hz and SWS per unit road displacement is (M_b+M_w)/M_b = {inv['sws'][1]:.3f} at "
           f"√(K_t/(M_b+M_w)) = {inv['sws'][0]:.2f} Hz for every suspension between body and wheel (passive, ISD, "

@@ -11,7 +11,7 @@ import pytest
 from tmdopt.cli.road import main
 from tmdopt.roads.measured import fit_iso8608, load_profile, profile_psd
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the checkout (this file is in tests/<layer>/)
 
 
 def _profile(path, length=400.0, dx=0.1, gd0=256e-6, w=2.0, seed=0):

@@ -15,9 +15,7 @@ from tmdopt.files.vehicles import apply_overrides, load_vehicle, parse_vehicle, 
 import tmdopt.models.plant
 import tmdopt.models.quarter_car
 
-# ASTM E1926 Golden Car ratios (per unit sprung mass), at the sprung mass the package states (250 kg)
-MS = 250.0
-GOLDEN = dict(mb=MS, mw=0.15 * MS, ks=63.3 * MS, cb=6.0 * MS, kt=653.0 * MS, ct=0.0)
+from reference import GOLDEN, MS, golden_toml  # noqa: E402  (ASTM E1926 Golden Car, 250 kg)
 CLASS_GD0 = {"A": 16e-6, "B": 64e-6, "C": 256e-6, "D": 1024e-6, "E": 4096e-6, "F": 16384e-6, "G": 65536e-6, "H": 262144e-6}
 
 
@@ -36,13 +34,6 @@ def scipy_passive_rms(c: dict, gd0: float, speed: float):
     return np.sqrt(np.diag(C @ P @ C.T))
 
 
-def _golden_toml(tmp_path, extra=""):
-    p = tmp_path / "golden.toml"
-    body = "\n".join(f"{k} = {v!r}" for k, v in GOLDEN.items())
-    p.write_text(f'name = "golden_file"\n\n[car]\n{body}\n{extra}')
-    return str(p)
-
-
 def test_named_vehicles_are_shipped():
     assert {"paper_car", "golden_car", "heavy_truck"} <= set(vehicle_names())
     assert load_vehicle("paper_car").car == tmdopt.QuarterCar.paper()
@@ -57,7 +48,7 @@ def test_golden_car_by_name_and_file_match_scipy(tmp_path_factory, cls, speed):
     tmp = tmp_path_factory.mktemp("golden")
     ref = scipy_passive_rms(GOLDEN, CLASS_GD0[cls], speed)
     road = tmdopt.ISO8608(cls, speed)
-    for car in (load_vehicle("golden_car").car, load_vehicle(_golden_toml(tmp)).car):
+    for car in (load_vehicle("golden_car").car, load_vehicle(golden_toml(tmp)).car):
         m = tmdopt.metrics_of(car, None, road)
         got = np.array([m["acc"], m["sws"], m["dtl"]])
         np.testing.assert_allclose(got, ref, rtol=1e-9)
@@ -101,7 +92,7 @@ def test_json_file_and_sections(tmp_path):
     ("[study]\nbounds = {zz = [1.0, 2.0]}\n", ":11:", ["study.bounds.zz", "k_tmd"]),
 ])
 def test_bad_files_name_file_line_and_key(tmp_path, extra, where, words):
-    path = _golden_toml(tmp_path, extra)
+    path = golden_toml(tmp_path, extra)
     with pytest.raises(ValueError) as e:
         load_vehicle(path)
     msg = str(e.value)
@@ -174,7 +165,7 @@ def _capture(argv):
 
 
 def test_file_study_becomes_defaults_and_command_line_wins(tmp_path):
-    path = _golden_toml(tmp_path, '[tmd]\nmu = 0.05\n[road]\ngd0 = 300e-6\nspeed = 12.0\n'
+    path = golden_toml(tmp_path, '[tmd]\nmu = 0.05\n[road]\ngd0 = 300e-6\nspeed = 12.0\n'
                                   '[study]\nstarts = 4\nconstraints = []\n')
     rc, a = _capture(["--car", path])
     assert rc == 0 and a["mu"] == 0.05 and a["starts"] == 4 and a["speed"] == 12.0 and a["gd0"] == 300e-6
@@ -187,7 +178,7 @@ def test_file_study_becomes_defaults_and_command_line_wins(tmp_path):
 
 
 def test_cli_bad_vehicle_exit_2_one_line(tmp_path, capsys):
-    path = _golden_toml(tmp_path, "[car2]\n")
+    path = golden_toml(tmp_path, "[car2]\n")
     rc, _ = _capture(["--car", path])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and path in err[0] and "car2" in err[0] and "Traceback" not in err[0]
@@ -199,7 +190,7 @@ def test_cli_bad_vehicle_exit_2_one_line(tmp_path, capsys):
 def test_optimize_cli_rejects_bad_vehicle_before_work(tmp_path, capsys):
     from tmdopt.cli.optimize import main
 
-    assert main(["--car", _golden_toml(tmp_path, "[tmd]\nmu = 20\n")]) == 2
+    assert main(["--car", golden_toml(tmp_path, "[tmd]\nmu = 20\n")]) == 2
     assert "tmd.mu" in capsys.readouterr().err
 
 
@@ -210,7 +201,7 @@ def test_optimize_cli_echoes_vehicle(tmp_path, capsys):
     out = tmp_path / "o.json"
     study = ('[tmd]\nmu = 0.1\n[study]\nstarts = 2\nconstraints = ["sws<=1.05*passive"]\n'
              'bounds = {c_tmd = [10.0, 5000.0]}\n[road]\nclass = "D"\nspeed = 15.0\n')
-    path = _golden_toml(tmp_path, study)
+    path = golden_toml(tmp_path, study)
     assert main(["--car", path, "--set", "car.ks=20000", "--json", str(out)]) == 0
     j = json.loads(out.read_text())
     assert j["config"]["vehicle"]["name"] == "golden_file" and j["config"]["vehicle"]["car"]["ks"] == 20000.0

@@ -9,7 +9,7 @@ import pytest
 
 from tmdopt.cli.optimize import main
 
-S = "8"  # same start count as tests/test_optimize.py: the compiled solver is reused
+S = "8"  # same start count as tests/tuning/test_optimize.py: the compiled solver is reused
 
 
 @pytest.fixture(scope="module")

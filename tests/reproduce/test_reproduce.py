@@ -16,7 +16,7 @@ import tmdopt
 from tmdopt.reproduce import paper as R
 from tmdopt.reproduce import report as RR
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the checkout (this file is in tests/<layer>/)
 RESULTS = os.path.join(ROOT, "results")
 
 

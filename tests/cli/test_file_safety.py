@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 import tmdopt.cli.common as common
 import tmdopt.core.fileio as fileio
 from test_road_cli import _profile
-from test_vehicles import _golden_toml
+from reference import golden_toml as _golden_toml
 from tmdopt.cli.optimize import main as optimize_main
 from tmdopt.cli.road import main as road_main
 
