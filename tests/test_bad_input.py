@@ -119,7 +119,7 @@ BAD = {
                  (lambda: tmdopt.optimize(road=ISO8608("C", np.array([10.0, 20.0]))), "road.speed"),
                  (lambda: tmdopt.optimize(objective="acc=1e308,sws=1e308"), "MAX_WEIGHT"),
                  (lambda: tmdopt.optimize(road=ROAD._replace(speed="20")), "road.speed"),
-                 (lambda: tmdopt.optimize(mu=None), "mu"),
+                 (lambda: tmdopt.optimize(mu="x"), "mu"),
                  (lambda: tmdopt.optimize(road=tmdopt.sampled_profile(np.zeros(100), 0.01),
                                           bounds={"k_tmd": (1e6, 2e6), "c_tmd": (10.0, 100.0)}), "dt"),
                  (lambda: tmdopt.optimize(road=tmdopt.sampled_profile(np.zeros(100), 1e-3),

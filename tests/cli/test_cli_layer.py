@@ -256,3 +256,21 @@ def test_closed_pipe_and_ctrl_c_are_one_line(capsys):
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141
     assert err.strip() == "prog: stopped: the output pipe was closed" and "Traceback" not in err
+
+
+def test_closed_pipe_with_a_short_buffered_output_is_one_line():
+    """A short report sits in stdout's buffer until the end: the closed pipe shows at run()'s flush,
+    still inside the handler (not in the interpreter's last flush: exit 120 and 'Exception ignored')."""
+    import os as _os
+    import subprocess as _sp
+    import sys as _sys
+
+    code = ("import argparse, sys, time; from tmdopt.cli.common import run\n"
+            "def body(a):\n    time.sleep(1.0); print('short report')\n"
+            "sys.exit(run('prog', argparse.ArgumentParser(), body, [], compile_cache=False))\n")
+    env = {k: v for k, v in _os.environ.items() if k != "PYTHONUNBUFFERED"}
+    p = _sp.Popen([_sys.executable, "-c", code], stdout=_sp.PIPE, stderr=_sp.PIPE, env=env)
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141, err
+    assert err.strip() == "prog: stopped: the output pipe was closed"

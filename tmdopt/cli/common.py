@@ -62,6 +62,7 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
         if compile_cache:
             enable_for_cli()
         rc = body(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
     except (CliError, ValueError) as e:
         return _fail(prog, e)
     except KeyboardInterrupt:

@@ -56,6 +56,7 @@ class Family:
         constraints: metrics constrained by default to be no worse than the passive car.
         passive_metrics: the metrics a passive (device-less) design reports.
         solver: solver options of the family (``SolverOptions`` fields), e.g. a stiffer first penalty.
+        default_mu: the device mass ratio of a tuning by default.
         needs_device: whether a tuning needs a device (``mu > 0``); else ``mu = 0`` tunes the suspension alone.
         default_starts: multi-start points of a tuning by default.
         plant: ``(n_devices) -> Plant``; ``plant(0)`` is the passive reference.
@@ -85,6 +86,7 @@ class Family:
     constraints: tuple
     passive_metrics: tuple
     solver: Mapping
+    default_mu: float
     needs_device: bool
     default_starts: int
     plant: Callable[[int], Plant]
@@ -109,6 +111,8 @@ FAMILIES: dict = {}
 def register(family: Family) -> Family:
     """Add ``family`` to :data:`FAMILIES` (by its name; its car type must be new). Returns it."""
     checks.instance("family", family, Family)
+    if family.name in FAMILIES and FAMILIES[family.name] != family:
+        raise ValueError(f"family: the name {family.name!r} is already another family's")
     for other in FAMILIES.values():
         if other.car_type is family.car_type and other.name != family.name:
             raise ValueError(f"family {family.name!r}: car type {family.car_type.__name__} is already {other.name!r}'s")
@@ -122,6 +126,8 @@ def family_of(car) -> Family:
     Raises:
         ValueError: ``car`` is of no registered family.
     """
+    if isinstance(car, Family):
+        return car
     if isinstance(car, str):
         if car not in FAMILIES:
             raise ValueError(f"model must be one of {', '.join(FAMILIES)}, got {car!r}")
@@ -234,7 +240,7 @@ QUARTER_CAR = register(Family(
     name="quarter_car", car_type=QuarterCar, tmd_type=TMD, example=QuarterCar.paper,
     variables=QUARTER_CAR_VARIABLES, linear=(), default_tune=("k_tmd", "c_tmd"), default_objective="acc", metrics=METRICS,
     units=UNITS, constraints=("sws", "dtl"), passive_metrics=tuple(m for m in METRICS), solver={},
-    needs_device=False, default_starts=64, plant=lambda n: quarter_car_plant(bool(n)),
+    default_mu=0.2, needs_device=False, default_starts=64, plant=lambda n: quarter_car_plant(bool(n)),
     params=lambda car, tmd: {k: float(v) for k, v in
                              (quarter_car_params(car, tmd) if tmd is not None else car._asdict()).items()},
     device_mass=lambda mu, car: float(mu) * float(car.mb),
@@ -340,7 +346,7 @@ HALF_CAR = register(Family(
     # ran to the rigid-mass corner (k and c on their upper bounds, 3 % over the SWS/DTL bounds), where the
     # bound transform's flat gradient held them
     solver={"rho0": 1e3},
-    needs_device=True, default_starts=32, plant=half_car_plant,
+    default_mu=0.1, needs_device=True, default_starts=32, plant=half_car_plant,
     params=lambda car, tmd: {k: float(v) for k, v in half_car_params(car, () if tmd is None else tmd).items()},
     device_mass=lambda mu, car: float(mu) * float(car.mb),
     formula=_half_car_formula, default_bounds=half_car_default_bounds, start_points=half_car_start_points,

@@ -167,7 +167,7 @@ def _one_design(name: str, nt) -> None:
                              f"input; loop or vmap over designs outside), got shape {np.shape(getattr(nt, f))}")
 
 
-def problem_of(mu: float = 0.2, car=None, road=None, *, tune=None, objective=None, constraints="passive",
+def problem_of(mu: float | None = None, car=None, road=None, *, tune=None, objective=None, constraints="passive",
                bounds=None, starts: int | None = None, seed: int = 0, x0=None, tmd=None, speed: float | None = None,
                t_start: float = 0.0, band=None, rigid_mass: bool = True, family: Family | str | None = None) -> tuple:
     """The tuning problem of ``car``'s family with a device of mass ``mu·M_b`` on the body.
@@ -182,6 +182,7 @@ def problem_of(mu: float = 0.2, car=None, road=None, *, tune=None, objective=Non
     """
     fam = family_of(family if family is not None else (car if car is not None else "quarter_car"))
     car = fam.example() if car is None else car
+    mu = fam.default_mu if mu is None else mu
     checks.instance("car", car, fam.car_type)
     car.check()
     _one_design("car", car)
@@ -201,7 +202,7 @@ def problem_of(mu: float = 0.2, car=None, road=None, *, tune=None, objective=Non
         speed = float(road.speed)
     elif speed is not None:
         checks.positive("speed", speed)
-        speed = float(speed)
+        speed = float(speed) if fam.plant(0).wheelbase else None  # no speed enters a plant without a wheelbase
     if tmd is not None:
         checks.instance("tmd", tmd, fam.tmd_type)
         tmd.check()
@@ -211,8 +212,11 @@ def problem_of(mu: float = 0.2, car=None, road=None, *, tune=None, objective=Non
     m_tmd = fam.device_mass(mu, car) if with_tmd else None
     formula = fam.formula(float(mu), car) if with_tmd else None
     base = None
+    if tmd is not None and not with_tmd:
+        raise ValueError("tmd is given but mu = 0 (no device): give mu > 0, or leave tmd out")
     if with_tmd:
         base = formula if tmd is None else tmd._replace(m=m_tmd)
+        base = base._replace(**{f: float(getattr(base, f)) for f in base._fields})  # one design of Python floats
         base.check()
     defaults = fam.default_bounds(car, m_tmd if with_tmd else 1.0)
     linear = tuple(v for v in fam.linear if v in tune)
@@ -244,7 +248,7 @@ def design_of(setup: Setup, tune: tuple, x) -> tuple:
 
 
 def optimize(
-    mu: float = 0.2,
+    mu: float | None = None,
     car=None,
     road=None,
     *,
@@ -266,7 +270,7 @@ def optimize(
 
     Args:
         mu: device mass ratio m_tmd / M_b (>= 0; 0 = no device, then tune only the suspension; the
-            half car needs a device).
+            half car needs a device). Default the family's: 0.2 (quarter car), 0.1 (half car).
         car: the car; its type picks the family (:func:`tmdopt.models.families.family_of`):
             a :class:`~tmdopt.models.quarter_car.QuarterCar` (default :meth:`QuarterCar.paper`) or a
             :class:`~tmdopt.models.half_car.HalfCar`.
@@ -315,7 +319,7 @@ def optimize(
     return result_of(problem, setup, sol)
 
 
-def speed_sweep(speeds, mu: float = 0.1, car=None, road_class: str = "C", **kwargs) -> list:
+def speed_sweep(speeds, mu: float | None = None, car=None, road_class: str = "C", **kwargs) -> list:
     """Re-tune at each speed on an ISO 8608 road of ``road_class``: ``[OptimizeResult, ...]``.
 
     For a car with a wheelbase the delay ``(a + b)/V`` shifts the frequencies where front and rear
@@ -421,10 +425,13 @@ def distinct_optima(result: OptimizeResult, rtol: float = 1e-4) -> list:
         ``feasible``, ``converged`` (all members), ``count``, ``metrics``
         (``{name: RMS}``), ``tmd_freq_hz`` / ``tmd_zeta`` (with a TMD).
     """
+    fam = family_of(result.family)
     st = result.starts
     X, f, feas, conv = st["x"], st["objective"], st["feasible"], st["converged"]
     groups: list[list[int]] = []
-    lx = np.log(X)
+    # log scale for the positive variables; a position (linear, may be negative) in units of 1 m
+    lx = np.stack([np.asarray(X[:, j], float) if v in fam.linear else np.log(X[:, j]) for j, v in enumerate(result.tune)],
+                  axis=1) if len(result.tune) else np.zeros((len(f), 0))
     for i in np.argsort(np.where(feas, f, np.inf + 0 * f)):
         for grp in groups:
             if np.all(np.abs(lx[i] - lx[grp[0]]) <= rtol * np.maximum(1.0, np.abs(lx[grp[0]]))) and feas[i] == feas[grp[0]]:
@@ -438,7 +445,7 @@ def distinct_optima(result: OptimizeResult, rtol: float = 1e-4) -> list:
         i = grp[0]
         params = dict(zip(result.tune, map(float, X[i])))
         d = {"params": params, "objective": float(f[i]), "feasible": bool(feas[i]), "converged": bool(np.all(conv[grp])),
-             "count": len(grp), "metrics": metrics_dict(st["metrics"][i], "wk_acc" in result.design.metrics)}
+             "count": len(grp), "metrics": metrics_dict(st["metrics"][i], "wk_acc" in result.design.metrics, fam.metrics)}
         if m is not None:
             k = params.get("k_tmd", float(result.design.tmd.k))
             c = params.get("c_tmd", float(result.design.tmd.c))

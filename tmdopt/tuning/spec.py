@@ -99,6 +99,10 @@ def constraint_margins(metrics: Mapping, constraints, required: Sequence[str] = 
     """
     if not isinstance(metrics, Mapping):
         raise ValueError(f"metrics must be a mapping of metric name to RMS value, got {metrics!r}"[:300])
+    try:
+        constraints = tuple(constraints)  # a generator is read once
+    except TypeError:
+        raise ValueError(f"constraints must be ((Constraint, bound), ...), got {constraints!r}"[:300]) from None
     if not all(isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], Constraint) for p in constraints):
         raise ValueError(f"constraints must be ((Constraint, bound), ...), got {constraints!r}"[:300])
     if tol is None:
