@@ -89,7 +89,8 @@ def _metrics(car, tmd, road, *, speed=None, t_start=0.0, band=None, wk=False):
 BOUNCER = Family(
     name="bouncer", car_type=Bouncer, tmd_type=tmdopt.TMD, example=Bouncer, variables=("k_tmd", "c_tmd"), linear=(),
     default_tune=("k_tmd", "c_tmd"), default_objective="seat_acc", metrics=METRICS, units={"seat_acc": "m/s^2", "dtl": "N", "stroke": "m"},
-    constraints=("dtl",), passive_metrics=("seat_acc", "dtl"), solver={}, default_mu=0.1, needs_device=True, default_starts=8,
+    constraints=("dtl",), passive_metrics=("seat_acc", "dtl"), profile_omits=(), solver={}, default_mu=0.1,
+    needs_device=True, default_starts=8,
     plant=_plant, params=_params, device_mass=lambda mu, car: float(mu) * car.mb, formula=_formula,
     default_bounds=_bounds, start_points=_starts,
     apply=lambda car, tmd, p: (car, tmdopt.TMD(tmd.m, p.get("k_tmd", tmd.k), p.get("c_tmd", tmd.c))),

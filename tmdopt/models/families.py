@@ -55,6 +55,8 @@ class Family:
         units: SI unit of every metric and variable name.
         constraints: metrics constrained by default to be no worse than the passive car.
         passive_metrics: the metrics a passive (device-less) design reports.
+        profile_omits: metrics a tuned design leaves out on a sampled profile, where the time domain
+            does not simulate them (the others it lacks there are reported NaN: unavailable).
         solver: solver options of the family (``SolverOptions`` fields), e.g. a stiffer first penalty.
         default_mu: the device mass ratio of a tuning by default.
         needs_device: whether a tuning needs a device (``mu > 0``); else ``mu = 0`` tunes the suspension alone.
@@ -85,6 +87,7 @@ class Family:
     units: Mapping
     constraints: tuple
     passive_metrics: tuple
+    profile_omits: tuple
     solver: Mapping
     default_mu: float
     needs_device: bool
@@ -239,7 +242,7 @@ def _quarter_car_metrics(car, tmd, road, *, speed=None, t_start: float = 0.0, ba
 QUARTER_CAR = register(Family(
     name="quarter_car", car_type=QuarterCar, tmd_type=TMD, example=QuarterCar.paper,
     variables=QUARTER_CAR_VARIABLES, linear=(), default_tune=("k_tmd", "c_tmd"), default_objective="acc", metrics=METRICS,
-    units=UNITS, constraints=("sws", "dtl"), passive_metrics=tuple(m for m in METRICS), solver={},
+    units=UNITS, constraints=("sws", "dtl"), passive_metrics=tuple(m for m in METRICS), profile_omits=(), solver={},
     default_mu=0.2, needs_device=False, default_starts=64, plant=lambda n: quarter_car_plant(bool(n)),
     params=lambda car, tmd: {k: float(v) for k, v in
                              (quarter_car_params(car, tmd) if tmd is not None else car._asdict()).items()},
@@ -341,7 +344,7 @@ HALF_CAR = register(Family(
     name="half_car", car_type=HalfCar, tmd_type=HalfCarTMD, example=HalfCar.example,
     variables=HALF_CAR_VARIABLES, linear=_HALF_CAR_LINEAR, default_tune=("k_tmd", "c_tmd", "s_tmd"), default_objective="seat_acc",
     metrics=HALF_CAR_METRICS, units=HALF_CAR_UNITS, constraints=("sws_front", "sws_rear", "dtl_front", "dtl_rear"),
-    passive_metrics=tuple(m for m in HALF_CAR_METRICS if m != "stroke"),
+    passive_metrics=tuple(m for m in HALF_CAR_METRICS if m != "stroke"), profile_omits=("stroke",),
     # a stiffer first penalty than the quarter car's: with rho0 = 10, at low speed (8 m/s) every start first
     # ran to the rigid-mass corner (k and c on their upper bounds, 3 % over the SWS/DTL bounds), where the
     # bound transform's flat gradient held them

@@ -15,7 +15,7 @@ from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar
 from tmdopt.devices.baselines import share_of_limit
 from tmdopt.devices.half_car import HALF_CAR_BASELINES, half_car_baselines, half_car_baselines_json
 from tmdopt.reports.half_car_plots import plot_speed_sweep, plot_transmissibility
-from tmdopt.tuning.optimize import feasible_against, optimize
+from tmdopt.tuning.optimize import feasible_against, optimize, speed_sweep
 from tmdopt.reports.report import SCHEMA, undetermined_text
 from tmdopt.roads.psd import ISO8608
 
@@ -34,7 +34,7 @@ def compute_half_car(mu: float = 0.1, speeds=HALF_CAR_SPEEDS, starts: int = 16, 
     main = optimize(mu, car, road, starts=starts)
     at_cg = optimize(mu, car, road, tune=("k_tmd", "c_tmd"), starts=starts)
     wide = optimize(mu, car, road, starts=starts, bounds={"s_tmd": (-car.b - 0.8, car.a + 0.8)})
-    sweep = [optimize(mu, car, ISO8608("C", v), starts=starts) for v in speeds]
+    sweep = speed_sweep(speeds, mu, car, "C", starts=starts)
     bases = half_car_baselines(mu, car, road, which=baselines, starts=starts, result=main)
     return dict(car=car, mu=mu, main=main, at_cg=at_cg, wide=wide, sweep=sweep, baselines=bases)
 

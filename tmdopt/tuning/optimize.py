@@ -238,7 +238,7 @@ def problem_of(mu: float | None = None, car=None, road=None, *, tune=None, objec
     problem = prepare(fam.plant(1 if with_tmd else 0), fam.params(car, base), road, reference=fam.plant(0),
                       reference_params=ref, tune=tune, objective=objective, constraints=constraints, bounds=bnd,
                       defaults=defaults, x0=X0, companions=companions, t_start=t_start, band=band, linear=linear,
-                      speed=speed if fam.plant(0).wheelbase else None)
+                      speed=speed)
     return problem, Setup(fam, car, base, formula, bool(formula_first), road, speed)
 
 
@@ -387,8 +387,9 @@ def result_of(problem: TuningProblem, setup: Setup, sol) -> OptimizeResult:
         "metrics": s.aux, "metrics0": s.aux0, "evaluations": s.evaluations,
     }
     metrics = metrics_dict(s.aux[best], wk_acc, vocab)
-    if profile and fam.name != "quarter_car":
-        metrics.pop("stroke", None)
+    if profile:
+        for m in fam.profile_omits:
+            metrics.pop(m, None)
     ok = np.asarray(s.feasible) & np.asarray(s.converged)
     return OptimizeResult(
         design=Design(car_b, tmd_b, metrics), params=dict(zip(tune, map(float, x))),
