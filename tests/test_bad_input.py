@@ -20,12 +20,15 @@ from tmdopt import (
 import tmdopt.core.compile_cache
 import tmdopt.devices.baselines
 import tmdopt.devices.catalog
-import tmdopt.devices.half_car
 import tmdopt.devices.lq
 import tmdopt.files.vehicles
 import tmdopt.models.comfort
 import tmdopt.models.formulas
 import tmdopt.models.half_car
+import tmdopt.models.half_car_devices
+import tmdopt.models.quarter_car_devices
+import tmdopt.reports.report
+import tmdopt.tuning.undetermined
 import tmdopt.models.plant
 import tmdopt.models.presets
 import tmdopt.models.quarter_car
@@ -212,30 +215,34 @@ BAD = {
     "half_car_model": [(lambda: tmdopt.models.half_car.half_car_model(3), "n_tmd")],
     "half_car_outputs": [(lambda: tmdopt.models.half_car.half_car_outputs(-1), "n_tmd")],
     "half_car_plant": [(lambda: tmdopt.models.half_car.half_car_plant(1.5), "n_tmd")],
-    # half-car baselines (half_car_baselines.py)
-    "half_car_baselines": [(lambda: tmdopt.half_car_baselines(mu=np.nan), "mu"), (lambda: tmdopt.half_car_baselines(car=CAR), "car"),
-                           (lambda: tmdopt.half_car_baselines(which="rigid"), "rigid"),
-                           (lambda: tmdopt.half_car_baselines(road=Sine()), "road"),
-                           (lambda: tmdopt.half_car_baselines(starts=0, which="none"), "starts")],
-    "half_car_device_bounds": [(lambda: tmdopt.devices.half_car.half_car_device_bounds("rigid", HC), "name"),
-                               (lambda: tmdopt.devices.half_car.half_car_device_bounds("tmdi", HC, m_tmd=-1.0), "m_tmd"), (lambda: tmdopt.devices.half_car.half_car_device_bounds("isd", CAR), "car")],
-    "half_car_device_model": [(lambda: tmdopt.devices.half_car.half_car_device_model("rigid"), "name"), (lambda: tmdopt.devices.half_car.half_car_device_model([1]), "name")],
-    "half_car_device_plant": [(lambda: tmdopt.devices.half_car.half_car_device_plant(None), "name")],
+    # baselines of any family (devices/baselines.py)
+    "baseline_names": [(lambda: tmdopt.devices.baselines.baseline_names(3.0), "car")],
+    "baseline_labels": [(lambda: tmdopt.devices.baselines.baseline_labels("tricycle"), "model")],
+    "check_baseline_road": [(lambda: tmdopt.devices.baselines.check_baseline_road(HC, Sine()), "road"),
+                            (lambda: tmdopt.devices.baselines.check_baseline_road(None, ROAD), "car")],
+    "device_names": [(lambda: tmdopt.devices.catalog.device_names(None), "car")],
+    "device_of": [(lambda: tmdopt.devices.catalog.device_of("rigid", HC), "name")],
+    "state_feedback": [(lambda: tmdopt.devices.lq.state_feedback(None), "result")],
+    "plant_of": [(lambda: tmdopt.tuning.optimize.plant_of(None), "design")],
+    "baselines_json": [(lambda: tmdopt.reports.report.baselines_json({"a": 1}, ()), "baseline")],
+    "vehicle_car": [(lambda: tmdopt.files.vehicles.vehicle_car(CAR, tmdopt.HalfCar), "vehicle")],
+    "half_car_device_bounds": [(lambda: tmdopt.models.half_car_devices.half_car_device_bounds("rigid", HC), "name"),
+                               (lambda: tmdopt.models.half_car_devices.half_car_device_bounds("tmdi", HC, m_tmd=-1.0), "m_tmd"), (lambda: tmdopt.models.half_car_devices.half_car_device_bounds("isd", CAR), "car")],
+    "half_car_device_model": [(lambda: tmdopt.models.half_car_devices.half_car_device_model("rigid"), "name"), (lambda: tmdopt.models.half_car_devices.half_car_device_model([1]), "name")],
+    "half_car_device_plant": [(lambda: tmdopt.models.half_car_devices.half_car_device_plant(None), "name")],
     # (half_car_device_params: a TMD only for the TMDI)
-    "half_car_device_params": [(lambda: tmdopt.devices.half_car.half_car_device_params("isd", None), "car"),
-                               (lambda: tmdopt.devices.half_car.half_car_device_params("isd", HC, b_tmdi=1.0), "b_tmdi"),
-                               (lambda: tmdopt.devices.half_car.half_car_device_params("isd", HC, b_isd_front="x"), "b_isd_front"),
-                               (lambda: tmdopt.devices.half_car.half_car_device_params("isd", HC, HT), "tmd"),
-                               (lambda: tmdopt.devices.half_car.half_car_device_params("tmdi", HC, T), "tmd")],
-    "half_car_lq_params": [(lambda: tmdopt.devices.half_car.half_car_lq_params(HC, {"acc": 1.0}), "reference"),
-                           (lambda: tmdopt.devices.half_car.half_car_lq_params(HC, dict.fromkeys(("seat_acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0), q_dtl_rear=np.nan), "q_dtl_rear"),
-                           (lambda: tmdopt.devices.half_car.half_car_lq_params(None, dict.fromkeys(("seat_acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0)), "car")],
-    "half_car_baselines_json": [(lambda: tmdopt.devices.half_car.half_car_baselines_json(None), "bases"), (lambda: tmdopt.devices.half_car.half_car_baselines_json({"a": 1}), "bases")],
+    "half_car_device_params": [(lambda: tmdopt.models.half_car_devices.half_car_device_params("isd", None), "car"),
+                               (lambda: tmdopt.models.half_car_devices.half_car_device_params("isd", HC, b_tmdi=1.0), "b_tmdi"),
+                               (lambda: tmdopt.models.half_car_devices.half_car_device_params("isd", HC, b_isd_front="x"), "b_isd_front"),
+                               (lambda: tmdopt.models.half_car_devices.half_car_device_params("isd", HC, HT), "tmd"),
+                               (lambda: tmdopt.models.half_car_devices.half_car_device_params("tmdi", HC, T), "tmd")],
+    "half_car_lq_params": [(lambda: tmdopt.models.half_car_devices.half_car_lq_params(HC, {"acc": 1.0}), "reference"),
+                           (lambda: tmdopt.models.half_car_devices.half_car_lq_params(HC, dict.fromkeys(("seat_acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0), q_dtl_rear=np.nan), "q_dtl_rear"),
+                           (lambda: tmdopt.models.half_car_devices.half_car_lq_params(None, dict.fromkeys(("seat_acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0)), "car")],
     "feasible_against": [(lambda: tmdopt.tuning.optimize.feasible_against(None, ()), "design"), (lambda: tmdopt.tuning.optimize.feasible_against({}, [("sws", 1.0)]), "constraints")],
     "constraint_margins": [(lambda: tmdopt.tuning.spec.constraint_margins([1.0], ()), "metrics"), (lambda: tmdopt.tuning.spec.constraint_margins({}, [("sws", 1.0)]), "constraints"),
                            (lambda: tmdopt.tuning.spec.constraint_margins({}, (), tol=-1e-6), "tol"), (lambda: tmdopt.tuning.spec.constraint_margins({}, (), tol=np.nan), "tol")],
     "parse_names": [(lambda: tmdopt.devices.baselines.parse_names("c", ("a", "b"), "things"), "things"), (lambda: tmdopt.devices.baselines.parse_names(3, ("a",)), "baselines")],
-    "parse_half_car_baselines": [(lambda: tmdopt.devices.half_car.parse_half_car_baselines("rigid"), "rigid"), (lambda: tmdopt.devices.half_car.parse_half_car_baselines(None), "baselines")],
     # measured profiles (measured.py)
     "measured_profile": [(lambda: tmdopt.measured_profile(_D, _D[:-1]), "elevation"), (lambda: tmdopt.measured_profile(_D[::-1], _D), "distance"),
                          (lambda: tmdopt.measured_profile(_D, _D, units="x"), "units"), (lambda: tmdopt.measured_profile(_D, _D + np.nan), "elevation")],
@@ -262,16 +269,20 @@ BAD = {
     # LQ limit, devices, Riccati, semi-active (lq.py, devices.py, riccati.py, nonlinear.py)
     "lq_limit": [(lambda: tmdopt.lq_limit(starts=0), "starts"), (lambda: tmdopt.lq_limit(road=Sine()), "road"),
                  (lambda: tmdopt.lq_limit(car=CAR._replace(mb=-1.0)), "QuarterCar.mb"), (lambda: tmdopt.lq_limit(constraints=(1.0,)), "constraints")],
-    "lq_params": [(lambda: tmdopt.devices.lq.lq_params(CAR, {"acc": 1.0, "sws": 1.0, "dtl": 1.0}, q_sws=-1.0), "q_sws"),
-                  (lambda: tmdopt.devices.lq.lq_params(None, {}), "car"), (lambda: tmdopt.devices.lq.lq_params(CAR, {}), "reference")],
+    "lq_params": [(lambda: tmdopt.models.quarter_car_devices.lq_params(CAR, {"acc": 1.0, "sws": 1.0, "dtl": 1.0}, q_sws=-1.0), "q_sws"),
+                  (lambda: tmdopt.models.quarter_car_devices.lq_params(None, {}), "car"), (lambda: tmdopt.models.quarter_car_devices.lq_params(CAR, {}), "reference")],
     "tune_device": [(lambda: tmdopt.tune_device("nothing"), "name"), (lambda: tmdopt.tune_device("isd", mu=-1.0), "mu"),
                     (lambda: tmdopt.tune_device("isd", starts=0), "starts")],
-    "device_params": [(lambda: tmdopt.devices.catalog.device_params("nothing", CAR), "name"), (lambda: tmdopt.devices.catalog.device_params("isd", CAR, mu=np.nan), "mu"),
-                      (lambda: tmdopt.devices.catalog.device_params("isd", None), "car")],
-    "device_bounds": [(lambda: tmdopt.devices.catalog.device_bounds("nothing", CAR), "name"), (lambda: tmdopt.devices.catalog.device_bounds("isd", CAR, mu=-1.0), "mu")],
-    "device_model": [(lambda: tmdopt.devices.catalog.device_model("nothing"), "name")],
-    "device_outputs": [(lambda: tmdopt.devices.catalog.device_outputs("nothing"), "name")],
-    "device_plant": [(lambda: tmdopt.devices.catalog.device_plant(None), "name")],
+    "device_params": [(lambda: tmdopt.models.quarter_car_devices.device_params("nothing", CAR), "name"),
+                      (lambda: tmdopt.models.quarter_car_devices.device_params("tmdi", CAR, T._replace(m=np.nan)), "TMD.m"),
+                      (lambda: tmdopt.models.quarter_car_devices.device_params("isd", CAR, T), "tmd"),
+                      (lambda: tmdopt.models.quarter_car_devices.device_params("isd", CAR, b_isd="x"), "b_isd"),
+                      (lambda: tmdopt.models.quarter_car_devices.device_params("isd", None), "car")],
+    "device_bounds": [(lambda: tmdopt.models.quarter_car_devices.device_bounds("nothing", CAR, 1.0), "name"),
+                      (lambda: tmdopt.models.quarter_car_devices.device_bounds("isd", CAR, -1.0), "m_tmd")],
+    "device_model": [(lambda: tmdopt.models.quarter_car_devices.device_model("nothing"), "name")],
+    "device_outputs": [(lambda: tmdopt.models.quarter_car_devices.device_outputs("nothing"), "name")],
+    "device_plant": [(lambda: tmdopt.models.quarter_car_devices.device_plant(None), "name")],
     "solve_care": [(lambda: tmdopt.systems.riccati.solve_care(np.eye(2), np.ones((2, 1)), np.eye(2), -np.eye(1)), "R"),
                    (lambda: tmdopt.systems.riccati.solve_care(np.eye(2), np.ones((3, 1)), np.eye(2), np.eye(1)), "A"),
                    (lambda: tmdopt.systems.riccati.solve_care(np.eye(2) * np.nan, np.ones((2, 1)), np.eye(2), np.eye(1)), "A"),
@@ -287,10 +298,9 @@ BAD = {
     "iso_class": [(lambda: tmdopt.iso_class(-1.0), "gd0"), (lambda: tmdopt.iso_class("x"), "gd0"), (lambda: tmdopt.iso_class(np.nan), "gd0")],
     "share_of_limit": [(lambda: tmdopt.devices.baselines.share_of_limit("x", 1.0, 0.5), "passive"), (lambda: tmdopt.devices.baselines.share_of_limit(1.0, [0.8, 0.7], 0.5), "value"),
                        (lambda: tmdopt.devices.baselines.share_of_limit(1.0, 0.8, -0.5), "limit")],
-    "design_plant": [(lambda: tmdopt.devices.baselines.design_plant(None), "design")],
-    "tune_plant": [(lambda: tmdopt.tuning.plants.tune_plant(None, QPARAMS, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}), "plant"),
-                   (lambda: tmdopt.tuning.plants.tune_plant(QP, QPARAMS, tune=("k_tmd",), bounds={}), "k_tmd"),
-                   (lambda: tmdopt.tuning.plants.tune_plant(QP, QPARAMS, ROAD, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}, starts=0), "starts")],
+    "tune_plant": [(lambda: tmdopt.tuning.optimize.tune_plant(None, QPARAMS, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}), "plant"),
+                   (lambda: tmdopt.tuning.optimize.tune_plant(QP, QPARAMS, tune=("k_tmd",), bounds={}), "k_tmd"),
+                   (lambda: tmdopt.tuning.optimize.tune_plant(QP, QPARAMS, ROAD, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}, starts=0), "starts")],
     "box_start_points": [(lambda: tmdopt.tuning.starts.box_start_points(10**9, ("k",), {"k": (1.0, 2.0)}), "MAX_STARTS"),
                          (lambda: tmdopt.tuning.starts.box_start_points(4, ("k",), {}), "bounds"),
                          (lambda: tmdopt.tuning.starts.box_start_points(4, ("k",), {"k": (1.0, 2.0)}, seed=-1), "seed")],
@@ -326,8 +336,8 @@ EXEMPT = {
         "MultiplierUpdate", "OptimizeResult", "PlacementMetrics", "Setup", "RobustResult", "SeatMetrics", "SimOutput",
         "Simulation", "Solution", "SolveResult", "TuningProblem", "TwoTMDMetrics", "WkMetrics", "Profile", "StateSpace",
         "SolverOptions", "WkParams",
-        "LQResult", "PlantResult", "Iso8608Fit", "MeasuredProfile",
-        "ProfilePSD", "Vehicle", "HalfCarBaseline")},
+        "Iso8608Fit", "MeasuredProfile", "Device", "Retune", "Active",
+        "ProfilePSD", "Vehicle")},
     **{n: _STATIC for n in ("Structure", "RobustStructure", "HarmonicStructure")},
     **{n: _BUILDER for n in ("acc", "disp", "vel", "rel", "force", "Mass", "Spring", "Damper", "Force", "Output",
                              "Inerter", "Point", "RigidBody")},
@@ -346,13 +356,13 @@ BAD.update({
                           (lambda: tmdopt.core.compile_cache.cached_executable(abs, "f", None, (1.0,)), "static_key"),
                           (lambda: tmdopt.core.compile_cache.cached_executable(abs, "f", "", (1.0,), path=3), "path")],
     "executable_key": [(lambda: tmdopt.core.compile_cache.executable_key("x/y", "", ()), "name"), (lambda: tmdopt.core.compile_cache.executable_key("f", 3, ()), "static_key")],
-    "undetermined_names": [(lambda: tmdopt.tuning.plants.undetermined_names("ks", np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0), "tune"),
-                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 2)), np.ones(2), np.ones(2, bool), 0), "x"),
-                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(3), np.ones(2, bool), 0), "f"),
-                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(1, bool), 0), "ok"),
-                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 2), "best"),
-                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, rtol=-1.0), "rtol"),
-                           (lambda: tmdopt.tuning.plants.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, spread=0.5), "spread")],
+    "undetermined_names": [(lambda: tmdopt.tuning.undetermined.undetermined_names("ks", np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0), "tune"),
+                           (lambda: tmdopt.tuning.undetermined.undetermined_names(("ks",), np.ones((2, 2)), np.ones(2), np.ones(2, bool), 0), "x"),
+                           (lambda: tmdopt.tuning.undetermined.undetermined_names(("ks",), np.ones((2, 1)), np.ones(3), np.ones(2, bool), 0), "f"),
+                           (lambda: tmdopt.tuning.undetermined.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(1, bool), 0), "ok"),
+                           (lambda: tmdopt.tuning.undetermined.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 2), "best"),
+                           (lambda: tmdopt.tuning.undetermined.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, rtol=-1.0), "rtol"),
+                           (lambda: tmdopt.tuning.undetermined.undetermined_names(("ks",), np.ones((2, 1)), np.ones(2), np.ones(2, bool), 0, spread=0.5), "spread")],
 })
 EXEMPT.update({
     **{n: _KERNEL for n in ("road_is_stable", "road_transfer", "scalar_call", "host_caller", "sweep_of_spec", "without_joint_position",
@@ -395,7 +405,7 @@ GOOD = {"car": CAR, "tmd": T, "road": ROAD, "roads": ROAD, "sine": Sine(), "mu":
 FUZZ_VALUES = (None, "x", 1j, [[1, 2], [3]], -1.0, np.nan, np.inf, True, {}, (), np.ones(3))
 HEAVY = {"optimize", "robust_optimize", "baselines", "epsilon_front", "weighted_sum_front", "harmonic_optimize",
          "problem_of", "solve", "prepare", "sweep", "speed_sweep",
-         "lq_limit", "tune_device", "tune_plant", "simulate_semi_active", "half_car_baselines"}  # a bad value that is valid (a default) would start a solve
+         "lq_limit", "tune_device", "tune_plant", "simulate_semi_active"}  # a bad value that is valid (a default) would start a solve
 
 
 def _public(name: str):

@@ -27,15 +27,13 @@ from tmdopt.models.analysis import (
 )
 from tmdopt.models.comfort import comfort_label, wk_metrics
 from tmdopt.models.formulas import den_hartog, paper_tmd, tmd_from_ratios, warburton_h2_force
-from tmdopt.tuning.plants import PlantResult
 from tmdopt.tuning.spec import Constraint
 from tmdopt.tuning.solver import SolverOptions
 from tmdopt.tuning.optimize import optimize, OptimizeResult
 from tmdopt.models.plant import metrics_of
-from tmdopt.devices.catalog import DEVICES, tune_device
+from tmdopt.devices.catalog import tune_device
 from tmdopt.devices.lq import lq_limit
-from tmdopt.devices.baselines import baselines
-from tmdopt.devices.half_car import half_car_baselines
+from tmdopt.devices.baselines import Baseline, baselines
 from tmdopt.studies.robust import robust_optimize
 from tmdopt.studies.pareto import epsilon_front
 from tmdopt.studies.harmonic import harmonic_optimize
@@ -55,12 +53,12 @@ __version__ = "0.1.0"
 _enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for library use too (see tmdopt.core.compile_cache)
 
 __all__ = [
-    'acc', 'baselines', 'comfort_label', 'Constraint', 'Damper', 'den_hartog', 'DEVICES', 'disp',
+    'acc', 'Baseline', 'baselines', 'comfort_label', 'Constraint', 'Damper', 'den_hartog', 'disp',
     'enable_compile_cache', 'epsilon_front', 'fit_iso8608', 'Force', 'force', 'freq_response', 'h2_metrics',
-    'h2_squared', 'half_car_baselines', 'half_car_metrics', 'HalfCar', 'HalfCarTMD',
+    'h2_squared', 'half_car_metrics', 'HalfCar', 'HalfCarTMD',
     'harmonic_optimize', 'history_psd', 'improvement', 'Inerter', 'ISO8608', 'iso_class', 'load_profile',
     'load_vehicle', 'lq_limit', 'Mass', 'measured_profile', 'Metrics', 'metrics_of', 'Model', 'NonlinearSpring',
-    'optimize', 'OptimizeResult', 'output_psd', 'paper_tmd', 'PlantResult', 'Point',
+    'optimize', 'OptimizeResult', 'output_psd', 'paper_tmd', 'Point',
     'Profile', 'profile_psd', 'QuarterCar', 'random_profile', 'rel', 'RigidBody', 'road_response', 'RoadPSD',
     'robust_optimize', 'sampled_profile', 'SDOF', 'Seat', 'seat_metrics', 'SemiActiveSkyhook', 'simulate',
     'simulate_nonlinear', 'simulate_semi_active', 'simulate_ss', 'Simulation', 'Sine', 'sine_metrics',

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from tmdopt.core import compile_cache as cc
-import tmdopt.devices.half_car
+import tmdopt.models.half_car_devices
 
 
 def test_folder_is_keyed_by_versions_and_machine(monkeypatch, tmp_path):
@@ -211,10 +211,10 @@ def test_static_text_is_complete_or_none():
 
     import tmdopt
 
-    lq = tmdopt.devices.half_car.half_car_device_plant("lq")
-    assert cc.static_text(lq) is not None and "tmdopt.devices.half_car.half_car_lq_closed_loop" in cc.static_text(lq)
-    assert cc.static_text(lq) == cc.static_text(tmdopt.devices.half_car.half_car_device_plant("lq"))
-    assert cc.static_text(lq) != cc.static_text(tmdopt.devices.half_car.half_car_device_plant("isd_series"))
+    lq = tmdopt.models.half_car_devices.half_car_device_plant("lq")
+    assert cc.static_text(lq) is not None and "tmdopt.models.half_car_devices.half_car_lq_closed_loop" in cc.static_text(lq)
+    assert cc.static_text(lq) == cc.static_text(tmdopt.models.half_car_devices.half_car_device_plant("lq"))
+    assert cc.static_text(lq) != cc.static_text(tmdopt.models.half_car_devices.half_car_device_plant("isd_series"))
     for bad in (lambda x: x, object(), np.zeros(3), jnp.ones(2), (1.0, lambda: 0), {"a": object()},
                 functools.partial(lambda x: x, 1), tmdopt.QuarterCar(mb=np.float32(300.0)).check):
         assert cc.static_text(bad) is None, bad

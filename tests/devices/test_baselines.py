@@ -158,12 +158,12 @@ def test_cli_baselines_json(tmp_path, capsys, wk_result, ks_result):
     assert set(out) >= {"config", "passive", "formula", "learned", "baselines"}
     assert set(out["passive"]["params"]) == {"ks", "cb"}
     b = out["baselines"]
-    assert set(b) == {"rigid_mass", "passive_retuned"}
-    np.testing.assert_allclose(b["rigid_mass"]["metrics"]["wk_acc_rms"], wk_result.rigid_mass.metrics["wk_acc"], rtol=1e-12)
+    assert list(b) == ["rigid", "ks"]
+    np.testing.assert_allclose(b["rigid"]["metrics"]["wk_acc_rms"], wk_result.rigid_mass.metrics["wk_acc"], rtol=1e-12)
     # the rigid mass raises SWS (+8.6 % on this car): it does not meet "SWS <= passive"
-    assert b["rigid_mass"]["feasible"] is False and b["rigid_mass"]["constraint_margin"]["sws<=passive"] > 0
-    np.testing.assert_allclose(b["passive_retuned"]["params"]["ks"], ks_result.params["ks"], rtol=1e-12)
-    assert b["passive_retuned"]["feasible"] is True
+    assert b["rigid"]["feasible"] is False and b["rigid"]["constraint_margin"]["sws<=passive"] > 0
+    np.testing.assert_allclose(b["ks"]["params"]["ks"], ks_result.params["ks"], rtol=1e-12)
+    assert b["ks"]["feasible"] is True
     np.testing.assert_allclose(out["learned"]["metrics"]["wk_acc_rms"], wk_result.design.metrics["wk_acc"], rtol=1e-12)
 
 

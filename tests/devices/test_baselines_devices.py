@@ -8,14 +8,19 @@ import sys
 import numpy as np
 import pytest
 
-from tmdopt.devices.baselines import BASELINES, parse_baselines, share_of_limit
+import tmdopt
+from tmdopt.devices.baselines import baseline_names, parse_baselines, share_of_limit
 
 
 def test_share_of_limit():
     assert share_of_limit(2.0, 1.5, 1.0) == 0.5
     assert share_of_limit(2.0, 2.0, 1.0) == 0.0
     assert np.isnan(share_of_limit(2.0, 1.0, 2.5))  # a "limit" worse than passive: no share
-    assert parse_baselines("all") == BASELINES and "lq" in BASELINES and "isd" in BASELINES
+    names = baseline_names(tmdopt.QuarterCar.paper())
+    assert names == ("rigid", "ks", "ks_cb", "tmd_retune", "isd", "isd_series", "tmdi", "skyhook", "lq", "lq_mass")
+    assert parse_baselines("all") == names
+    assert baseline_names(tmdopt.HalfCar.example()) == ("retune", "tmd_retune", "isd", "isd_series", "tmdi", "skyhook", "lq",
+                                                        "lq_mass")
 
 
 # The command as a user runs it (a fresh process, compile cache on): notebook 07 computes the same
@@ -32,18 +37,18 @@ def test_cli_all_baselines(tmp_path):
     assert "share of LQ limit (%)" in text and "LQ limit" in text and "ISD" in text and "skyhook" in text
     out = json.loads(path.read_text())
     b = out["baselines"]
-    assert set(b) >= {"rigid_mass", "passive_retuned", "passive_retuned_ks_cb", "tmd_retuned", "isd", "tmdi", "skyhook",
-                      "lq_limit", "lq_limit_with_tmd_mass"}
-    lq = b["lq_limit"]
-    assert lq["feasible"] and set(lq["weights"]) == {"q_sws", "q_dtl"} and len(lq["gain"]) == 4
+    assert list(b) == list(baseline_names(tmdopt.QuarterCar.paper()))
+    lq = b["lq"]
+    assert lq["feasible"] and lq["tuned"] == ["q_sws", "q_dtl"] and np.shape(lq["gain"]) == (1, 4)
+    assert lq["share_of_lq_improvement"] == pytest.approx(1.0)
     shares = out["share_of_lq_improvement"]
     assert shares["LQ limit"] == pytest.approx(1.0) and shares["passive"] == 0.0
     p = out["passive"]["metrics"]["acc_rms"]
     assert shares["ISD"] == pytest.approx((p - b["isd"]["metrics"]["acc_rms"]) / (p - lq["metrics"]["acc_rms"]), rel=1e-12)
     # the ISD contains the K_s/C_b retune; every passive device between body and wheel stays below the limit
-    assert b["isd"]["metrics"]["acc_rms"] <= b["passive_retuned_ks_cb"]["metrics"]["acc_rms"] * (1 + 1e-7)
-    for k in ("isd", "passive_retuned_ks_cb", "passive_retuned"):
+    assert b["isd"]["metrics"]["acc_rms"] <= b["ks_cb"]["metrics"]["acc_rms"] * (1 + 1e-7)
+    for k in ("isd", "ks_cb", "ks"):
         assert b[k]["metrics"]["acc_rms"] >= lq["metrics"]["acc_rms"] * (1 - 1e-9)
     # with the TMD's mass on the body the LQ limit bounds the TMD + retune
-    assert b["tmd_retuned"]["metrics"]["acc_rms"] >= b["lq_limit_with_tmd_mass"]["metrics"]["acc_rms"] * (1 - 1e-9)
+    assert b["tmd_retune"]["metrics"]["acc_rms"] >= b["lq_mass"]["metrics"]["acc_rms"] * (1 - 1e-9)
     assert plot.stat().st_size > 1000 and ride.stat().st_size > 1000

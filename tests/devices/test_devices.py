@@ -1,5 +1,5 @@
-"""tmdopt.devices.catalog: ISD, TMDI and skyhook presets against independent scipy models built from M, C, K by
-hand, and their tuning against the passive retune."""
+"""The quarter car's devices (tmdopt.models.quarter_car_devices: ISD, series ISD, TMDI, skyhook) against independent
+scipy models built from M, C, K by hand, and their tuning (tmdopt.devices.catalog) against the passive retune."""
 
 import jax
 import numpy as np
@@ -9,13 +9,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401
-from tmdopt.devices.catalog import DEVICES, device_params, device_plant, tune_device
+from tmdopt.devices.catalog import device_names, tune_device
+from tmdopt.models.quarter_car_devices import DEVICE_NAMES as DEVICES, device_params, device_plant
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.tuning.optimize import optimize
 from tmdopt.models.plant import metric_vector
 from tmdopt.roads.psd import ISO8608
 from tmdopt.reports.report import undetermined_text
 import tmdopt.tuning.problem
+import tmdopt.tuning.undetermined
 
 ROAD = ISO8608("C", 20.0)
 
@@ -82,7 +84,8 @@ def test_device_h2_equals_hand_built_scipy_model_at_random_parameters(name, u):
     extra = {"isd": {"b_isd": 1e-3 + 300 * u[5]}, "isd_series": {"b_ser": 0.5 + 300 * u[5], "c_ser": 200 + 4000 * u[0]},
              "skyhook": {"c_sky": 1e2 + 8e3 * u[1]},
              "tmdi": {"k_tmd": 2e3 + 8e3 * u[2], "c_tmd": 50 + 1500 * u[0], "b_tmdi": 1e-3 + 200 * u[4]}}[name]
-    p = device_params(name, car, 0.1 + 0.2 * u[3], **extra)
+    tmd = tmdopt.paper_tmd(0.1 + 0.2 * u[3], car) if name == "tmdi" else None
+    p = device_params(name, car, tmd, **extra)
     got = np.asarray(_metrics[name](p, ROAD))
     want = _hand_rms(name, p, float(ROAD.velocity_intensity))
     np.testing.assert_allclose(got[: len(want)], want, rtol=1e-9)
@@ -91,8 +94,15 @@ def test_device_h2_equals_hand_built_scipy_model_at_random_parameters(name, u):
 
 
 def test_device_errors():
+    assert device_names(QuarterCar.paper()) == DEVICES
     with pytest.raises(ValueError, match=r"name \(the device\) must be one of"):
         device_params("series_isd", QuarterCar.paper())
+    with pytest.raises(ValueError, match=r"name \(the device\) must be one of isd, isd_series, tmdi, skyhook for the quarter_car"):
+        tune_device("series_isd")
+    with pytest.raises(ValueError, match="tmd is only for"):
+        tune_device("isd", tmd=tmdopt.TMD(66.4, 4000.0, 100.0))
+    with pytest.raises(ValueError, match="bounds: 'k_tmd' is not tuned by 'isd'"):
+        tune_device("isd", bounds={"k_tmd": (1.0, 2.0)})
     with pytest.raises(ValueError, match="no parameter 'b_isd'"):
         device_params("skyhook", QuarterCar.paper(), b_isd=1.0)
 
@@ -133,14 +143,14 @@ def test_undetermined_names_equal_a_brute_force_count(S, n, seed):
             vals = [x[i, j] for i in same]
             if max(vals) > 1.1 * min(vals):
                 want[v] = (min(vals), max(vals))
-    assert tmdopt.tuning.plants.undetermined_names(tune, x, f, ok, best) == want
+    assert tmdopt.tuning.undetermined.undetermined_names(tune, x, f, ok, best) == want
 
 
 def test_undetermined_names_needs_a_good_best_start():
     x = np.array([[1.0], [5.0]])
-    assert tmdopt.tuning.plants.undetermined_names(("b",), x, np.ones(2), np.array([False, True]), 0) == {}
-    assert tmdopt.tuning.plants.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0) == {"b": (1.0, 5.0)}
-    assert tmdopt.tuning.plants.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0, spread=6.0) == {}
+    assert tmdopt.tuning.undetermined.undetermined_names(("b",), x, np.ones(2), np.array([False, True]), 0) == {}
+    assert tmdopt.tuning.undetermined.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0) == {"b": (1.0, 5.0)}
+    assert tmdopt.tuning.undetermined.undetermined_names(("b",), x, np.ones(2), np.array([True, True]), 0, spread=6.0) == {}
 
 
 @pytest.mark.slow

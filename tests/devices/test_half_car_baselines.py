@@ -1,4 +1,4 @@
-"""Half-car baselines (tmdopt.devices.half_car): every device model against a hand-built absolute-
+"""Half-car baselines (tmdopt.models.half_car_devices, tuned by tmdopt.devices): every device model against a hand-built absolute-
 coordinate M, C, K model; the LQ half car's gain and closed-loop RMS against scipy's Riccati solver and
 scipy's delayed Gramian; the tuned rows against each other (a device that contains the retune is
 never worse); the CLI's table and JSON."""
@@ -15,13 +15,12 @@ from hypothesis import strategies as st
 
 import tmdopt
 from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics
-from tmdopt.devices.half_car import (HALF_CAR_LQ_VARIABLES, half_car_baselines, half_car_device_params,
-                                       half_car_device_plant, half_car_lq_gain, half_car_lq_params,
-                                       parse_half_car_baselines)
+from tmdopt.devices.baselines import baseline_names, baselines, parse_baselines
+from tmdopt.models.half_car_devices import (HALF_CAR_LQ_VARIABLES, half_car_device_params, half_car_device_plant,
+                                            half_car_lq_gain, half_car_lq_params)
 from tmdopt.models.plant import metric_vector
 from tmdopt.roads.psd import ISO8608
 from reference import half_car_fields, scipy_delayed_variances
-import tmdopt.devices.half_car
 
 ROAD = ISO8608("C", 20.0)
 
@@ -152,20 +151,21 @@ def test_lq_half_car_equals_scipy_riccati_and_delayed_gramian(car, q, speed):
 
 
 def test_parse_and_bad_input():
-    assert parse_half_car_baselines("all") == tmdopt.devices.half_car.HALF_CAR_BASELINES
-    assert parse_half_car_baselines("lq, retune") == ("retune", "lq")
-    assert parse_half_car_baselines("none") == ()
+    hc = HalfCar.example()
+    assert parse_baselines("all", hc) == baseline_names(hc)
+    assert parse_baselines("lq, retune", hc) == ("retune", "lq")
+    assert parse_baselines("none", hc) == ()
     for bad, word in (("rigid", "rigid"), (3, "3")):
         with pytest.raises(ValueError, match=word):
-            parse_half_car_baselines(bad)
+            parse_baselines(bad, hc)
     with pytest.raises(ValueError, match="road"):
-        half_car_baselines(road=ISO8608("C", 20.0, waviness=2.5), which="retune")
-    with pytest.raises(ValueError, match="stroke"):
-        half_car_baselines(objective="acc=1,stroke=1", which="retune")
+        baselines(car=hc, road=ISO8608("C", 20.0, waviness=2.5), which="retune")
+    with pytest.raises(ValueError, match="sws"):
+        baselines(car=hc, objective="sws", which="retune")  # the half car's SWS are per axle
     with pytest.raises(ValueError, match="mu"):
-        half_car_baselines(mu=-1.0)
-    with pytest.raises(ValueError, match="--baselines|baselines"):
-        half_car_baselines(which="rigid")
+        baselines(mu=-1.0, car=hc)
+    with pytest.raises(ValueError, match="baselines"):
+        baselines(car=hc, which="rigid")
     with pytest.raises(ValueError, match="reference"):
         half_car_lq_params(HalfCar(), {"seat_acc": 1.0})
     with pytest.raises(ValueError, match="q_pitch"):
@@ -184,13 +184,13 @@ def test_half_car_cli_baselines_and_their_order(tmp_path, capsys):
     assert main(["--model", "half_car", "--mu", "0.1", "--starts", "2", "--baselines", "retune,isd,lq", "--json",
                  str(path)]) == 0
     text = capsys.readouterr().out
-    assert "susp. retune" in text and "share of LQ (%)" in text
+    assert "susp. retune" in text and "share of LQ limit (%)" in text
     j = json.loads(path.read_text())
     assert j["config"]["baselines"] == ["retune", "isd", "lq"]
     b = j["baselines"]
     acc = {k: v["metrics"]["seat_acc_rms"] for k, v in b.items()}
-    passive = j["passive"]
-    assert all(v["feasible"] for v in b.values()), {k: v["margin"] for k, v in b.items()}
+    passive = j["passive"]["metrics"]
+    assert all(v["feasible"] for v in b.values()), {k: v["constraint_margin"] for k, v in b.items()}
     assert set(b["retune"]["metrics"]) == {f"{k}_rms" for k in HALF_CAR_METRICS[:7]}
     assert acc["retune"] < passive["seat_acc_rms"] and acc["isd"] <= acc["retune"] * (1 + 1e-6)
     cols = dict(b, learned={"metrics": j["learned"]["metrics"]})

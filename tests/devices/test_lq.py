@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401
-from tmdopt.devices.lq import lq_limit, lq_params, lq_plant
+from tmdopt.devices.lq import lq_limit, state_feedback
+from tmdopt.models.quarter_car_devices import lq_params, lq_plant
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.models.plant import metric_vector
 from tmdopt.roads.psd import ISO8608
@@ -92,21 +93,24 @@ def test_lq_limit_equals_independent_scipy_search_at_the_paper_car():
     W = float(ROAD.velocity_intensity)
     ref, q, acc_ratio = _scipy_limit(car, W)
     r = lq_limit(car, ROAD, starts=4)
-    assert r.result.feasible and r.result.converged
-    assert r.metrics["acc"] / ref[0] == pytest.approx(acc_ratio, rel=1e-7)
-    assert r.weights["q_sws"] == pytest.approx(q[0], rel=1e-3)
-    assert r.weights["q_dtl"] == pytest.approx(q[1], rel=1e-3)
+    assert r.feasible and r.converged
+    m, passive = r.design.metrics, r.passive.metrics
+    assert m["acc"] / ref[0] == pytest.approx(acc_ratio, rel=1e-7)
+    assert r.params["q_sws"] == pytest.approx(q[0], rel=1e-3)
+    assert r.params["q_dtl"] == pytest.approx(q[1], rel=1e-3)
     _, K = _scipy_lq(car, q, ref, W)
-    np.testing.assert_allclose(r.gain, K, rtol=1e-3)
+    np.testing.assert_allclose(state_feedback(r)[0], K, rtol=1e-3)
     # strong duality: the RMS problem's multipliers are the LQ weights scaled by acc / acc_passive
-    ratio = r.metrics["acc"] / r.passive["acc"]
-    assert r.result.multipliers["sws<=passive"] * ratio == pytest.approx(r.weights["q_sws"], rel=1e-4)
-    assert r.result.multipliers["dtl<=passive"] * ratio == pytest.approx(r.weights["q_dtl"], rel=1e-4)
+    ratio = m["acc"] / passive["acc"]
+    assert r.multipliers["sws<=passive"] * ratio == pytest.approx(r.params["q_sws"], rel=1e-4)
+    assert r.multipliers["dtl<=passive"] * ratio == pytest.approx(r.params["q_dtl"], rel=1e-4)
     # the limit beats passive and every passive device; both constraints active
-    assert r.metrics["acc"] < 0.85 * r.passive["acc"]
-    assert r.metrics["sws"] == pytest.approx(r.passive["sws"], rel=1e-6)
+    assert m["acc"] < 0.85 * passive["acc"]
+    assert m["sws"] == pytest.approx(passive["sws"], rel=1e-6)
 
 
 def test_lq_limit_refuses_a_non_white_road():
     with pytest.raises(ValueError, match="waviness-2"):
         lq_limit(road=ISO8608("C", 20.0, waviness=2.5))
+    with pytest.raises(ValueError, match="an lq_limit result"):
+        state_feedback(tmdopt.optimize(0.2, starts=1))

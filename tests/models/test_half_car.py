@@ -208,9 +208,9 @@ def test_half_car_cli_in_process(tmp_path, capsys):
     import json
     j = json.loads(out.read_text())
     assert j["schema"] == tmdopt.reports.report.SCHEMA and j["config"]["model"] == "half_car"
-    assert set(j["learned"]["params"]) == {"k_tmd", "c_tmd", "s_tmd"}
+    assert j["learned"]["tuned"] == ["k_tmd", "c_tmd", "s_tmd"] and j["learned"]["delay_s"] == pytest.approx(HalfCar.example().wheelbase / 20.0)
     assert -1.4 <= j["learned"]["params"]["s_tmd"] <= 1.2
-    for bad, msg in ((["--speeds", "10"], "only with --model half_car"),
+    for bad, msg in ((["--speeds", "10", "--input", "sine"], "--speeds"),
                      (["--model", "half_car", "--speeds", "0,5"], "--speeds"),
                      (["--model", "half_car", "--objective", "sws"], "objective"),
                      (["--model", "half_car", "--input", "sine"], "sine"),

@@ -8,8 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401
-from tmdopt.devices.catalog import device_params, device_plant
-from tmdopt.devices.lq import lq_params, lq_plant
+from tmdopt.models.quarter_car_devices import device_params, device_plant, lq_params, lq_plant
 from tmdopt.models.quarter_car import TMD, QuarterCar, invariant_points, quarter_car_params
 from tmdopt.models.plant import quarter_car_plant, road_transmissibility
 

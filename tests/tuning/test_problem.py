@@ -17,7 +17,7 @@ import tmdopt
 from tmdopt.tuning import problem as P
 from tmdopt.models import families as QC
 from tmdopt.tuning import spec as SP
-import tmdopt.devices.half_car
+import tmdopt.models.half_car_devices
 import tmdopt.models.comfort
 import tmdopt.models.presets
 import tmdopt.models.quarter_car

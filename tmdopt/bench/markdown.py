@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from tmdopt.bench.half_car import markdown_half_car
+from tmdopt.bench.delayed import markdown_delayed
 from tmdopt.config import FAST_COMPILE_FLAG
 import numpy as np
 from tmdopt.bench.processes import MODE_KEYS
@@ -189,7 +189,7 @@ def to_markdown(res: dict) -> str:
                      f"{fmt(r.get('same_optimum_1e-6'))} | {fmt(r.get('speedup_vs_slsqp'), '.1f')} |")
         L += [""]
     L += markdown_single(res) + markdown_sweep(res) + markdown_memory_cache(res) + markdown_compile_mode(res)
-    L += markdown_half_car(res)
+    L += markdown_delayed(res)
     L += ["## Memory of this benchmark process", "", "| after section | max RSS (MiB) | device peak (MiB) |", "|---|---:|---:|"]
     for sec in ("h2", "time_domain", "optimize"):
         mem = res.get(sec, {}).get("memory")

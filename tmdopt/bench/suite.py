@@ -52,7 +52,7 @@ import subprocess
 import sys
 import time
 
-from tmdopt.bench.half_car import bench_half_car
+from tmdopt.bench.delayed import bench_delayed
 
 import jax
 import jax.numpy as jnp
@@ -583,6 +583,6 @@ def run(quick: bool = False, sections=None, log=print) -> dict:
     if "compile_mode" in sections:
         res["compile_mode"] = bench_compile_mode(repeats=3, log=log)
     if "half_car" in sections:
-        res["half_car"] = bench_half_car(repeats=3 if quick else 7, log=log, quick=quick)
+        res["half_car"] = bench_delayed(repeats=3 if quick else 7, log=log, quick=quick)
     res["total_s"] = time.perf_counter() - t0
     return res

@@ -1,89 +1,95 @@
-"""``python -m tmdopt.optimize``: tune a TMD (and optionally the suspension) and compare
-passive | formula | learned | fair baselines, as a table, JSON and a figure."""
+"""``python -m tmdopt.optimize`` (``tmdopt optimize``): tune a TMD (and optionally the suspension) of any vehicle
+family (``--model``) and compare passive | formula | learned | fair baselines, as a table, JSON and figures.
+Every family goes through the same options and code: the family says what is its own
+(:mod:`tmdopt.models.families`)."""
 
 from __future__ import annotations
 
 import argparse
 import math
 
-from tmdopt.devices.baselines import RETUNE, baselines, design_plant, parse_baselines, share_of_limit, without_stroke
+import numpy as np
+
 from tmdopt.cli.common import (CliError, add_json_option, add_road_options, add_vehicle_options, check_distinct_outputs,
                                check_writable, emit_json, option, parse_bound, road_from_args, run_with_vehicle,
                                vehicle_input)
-from tmdopt.cli.half_car import body as half_car_body
 from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json, profile_text
-from tmdopt.roads.measured import time_profile
-from tmdopt.models.quarter_car import TMD, QuarterCar
-from tmdopt.tuning.optimize import optimize
-from tmdopt.models.plant import metrics_of
-from tmdopt.tuning.problem import profile_step_limit
-from tmdopt.models.families import family_of, quarter_car_default_bounds
-from tmdopt.tuning.optimize import problem_of
-from tmdopt.tuning.starts import MAX_STARTS
-from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS, Constraint, canonical_tune, parse_objective, resolve_bounds
-from tmdopt.models.plant import METRICS, UNITS
+from tmdopt.devices.baselines import baseline_names, baselines, check_baseline_road, parse_baselines, share_of_limit, \
+    without_stroke
+from tmdopt.files.vehicles import vehicle_car, vehicle_json, vehicle_text
+from tmdopt.models.families import FAMILIES, family_of
 from tmdopt.models.plant import road_transmissibility
-from tmdopt.reports.report import (SCHEMA, baseline_json, design_json, device_json, plot_ride_diagram, plot_transmissibility,
-                           result_json, table, undetermined_text)
+from tmdopt.reports.report import (SCHEMA, baselines_json, design_json, plot_ride_diagram, plot_transmissibility,
+                                   result_json, table, tmd_ratios, undetermined_text)
+from tmdopt.roads.measured import time_profile
+from tmdopt.tuning.optimize import optimize, plant_of, problem_of
+from tmdopt.tuning.problem import profile_step_limit
 from tmdopt.tuning.solver import SolverOptions
-from tmdopt.models.formulas import paper_tmd
-from tmdopt.files.vehicles import vehicle_json, vehicle_text
-import tmdopt.tuning.problem
+from tmdopt.tuning.spec import Constraint, canonical_tune, parse_objective, resolve_bounds
+from tmdopt.tuning.starts import MAX_STARTS
 
-__all__ = ["PROG", "TD_MAX_SAMPLES", "main", "parse_objective_names", "parser"]
+__all__ = ["MAX_SPEEDS", "PROG", "TD_MAX_SAMPLES", "main", "parse_objective_names", "parser"]
 
 PROG = "python -m tmdopt.optimize"
 
 TD_MAX_SAMPLES = 200_000
 """Most time steps of the --road-file time-domain tuning (each start simulates them at every evaluation)."""
 
+MAX_SPEEDS = 40
+"""Most speeds of one ``--speeds`` sweep (each re-tunes)."""
+
 
 def parser() -> argparse.ArgumentParser:
     """The command's argument parser."""
     ap = argparse.ArgumentParser(
         prog=PROG,
-        description="Gradient-tune a TMD (and optionally the suspension) of a quarter car (default the paper's); "
+        description="Gradient-tune a TMD (and optionally the suspension) of a vehicle (default the paper's quarter car); "
         "compare passive | formula (Eq. 11, delta = 0.2) | learned.",
     )
     add_vehicle_options(ap)
-    ap.add_argument("--mu", type=float, default=0.2, help="TMD mass ratio m_TMD/M_b (default 0.2)")
-    ap.add_argument("--model", choices=("quarter_car", "half_car"), default="quarter_car",
-                    help="quarter_car (default) or half_car (body pitch, rear road delayed by the wheelbase, the TMD's "
-                    "position tuned; tmdopt.HalfCar.example())")
-    ap.add_argument("--tune", default=None, help="comma list from k_tmd,c_tmd,ks,cb (default k_tmd,c_tmd); half car: "
-                    "from k_tmd,c_tmd,s_tmd,ks_front,ks_rear,cb_front,cb_rear (default k_tmd,c_tmd,s_tmd)")
-    ap.add_argument("--objective", default=None, help="metric or weights over passive-normalised RMS (default acc; "
-                    "half car seat_acc, the body at the seat: its acc is at the CG), e.g. acc or "
-                    "acc=1,sws=0.5 (metrics: acc, sws, dtl, stroke, wk_acc)")
+    ap.add_argument("--mu", type=float, default=None, help="TMD mass ratio m_TMD/M_b (default the family's: 0.2, half "
+                    "car 0.1)")
+    ap.add_argument("--model", choices=tuple(FAMILIES), default="quarter_car",
+                    help="vehicle family: quarter_car (default) or half_car (body pitch, rear road delayed by the "
+                    "wheelbase, the TMD's position tuned; the vehicle's [half_car], else tmdopt.HalfCar.example())")
+    ap.add_argument("--tune", default=None, help="comma list of the family's variables (quarter car: from "
+                    "k_tmd,c_tmd,ks,cb, default k_tmd,c_tmd; half car: from k_tmd,c_tmd,s_tmd,ks_front,ks_rear,cb_front,"
+                    "cb_rear, default k_tmd,c_tmd,s_tmd)")
+    ap.add_argument("--objective", default=None, help="metric or weights over passive-normalised RMS (default the "
+                    "family's: acc; half car seat_acc, the body at the seat: its acc is at the CG), e.g. acc or "
+                    "acc=1,sws=0.5 (quarter-car metrics: acc, sws, dtl, stroke, wk_acc)")
     ap.add_argument("--constraint", action="append", default=None,
                     help="METRIC<=BOUND, repeatable; BOUND a number (SI), 'passive' or 'F*passive'; 'none' for none "
-                    "(default: sws<=passive and dtl<=passive)")
+                    "(default the family's: sws<=passive and dtl<=passive; half car front and rear)")
     ap.add_argument("--bound", action="append", default=[], help="NAME=LO:HI box bound in SI units, repeatable "
-                    "(default: tmdopt.models.families.quarter_car_default_bounds)")
+                    "(default: the family's, e.g. tmdopt.models.quarter_car.quarter_car_default_bounds)")
     add_road_options(ap, sine=True)
     add_profile_options(ap, file_option=True)
     ap.add_argument("--td-starts", type=int, default=8, help="--road-file: starts of the time-domain tuning (default 8)")
     ap.add_argument("--td-dt", type=float, default=None, metavar="S",
                     help="--road-file: time step of the time-domain tuning, s (default: the profile's own spacing / speed, or "
                     "finer where the tuning box has faster modes: dt * max|eig| <= 1 over the box)")
-    ap.add_argument("--starts", type=int, default=None, help="number of multi-start points (default 64; half car 16)")
+    ap.add_argument("--starts", type=int, default=None, help="number of multi-start points (default the family's: 64; "
+                    "half car 16)")
     ap.add_argument("--speeds", default=None, metavar="V1,V2,...",
-                    help="half car: also re-tune at each of these speeds, m/s (the speed sweep)")
+                    help="also re-tune at each of these speeds, m/s (the speed sweep; a random road)")
     ap.add_argument("--seed", type=int, default=0, help="seed shifting the start points (default 0)")
     add_json_option(ap)
     ap.add_argument("--plot", default=None, metavar="PATH", help="write a PNG of the transmissibilities |H(f)| road -> "
-                    "body acceleration, SWS, DTL of every column, with the quarter car's invariant points marked")
-    ap.add_argument("--ride-plot", default=None, metavar="PATH", help="write a PNG ride diagram (acc vs SWS, colour DTL) "
+                    "the family's outputs (quarter car: body acceleration, SWS, DTL, with its invariant points marked) "
                     "of every column")
+    ap.add_argument("--ride-plot", default=None, metavar="PATH", help="write a PNG ride diagram (acc vs SWS, colour DTL) "
+                    "of every column (quarter car)")
     ap.add_argument("--baselines", default=None,
-                    help="fair baselines (extra columns and JSON 'baselines'): comma list from rigid (the TMD mass added "
-                    "rigidly to the body; free), ks (passive car, K_s retuned alone for the same objective under the same "
-                    "constraints; one more compile), ks_cb (K_s and C_b retuned), tmd_retune (TMD and K_s, C_b together), isd "
-                    "(parallel inerter suspension), isd_series (inerter and damper in series, parallel to K_s, C_b), tmdi (TMD-inerter), skyhook (ideal skyhook damper), lq (the LQ limit of an "
-                    "active suspension; acc objective on a random road; adds the row 'share of the LQ limit's improvement'), "
-                    "lq_mass (the LQ limit on the car carrying the TMD mass rigidly), "
-                    "'all' (every one: several compiles, ~3 min cold), or 'none' (default rigid). With --model half_car: "
-                    "retune, tmd_retune, isd, skyhook, lq, lq_mass, all or none (default none)")
+                    help="fair baselines (extra columns and JSON 'baselines'), a comma list of the family's: rigid (the "
+                    "TMD mass added rigidly to the body; free; quarter car), ks, ks_cb (quarter car: the passive car "
+                    "with K_s, or K_s and C_b, retuned for the same objective under the same constraints) or retune "
+                    "(half car: the four suspension values), tmd_retune (TMD and every variable together), isd "
+                    "(parallel inerter suspension), isd_series (inerter and damper in series), tmdi (TMD-inerter), "
+                    "skyhook (ideal skyhook damper), lq (the LQ limit of an active suspension; the family's LQ "
+                    "objective on a random road; adds the row 'share of the LQ limit's improvement'), lq_mass (the LQ "
+                    "limit on the car carrying the TMD mass rigidly); 'all' (every one: several compiles) or 'none' "
+                    "(default rigid where the family has it, else none)")
     return ap
 
 
@@ -92,7 +98,39 @@ def main(argv=None) -> int:
     return run_with_vehicle(PROG, parser(), _body, argv)
 
 
-def _checked_args(args) -> dict:
+def _car(args, fam):
+    """The vehicle's car of the family, or the family's example for the default vehicle."""
+    car = vehicle_car(args.vehicle, fam.car_type)
+    if car is not None:
+        return car
+    if args.vehicle.source != "package:paper_car" or args.vehicle.overrides:
+        raise CliError(f"--model {fam.name}: the vehicle {args.vehicle.source} has no [{fam.name}] section (without --car "
+                       f"the {fam.name.replace('_', ' ')} is the family's example)")
+    return fam.example()
+
+
+def _constraints(args, fam) -> tuple:
+    cons_txt = args.constraint if args.constraint is not None else [f"{m}<=passive" for m in fam.constraints]
+    if any(c.strip().lower() == "none" for c in cons_txt):
+        if len(cons_txt) > 1:
+            raise CliError(f"--constraint: 'none' cannot be combined with others, got {cons_txt!r}")
+        cons_txt = []
+    return tuple(option("--constraint", Constraint.parse, c, fam.metrics) for c in cons_txt)
+
+
+def _speeds(text) -> list:
+    if text is None:
+        return []
+    try:
+        speeds = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise CliError(f"--speeds: expected comma-separated speeds in m/s, got {text!r}") from None
+    if not speeds or len(speeds) > MAX_SPEEDS or not all(math.isfinite(v) and v > 0 for v in speeds):
+        raise CliError(f"--speeds: 1 to {MAX_SPEEDS} finite speeds > 0 (m/s), got {text!r}")
+    return speeds
+
+
+def _checked_args(args, fam) -> dict:
     """Every option checked before any computation."""
     if not (math.isfinite(args.mu) and 0 < args.mu < 10):
         raise CliError(f"--mu: must be > 0 and < 10, got {args.mu!r}")
@@ -100,43 +138,45 @@ def _checked_args(args) -> dict:
         raise CliError(f"--starts: must be in [1, {MAX_STARTS}] (MAX_STARTS), got {args.starts!r}")
     if args.seed < 0:
         raise CliError(f"--seed: must be >= 0, got {args.seed!r}")
-    if args.speeds is not None:
-        raise CliError("--speeds: only with --model half_car")
-    tune = option("--tune", canonical_tune, args.tune or "k_tmd,c_tmd", True)
-    option("--objective", parse_objective, args.objective)
-    cons_txt = args.constraint if args.constraint is not None else [str(c) for c in PASSIVE_CONSTRAINTS]
-    if any(c.strip().lower() == "none" for c in cons_txt):
-        if len(cons_txt) > 1:
-            raise CliError(f"--constraint: 'none' cannot be combined with others, got {cons_txt!r}")
-        cons_txt = []
-    constraints = tuple(option("--constraint", Constraint.parse, c) for c in cons_txt)
+    car = _car(args, fam)
+    wheelbase = bool(fam.plant(0).wheelbase)
+    if wheelbase and args.input == "sine":
+        raise CliError(f"--model {fam.name}: --input sine is not supported (the wheelbase delay needs a road PSD here)")
+    if wheelbase and args.road_file is not None:
+        raise CliError(f"--model {fam.name}: --road-file is not supported for a car with a wheelbase yet")
+    speeds = _speeds(args.speeds)
+    if speeds and args.input != "random":
+        raise CliError("--speeds: the speed sweep re-tunes on a random road (not --input sine)")
+    tune = option("--tune", canonical_tune, args.tune or ",".join(fam.default_tune), True, fam.variables)
+    option("--objective", parse_objective, args.objective, fam.metrics)
+    constraints = _constraints(args, fam)
     bounds = dict(option("--bound", parse_bound, b) for b in args.bound)
     extra = [k for k in bounds if k not in tune]
     if extra:
         raise CliError(f"--bound: {extra[0]!r} is not tuned (--tune {','.join(tune)})")
-    car = QuarterCar.paper()
-    option("--bound", resolve_bounds, bounds, tune, quarter_car_default_bounds(car, args.mu * float(car.mb)))
+    option("--bound", resolve_bounds, bounds, tune, fam.default_bounds(car, fam.device_mass(args.mu, car)), fam.linear)
     road, road_txt = road_from_args(args)
-    if args.json not in (None, "-"):
-        check_writable("--json", args.json)
-    if args.plot is not None:
-        check_writable("--plot", args.plot)
-    if args.ride_plot is not None:
-        check_writable("--ride-plot", args.ride_plot)
+    for opt, path in (("--json", args.json), ("--plot", args.plot), ("--ride-plot", args.ride_plot)):
+        if path not in (None, "-"):
+            check_writable(opt, path)
     check_distinct_outputs([("--json", args.json), ("--plot", args.plot), ("--ride-plot", args.ride_plot)],
                            vehicle_input(args) + [("--road-file", args.road_file)])
-    which = option("--baselines", parse_baselines, "rigid" if args.baselines is None else args.baselines)
-    out = dict(tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, which=which, measured=None)
+    default = "rigid" if "rigid" in baseline_names(fam) else "none"
+    which = option("--baselines", parse_baselines, default if args.baselines is None else args.baselines, fam)
+    if which and args.road_file is None:
+        option("--baselines", check_baseline_road, car, road)
+    out = dict(car=car, tune=tune, constraints=constraints, bounds=bounds, road=road, road_txt=road_txt, which=which,
+               measured=None, speeds=speeds)
     if args.road_file is not None:
-        out.update(_checked_road_file(args, constraints))
+        out.update(_checked_road_file(args, fam, car, constraints))
     return out
 
 
-def _checked_road_file(args, constraints) -> dict:
+def _checked_road_file(args, fam, car, constraints) -> dict:
     """--road-file: the profile read and fitted, its time-domain input built and tried, before any tuning."""
     if args.input != "random":
         raise CliError("--road-file: cannot be combined with --input sine")
-    used = set(option("--objective", parse_objective_names, args.objective)) | {c.metric for c in constraints}
+    used = set(option("--objective", parse_objective_names, args.objective, fam.metrics)) | {c.metric for c in constraints}
     if used & {"stroke", "wk_acc"}:
         raise CliError(f"--road-file: the time-domain tuning has no {'/'.join(sorted(used & {'stroke', 'wk_acc'}))} "
                        "(objective and constraints: acc, sws, dtl)")
@@ -146,13 +186,13 @@ def _checked_road_file(args, constraints) -> dict:
     road = m["fit"].road(args.speed)
     td_dt = args.td_dt
     if td_dt is None:  # the profile's own spacing, or finer where the tuning box needs it
-        td_dt = min(float(m["profile"].dx) / args.speed, 0.99 * _td_step_limit(args, constraints, road))
+        td_dt = min(float(m["profile"].dx) / args.speed, 0.99 * _td_step_limit(args, car, constraints, road))
         td_dt = None if td_dt == float(m["profile"].dx) / args.speed else td_dt
     prof = option("--td-dt", time_profile, m["profile"], args.speed, td_dt)
     if prof.n_samples > TD_MAX_SAMPLES:
         raise CliError(f"--road-file: the time-domain tuning takes at most {TD_MAX_SAMPLES} samples, this profile at "
                        f"{args.speed:g} m/s gives {prof.n_samples}; pass a larger --td-dt or a shorter record")
-    metrics_of(args.vehicle.car, None, prof)  # dt too coarse for the car: exit 2 now
+    fam.design_metrics(car, None, prof)  # dt too coarse for the car: exit 2 now
     fit = m["fit"]
     how = ("exact H2 RMS" if fit.waviness == 2.0 else
            f"band-limited RMS over {fit.band[0]:g}-{fit.band[1]:g} cycles/m by quadrature")
@@ -161,43 +201,48 @@ def _checked_road_file(args, constraints) -> dict:
     return dict(road=road, road_txt=txt, measured=m, profile=prof)
 
 
-def _td_step_limit(args, constraints, road) -> float:
+def _td_step_limit(args, car, constraints, road) -> float:
     """The largest time step the time-domain tuning's box allows (:func:`tmdopt.tuning.problem.profile_step_limit`)."""
-    tune = canonical_tune(args.tune or "k_tmd,c_tmd", True)
-    problem, _ = problem_of(args.mu, args.vehicle.car, road, tune=tune, constraints=constraints,
-                                     bounds=dict(parse_bound(b) for b in args.bound) or None, starts=args.td_starts,
-                                     seed=args.seed)
+    fam = family_of(car)
+    tune = canonical_tune(args.tune or ",".join(fam.default_tune), True, fam.variables)
+    problem, _ = problem_of(args.mu, car, road, tune=tune, constraints=constraints,
+                            bounds=dict(parse_bound(b) for b in args.bound) or None, starts=args.td_starts, seed=args.seed)
     params = {k: float(v) for k, v in problem.data["params"].items()}
     return profile_step_limit(problem.structure.plant, params, problem.tune, problem.bounds, problem.x0)[0]
 
 
-def parse_objective_names(text) -> list:
-    """Metric names with a positive weight in an objective text."""
-    w = parse_objective(text)
-    return [m for m, v in zip(METRICS, w) if v > 0]
+def parse_objective_names(text, metrics=None) -> list:
+    """Metric names with a positive weight in an objective text (of the vocabulary ``metrics``, default the
+    quarter car's)."""
+    metrics = family_of("quarter_car").metrics if metrics is None else metrics
+    w = parse_objective(text, metrics)
+    return [m for m, v in zip(metrics, w) if v > 0]
 
 
-def _solve_all(args, a: dict) -> dict:
-    """The learned design, the TMD-only / suspension-only split, and the fair baselines."""
-    car = args.vehicle.car
+def _solve_all(args, a: dict, fam) -> dict:
+    """The learned design, the device-only / suspension-only split, the speed sweep and the fair baselines."""
+    car = a["car"]
     tune, bnd, constraints = a["tune"], a["bounds"], a["constraints"]
     common = dict(car=car, road=a["road"], objective=args.objective, constraints=constraints, starts=args.starts,
-                  seed=args.seed, tmd=_fixed_tmd(args))
-    r = optimize(args.mu, tune=tune, bounds=bnd or None, **common)
-    susp = tuple(v for v in tune if v in ("ks", "cb"))
+                  seed=args.seed, tmd=_fixed_tmd(args, fam, car))
+    r = option("--bound", optimize, args.mu, tune=tune, bounds=bnd or None, **common)
+    fixed = fam.params(car, None)
+    susp = tuple(v for v in tune if v in fixed)
     out = {"car": car, "r": r, "designs": [r.passive, r.formula, r.design], "names": ["passive", "formula", "learned"],
            "extra_json": {}, "retuned": {}}
-    if susp and any(v in tune for v in ("k_tmd", "c_tmd")):
+    if susp and len(susp) < len(tune):
         r_tmd = optimize(args.mu, tune=tuple(v for v in tune if v not in susp),
                          bounds={k: v for k, v in bnd.items() if k not in susp} or None, **common)
         r_sus = optimize(0.0, tune=susp, bounds={k: v for k, v in bnd.items() if k in susp} or None,
-                         **dict(common, objective=without_stroke(args.objective),
+                         **dict(common, objective=without_stroke(args.objective, fam), tmd=None,
                                 constraints=tuple(c for c in constraints if c.metric != "stroke")))
         out["designs"] = [r.passive, r.formula, r_tmd.design, r_sus.design, r.design]
         out["names"] = ["passive", "formula", "TMD only", "susp. only", "learned"]
         out["extra_json"] = {"learned_tmd_only": result_json(r_tmd), "learned_suspension_only": result_json(r_sus)}
-        out["retuned"] = {b: r_sus for b in ("ks", "ks_cb") if tuple(RETUNE[b]) == susp}
-    # each passive retune is one more compiled problem (~5-10 s cold on 2 cores): opt-in
+        out["retuned"] = {b: r_sus for b, rt in fam.retunes.items() if tuple(rt.tune) == susp}
+    out["sweep"] = [optimize(args.mu, tune=tune, bounds=bnd or None, **dict(common, road=a["road"]._replace(speed=v)))
+                    for v in a["speeds"]]
+    # each retune or device is one more compiled problem: opt-in
     out["baselines"] = baselines(args.mu, car, a["road"], which=a["which"], objective=args.objective,
                                  constraints=constraints, starts=min(args.starts, 16), seed=args.seed, result=r,
                                  retuned=out["retuned"])
@@ -207,24 +252,23 @@ def _solve_all(args, a: dict) -> dict:
     return out
 
 
-def _fixed_tmd(args):
+def _fixed_tmd(args, fam, car):
     """The vehicle file's fixed TMD stiffness / damping (for what is not tuned), else None (the formula's)."""
     t = args.vehicle.tmd
     if "k" not in t and "c" not in t:
         return None
-    car = args.vehicle.car
-    f = paper_tmd(args.mu, car)
-    return TMD(args.mu * float(car.mb), t.get("k", float(f.k)), t.get("c", float(f.c)))
+    f = fam.formula(args.mu, car)
+    return f._replace(k=t.get("k", float(f.k)), c=t.get("c", float(f.c)))
 
 
-def _difference(args, a: dict, s: dict) -> dict:
+def _difference(args, a: dict, s: dict, fam) -> dict:
     """Both learned designs evaluated on both inputs: the fitted PSD and the measured profile."""
     prof, road = a["profile"], a["road"]
     out = {}
     for name, r in (("fitted_psd", s["r"]), ("time_domain", s["td"])):
         d = r.design
-        on_psd = metrics_of(d.car, d.tmd, road)
-        on_prof = metrics_of(d.car, d.tmd, prof)
+        on_psd = fam.design_metrics(d.car, d.tmd, road)
+        on_prof = fam.design_metrics(d.car, d.tmd, prof)
         out[f"learned_on_{name}"] = {
             "params": dict(r.params),
             "on_fitted_psd": {"acc_improvement_pct": 100 * (1 - on_psd["acc"] / s["r"].passive.metrics["acc"]),
@@ -237,34 +281,37 @@ def _difference(args, a: dict, s: dict) -> dict:
     return out
 
 
-def _json(args, a: dict, s: dict) -> dict:
+def _sweep_json(results) -> list:
+    """Speed-sweep rows: speed, delay and the tuned values with the metrics."""
+    return [{"speed": r.speed, "delay_s": r.delay, "status": r.status, "params": r.params,
+             "tmd_freq_hz": tmd_ratios(r.design.tmd)[0], "learned": design_json(r.design)["metrics"],
+             "passive": design_json(r.passive)["metrics"]} for r in results]
+
+
+def _json(args, a: dict, s: dict, fam) -> dict:
     r, car, tune, bnd = s["r"], s["car"], a["tune"], a["bounds"]
+    defaults = fam.default_bounds(car, fam.device_mass(args.mu, car))
     config = {
-        "mu": args.mu, "tune": list(tune), "objective": args.objective, "constraints": [str(c) for c in a["constraints"]],
-        "bounds": {v: list(quarter_car_default_bounds(car, args.mu * float(car.mb))[v]) if v not in bnd else list(bnd[v]) for v in tune},
-        "input": args.input, "road_class": args.road_class.upper(), "speed": args.speed, "sine_amp": args.sine_amp,
-        "sine_freq": args.sine_freq, "starts": args.starts, "seed": args.seed, "car": {k: float(v) for k, v in car._asdict().items()},
-        "gd0": args.gd0, "waviness": args.waviness, "road_file": args.road_file, "vehicle": vehicle_json(args.vehicle),
+        "model": fam.name, "mu": args.mu, "tune": list(tune), "objective": args.objective,
+        "constraints": [str(c) for c in a["constraints"]],
+        "bounds": {v: (list(bnd[v]) if v in bnd else list(defaults[v]) if defaults.get(v) is not None else None) for v in tune},
+        "input": args.input, "road_class": args.road_class.upper(), "road": a["road_txt"], "speed": args.speed,
+        "sine_amp": args.sine_amp, "sine_freq": args.sine_freq, "starts": args.starts, "seed": args.seed,
+        "car": {k: float(v) for k, v in car._asdict().items()}, "gd0": args.gd0, "waviness": args.waviness,
+        "road_file": args.road_file, "vehicle": vehicle_json(args.vehicle),
         "formula": "Eq. 11 stiffness, C_TMD = 0.2 sqrt(M_TMD K_TMD)", "baselines": list(a["which"]),
     }
+    learned = result_json(r)
+    if r.delay is not None:
+        learned["delay_s"] = r.delay
     out = {"schema": SCHEMA, "config": config, "passive": design_json(r.passive), "formula": design_json(r.formula),
-           "learned": result_json(r)}
+           "learned": learned}
     out.update(s["extra_json"])
-    base = {}
-    keys = {"ks": "passive_retuned", "ks_cb": "passive_retuned_ks_cb", "tmd_retune": "tmd_retuned", "lq": "lq_limit",
-            "lq_mass": "lq_limit_with_tmd_mass"}
-    for name, b in s["baselines"].items():
-        if b.result is None:
-            base["rigid_mass"] = baseline_json(b.design, r.constraints, b.description)
-        elif name in RETUNE or name == "tmd_retune":
-            j = result_json(b.result)
-            j["description"] = b.description
-            base[keys[name]] = j
-        else:
-            base[keys.get(name, name)] = device_json(b, r.constraints)
-    if base:
-        out["baselines"] = base
-    shares = _shares(s)
+    if s["sweep"]:
+        out["speed_sweep"] = _sweep_json(s["sweep"])
+    if s["baselines"]:
+        out["baselines"] = baselines_json(s["baselines"], r.constraints)
+    shares = _shares(s, fam)
     if shares:
         out["share_of_lq_improvement"] = shares
     if a["measured"] is not None:
@@ -277,32 +324,40 @@ def _json(args, a: dict, s: dict) -> dict:
     return out
 
 
-def _shares(s: dict) -> dict:
-    """``{column: share of the LQ limit's acc improvement}`` when the LQ limit was computed."""
+def _shares(s: dict, fam) -> dict:
+    """``{column: share of the LQ limit's improvement}`` when the LQ limit was computed."""
     lq = s["baselines"].get("lq")
     if lq is None:
         return {}
-    p = s["r"].passive.metrics["acc"]
+    key = fam.active.objective
+    p = s["r"].passive.metrics[key]
     cols = dict(zip(s["names"], s["designs"]))
     cols.update({b.label: b.design for b in s["baselines"].values()})
-    return {n: share_of_limit(p, d.metrics["acc"], lq.design.metrics["acc"]) for n, d in cols.items() if d is not None}
+    return {n: share_of_limit(p, d.metrics[key], lq.metrics[key]) for n, d in cols.items() if d is not None}
 
 
-def _text(args, a: dict, s: dict, out: dict) -> tuple:
+def _short(fam, names) -> str:
+    """``K_s`` for ``ks``: the table label without its unit."""
+    return ", ".join(fam.label(v)[0].split(" (")[0] for v in names)
+
+
+def _text(args, a: dict, s: dict, out: dict, fam) -> tuple:
     r, car, tune = s["r"], s["car"], a["tune"]
     designs, names = list(s["designs"]), list(s["names"])
     for b in s["baselines"].values():
         designs.append(b.design)
         names.append(b.label)
-    opts = SolverOptions()
+    opts = SolverOptions(**fam.solver)
     shares = out.get("share_of_lq_improvement")
     extra = [("share of LQ limit (%)", [100.0 * shares[n] if n in shares else None for n in names], ".1f")] if shares else []
+    m_tmd = fam.device_mass(args.mu, car)
+    delay = f"; rear road delayed {1e3 * r.delay:.1f} ms" if r.delay else ""
     lines = [
-        f"tmdopt.optimize: {args.vehicle.name} quarter car + TMD, mu = {args.mu:g} (m_TMD = {args.mu * float(car.mb):.2f} kg); "
-        f"{a['road_txt']}",
-        f"vehicle: {vehicle_text(args.vehicle)}",
+        f"tmdopt.optimize: {args.vehicle.name} {fam.name.replace('_', ' ')} + TMD, mu = {args.mu:g} (m_TMD = {m_tmd:.2f} kg); "
+        f"{a['road_txt']}{delay}",
+        f"vehicle: {vehicle_text(args.vehicle, car)}",
         f"objective: {args.objective} (RMS / passive); constraints: "
-        + (", ".join(f"{c} ({b:.6g} {UNITS[c.metric]})" for c, b in r.constraints) or "none"),
+        + (", ".join(f"{c} ({b:.6g} {fam.units[c.metric]})" for c, b in r.constraints) or "none"),
         f"tuned: {', '.join(tune)}; {args.starts} starts (seed {args.seed}); augmented Lagrangian + L-BFGS, "
         f"KKT tol {opts.ctol:g}, feasibility tol {opts.feas_tol:g}",
         "",
@@ -322,29 +377,53 @@ def _text(args, a: dict, s: dict, out: dict) -> tuple:
                      f"{'feasible' if d['feasible'] else 'INFEASIBLE'}{'' if d['converged'] else ', not converged'}")
     if len(st["optima"]) > 8:
         lines.append(f"  ... {len(st['optima']) - 8} more (see --json)")
-    retunes = {n: b for n, b in s["baselines"].items() if n in RETUNE}
-    for n, b in retunes.items():
-        lines.append(f"baseline {'+'.join(RETUNE[n])} retuned (no TMD): {b.result.status}; objective "
-                     f"{b.result.objective:.10f} vs learned TMD {r.objective:.10f}")
-    if "tmd_retune" in s["baselines"]:
-        b = s["baselines"]["tmd_retune"]
+    if s["sweep"]:
+        lines += _sweep_text(s["sweep"], fam)
+    bases = s["baselines"]
+    for n, b in bases.items():
+        if n in fam.retunes:
+            lines.append(f"baseline {'+'.join(fam.retunes[n].tune)} retuned (no TMD): {b.result.status}; objective "
+                         f"{b.result.objective:.10f} vs learned TMD {r.objective:.10f}")
+    if "tmd_retune" in bases:
+        b = bases["tmd_retune"]
         lines.append(f"baseline TMD+retune: {b.result.status}; objective {b.result.objective:.10f}")
-    for n, b in s["baselines"].items():
-        if b.params and n not in retunes and n != "tmd_retune":
+    for n, b in bases.items():
+        if b.params and n not in fam.retunes and n != "tmd_retune":
             lines.append(f"baseline {b.label}: " + ", ".join(f"{k}={v:.6g}" for k, v in b.params.items())
                          + ("" if b.feasible else " (INFEASIBLE)"))
-    und = undetermined_text({b.label: b.result for b in s["baselines"].values()})
+    at = [f"{b.label}: {', '.join(b.result.at_bound)}" for b in bases.values() if b.result is not None and b.result.at_bound]
+    if at:
+        lines.append("at a bound: " + "; ".join(at))
+    und = undetermined_text({b.label: b.result for b in bases.values()})
     if und:
         lines.append(und)
-    if "lq" in a["which"] and "lq" not in s["baselines"]:
-        lines.append("LQ limit not shown: it is computed for the acc objective on a random (waviness 2) road only")
-    susp = any(v in tune for v in ("ks", "cb"))
-    if not retunes and not susp:
-        lines.append("fair baseline not shown: the passive car with K_s (and C_b) retuned alone under the same "
+    if "lq" in bases and fam.active.body_constraints:
+        lines.append(f"LQ rows: also {', '.join(fam.active.body_constraints)} <= passive (without them the optimum "
+                     "pivots the body about the seat); a column that exceeds passive there lies outside their feasible set.")
+    if "lq" in a["which"] and "lq" not in bases:
+        lines.append(f"LQ limit not shown: it is computed for the {fam.active.objective} objective on a random (waviness 2) "
+                     "road only")
+    if not any(n in fam.retunes for n in bases) and not any(v in fam.params(car, None) for v in tune) and fam.retunes:
+        first, *rest = fam.retunes.values()
+        more = [v for rt in rest for v in rt.tune if v not in first.tune]
+        what = _short(fam, first.tune) + (f" (and {_short(fam, dict.fromkeys(more))})" if more else "")
+        lines.append(f"fair baseline not shown: the passive car with {what} retuned alone under the same "
                      "constraints; add it with --baselines all (one more compile)")
     if a["measured"] is not None:
         lines += ["", _td_text(args, a, s)]
     return "\n".join(lines), designs, names
+
+
+def _sweep_text(sweep, fam) -> list:
+    key = fam.default_objective
+    lines = ["speed sweep (re-tuned at each speed):",
+             f"{'V m/s':>7}{'delay ms':>10}{'f_tmd Hz':>10}{'zeta':>8}{key + '/pass.':>16}  tuned values; status"]
+    for q in sweep:
+        f, z = tmd_ratios(q.design.tmd)
+        delay = "-" if q.delay is None else f"{q.delay * 1e3:.1f}"
+        lines.append(f"{q.speed:>7g}{delay:>10}{f:>10.3f}{z:>8.3f}{q.design.metrics[key] / q.passive.metrics[key]:>16.4f}  "
+                     + ", ".join(f"{k}={v:.6g}" for k, v in q.params.items()) + f"; {q.status}")
+    return lines
 
 
 def _td_text(args, a: dict, s: dict) -> str:
@@ -370,33 +449,30 @@ def _td_text(args, a: dict, s: dict) -> str:
 
 
 def _body(args) -> int:
-    if args.starts is None:
-        args.starts = 16 if args.model == "half_car" else 64
-    if args.objective is None:
-        args.objective = family_of(args.model).default_objective
-    if args.model == "half_car":
-        return half_car_body(args)
-    a = _checked_args(args)
-    s = _solve_all(args, a)
+    fam = family_of(args.model)
+    args.mu = fam.default_mu if args.mu is None else args.mu
+    args.starts = fam.default_starts if args.starts is None else args.starts
+    args.objective = fam.default_objective if args.objective is None else args.objective
+    a = _checked_args(args, fam)
+    s = _solve_all(args, a, fam)
     if a["measured"] is not None:
-        s["difference"] = _difference(args, a, s)
-    out = _json(args, a, s)
-    text, designs, names = _text(args, a, s, out)
+        s["difference"] = _difference(args, a, s, fam)
+    out = _json(args, a, s, fam)
+    text, designs, names = _text(args, a, s, out, fam)
     emit_json(args.json, out, text)
     if args.plot:
-        _plot(args.plot, s, designs, names)
+        _plot(args.plot, s, designs, names, a["road"])
     if args.ride_plot:
         plot_ride_diagram(args.ride_plot, [(n, d.metrics) for d, n in zip(designs, names)], s["r"].passive.metrics)
     return 0
 
 
-def _plot(path: str, s: dict, designs: list, names: list) -> None:
-    import numpy as np
-
+def _plot(path: str, s: dict, designs: list, names: list, road) -> None:
     f = np.logspace(np.log10(0.3), np.log10(40.0), 400)
     plants = {b.label: (b.plant, b.plant_params) for b in s["baselines"].values()}
     curves = []
     for d, n in zip(designs, names):
-        plant, params = plants.get(n) or design_plant(d)
-        curves.append((n, road_transmissibility(plant, params, f)))
+        plant, params = plants.get(n) or plant_of(d)
+        speed = float(road.speed) if plant.wheelbase else None
+        curves.append((n, plant, road_transmissibility(plant, params, f, speed)))
     plot_transmissibility(path, curves, s["car"], f)

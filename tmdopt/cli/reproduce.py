@@ -1,13 +1,12 @@
 """``tmdopt reproduce`` (``python -m tmdopt.reproduce``): recompute the paper's tables and figures with
-correct physics and write results/ (:mod:`tmdopt.reproduce.paper`, :mod:`tmdopt.reports.half_car`)."""
+correct physics and write results/ (:mod:`tmdopt.reproduce.paper`, :mod:`tmdopt.reproduce.position`)."""
 
 from __future__ import annotations
 
 import argparse
 
 from tmdopt.cli.common import check_output_folder, run
-from tmdopt.devices.half_car import HALF_CAR_BASELINES
-from tmdopt.reports.half_car import HALF_CAR_SPEEDS, compute_half_car, write_half_car_report
+from tmdopt.reproduce.position import HALF_CAR_SPEEDS, compute_half_car, write_half_car_report
 from tmdopt.reproduce.paper import compute
 from tmdopt.reproduce.report import write_outputs
 
@@ -32,7 +31,7 @@ def _main_body(args) -> int:
     check_output_folder("--out", args.out)
     if args.half_car:
         d = compute_half_car(speeds=(10.0, 20.0) if args.quick else HALF_CAR_SPEEDS, starts=4 if args.quick else 16,
-                             baselines=("retune",) if args.quick else HALF_CAR_BASELINES)
+                             baselines=("retune",) if args.quick else "all")
         files = write_half_car_report(args.out, d, figures=not args.quick)
         print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(files))
         return 0

@@ -1,81 +1,94 @@
-"""Fair baselines: what the TMD is worth against doing something else with the same constraints.
+"""Fair baselines, for every family: what the TMD is worth against doing something else with the same constraints.
 
-:func:`baselines` holds a tuned TMD against
+:func:`baselines` holds a tuned TMD (:func:`tmdopt.optimize`) against, in this order
+(:func:`baseline_names` of a family; each family says which it has):
 
-* ``rigid``: the same mass bolted rigidly to the body (``M_b + m_TMD``, no TMD) — free, it is
-  evaluated in the TMD's own compiled solve;
-* ``ks``: the passive car with ``K_s`` retuned alone for the same objective under the same
-  constraints;
-* ``ks_cb``: ``K_s`` and ``C_b`` retuned together;
-* ``tmd_retune``: the TMD and ``K_s``, ``C_b`` tuned together;
-* ``isd``, ``isd_series``, ``tmdi``, ``skyhook``: the other devices of :mod:`tmdopt.devices.catalog` (parallel and
-  series inerter suspensions, TMD-inerter, ideal skyhook damper), each tuned for the same objective under the same
-  constraints (:func:`tmdopt.devices.catalog.tune_device`);
-* ``lq``: the LQ limit (:func:`tmdopt.devices.lq.lq_limit`), the best full-state-feedback active
-  suspension (an actuator between body and wheel) with SWS and DTL no worse than passive — the
-  yardstick of :func:`share_of_limit` (random road of waviness 2, objective ``acc`` only);
+* ``rigid``: the same mass bolted rigidly to the body (no TMD), where the family evaluates that
+  companion in the TMD's own compiled solve (the quarter car) — free;
+* the family's passive retunes (:attr:`~tmdopt.models.families.Family.retunes`; the quarter car's
+  ``ks`` and ``ks_cb``, the half car's ``retune`` of the four suspension values): no device, the
+  suspension retuned for the same objective under the same constraints (:func:`tmdopt.optimize`,
+  ``mu = 0``);
+* ``tmd_retune``: the TMD and every variable of the family tuned together;
+* the family's devices (:attr:`~tmdopt.models.families.Family.devices`: ``isd``, ``isd_series``,
+  ``tmdi``, ``skyhook``), each tuned for the same objective under the same constraints
+  (:func:`tmdopt.devices.catalog.tune_device`); a device that starts from a retune
+  (:attr:`~tmdopt.models.devices.Device.start_from`) in the same call contains its optimum;
+* ``lq``: the family's LQ limit (:func:`tmdopt.devices.lq.lq_limit`), the best full-state-feedback
+  active suspension with the constraints no worse than passive — the yardstick of
+  :func:`share_of_limit` (random road of waviness 2, the family's LQ objective only);
 * ``lq_mass``: the same LQ limit on the car carrying the TMD's mass rigidly on the body
-  (``M_b + m_TMD``) under the passive car's absolute SWS/DTL bounds: the yardstick for devices
-  that add mass (a TMD, with a retuned suspension, can beat ``lq``, which keeps the car's masses).
+  (``mb (1 + mu)``) under the passive car's absolute bounds: the yardstick for devices that add mass
+  (a TMD with a retuned suspension can beat ``lq``, which keeps the car's masses).
 
-Note that the ideal skyhook pushes against the inertial reference, which no suspension between
-body and wheel can: it may beat the LQ limit (share > 100 %); its realisable form is the clipped
-semi-active damper (:func:`tmdopt.models.nonlinear.simulate_semi_active`).
+The ideal skyhook pushes against the inertial reference, which no suspension between body and wheel
+can: it may beat the LQ limit (share > 100 %); its realisable form is the clipped semi-active damper
+(:func:`tmdopt.models.nonlinear.simulate_semi_active`).
 
 Each baseline is judged by one feasibility rule (:func:`tmdopt.tuning.optimize.feasible_against`,
-metric within 1e-6 relative of its bound). The optimize CLI (``--baselines``) and
-``python -m tmdopt.reproduce`` both use this function.
+metric within 1e-6 relative of its bound, over the constraints on metrics the design has). The
+optimize command (``--baselines``) and ``python -m tmdopt.reproduce`` both use this function.
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
-import math
+import numpy as np
 
 from tmdopt.core import checks
-from tmdopt.devices.catalog import DEVICE_DESCRIPTIONS, DEVICE_LABELS, DEVICES, device_plant, tune_device
-from tmdopt.devices.lq import lq_limit, lq_plant
-from tmdopt.models.quarter_car import TMD, quarter_car_params
-from tmdopt.tuning.optimize import Design, OptimizeResult, feasible_against, optimize
-from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS, Constraint, parse_constraints, parse_objective
-from tmdopt.models.plant import METRICS, excitation_of, quarter_car_plant
+from tmdopt.devices.catalog import tune_device
+from tmdopt.devices.lq import lq_limit, state_feedback
+from tmdopt.models.families import family_of
+from tmdopt.models.plant import excitation_of
+from tmdopt.roads.psd import RoadPSD
+from tmdopt.tuning.optimize import Design, OptimizeResult, feasible_against, optimize, plant_of
+from tmdopt.tuning.spec import Constraint, parse_constraints, parse_objective
 
-__all__ = ["BASELINES", "BASELINE_DESCRIPTIONS", "BASELINE_LABELS", "RETUNE", "Baseline", "baselines", "design_plant",
-           "parse_baselines", "parse_names", "share_of_limit", "without_stroke"]
+__all__ = ["Baseline", "baseline_labels", "check_baseline_road", "baseline_names", "baselines", "parse_baselines", "parse_names",
+           "share_of_limit", "without_stroke"]
 
-BASELINES = ("rigid", "ks", "ks_cb", "tmd_retune", "isd", "isd_series", "tmdi", "skyhook", "lq", "lq_mass")
-"""Names of the fair baselines, in report order."""
+_LABELS = {"rigid": "rigid mass", "tmd_retune": "TMD+retune", "lq": "LQ limit", "lq_mass": "LQ, +m_TMD"}
 
-RETUNE = {"ks": ("ks",), "ks_cb": ("ks", "cb")}
-"""Suspension parameters retuned by each passive-retune baseline."""
 
-BASELINE_DESCRIPTIONS = {
-    "rigid": "passive car with the TMD mass added rigidly to the body (M_b + m_TMD, no TMD)",
-    "ks": "passive car (no TMD), ks retuned alone for the same objective under the same constraints",
-    "ks_cb": "passive car (no TMD), ks and cb retuned alone for the same objective under the same constraints",
-    "tmd_retune": "TMD with ks and cb retuned together (k_tmd, c_tmd, ks, cb tuned)",
-    **DEVICE_DESCRIPTIONS,
-    "lq": "LQ limit: full-state-feedback active suspension (actuator between body and wheel), LQ weights tuned",
-    "lq_mass": "LQ limit on the car with the TMD mass added rigidly to the body (M_b + m_TMD), passive car's SWS/DTL bounds",
-}
-BASELINE_LABELS = {"rigid": "rigid mass", "ks": "Ks retuned", "ks_cb": "Ks,Cb retuned", "tmd_retune": "TMD+retune",
-                   **DEVICE_LABELS, "lq": "LQ limit", "lq_mass": "LQ, +m_TMD"}
+def baseline_names(car) -> tuple:
+    """The baselines ``car``'s family has (a car, a family or its name), in report order."""
+    fam = family_of(car)
+    rigid = ("rigid",) if "rigid_mass" in fam.companions(fam.example(), 1.0) else ()
+    active = ("lq", "lq_mass") if fam.active is not None else ()
+    return rigid + tuple(fam.retunes) + ("tmd_retune",) + tuple(fam.devices) + active
+
+
+def baseline_labels(car) -> dict:
+    """``{name: (label, description)}`` of ``car``'s family's baselines."""
+    fam = family_of(car)
+    out = {"rigid": (_LABELS["rigid"], "passive car with the TMD mass added rigidly to the body (M_b + m_TMD, no TMD)")}
+    out.update({k: (r.label, r.description) for k, r in fam.retunes.items()})
+    out["tmd_retune"] = (_LABELS["tmd_retune"], f"TMD with every variable tuned together ({', '.join(fam.variables)})")
+    out.update({k: (d.label, d.description) for k, d in fam.devices.items()})
+    if fam.active is not None:
+        out["lq"] = (_LABELS["lq"], fam.active.description)
+        out["lq_mass"] = (_LABELS["lq_mass"], "LQ limit on the car with the TMD mass added rigidly to the body "
+                          "(mb + m_TMD), the passive car's absolute bounds")
+    return {k: out[k] for k in baseline_names(fam)}
 
 
 class Baseline(NamedTuple):
-    """One fair baseline.
+    """One fair baseline, of any family.
 
     Attributes:
-        name: one of :data:`BASELINES`. label: short column title. description: one sentence.
+        name: one of the family's :func:`baseline_names`. label: short column title. description: one sentence.
         design: the baseline :class:`~tmdopt.tuning.optimize.Design` (metrics on the same input).
         feasible: meets the TMD problem's absolute constraints (1e-6 relative).
         margin: ``{str(constraint): metric / bound - 1}``.
-        result: the :class:`~tmdopt.tuning.optimize.OptimizeResult` of a retune (None for ``rigid``), the
-            :class:`~tmdopt.tuning.plants.PlantResult` of a device, or the :class:`~tmdopt.devices.lq.LQResult`.
-        params: the tuned values (SI; for ``lq`` the weights ``q_sws``, ``q_dtl``), ``{}`` for ``rigid``.
+        result: the :class:`~tmdopt.tuning.optimize.OptimizeResult` of its tuning (None for ``rigid``).
+        params: the tuned values (SI; for ``lq`` and ``lq_mass`` the weights), ``{}`` for ``rigid``.
         plant, plant_params: the :class:`~tmdopt.models.plant.Plant` and full parameter pytree of the
             design (for :func:`tmdopt.models.plant.road_transmissibility` and plots).
+        share: share of the LQ limit's improvement of the LQ objective (:func:`share_of_limit`; NaN
+            without the ``lq`` row).
+        gain: the LQ rows' state-feedback gain K (``(actuators, states)``, N per state unit), else None.
     """
 
     name: str
@@ -84,15 +97,24 @@ class Baseline(NamedTuple):
     design: Design
     feasible: bool
     margin: dict
-    result: object = None
+    result: OptimizeResult | None = None
     params: dict = {}
     plant: object = None
     plant_params: dict = {}
+    share: float = math.nan
+    gain: np.ndarray | None = None
+
+    @property
+    def metrics(self) -> dict:
+        """The design's RMS metrics, ``{name: value}`` (SI)."""
+        return self.design.metrics
 
 
-def parse_baselines(text) -> tuple:
-    """``"rigid,ks"``, ``"all"``, ``"none"`` or a sequence -> names in :data:`BASELINES` order."""
-    return parse_names(text, BASELINES)
+def parse_baselines(text, car=None) -> tuple:
+    """``"rigid,ks"``, ``"all"``, ``"none"`` or a sequence -> names of ``car``'s family (default the quarter
+    car) in report order."""
+    fam = family_of(car if car is not None else "quarter_car")
+    return parse_names(text, baseline_names(fam))
 
 
 def parse_names(text, names: tuple, what: str = "baselines") -> tuple:
@@ -132,95 +154,122 @@ def share_of_limit(passive: float, value: float, limit: float) -> float:
     return (float(passive) - float(value)) / gain
 
 
-def without_stroke(objective) -> dict:
-    """The objective weights without the TMD stroke (a passive car has none); acc if nothing is left."""
-    w = {k: float(v) for k, v in zip(METRICS, parse_objective(objective)) if v > 0 and k != "stroke"}
-    return w or {"acc": 1.0}
+def without_stroke(objective, car=None) -> dict:
+    """The objective weights without the TMD stroke (a passive car has none); the family's default
+    objective (``car``'s, default the quarter car's) if nothing is left."""
+    fam = family_of(car if car is not None else "quarter_car")
+    w = {k: float(v) for k, v in zip(fam.metrics, parse_objective(objective, fam.metrics)) if v > 0 and k != "stroke"}
+    return w or {fam.default_objective: 1.0}
 
 
-def baselines(mu: float = 0.2, car=None, road=None, *, which=BASELINES, objective="acc",
-              constraints=PASSIVE_CONSTRAINTS, starts: int = 16, seed: int = 0,
-              result: OptimizeResult | None = None, retuned: dict | None = None) -> dict:
-    """The fair baselines of a TMD of mass ratio ``mu`` under the TMD problem's constraints.
+def _lq_applies(fam, road, objective) -> bool:
+    """The LQ limit is computed for the family's LQ objective alone on a random road."""
+    w = {k for k, v in zip(fam.metrics, parse_objective(objective, fam.metrics)) if v > 0}
+    return (road is None or excitation_of(road) == "random") and w == {fam.active.objective}
+
+
+def check_baseline_road(car, road) -> None:
+    """Refuse a road the baselines of ``car``'s family cannot use: a car with a wheelbase needs a waviness-2
+    RoadPSD (the exact delayed H2 of every device).
+
+    Raises:
+        ValueError: naming the road.
+    """
+    fam = family_of(car)
+    if road is not None and fam.plant(0).wheelbase and (
+            not isinstance(road, RoadPSD) or float(np.asarray(road.waviness)) != 2.0):
+        raise ValueError(f"road must be a waviness-2 RoadPSD for the {fam.name} baselines, got {road!r}"[:300])
+
+
+def baselines(mu: float | None = None, car=None, road=None, *, which="all", objective=None, constraints="passive",
+              starts: int = 16, seed: int = 0, result: OptimizeResult | None = None,
+              retuned: dict | None = None) -> dict:
+    """The fair baselines of a TMD of mass ratio ``mu`` on ``car`` (any family) under the TMD problem's constraints.
 
     Args:
-        mu: TMD mass ratio (> 0). car, road: as :func:`tmdopt.optimize` (defaults: the paper's car,
-            ISO 8608 class C at 20 m/s).
-        which: baseline names (:func:`parse_baselines` accepts text).
-        objective, constraints: the TMD problem's (the stroke is dropped for the passive retunes).
-        starts, seed: multi-starts of each retune.
-        result: the TMD's :class:`~tmdopt.tuning.optimize.OptimizeResult` if already solved (its rigid-mass
-            companion and absolute constraint bounds are reused); otherwise it is solved here.
+        mu: TMD mass ratio (> 0; default the family's). car, road: as :func:`tmdopt.optimize`
+            (defaults: the paper's quarter car, ISO 8608 class C at 20 m/s).
+        which: baseline names (:func:`parse_baselines` accepts text; default all the family's).
+        objective, constraints: the TMD problem's (default the family's; the stroke is dropped for
+            the designs without a TMD).
+        starts, seed: multi-starts of each tuning (the LQ rows at most 8).
+        result: the TMD's :class:`~tmdopt.tuning.optimize.OptimizeResult` if already solved (its companions
+            and absolute constraint bounds are reused); otherwise it is solved here.
         retuned: ``{name: OptimizeResult}`` retunes already solved (reused, not recomputed).
 
     Returns:
-        ``{name: Baseline}`` in :data:`BASELINES` order.
+        ``{name: Baseline}`` in the family's order; each row's ``share`` filled in when ``lq`` is among them.
 
     Raises:
         ValueError: naming the bad argument.
     """
-    which = parse_baselines(which)
-    constraints = parse_constraints(constraints)
+    fam = family_of(car if car is not None else (result.design.car if isinstance(result, OptimizeResult) else "quarter_car"))
+    car = fam.example() if car is None else car
+    checks.instance("car", car, fam.car_type)
+    mu = fam.default_mu if mu is None else mu
+    checks.positive("mu", mu, scalar=True)
+    which = parse_baselines(which, fam)
+    checks.integer("starts", starts, 1)
+    check_baseline_road(fam, road)
+    objective = fam.default_objective if objective is None else objective
+    parse_objective(objective, fam.metrics)
+    constraints = tuple(Constraint(m) for m in fam.constraints) if constraints == "passive" else \
+        parse_constraints(constraints, fam.metrics)
+    if result is not None and not isinstance(result, OptimizeResult):
+        raise ValueError(f"result must be an OptimizeResult (from tmdopt.optimize), got {type(result).__name__}")
     if result is None:
         result = optimize(mu, car, road, objective=objective, constraints=constraints, starts=starts, seed=seed)
     car = result.passive.car
-    passive_cons = tuple(c for c in constraints if c.metric != "stroke")
+    cons = tuple(c for c, _ in result.constraints)
+    passive_cons = tuple(c for c in cons if c.metric != "stroke")
+    passive_obj = without_stroke(objective, fam)
+    labels = baseline_labels(fam)
     out = {}
     for name in which:
+        gain = None
         if name == "rigid":
             if result.rigid_mass is None:
                 continue
-            design, r, params = result.rigid_mass, None, {}
-        elif name in RETUNE or name == "tmd_retune":
+            design, r = result.rigid_mass, None
+        elif name in fam.retunes:
             r = (retuned or {}).get(name)
-            if r is None and name == "tmd_retune":
-                r = optimize(mu, car, road, tune=("k_tmd", "c_tmd", "ks", "cb"), objective=objective,
-                             constraints=constraints, starts=starts, seed=seed)
-            elif r is None:
-                r = optimize(0.0, car, road, tune=RETUNE[name], objective=without_stroke(objective),
+            if r is None:
+                r = optimize(0.0, car, road, tune=fam.retunes[name].tune, objective=passive_obj,
                              constraints=passive_cons, starts=starts, seed=seed)
-            design, params = r.design, dict(r.params)
-        elif name in DEVICES:
-            cons = constraints if name == "tmdi" else passive_cons
-            obj = objective if name == "tmdi" else without_stroke(objective)
-            r = tune_device(name, car, road, mu=mu, objective=obj, constraints=cons, starts=starts, seed=seed)
-            design, params = _device_design(name, car, r), dict(r.params)
+            design = r.design
+        elif name == "tmd_retune":
+            r = (retuned or {}).get(name)
+            if r is None:
+                r = optimize(mu, car, road, tune=fam.variables, objective=objective, constraints=cons, starts=starts,
+                             seed=seed)
+            design = r.design
+        elif name in fam.devices:
+            dev = fam.devices[name]
+            start = out.get(dev.start_from) if dev.start_from else None
+            r = tune_device(name, car, road, mu=mu, tmd=result.design.tmd if dev.with_tmd else None,
+                            objective=objective if dev.with_tmd else passive_obj,
+                            constraints=cons if dev.with_tmd else passive_cons, starts=starts, seed=seed,
+                            retune=None if start is None else start.result)
+            design = r.design
         else:  # lq, lq_mass
-            if not _lq_applies(road, objective):
+            if not _lq_applies(fam, road, objective):
                 continue
-            c, cons = car, passive_cons
+            c, cs = car, passive_cons + tuple(Constraint(m) for m in fam.active.body_constraints)
             if name == "lq_mass":
                 c = car._replace(mb=float(car.mb) * (1.0 + float(mu)))
-                cons = tuple(Constraint(k.metric, bound) for k, bound in result.constraints if k.metric != "stroke")
-            r = lq_limit(c, road, constraints=cons, starts=min(starts, 8), seed=seed)
-            design, params = Design(c, None, dict(r.metrics, stroke=0.0)), dict(r.weights)
-        ok, g = feasible_against(design, result.constraints)
-        if name in DEVICES:
-            plant, pp = device_plant(name), dict(r.full_params)
-        elif name in ("lq", "lq_mass"):
-            plant, pp = lq_plant(), dict(r.result.full_params)
+                cs = tuple(Constraint(k.metric, b) for k, b in result.constraints if k.metric != "stroke") + tuple(
+                    Constraint(m, result.passive.metrics[m]) for m in fam.active.body_constraints)
+            r = lq_limit(c, road, constraints=cs, starts=min(starts, 8), seed=seed)
+            design, gain = r.design, state_feedback(r)
+        ok, g = feasible_against(design, tuple((k, b) for k, b in result.constraints if k.metric in design.metrics))
+        if r is None:
+            plant, pp = plant_of(design)
         else:
-            plant, pp = design_plant(design)
-        out[name] = Baseline(name, BASELINE_LABELS[name], BASELINE_DESCRIPTIONS[name], design, ok, g, r, params, plant, pp)
+            plant, pp = r.plant, dict(r.full_params)
+        out[name] = Baseline(name, labels[name][0], labels[name][1], design, ok, g, r, {} if r is None else dict(r.params),
+                             plant, pp, gain=gain)
+    if "lq" in out:
+        key = fam.active.objective
+        p, lim = result.passive.metrics[key], out["lq"].metrics[key]
+        out = {k: b._replace(share=share_of_limit(p, b.metrics[key], lim)) for k, b in out.items()}
     return out
-
-
-def design_plant(design: Design) -> tuple:
-    """``(Plant, params)`` of a quarter-car :class:`~tmdopt.tuning.optimize.Design` (passive or + TMD)."""
-    checks.instance("design", design, Design)
-    return quarter_car_plant(design.tmd is not None), {k: float(v) for k, v in quarter_car_params(design.car, design.tmd).items()}
-
-
-def _lq_applies(road, objective) -> bool:
-    """The LQ limit is computed for raw body acceleration on a white-road-velocity RoadPSD only."""
-    w = {k: v for k, v in zip(METRICS, parse_objective(objective)) if v > 0}
-    return (road is None or excitation_of(road) == "random") and set(w) == {"acc"}
-
-
-def _device_design(name: str, car, r) -> Design:
-    p = r.full_params
-    c = car._replace(ks=p["ks"], cb=p["cb"])
-    tmd = TMD(p["m_tmd"], p["k_tmd"], p["c_tmd"]) if name == "tmdi" else None
-    m = dict(r.metrics)
-    m.setdefault("stroke", 0.0)
-    return Design(c, tmd, m)

@@ -66,7 +66,7 @@ from tmdopt.models.families import QUARTER_CAR_VARIABLES
 from tmdopt.tuning.spec import Constraint, canonical_tune, parse_objective
 from tmdopt.roads.psd import ISO8608_GD0
 
-__all__ = ["SCHEMA_KEYS", "Vehicle", "apply_overrides", "load_vehicle", "parse_vehicle", "vehicle_json",
+__all__ = ["car_text", "vehicle_car", "SCHEMA_KEYS", "Vehicle", "apply_overrides", "load_vehicle", "parse_vehicle", "vehicle_json",
            "vehicle_names", "vehicle_text"]
 
 SCHEMA_KEYS = {
@@ -441,11 +441,37 @@ def vehicle_json(vehicle: Vehicle) -> dict:
     }
 
 
-def vehicle_text(vehicle: Vehicle) -> str:
-    """One line: ``golden_car (package:golden_car): mb 250 kg, mw 37.5 kg, ks 15825 N/m, ...``."""
+def car_text(car) -> str:
+    """``mb 250 kg, mw 37.5 kg, ks 15825 N/m, ...``: any family's car, each field with its SI unit."""
+    def unit(k):
+        if k.startswith("m"):
+            return "kg"
+        if k == "iy":
+            return "kg*m^2"
+        if k.startswith("k"):
+            return "N/m"
+        if k.startswith("c"):
+            return "N*s/m"
+        return "m"
+    return ", ".join(f"{k} {float(v):g} {unit(k)}" for k, v in car._asdict().items())
+
+
+def vehicle_car(vehicle: Vehicle, car_type: type):
+    """The vehicle's car of type ``car_type`` (its ``[car]`` or ``[half_car]`` section), or None."""
     if not isinstance(vehicle, Vehicle):
         raise ValueError(f"vehicle must be a Vehicle (load_vehicle / parse_vehicle), got {type(vehicle).__name__}")
-    c = vehicle.car
+    for c in (vehicle.car, vehicle.half_car):
+        if isinstance(c, car_type):
+            return c
+    return None
+
+
+def vehicle_text(vehicle: Vehicle, car=None) -> str:
+    """One line: ``golden_car (package:golden_car): mb 250 kg, mw 37.5 kg, ks 15825 N/m, ...`` (``car``: the
+    vehicle's car shown, default its quarter car)."""
+    if not isinstance(vehicle, Vehicle):
+        raise ValueError(f"vehicle must be a Vehicle (load_vehicle / parse_vehicle), got {type(vehicle).__name__}")
     ov = f"; --set {', '.join(vehicle.overrides)}" if vehicle.overrides else ""
-    return (f"{vehicle.name} ({vehicle.source}): mb {float(c.mb):g} kg, mw {float(c.mw):g} kg, ks {float(c.ks):g} N/m, "
-            f"cb {float(c.cb):g} N*s/m, kt {float(c.kt):g} N/m, ct {float(c.ct):g} N*s/m{ov}")
+    return f"{vehicle.name} ({vehicle.source}): {car_text(vehicle.car if car is None else car)}{ov}"
+
+

@@ -26,11 +26,15 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.core.sequences import MAX_POINTS, halton
+from tmdopt.models.devices import Active
 from tmdopt.models.formulas import paper_tmd
-from tmdopt.models.half_car import (HALF_CAR_METRICS, HALF_CAR_UNITS, HalfCar, HalfCarTMD, half_car_metrics,
+from tmdopt.models.half_car_devices import HALF_CAR_ACTIVE, HALF_CAR_DEVICES, HALF_CAR_RETUNES
+from tmdopt.models.half_car import (HALF_CAR_METRICS, HALF_CAR_UNITS, SUSPENSION, HalfCar, HalfCarTMD,
+                                    half_car_default_bounds, half_car_metrics, heave_equivalent,
                                     half_car_params, half_car_plant)
 from tmdopt.models.plant import METRICS, UNITS, Plant, metrics_of, quarter_car_plant
-from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_params
+from tmdopt.models.quarter_car_devices import QUARTER_CAR_ACTIVE, QUARTER_CAR_DEVICES, QUARTER_CAR_RETUNES
+from tmdopt.models.quarter_car import TMD, QuarterCar, invariant_points, quarter_car_default_bounds, quarter_car_params
 
 __all__ = [
     "FAMILIES", "Family", "HALF_CAR", "HALF_CAR_VARIABLES", "QUARTER_CAR", "QUARTER_CAR_VARIABLES", "family_of",
@@ -73,6 +77,15 @@ class Family:
             tuning (e.g. the device mass added rigidly to the body).
         formula_is_start: whether start 0 is exactly the formula design (its metrics are then read
             from the solve instead of computed again).
+        devices: ``{name: Device}``, the family's other devices (:class:`~tmdopt.models.devices.Device`),
+            in report order: the baselines of :mod:`tmdopt.devices`.
+        retunes: ``{name: Retune}``, the passive car with some variables retuned (no device).
+        active: the family's LQ limit (:class:`~tmdopt.models.devices.Active`), or None.
+        labels: ``{name: (row label, scale, format spec[, short name])}`` of variables and metrics in
+            tables (e.g. SWS in mm: scale 1e3); a name not there is shown as ``name (unit)``.
+        plotted: ``((metric, title), ...)``, the panels of the transmissibility figure.
+        plot_marks: ``(car) -> {metric: (f_Hz, |H|)}``, points marked on those panels (the quarter
+            car's invariant points), or None.
     """
 
     name: str
@@ -102,6 +115,20 @@ class Family:
     design_metrics: Callable
     companions: Callable
     formula_is_start: bool
+    devices: Mapping = dataclasses.field(default_factory=dict)
+    retunes: Mapping = dataclasses.field(default_factory=dict)
+    active: Active | None = None
+    labels: Mapping = dataclasses.field(default_factory=dict)
+    plotted: tuple = ()
+    plot_marks: Callable | None = None
+
+    def label(self, name: str) -> tuple:
+        """``(row label, scale, format spec, short name)`` of a variable or metric in tables (the
+        family's :attr:`labels`, else ``name (unit)``, unscaled, 5 significant digits)."""
+        unit = self.units.get(name, "")
+        default = (f"{name} ({unit})" if unit else name, 1.0, ".5g", name)
+        got = tuple(self.labels.get(name, ()))
+        return got + default[len(got):]
 
     def __repr__(self) -> str:
         return f"Family({self.name!r})"
@@ -160,27 +187,6 @@ def _names(name: str, value, allowed: Sequence[str]) -> tuple:
     if bad:
         raise ValueError(f"{name}: unknown variable {bad[0]!r} (choose from {', '.join(allowed)})")
     return tuple(value)
-
-
-def quarter_car_default_bounds(car: QuarterCar, m_tmd: float) -> dict:
-    """Documented physical box bounds per variable, ``{name: (lo, hi)}`` in SI units.
-
-    * ``k_tmd``: TMD natural frequency 0.1–30 Hz, ``k = m (2π f)²``. Above 30 Hz
-      (≈ 2.5× the paper car's wheel hop) the TMD moves with the body at every
-      mode of the quarter car: a rigid added mass. Below 0.1 Hz it is a free
-      mass on a damper.
-    * ``c_tmd``: ``[1e-3, 20] × 2 m_tmd ω_body`` with ``ω_body = sqrt(K_s/M_b)``
-      (TMD damping ratio 0.001–20 at the body mode).
-    * ``ks``, ``cb``: ``[1/4, 4] ×`` the car's value.
-    """
-    wb = math.sqrt(float(car.ks) / float(car.mb))
-    cref = 2.0 * m_tmd * wb
-    return {
-        "k_tmd": (m_tmd * (2 * math.pi * 0.1) ** 2, m_tmd * (2 * math.pi * 30.0) ** 2),
-        "c_tmd": (1e-3 * cref, 20.0 * cref),
-        "ks": (float(car.ks) / 4.0, float(car.ks) * 4.0),
-        "cb": (float(car.cb) / 4.0, float(car.cb) * 4.0),
-    }
 
 
 def quarter_car_start_points(n: int, car: QuarterCar, m_tmd: float | None, tune: Sequence[str], seed: int = 0,
@@ -253,7 +259,13 @@ QUARTER_CAR = register(Family(
         n, car, m, tune, seed, {v: b for v, b in bounds.items() if b is not None}),
     apply=_quarter_car_apply, design_metrics=_quarter_car_metrics,
     companions=lambda car, m: {"rigid_mass": car._replace(mb=float(car.mb) + m)},
-    formula_is_start=True,
+    formula_is_start=True, devices=QUARTER_CAR_DEVICES, retunes=QUARTER_CAR_RETUNES, active=QUARTER_CAR_ACTIVE,
+    labels={"k_tmd": ("K_TMD (N/m)", 1.0, ".1f"), "c_tmd": ("C_TMD (N*s/m)", 1.0, ".2f"), "ks": ("K_s (N/m)", 1.0, ".1f"),
+            "cb": ("C_b (N*s/m)", 1.0, ".1f"), "acc": ("acc RMS (m/s^2)", 1.0, ".4f", "acc"),
+            "sws": ("SWS RMS (mm)", 1e3, ".4f", "SWS"), "dtl": ("DTL RMS (N)", 1.0, ".2f", "DTL"),
+            "stroke": ("TMD stroke RMS (mm)", 1e3, ".3f"), "wk_acc": ("a_w RMS, ISO 2631 Wk", 1.0, ".4f", "a_w")},
+    plotted=(("acc", "body acceleration |acc/x0| (1/s^2)"), ("sws", "SWS |(x_b - x_w)/x0|"), ("dtl", "DTL |F_t/x0| (N/m)")),
+    plot_marks=lambda car: {k: v for k, v in invariant_points(car).items() if k in ("acc", "sws")},
 ))
 """The quarter car: body, wheel, tire; a TMD on the body (the paper's model, with correct physics)."""
 
@@ -262,58 +274,42 @@ QUARTER_CAR = register(Family(
 # The half car (+ TMD at a position along the body)
 # ---------------------------------------------------------------------------------------------
 
-HALF_CAR_VARIABLES = ("k_tmd", "c_tmd", "s_tmd", "ks_front", "ks_rear", "cb_front", "cb_rear")
+HALF_CAR_VARIABLES = ("k_tmd", "c_tmd", "s_tmd") + SUSPENSION
 """Tunable half-car parameters in canonical order (N/m, N·s/m, m, N/m, N/m, N·s/m, N·s/m)."""
 
 _HALF_CAR_LINEAR = ("s_tmd",)
 
 
-def heave_equivalent(car: HalfCar) -> QuarterCar:
-    """The quarter car with the half car's body and the sum of its axles (heave only): the
-    reference the paper's formula is applied to."""
-    checks.instance("car", car, HalfCar)
-    car.check()
-    return QuarterCar(mb=car.mb, mw=car.mw_front + car.mw_rear, ks=car.ks_front + car.ks_rear,
-                      cb=car.cb_front + car.cb_rear, kt=car.kt_front + car.kt_rear, ct=car.ct_front + car.ct_rear)
-
-
-def half_car_default_bounds(car: HalfCar, m_tmd: float) -> dict:
-    """Box bounds per variable, SI: ``k_tmd`` for 0.1–30 Hz, ``c_tmd`` damping ratio 0.001–20 at the
-    heave mode, ``s_tmd`` between the axles ``[-b, a]``, suspension values ¼–4× the car's."""
-    q = heave_equivalent(car)
-    checks.positive("m_tmd", m_tmd, scalar=True)
-    cref = 2.0 * m_tmd * math.sqrt(q.ks / q.mb)
-    out = {"k_tmd": (m_tmd * (2 * math.pi * 0.1) ** 2, m_tmd * (2 * math.pi * 30.0) ** 2),
-           "c_tmd": (1e-3 * cref, 20.0 * cref), "s_tmd": (-float(car.b), float(car.a))}
-    for k in HALF_CAR_VARIABLES[3:]:
-        out[k] = (float(getattr(car, k)) / 4.0, float(getattr(car, k)) * 4.0)
-    return out
-
-
-def half_car_start_points(n: int, car: HalfCar, m_tmd: float, tune: Sequence[str], seed: int = 0,
+def half_car_start_points(n: int, car: HalfCar, m_tmd: float | None, tune: Sequence[str], seed: int = 0,
                           bounds=None) -> np.ndarray:
     """(n, len(tune)) starts, SI: start 0 the formula TMD at the CG with the car's suspension; the
     rest scrambled Halton points (TMD frequency ¼ heave mode … 1.5× wheel hop, damping ratio
-    0.02–1, position uniform over its bounds, suspension 0.5–2× the car's)."""
+    0.02–1, position uniform over its bounds, suspension 0.5–2× the car's, each value spread whatever
+    else is tuned). ``m_tmd`` None: no TMD (only the suspension is tuned; start 0 the car's)."""
     n = checks.integer("starts", n, 1, MAX_POINTS, "MAX_POINTS")
     tune = _names("tune", tune, HALF_CAR_VARIABLES)
     q = heave_equivalent(car)
-    checks.positive("m_tmd", m_tmd, scalar=True)
-    bounds = half_car_default_bounds(car, m_tmd) if bounds is None else bounds
-    fb = math.sqrt(q.ks / q.mb) / (2 * math.pi)
-    fw = math.sqrt((car.ks_front + car.kt_front) / car.mw_front) / (2 * math.pi)
-    h = halton(n, 3 + 4, seed) if len(tune) > 3 else halton(n, 3, seed)
-    f = np.exp(np.log(fb / 4) + h[:, 0] * np.log(1.5 * fw / (fb / 4)))
-    z = np.exp(np.log(0.02) + h[:, 1] * np.log(1 / 0.02))
-    k = m_tmd * (2 * np.pi * f) ** 2
+    if m_tmd is None:
+        bad = [v for v in tune if v not in SUSPENSION]
+        if bad:
+            raise ValueError(f"tune: {bad[0]!r} needs a TMD (mu > 0); without one choose from {', '.join(SUSPENSION)}")
+    else:
+        checks.positive("m_tmd", m_tmd, scalar=True)
+    bounds = half_car_default_bounds(car, 1.0 if m_tmd is None else m_tmd) if bounds is None else bounds
+    h = halton(n, 3 + len(SUSPENSION), seed)  # the first three columns are the same for any number of columns
     lo, hi = bounds["s_tmd"] if bounds.get("s_tmd") else (-car.b, car.a)
-    pts = {"k_tmd": k, "c_tmd": 2 * z * np.sqrt(k * m_tmd), "s_tmd": lo + (hi - lo) * (0.02 + 0.96 * h[:, 2])}
-    for j, name in enumerate(HALF_CAR_VARIABLES[3:]):
-        pts[name] = float(getattr(car, name)) * 2.0 ** (2 * h[:, 3 + j] - 1) if h.shape[1] > 3 else np.full(n, getattr(car, name))
-    X = np.stack([pts[v] for v in tune], axis=1)
-    t = paper_tmd(m_tmd / car.mb, q)
-    form = {"k_tmd": float(t.k), "c_tmd": float(t.c), "s_tmd": min(max(0.0, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo)),
-            **{name: float(getattr(car, name)) for name in HALF_CAR_VARIABLES[3:]}}
+    pts = {name: float(getattr(car, name)) * 2.0 ** (2 * h[:, 3 + j] - 1) for j, name in enumerate(SUSPENSION)}
+    form = {name: float(getattr(car, name)) for name in SUSPENSION}
+    if m_tmd is not None:
+        fb = math.sqrt(q.ks / q.mb) / (2 * math.pi)
+        fw = math.sqrt((car.ks_front + car.kt_front) / car.mw_front) / (2 * math.pi)
+        f = np.exp(np.log(fb / 4) + h[:, 0] * np.log(1.5 * fw / (fb / 4)))
+        z = np.exp(np.log(0.02) + h[:, 1] * np.log(1 / 0.02))
+        k = m_tmd * (2 * np.pi * f) ** 2
+        pts.update(k_tmd=k, c_tmd=2 * z * np.sqrt(k * m_tmd), s_tmd=lo + (hi - lo) * (0.02 + 0.96 * h[:, 2]))
+        t = paper_tmd(m_tmd / car.mb, q)
+        form.update(k_tmd=float(t.k), c_tmd=float(t.c), s_tmd=min(max(0.0, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo)))
+    X = np.stack([pts[v] for v in tune], axis=1) if tune else np.zeros((n, 0))
     X[0] = [form[v] for v in tune]
     for j, v in enumerate(tune):
         if bounds.get(v) is not None and v not in _HALF_CAR_LINEAR:
@@ -328,7 +324,7 @@ def _half_car_formula(mu: float, car: HalfCar) -> HalfCarTMD:
 
 
 def _half_car_apply(car: HalfCar, tmd: HalfCarTMD | None, p: Mapping) -> tuple:
-    car = car._replace(**{k: p[k] for k in HALF_CAR_VARIABLES[3:] if k in p})
+    car = car._replace(**{k: p[k] for k in SUSPENSION if k in p})
     if tmd is None:
         return car, None
     return car, HalfCarTMD(tmd.m, p.get("k_tmd", tmd.k), p.get("c_tmd", tmd.c), p.get("s_tmd", tmd.s))
@@ -349,12 +345,22 @@ HALF_CAR = register(Family(
     # ran to the rigid-mass corner (k and c on their upper bounds, 3 % over the SWS/DTL bounds), where the
     # bound transform's flat gradient held them
     solver={"rho0": 1e3},
-    default_mu=0.1, needs_device=True, default_starts=32, plant=half_car_plant,
+    default_mu=0.1, needs_device=False, default_starts=16, plant=half_car_plant,
     params=lambda car, tmd: {k: float(v) for k, v in half_car_params(car, () if tmd is None else tmd).items()},
     device_mass=lambda mu, car: float(mu) * float(car.mb),
     formula=_half_car_formula, default_bounds=half_car_default_bounds, start_points=half_car_start_points,
     apply=_half_car_apply, design_metrics=_half_car_metrics, companions=lambda car, m: {},
-    formula_is_start=False,
+    formula_is_start=False, devices=HALF_CAR_DEVICES, retunes=HALF_CAR_RETUNES, active=HALF_CAR_ACTIVE,
+    labels={"k_tmd": ("K_TMD (N/m)", 1.0, ".1f"), "c_tmd": ("C_TMD (N*s/m)", 1.0, ".2f"), "s_tmd": ("s_TMD (m)", 1.0, "+.4f"),
+            **{k: (f"K_s {k[3:]} (N/m)", 1.0, ".1f") for k in SUSPENSION[:2]},
+            **{k: (f"C_b {k[3:]} (N*s/m)", 1.0, ".1f") for k in SUSPENSION[2:]},
+            "seat_acc": ("seat acc RMS (m/s^2)", 1.0, ".4f", "seat acc"), "acc": ("CG acc RMS (m/s^2)", 1.0, ".4f", "CG acc"),
+            "pitch_acc": ("pitch acc RMS (rad/s^2)", 1.0, ".4f", "pitch acc"),
+            **{k: (f"SWS {k[4:]} RMS (mm)", 1e3, ".4f", f"SWS {k[4:]}") for k in ("sws_front", "sws_rear")},
+            **{k: (f"DTL {k[4:]} RMS (N)", 1.0, ".2f", f"DTL {k[4:]}") for k in ("dtl_front", "dtl_rear")},
+            "stroke": ("TMD stroke RMS (mm)", 1e3, ".3f")},
+    plotted=(("seat_acc", "seat acceleration (m/s²)/m"), ("pitch_acc", "pitch acceleration (rad/s²)/m"),
+             ("sws_front", "front SWS m/m"), ("dtl_front", "front DTL N/m")),
 ))
 """The half car: body heave and pitch, two axles, the rear road delayed by the wheelbase; a TMD at a
 tuned position along the body."""

@@ -27,6 +27,7 @@ car with sprung mass ``mb·b/L`` (front) or ``mb·a/L`` (rear); the tests use th
 from __future__ import annotations
 
 import functools
+import math
 from typing import NamedTuple
 
 import jax
@@ -35,14 +36,17 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.systems.builder import Damper, Mass, Model, Point, RigidBody, Spring, acc, force, rel
-from tmdopt.models.quarter_car import TMD
+from tmdopt.models.quarter_car import TMD, QuarterCar
 from tmdopt.models.plant import Plant, check_speed, excitation_of, metric_vector, road_inputs, spectral_band
 from tmdopt.systems.simulate import SimOutput, simulate_ss
 
-__all__ = [
+__all__ = ["SUSPENSION", "half_car_default_bounds", "heave_equivalent", 
     "HALF_CAR_METRICS", "HALF_CAR_UNITS", "HalfCar", "HalfCarTMD", "half_car_model", "half_car_outputs",
     "half_car_metrics", "half_car_params", "half_car_plant", "half_car_response", "half_car_simulate", "ROADS",
 ]
+
+SUSPENSION = ("ks_front", "ks_rear", "cb_front", "cb_rear")
+"""The half car's suspension values (N/m, N/m, N·s/m, N·s/m)."""
 
 ROADS = ("road_front", "road_rear")
 """The half car's two road inputs (front, rear); the rear is the front delayed by the wheelbase."""
@@ -297,3 +301,25 @@ def half_car_response(car: HalfCar, f, speed, tmds=()) -> np.ndarray:
     X = np.linalg.solve(1j * w[:, None, None] * np.eye(A.shape[0])[None] - A[None], np.broadcast_to(B, (len(f),) + B.shape))
     H = np.einsum("qi,fip->fqp", C, X) + D[None]
     return 1j * w[:, None] * (H[:, :, 0] + H[:, :, 1] * np.exp(-1j * w * tau)[:, None])
+
+
+def heave_equivalent(car: HalfCar) -> QuarterCar:
+    """The quarter car with the half car's body and the sum of its axles (heave only): the
+    reference the paper's formula is applied to."""
+    checks.instance("car", car, HalfCar)
+    car.check()
+    return QuarterCar(mb=car.mb, mw=car.mw_front + car.mw_rear, ks=car.ks_front + car.ks_rear,
+                      cb=car.cb_front + car.cb_rear, kt=car.kt_front + car.kt_rear, ct=car.ct_front + car.ct_rear)
+
+
+def half_car_default_bounds(car: HalfCar, m_tmd: float) -> dict:
+    """Box bounds per variable, SI: ``k_tmd`` for 0.1–30 Hz, ``c_tmd`` damping ratio 0.001–20 at the
+    heave mode, ``s_tmd`` between the axles ``[-b, a]``, suspension values ¼–4× the car's."""
+    q = heave_equivalent(car)
+    checks.positive("m_tmd", m_tmd, scalar=True)
+    cref = 2.0 * m_tmd * math.sqrt(q.ks / q.mb)
+    out = {"k_tmd": (m_tmd * (2 * math.pi * 0.1) ** 2, m_tmd * (2 * math.pi * 30.0) ** 2),
+           "c_tmd": (1e-3 * cref, 20.0 * cref), "s_tmd": (-float(car.b), float(car.a))}
+    for k in SUSPENSION:
+        out[k] = (float(getattr(car, k)) / 4.0, float(getattr(car, k)) * 4.0)
+    return out

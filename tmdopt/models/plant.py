@@ -219,20 +219,27 @@ def _road_frequency_response(ss: StateSpace, f, tau=None):
     return H[:, :, 0] + H[:, :, 1] * jnp.exp(-2j * jnp.pi * f * tau)[:, None]
 
 
-def road_transmissibility(plant: Plant, params, f) -> jnp.ndarray:
+def road_transmissibility(plant: Plant, params, f, speed=None) -> jnp.ndarray:
     """(nf, q) complex response of the plant's outputs per unit road *displacement* at ``f`` Hz
-    (input 0: ``H_x0 = H_v0 · 2πjf``), e.g. body acceleration in (m/s²)/m; single-road plants.
+    (input 0: ``H_x0 = H_v0 · 2πjf``), e.g. body acceleration in (m/s²)/m; for a plant with a wheelbase
+    the rear road is the front one delayed by the wheelbase at ``speed``.
 
     Args:
         plant: :class:`Plant` (with :attr:`Plant.closed_loop` if any). params: its parameters (SI).
-        f: (nf,) frequencies, Hz (> 0).
+        f: (nf,) frequencies, Hz (> 0). speed: m/s, for a plant with a wheelbase (only there).
     """
     checks.instance("plant", plant, Plant)
-    if plant.wheelbase:
-        raise ValueError("road_transmissibility is for single-road plants (no wheelbase)")
+    if plant.wheelbase and speed is None:
+        raise ValueError("road_transmissibility: a plant with a wheelbase needs the speed (m/s)")
+    if speed is not None and not plant.wheelbase:
+        raise ValueError("road_transmissibility: speed is only for a plant with a wheelbase")
     checks.positive("f", f)
     f = jnp.asarray(f, jnp.float64)
-    return _road_frequency_response(plant.state_space(params), f) * (2j * jnp.pi * f)[:, None]
+    tau = None
+    if plant.wheelbase:
+        checks.positive("speed", speed, scalar=True)
+        tau = plant.tau(params, float(speed))
+    return _road_frequency_response(plant.state_space(params), f, tau) * (2j * jnp.pi * f)[:, None]
 
 
 def _spectral_rms(ss, road, band, num: int, wk_acc: bool, acc_index: int, tau=None):

@@ -286,3 +286,24 @@ def quarter_car_state_matrix(car, tmd):
         ``batch + (n, n)`` (n = 4 without, 6 with a TMD).
     """
     return broadcast_map(lambda c, t: quarter_car_state_space(c, t).A, car, tmd)
+
+
+def quarter_car_default_bounds(car: QuarterCar, m_tmd: float) -> dict:
+    """Documented physical box bounds per variable, ``{name: (lo, hi)}`` in SI units.
+
+    * ``k_tmd``: TMD natural frequency 0.1–30 Hz, ``k = m (2π f)²``. Above 30 Hz
+      (≈ 2.5× the paper car's wheel hop) the TMD moves with the body at every
+      mode of the quarter car: a rigid added mass. Below 0.1 Hz it is a free
+      mass on a damper.
+    * ``c_tmd``: ``[1e-3, 20] × 2 m_tmd ω_body`` with ``ω_body = sqrt(K_s/M_b)``
+      (TMD damping ratio 0.001–20 at the body mode).
+    * ``ks``, ``cb``: ``[1/4, 4] ×`` the car's value.
+    """
+    wb = math.sqrt(float(car.ks) / float(car.mb))
+    cref = 2.0 * m_tmd * wb
+    return {
+        "k_tmd": (m_tmd * (2 * math.pi * 0.1) ** 2, m_tmd * (2 * math.pi * 30.0) ** 2),
+        "c_tmd": (1e-3 * cref, 20.0 * cref),
+        "ks": (float(car.ks) / 4.0, float(car.ks) * 4.0),
+        "cb": (float(car.cb) / 4.0, float(car.cb) * 4.0),
+    }

@@ -10,12 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from tmdopt.core.fileio import atomic_write
-from tmdopt.tuning.optimize import Design, OptimizeResult, distinct_optima, feasible_against
-from tmdopt.tuning.plants import UNDETERMINED_RTOL, UNDETERMINED_SPREAD
+import math
 
-__all__ = ["SCHEMA", "baseline_json", "design_json", "device_json", "fmt", "json_metrics", "plot_designs", "plot_ride_diagram",
-           "plot_transmissibility", "result_json", "table", "undetermined_note", "undetermined_of", "undetermined_text"]
+from tmdopt.core.fileio import atomic_write
+from tmdopt.models.families import family_of
+from tmdopt.tuning.optimize import Design, OptimizeResult, distinct_optima, feasible_against
+from tmdopt.tuning.undetermined import UNDETERMINED_RTOL, UNDETERMINED_SPREAD
+
+__all__ = ["SCHEMA", "baseline_json", "baselines_json", "design_json", "fmt", "json_metrics", "plot_designs",
+           "plot_ride_diagram", "plot_transmissibility", "result_json", "table", "tmd_ratios", "undetermined_note",
+           "undetermined_of", "undetermined_text"]
 
 SCHEMA = 3
 """Version of the JSON documents (``"schema"`` key). 3: one vocabulary across families: the half
@@ -33,31 +37,33 @@ def json_metrics(metrics: dict) -> dict:
     return {f"{k}_rms": float(v) for k, v in metrics.items()}
 
 
+def tmd_ratios(tmd) -> tuple:
+    """``(frequency sqrt(k/m)/2π Hz, damping ratio c / 2 sqrt(k m))`` of any family's TMD."""
+    m, k, c = float(tmd.m), float(tmd.k), float(tmd.c)
+    return math.sqrt(k / m) / (2 * math.pi), c / (2 * math.sqrt(k * m))
+
+
 def design_json(design: Design, with_stroke: bool = True) -> dict:
-    """``{"params", "metrics" (``<name>_rms``), "tmd_freq_hz", "tmd_zeta"}`` of one design."""
+    """``{"params", "metrics" (``<name>_rms``), "tmd_freq_hz", "tmd_zeta"}`` of one design of any family
+    (``params``: the TMD's mass and the family's variables on the design)."""
     car, tmd = design.car, design.tmd
-    params = {"ks": float(car.ks), "cb": float(car.cb)}
-    if tmd is not None:
-        params = {"m_tmd": float(tmd.m), "k_tmd": float(tmd.k), "c_tmd": float(tmd.c), **params}
+    fam = family_of(car)
+    p = fam.params(car, tmd)
+    params = {v: float(p[v]) for v in ("m_tmd",) + tuple(fam.variables) if v in p}
     m = dict(design.metrics)
     if tmd is None or not with_stroke:
         m.pop("stroke", None)
     out = {"params": params, "metrics": json_metrics(m)}
     if tmd is not None and with_stroke:
-        out["tmd_freq_hz"] = float(tmd.freq_hz)
-        out["tmd_zeta"] = float(tmd.zeta)
+        out["tmd_freq_hz"], out["tmd_zeta"] = tmd_ratios(tmd)
     return out
 
 
 def undetermined_of(result) -> dict:
-    """``{name: (min, max)}`` of :attr:`tmdopt.tuning.plants.PlantResult.undetermined` for a PlantResult or a
-    result wrapping one as ``.result`` (:class:`~tmdopt.devices.lq.LQResult`); ``{}`` for any other (a retune,
-    ``None``)."""
-    for r in (result, getattr(result, "result", None)):
-        und = getattr(r, "undetermined", None)
-        if isinstance(und, dict):
-            return und
-    return {}
+    """``{name: (min, max)}`` of :attr:`tmdopt.tuning.optimize.OptimizeResult.undetermined`; ``{}`` for ``None``
+    (a fixed design)."""
+    und = getattr(result, "undetermined", None)
+    return und if isinstance(und, dict) else {}
 
 
 def _rtol_text() -> str:
@@ -65,14 +71,14 @@ def _rtol_text() -> str:
 
 
 def undetermined_note() -> str:
-    """The rule of :func:`tmdopt.tuning.plants.undetermined_names` in words (its default tolerances)."""
+    """The rule of :func:`tmdopt.tuning.undetermined.undetermined_names` in words (its default tolerances)."""
     return (f"starts that reach the best objective to {_rtol_text()} put them more than "
             f"{round(100 * (UNDETERMINED_SPREAD - 1))} % apart")
 
 
 def undetermined_text(results) -> str:
     """One line naming the tuned values that equally good starts did not pin down
-    (:attr:`tmdopt.tuning.plants.PlantResult.undetermined`), ``""`` if none.
+    (:attr:`tmdopt.tuning.optimize.OptimizeResult.undetermined`), ``""`` if none.
 
     Args:
         results: ``{label: result}``, each as :func:`undetermined_of` takes it.
@@ -85,33 +91,39 @@ def undetermined_text(results) -> str:
             "the printed value is one of them): " + "; ".join(parts))
 
 
-def device_json(baseline, constraints) -> dict:
-    """A tuned device or the LQ limit (a :class:`tmdopt.devices.baselines.Baseline`): its tuned values
-    (``params``; the LQ weights for ``lq``, with its gain), metrics, status and feasibility."""
-    out = design_json(baseline.design, with_stroke=baseline.design.tmd is not None)
-    out["params"] = {**out["params"], **{k: float(v) for k, v in baseline.params.items()}}
-    ok, g = feasible_against(baseline.design, constraints)
-    out.update(description=baseline.description, feasible=ok, constraint_margin={k: float(v) for k, v in g.items()},
-               tuned=list(baseline.params))
+def baseline_json(baseline, constraints) -> dict:
+    """One fair baseline (a :class:`tmdopt.devices.baselines.Baseline`, any family): its design (tuned values
+    beside the family's, metrics), description, feasibility against ``((Constraint, bound), ...)``, the
+    tuned names, the share of the LQ limit's improvement (null without it), and for a tuned row its status,
+    bounds reached, multipliers and undetermined names (the LQ rows also their gain)."""
+    d = baseline.design
+    out = design_json(d, with_stroke=d.tmd is not None)
+    if "mb" in d.car._fields:
+        out["params"] = {"mb": float(d.car.mb), **out["params"]}
+    out["params"].update({k: float(v) for k, v in baseline.params.items()})
+    ok, g = feasible_against(d, tuple((c, b) for c, b in constraints if c.metric in d.metrics))
+    out.update(label=baseline.label, description=baseline.description, feasible=ok,
+               constraint_margin={k: float(v) for k, v in g.items()}, tuned=list(baseline.params),
+               share_of_lq_improvement=None if math.isnan(baseline.share) else float(baseline.share))
     r = baseline.result
-    inner = getattr(r, "result", r)  # LQResult wraps the PlantResult of its weight search
-    if inner is not None and hasattr(inner, "converged"):
-        out.update(converged=bool(inner.converged), at_bound=list(inner.at_bound),
-                   multipliers={k: float(v) for k, v in inner.multipliers.items()},
-                   undetermined={k: [lo, hi] for k, (lo, hi) in undetermined_of(inner).items()})
-    if hasattr(r, "gain"):
-        out["weights"] = {k: float(v) for k, v in r.weights.items()}
-        out["gain"] = [float(x) for x in np.asarray(r.gain)]
+    if r is not None:
+        out.update(status=r.status, converged=bool(r.converged), objective=float(r.objective), at_bound=list(r.at_bound),
+                   multipliers={k: float(v) for k, v in r.multipliers.items()},
+                   undetermined={k: [lo, hi] for k, (lo, hi) in undetermined_of(r).items()})
+    if baseline.gain is not None:
+        out["gain"] = np.asarray(baseline.gain).tolist()
     return out
 
 
-def baseline_json(design: Design, constraints, label: str) -> dict:
-    """A fixed baseline design with its feasibility against ``((Constraint, bound), ...)``."""
-    out = design_json(design)
-    out["params"] = {"mb": float(design.car.mb), **out["params"]}
-    ok, g = feasible_against(design, constraints)
-    out.update(description=label, feasible=ok, constraint_margin={k: float(v) for k, v in g.items()})
-    return out
+def baselines_json(bases: dict, constraints) -> dict:
+    """``{name: baseline_json}`` of :func:`tmdopt.devices.baselines.baselines`, in its order.
+
+    Raises:
+        ValueError: ``bases`` is not a dict of baselines.
+    """
+    if not isinstance(bases, dict) or not all(hasattr(b, "design") and hasattr(b, "share") for b in bases.values()):
+        raise ValueError(f"bases must be the dict of Baseline from tmdopt.devices.baselines.baselines, got {bases!r}"[:300])
+    return {name: baseline_json(b, constraints) for name, b in bases.items()}
 
 
 def result_json(r: OptimizeResult) -> dict:
@@ -143,43 +155,50 @@ def fmt(v, spec):
 
 
 def table(cols: list, names: list, constraints=(), extra_rows=()) -> str:
-    """Rows of the comparison table for designs ``cols`` (Design or None) titled ``names``.
+    """Rows of the comparison table for designs ``cols`` (of one family) titled ``names``: the family's
+    device and suspension values, the TMD's frequency and damping ratio, each metric with its improvement
+    over ``cols[0]`` (the family's :meth:`~tmdopt.models.families.Family.label` says how it is shown).
 
     ``extra_rows``: more ``(label, values per column, format spec)`` rows appended at the end
     (e.g. the share of the LQ limit's improvement)."""
+    fam = family_of(cols[0].car)
     ref = cols[0].metrics
 
     def pct(d, key):
         return None if d is cols[0] else 100.0 * (1.0 - d.metrics[key] / ref[key])
 
-    rows = [
-        ("K_TMD (N/m)", [None if d.tmd is None else float(d.tmd.k) for d in cols], ".1f"),
-        ("C_TMD (N*s/m)", [None if d.tmd is None else float(d.tmd.c) for d in cols], ".2f"),
-        ("K_s (N/m)", [float(d.car.ks) for d in cols], ".1f"),
-        ("C_b (N*s/m)", [float(d.car.cb) for d in cols], ".1f"),
-        ("TMD frequency (Hz)", [None if d.tmd is None else float(d.tmd.freq_hz) for d in cols], ".4f"),
-        ("TMD damping ratio", [None if d.tmd is None else float(d.tmd.zeta) for d in cols], ".4f"),
-        ("acc RMS (m/s^2)", [d.metrics["acc"] for d in cols], ".4f"),
-        ("  acc improvement (%)", [pct(d, "acc") for d in cols], ".2f"),
-        ("SWS RMS (mm)", [1e3 * d.metrics["sws"] for d in cols], ".4f"),
-        ("  SWS improvement (%)", [pct(d, "sws") for d in cols], ".2f"),
-        ("DTL RMS (N)", [d.metrics["dtl"] for d in cols], ".2f"),
-        ("  DTL improvement (%)", [pct(d, "dtl") for d in cols], ".2f"),
-        ("TMD stroke RMS (mm)", [None if d.tmd is None else 1e3 * d.metrics["stroke"] for d in cols], ".3f"),
-    ]
-    if all("wk_acc" in d.metrics for d in cols):
-        rows[9:9] = [("a_w RMS, ISO 2631 Wk", [d.metrics["wk_acc"] for d in cols], ".4f"),
-                     ("  a_w improvement (%)", [pct(d, "wk_acc") for d in cols], ".2f")]
-    if any(float(d.car.mb) != float(cols[0].car.mb) for d in cols):
-        rows.insert(2, ("M_b (kg)", [float(d.car.mb) for d in cols], ".1f"))
+    params = [fam.params(d.car, d.tmd) for d in cols]
+    fixed = fam.params(cols[0].car, None)
+    device = [v for v in fam.variables if v not in fixed]
+    rows = []
+    for v in fam.variables:
+        label, scale, spec, _ = fam.label(v)
+        rows.append((label, [None if (v in device and d.tmd is None) else scale * float(p[v]) for d, p in zip(cols, params)],
+                     spec))
+        if v == device[-1:][0] if device else False:
+            if all(hasattr(d.car, "mb") for d in cols) and any(float(d.car.mb) != float(cols[0].car.mb) for d in cols):
+                rows.append(("M_b (kg)", [float(d.car.mb) for d in cols], ".1f"))
+    rows += [("TMD frequency (Hz)", [None if d.tmd is None else tmd_ratios(d.tmd)[0] for d in cols], ".4f"),
+             ("TMD damping ratio", [None if d.tmd is None else tmd_ratios(d.tmd)[1] for d in cols], ".4f")]
+    shown = [m for m in fam.metrics if m not in ("stroke", "wk_acc")]
+    if "acc" in shown and all("wk_acc" in d.metrics for d in cols):
+        shown.insert(shown.index("acc") + 1, "wk_acc")
+    for m in shown:
+        label, scale, spec, short = fam.label(m)
+        rows += [(label, [scale * d.metrics[m] for d in cols], spec),
+                 (f"  {short} improvement (%)", [pct(d, m) for d in cols], ".2f")]
+    if "stroke" in fam.metrics:
+        label, scale, spec, _ = fam.label("stroke")
+        rows.append((label, [None if d.tmd is None else scale * d.metrics["stroke"] for d in cols], spec))
     if constraints:
-        rows.append(("meets constraints", [None if d is cols[0] else ("yes" if feasible_against(d, constraints)[0] else "NO")
-                                           for d in cols], "s"))
+        rows.append(("meets constraints", [None if d is cols[0] else ("yes" if feasible_against(
+            d, tuple((c, b) for c, b in constraints if c.metric in d.metrics))[0] else "NO") for d in cols], "s"))
     rows += list(extra_rows)
     w = max(12, *(len(n) + 1 for n in names))
-    lines = [f"{'':<22}" + "".join(f"{n:>{w}}" for n in names)]
+    lw = max(22, *(len(r[0]) + 1 for r in rows))
+    lines = [f"{'':<{lw}}" + "".join(f"{n:>{w}}" for n in names)]
     for label, vals, spec in rows:
-        lines.append(f"{label:<22}" + "".join(f"{fmt(v, spec):>{w}}" for v in vals))
+        lines.append(f"{label:<{lw}}" + "".join(f"{fmt(v, spec):>{w}}" for v in vals))
     return "\n".join(lines)
 
 
@@ -210,32 +229,35 @@ def plot_designs(path: str, designs: list, names: list) -> None:
 
 
 def plot_transmissibility(path: str, curves: list, car, f) -> None:
-    """|H(f)| per unit road displacement of body acceleration, SWS and DTL for each design, log axes,
-    with the quarter car's invariant points (:func:`tmdopt.models.quarter_car.invariant_points`) marked.
+    """|H(f)| per unit road displacement of the family's plotted metrics for each design, log axes, with
+    the family's marked points (the quarter car's invariant points,
+    :func:`tmdopt.models.quarter_car.invariant_points`).
 
     Args:
-        path: PNG path (written atomically). curves: ``[(name, H)]`` with H (nf, ≥3) complex
-            (acc, SWS, DTL columns; :func:`tmdopt.models.plant.road_transmissibility`).
-        car: the quarter car whose invariant points are marked. f: (nf,) Hz.
+        path: PNG path (written atomically). curves: ``[(name, plant, H)]`` with H (nf, outputs) complex in
+            the plant's ``names`` order (:func:`tmdopt.models.plant.road_transmissibility`).
+        car: the car (its family picks the panels, :attr:`~tmdopt.models.families.Family.plotted`). f: (nf,) Hz.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from tmdopt.models.quarter_car import invariant_points
-
-    inv = invariant_points(car)
-    fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.4))
-    titles = ("body acceleration |acc/x0| (1/s^2)", "SWS |(x_b - x_w)/x0|", "DTL |F_t/x0| (N/m)")
-    for name, H in curves:
-        for j, ax in enumerate(axes):
-            ax.loglog(f, np.abs(np.asarray(H)[:, j]), label=name, lw=1.0)
-    for ax, key in ((axes[0], "acc"), (axes[1], "sws")):
-        fi, v = inv[key]
-        ax.plot([fi], [v], "ko", ms=6, mfc="none", label="invariant point")
-        ax.annotate(f"{fi:.2f} Hz", (fi, v), textcoords="offset points", xytext=(5, 8), fontsize=7)
-    for ax, t in zip(axes, titles):
+    fam = family_of(car)
+    panels = fam.plotted or tuple((m, m) for m in fam.metrics[:3])
+    marks = fam.plot_marks(car) if fam.plot_marks is not None else {}
+    fig, axes = plt.subplots(1, len(panels), figsize=(11.0 / 3 * len(panels), 3.4), squeeze=False)
+    axes = axes[0]
+    for name, plant, H in curves:
+        for (m, _), ax in zip(panels, axes):
+            if m in plant.names:
+                ax.loglog(f, np.abs(np.asarray(H)[:, plant.names.index(m)]), label=name, lw=1.0)
+    for (m, _), ax in zip(panels, axes):
+        if m in marks:
+            fi, v = marks[m]
+            ax.plot([fi], [v], "ko", ms=6, mfc="none", label="invariant point")
+            ax.annotate(f"{fi:.2f} Hz", (fi, v), textcoords="offset points", xytext=(5, 8), fontsize=7)
+    for ax, (_, t) in zip(axes, panels):
         ax.set(xlabel="frequency (Hz)", title=t)
         ax.title.set_fontsize(8)
         ax.grid(True, which="both", lw=0.3)

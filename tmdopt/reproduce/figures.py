@@ -141,7 +141,7 @@ def fig_devices(out, dev) -> tuple:
 
     f = np.logspace(np.log10(0.3), np.log10(40.0), 400)
     show = ("passive", "learned TMD", "Ks,Cb retuned", "TMD+retune", "ISD", "skyhook", "LQ limit")
-    curves = [(n, tmdopt.models.plant.road_transmissibility(device_plant_of(row), row["plant_params"], f))
+    curves = [(n, device_plant_of(row), tmdopt.models.plant.road_transmissibility(device_plant_of(row), row["plant_params"], f))
               for n, row in dev["rows"].items() if n in show]
     plot_transmissibility(os.path.join(out, "fig_transmissibility.png"), curves, tmdopt.QuarterCar.paper(), f)
     rows = [(n, row["metrics"]) for n, row in dev["rows"].items()]

@@ -25,6 +25,7 @@ import numpy as np
 
 from tmdopt.reports.report import undetermined_of
 import tmdopt
+import tmdopt.models.families
 import tmdopt.models.plant
 import tmdopt.models.quarter_car
 import tmdopt.tuning.optimize
@@ -252,23 +253,24 @@ def compute(quick: bool = False) -> dict:
 
 
 DEVICE_ROWS = ("passive", "formula TMD", "learned TMD")
-"""The first rows of the device study; then every :data:`tmdopt.devices.baselines.BASELINES` entry."""
+"""The first rows of the device study; then every baseline of the quarter car (:func:`tmdopt.devices.baselines.baseline_names`)."""
 
 
 def device_study(starts: int = 8, mu: float = 0.2) -> dict:
     """Is the TMD worth its mass: every baseline of :func:`tmdopt.devices.baselines` (devices, the LQ limit) at the
     paper's car and road, μ = 20 %, with its share of the LQ limit's improvement, its tuned values, and its
     plant and parameters (to redraw the transmissibilities)."""
-    from tmdopt.devices.baselines import BASELINES, baselines, design_plant, share_of_limit
+    from tmdopt.devices.baselines import baseline_names, baselines, share_of_limit
+    from tmdopt.tuning.optimize import plant_of
 
     car = tmdopt.QuarterCar.paper()
     road = tmdopt.ISO8608(ROAD_CLASS, SPEED)
     r = tmdopt.optimize(mu, car, road, starts=starts, seed=SEED)
-    b = baselines(mu, car, road, which=BASELINES, starts=starts, seed=SEED, result=r)
+    b = baselines(mu, car, road, which=baseline_names(car), starts=starts, seed=SEED, result=r)
     p, limit = r.passive.metrics["acc"], b["lq"].design.metrics["acc"]
     rows = {}
     for name, design, params, key, pp, ok in (
-            [(n, d, {}, "quarter_car", design_plant(d)[1], tmdopt.tuning.optimize.feasible_against(d, r.constraints)[0])
+            [(n, d, {}, "quarter_car", plant_of(d)[1], tmdopt.tuning.optimize.feasible_against(d, r.constraints)[0])
              for n, d in zip(DEVICE_ROWS, (r.passive, r.formula, r.design))]
             + [(x.label, x.design, x.params, x.name, x.plant_params, x.feasible) for x in b.values()]):
         m = design.metrics
@@ -278,20 +280,18 @@ def device_study(starts: int = 8, mu: float = 0.2) -> dict:
                           feasible=bool(ok), share=share_of_limit(p, m["acc"], limit), plant=key,
                           tmd=design.tmd is not None, plant_params={k: float(v) for k, v in pp.items()},
                           undetermined={k: [float(lo), float(hi)] for k, (lo, hi) in und.items()})
-    return dict(rows=rows, lq_weights=dict(b["lq"].params), lq_gain=[float(x) for x in b["lq"].result.gain],
+    return dict(rows=rows, lq_weights=dict(b["lq"].params), lq_gain=[float(x) for x in np.ravel(b["lq"].gain)],
                 lq_mass_weights=dict(b["lq_mass"].params), invariant_points=tmdopt.models.quarter_car.invariant_points(car))
 
 
 def device_plant_of(row):
-    from tmdopt.devices.catalog import DEVICES, device_plant
-    from tmdopt.devices.lq import lq_plant
-
-    if row["plant"] in DEVICES:
-        return device_plant(row["plant"])
+    """The :class:`~tmdopt.models.plant.Plant` of a device-study row (its ``plant`` key)."""
+    fam = tmdopt.models.families.QUARTER_CAR
+    if row["plant"] in fam.devices:
+        return fam.devices[row["plant"]].plant()
     if row["plant"] in ("lq", "lq_mass"):
-        return lq_plant()
-    return tmdopt.models.plant.quarter_car_plant(row["tmd"])
-
+        return fam.active.plant()
+    return fam.plant(1 if row["tmd"] else 0)
 
 
 def fair_baselines(starts, mu=0.2):

@@ -47,7 +47,7 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.systems.h2 import gauss_solve, solve_lyapunov
 
-__all__ = ["NEWTON_STEPS", "SIGN_MAX_ITER", "SIGN_TOL", "care_residual", "lq_gain", "matrix_sign", "solve_care"]
+__all__ = ["NEWTON_STEPS", "SIGN_MAX_ITER", "SIGN_TOL", "care_residual", "lq_gain", "matrix_sign", "output_weighted_gain", "solve_care"]
 
 SIGN_MAX_ITER = 100
 """Iteration cap of the matrix-sign Newton iteration (quadratic convergence: ~10–30 are used)."""
@@ -208,3 +208,15 @@ def care_residual(X, A, B, Q, R, N=None) -> jnp.ndarray:
     N = jnp.zeros(jnp.shape(B)) if N is None else N
     XBN = X @ B + N
     return jnp.linalg.norm(A.T @ X + X @ A - XBN @ _inv(R) @ XBN.T + Q)
+
+
+def output_weighted_gain(A, Bu, C, Du, w) -> jnp.ndarray:
+    """(m, n) LQ gain (``u = −K x``) for the cost ``Σ_i w_i z_i²`` of the outputs ``z = C x + Du u``:
+    ``Q = Cᵀ W C``, ``N = Cᵀ W Du``, ``R = Duᵀ W Du`` (``W = diag(w)``; R must be regular), solved by
+    :func:`lq_gain`.
+
+    Args:
+        A: (n, n). Bu: (n, m) actuator columns. C: (q, n). Du: (q, m) actuator feedthrough. w: (q,) weights >= 0.
+    """
+    CW = C.T * w
+    return lq_gain(A, Bu, CW @ C, (Du.T * w) @ Du, CW @ Du)

@@ -36,16 +36,17 @@ What the optimiser finds on the paper's car (μ = 0.2, ISO C, 20 m/s, H2)
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Mapping, NamedTuple, Sequence
 
 import jax
 import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.models.families import Family, family_of
-from tmdopt.models.plant import check_speed, excitation_of, metrics_dict
+from tmdopt.models.plant import Plant, check_speed, excitation_of, metrics_dict
 from tmdopt.roads.psd import ISO8608, RoadPSD, Sine
-from tmdopt.tuning.plants import undetermined_names
+from tmdopt.tuning.starts import box_start_points
+from tmdopt.tuning.undetermined import undetermined_names
 from tmdopt.tuning.problem import TuningProblem, prepare, solve
 from tmdopt.tuning.solver import SolveResult, SolverOptions
 from tmdopt.tuning.spec import Constraint, canonical_tune, constraint_margins, resolve_bounds
@@ -53,7 +54,7 @@ from tmdopt.tuning.starts import MAX_STARTS
 
 __all__ = [
     "at_bound", "Design", "distinct_optima", "feasible_against", "optimize", "OptimizeResult", "problem_of",
-    "result_of", "Setup", "design_of", "speed_sweep", "status_text",
+    "result_of", "Setup", "design_of", "plant_of", "speed_sweep", "status_text", "tune_plant",
 ]
 
 
@@ -103,7 +104,10 @@ class OptimizeResult(NamedTuple):
             problem, so they are the ones the objective used.
         undetermined: ``{name: (min, max)}`` of the log-scale tuned names that the starts reaching the
             best objective put more than 10 % apart (a flat optimum: the value in ``params`` is one of
-            many equally good; :func:`tmdopt.tuning.plants.undetermined_names`).
+            many equally good; :func:`tmdopt.tuning.undetermined.undetermined_names`).
+        multipliers: ``{str(constraint): Lagrange multiplier}`` of the best start (normalised problem).
+        plant, full_params: the tuned :class:`~tmdopt.models.plant.Plant` and its whole parameter pytree at
+            the best start (for :func:`tmdopt.models.plant.road_transmissibility`, plots).
     """
 
     design: Design
@@ -127,6 +131,9 @@ class OptimizeResult(NamedTuple):
     road: object = None
     speed: float | None = None
     undetermined: dict = {}
+    multipliers: dict = {}
+    plant: Plant | None = None
+    full_params: dict = {}
 
     @property
     def status(self) -> str:
@@ -292,7 +299,7 @@ def optimize(
             ``{name: (lo, hi) | None}`` overriding the defaults per variable (``None``:
             that variable unbounded); see :func:`tmdopt.tuning.spec.resolve_bounds`.
         starts: number of multi-start points (the family's rule; default 64 for the quarter car,
-            32 for the half car), ignored if x0 is given.
+            16 for the half car), ignored if x0 is given.
         seed: shifts the start points.
         x0: optional (S, len(tune)) explicit start designs, SI units.
         tmd: device supplying the fixed values of what is not tuned (default: the family's formula
@@ -401,7 +408,70 @@ def result_of(problem: TuningProblem, setup: Setup, sol) -> OptimizeResult:
         constraints=tuple((c, float(b)) for c, b in zip(problem.constraints, sol.constraint_bounds)),
         starts=starts, tune=tune, solve=sol.solve, rigid_mass=rigid, family=fam.name, road=setup.road,
         speed=setup.speed, undetermined=_undetermined(tune, sol.x, s.f, ok, best, fam.linear),
+        multipliers={str(c): float(m) for c, m in zip(problem.constraints, np.asarray(s.multipliers[best]))},
+        plant=problem.structure.plant,
+        full_params={**{k: float(v) for k, v in problem.data["params"].items()}, **dict(zip(tune, map(float, x)))},
     )
+
+
+def plant_of(design: Design) -> tuple:
+    """``(Plant, params)`` of a :class:`Design` of any family (passive or with its device): the family's own
+    plant and parameter pytree, floats (for :func:`tmdopt.models.plant.road_transmissibility`, plots)."""
+    checks.instance("design", design, Design)
+    fam = family_of(design.car)
+    return fam.plant(0 if design.tmd is None else 1), fam.params(design.car, design.tmd)
+
+
+def tune_plant(plant: Plant, params: Mapping, road=None, *, car=None, tmd=None, tune: Sequence[str], bounds: Mapping,
+               objective=None, constraints="passive", starts: int = 16, seed: int = 0, x0=None,
+               options: SolverOptions | None = None, speed: float | None = None) -> OptimizeResult:
+    """Tune any :class:`~tmdopt.models.plant.Plant` of ``car``'s family (a device, the LQ limit) against the
+    family's passive car on ``road``: the problem of :func:`optimize` (objective normalised by the passive
+    car, "no worse than passive" constraints) for a plant that is not the family's car + TMD.
+
+    Args:
+        plant, params: the plant and its full parameter pytree (SI; the tuned names' values are the
+            first start unless ``x0`` is given); the plant's metrics are the family's vocabulary.
+        road: RoadPSD / Sine / Profile (default ISO 8608 class C at 20 m/s).
+        car: the passive reference car, of any family (default the paper's quarter car). tmd: the
+            family's TMD the plant carries (its tuned values applied to the result's design), or None.
+        tune: tuned names. bounds: ``{name: (lo, hi)}`` for every tuned name (log scale).
+        objective, constraints: as :func:`optimize` (default the family's). starts, seed: the start
+            points (:func:`tmdopt.tuning.starts.box_start_points`, row 0 ``params``). x0: (S, len(tune))
+            explicit starts, SI. options: :class:`SolverOptions` (default the family's).
+        speed: m/s, for a plant with a wheelbase on a Sine or Profile.
+
+    Returns:
+        :class:`OptimizeResult` (``design``: ``car`` and ``tmd`` with the tuned values the family
+        applies; ``plant``, ``full_params``: the tuned plant).
+
+    Raises:
+        ValueError: naming the bad argument.
+    """
+    checks.instance("plant", plant, Plant)
+    checks.instance("params", params, Mapping)
+    fam = family_of(car if car is not None else "quarter_car")
+    car = fam.example() if car is None else car
+    car.check()
+    if tmd is not None:
+        checks.instance("tmd", tmd, fam.tmd_type)
+    road = ISO8608("C", 20.0) if road is None else road
+    tune = tuple(tune)
+    checks.instance("bounds", bounds, Mapping)
+    for v in tune:
+        if bounds.get(v) is None:
+            raise ValueError(f"tune_plant needs bounds for every tuned name, missing {v!r}")
+    bnd = resolve_bounds(dict(bounds), tune, dict(bounds))
+    X0 = box_start_points(starts, tune, bnd, seed, params) if x0 is None else x0
+    check_speed(road, speed)
+    speed = float(road.speed) if isinstance(road, RoadPSD) else (float(speed) if speed is not None and plant.wheelbase else None)
+    constraints = tuple(Constraint(m) for m in fam.constraints) if constraints == "passive" else constraints
+    problem = prepare(plant, {k: float(v) for k, v in params.items()}, road, reference=fam.plant(0),
+                      reference_params=fam.params(car, None), tune=tune,
+                      objective=fam.default_objective if objective is None else objective, constraints=constraints,
+                      bounds=bnd, defaults=bnd, x0=X0, speed=speed)
+    sol = solve(problem, SolverOptions(**fam.solver) if options is None else options)
+    return result_of(problem, Setup(fam, car, tmd, None, False, road, speed), sol)
 
 
 def at_bound(bounds: dict, tune: tuple, x, linear=()) -> tuple:

@@ -1,6 +1,6 @@
-"""The half car's benchmark section (``python -m tmdopt.bench --sections half_car``): exact H2 with the wheelbase
-delay per design against scipy (two Lyapunov solves, one Sylvester, one expm), and the TMD-position tuning
-against multi-start SLSQP from the same starts."""
+"""The benchmark of exact H2 with the wheelbase delay (``python -m tmdopt.bench --sections half_car``, on the
+half car): the H2 of a batch of designs against scipy (two Lyapunov solves, one Sylvester, one expm per
+design), and the TMD-position tuning against multi-start SLSQP from the same starts."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from tmdopt.tuning.optimize import optimize, problem_of
 from tmdopt.models.plant import metric_vector
 from tmdopt.roads.psd import ISO8608
 
-__all__ = ["bench_half_car", "markdown_half_car"]
+__all__ = ["bench_delayed", "markdown_delayed"]
 
 
 def _scipy_variances(ss, tau, W):
@@ -112,7 +112,7 @@ def _tuning_row(starts: int) -> dict:
             "speedup_vs_slsqp": slsqp_s / run}
 
 
-def bench_half_car(repeats: int, log, quick: bool = False) -> dict:
+def bench_delayed(repeats: int, log, quick: bool = False) -> dict:
     """The section's numbers (see the module docstring)."""
     out = {"h2": _h2_rows(200 if quick else 1000, 20 if quick else 100, repeats)}
     log(f"half car H2 with delay: {out['h2']['us_per_design']:.1f} µs/design vs scipy "
@@ -122,7 +122,7 @@ def bench_half_car(repeats: int, log, quick: bool = False) -> dict:
     return out
 
 
-def markdown_half_car(res: dict) -> list:
+def markdown_delayed(res: dict) -> list:
     """The section of benchmarks.md."""
     hc = res.get("half_car")
     if not hc:

@@ -1,12 +1,9 @@
-"""Is the TMD worth its mass on the half car? The other devices and the LQ limit, with pitch and the wheelbase delay.
+"""The half car's other devices, through the one builder, and its LQ limit (:data:`HALF_CAR_DEVICES`,
+:data:`HALF_CAR_RETUNES`, :data:`HALF_CAR_ACTIVE`: the family's :class:`~tmdopt.models.devices.Device`
+descriptions; tuned by :mod:`tmdopt.devices` against the passive half car, exactly, with the wheelbase delay).
 
-The half-car counterpart of :mod:`tmdopt.devices.baselines` (quarter car): the same question, the same
-constrained problem (:func:`tmdopt.tuning.plants.tune_plant` against the passive half car), the same
-units. Every row minimises the seat's RMS acceleration (or the given objective) with front and
-rear SWS and DTL no worse than the passive half car (:data:`~tmdopt.models.families.HALF_CAR`'s ``constraints``),
-exactly (H2 with the delay, :func:`tmdopt.systems.h2.delayed_h2_squared`).
+Rows:
 
-Rows (:data:`HALF_CAR_BASELINES`):
 
 ``retune``
     No TMD; the four suspension values ``ks_front``, ``ks_rear``, ``cb_front``, ``cb_rear`` retuned.
@@ -17,7 +14,7 @@ Rows (:data:`HALF_CAR_BASELINES`):
     A parallel inerter per axle (``b_isd_front``, ``b_isd_rear``, kg, between the body's axle point
     and the wheel) with the four suspension values: six tuned. At b → 0 it is the passive car: with
     ``retune`` in the same call its start 0 is the retune's optimum with b on its lower bound
-    (:data:`~tmdopt.devices.catalog.B_MIN`), so it is never worse than ``retune`` (as the series ISD and the
+    (:data:`~tmdopt.models.devices.B_MIN`), so it is never worse than ``retune`` (as the series ISD and the
     skyhook, started the same way).
 ``isd_series``
     Per axle an inerter ``b_ser`` and a damper ``c_ser`` in series (through a massless builder joint),
@@ -55,47 +52,29 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import NamedTuple
 
 import jax.numpy as jnp
-import numpy as np
 
 from tmdopt.core import checks
-from tmdopt.devices.baselines import parse_names, share_of_limit
-from tmdopt.tuning.optimize import status_text
-from tmdopt.systems.builder import GROUND, Damper, Force, Inerter, Model, StateSpace, replace
-from tmdopt.devices.catalog import B_MIN
-from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_car_metrics, half_car_model, half_car_outputs, half_car_params, half_car_plant
-from tmdopt.models.families import HALF_CAR, HALF_CAR_VARIABLES, half_car_default_bounds, heave_equivalent
-from tmdopt.tuning.optimize import OptimizeResult, feasible_against, optimize
-from tmdopt.tuning.solver import SolverOptions
-from tmdopt.tuning.spec import passive_constraints
-from tmdopt.tuning.plants import PlantResult, tune_plant
-from tmdopt.tuning.starts import box_start_points
-from tmdopt.tuning.spec import Constraint, constraint_margins, parse_constraints, parse_objective
-from tmdopt.models.plant import Plant
-from tmdopt.devices.lq import output_weighted_gain
-from tmdopt.roads.psd import ISO8608, RoadPSD
+from tmdopt.models.devices import B_MIN, Active, Device, Retune
 from tmdopt.models.formulas import paper_tmd
+from tmdopt.models.half_car import (HALF_CAR_METRICS, SUSPENSION, HalfCar, HalfCarTMD, half_car_default_bounds,
+                                    half_car_model, half_car_outputs, half_car_params, heave_equivalent)
+from tmdopt.models.plant import Plant
+from tmdopt.systems.builder import GROUND, Damper, Force, Inerter, Model, StateSpace, replace
+from tmdopt.systems.riccati import output_weighted_gain
 
 __all__ = [
-    "HALF_CAR_BASELINES", "HALF_CAR_BASELINE_DESCRIPTIONS", "HALF_CAR_BASELINE_LABELS", "HALF_CAR_DEVICE_TUNE",
-    "HALF_CAR_LQ_BOUNDS", "HALF_CAR_LQ_VARIABLES", "HalfCarBaseline", "LQ_BODY_CONSTRAINTS", "SUSPENSION", "half_car_baselines",
-    "half_car_baselines_json", "half_car_device_bounds", "half_car_device_model", "half_car_device_params", "half_car_device_plant",
-    "half_car_lq_closed_loop", "half_car_lq_gain", "half_car_lq_params", "parse_half_car_baselines",
+    "HALF_CAR_ACTIVE", "HALF_CAR_DEVICES", "HALF_CAR_DEVICE_TUNE", "HALF_CAR_LQ_BOUNDS", "HALF_CAR_LQ_VARIABLES",
+    "HALF_CAR_RETUNES", "half_car_device_bounds", "half_car_device_model", "half_car_device_params",
+    "half_car_device_plant", "half_car_lq_closed_loop", "half_car_lq_gain", "half_car_lq_params",
     "half_car_without_joint_positions",
 ]
 
-HALF_CAR_BASELINES = ("retune", "tmd_retune", "isd", "isd_series", "tmdi", "skyhook", "lq", "lq_mass")
-"""Names of the half car's baselines, in report order."""
-
-SUSPENSION = ("ks_front", "ks_rear", "cb_front", "cb_rear")
-"""The half car's suspension values (N/m, N/m, N·s/m, N·s/m)."""
-
-HALF_CAR_DEVICE_TUNE = {"retune": SUSPENSION, "isd": SUSPENSION + ("b_isd_front", "b_isd_rear"),
+HALF_CAR_DEVICE_TUNE = {"isd": SUSPENSION + ("b_isd_front", "b_isd_rear"),
                         "isd_series": SUSPENSION + ("b_ser_front", "b_ser_rear", "c_ser_front", "c_ser_rear"),
                         "tmdi": ("k_tmd", "c_tmd", "b_tmdi"), "skyhook": SUSPENSION + ("c_sky_front", "c_sky_rear")}
-"""Tuned parameters of each passive half-car device (``retune``: the suspension alone)."""
+"""Tuned parameters of each passive half-car device."""
 
 HALF_CAR_LQ_VARIABLES = ("q_pitch", "q_sws_front", "q_sws_rear", "q_dtl_front", "q_dtl_rear")
 """The tuned LQ weights (dimensionless, relative to (seat_acc / passive seat_acc)²)."""
@@ -103,10 +82,10 @@ HALF_CAR_LQ_VARIABLES = ("q_pitch", "q_sws_front", "q_sws_rear", "q_dtl_front", 
 HALF_CAR_LQ_BOUNDS = {"q_pitch": (1e-4, 1e4), **{q: (1e-6, 1e6) for q in HALF_CAR_LQ_VARIABLES[1:]}}
 """Box bounds of the LQ weights; the pitch weight keeps the control weight R regular."""
 
-HALF_CAR_BASELINE_LABELS = {"retune": "susp. retune", "tmd_retune": "TMD+retune", "isd": "ISD", "isd_series": "ISD series",
+_LABELS = {"retune": "susp. retune", "tmd_retune": "TMD+retune", "isd": "ISD", "isd_series": "ISD series",
                             "tmdi": "TMDI", "skyhook": "skyhook",
                             "lq": "LQ limit", "lq_mass": "LQ, +m_TMD"}
-HALF_CAR_BASELINE_DESCRIPTIONS = {
+_DESCRIPTIONS = {
     "retune": "no TMD; ks_front, ks_rear, cb_front, cb_rear retuned for the same objective under the same constraints",
     "tmd_retune": "TMD (k, c, position) and the four suspension values tuned together",
     "isd": "an inerter in parallel with each axle's spring and damper (b_isd_front, b_isd_rear and the suspension tuned)",
@@ -118,10 +97,6 @@ HALF_CAR_BASELINE_DESCRIPTIONS = {
     "lq": "LQ limit: an actuator per axle, full-state feedback (no road preview), five LQ weights tuned",
     "lq_mass": "LQ limit on the car with the TMD mass added at the CG (mb + m_TMD), passive car's SWS/DTL bounds",
 }
-
-LQ_BODY_CONSTRAINTS = (Constraint("acc"), Constraint("pitch_acc"))
-"""The LQ rows' constraints beyond the TMD problem's: CG heave and pitch acceleration no worse than
-passive (without them the seat-acceleration optimum pivots the body about the seat)."""
 
 _LQ_REFS = ("lq_ref_seat_acc", "lq_ref_pitch_acc", "lq_ref_sws_front", "lq_ref_sws_rear", "lq_ref_dtl_front", "lq_ref_dtl_rear")
 _DEVICES = ("retune", "isd", "isd_series", "tmdi", "skyhook", "lq")
@@ -282,7 +257,7 @@ def half_car_lq_params(car: HalfCar, reference: dict, **weights) -> dict:
 def half_car_device_bounds(name: str, car: HalfCar, m_tmd: float | None = None) -> dict:
     """Box bounds of the tuned names: suspension ¼–4× the car's values, k_tmd and c_tmd as
     :func:`~tmdopt.models.families.half_car_default_bounds` for a TMD of ``m_tmd`` kg (default 10 % of
-    mb); inertances [:data:`~tmdopt.devices.catalog.B_MIN`, 5 mb] kg (the series inerters [0.1, 5 mb] kg, as the
+    mb); inertances [:data:`~tmdopt.models.devices.B_MIN`, 5 mb] kg (the series inerters [0.1, 5 mb] kg, as the
     quarter car's); skyhook and series dampers [1e-3, 20] × the axle's critical damping
     2 sqrt(K_s · mb/2) N·s/m; LQ weights :data:`HALF_CAR_LQ_BOUNDS`."""
     _check_name(name)
@@ -302,158 +277,29 @@ def half_car_device_bounds(name: str, car: HalfCar, m_tmd: float | None = None) 
     return {v: d[v] for v in HALF_CAR_DEVICE_TUNE[name]}
 
 
-def parse_half_car_baselines(text) -> tuple:
-    """``"retune,lq"``, ``"all"``, ``"none"`` or a sequence -> names in :data:`HALF_CAR_BASELINES` order."""
-    return parse_names(text, HALF_CAR_BASELINES, "baselines (half car)")
+def _lq_gain(full_params) -> jnp.ndarray:
+    plant = half_car_device_plant("lq")
+    return half_car_lq_gain(plant.model.state_space(full_params, plant.outputs), full_params)
 
 
-class HalfCarBaseline(NamedTuple):
-    """One half-car baseline.
-
-    Attributes:
-        name: one of :data:`HALF_CAR_BASELINES`. label: short column title. description: one sentence.
-        metrics: RMS metrics ``{name: float}`` (:data:`~tmdopt.models.half_car.HALF_CAR_METRICS`; stroke only with a TMD).
-        params: the tuned values (SI; for ``lq``/``lq_mass`` the weights).
-        feasible: meets the TMD problem's absolute constraints (1e-6 relative).
-        margin: ``{str(constraint): metric / bound - 1}``.
-        share: share of the LQ limit's improvement of the seat acceleration
-            (:func:`tmdopt.devices.baselines.share_of_limit`; NaN without the ``lq`` row).
-        result: the :class:`~tmdopt.tuning.plants.PlantResult` or :class:`~tmdopt.tuning.optimize.OptimizeResult`.
-        gain: the LQ rows' (2, n) state-feedback gain, N per state unit (None otherwise).
-    """
-
-    name: str
-    label: str
-    description: str
-    metrics: dict
-    params: dict
-    feasible: bool
-    margin: dict
-    share: float = math.nan
-    result: object = None
-    gain: object = None
+def _lq_params(car: HalfCar, reference: dict) -> dict:
+    return half_car_lq_params(car, reference)
 
 
-def _tune_device(name, car, road, objective, constraints, starts, seed, passive_ref, tmd, retune) -> PlantResult:
-    """Tune one passive device; with the retune's result, start 0 is the retune's suspension with the
-    device switched off (every device value on its lower bound), so the device contains the retune."""
-    plant = half_car_device_plant(name)
-    tmd = tmd if name == "tmdi" else None
-    tune = HALF_CAR_DEVICE_TUNE[name]
-    bounds = half_car_device_bounds(name, car, None if tmd is None else tmd.m)
-    params = half_car_device_params(name, car, tmd)
-    first = params
-    if retune is not None and name != "tmdi":
-        first = {**params, **{k: bounds[k][0] for k in tune}, **retune.params}
-    X0 = box_start_points(starts, tune, bounds, seed, first)
-    return tune_plant(plant, params, road, reference=passive_ref, tune=tune, bounds=bounds, objective=objective,
-                      constraints=constraints, x0=X0, options=SolverOptions(**HALF_CAR.solver))
+HALF_CAR_DEVICES = {
+    name: Device(name, _LABELS[name], _DESCRIPTIONS[name], HALF_CAR_DEVICE_TUNE[name],
+                 plant=functools.partial(half_car_device_plant, name),
+                 params=lambda car, tmd, name=name: half_car_device_params(name, car, tmd),
+                 bounds=lambda car, m_tmd, name=name: half_car_device_bounds(name, car, m_tmd),
+                 with_tmd=name == "tmdi", start_from=None if name == "tmdi" else "retune")
+    for name in ("isd", "isd_series", "tmdi", "skyhook")}
+"""The half car's devices (:class:`~tmdopt.models.devices.Device`), in report order."""
 
+HALF_CAR_RETUNES = {"retune": Retune("retune", _LABELS["retune"], _DESCRIPTIONS["retune"], SUSPENSION)}
+"""The half car's passive retune: the four suspension values."""
 
-def _lq(car, road, constraints, starts, seed, passive_ref) -> PlantResult:
-    passive = half_car_metrics(car, road)
-    params = half_car_lq_params(car, passive)
-    return tune_plant(half_car_device_plant("lq"), params, road, reference=passive_ref, tune=HALF_CAR_LQ_VARIABLES,
-                      bounds=HALF_CAR_LQ_BOUNDS, objective="seat_acc", constraints=constraints, starts=starts, seed=seed,
-                      options=SolverOptions(**HALF_CAR.solver))
-
-
-def _check_args(mu, car, road, objective, constraints, result):
-    checks.positive("mu", mu, scalar=True)
-    car = HalfCar.example() if car is None else car
-    checks.instance("car", car, HalfCar)
-    car.check()
-    road = ISO8608("C", 20.0) if road is None else road
-    if not isinstance(road, RoadPSD) or float(np.asarray(road.waviness)) != 2.0:
-        raise ValueError(f"road must be a waviness-2 RoadPSD for the half-car baselines, got {road!r}"[:300])
-    road.check()
-    weights = {k: float(v) for k, v in zip(HALF_CAR_METRICS, parse_objective(objective, HALF_CAR_METRICS)) if v > 0}
-    if "stroke" in weights:
-        raise ValueError(f"objective: the half-car baselines have no TMD stroke (a passive car has none), got {objective!r}")
-    parse_constraints(constraints, HALF_CAR_METRICS)
-    if result is not None and not isinstance(result, OptimizeResult):
-        raise ValueError(f"result must be an OptimizeResult (from tmdopt.optimize), got {type(result).__name__}")
-    return car, road, weights
-
-
-def half_car_baselines(mu: float = 0.1, car: HalfCar | None = None, road=None, *, which=HALF_CAR_BASELINES,
-                       objective="seat_acc", constraints=passive_constraints(HALF_CAR), starts: int = 16, seed: int = 0,
-                       result: OptimizeResult | None = None) -> dict:
-    """The half car's baselines for a TMD of mass ratio ``mu`` under the TMD problem's constraints.
-
-    Args:
-        mu: TMD mass / body mass (> 0; sets ``tmd_retune`` and ``lq_mass``). car: :class:`~tmdopt.models.half_car.HalfCar`
-            (default the example). road: a waviness-2 RoadPSD (default ISO 8608 class C at 20 m/s).
-        which: names (:func:`parse_half_car_baselines` accepts text).
-        objective: as :func:`~tmdopt.optimize` (no stroke); the ``lq`` rows
-            always minimise the seat acceleration ``seat_acc``. constraints: the TMD problem's.
-        starts, seed: multi-starts of each tuning.
-        result: the TMD's :class:`~tmdopt.tuning.optimize.OptimizeResult` if already solved (its absolute
-            constraint bounds are reused); otherwise it is solved here (k, c, s tuned).
-
-    Returns:
-        ``{name: HalfCarBaseline}`` in :data:`HALF_CAR_BASELINES` order; ``share`` filled in when ``lq``
-        is among them and the objective is ``seat_acc``.
-
-    Raises:
-        ValueError: naming the bad argument.
-    """
-    which = parse_half_car_baselines(which)
-    car, road, weights = _check_args(mu, car, road, objective, constraints, result)
-    checks.integer("starts", starts, 1)
-    if result is None:
-        result = optimize(mu, car, road, objective=objective, constraints=constraints, starts=starts, seed=seed)
-    passive_ref = (half_car_plant(0), half_car_params(car))
-    cons = tuple(c for c, _ in result.constraints)
-    out = {}
-    for name in which:
-        gain = None
-        if name == "tmd_retune":
-            r = optimize(mu, car, road, tune=HALF_CAR_VARIABLES, objective=objective, constraints=cons,
-                                  starts=starts, seed=seed)
-            metrics, params = dict(r.design.metrics), dict(r.params)
-        elif name in ("lq", "lq_mass"):
-            if set(weights) != {"seat_acc"}:
-                continue
-            c, cs = car, cons + LQ_BODY_CONSTRAINTS
-            if name == "lq_mass":
-                c = car._replace(mb=float(car.mb) * (1.0 + float(mu)))
-                cs = tuple(Constraint(k.metric, bound) for k, bound in result.constraints) + tuple(
-                    Constraint(k.metric, result.passive.metrics[k.metric]) for k in LQ_BODY_CONSTRAINTS)
-            r = _lq(c, road, cs, min(starts, 8), seed, (half_car_plant(0), half_car_params(c)))
-            metrics, params = {k: r.metrics[k] for k in HALF_CAR_METRICS[:7]}, dict(r.params)
-            plant = half_car_device_plant("lq")
-            gain = np.asarray(half_car_lq_gain(plant.model.state_space(r.full_params, plant.outputs), r.full_params))
-        else:
-            r = _tune_device(name, car, road, objective, cons, starts, seed, passive_ref, result.design.tmd,
-                             out["retune"].result if "retune" in out else None)
-            metrics, params = {k: r.metrics[k] for k in HALF_CAR_METRICS[:8 if name == "tmdi" else 7]}, dict(r.params)
-        ok, g = feasible_against(metrics, result.constraints)
-        out[name] = HalfCarBaseline(name, HALF_CAR_BASELINE_LABELS[name], HALF_CAR_BASELINE_DESCRIPTIONS[name], metrics,
-                                    params, ok, g, result=r, gain=gain)
-    if "lq" in out:  # only for the seat_acc objective
-        p, lim = result.passive.metrics["seat_acc"], out["lq"].metrics["seat_acc"]
-        out = {k: b._replace(share=share_of_limit(p, b.metrics["seat_acc"], lim)) for k, b in out.items()}
-    return out
-
-
-def half_car_baselines_json(bases: dict) -> dict:
-    """JSON of :func:`tmdopt.devices.half_car.half_car_baselines`: per row its label, description,
-    feasibility, margins, tuned values, metrics and share of the LQ limit's improvement (null without it)."""
-    if not isinstance(bases, dict) or not all(isinstance(b, HalfCarBaseline) for b in bases.values()):
-        raise ValueError(f"bases must be the dict of HalfCarBaseline from half_car_baselines, got {bases!r}"[:300])
-    out = {}
-    for name, b in bases.items():
-        r = b.result
-        j = {"label": b.label, "description": b.description, "feasible": bool(b.feasible), "margin": b.margin,
-             "params": b.params, "metrics": {f"{k}_rms": float(v) for k, v in b.metrics.items()},
-             "share_of_lq_improvement": None if math.isnan(b.share) else b.share}
-        if hasattr(r, "at_bound"):
-            j.update(status=status_text(r.feasible, r.converged), at_bound=list(r.at_bound),
-                     undetermined={k: [lo, hi] for k, (lo, hi) in getattr(r, "undetermined", {}).items()})
-        else:
-            j["status"] = r.status
-        if b.gain is not None:
-            j["gain"] = np.asarray(b.gain).tolist()
-        out[name] = j
-    return out
+HALF_CAR_ACTIVE = Active(plant=functools.partial(half_car_device_plant, "lq"), variables=HALF_CAR_LQ_VARIABLES,
+                         bounds=HALF_CAR_LQ_BOUNDS, params=_lq_params, objective="seat_acc", gain=_lq_gain,
+                         description=_DESCRIPTIONS["lq"], body_constraints=("acc", "pitch_acc"))
+"""The half car's LQ limit: an actuator per axle; its rows also keep the CG heave and pitch acceleration
+no worse than passive (minimising the seat acceleration alone, the optimum pivots the body about the seat)."""
