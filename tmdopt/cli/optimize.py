@@ -17,11 +17,12 @@ from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json
 from tmdopt.devices.baselines import baseline_names, baselines, check_baseline_road, parse_baselines, share_of_limit, \
     without_stroke
 from tmdopt.files.vehicles import vehicle_car, vehicle_json, vehicle_text
-from tmdopt.models.families import FAMILIES, family_of
+from tmdopt.models.families import DEFAULT_FAMILY, FAMILIES, family_of
 from tmdopt.models.plant import road_transmissibility
 from tmdopt.reports.report import (SCHEMA, baselines_json, design_json, plot_ride_diagram, plot_transmissibility,
                                    result_json, table, tmd_ratios, undetermined_text)
 from tmdopt.roads.measured import time_profile
+from tmdopt.roads.psd import RoadPSD
 from tmdopt.tuning.optimize import optimize, plant_of, problem_of
 from tmdopt.tuning.problem import profile_step_limit
 from tmdopt.tuning.solver import SolverOptions
@@ -49,7 +50,7 @@ def parser() -> argparse.ArgumentParser:
     add_vehicle_options(ap)
     ap.add_argument("--mu", type=float, default=None, help="TMD mass ratio m_TMD/M_b (default the family's: 0.2, half "
                     "car 0.1)")
-    ap.add_argument("--model", choices=tuple(FAMILIES), default="quarter_car",
+    ap.add_argument("--model", choices=tuple(FAMILIES), default=DEFAULT_FAMILY,
                     help="vehicle family: quarter_car (default) or half_car (body pitch, rear road delayed by the "
                     "wheelbase, the TMD's position tuned; the vehicle's [half_car], else tmdopt.HalfCar.example())")
     ap.add_argument("--tune", default=None, help="comma list of the family's variables (quarter car: from "
@@ -78,8 +79,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--plot", default=None, metavar="PATH", help="write a PNG of the transmissibilities |H(f)| road -> "
                     "the family's outputs (quarter car: body acceleration, SWS, DTL, with its invariant points marked) "
                     "of every column")
-    ap.add_argument("--ride-plot", default=None, metavar="PATH", help="write a PNG ride diagram (acc vs SWS, colour DTL) "
-                    "of every column (quarter car)")
+    ap.add_argument("--ride-plot", default=None, metavar="PATH", help="write a PNG ride diagram of every column: the "
+                    "family's objective against its first constraint, colour its last (quarter car: acc vs SWS, colour DTL)")
     ap.add_argument("--baselines", default=None,
                     help="fair baselines (extra columns and JSON 'baselines'), a comma list of the family's: rigid (the "
                     "TMD mass added rigidly to the body; free; quarter car), ks, ks_cb (quarter car: the passive car "
@@ -214,7 +215,7 @@ def _td_step_limit(args, car, constraints, road) -> float:
 def parse_objective_names(text, metrics=None) -> list:
     """Metric names with a positive weight in an objective text (of the vocabulary ``metrics``, default the
     quarter car's)."""
-    metrics = family_of("quarter_car").metrics if metrics is None else metrics
+    metrics = family_of(None).metrics if metrics is None else metrics
     w = parse_objective(text, metrics)
     return [m for m, v in zip(metrics, w) if v > 0]
 
@@ -463,7 +464,10 @@ def _body(args) -> int:
     if args.plot:
         _plot(args.plot, s, designs, names, a["road"])
     if args.ride_plot:
-        plot_ride_diagram(args.ride_plot, [(n, d.metrics) for d, n in zip(designs, names)], s["r"].passive.metrics)
+        x, y, c = fam.constraints[0], fam.default_objective, fam.constraints[-1]
+        labels = tuple(fam.label(m)[3] for m in (x, y, c))
+        plot_ride_diagram(args.ride_plot, [(n, d.metrics) for d, n in zip(designs, names)], s["r"].passive.metrics,
+                          x, y, c, labels)
     return 0
 
 
@@ -471,8 +475,8 @@ def _plot(path: str, s: dict, designs: list, names: list, road) -> None:
     f = np.logspace(np.log10(0.3), np.log10(40.0), 400)
     plants = {b.label: (b.plant, b.plant_params) for b in s["baselines"].values()}
     curves = []
+    speed = float(road.speed) if isinstance(road, RoadPSD) else None
     for d, n in zip(designs, names):
         plant, params = plants.get(n) or plant_of(d)
-        speed = float(road.speed) if plant.wheelbase else None
-        curves.append((n, plant, road_transmissibility(plant, params, f, speed)))
-    plot_transmissibility(path, curves, s["car"], f)
+        curves.append((n, plant, road_transmissibility(plant, params, f, speed if plant.wheelbase else None)))
+    plot_transmissibility(path, curves, s["car"], f, speed if s["r"].delay else None)

@@ -113,7 +113,7 @@ class Baseline(NamedTuple):
 def parse_baselines(text, car=None) -> tuple:
     """``"rigid,ks"``, ``"all"``, ``"none"`` or a sequence -> names of ``car``'s family (default the quarter
     car) in report order."""
-    fam = family_of(car if car is not None else "quarter_car")
+    fam = family_of(car)
     return parse_names(text, baseline_names(fam))
 
 
@@ -157,7 +157,7 @@ def share_of_limit(passive: float, value: float, limit: float) -> float:
 def without_stroke(objective, car=None) -> dict:
     """The objective weights without the TMD stroke (a passive car has none); the family's default
     objective (``car``'s, default the quarter car's) if nothing is left."""
-    fam = family_of(car if car is not None else "quarter_car")
+    fam = family_of(car)
     w = {k: float(v) for k, v in zip(fam.metrics, parse_objective(objective, fam.metrics)) if v > 0 and k != "stroke"}
     return w or {fam.default_objective: 1.0}
 
@@ -203,7 +203,7 @@ def baselines(mu: float | None = None, car=None, road=None, *, which="all", obje
     Raises:
         ValueError: naming the bad argument.
     """
-    fam = family_of(car if car is not None else (result.design.car if isinstance(result, OptimizeResult) else "quarter_car"))
+    fam = family_of(car if car is not None else (result.design.car if isinstance(result, OptimizeResult) else None))
     car = fam.example() if car is None else car
     checks.instance("car", car, fam.car_type)
     mu = fam.default_mu if mu is None else mu

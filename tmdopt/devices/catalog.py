@@ -63,7 +63,7 @@ def tune_device(name: str, car=None, road=None, *, mu: float | None = None, tmd=
     Raises:
         ValueError: naming the bad argument.
     """
-    fam = family_of(car if car is not None else "quarter_car")
+    fam = family_of(car)
     car = fam.example() if car is None else car
     checks.instance("car", car, fam.car_type)
     car.check()

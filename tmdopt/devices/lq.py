@@ -73,7 +73,7 @@ def lq_limit(car=None, road=None, *, constraints="passive", starts: int = 8, see
     Raises:
         ValueError: naming the bad argument (e.g. a road that is not a waviness-2 RoadPSD).
     """
-    fam, act = _active(car if car is not None else "quarter_car")
+    fam, act = _active(car)
     car = fam.example() if car is None else car
     checks.instance("car", car, fam.car_type)
     car.check()

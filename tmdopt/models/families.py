@@ -37,7 +37,7 @@ from tmdopt.models.quarter_car_devices import QUARTER_CAR_ACTIVE, QUARTER_CAR_DE
 from tmdopt.models.quarter_car import TMD, QuarterCar, invariant_points, quarter_car_default_bounds, quarter_car_params
 
 __all__ = [
-    "FAMILIES", "Family", "HALF_CAR", "HALF_CAR_VARIABLES", "QUARTER_CAR", "QUARTER_CAR_VARIABLES", "family_of",
+    "DEFAULT_FAMILY", "FAMILIES", "Family", "HALF_CAR", "HALF_CAR_VARIABLES", "QUARTER_CAR", "QUARTER_CAR_VARIABLES", "family_of",
     "half_car_default_bounds", "half_car_start_points", "heave_equivalent", "quarter_car_default_bounds",
     "quarter_car_start_points", "register",
 ]
@@ -150,14 +150,21 @@ def register(family: Family) -> Family:
     return family
 
 
+DEFAULT_FAMILY = "quarter_car"
+"""The family of a call that names no car: the paper's quarter car."""
+
+
 def family_of(car) -> Family:
-    """The family of ``car`` (an instance of a registered family's car type), or of a family name.
+    """The family of ``car`` (an instance of a registered family's car type), of a family name, or for
+    ``None`` the default family (:data:`DEFAULT_FAMILY`, the paper's quarter car).
 
     Raises:
         ValueError: ``car`` is of no registered family.
     """
     if isinstance(car, Family):
         return car
+    if car is None:
+        car = DEFAULT_FAMILY
     if isinstance(car, str):
         if car not in FAMILIES:
             raise ValueError(f"model must be one of {', '.join(FAMILIES)}, got {car!r}")

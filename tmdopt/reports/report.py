@@ -228,15 +228,17 @@ def plot_designs(path: str, designs: list, names: list) -> None:
 
 
 
-def plot_transmissibility(path: str, curves: list, car, f) -> None:
+def plot_transmissibility(path: str, curves: list, car, f, speed: float | None = None) -> None:
     """|H(f)| per unit road displacement of the family's plotted metrics for each design, log axes, with
     the family's marked points (the quarter car's invariant points,
-    :func:`tmdopt.models.quarter_car.invariant_points`).
+    :func:`tmdopt.models.quarter_car.invariant_points`); for a car with a wheelbase at ``speed``, dotted
+    lines where the wheelbase filters out heave (the rear input in anti-phase, ``f = (k − ½) / τ``).
 
     Args:
         path: PNG path (written atomically). curves: ``[(name, plant, H)]`` with H (nf, outputs) complex in
             the plant's ``names`` order (:func:`tmdopt.models.plant.road_transmissibility`).
         car: the car (its family picks the panels, :attr:`~tmdopt.models.families.Family.plotted`). f: (nf,) Hz.
+        speed: m/s, for a car with a wheelbase (the curves' speed).
     """
     import matplotlib
 
@@ -246,8 +248,9 @@ def plot_transmissibility(path: str, curves: list, car, f) -> None:
     fam = family_of(car)
     panels = fam.plotted or tuple((m, m) for m in fam.metrics[:3])
     marks = fam.plot_marks(car) if fam.plot_marks is not None else {}
-    fig, axes = plt.subplots(1, len(panels), figsize=(11.0 / 3 * len(panels), 3.4), squeeze=False)
-    axes = axes[0]
+    grid = (2, 2) if len(panels) == 4 else (1, len(panels))
+    fig, axes = plt.subplots(*grid, figsize=(9.0, 6.5) if grid == (2, 2) else (11.0 / 3 * len(panels), 3.4), squeeze=False)
+    axes = axes.ravel()
     for name, plant, H in curves:
         for (m, _), ax in zip(panels, axes):
             if m in plant.names:
@@ -257,6 +260,15 @@ def plot_transmissibility(path: str, curves: list, car, f) -> None:
             fi, v = marks[m]
             ax.plot([fi], [v], "ko", ms=6, mfc="none", label="invariant point")
             ax.annotate(f"{fi:.2f} Hz", (fi, v), textcoords="offset points", xytext=(5, 8), fontsize=7)
+    plant = fam.plant(0)
+    if speed is not None and plant.wheelbase:
+        tau = float(plant.tau(fam.params(car, None), float(speed)))
+        for ax in axes:
+            for k in range(1, 8):
+                if f[0] < (k - 0.5) / tau < f[-1]:
+                    ax.axvline((k - 0.5) / tau, color="0.35", lw=0.8, ls=":")
+        fig.suptitle(f"at {speed:g} m/s (dotted: f = (k - 1/2) / tau, tau = {1e3 * tau:.0f} ms: heave filtered out by "
+                     "the wheelbase)", fontsize=9)
     for ax, (_, t) in zip(axes, panels):
         ax.set(xlabel="frequency (Hz)", title=t)
         ax.title.set_fontsize(8)
@@ -267,11 +279,14 @@ def plot_transmissibility(path: str, curves: list, car, f) -> None:
     plt.close(fig)
 
 
-def plot_ride_diagram(path: str, rows: list, passive: dict) -> None:
-    """Ride diagram: body acceleration vs SWS (marker colour: DTL), every design relative to passive.
+def plot_ride_diagram(path: str, rows: list, passive: dict, x: str = "sws", y: str = "acc", c: str = "dtl",
+                      labels=("SWS", "body acceleration", "DTL")) -> None:
+    """Ride diagram: one metric against another (marker colour: a third), every design relative to passive
+    (default the quarter car's body acceleration against SWS, colour DTL).
 
     Args:
-        path: PNG path. rows: ``[(name, metrics {"acc", "sws", "dtl"})]``. passive: the passive metrics.
+        path: PNG path. rows: ``[(name, metrics)]``. passive: the passive metrics.
+        x, y, c: the metrics on the axes and in colour. labels: their names in the axis titles.
     """
     import matplotlib
 
@@ -279,16 +294,16 @@ def plot_ride_diagram(path: str, rows: list, passive: dict) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    x = [100 * m["sws"] / passive["sws"] for _, m in rows]
-    y = [100 * m["acc"] / passive["acc"] for _, m in rows]
-    c = [100 * m["dtl"] / passive["dtl"] for _, m in rows]
-    sc = ax.scatter(x, y, c=c, cmap="viridis", s=40, edgecolors="k", linewidths=0.5)
-    for (name, _), xi, yi in zip(rows, x, y):
+    xs = [100 * m[x] / passive[x] for _, m in rows]
+    ys = [100 * m[y] / passive[y] for _, m in rows]
+    cs = [100 * m[c] / passive[c] for _, m in rows]
+    sc = ax.scatter(xs, ys, c=cs, cmap="viridis", s=40, edgecolors="k", linewidths=0.5)
+    for (name, _), xi, yi in zip(rows, xs, ys):
         ax.annotate(name, (xi, yi), textcoords="offset points", xytext=(4, 3), fontsize=7)
     ax.axvline(100, color="gray", lw=0.5, ls="--")
     ax.axhline(100, color="gray", lw=0.5, ls="--")
-    ax.set(xlabel="SWS RMS (% of passive)", ylabel="body acceleration RMS (% of passive)",
-           title="ride diagram (colour: DTL RMS, % of passive)")
+    ax.set(xlabel=f"{labels[0]} RMS (% of passive)", ylabel=f"{labels[1]} RMS (% of passive)",
+           title=f"ride diagram (colour: {labels[2]} RMS, % of passive)")
     fig.colorbar(sc, ax=ax)
     ax.grid(True, lw=0.3)
     fig.tight_layout()

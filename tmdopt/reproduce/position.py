@@ -10,16 +10,19 @@ from __future__ import annotations
 import math
 import os
 
-from tmdopt.core.fileio import write_csv, write_json, write_text
+import numpy as np
+
+from tmdopt.core.fileio import save_figure, write_csv, write_json, write_text
 from tmdopt.models.half_car import HALF_CAR_METRICS, HalfCar
 from tmdopt.devices import baselines as fair
 from tmdopt.devices.baselines import share_of_limit
-from tmdopt.reproduce.position_plots import plot_speed_sweep, plot_transmissibility
 from tmdopt.tuning.optimize import feasible_against, optimize, speed_sweep
-from tmdopt.reports.report import SCHEMA, baselines_json, undetermined_text
+from tmdopt.models.plant import road_transmissibility
+from tmdopt.reports.report import SCHEMA, baselines_json, plot_transmissibility, undetermined_text
+from tmdopt.tuning.optimize import Design, plant_of
 from tmdopt.roads.psd import ISO8608
 
-__all__ = ["HALF_CAR_SPEEDS", "compute_half_car", "half_car_report_text", "write_half_car_report"]
+__all__ = ["HALF_CAR_SPEEDS", "compute_half_car", "half_car_report_text", "plot_speed_sweep", "write_half_car_report"]
 
 HALF_CAR_SPEEDS = (5.0, 8.0, 10.0, 13.0, 16.0, 20.0, 25.0, 30.0)
 """Speeds of the report's sweep, m/s."""
@@ -182,10 +185,13 @@ def write_half_car_report(out: str, d: dict | None = None, figures: bool = True)
     m = d["main"]
     files = []
     if figures:
-        plot_transmissibility(os.path.join(out, figs["transmissibility"]),
-                              [("passive", d["car"], ()), ("formula at CG", d["car"], (m.formula.tmd,)),
-                               ("tuned k, c at CG", d["car"], (d["at_cg"].design.tmd,)),
-                               ("tuned k, c, s", m.design.car, (m.design.tmd,))], 20.0)
+        f = np.logspace(math.log10(0.3), math.log10(30.0), 600)
+        curves = []
+        for label, car, tmd in (("passive", d["car"], None), ("formula at CG", d["car"], m.formula.tmd),
+                                ("tuned k, c at CG", d["car"], d["at_cg"].design.tmd), ("tuned k, c, s", m.design.car, m.design.tmd)):
+            plant, params = plant_of(Design(car, tmd, {}))
+            curves.append((label, plant, road_transmissibility(plant, params, f, 20.0)))
+        plot_transmissibility(os.path.join(out, figs["transmissibility"]), curves, d["car"], f, 20.0)
         plot_speed_sweep(os.path.join(out, figs["speed_sweep"]), d["sweep"])
         files += list(figs.values())
     rows = [_row(r) for r in d["sweep"]]
@@ -197,3 +203,30 @@ def write_half_car_report(out: str, d: dict | None = None, figures: bool = True)
         "speed_sweep": rows, "baselines": baselines_json(d.get("baselines") or {}, m.constraints)})
     write_text(os.path.join(out, "HALF_CAR.md"), half_car_report_text(d, figs))
     return files + ["half_car_speed_sweep.csv", "half_car.json", "HALF_CAR.md"]
+
+
+def plot_speed_sweep(path: str, results) -> None:
+    """Best TMD position, frequency and seat-acceleration gain against speed (:func:`tmdopt.tuning.optimize.speed_sweep`)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    v = np.array([r.speed for r in results])
+    s = np.array([r.design.tmd.s for r in results])
+    ft = np.array([math.sqrt(r.design.tmd.k / r.design.tmd.m) / (2 * math.pi) for r in results])
+    gain = np.array([100 * (1 - r.design.metrics["seat_acc"] / r.passive.metrics["seat_acc"]) for r in results])
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.4))
+    car = results[0].design.car
+    axes[0].plot(v, s, "o-")
+    axes[0].axhline(car.a, color="0.5", ls="--", lw=0.8)
+    axes[0].axhline(-car.b, color="0.5", ls="--", lw=0.8)
+    axes[0].set(xlabel="speed (m/s)", ylabel="TMD position s (m, + forward)", title="where the TMD goes")
+    axes[1].plot(v, ft, "o-")
+    axes[1].set(xlabel="speed (m/s)", ylabel="TMD frequency (Hz)", title="its tuning")
+    axes[2].plot(v, gain, "o-")
+    axes[2].set(xlabel="speed (m/s)", ylabel="seat acc. reduction (%)", title="what it buys")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=90)
+    plt.close(fig)

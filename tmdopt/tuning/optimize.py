@@ -42,7 +42,7 @@ import jax
 import numpy as np
 
 from tmdopt.core import checks
-from tmdopt.models.families import Family, family_of
+from tmdopt.models.families import DEFAULT_FAMILY, Family, family_of
 from tmdopt.models.plant import Plant, check_speed, excitation_of, metrics_dict
 from tmdopt.roads.psd import ISO8608, RoadPSD, Sine
 from tmdopt.tuning.starts import box_start_points
@@ -127,7 +127,7 @@ class OptimizeResult(NamedTuple):
     tune: tuple
     solve: SolveResult
     rigid_mass: Design | None = None
-    family: str = "quarter_car"
+    family: str = DEFAULT_FAMILY
     road: object = None
     speed: float | None = None
     undetermined: dict = {}
@@ -187,7 +187,7 @@ def problem_of(mu: float | None = None, car=None, road=None, *, tune=None, objec
     Returns:
         ``(TuningProblem, Setup)``.
     """
-    fam = family_of(family if family is not None else (car if car is not None else "quarter_car"))
+    fam = family_of(family if family is not None else car)
     car = fam.example() if car is None else car
     mu = fam.default_mu if mu is None else mu
     checks.instance("car", car, fam.car_type)
@@ -450,7 +450,7 @@ def tune_plant(plant: Plant, params: Mapping, road=None, *, car=None, tmd=None, 
     """
     checks.instance("plant", plant, Plant)
     checks.instance("params", params, Mapping)
-    fam = family_of(car if car is not None else "quarter_car")
+    fam = family_of(car)
     car = fam.example() if car is None else car
     car.check()
     if tmd is not None:
