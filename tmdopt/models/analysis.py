@@ -30,6 +30,7 @@ from tmdopt.models.quarter_car import (
     quarter_car_params,
     quarter_car_state_space,
 )
+from tmdopt.models.plant import spectral_band
 from tmdopt.roads.psd import RoadPSD, Sine
 
 
@@ -223,13 +224,26 @@ def output_psd(car: QuarterCar, tmd: TMD | None, road: RoadPSD, freqs_hz) -> Met
     return out
 
 
-def spectral_metrics(car, tmd, road: RoadPSD, f_min: float = 0.1, f_max: float = 100.0, num: int = 4001) -> Metrics:
+def spectral_metrics(car, tmd, road: RoadPSD, f_min: float | None = None, f_max: float | None = None,
+                     num: int = 4001) -> Metrics:
     """Band-limited RMS ``sqrt(∫_{f_min}^{f_max} PSD df)`` by quadrature (any waviness).
 
     Uses the trapezoid rule on a log-spaced grid. Use it for w ≠ 2 and to compare
     with band-limited simulated roads; for w = 2 over the whole axis
     :func:`h2_metrics` is exact.
+
+    Args:
+        car, tmd, road: the design and a RoadPSD of any waviness.
+        f_min, f_max: the band, Hz; each not given is the one default band of every band-limited RMS
+            (:func:`tmdopt.models.plant.spectral_band`: ISO 8608's 0.011–2.83 cycles/m at the road's speed, as
+            :func:`tmdopt.metrics_of` and the tuning use).
+        num: quadrature points.
     """
+    if f_min is None or f_max is None:
+        if checks.traced(road):
+            raise ValueError("spectral_metrics: give f_min and f_max (Hz) for a traced road (the default band needs its speed)")
+        lo, hi = spectral_band(road)
+        f_min, f_max = (lo if f_min is None else f_min), (hi if f_max is None else f_max)
     checks.positive("f_min", f_min, scalar=True)
     checks.positive("f_max", f_max, scalar=True)
     if not f_max > f_min:
