@@ -98,3 +98,21 @@ def test_plot_and_errors(ws, eps, tmp_path):
         weighted_sum_front(np.ones((2, 2)))
     with pytest.raises(ValueError, match="eps"):
         epsilon_front(np.array([[1.0, -1.0]]))
+
+
+@pytest.mark.slow
+def test_a_front_of_another_family_uses_its_vocabulary_and_agrees_with_its_tuning():
+    """The half car's ε-front is over its objective and its four constraints; the row ε = 1 is the default
+    tuning's problem, so it reaches the same optimum as tmdopt.optimize from the same starts."""
+    from tmdopt.studies.pareto import front_metrics
+
+    hc = tmdopt.HalfCar.example()
+    assert front_metrics(hc) == ("seat_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear")
+    fr = epsilon_front(np.array([[1.0] * 4, [1.05] * 4]), car=hc, starts=4)
+    r = tmdopt.optimize(None, hc, starts=4)
+    assert fr.names == front_metrics(hc) and fr.feasible.all()
+    assert fr.normalized[0, 0] == pytest.approx(r.objective, rel=1e-6)
+    assert fr.normalized[1, 0] <= fr.normalized[0, 0] * (1 + 1e-9)  # looser bounds: no worse
+    assert np.all(fr.normalized[1, 1:] <= 1.05 * (1 + 1e-6))
+    with pytest.raises(ValueError, match="weights must have shape"):
+        weighted_sum_front(np.ones((2, 3)), car=hc)

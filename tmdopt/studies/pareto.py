@@ -1,15 +1,18 @@
-"""Pareto fronts of body acceleration vs SWS vs DTL: weighted sum and ε-constraint, in one call.
+"""Pareto fronts of any family's objective vs its constrained metrics (the quarter car's body acceleration vs SWS
+vs DTL): weighted sum and ε-constraint, in one call.
 
-Both scalarisations reuse the quarter-car problem of :mod:`tmdopt.optimize` (same
+The front's metrics (:func:`front_metrics`) are the family's default objective and constrained metrics (quarter
+car ``acc, sws, dtl``; half car ``seat_acc`` and the front and rear SWS and DTL). Both scalarisations reuse the
+family's problem of :func:`tmdopt.optimize` (same
 variables, log / box transforms, passive normalisation ``m_i / m_i^passive``) and its
 generic solver :func:`tmdopt.tuning.optimize.constrained_minimize`, ``vmap``-ped over the
 weight vectors (or bounds) *and* the multi-starts, so a whole front is one compiled
 call:
 
-* **weighted sum**: minimise ``Σ_i w_i m_i / s_i`` over ``i ∈ {acc, sws, dtl}`` for
+* **weighted sum**: minimise ``Σ_i w_i m_i / s_i`` over the front's metrics (quarter car ``acc, sws, dtl``) for
   each weight row (``w >= 0``). Every solution with positive weights is Pareto
   optimal, but a weighted sum cannot reach points in non-convex parts of the front.
-* **ε-constraint**: minimise one metric (default acc) subject to
+* **ε-constraint**: minimise one metric (default the family's objective) subject to, e.g.,
   ``sws <= ε_sws · passive`` and ``dtl <= ε_dtl · passive`` for each row of bounds;
   reaches every Pareto point (non-convex parts included); a row whose bounds are
   unattainable is reported infeasible.
@@ -29,18 +32,23 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt.core import checks
-from tmdopt.models.quarter_car import QuarterCar
-from tmdopt.models.plant import metrics_of
+from tmdopt.models.families import family_of
 from tmdopt.tuning.problem import finalize
 from tmdopt.tuning.optimize import problem_of
 from tmdopt.tuning.spec import Constraint
-from tmdopt.models.plant import METRICS, excitation_of, metrics_dict
+from tmdopt.models.plant import excitation_of, metrics_dict
 from tmdopt.roads.psd import ISO8608
 from tmdopt.tuning.solver import SolverOptions, constrained_minimize
 
-__all__ = ["FRONT_METRICS", "MAX_FRONT_POINTS", "Front", "epsilon_front", "nondominated", "plot_front", "weighted_sum_front"]
+__all__ = ["MAX_FRONT_POINTS", "Front", "epsilon_front", "front_metrics", "nondominated", "plot_front", "weighted_sum_front"]
 
-FRONT_METRICS = ("acc", "sws", "dtl")
+
+def front_metrics(car=None) -> tuple:
+    """The metrics of ``car``'s family's fronts: its default objective, then its constrained metrics
+    (quarter car ``("acc", "sws", "dtl")``)."""
+    fam = family_of(car)
+    return (fam.default_objective,) + tuple(fam.constraints)
+
 _FAR = 1e3  # "no constraint": bound = 1000 x passive (g = m/b - 1 ~ -1, inactive)
 
 
@@ -49,16 +57,17 @@ class Front(NamedTuple):
 
     Attributes:
         method: "weighted_sum" | "epsilon".
-        spec: (K, 3) weights over (acc, sws, dtl), or (K, 2) ε factors for the two
+        spec: (K, len(names)) weights over ``names``, or (K, len(constrained)) ε factors for the
             constrained metrics (see ``constrained``).
         objective_metric / constrained: ε-constraint only: the minimised metric and the
-            two bounded ones.
+            bounded ones.
         params: (K, n) best feasible design per row (SI), NaN where none.
         metrics: ``{name: (K,)}`` RMS metrics (SI) of those designs.
-        normalized: (K, 3) acc, sws, dtl divided by the passive car's.
+        normalized: (K, len(names)) the front's metrics divided by the passive car's.
         feasible, converged: (K,) flags of the chosen start.
         passive, formula: ``{name: float}`` metrics of the passive car and the Eq. 11 TMD.
         tune: tuned variable names. mu: mass ratio.
+        names: the front's metrics (:func:`front_metrics`).
     """
 
     method: str
@@ -74,6 +83,7 @@ class Front(NamedTuple):
     formula: dict
     tune: tuple
     mu: float
+    names: tuple = ("acc", "sws", "dtl")
 
 
 def _batched(st, U0, data, W, CB, options):
@@ -93,7 +103,7 @@ def _batched(st, U0, data, W, CB, options):
     aux = np.asarray(s1.aux).reshape(-1, np.asarray(s1.aux).shape[-1])  # (K*S, 5) metrics
     scales = np.asarray(data["scales"])
     Wn, CBn = np.asarray(W), np.asarray(CB)
-    idx = [METRICS.index(c) for c in st.constrained]
+    idx = [st.plant.metrics.index(c) for c in st.constrained]
     U2 = np.empty((K,) + U0.shape)
     for i in range(K):
         f = aux @ (Wn[i] / scales)
@@ -107,7 +117,7 @@ def _batched(st, U0, data, W, CB, options):
 
 
 def _setup(mu, car, road, tune, bounds, starts, seed, constrained):
-    """The quarter-car problem (constraints on ``constrained``, bounds set per row later), the
+    """The family's problem (constraints on ``constrained``, bounds set per row later), the
     passive and formula metrics, and the data with the passive normalisation."""
     road = ISO8608("C", 20.0) if road is None else road
     if excitation_of(road) == "profile":
@@ -116,12 +126,12 @@ def _setup(mu, car, road, tune, bounds, starts, seed, constrained):
     problem, setup = problem_of(mu, car, road, tune=tune, constraints=[Constraint(c) for c in constrained],
                                          bounds=bounds, starts=starts, seed=seed, rigid_mass=False)
     data, passive = finalize(problem)  # the passive normalisation; bounds are set per row
-    formula = metrics_of(setup.car, setup.formula, road)
-    passive = metrics_dict(passive, False)
+    formula = setup.family.design_metrics(setup.car, setup.formula, road)
+    passive = metrics_dict(passive, False, setup.family.metrics)
     return problem.structure, problem.tune, passive, formula, data, problem.x0
 
 
-def _finish(st, sol, data, tune, passive, formula, method, spec, obj, cons, mu):
+def _finish(st, sol, data, tune, passive, formula, method, spec, obj, cons, mu, names):
     s = jax.tree_util.tree_map(np.asarray, sol)  # (K, S, ...)
     K = s.f.shape[0]
     X = np.asarray(jax.vmap(jax.vmap(lambda u: st.physical(u, data)))(jnp.asarray(s.u)))
@@ -131,94 +141,111 @@ def _finish(st, sol, data, tune, passive, formula, method, spec, obj, cons, mu):
     ok = s.feasible[rows, best]
     params = np.where(ok[:, None], X[rows, best], np.nan)
     aux = np.where(ok[:, None], s.aux[rows, best], np.nan)
-    metrics = {k: aux[:, METRICS.index(k)] for k in FRONT_METRICS}
-    norm = np.stack([metrics[k] / passive[k] for k in FRONT_METRICS], axis=1)
-    return Front(method, spec, obj, cons, params, metrics, norm, ok, s.converged[rows, best], passive, formula, tune, float(mu))
+    metrics = {k: aux[:, st.plant.metrics.index(k)] for k in names}
+    norm = np.stack([metrics[k] / passive[k] for k in names], axis=1)
+    return Front(method, spec, obj, cons, params, metrics, norm, ok, s.converged[rows, best], passive, formula, tune,
+                 float(mu), names)
 
 
 def weighted_sum_front(
     weights,
-    mu: float = 0.2,
-    car: QuarterCar | None = None,
+    mu: float | None = None,
+    car=None,
     road=None,
     *,
-    tune=("k_tmd", "c_tmd"),
+    tune=None,
     bounds="default",
     starts: int = 8,
     seed: int = 0,
-    options: SolverOptions = SolverOptions(),
+    options: SolverOptions | None = None,
 ) -> Front:
-    """Weighted-sum front: minimise ``w·(acc, sws, dtl)/passive`` for every weight row, one call.
+    """Weighted-sum front: minimise ``w · metrics / passive`` over the front's metrics for every weight row, one call.
 
     Args:
-        weights: (K, 3) nonnegative weights over (acc, sws, dtl), each row with a positive sum.
-        mu: TMD mass ratio. car, road: as :func:`tmdopt.tuning.optimize.optimize` (RoadPSD or Sine).
+        weights: (K, len(front_metrics(car))) nonnegative weights over :func:`front_metrics` (the quarter
+            car's ``acc, sws, dtl``), each row with a positive sum.
+        mu: TMD mass ratio (default the family's). car, road: as :func:`tmdopt.tuning.optimize.optimize` (any
+            family; RoadPSD or Sine).
         tune, bounds, starts, seed, options: as :func:`tmdopt.tuning.optimize.optimize`
-            (no constraints besides the box bounds).
+            (no constraints besides the box bounds; default the family's).
 
     Returns:
         :class:`Front` with ``method="weighted_sum"``.
     """
+    fam = family_of(car)
+    names = front_metrics(fam)
     checks.real("weights", weights)
     W = np.atleast_2d(np.asarray(weights, dtype=float))
-    if W.ndim != 2 or W.shape[1] != 3:
-        raise ValueError(f"weights must have shape (K, 3) over (acc, sws, dtl), got {W.shape}")
+    if W.ndim != 2 or W.shape[1] != len(names):
+        raise ValueError(f"weights must have shape (K, {len(names)}) over ({', '.join(names)}), got {W.shape}")
     checks.nonnegative("weights", W)
     if not (W.sum(axis=1) > 0).all():
         raise ValueError("every weight row needs a positive sum")
-    # the same compiled structure as epsilon_front (constraints on sws, dtl), with bounds far out of reach
-    st, tune, passive, formula, data, X0 = _setup(mu, car, road, tune, bounds, starts, seed, ("sws", "dtl"))
-    W5 = np.concatenate([W, np.zeros((W.shape[0], 2))], axis=1)
-    CB = np.tile([_FAR * passive["sws"], _FAR * passive["dtl"]], (W.shape[0], 1))
+    mu = fam.default_mu if mu is None else mu
+    # the same compiled structure as epsilon_front (constraints on the family's), with bounds far out of reach
+    constrained = tuple(fam.constraints)
+    st, tune, passive, formula, data, X0 = _setup(mu, car, road, tune, bounds, starts, seed, constrained)
+    Wfull = np.zeros((W.shape[0], len(st.plant.metrics)))
+    for j, m in enumerate(names):
+        Wfull[:, st.plant.metrics.index(m)] = W[:, j]
+    CB = np.tile([_FAR * passive[c] for c in constrained], (W.shape[0], 1))
     U0 = jax.vmap(lambda x: st.to_u(x, data))(jnp.asarray(X0))
-    sol = _batched(st, U0, data, jnp.asarray(W5), jnp.asarray(CB), options)
-    return _finish(st, sol, data, tune, passive, formula, "weighted_sum", W, None, (), mu)
+    sol = _batched(st, U0, data, jnp.asarray(Wfull), jnp.asarray(CB), _options(fam, options))
+    return _finish(st, sol, data, tune, passive, formula, "weighted_sum", W, None, (), mu, names)
 
+
+def _options(fam, options):
+    return SolverOptions(**fam.solver) if options is None else options
 
 
 def epsilon_front(
     eps,
-    mu: float = 0.2,
-    car: QuarterCar | None = None,
+    mu: float | None = None,
+    car=None,
     road=None,
     *,
-    objective: str = "acc",
-    constrained=("sws", "dtl"),
-    tune=("k_tmd", "c_tmd"),
+    objective: str | None = None,
+    constrained=None,
+    tune=None,
     bounds="default",
     starts: int = 8,
     seed: int = 0,
-    options: SolverOptions = SolverOptions(),
+    options: SolverOptions | None = None,
 ) -> Front:
     """ε-constraint front: minimise ``objective`` s.t. each constrained metric <= ε × passive, per row.
 
     Args:
         eps: (K, len(constrained)) positive bound factors (1 = the passive car's value).
-        objective: metric to minimise, one of acc, sws, dtl.
-        constrained: the bounded metrics (distinct from ``objective``), default (sws, dtl).
+        objective: metric to minimise, one of :func:`front_metrics` (default the family's objective).
+        constrained: the bounded metrics among :func:`front_metrics` (distinct from ``objective``),
+            default the family's constrained metrics (quarter car ``sws, dtl``).
         others: as :func:`weighted_sum_front`.
 
     Returns:
         :class:`Front` with ``method="epsilon"``; rows with unattainable bounds have
         ``feasible=False`` and NaN metrics.
     """
-    constrained = tuple(constrained)
-    if objective not in FRONT_METRICS or not constrained or any(c not in FRONT_METRICS or c == objective for c in constrained) \
+    fam = family_of(car)
+    names = front_metrics(fam)
+    objective = fam.default_objective if objective is None else objective
+    constrained = tuple(fam.constraints if constrained is None else constrained)
+    if objective not in names or not constrained or any(c not in names or c == objective for c in constrained) \
             or len(set(constrained)) != len(constrained):
-        raise ValueError(f"objective/constrained must be distinct metrics among {FRONT_METRICS}, got {objective!r}, {constrained!r}")
+        raise ValueError(f"objective/constrained must be distinct metrics among {names}, got {objective!r}, {constrained!r}")
     checks.real("eps", eps)
     E = np.atleast_2d(np.asarray(eps, dtype=float))
     if E.ndim != 2 or E.shape[1] != len(constrained):
         raise ValueError(f"eps must have shape (K, {len(constrained)}), got {E.shape}")
     checks.positive("eps", E)
+    mu = fam.default_mu if mu is None else mu
     st, tune, passive, formula, data, X0 = _setup(mu, car, road, tune, bounds, starts, seed, constrained)
-    w = np.zeros(len(METRICS))
-    w[METRICS.index(objective)] = 1.0
+    w = np.zeros(len(st.plant.metrics))
+    w[st.plant.metrics.index(objective)] = 1.0
     W = np.tile(w, (E.shape[0], 1))
     CB = E * np.asarray([passive[c] for c in constrained])[None, :]
     U0 = jax.vmap(lambda x: st.to_u(x, data))(jnp.asarray(X0))
-    sol = _batched(st, U0, data, jnp.asarray(W), jnp.asarray(CB), options)
-    return _finish(st, sol, data, tune, passive, formula, "epsilon", E, objective, constrained, mu)
+    sol = _batched(st, U0, data, jnp.asarray(W), jnp.asarray(CB), _options(fam, options))
+    return _finish(st, sol, data, tune, passive, formula, "epsilon", E, objective, constrained, mu, names)
 
 
 MAX_FRONT_POINTS = 20_000
@@ -250,7 +277,7 @@ def plot_front(fronts, ax=None, x: str = "sws", y: str = "acc", color: str = "dt
     Args:
         fronts: a :class:`Front` or a sequence of them (feasible rows are drawn).
         ax: matplotlib axes (default: a new figure).
-        x, y, color: metrics among acc, sws, dtl.
+        x, y, color: metrics among the front's ``names`` (default the quarter car's).
 
     Returns:
         the axes.
@@ -260,7 +287,11 @@ def plot_front(fronts, ax=None, x: str = "sws", y: str = "acc", color: str = "dt
     fronts = [fronts] if isinstance(fronts, Front) else list(fronts)
     if ax is None:
         _, ax = plt.subplots(figsize=(5.0, 3.6))
-    ix, iy, ic = (FRONT_METRICS.index(k) for k in (x, y, color))
+    names = fronts[0].names
+    for k in (x, y, color):
+        if k not in names:
+            raise ValueError(f"x, y and color must be among the front's metrics {names}, got {k!r}")
+    ix, iy, ic = (names.index(k) for k in (x, y, color))
     markers = {"weighted_sum": "o", "epsilon": "s"}
     sc = None
     for fr in fronts:
@@ -269,7 +300,7 @@ def plot_front(fronts, ax=None, x: str = "sws", y: str = "acc", color: str = "dt
                         label=fr.method.replace("_", " "))
     fr = fronts[0]
     ax.plot([1.0], [1.0], "k*", ms=11, label="passive")
-    fm = [fr.formula[k] / fr.passive[k] for k in FRONT_METRICS]
+    fm = [fr.formula[k] / fr.passive[k] for k in names]
     ax.plot([fm[ix]], [fm[iy]], "rX", ms=10, label=f"formula (Eq. 11, mu={fr.mu:g})")
     if sc is not None:
         plt.colorbar(sc, ax=ax, label=f"{color} / passive")
