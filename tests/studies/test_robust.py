@@ -110,3 +110,25 @@ def test_detuning_matches_reference(mbs, f, zeta):
             want = ref(dict(PAPER, mb=m), MT, float(t.k), float(t.c))
             np.testing.assert_allclose([d.metrics[n][i, j] for n in ("acc", "sws", "dtl")], want, rtol=1e-8)
             np.testing.assert_allclose(d.passive["acc"][j], ref(dict(PAPER, mb=m))[0], rtol=1e-8)
+
+
+@pytest.mark.slow
+def test_robust_tuning_of_another_family_agrees_with_its_metrics_at_each_payload():
+    """The half car's robust tuning: its vocabulary, its default tuning (k, c, s), every per-sample metric equal to
+    tmdopt.half_car_metrics of the car at that body mass (an independent evaluation), every constraint held at every
+    sample against the passive car at the same payload."""
+    from tmdopt.models.half_car import HALF_CAR_METRICS
+
+    hc = tmdopt.HalfCar.example()
+    road = tmdopt.ISO8608("C", 20.0)
+    r = robust_optimize(None, hc, road, masses=[hc.mb, 1.25 * hc.mb], starts=4)
+    assert r.feasible and r.tune == ("k_tmd", "c_tmd", "s_tmd") and set(r.metrics) == set(HALF_CAR_METRICS)
+    for i, mb in enumerate(r.mb):
+        got = tmdopt.half_car_metrics(hc._replace(mb=mb), road, r.design.tmd)
+        passive = tmdopt.half_car_metrics(hc._replace(mb=mb), road)
+        for k in ("seat_acc", "sws_front", "dtl_rear"):
+            assert r.metrics[k][i] == pytest.approx(got[k], rel=1e-9)
+            assert r.passive[k][i] == pytest.approx(passive[k], rel=1e-9)
+        for k in ("sws_front", "sws_rear", "dtl_front", "dtl_rear"):
+            assert got[k] <= passive[k] * (1 + 1e-6)
+    assert r.design.metrics["seat_acc"] == pytest.approx(r.metrics["seat_acc"][0], rel=1e-9)

@@ -1,4 +1,4 @@
-"""Robust TMD tuning over payload: expected and worst-case objective over sprung-mass samples.
+"""Robust TMD tuning over payload, for every family: expected and worst-case objective over sprung-mass samples.
 
 A real car's sprung mass varies with passengers and cargo; a TMD tuned for the
 nominal body mass ``M_b`` is detuned when it changes. This module tunes the TMD
@@ -23,8 +23,9 @@ nominal body mass ``M_b`` is detuned when it changes. This module tunes the TMD
 
 All samples are evaluated with ``vmap`` inside one objective; the solve is
 :func:`tmdopt.tuning.optimize.constrained_minimize` (vmapped over multi-starts), compiled
-once per structure. :func:`detuning` gives metric-vs-payload curves of any designs
-in one call.
+once per structure. :func:`robust_optimize` takes any family's car (its metrics, defaults and constraints;
+the body mass ``mb`` varied); :func:`detuning` gives metric-vs-payload curves of any quarter-car designs in
+one call.
 """
 
 from __future__ import annotations
@@ -40,10 +41,9 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.models.quarter_car import TMD, QuarterCar
-from tmdopt.tuning.optimize import Design
 from tmdopt.tuning.problem import Structure, pick_best
-from tmdopt.tuning.optimize import design_of, problem_of
-from tmdopt.tuning.spec import PASSIVE_CONSTRAINTS
+from tmdopt.tuning.optimize import Design, design_of, problem_of
+from tmdopt.models.families import family_of
 from tmdopt.models.plant import METRICS, excitation_of, quarter_car_metric_vector
 from tmdopt.roads.psd import ISO8608
 from tmdopt.tuning.solver import SolverOptions, constrained_minimize
@@ -77,7 +77,7 @@ class RobustStructure(Structure):
     def __call__(self, u, data):
         x, m = self.per_sample(u, data)
         fp = jnp.sum(data["weights"] * m / data["scales"], axis=1)  # (P,)
-        idx = jnp.asarray([METRICS.index(c) for c in self.constrained], dtype=jnp.int32)
+        idx = jnp.asarray([self.plant.metrics.index(c) for c in self.constrained], dtype=jnp.int32)
         g = (m[:, idx] / data["constraint_bounds"] - 1.0).reshape(-1) if self.constrained else jnp.zeros((0,), u.dtype)
         if self.mode == "worst":
             t = x[-1]
@@ -154,13 +154,14 @@ class RobustResult(NamedTuple):
     solve: object
 
 
-def payload_masses(car: QuarterCar, payload=PAYLOAD, samples: int = 7) -> np.ndarray:
-    """(samples,) body masses ``(1 + δ) M_b`` for δ evenly spaced over ``payload`` (kg).
+def payload_masses(car, payload=PAYLOAD, samples: int = 7) -> np.ndarray:
+    """(samples,) body masses ``(1 + δ) M_b`` for δ evenly spaced over ``payload`` (kg), of any family's car.
 
     Raises:
         ValueError: ``samples < 1``, a range with ``1 + δ <= 0`` or lower > upper.
     """
-    checks.instance("car", car, QuarterCar)
+    if not hasattr(car, "mb") or not hasattr(car, "check"):
+        raise ValueError(f"car must be a car with a body mass mb (a QuarterCar, a HalfCar, ...), got {car!r}"[:300])
     car.check()
     if np.ndim(car.mb) != 0:
         raise ValueError(f"car.mb must be one number, got shape {np.shape(car.mb)}")
@@ -190,8 +191,8 @@ def _masses(name: str, masses) -> np.ndarray:
 
 
 def robust_optimize(
-    mu: float = 0.2,
-    car: QuarterCar | None = None,
+    mu: float | None = None,
+    car=None,
     road=None,
     *,
     mode: str = "mean",
@@ -199,20 +200,20 @@ def robust_optimize(
     samples: int = 7,
     masses=None,
     pweights=None,
-    tune=("k_tmd", "c_tmd"),
-    objective="acc",
-    constraints=PASSIVE_CONSTRAINTS,
+    tune=None,
+    objective=None,
+    constraints="passive",
     bounds="default",
     starts: int = 16,
     seed: int = 0,
     x0=None,
-    options: SolverOptions = SolverOptions(),
+    options: SolverOptions | None = None,
 ) -> RobustResult:
     """Tune for the expected (``mode="mean"``) or worst-case (``"worst"``) objective over payload.
 
     Args:
-        mu: TMD mass ratio to the *nominal* body mass (> 0).
-        car: nominal quarter car (default :meth:`QuarterCar.paper`).
+        mu: TMD mass ratio to the *nominal* body mass (> 0; default the family's).
+        car: nominal car of any family (default the paper's quarter car).
         road: :class:`~tmdopt.roads.psd.RoadPSD` (w = 2, exact H2; default ISO C, 20 m/s)
             or :class:`~tmdopt.roads.psd.Sine`.
         mode: "mean" (weighted mean over samples) or "worst" (epigraph minimax).
@@ -220,8 +221,8 @@ def robust_optimize(
             (:func:`payload_masses`); or give ``masses`` (P,) in kg directly.
         pweights: (P,) nonnegative expectation weights (normalised; default uniform).
         tune, objective, constraints, bounds, starts, seed, x0, options: as in
-            :func:`tmdopt.tuning.optimize.optimize`; constraints hold at every sample, with
-            "passive" meaning the passive car at the same payload.
+            :func:`tmdopt.tuning.optimize.optimize` (default the family's); constraints hold at every
+            sample, with "passive" meaning the passive car at the same payload.
 
     Returns:
         :class:`RobustResult`.
@@ -234,6 +235,8 @@ def robust_optimize(
         raise ValueError("robust_optimize supports a RoadPSD or a Sine road, not a Profile")
     if mode not in ("mean", "worst"):
         raise ValueError(f"mode must be 'mean' or 'worst', got {mode!r}")
+    fam = family_of(car)
+    mu = fam.default_mu if mu is None else mu
     checks.positive("mu", mu, scalar=True)
     problem, setup = problem_of(mu, car, road, tune=tune, objective=objective, constraints=constraints,
                                          bounds=bounds, starts=starts, seed=seed, x0=x0, rigid_mass=False)
@@ -248,24 +251,23 @@ def robust_optimize(
         st = dataclasses.replace(st, tune=tune + ("t",), bounded=st.bounded + (False,))
         data.update({k: jnp.concatenate([data[k], jnp.zeros((1,))]) for k in ("log_lo", "log_hi", "log_ref")})
         X0 = np.concatenate([X0, np.ones((X0.shape[0], 1))], axis=1)
-    sol, X, passive, _ = _robust_solve(st, jnp.asarray(X0), data, options)
+    sol, X, passive, _ = _robust_solve(st, jnp.asarray(X0), data, SolverOptions(**fam.solver) if options is None else options)
     s = jax.tree_util.tree_map(np.asarray, sol)
     X = np.asarray(X)
     best = pick_best(s.feasible, s.f, s.g)
     params = dict(zip(tune, map(float, X[best, :n])))
     car_b, tmd_b = design_of(setup, tune, X[best, :n])
     P = mbs.shape[0]
-    fp, m = s.aux[best][:P], s.aux[best][P:].reshape(P, len(METRICS))
-    keep = METRICS if st.wk_acc else METRICS[:4]
-    one = lambda nt, x: nt(*(jnp.asarray([float(v)]) for v in x))
-    nominal = np.asarray(_detuning_jit(st.excitation, car, one(QuarterCar, car_b), one(TMD, tmd_b), data["input"],
-                                       jnp.asarray([float(car.mb)]), st.wk_acc)[0])[0, 0]
-    design = Design(car_b, tmd_b, {k: float(nominal[METRICS.index(k)]) for k in keep})
+    vocab = st.plant.metrics
+    fp, m = s.aux[best][:P], s.aux[best][P:].reshape(P, len(vocab))
+    keep = tuple(k for k in vocab if k != "wk_acc" or st.wk_acc)
+    nominal = fam.design_metrics(car_b, tmd_b, road, wk=st.wk_acc)
+    design = Design(car_b, tmd_b, {k: float(nominal[k]) for k in keep})
     return RobustResult(
         design=design, params=params, objective=float(s.f[best]), mode=mode, converged=bool(s.converged[best]),
         feasible=bool(s.feasible[best]), mb=mbs, pweights=pw, per_sample=fp,
-        metrics={k: m[:, METRICS.index(k)] for k in keep},
-        passive={k: np.asarray(passive)[:, METRICS.index(k)] for k in keep},
+        metrics={k: m[:, vocab.index(k)] for k in keep},
+        passive={k: np.asarray(passive)[:, vocab.index(k)] for k in keep},
         starts={"x": X[:, :n], "objective": s.f, "feasible": s.feasible, "converged": s.converged},
         tune=tune, solve=sol)
 
