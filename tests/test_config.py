@@ -114,3 +114,14 @@ def test_in_effect_also_when_inherited():
     assert _fresh(code, _clean_env()) == "True True"
     assert _fresh(code, _clean_env(XLA_FLAGS=FAST_COMPILE_FLAG)) == "False True"
     assert _fresh(code, _clean_env(**{FAST_COMPILE_ENV: "0"})) == "False False"
+
+
+def test_an_environment_asking_for_float32_is_overridden_with_a_warning():
+    import subprocess
+    import sys
+
+    env = dict(os.environ, JAX_ENABLE_X64="0")
+    p = subprocess.run([sys.executable, "-c", "import tmdopt, jax; print(jax.config.jax_enable_x64)"], env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0 and p.stdout.strip() == "True", p.stderr[-2000:]
+    assert "RuntimeWarning" in p.stderr and "JAX_ENABLE_X64='0' is overridden" in p.stderr

@@ -4,7 +4,8 @@ Float64
     tmdopt works in float64 throughout: H2 norms of lightly damped modes, matrix
     exponentials over 1 ms steps and finite-difference checks all lose too many
     digits in float32. Importing :mod:`tmdopt` (which imports this module first)
-    sets ``jax_enable_x64``. If you need float32 elsewhere in the same process, create
+    sets ``jax_enable_x64`` (a ``JAX_ENABLE_X64=0`` in the environment is overridden with a
+    ``RuntimeWarning`` saying so). If you need float32 elsewhere in the same process, create
     arrays with an explicit ``dtype=jnp.float32``; tmdopt's own functions cast their
     inputs to float64.
 
@@ -52,9 +53,17 @@ import re
 
 import jax
 
-__all__ = ["DTYPE", "FAST_COMPILE_ENV", "FAST_COMPILE_FLAG", "FAST_COMPILE_JAXLIB", "fast_compile_applied",
+__all__ = ["DTYPE", "X64_ENV", "FAST_COMPILE_ENV", "FAST_COMPILE_FLAG", "FAST_COMPILE_JAXLIB", "fast_compile_applied",
            "fast_compile_in_effect", "fast_compile_wanted", "without_fast_compile"]
 
+X64_ENV = "JAX_ENABLE_X64"
+"""JAX's environment variable for float64; tmdopt needs float64 and says so when it overrides an ``off``."""
+
+if os.environ.get(X64_ENV, "").strip().lower() in ("0", "off", "false", "no"):
+    import warnings
+
+    warnings.warn(f"tmdopt works in float64: {X64_ENV}={os.environ[X64_ENV]!r} is overridden (jax_enable_x64 is "
+                  "set on import; see tmdopt.config)", RuntimeWarning, stacklevel=2)
 jax.config.update("jax_enable_x64", True)
 
 DTYPE = "float64"

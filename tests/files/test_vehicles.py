@@ -253,3 +253,16 @@ def test_any_waviness_on_named_vehicles_vs_adaptive_quadrature(name, w, speed):
     got = tmdopt.metrics_of(car, tmd, road)
     want = _quad_rms(tmdopt.models.quarter_car.quarter_car_state_space(car, tmd), road, tmdopt.models.plant.spectral_band(road))
     np.testing.assert_allclose([got[m] for m in ("acc", "sws", "dtl", "stroke")], want, rtol=1e-6)
+
+
+def test_a_files_study_starts_over_the_limit_is_named_in_the_file(tmp_path, capsys):
+    """[study] starts above MAX_STARTS: exit 2 naming the file, its line and study.starts (not --starts)."""
+    from tmdopt.cli.optimize import main
+    from tmdopt.tuning.starts import MAX_STARTS
+
+    f = tmp_path / "big.toml"
+    f.write_text('name = "big"\n[car]\nmb = 300.0\nmw = 40.0\nks = 20000.0\ncb = 1500.0\nkt = 200000.0\nct = 0.0\n'
+                 f'[study]\nstarts = {MAX_STARTS + 1}\n')
+    assert main(["--car", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "big.toml:10" in err and "study.starts" in err and "--starts" not in err and err.count("\n") == 1, err

@@ -252,3 +252,20 @@ def test_fixed_waviness_fits_gd0_alone():
     u = 1.0 / np.bincount(idx)[idx]
     np.testing.assert_allclose(fixed.gd0, np.sum(u * p * (n / 0.1) ** 2) / np.sum(u), rtol=1e-12)
     assert abs(np.log(fixed.gd0 / 256e-6)) < 4 * fixed.se_log_gd0 and fixed.road_class == "C"
+
+
+def test_segment_and_flat_road_messages_say_what_is_wrong():
+    """A segment too short names the spacing and the least useful length; one longer than the profile says so
+    (not "a higher band"); a flat profile has no roughness (not "0 PSD bins")."""
+    x = np.arange(0.0, 200.0, 0.05)
+    prof = tmdopt.measured_profile(x, 1e-3 * np.sin(x))
+    with pytest.raises(ValueError, match=r"segment 0.001 m is at most 0.2 m.*longer segment") as e:
+        tmdopt.profile_psd(prof, segment=0.001)
+    assert "nperseg" not in str(e.value)
+    with pytest.raises(ValueError, match=r"segment 1e\+06 m is longer than the profile.*shorter segment") as e:
+        tmdopt.profile_psd(prof, segment=1e6)
+    assert "higher band" not in str(e.value)
+    flat = tmdopt.profile_psd(tmdopt.measured_profile(x, 0.0 * x))
+    with pytest.raises(ValueError, match="PSD is zero over the band") as e:
+        tmdopt.fit_iso8608(flat)
+    assert "0 PSD bins" not in str(e.value)

@@ -61,6 +61,7 @@ from importlib import resources
 from typing import Mapping, NamedTuple
 
 from tmdopt.models.half_car import HalfCar
+from tmdopt.tuning.starts import MAX_STARTS
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.models.families import QUARTER_CAR_VARIABLES
 from tmdopt.tuning.spec import Constraint, canonical_tune, parse_objective
@@ -185,9 +186,11 @@ class _Checker:
             self.fail(section, key, f"must be finite and {'>' if positive else '>='} 0, got {value!r}", shown)
         return v
 
-    def integer(self, section, key, value, lo: int) -> int:
+    def integer(self, section, key, value, lo: int, hi: int | None = None, limit: str = "") -> int:
         if isinstance(value, bool) or not isinstance(value, int) or value < lo:
             self.fail(section, key, f"must be an integer >= {lo}, got {value!r}")
+        if hi is not None and value > hi:
+            self.fail(section, key, f"must be at most {hi} ({limit}), got {value!r}")
         return int(value)
 
     def keys(self, section: str, table, required=()) -> None:
@@ -289,7 +292,8 @@ def _study(ck: _Checker, d) -> dict:
             elif k == "bounds":
                 out[k] = _bounds(ck, v)
             elif k in ("starts", "seed"):
-                out[k] = ck.integer("study", k, v, 1 if k == "starts" else 0)
+                out[k] = ck.integer("study", k, v, 1, MAX_STARTS, "MAX_STARTS") if k == "starts" else \
+                    ck.integer("study", k, v, 0)
             elif k == "baselines":
                 out[k] = ",".join(_strings(ck, k, v)) or "none"
         except ValueError as e:

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.core.batching import broadcast_map, chunked_elementwise
@@ -53,9 +54,18 @@ class Metrics(NamedTuple):
 
 
 def improvement(reference: Metrics, other: Metrics) -> Metrics:
-    """Percent reduction of each metric from ``reference`` to ``other``: 100 (1 - other/reference)."""
+    """Percent reduction of each metric from ``reference`` to ``other``: 100 (1 - other/reference).
+
+    Raises:
+        ValueError: a (concrete) reference RMS that is not > 0: an RMS of 0 has no relative improvement.
+    """
     checks.instance("reference", reference, Metrics)
     checks.instance("other", other, Metrics)
+    for name, r in zip(Metrics._fields, reference):
+        c = checks.concrete(r)
+        if c is not None and not np.all(np.asarray(c, dtype=float) > 0):
+            raise ValueError(f"reference.{name} must be an RMS > 0 (a relative improvement of a zero or negative RMS "
+                             f"is undefined), got {r!r}"[:300])
     return Metrics(*(100.0 * (1.0 - o / r) for r, o in zip(reference, other)))
 
 

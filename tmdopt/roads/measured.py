@@ -285,7 +285,14 @@ def profile_psd(profile: MeasuredProfile, band=DEFAULT_BAND, segment: float | No
     need = 2.0 / lo if segment is None else float(segment)
     checks.positive("segment", need)
     nper = int(math.ceil(need / profile.dx - 1e-9))
+    if segment is not None and nper < 4:
+        raise ValueError(f"{src}: segment {float(segment):g} m is at most {4 * profile.dx:g} m, four samples of "
+                         f"{profile.dx:g} m: pass a longer segment (at least two wavelengths of the band's lower edge, "
+                         f"{2.0 / lo:.6g} m)")
     if nper + 1 > profile.n_samples:
+        if segment is not None:
+            raise ValueError(f"{src}: segment {float(segment):g} m is longer than the profile ({profile.length:.6g} m): "
+                             "pass a shorter segment")
         raise ValueError(f"{src}: profile of {profile.length:.6g} m is too short for the band's lower edge {lo:g} "
                          f"cycles/m (needs at least {need:.6g} m: two wavelengths); pass a higher band")
     slope = np.diff(profile.elevation) / profile.dx
@@ -392,9 +399,14 @@ def fit_iso8608(psd: ProfilePSD, band=DEFAULT_BAND, waviness: float | None = Non
     if waviness is not None:
         checks.positive("waviness", waviness, scalar=True)
     lo, hi = _band(band)
-    sel = (psd.n >= lo) & (psd.n <= hi) & (psd.psd > 0)
+    inband = (psd.n >= lo) & (psd.n <= hi)
+    sel = inband & (psd.psd > 0)
+    if np.sum(inband) >= 6 and not np.any(sel):
+        raise ValueError(f"the profile's PSD is zero over the band ({lo:g}, {hi:g}) cycles/m: a flat (or straight) "
+                         "profile has no roughness to fit")
     if np.sum(sel) < 6:
-        raise ValueError(f"band ({lo:g}, {hi:g}) cycles/m holds {int(np.sum(sel))} PSD bins; the fit needs at least 6")
+        raise ValueError(f"band ({lo:g}, {hi:g}) cycles/m holds {int(np.sum(sel))} PSD bins with power; the fit needs "
+                         "at least 6")
     n, p = psd.n[sel], psd.psd[sel]
     x = np.log(n / N0)
     idx = np.floor(3.0 * np.log2(n / lo) + 1e-12).astype(int)

@@ -136,14 +136,13 @@ def parse_weights(text: str, metrics: Sequence[str] = METRICS) -> dict:
     for part in str(text).replace(" ", "").split(","):
         if not part:
             continue
-        if "=" in part:
-            k, v = part.split("=", 1)
-            try:
-                out[k.lower()] = float(v)
-            except ValueError:
-                raise ValueError(f"objective weight must be a number, got {v!r} in {text!r}") from None
-        else:
-            out[part.lower()] = 1.0
+        k, v = part.split("=", 1) if "=" in part else (part, "1")
+        if k.lower() in out:
+            raise ValueError(f"objective: metric {k.lower()!r} is given twice in {text!r} (give each once)")
+        try:
+            out[k.lower()] = float(v)
+        except ValueError:
+            raise ValueError(f"objective weight must be a number, got {v!r} in {text!r}") from None
     for k in out:
         if k not in metrics:
             raise ValueError(f"objective metric must be one of {', '.join(metrics)}, got {k!r}")
