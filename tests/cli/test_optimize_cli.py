@@ -103,3 +103,21 @@ def test_module_entry_point_bad_argument():
     p = subprocess.run([sys.executable, "-m", "tmdopt.optimize", "--tune", "bogus"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert "--tune" in p.stderr and "Traceback" not in p.stderr and "RuntimeWarning" not in p.stderr
+
+
+@pytest.mark.parametrize("override", ["car.mb=1e-300", "car.ks=1e300"])
+def test_a_car_out_of_any_sane_range_is_exit_2_with_one_line(override, capsys):
+    """Values that overflow the passive car's RMS: one line naming the override, no traceback, no table of infs."""
+    from tmdopt.cli.optimize import main
+
+    assert main(["--set", override, "--starts", "2"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.count("\n") == 1 and override in cap.err and "not finite" in cap.err, cap.err
+
+
+def test_table_numbers_are_for_humans():
+    from tmdopt.reports.report import fmt
+
+    assert fmt(1e300, ".1f") == "1e+300" and fmt(-1.5e12, ".2f") == "-1.5e+12"
+    assert fmt(25000.0, ".1f") == "25000.0" and fmt(-0.001, ".2f") == "0.00" and fmt(None, ".1f") == "-"
+    assert fmt(float("inf"), ".4f") == "inf"

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 import numpy as np
 
@@ -16,10 +17,10 @@ from tmdopt.cli.common import (CliError, add_json_option, add_road_options, add_
 from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json, profile_text
 from tmdopt.devices.baselines import baseline_names, baselines, check_baseline_road, parse_baselines, share_of_limit, \
     without_stroke
-from tmdopt.files.vehicles import vehicle_car, vehicle_json, vehicle_text
+from tmdopt.files.vehicles import car_text, vehicle_car, vehicle_json, vehicle_text
 from tmdopt.models.families import DEFAULT_FAMILY, FAMILIES, family_of
 from tmdopt.models.plant import road_transmissibility
-from tmdopt.reports.report import (SCHEMA, baselines_json, design_json, plot_ride_diagram, plot_transmissibility,
+from tmdopt.reports.report import (SCHEMA, baselines_json, design_json, fmt, plot_ride_diagram, plot_transmissibility,
                                    result_json, table, tmd_ratios, undetermined_text)
 from tmdopt.roads.measured import time_profile
 from tmdopt.roads.psd import RoadPSD
@@ -173,6 +174,18 @@ def _checked_args(args, fam) -> dict:
     return out
 
 
+def _check_passive(args, car, m: dict) -> None:
+    """The passive car's RMS (``m``, from the first solve, before any baseline) must be finite: values out of
+    any sane range (``ks = 1e300``, ``mb = 1e-300``) overflow, and no tuning can be judged against an
+    infinite reference."""
+    bad = {k: v for k, v in m.items() if not math.isfinite(v)}
+    if bad:
+        src = f"--car {args.car}" if args.car else "the vehicle"
+        raise CliError(f"{src}{' --set ' + ', '.join(args.vehicle.overrides) if args.vehicle.overrides else ''}: the "
+                       f"passive car's RMS is not finite ({', '.join(f'{k} {v:g}' for k, v in bad.items())}) on this road: "
+                       f"its values ({car_text(car)}) are out of a numerically sane range")
+
+
 def _checked_road_file(args, fam, car, constraints) -> dict:
     """--road-file: the profile read and fitted, its time-domain input built and tried, before any tuning."""
     if args.input != "random":
@@ -227,6 +240,7 @@ def _solve_all(args, a: dict, fam) -> dict:
     common = dict(car=car, road=a["road"], objective=args.objective, constraints=constraints, starts=args.starts,
                   seed=args.seed, tmd=_fixed_tmd(args, fam, car))
     r = option("--bound", optimize, args.mu, tune=tune, bounds=bnd or None, **common)
+    _check_passive(args, car, r.passive.metrics)
     fixed = fam.params(car, None)
     susp = tuple(v for v in tune if v in fixed)
     out = {"car": car, "r": r, "designs": [r.passive, r.formula, r.design], "names": ["passive", "formula", "learned"],
@@ -373,7 +387,7 @@ def _text(args, a: dict, s: dict, out: dict, fam) -> tuple:
                  "distinct end points (best first):")
     for d in st["optima"][:8]:
         desc = ", ".join(f"{k}={v:.6g}" for k, v in d["params"].items())
-        ft = f"f_TMD {d['tmd_freq_hz']:.3f} Hz zeta {d['tmd_zeta']:.3f}; " if "tmd_freq_hz" in d else ""
+        ft = f"f_TMD {fmt(d['tmd_freq_hz'], '.3f')} Hz zeta {fmt(d['tmd_zeta'], '.3f')}; " if "tmd_freq_hz" in d else ""
         lines.append(f"  {d['count']:3d} x objective {d['objective']:.8f}  {ft}{desc}  "
                      f"{'feasible' if d['feasible'] else 'INFEASIBLE'}{'' if d['converged'] else ', not converged'}")
     if len(st["optima"]) > 8:
@@ -461,6 +475,10 @@ def _body(args) -> int:
     out = _json(args, a, s, fam)
     text, designs, names = _text(args, a, s, out, fam)
     emit_json(args.json, out, text)
+    if not math.isfinite(s["r"].objective):
+        print(f"{PROG}: no finite result: the learned design's objective is {s['r'].objective} (see the table)",
+              file=sys.stderr)
+        return 1
     if args.plot:
         _plot(args.plot, s, designs, names, a["road"])
     if args.ride_plot:

@@ -17,7 +17,7 @@ from tmdopt.models.families import family_of
 from tmdopt.tuning.optimize import Design, OptimizeResult, distinct_optima, feasible_against
 from tmdopt.tuning.undetermined import UNDETERMINED_RTOL, UNDETERMINED_SPREAD
 
-__all__ = ["SCHEMA", "baseline_json", "baselines_json", "design_json", "fmt", "json_metrics", "plot_designs",
+__all__ = ["FMT_MAX", "SCHEMA", "baseline_json", "baselines_json", "design_json", "fmt", "json_metrics", "plot_designs",
            "plot_ride_diagram", "plot_transmissibility", "result_json", "table", "tmd_ratios", "undetermined_note",
            "undetermined_of", "undetermined_text"]
 
@@ -146,11 +146,19 @@ def result_json(r: OptimizeResult) -> dict:
     return out
 
 
+FMT_MAX = 1e9
+"""Magnitudes from which :func:`fmt` writes ``%g``-style (5 significant digits) instead of the fixed format."""
+
+
 def fmt(v, spec):
+    """``v`` formatted by ``spec`` for a table (``"-"`` for None; no ``-0.00``; a magnitude of
+    :data:`FMT_MAX` or more in 5 significant digits, ``1.5e+300``, not 300 digits)."""
     if v is None:
         return "-"
     if isinstance(v, str):
         return v
+    if math.isfinite(float(v)) and abs(float(v)) >= FMT_MAX and spec[-1:] == "f":
+        return format(float(v), ".5g")
     return format(0.0 if float(format(v, spec)) == 0 else v, spec)  # no "-0.00"
 
 
