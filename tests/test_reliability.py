@@ -454,3 +454,42 @@ def test_traced_nonphysical_seat_and_two_tmd_give_inf():
     _presets_inf(lambda v: jnp.stack(tmdopt.models.presets.two_tmd_metrics(CAR, T, T._replace(k=v), ROAD)))
     _presets_inf(lambda v: tmdopt.models.presets.road_rms(tmdopt.models.quarter_car.quarter_car_model(False), dict(CAR._asdict(), ks=v),
                                            tmdopt.models.quarter_car.quarter_car_outputs(False), ROAD))
+
+
+# ------------------------------------------------------------------ 7. traced values the checks cannot see
+def test_a_traced_design_too_fast_for_the_step_is_inf_not_a_plausible_rms():
+    """Under jit / vmap the step-size check of simulate becomes inf per design (concrete: a ValueError), and a
+    design within the limit is the concrete call's value."""
+    prof = tmdopt.random_profile(jax.random.PRNGKey(1), ROAD, 20.0, 1e-3)
+    f = jax.jit(lambda k: tmdopt.simulate(CAR, tmdopt.TMD(66.4, k, 500.0), prof).rms.acc)
+    with pytest.raises(ValueError, match="too large for the fastest mode"):
+        tmdopt.simulate(CAR, tmdopt.TMD(66.4, 1e12, 500.0), prof)
+    assert np.isposinf(f(1e12))
+    assert float(f(4000.0)) == pytest.approx(float(tmdopt.simulate(CAR, tmdopt.TMD(66.4, 4000.0, 500.0), prof).rms.acc),
+                                             rel=1e-12)
+    got = np.asarray(jax.vmap(f)(jnp.array([4000.0, 1e12])))
+    assert np.isfinite(got[0]) and np.isposinf(got[1])
+
+
+def test_h2_metrics_with_a_traced_waviness_other_than_2_is_nan():
+    f = jax.jit(lambda w: tmdopt.h2_metrics(CAR, T, tmdopt.RoadPSD(256e-6, 20.0, w)).acc)
+    assert float(f(2.0)) == pytest.approx(float(tmdopt.h2_metrics(CAR, T, ROAD).acc), rel=1e-12)
+    assert np.isnan(f(2.5)) and np.isnan(f(3.0))
+    with pytest.raises(ValueError, match="waviness 2"):
+        tmdopt.h2_metrics(CAR, T, tmdopt.RoadPSD(256e-6, 20.0, 2.5))
+
+
+def test_the_gradient_at_a_non_physical_or_unstable_traced_design_is_nan_in_both_modes():
+    """The value is inf; its derivative NaN (forward and reverse mode, per design under vmap), never the 0 of a
+    plain where-mask; at a valid design both modes agree with a central difference."""
+    def acc(c):
+        return tmdopt.h2_metrics(CAR, tmdopt.TMD(66.4, 4000.0, c), ROAD).acc
+
+    assert np.isposinf(jax.jit(acc)(-500.0))
+    assert np.isnan(jax.grad(acc)(-500.0)) and np.isnan(jax.jacfwd(acc)(-500.0))
+    g = np.asarray(jax.vmap(jax.grad(acc))(jnp.array([500.0, -500.0])))
+    assert np.isfinite(g[0]) and np.isnan(g[1])
+    h = 1e-3
+    fd = (float(acc(500.0 + h)) - float(acc(500.0 - h))) / (2 * h)
+    assert float(jax.grad(acc)(500.0)) == pytest.approx(fd, rel=1e-5)
+    assert float(jax.jacfwd(acc)(500.0)) == pytest.approx(fd, rel=1e-5)

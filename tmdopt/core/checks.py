@@ -171,3 +171,21 @@ def inf_where_invalid(tree, ok):
         return jnp.where(m, x, jnp.inf)
 
     return jax.tree_util.tree_map(one, tree)
+
+
+@jax.custom_jvp
+def nan_gradient_where_infinite(x, inputs):
+    """``x`` unchanged, with a NaN derivative with respect to ``inputs`` (a pytree: the design and road
+    the value came from) wherever ``x`` is infinite (an unstable or non-physical design's RMS), in
+    forward and reverse mode: the masking ``where(ok, value, inf)`` alone gives a derivative of 0 there,
+    a plausible number."""
+    return x
+
+
+@nan_gradient_where_infinite.defjvp
+def _nan_gradient_jvp(primals, tangents):
+    (x, inputs), (dx, dinputs) = primals, tangents
+    bad = jnp.where(jnp.isinf(x), jnp.nan, 0.0)  # a constant coefficient: the tangent stays linear (transposable)
+    extra = sum((bad * d for d in jax.tree_util.tree_leaves(dinputs)
+                 if jnp.issubdtype(jnp.result_type(d), jnp.inexact)), jnp.zeros_like(x))
+    return x, dx * jnp.where(jnp.isinf(x), jnp.nan, 1.0) + extra

@@ -131,7 +131,12 @@ def _h2_masked(car, tmd, road, method):
     out = _h2_metrics(car, tmd, road, method=method)
     if checks.traced((car, tmd, road)):
         ok = valid_design(car, tmd) & road.valid()
+        # a traced waviness the check could not see: exact H2 exists for w = 2 only (else use spectral_metrics);
+        # a non-physical value (inf, below) wins over that
+        white = jnp.broadcast_to(jnp.asarray(road.waviness) == 2.0, jnp.shape(out.acc))
+        out = Metrics(*(jnp.where(white, m, jnp.nan) for m in out))
         out = checks.inf_where_invalid(out, jnp.broadcast_to(ok, jnp.shape(out.acc)))
+        out = Metrics(*(checks.nan_gradient_where_infinite(m, (car, tmd, road)) for m in out))  # inf: derivative NaN
     return out
 
 

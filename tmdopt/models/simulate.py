@@ -12,6 +12,7 @@ from tmdopt.systems.builder import StateSpace
 from tmdopt.core.dispatch import scalar_call
 from tmdopt.systems.discretization import (
     MIN_EIG_DT,
+    MAX_EIG_DT,
     check_dt,
     check_options,
     check_output_size,
@@ -20,6 +21,7 @@ from tmdopt.systems.discretization import (
     grid_shape,
     road_samples,
     road_velocity,
+    spectral_radius,
     spectral_radius_bound,
 )
 from tmdopt.models.quarter_car import quarter_car_state_matrix
@@ -109,8 +111,11 @@ def simulate(
     out, bound = split_call(_qc_call(dt, k_start, peak, history, method, block, chunk, group), (car, tmd), 0, x0, 1,
                              Simulation)
     check_dt(quarter_car_state_matrix, (car, tmd), dt, bound, 0.0 if explicit else MIN_EIG_DT)
-    if checks.traced((car, tmd, road)):  # values unseen by the checks: non-physical -> inf
+    if checks.traced((car, tmd, road)):  # values unseen by the checks: non-physical or too fast for dt -> inf
         ok = valid_design(car, tmd) & (road.valid() if isinstance(road, Sine) else True)
+        if checks.traced((car, tmd)):  # the step-size check of check_dt, per design (its eigenvalues, not differentiated)
+            rho = spectral_radius(jax.lax.stop_gradient(quarter_car_state_matrix(car, tmd)))
+            ok = ok & (rho * dt <= MAX_EIG_DT)
         out = mask_simulation(out, jnp.broadcast_to(ok, batch))
     return out
 
