@@ -122,8 +122,13 @@ def test_unstable_designs_in_a_batch_are_inf_with_finite_gradients_elsewhere():
 
     acc_ = np.asarray(jax.jit(f)(c))
     assert np.all(np.isinf(acc_[::3])) and np.all(np.isfinite(acc_[1::3]))
+    # the derivative of an inf value is NaN, per design, even where a where() then discards the value ...
     g = np.asarray(jax.jit(jax.grad(lambda c: jnp.sum(jnp.where(c > 0, f(c), 0.0))))(c))
-    assert not np.any(np.isnan(g)) and np.all(g[1::3] != 0.0)
+    assert np.all(np.isnan(g[::3])) and np.all(np.isfinite(g[1::3])) and np.all(g[1::3] != 0.0)
+    # ... and masking the inputs instead (the "double where") gives finite gradients everywhere
+    safe = lambda c: jnp.sum(jnp.where(c > 0, f(jnp.where(c > 0, c, 100.0)), 0.0))  # noqa: E731
+    g2 = np.asarray(jax.jit(jax.grad(safe))(c))
+    assert not np.any(np.isnan(g2)) and np.all(g2[::3] == 0.0) and np.allclose(g2[1::3], g[1::3], rtol=1e-12)
 
 
 def test_bad_models_are_rejected():

@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Mapping
 
 from tmdopt.core import checks
+from tmdopt.models.devices import with_values
 from tmdopt.models.families import family_of
 from tmdopt.tuning.optimize import OptimizeResult, tune_plant
 from tmdopt.tuning.solver import SolverOptions
@@ -76,14 +77,7 @@ def tune_device(name: str, car=None, road=None, *, mu: float | None = None, tmd=
         tmd.check()
     elif tmd is not None:
         raise ValueError(f"tmd is only for a device that carries one, got tmd={tmd!r} for {name!r}"[:300])
-    params = dev.params(car, tmd)
-    for k, v in values.items():
-        if k not in params:
-            raise ValueError(f"device {name!r} has no parameter {k!r} (has {', '.join(params)})")
-        a = checks.real(k, v)
-        if a is None or a.ndim != 0:
-            raise ValueError(f"{k} must be one real number, got {v!r}"[:300])
-        params[k] = float(a)
+    params = with_values(dev.params(car, tmd), values, name)
     bnd = dev.bounds(car, float(tmd.m) if tmd is not None else fam.device_mass(mu, car))
     if bounds is not None:
         checks.instance("bounds", bounds, Mapping)

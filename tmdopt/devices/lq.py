@@ -6,30 +6,9 @@ car's one per axle); :func:`lq_limit` tunes its LQ weights by the same constrain
 other design and returns the one :class:`~tmdopt.tuning.optimize.OptimizeResult` (``params``: the
 weights); :func:`state_feedback` is its gain.
 
-The quarter car, in detail:
-
-
-An ideal actuator between body and wheel (force ``u`` up on the body, down on the wheel, N) with
-every state measured (no road preview) is the most any causal suspension without preview can do
-on the quarter car. On a white road-velocity input the best such controller for
-
-    J = E[acc²]/acc_p² + q_sws · E[SWS²]/sws_p² + q_dtl · E[DTL²]/dtl_p²
-
-(``_p``: the passive car's RMS values) is the LQ state feedback ``u = −K x``, ``K = R⁻¹(Bᵀ X + Nᵀ)``
-from the Riccati equation (:func:`tmdopt.systems.riccati.solve_care`). Because the body acceleration
-``acc = C_a x + D_a u`` contains the control force (``D_a = 1/M_b``), the cost has the cross
-weight ``N = C_aᵀ D_a / acc_p²`` and ``R = D_a² / acc_p²``.
-
-The constrained limit "minimise E[acc²] subject to SWS and DTL RMS no worse than passive" is an
-LQ problem with weights equal to its Lagrange multipliers (strong duality: in terms of the
-closed-loop covariance the problem is convex). It is found here by tuning ``(q_sws, q_dtl)`` with
-the same constrained solver as every other design (:func:`tmdopt.tuning.optimize.tune_plant`): each
-evaluation solves the Riccati equation, closes the loop (:func:`tmdopt.models.quarter_car_devices.lq_closed_loop`, the
-:attr:`tmdopt.models.plant.Plant.closed_loop` hook) and takes the exact H2 norms; gradients come from
-the Riccati solver's implicit derivative.
-
-Keeping the passive K_s, C_b in the model changes nothing: state feedback can cancel or add any
-spring and damper between body and wheel, so the LQ optimum does not depend on them.
+Each family's module says what its LQ problem is (the quarter car's: :mod:`tmdopt.models.quarter_car_devices`,
+with the duality of the weights and the constrained problem's multipliers; the half car's:
+:mod:`tmdopt.models.half_car_devices`).
 """
 
 from __future__ import annotations

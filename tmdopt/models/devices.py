@@ -8,7 +8,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Callable, Mapping
 
-__all__ = ["B_MIN", "Active", "Device", "Retune"]
+from tmdopt.core import checks
+
+__all__ = ["B_MIN", "Active", "Device", "Retune", "with_values"]
 
 B_MIN = 1e-6
 """Lower bound of every inertance, kg (1 mg: the device switched off, to 2.5e-8 of the wheel mass)."""
@@ -83,3 +85,20 @@ class Active:
     gain: Callable
     description: str
     body_constraints: tuple = ()
+
+
+def with_values(params: dict, values: Mapping, name: str) -> dict:
+    """``params`` with the entries of ``values`` set (each one real number, of a name ``params`` has).
+
+    Raises:
+        ValueError: naming device ``name`` and the parameter it has not, or the bad value.
+    """
+    out = dict(params)
+    for k, v in values.items():
+        if k not in out:
+            raise ValueError(f"device {name!r} has no parameter {k!r} (has {', '.join(out)})")
+        a = checks.real(k, v)
+        if a is None or a.ndim != 0:
+            raise ValueError(f"{k} must be one real number, got {v!r}"[:300])
+        out[k] = float(a)
+    return out

@@ -56,7 +56,7 @@ import math
 import jax.numpy as jnp
 
 from tmdopt.core import checks
-from tmdopt.models.devices import B_MIN, Active, Device, Retune
+from tmdopt.models.devices import B_MIN, Active, Device, Retune, with_values
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.models.half_car import (HALF_CAR_METRICS, SUSPENSION, HalfCar, HalfCarTMD, half_car_default_bounds,
                                     half_car_model, half_car_outputs, half_car_params, heave_equivalent)
@@ -225,14 +225,7 @@ def half_car_device_params(name: str, car: HalfCar, tmd: HalfCarTMD | None = Non
         p.update(c_sky_front=float(car.cb_front), c_sky_rear=float(car.cb_rear))
     elif name == "lq":
         p.update({k: 1.0 for k in HALF_CAR_LQ_VARIABLES + _LQ_REFS})
-    for k, v in values.items():
-        if k not in p:
-            raise ValueError(f"half-car device {name!r} has no parameter {k!r} (has {', '.join(p)})")
-        a = checks.real(k, v)
-        if a is None or a.ndim != 0:
-            raise ValueError(f"{k} must be one real number, got {v!r}"[:300])
-        p[k] = float(a)
-    return p
+    return with_values(p, values, name)
 
 
 def half_car_lq_params(car: HalfCar, reference: dict, **weights) -> dict:

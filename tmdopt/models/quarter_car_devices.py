@@ -79,7 +79,7 @@ import math
 import jax.numpy as jnp
 
 from tmdopt.core import checks
-from tmdopt.models.devices import B_MIN, Active, Device, Retune
+from tmdopt.models.devices import B_MIN, Active, Device, Retune, with_values
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.models.plant import Plant
 from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_default_bounds, quarter_car_model, quarter_car_outputs
@@ -173,14 +173,7 @@ def device_params(name: str, car: QuarterCar, tmd: TMD | None = None, **values) 
         checks.instance("tmd", tmd, TMD)
         tmd.check()
         p.update(m_tmd=float(tmd.m), k_tmd=float(tmd.k), c_tmd=float(tmd.c), b_tmdi=10.0)
-    for k, v in values.items():
-        if k not in p:
-            raise ValueError(f"device {name!r} has no parameter {k!r} (has {', '.join(p)})")
-        a = checks.real(k, v)
-        if a is None or a.ndim != 0:
-            raise ValueError(f"{k} must be one real number, got {v!r}"[:300])
-        p[k] = float(a)
-    return p
+    return with_values(p, values, name)
 
 
 def device_bounds(name: str, car: QuarterCar, m_tmd: float) -> dict:
