@@ -266,3 +266,29 @@ def test_a_files_study_starts_over_the_limit_is_named_in_the_file(tmp_path, caps
     assert main(["--car", str(f)]) == 2
     err = capsys.readouterr().err
     assert "big.toml:10" in err and "study.starts" in err and "--starts" not in err and err.count("\n") == 1, err
+
+
+def test_the_docs_reference_every_vehicle_file_key_and_their_example_loads(tmp_path):
+    """docs/vehicles-and-roads.md: the reference table names every key the reader accepts, and its full
+    half-car example is a valid file (the example half car)."""
+    import pathlib
+    import re
+
+    from tmdopt.files.vehicles import SCHEMA_KEYS
+
+    text = (pathlib.Path(__file__).parents[2] / "docs" / "vehicles-and-roads.md").read_text()
+    table = text[text.index("### Every section and key"):text.index("A full half-car file")]
+    for section, keys in SCHEMA_KEYS.items():
+        for k in keys:
+            if section == "":
+                if k in ("car", "half_car", "tmd", "road", "study"):
+                    continue
+                assert f"`{k}`" in table, k
+            else:
+                assert re.search(rf"`{section}\.{k}`|`{section}\.[a-z_]+`, `{k}`|, `{k}`", table), f"{section}.{k}"
+    example = text[text.index("A full half-car file"):]
+    toml = example[example.index("```toml") + len("```toml"):example.index("```", example.index("```toml") + 3)]
+    f = tmp_path / "bus.toml"
+    f.write_text(toml)
+    v = tmdopt.load_vehicle(str(f))
+    assert v.half_car == tmdopt.HalfCar.example() and v.tmd["mu"] == 0.1

@@ -423,7 +423,7 @@ def _text(args, a: dict, s: dict, out: dict, fam) -> tuple:
         more = [v for rt in rest for v in rt.tune if v not in first.tune]
         what = _short(fam, first.tune) + (f" (and {_short(fam, dict.fromkeys(more))})" if more else "")
         lines.append(f"fair baseline not shown: the passive car with {what} retuned alone under the same "
-                     "constraints; add it with --baselines all (one more compile)")
+                     f"constraints; add it with --baselines {first.name} (one more compile; all: every alternative)")
     if a["measured"] is not None:
         lines += ["", _td_text(args, a, s)]
     return "\n".join(lines), designs, names
@@ -448,7 +448,7 @@ def _td_text(args, a: dict, s: dict) -> str:
         profile_text(a["measured"], args.speed), "",
         f"(b) tuned on the measured profile itself, time domain: {prof.n_samples} samples at dt = {float(prof.dt):.4g} s "
         f"(exact ZOH on the road velocity), {args.td_starts} starts; learned: {td.status}; objective {td.objective:.10f}",
-        "    (the TMD stroke is not simulated in the time domain: shown as 0)",
+        "    (the TMD stroke is not simulated in the time domain: shown as nan)",
         table([td.passive, td.formula, td.design], ["passive", "formula", "learned"], td.constraints), "",
         "difference between (a) tuned on the fitted PSD and (b) tuned on the profile (acc improvement over passive, %):",
         f"{'':<26}{'on fitted PSD':>15}{'on profile':>12}{'SWS/passive':>13}{'DTL/passive':>13}   params",
