@@ -347,3 +347,31 @@ def test_switched_off_writes_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
     bad = _run({cc.CACHE_DIR_ENV: str(tmp_path), cc.CACHE_ENV: "sometimes"})
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "TMDOPT_CACHE" in bad.stderr
+
+
+def test_a_cache_folder_others_can_write_is_refused_with_a_notice(tmp_path):
+    """As ssh treats its keys: a cache folder (or the folder holding it) writable by others is not used, with a
+    RuntimeWarning; the same folder made private is used."""
+    import stat
+    import subprocess
+    import sys
+
+    root = tmp_path / "shared"
+    root.mkdir()
+    root.chmod(0o777)
+    code = ("import warnings, tmdopt\nfrom tmdopt.core import compile_cache as cc\n"
+            "with warnings.catch_warnings(record=True) as w:\n    warnings.simplefilter('always')\n"
+            f"    print(cc.enable_compile_cache({str(root / 'c')!r}))\n"
+            "    print([str(x.message) for x in w if issubclass(x.category, RuntimeWarning)])\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("TMDOPT_CACHE", "JAX_COMPILATION_CACHE_DIR")}
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    out = p.stdout.splitlines()
+    assert out[0] == "None" and "writable by others" in out[1] and "compile cache off" in out[1], p.stdout
+    assert cc.unsafe_folder(str(root / "c")) and "writable by others" in cc.unsafe_folder(str(root / "c"))
+    root.chmod(0o700)
+    (root / "c").chmod(0o700)
+    assert cc.unsafe_folder(str(root / "c")) is None
+    (root / "c").chmod(0o770)
+    assert "writable by others" in cc.unsafe_folder(str(root / "c"))
+    assert stat.S_IMODE((root / "c").stat().st_mode) == 0o770

@@ -63,6 +63,7 @@ import hashlib
 import os
 import pathlib
 import platform
+import stat
 import re
 import sys
 import tempfile
@@ -225,7 +226,9 @@ def enable_compile_cache(path: str | None = None, whole_programs: bool = False) 
     stored). Every compiled program is stored, however short its compile
     (``jax_persistent_cache_min_compile_time_secs = 0``). Does nothing, returning ``None``,
     when ``TMDOPT_CACHE`` is off, when JAX's own cache folder was configured by the user,
-    or when the folder cannot be created (a cache must never stop a computation).
+    when the folder cannot be created (a cache must never stop a computation), or, with a
+    ``RuntimeWarning``, when it or the folder holding it is another user's or writable by others
+    (:func:`unsafe_folder`).
 
     Args:
         path: the folder to use as is (default :func:`cache_dir`; with no path, a cache
@@ -258,6 +261,14 @@ def enable_compile_cache(path: str | None = None, whole_programs: bool = False) 
         os.makedirs(path, mode=0o700, exist_ok=True)
     except OSError:
         return None
+    unsafe = unsafe_folder(path)
+    if unsafe:
+        import warnings
+
+        warnings.warn(f"tmdopt: compile cache off: {unsafe} (anyone who can write there could plant a program this "
+                      "process would run); use a folder of your own, mode 700, or TMDOPT_CACHE=0", RuntimeWarning,
+                      stacklevel=2)
+        return None
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     # no extra XLA caches (GPU autotuning results) beside the verified executables; this also
     # keeps the folder's path out of the compile options, i.e. out of the keys
@@ -267,6 +278,25 @@ def enable_compile_cache(path: str | None = None, whole_programs: bool = False) 
     _state["path"] = path
     _state["programs"] = _state["programs"] or whole_programs
     return path
+
+
+def unsafe_folder(path: str) -> str | None:
+    """Why the cache folder ``path`` (and the folder holding it) is not safe to load programs from, or None.
+
+    As ssh treats its keys: each must belong to this user (or root) and be writable by no one else (no
+    group or other write bit), since anyone who can write there could plant an executable.
+    """
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    for folder in (path, os.path.dirname(path)):
+        try:
+            st = os.stat(folder)
+        except OSError as e:
+            return f"{folder}: {e.strerror}"
+        if uid is not None and st.st_uid not in (uid, 0):
+            return f"{folder} belongs to another user (uid {st.st_uid})"
+        if st.st_mode & 0o022 and not (folder != path and st.st_mode & 0o1000 and st.st_uid == 0):
+            return f"{folder} is writable by others (mode {stat.filemode(st.st_mode)})"
+    return None
 
 
 def enable_for_cli() -> str | None:
