@@ -257,10 +257,32 @@ def half_car_metrics(car: HalfCar, road, tmds=(), *, speed=None, band=None) -> d
     else:
         b = spectral_band(road, band) if excitation == "spectral" else None
         vec = _metric_vector(plant, params, excitation, road, band=b, speed=speed)
-    out = dict(zip(HALF_CAR_METRICS, map(float, np.asarray(vec))))
+    if checks.traced((car, tmds, road, speed)):  # under a user's jit / vmap / grad: arrays; non-physical -> inf
+        vec = checks.inf_where_invalid(vec, _valid(car, tmds) & (road.valid() if hasattr(road, "valid") else True))
+        out = {k: vec[i] for i, k in enumerate(HALF_CAR_METRICS)}
+    else:
+        out = dict(zip(HALF_CAR_METRICS, map(float, np.asarray(vec))))
     if not n or excitation == "profile":
         out.pop("stroke")
     return out
+
+
+def _valid(car: HalfCar, tmds) -> jnp.ndarray:
+    """Whether a (traced) half car and its TMDs are physical: what :meth:`HalfCar.check` refuses, as a mask."""
+    pos = [getattr(car, k) for k in ("mb", "iy", "a", "b", "ks_front", "ks_rear", "mw_front", "mw_rear", "kt_front",
+                                      "kt_rear")]
+    nonneg = [getattr(car, k) for k in ("cb_front", "cb_rear", "ct_front", "ct_rear")]
+    for t in ((tmds,) if isinstance(tmds, HalfCarTMD) else tuple(tmds or ())):
+        pos += [t.m, t.k, t.c]
+        nonneg.append(jnp.where(jnp.isfinite(t.s), 0.0, jnp.nan))
+    ok = jnp.asarray(True)
+    for v in pos:
+        v = jnp.asarray(v, jnp.float64)
+        ok = ok & jnp.isfinite(v) & (v > 0)
+    for v in nonneg + [car.x_seat * 0.0]:
+        v = jnp.asarray(v, jnp.float64)
+        ok = ok & jnp.isfinite(v) & (v >= 0)
+    return ok
 
 
 def half_car_simulate(car: HalfCar, profile, speed, tmds=(), *, history: bool = False, t_start: float = 0.0) -> SimOutput:

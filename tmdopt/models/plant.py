@@ -24,7 +24,7 @@ from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_model, quarte
 from tmdopt.roads.profiles import DEFAULT_BAND
 from tmdopt.roads.psd import RoadPSD, Sine
 from tmdopt.systems.simulate import simulate_ss
-from tmdopt.models.quarter_car import check_design
+from tmdopt.models.quarter_car import check_design, valid_design
 
 __all__ = [
     "check_speed", "delayed_profile", "excitation_of", "metric_vector", "METRICS", "metrics_dict", "metrics_of",
@@ -383,14 +383,20 @@ def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk:
     """
     check_design(car, tmd)
     exc = excitation_of(road)
+    traced = checks.traced((car, tmd, road))
     if exc == "profile":
         if wk:
             raise ValueError("wk_acc is not available for a Profile (use tmdopt.models.comfort.wk_road_response)")
-        v = np.array(_metrics_jit(exc, car, tmd, road.x0, float(road.dt), float(t_start)))
+        v = _metrics_jit(exc, car, tmd, road.x0, float(road.dt), float(t_start))
         if tmd is not None:
-            v[METRICS.index("stroke")] = np.nan  # not simulated: unavailable, not 0
+            v = jnp.where(jnp.arange(len(METRICS)) == METRICS.index("stroke"), jnp.nan, v)  # not simulated: unavailable
     elif exc == "spectral":
-        v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk), np.asarray(spectral_band(road, band))))
+        v = _metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk), np.asarray(spectral_band(road, band)))
     else:
-        v = np.asarray(_metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk)))
-    return metrics_dict(v, bool(wk))
+        v = _metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk))
+    if traced:  # under a user's jit / vmap / grad: arrays, and a non-physical traced value gives inf
+        ok = valid_design(car, tmd) & (road.valid() if hasattr(road, "valid") else True)
+        v = checks.inf_where_invalid(v, ok)
+        d = {k: v[i] for i, k in enumerate(METRICS)}
+        return d if wk else {k: x for k, x in d.items() if k != "wk_acc"}
+    return metrics_dict(np.asarray(v), bool(wk))
