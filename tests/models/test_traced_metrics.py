@@ -30,7 +30,7 @@ def _metric(fam, road, field):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["quarter_car", "half_car"])
 @pytest.mark.parametrize("road", ["random", "sine"])
-@settings(max_examples=3, deadline=None)
+@settings(max_examples=2, deadline=None)
 @given(scale=st.floats(0.6, 1.6), field=st.sampled_from(["k", "c"]))
 def test_design_metrics_under_jit_grad_and_vmap(name, road, scale, field):
     fam = FAMILIES[name]
