@@ -81,3 +81,29 @@ def test_bad_arguments():
         harmonic_optimize(objective="rms")
     with pytest.raises(ValueError, match="output"):
         peak_response(tmdopt.QuarterCar.paper(), None, "stroke")
+
+
+@pytest.mark.slow
+def test_harmonic_responses_of_another_family_agree_with_its_own_frequency_response():
+    """The half car (rear road delayed at the speed): the peak and the response at one frequency against a dense
+    grid of tmdopt.models.half_car.half_car_response (a complex linear solve per frequency, an independent path);
+    a speed is required; the harmonic tuning nulls the seat's response at the sine's frequency."""
+    from tmdopt.models.half_car import half_car_response
+    from tmdopt.studies.harmonic import harmonic_optimize, peak_response, response_at
+
+    hc = tmdopt.HalfCar.example()
+    t = tmdopt.HalfCarTMD(66.4, 4000.0, 150.0, 0.6)
+    fs = np.geomspace(0.5, 5.0, 40001)
+    H = np.abs(np.asarray(half_car_response(hc, fs, 20.0, (t,))))[:, 0]
+    p, f = peak_response(hc, t, "seat_acc", 0.5, 5.0, speed=20.0)
+    assert p == pytest.approx(H.max(), rel=1e-8) and f == pytest.approx(fs[H.argmax()], rel=1e-3)
+    assert response_at(hc, t, 1.3, "seat_acc", speed=20.0) == pytest.approx(
+        float(np.abs(np.asarray(half_car_response(hc, np.array([1.3]), 20.0, (t,))))[0, 0]), rel=1e-9)
+    with pytest.raises(ValueError, match="speed"):
+        peak_response(hc, t, "seat_acc")
+    with pytest.raises(ValueError, match="output"):
+        peak_response(hc, t, "sws", speed=20.0)  # the half car's SWS are per axle
+    r = harmonic_optimize(None, hc, speed=20.0, starts=4)
+    assert r["feasible"] and r["objective"] < 1e-6 and set(r["params"]) == {"k_tmd", "c_tmd", "s_tmd"}
+    got = response_at(hc, r["design"].tmd, 2.0, "seat_acc", speed=20.0)
+    assert got == pytest.approx(r["value"], rel=1e-6, abs=1e-9 * r["passive_value"])

@@ -1,7 +1,9 @@
-"""Harmonic objectives: the peak of a frequency response (H∞) and the response at one frequency.
+"""Harmonic objectives, for every family: the peak of a frequency response (H∞) and the response at one frequency.
 
-Responses are per metre of road *displacement*, ``|H_y(j2πf)|`` for y = acc (1/s²),
-sws (–) or dtl (N/m), from :func:`tmdopt.models.analysis.freq_response` of the built model.
+Responses are per metre of road *displacement*, ``|H_y(j2πf)|`` for any of the family's outputs y (the quarter
+car's acc (1/s²), sws (–) or dtl (N/m)), from :func:`tmdopt.models.analysis.freq_response` of the family's plant;
+for a car with a wheelbase the rear road is the front one delayed by the wheelbase at ``speed``
+(``H = H_front + H_rear e^{-jωτ}``).
 
 * :func:`peak_response`: exact peak over a band — a log-spaced grid (``num`` points)
   then Newton polish of ``|H|²`` in log-frequency at the best grid point (as
@@ -34,34 +36,35 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.models.analysis import MAX_POINTS, freq_response, h2_metrics, sine_metrics
+from tmdopt.models.families import family_of
 from tmdopt.systems.h2 import is_stable
-from tmdopt.models.quarter_car import TMD, QuarterCar, check_design, quarter_car_state_space
+from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.tuning.optimize import Design
 from tmdopt.tuning.problem import Structure, finalize, pick_best
 from tmdopt.tuning.optimize import design_of, problem_of
-from tmdopt.models.plant import METRICS, excitation_of
-from tmdopt.roads.psd import ISO8608, Sine
+from tmdopt.models.plant import excitation_of
+from tmdopt.roads.psd import ISO8608, RoadPSD, Sine
 from tmdopt.tuning.solver import SolverOptions, constrained_minimize
 
-__all__ = ["OUTPUTS", "HarmonicStructure", "harmonic_optimize", "peak_response", "response_at", "sine_story"]
-
-OUTPUTS = ("acc", "sws", "dtl")
+__all__ = ["HarmonicStructure", "harmonic_optimize", "peak_response", "response_at", "sine_story"]
 
 
-def _mag2(car, tmd, out: int, f):
-    """|H_out(j2πf)|² per metre of road displacement; f scalar Hz."""
-    ss = quarter_car_state_space(car, tmd)
-    H = freq_response(ss, jnp.reshape(f, (1,)))[0, out, 0] * (2j * jnp.pi * f)
+def _mag2(plant, params, out: int, f, tau=None):
+    """|H_out(j2πf)|² per metre of road displacement; f scalar Hz (``tau``: the rear road's delay, s)."""
+    ss = plant.state_space(params)
+    H = freq_response(ss, jnp.reshape(f, (1,)))[0, out]
+    H = H[0] if tau is None else H[0] + H[1] * jnp.exp(-2j * jnp.pi * f * tau)
+    H = H * (2j * jnp.pi * f)
     return jnp.real(H * jnp.conj(H))
 
 
-def _peak(car, tmd, out: int, f_min: float, f_max: float, num: int, newton: int = 8):
+def _peak(plant, params, out: int, f_min: float, f_max: float, num: int, tau=None, newton: int = 8):
     """(peak |H|, f_peak Hz) over [f_min, f_max]: log grid + Newton polish in log f."""
     lf = jnp.linspace(math.log(f_min), math.log(f_max), num)
-    cs, ts = jax.lax.stop_gradient((car, tmd))
-    m = jax.vmap(lambda x: _mag2(cs, ts, out, jnp.exp(x)))(lf)
+    ps, tz = jax.lax.stop_gradient((params, tau))
+    m = jax.vmap(lambda x: _mag2(plant, ps, out, jnp.exp(x), tz))(lf)
     x0 = lf[jnp.argmax(m)]
-    d1 = jax.grad(lambda x: _mag2(cs, ts, out, jnp.exp(x)))
+    d1 = jax.grad(lambda x: _mag2(plant, ps, out, jnp.exp(x), tz))
     d2 = jax.grad(d1)
     h = (lf[1] - lf[0])
 
@@ -72,57 +75,85 @@ def _peak(car, tmd, out: int, f_min: float, f_max: float, num: int, newton: int 
 
     xs, _ = jax.lax.scan(step, x0, None, length=newton)
     xs = jax.lax.stop_gradient(xs)
-    ok = is_stable(quarter_car_state_space(car, tmd).A)
-    return jnp.where(ok, jnp.sqrt(_mag2(car, tmd, out, jnp.exp(xs))), jnp.inf), jnp.exp(xs)
+    ok = is_stable(plant.state_space(params).A)
+    return jnp.where(ok, jnp.sqrt(_mag2(plant, params, out, jnp.exp(xs), tau)), jnp.inf), jnp.exp(xs)
 
 
-@functools.partial(jax.jit, static_argnums=(2, 3, 4, 5))
-def _peak_jit(car, tmd, out, f_min, f_max, num):
-    return _peak(car, tmd, out, f_min, f_max, num)
+@functools.partial(jax.jit, static_argnums=(0, 2, 3, 4, 5))
+def _peak_jit(plant, params, out, f_min, f_max, num, tau):
+    return _peak(plant, params, out, f_min, f_max, num, tau)
 
 
-def peak_response(car: QuarterCar, tmd: TMD | None, output: str = "acc", f_min: float = 0.3, f_max: float = 30.0,
-                  num: int = 600):
-    """Exact peak of ``|H_output(j2πf)|`` over ``[f_min, f_max]`` Hz (per metre of road).
+def _design(car, tmd, output: str, speed, what: str):
+    """The family's plant, parameters, output index and rear-road delay (None without a wheelbase) of one design."""
+    fam = family_of(car)
+    checks.instance("car", car, fam.car_type)
+    car.check()
+    if tmd is not None:
+        checks.instance("tmd", tmd, fam.tmd_type)
+        tmd.check()
+    for name, x in (("car", car), ("tmd", tmd)):
+        if x is not None and any(np.ndim(v) for v in x):
+            raise ValueError(f"{name} must be one design (scalar fields) for {what}, got {x!r}"[:300])
+    plant = fam.plant(0 if tmd is None else 1)
+    if not isinstance(output, str) or output not in plant.names:
+        raise ValueError(f"output must be one of {', '.join(plant.names)}, got {output!r}")
+    params = fam.params(car, tmd)
+    tau = None
+    if plant.wheelbase:
+        if speed is None:
+            raise ValueError(f"speed (m/s) is needed for {what} of a car with a wheelbase (the rear road's delay)")
+        checks.positive("speed", speed, scalar=True)
+        tau = float(plant.tau(params, float(speed)))
+    elif speed is not None:
+        raise ValueError(f"speed is only for a car with a wheelbase, got speed={speed!r}")
+    return plant, params, plant.names.index(output), tau
+
+
+def peak_response(car, tmd, output: str | None = None, f_min: float = 0.3, f_max: float = 30.0, num: int = 600,
+                  speed: float | None = None):
+    """Exact peak of ``|H_output(j2πf)|`` over ``[f_min, f_max]`` Hz (per metre of road), any family.
 
     Args:
-        car, tmd: unbatched design (tmd None: passive car).
-        output: "acc" (1/s²), "sws" (–) or "dtl" (N/m).
+        car, tmd: unbatched design of any family (tmd None: passive car).
+        output: one of the family's outputs (default its objective: the quarter car's "acc" (1/s²); "sws" (–),
+            "dtl" (N/m), ...).
         f_min, f_max: band, Hz. num: grid points (log-spaced) before the Newton polish;
             the grid must resolve the peak's half-power width.
+        speed: m/s, for a car with a wheelbase (the rear road delayed).
 
     Returns:
         ``(peak, f_peak)`` floats; ``(inf, f)`` for an unstable design.
     """
-    if output not in OUTPUTS:
-        raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
     checks.positive("f_min", f_min, scalar=True)
     checks.positive("f_max", f_max, scalar=True)
     if not f_max > f_min:
         raise ValueError(f"f_max must be > f_min, got f_max={f_max!r}, f_min={f_min!r}")
     checks.integer("num", num, 2, MAX_POINTS, "MAX_POINTS")
-    check_design(car, tmd)
-    for name, x in (("car", car), ("tmd", tmd)):
-        if x is not None and any(np.ndim(v) for v in x):
-            raise ValueError(f"{name} must be one design (scalar fields) for peak_response, got {x!r}"[:300])
-    p, f = _peak_jit(car, tmd, OUTPUTS.index(output), float(f_min), float(f_max), int(num))
+    output = family_of(car).default_objective if output is None else output
+    plant, params, out, tau = _design(car, tmd, output, speed, "peak_response")
+    p, f = _peak_jit(plant, params, out, float(f_min), float(f_max), int(num), tau)
     return float(p), float(f)
 
 
-def response_at(car: QuarterCar, tmd: TMD | None, freq_hz: float, output: str = "acc") -> float:
-    """``|H_output(j2πf)|`` at one frequency (per metre of road displacement); inf if unstable."""
-    if output not in OUTPUTS:
-        raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
+def response_at(car, tmd, freq_hz: float, output: str | None = None, speed: float | None = None) -> float:
+    """``|H_output(j2πf)|`` at one frequency (per metre of road displacement), any family; inf if unstable.
+
+    The family's steady-state metrics (``design_metrics``) under a sine of amplitude √2: RMS = |H|."""
     checks.positive("freq_hz", freq_hz, scalar=True)
-    m = sine_metrics(car, tmd, Sine(math.sqrt(2.0), float(freq_hz)))  # amplitude √2 -> RMS = |H|
-    return float(getattr(m, output))
+    fam = family_of(car)
+    output = fam.default_objective if output is None else output
+    _design(car, tmd, output, speed, "response_at")
+    sine = Sine(math.sqrt(2.0), float(freq_hz))  # amplitude √2 -> RMS = |H|
+    return float(fam.design_metrics(car, tmd, sine, speed=speed)[output])
 
 
 @dataclasses.dataclass(frozen=True)
 class HarmonicStructure(Structure):
-    """A quarter-car :class:`~tmdopt.tuning.problem.Structure` whose objective is |H_out| at
+    """A :class:`~tmdopt.tuning.problem.Structure` of any family whose objective is |H_out| at
     ``data["freq"]`` (``kind="freq"``) or its peak over the band (``"peak"``), divided by the
-    passive car's (``data["href"]``); the RMS constraints as in the base structure."""
+    passive car's (``data["href"]``), the rear road delayed by ``data["tau"]`` for a car with a
+    wheelbase; the RMS constraints as in the base structure."""
 
     kind: str = "freq"
     output: int = 0
@@ -130,17 +161,13 @@ class HarmonicStructure(Structure):
     f_max: float = 30.0
     num: int = 600
 
-    def design(self, x, data):
-        """(QuarterCar, TMD) of the tuned values ``x``."""
-        p = self.params_of(x, data)
-        return QuarterCar(*(p[f] for f in QuarterCar._fields)), TMD(p["m_tmd"], p["k_tmd"], p["c_tmd"])
-
     def value(self, x, data):
-        car, tmd = self.design(x, data)
+        p = self.params_of(x, data)
+        tau = data.get("tau")
         if self.kind == "peak":
-            return _peak(car, tmd, self.output, self.f_min, self.f_max, self.num)
-        v = jnp.sqrt(_mag2(car, tmd, self.output, data["freq"]))
-        return jnp.where(is_stable(quarter_car_state_space(car, tmd).A), v, jnp.inf), data["freq"]
+            return _peak(self.plant, p, self.output, self.f_min, self.f_max, self.num, tau)
+        v = jnp.sqrt(_mag2(self.plant, p, self.output, data["freq"], tau))
+        return jnp.where(is_stable(self.plant.state_space(p).A), v, jnp.inf), data["freq"]
 
     def __call__(self, u, data):
         x = self.physical(u, data)
@@ -150,31 +177,33 @@ class HarmonicStructure(Structure):
 
 
 def harmonic_optimize(
-    mu: float = 0.2,
-    car: QuarterCar | None = None,
+    mu: float | None = None,
+    car=None,
     *,
     objective: str = "freq",
-    output: str = "acc",
+    output: str | None = None,
     freq_hz: float = 2.0,
     band=(0.3, 30.0),
     road=None,
     constraints=(),
-    tune=("k_tmd", "c_tmd"),
+    tune=None,
     bounds="default",
     starts: int = 16,
     seed: int = 0,
-    options: SolverOptions = SolverOptions(),
+    options: SolverOptions | None = None,
+    speed: float | None = None,
 ):
-    """Tune the TMD for a harmonic objective: response at ``freq_hz`` or peak over ``band``.
+    """Tune the TMD of any family for a harmonic objective: response at ``freq_hz`` or peak over ``band``.
 
     Args:
-        mu: TMD mass ratio (> 0). car: default the paper's.
+        mu: TMD mass ratio (> 0; default the family's). car: any family's (default the paper's quarter car).
         objective: "freq" (|H_output| at ``freq_hz``) or "peak" (H∞ over ``band``, Hz).
-        output: "acc", "sws" or "dtl".
+        output: one of the family's outputs (default its objective: the quarter car's "acc"; "sws", "dtl", ...).
         road: input for the RMS constraints (RoadPSD or Sine; default the sine
             ``Sine(0.06, freq_hz)``); constraints: as :func:`tmdopt.tuning.optimize.optimize`
             (default none).
-        tune, bounds, starts, seed, options: as :func:`tmdopt.tuning.optimize.optimize`.
+        tune, bounds, starts, seed, options: as :func:`tmdopt.tuning.optimize.optimize` (default the family's).
+        speed: m/s, for a car with a wheelbase (the rear road delayed; required there).
 
     Returns:
         dict: ``design`` (:class:`~tmdopt.tuning.optimize.Design`, metrics on ``road``),
@@ -184,42 +213,55 @@ def harmonic_optimize(
     """
     if objective not in ("freq", "peak"):
         raise ValueError(f"objective must be 'freq' or 'peak', got {objective!r}")
-    if output not in OUTPUTS:
-        raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
+    fam = family_of(car)
+    mu = fam.default_mu if mu is None else mu
+    output = fam.default_objective if output is None else output
+    names = fam.plant(1).names
+    if not isinstance(output, str) or output not in names:
+        raise ValueError(f"output must be one of {', '.join(names)}, got {output!r}")
     checks.positive("freq_hz", freq_hz, scalar=True)
     f_min, f_max = (float(b) for b in band)
     checks.positive("band lower", f_min)
     if not f_max > f_min:
         raise ValueError(f"band must be (lo, hi) with hi > lo, got {band!r}")
     checks.positive("mu", mu)
+    if fam.plant(0).wheelbase and speed is None:
+        raise ValueError(f"speed (m/s) is needed for the harmonic tuning of a car with a wheelbase ({fam.name})")
     road = Sine(0.06, float(freq_hz)) if road is None else road
     if excitation_of(road) == "profile":
         raise ValueError("harmonic_optimize constraints need a RoadPSD or Sine road")
     problem, setup = problem_of(mu, car, road, tune=tune, constraints=constraints or (), bounds=bounds,
-                                         starts=starts, seed=seed, rigid_mass=False)
+                                starts=starts, seed=seed, rigid_mass=False,
+                                speed=None if isinstance(road, RoadPSD) else speed)
     car, form = setup.car, setup.formula
     base = problem.structure
     st = HarmonicStructure(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)}, kind=objective,
-                           output=OUTPUTS.index(output), f_min=f_min, f_max=f_max)
+                           output=base.plant.names.index(output), f_min=f_min, f_max=f_max)
     data, _ = finalize(problem)  # absolute constraint bounds from the passive car on ``road``
+    kw = {"speed": speed} if fam.plant(0).wheelbase else {}
     if objective == "peak":
-        p_val, _ = peak_response(car, None, output, f_min, f_max, st.num)
-        f_val, _ = peak_response(car, form, output, f_min, f_max, st.num)
+        p_val, _ = peak_response(car, None, output, f_min, f_max, st.num, **kw)
+        f_val, _ = peak_response(car, form, output, f_min, f_max, st.num, **kw)
     else:
-        p_val, f_val = response_at(car, None, freq_hz, output), response_at(car, form, freq_hz, output)
+        p_val, f_val = response_at(car, None, freq_hz, output, **kw), response_at(car, form, freq_hz, output, **kw)
     data = dict(data, freq=jnp.asarray(float(freq_hz)), href=jnp.asarray(p_val))
+    if base.plant.wheelbase:
+        data["tau"] = jnp.asarray(float(base.plant.tau({k: float(v) for k, v in problem.data["params"].items()},
+                                                        float(speed))))
     U0 = jax.vmap(lambda x: st.to_u(x, data))(jnp.asarray(problem.x0))
-    sol = jax.tree_util.tree_map(np.asarray, constrained_minimize(st, U0, data, options))
+    sol = jax.tree_util.tree_map(np.asarray, constrained_minimize(
+        st, U0, data, SolverOptions(**fam.solver) if options is None else options))
     X = np.asarray(jax.vmap(lambda u: st.physical(u, data))(jnp.asarray(sol.u)))
     best = pick_best(sol.feasible, sol.f, sol.g)
     params = dict(zip(st.tune, map(float, X[best])))
     car_b, tmd_b = design_of(setup, st.tune, X[best])
     aux = sol.aux[best]
-    metrics = dict(zip(METRICS[:4], map(float, aux[:4])))
+    vocab = st.plant.metrics
+    metrics = {k: float(aux[i]) for i, k in enumerate(vocab) if k != "wk_acc"}
     return {
         "design": Design(car_b, tmd_b, metrics), "params": params, "objective": float(sol.f[best]),
-        "value": float(aux[5]), "f_peak": float(aux[6]), "passive_value": float(p_val), "formula_value": float(f_val),
-        "converged": bool(sol.converged[best]), "feasible": bool(sol.feasible[best]),
+        "value": float(aux[len(vocab)]), "f_peak": float(aux[len(vocab) + 1]), "passive_value": float(p_val),
+        "formula_value": float(f_val), "converged": bool(sol.converged[best]), "feasible": bool(sol.feasible[best]),
     }
 
 
