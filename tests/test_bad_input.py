@@ -303,6 +303,7 @@ BAD = {
                        (lambda: tmdopt.devices.baselines.share_of_limit(1.0, 0.8, -0.5), "limit")],
     "tune_plant": [(lambda: tmdopt.tuning.optimize.tune_plant(None, QPARAMS, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}), "plant"),
                    (lambda: tmdopt.tuning.optimize.tune_plant(QP, QPARAMS, tune=("k_tmd",), bounds={}), "k_tmd"),
+                   (lambda: tmdopt.tuning.optimize.tune_plant(QP, QPARAMS, car=HC, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}), "metric vocabulary"),
                    (lambda: tmdopt.tuning.optimize.tune_plant(QP, QPARAMS, ROAD, tune=("k_tmd",), bounds={"k_tmd": (1.0, 2.0)}, starts=0), "starts")],
     "box_start_points": [(lambda: tmdopt.tuning.starts.box_start_points(10**9, ("k",), {"k": (1.0, 2.0)}), "MAX_STARTS"),
                          (lambda: tmdopt.tuning.starts.box_start_points(4, ("k",), {}), "bounds"),

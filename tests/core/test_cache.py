@@ -367,11 +367,22 @@ def test_a_cache_folder_others_can_write_is_refused_with_a_notice(tmp_path):
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
     out = p.stdout.splitlines()
-    assert out[0] == "None" and "writable by others" in out[1] and "compile cache off" in out[1], p.stdout
-    assert cc.unsafe_folder(str(root / "c")) and "writable by others" in cc.unsafe_folder(str(root / "c"))
+    assert out[0] == "None" and "writable by its group or others" in out[1] and "compile cache off" in out[1], p.stdout
+    assert cc.unsafe_folder(str(root / "c")) and "writable by its group or others" in cc.unsafe_folder(str(root / "c"))
     root.chmod(0o700)
     (root / "c").chmod(0o700)
     assert cc.unsafe_folder(str(root / "c")) is None
     (root / "c").chmod(0o770)
-    assert "writable by others" in cc.unsafe_folder(str(root / "c"))
+    assert "writable by its group or others" in cc.unsafe_folder(str(root / "c"))
     assert stat.S_IMODE((root / "c").stat().st_mode) == 0o770
+    # the folders it creates are private at every level, whatever the umask
+    old = os.umask(0o002)
+    try:
+        p = subprocess.run([sys.executable, "-c", "import tmdopt\nfrom tmdopt.core import compile_cache as cc\n"
+                            f"print(cc.enable_compile_cache({str(root / 'new' / 'deeper' / 'c')!r}))"],
+                           capture_output=True, text=True, env=env, timeout=300)
+    finally:
+        os.umask(old)
+    assert p.stdout.strip() == str(root / "new" / "deeper" / "c"), p.stderr[-2000:]
+    for f in (root / "new", root / "new" / "deeper", root / "new" / "deeper" / "c"):
+        assert stat.S_IMODE(f.stat().st_mode) == 0o700, f

@@ -52,3 +52,13 @@ def test_cli_all_baselines(tmp_path):
     # with the TMD's mass on the body the LQ limit bounds the TMD + retune
     assert b["tmd_retune"]["metrics"]["acc_rms"] >= b["lq_mass"]["metrics"]["acc_rms"] * (1 - 1e-9)
     assert plot.stat().st_size > 1000 and ride.stat().st_size > 1000
+
+
+def test_the_baselines_take_the_mass_of_the_result_they_are_held_against():
+    """With a result, mu comes from its TMD (every row carries the same mass); a contradicting mu is refused."""
+    car = tmdopt.QuarterCar.paper()
+    r = tmdopt.optimize(0.1, car, starts=2)
+    b = tmdopt.baselines(car=car, result=r, which="tmd_retune", starts=2)
+    assert b["tmd_retune"].design.tmd.m == pytest.approx(0.1 * car.mb, rel=1e-12)
+    with pytest.raises(ValueError, match="contradicts the result's TMD"):
+        tmdopt.baselines(0.2, car, result=r, which="rigid")

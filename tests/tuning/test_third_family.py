@@ -230,3 +230,5 @@ def test_the_one_command_runs_it(bouncer, tmp_path, capsys):
     assert j["learned"]["tuned"] == ["k_tmd", "c_tmd"] and png.stat().st_size > 1000
     assert main(["--model", "bouncer", "--baselines", "lq"]) == 2  # it describes no active suspension
     assert "lq" in capsys.readouterr().err
+    assert main(["--model", "bouncer", "--road-file", "x.csv"]) == 2  # the time-domain comparison needs acc, sws, dtl
+    assert "--road-file compares acc, sws and dtl" in capsys.readouterr().err

@@ -49,8 +49,8 @@ def parser() -> argparse.ArgumentParser:
         "compare passive | formula (Eq. 11, delta = 0.2) | learned.",
     )
     add_vehicle_options(ap)
-    ap.add_argument("--mu", type=float, default=None, help="TMD mass ratio m_TMD/M_b (default the family's: 0.2, half "
-                    "car 0.1)")
+    ap.add_argument("--mu", type=float, default=None, help="TMD mass ratio m_TMD/M_b (default the vehicle's [tmd] mu: "
+                    "0.2 for the paper's car, used with any --model; else the family's)")
     ap.add_argument("--model", choices=tuple(FAMILIES), default=DEFAULT_FAMILY,
                     help="vehicle family: quarter_car (default) or half_car (body pitch, rear road delayed by the "
                     "wheelbase, the TMD's position tuned; the vehicle's [half_car], else tmdopt.HalfCar.example())")
@@ -146,6 +146,9 @@ def _checked_args(args, fam) -> dict:
         raise CliError(f"--model {fam.name}: --input sine is not supported (the wheelbase delay needs a road PSD here)")
     if wheelbase and args.road_file is not None:
         raise CliError(f"--model {fam.name}: --road-file is not supported for a car with a wheelbase yet")
+    if args.road_file is not None and not {"acc", "sws", "dtl"} <= set(fam.metrics):
+        raise CliError(f"--model {fam.name}: --road-file compares acc, sws and dtl on the profile; this family's "
+                       f"metrics are {', '.join(fam.metrics)}")
     speeds = _speeds(args.speeds)
     if speeds and args.input != "random":
         raise CliError("--speeds: the speed sweep re-tunes on a random road (not --input sine)")
@@ -314,7 +317,7 @@ def _json(args, a: dict, s: dict, fam) -> dict:
         "sine_amp": args.sine_amp, "sine_freq": args.sine_freq, "starts": args.starts, "seed": args.seed,
         "car": {k: float(v) for k, v in car._asdict().items()}, "gd0": args.gd0, "waviness": args.waviness,
         "road_file": args.road_file, "vehicle": vehicle_json(args.vehicle),
-        "formula": "Eq. 11 stiffness, C_TMD = 0.2 sqrt(M_TMD K_TMD)", "baselines": list(a["which"]),
+        "formula": fam.formula_text, "baselines": list(a["which"]),
     }
     learned = result_json(r)
     if r.delay is not None:

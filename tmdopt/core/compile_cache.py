@@ -258,7 +258,7 @@ def enable_compile_cache(path: str | None = None, whole_programs: bool = False) 
         return None  # the user's own JAX cache: leave it
     path = os.path.abspath(path or cache_dir())
     try:
-        os.makedirs(path, mode=0o700, exist_ok=True)
+        _make_private(path)
     except OSError:
         return None
     unsafe = unsafe_folder(path)
@@ -280,6 +280,24 @@ def enable_compile_cache(path: str | None = None, whole_programs: bool = False) 
     return path
 
 
+def _make_private(path: str) -> None:
+    """Create ``path`` and every missing folder above it with mode 0700 (``os.makedirs`` gives its mode to
+    the last one only; the others would follow the umask, e.g. 0775, which :func:`unsafe_folder` refuses)."""
+    missing = []
+    p = path
+    while p and not os.path.isdir(p):
+        missing.append(p)
+        parent = os.path.dirname(p)
+        if parent == p:
+            break
+        p = parent
+    for folder in reversed(missing):
+        try:
+            os.mkdir(folder, 0o700)
+        except FileExistsError:
+            pass
+
+
 def unsafe_folder(path: str) -> str | None:
     """Why the cache folder ``path`` (and the folder holding it) is not safe to load programs from, or None.
 
@@ -295,7 +313,7 @@ def unsafe_folder(path: str) -> str | None:
         if uid is not None and st.st_uid not in (uid, 0):
             return f"{folder} belongs to another user (uid {st.st_uid})"
         if st.st_mode & 0o022 and not (folder != path and st.st_mode & 0o1000 and st.st_uid == 0):
-            return f"{folder} is writable by others (mode {stat.filemode(st.st_mode)})"
+            return f"{folder} is writable by its group or others (mode {stat.filemode(st.st_mode)})"
     return None
 
 

@@ -187,7 +187,7 @@ def baselines(mu: float | None = None, car=None, road=None, *, which="all", obje
     """The fair baselines of a TMD of mass ratio ``mu`` on ``car`` (any family) under the TMD problem's constraints.
 
     Args:
-        mu: TMD mass ratio (> 0; default the family's). car, road: as :func:`tmdopt.optimize`
+        mu: TMD mass ratio (> 0; default the result's TMD's, else the family's). car, road: as :func:`tmdopt.optimize`
             (defaults: the paper's quarter car, ISO 8608 class C at 20 m/s).
         which: baseline names (:func:`parse_baselines` accepts text; default all the family's).
         objective, constraints: the TMD problem's (default the family's; the stroke is dropped for
@@ -206,6 +206,14 @@ def baselines(mu: float | None = None, car=None, road=None, *, which="all", obje
     fam = family_of(car if car is not None else (result.design.car if isinstance(result, OptimizeResult) else None))
     car = fam.example() if car is None else car
     checks.instance("car", car, fam.car_type)
+    if result is not None and not isinstance(result, OptimizeResult):
+        raise ValueError(f"result must be an OptimizeResult (from tmdopt.optimize), got {type(result).__name__}")
+    if result is not None and result.design.tmd is not None:  # the result's TMD mass sets mu
+        got = float(result.design.tmd.m) / fam.device_mass(1.0, result.passive.car)
+        if mu is not None and not math.isclose(float(mu), got, rel_tol=1e-9):
+            raise ValueError(f"mu={mu!r} contradicts the result's TMD ({result.design.tmd.m:g} kg: mu = {got:.6g}); "
+                             "leave mu out or give the result's")
+        mu = got
     mu = fam.default_mu if mu is None else mu
     checks.positive("mu", mu, scalar=True)
     which = parse_baselines(which, fam)
@@ -215,8 +223,6 @@ def baselines(mu: float | None = None, car=None, road=None, *, which="all", obje
     parse_objective(objective, fam.metrics)
     constraints = tuple(Constraint(m) for m in fam.constraints) if constraints == "passive" else \
         parse_constraints(constraints, fam.metrics)
-    if result is not None and not isinstance(result, OptimizeResult):
-        raise ValueError(f"result must be an OptimizeResult (from tmdopt.optimize), got {type(result).__name__}")
     if result is None:
         result = optimize(mu, car, road, objective=objective, constraints=constraints, starts=starts, seed=seed)
     car = result.passive.car

@@ -86,6 +86,7 @@ class Family:
         plotted: ``((metric, title), ...)``, the panels of the transmissibility figure.
         plot_marks: ``(car) -> {metric: (f_Hz, |H|)}``, points marked on those panels (the quarter
             car's invariant points), or None.
+        formula_text: the closed-form start in words (reports, JSON ``config.formula``).
     """
 
     name: str
@@ -121,6 +122,7 @@ class Family:
     labels: Mapping = dataclasses.field(default_factory=dict)
     plotted: tuple = ()
     plot_marks: Callable | None = None
+    formula_text: str = ""
 
     def label(self, name: str) -> tuple:
         """``(row label, scale, format spec, short name)`` of a variable or metric in tables (the
@@ -273,6 +275,7 @@ QUARTER_CAR = register(Family(
             "stroke": ("TMD stroke RMS (mm)", 1e3, ".3f"), "wk_acc": ("a_w RMS, ISO 2631 Wk", 1.0, ".4f", "a_w")},
     plotted=(("acc", "body acceleration |acc/x0| (1/s^2)"), ("sws", "SWS |(x_b - x_w)/x0|"), ("dtl", "DTL |F_t/x0| (N/m)")),
     plot_marks=lambda car: {k: v for k, v in invariant_points(car).items() if k in ("acc", "sws")},
+    formula_text="Eq. 11 stiffness, C_TMD = 0.2 sqrt(M_TMD K_TMD)",
 ))
 """The quarter car: body, wheel, tire; a TMD on the body (the paper's model, with correct physics)."""
 
@@ -368,6 +371,7 @@ HALF_CAR = register(Family(
             "stroke": ("TMD stroke RMS (mm)", 1e3, ".3f")},
     plotted=(("seat_acc", "seat acceleration (m/s²)/m"), ("pitch_acc", "pitch acceleration (rad/s²)/m"),
              ("sws_front", "front SWS m/m"), ("dtl_front", "front DTL N/m")),
+    formula_text="Eq. 11 stiffness, C_TMD = 0.2 sqrt(M_TMD K_TMD), on the heave-equivalent quarter car, at the CG",
 ))
 """The half car: body heave and pitch, two axles, the rear road delayed by the wheelbase; a TMD at a
 tuned position along the body."""

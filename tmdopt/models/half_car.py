@@ -258,7 +258,11 @@ def half_car_metrics(car: HalfCar, road, tmds=(), *, speed=None, band=None) -> d
         b = spectral_band(road, band) if excitation == "spectral" else None
         vec = _metric_vector(plant, params, excitation, road, band=b, speed=speed)
     if checks.traced((car, tmds, road, speed)):  # under a user's jit / vmap / grad: arrays; non-physical -> inf
-        vec = checks.inf_where_invalid(vec, _valid(car, tmds) & (road.valid() if hasattr(road, "valid") else True))
+        ok = _valid(car, tmds) & (road.valid() if hasattr(road, "valid") else True)
+        if speed is not None:
+            ok = ok & jnp.isfinite(jnp.asarray(speed, jnp.float64)) & (jnp.asarray(speed, jnp.float64) > 0)
+        vec = checks.inf_where_invalid(vec, ok)
+        vec = checks.nan_gradient_where_infinite(vec, (car, tmds, road, speed))
         out = {k: vec[i] for i, k in enumerate(HALF_CAR_METRICS)}
     else:
         out = dict(zip(HALF_CAR_METRICS, map(float, np.asarray(vec))))

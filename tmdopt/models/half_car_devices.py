@@ -82,12 +82,9 @@ HALF_CAR_LQ_VARIABLES = ("q_pitch", "q_sws_front", "q_sws_rear", "q_dtl_front", 
 HALF_CAR_LQ_BOUNDS = {"q_pitch": (1e-4, 1e4), **{q: (1e-6, 1e6) for q in HALF_CAR_LQ_VARIABLES[1:]}}
 """Box bounds of the LQ weights; the pitch weight keeps the control weight R regular."""
 
-_LABELS = {"retune": "susp. retune", "tmd_retune": "TMD+retune", "isd": "ISD", "isd_series": "ISD series",
-                            "tmdi": "TMDI", "skyhook": "skyhook",
-                            "lq": "LQ limit", "lq_mass": "LQ, +m_TMD"}
+_LABELS = {"retune": "susp. retune", "isd": "ISD", "isd_series": "ISD series", "tmdi": "TMDI", "skyhook": "skyhook"}
 _DESCRIPTIONS = {
     "retune": "no TMD; ks_front, ks_rear, cb_front, cb_rear retuned for the same objective under the same constraints",
-    "tmd_retune": "TMD (k, c, position) and the four suspension values tuned together",
     "isd": "an inerter in parallel with each axle's spring and damper (b_isd_front, b_isd_rear and the suspension tuned)",
     "isd_series": "an inerter and a damper in series per axle, in parallel with its spring and damper (b_ser, c_ser "
                   "per axle and the suspension tuned)",
@@ -95,7 +92,6 @@ _DESCRIPTIONS = {
     "skyhook": "an ideal skyhook damper at each axle point to the inertial reference (c_sky_front, c_sky_rear and the "
                "suspension tuned)",
     "lq": "LQ limit: an actuator per axle, full-state feedback (no road preview), five LQ weights tuned",
-    "lq_mass": "LQ limit on the car with the TMD mass added at the CG (mb + m_TMD), passive car's SWS/DTL bounds",
 }
 
 _LQ_REFS = ("lq_ref_seat_acc", "lq_ref_pitch_acc", "lq_ref_sws_front", "lq_ref_sws_rear", "lq_ref_dtl_front", "lq_ref_dtl_rear")
@@ -188,7 +184,7 @@ def _device_plant(name: str) -> Plant:
 def half_car_without_joint_positions(ss: StateSpace, params) -> StateSpace:
     """The half-car series ISD's state space without its two joints' displacements: no spring acts on a
     joint, so its displacement is a pure integrator no other state and no output sees (as
-    :func:`tmdopt.devices.catalog.without_joint_position` for the quarter car); dropping both leaves every
+    :func:`tmdopt.models.quarter_car_devices.without_joint_position` for the quarter car); dropping both leaves every
     output exactly as it was and the system Hurwitz."""
     m = _device_model("isd_series")
     drop = {m.index("isd_joint_front"), m.index("isd_joint_rear")}

@@ -396,7 +396,7 @@ def metrics_of(car: QuarterCar, tmd: TMD | None, road, t_start: float = 0.0, wk:
         v = _metrics_jit(exc, car, tmd, road, 0.0, 0.0, bool(wk))
     if traced:  # under a user's jit / vmap / grad: arrays, and a non-physical traced value gives inf
         ok = valid_design(car, tmd) & (road.valid() if hasattr(road, "valid") else True)
-        v = checks.inf_where_invalid(v, ok)
+        v = checks.nan_gradient_where_infinite(checks.inf_where_invalid(v, ok), (car, tmd, road))
         d = {k: v[i] for i, k in enumerate(METRICS)}
         return d if wk else {k: x for k, x in d.items() if k != "wk_acc"}
     return metrics_dict(np.asarray(v), bool(wk))

@@ -1,8 +1,8 @@
 """Reporting of tuning results: the comparison table, the JSON encoding, the transmissibility figure.
 
-One vocabulary (:data:`tmdopt.models.plant.METRICS`): Python keys ``acc, sws, dtl, stroke, wk_acc``;
-JSON keys ``<name>_rms`` (``acc_rms``, ..., ``stroke_rms``) in every metrics object, the
-TMD's frequency and damping ratio ``tmd_freq_hz`` and ``tmd_zeta``. :data:`SCHEMA` is the
+For every family, in its vocabulary (:attr:`tmdopt.models.families.Family.metrics`; the quarter car's Python
+keys ``acc, sws, dtl, stroke, wk_acc``): JSON keys ``<name>_rms`` (``acc_rms``, ..., ``stroke_rms``) in every
+metrics object, the TMD's frequency and damping ratio ``tmd_freq_hz`` and ``tmd_zeta``. :data:`SCHEMA` is the
 version of the JSON written by the CLIs (README says what changed).
 """
 

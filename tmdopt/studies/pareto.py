@@ -100,7 +100,7 @@ def _batched(st, U0, data, W, CB, options):
     U1 = jnp.broadcast_to(U0, (K,) + U0.shape)
     s1 = run(U1)
     u = np.asarray(s1.u).reshape(-1, U0.shape[1])
-    aux = np.asarray(s1.aux).reshape(-1, np.asarray(s1.aux).shape[-1])  # (K*S, 5) metrics
+    aux = np.asarray(s1.aux).reshape(-1, np.asarray(s1.aux).shape[-1])  # (K*S, len(metrics)) metrics
     scales = np.asarray(data["scales"])
     Wn, CBn = np.asarray(W), np.asarray(CB)
     idx = [st.plant.metrics.index(c) for c in st.constrained]
@@ -270,14 +270,15 @@ def nondominated(points, tol: float = 1e-9) -> np.ndarray:
     return finite & ~dom.any(axis=1)
 
 
-def plot_front(fronts, ax=None, x: str = "sws", y: str = "acc", color: str = "dtl"):
+def plot_front(fronts, ax=None, x: str | None = None, y: str | None = None, color: str | None = None):
     """Scatter ``y`` vs ``x`` (fractions of passive) of one or more fronts, coloured by ``color``;
     marks the passive car (1, 1) and the paper's formula TMD.
 
     Args:
         fronts: a :class:`Front` or a sequence of them (feasible rows are drawn).
         ax: matplotlib axes (default: a new figure).
-        x, y, color: metrics among the front's ``names`` (default the quarter car's).
+        x, y, color: metrics among the front's ``names`` (default its first constrained metric, its objective and
+            its last constrained metric: the quarter car's sws, acc, dtl).
 
     Returns:
         the axes.
@@ -288,6 +289,9 @@ def plot_front(fronts, ax=None, x: str = "sws", y: str = "acc", color: str = "dt
     if ax is None:
         _, ax = plt.subplots(figsize=(5.0, 3.6))
     names = fronts[0].names
+    x = names[1] if x is None else x
+    y = names[0] if y is None else y
+    color = names[-1] if color is None else color
     for k in (x, y, color):
         if k not in names:
             raise ValueError(f"x, y and color must be among the front's metrics {names}, got {k!r}")

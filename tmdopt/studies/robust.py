@@ -88,7 +88,7 @@ class RobustStructure(Structure):
         return f, g, jnp.concatenate([fp, m.reshape(-1)])
 
     def finalize(self, data):
-        """Per-sample normalisation (P, 5) and constraint bounds (P, m): the base rule
+        """Per-sample normalisation (P, len(metrics)) and constraint bounds (P, m): the base rule
         (:meth:`~tmdopt.tuning.problem.Structure.finalize`) with the reference at each sample."""
         ref = data["reference"]
 
@@ -213,7 +213,8 @@ def robust_optimize(
 
     Args:
         mu: TMD mass ratio to the *nominal* body mass (> 0; default the family's).
-        car: nominal car of any family (default the paper's quarter car).
+        car: nominal car of any family (default the paper's quarter car). The payload changes the body
+            mass ``mb`` alone (the half car's pitch inertia and CG stay: a load at the CG).
         road: :class:`~tmdopt.roads.psd.RoadPSD` (w = 2, exact H2; default ISO C, 20 m/s)
             or :class:`~tmdopt.roads.psd.Sine`.
         mode: "mean" (weighted mean over samples) or "worst" (epigraph minimax).

@@ -276,8 +276,8 @@ def optimize(
     subject to constraints.
 
     Args:
-        mu: device mass ratio m_tmd / M_b (>= 0; 0 = no device, then tune only the suspension; the
-            half car needs a device). Default the family's: 0.2 (quarter car), 0.1 (half car).
+        mu: device mass ratio m_tmd / M_b (>= 0; 0 = no device, then tune only the suspension).
+            Default the family's: 0.2 (quarter car), 0.1 (half car).
         car: the car; its type picks the family (:func:`tmdopt.models.families.family_of`):
             a :class:`~tmdopt.models.quarter_car.QuarterCar` (default :meth:`QuarterCar.paper`) or a
             :class:`~tmdopt.models.half_car.HalfCar`.
@@ -453,8 +453,11 @@ def tune_plant(plant: Plant, params: Mapping, road=None, *, car=None, tmd=None, 
     fam = family_of(car)
     car = fam.example() if car is None else car
     car.check()
+    if tuple(plant.metrics) != tuple(fam.metrics):
+        raise ValueError(f"plant: its metric vocabulary {plant.metrics} must be its family's ({fam.name}: {fam.metrics})")
     if tmd is not None:
         checks.instance("tmd", tmd, fam.tmd_type)
+        tmd.check()
     road = ISO8608("C", 20.0) if road is None else road
     tune = tuple(tune)
     checks.instance("bounds", bounds, Mapping)
