@@ -16,7 +16,7 @@ import tmdopt
 from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_state_space
 
 __all__ = [
-    "affine_quarter_car", "BENCH_ROAD", "block_ready", "calls_per_repeat", "CAR", "compile_time", "cpu_model",
+    "affine_design", "BENCH_ROAD", "block_ready", "calls_per_repeat", "CAR", "compile_time", "cpu_model",
     "device_peak_mb", "M_TMD", "machine_info", "median_time", "memory_now", "objective_np", "package_version",
     "paired_ratio", "random_designs", "ready_callable", "READY_TYPES", "rss_mb", "ScipyQuarterCar", "spread_of",
 ]
@@ -137,7 +137,7 @@ def machine_info() -> dict:
     }
 
 
-def affine_quarter_car(names=("ks", "k", "c")):
+def affine_design(names=("ks", "k", "c")):
     """Quarter car + TMD (μ = 0.2) state space as numpy arrays affine in (ks, k_tmd, c_tmd).
 
     ``A = A0 + Σ θ_i A_i`` (likewise C; B is constant), evaluated once from
@@ -167,7 +167,7 @@ class ScipyQuarterCar:
         import scipy.linalg
 
         self._lyap = scipy.linalg.solve_continuous_lyapunov
-        self.A0, self.dA, self.B, self.C0, self.dC, self.D = affine_quarter_car()
+        self.A0, self.dA, self.B, self.C0, self.dC, self.D = affine_design()
         self.BB = self.B @ self.B.T
         self.q = float(BENCH_ROAD.velocity_intensity)
 

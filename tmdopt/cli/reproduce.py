@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from tmdopt.cli.common import check_output_folder, run
-from tmdopt.reproduce.position import HALF_CAR_SPEEDS, compute_half_car, write_half_car_report
+from tmdopt.reproduce.position import POSITION_SPEEDS, compute_position, write_position_report
 from tmdopt.reproduce.paper import compute
 from tmdopt.reproduce.report import write_outputs
 
@@ -30,9 +30,9 @@ def main(argv=None) -> int:
 def _main_body(args) -> int:
     check_output_folder("--out", args.out)
     if args.half_car:
-        d = compute_half_car(speeds=(10.0, 20.0) if args.quick else HALF_CAR_SPEEDS, starts=4 if args.quick else 16,
+        d = compute_position(speeds=(10.0, 20.0) if args.quick else POSITION_SPEEDS, starts=4 if args.quick else 16,
                              baselines=("retune",) if args.quick else "all")
-        files = write_half_car_report(args.out, d, figures=not args.quick)
+        files = write_position_report(args.out, d, figures=not args.quick)
         print(f"wrote {len(files)} files to {args.out}/: " + ", ".join(files))
         return 0
     d = compute(quick=args.quick)

@@ -22,13 +22,13 @@ from tmdopt.reports.report import SCHEMA, baselines_json, plot_transmissibility,
 from tmdopt.tuning.optimize import Design, plant_of
 from tmdopt.roads.psd import ISO8608
 
-__all__ = ["HALF_CAR_SPEEDS", "compute_half_car", "half_car_report_text", "plot_speed_sweep", "write_half_car_report"]
+__all__ = ["POSITION_SPEEDS", "compute_position", "position_report_text", "plot_speed_sweep", "write_position_report"]
 
-HALF_CAR_SPEEDS = (5.0, 8.0, 10.0, 13.0, 16.0, 20.0, 25.0, 30.0)
+POSITION_SPEEDS = (5.0, 8.0, 10.0, 13.0, 16.0, 20.0, 25.0, 30.0)
 """Speeds of the report's sweep, m/s."""
 
 
-def compute_half_car(mu: float = 0.1, speeds=HALF_CAR_SPEEDS, starts: int = 16, baselines="all") -> dict:
+def compute_position(mu: float = 0.1, speeds=POSITION_SPEEDS, starts: int = 16, baselines="all") -> dict:
     """The report's numbers: the tuned design at 20 m/s, the same with the TMD forced to the CG, a
     wider position range (front overhang allowed), the re-tuned speed sweep and the baselines
     (:func:`tmdopt.devices.baselines.baselines`, names ``baselines``) at 20 m/s."""
@@ -56,8 +56,8 @@ def _row(r) -> dict:
             **{f"passive_{k}_rms": v for k, v in r.passive.metrics.items()}}
 
 
-def half_car_report_text(d: dict, figs: dict) -> str:
-    """The Markdown of HALF_CAR.md from :func:`compute_half_car`'s numbers."""
+def position_report_text(d: dict, figs: dict) -> str:
+    """The Markdown of HALF_CAR.md from :func:`compute_position`'s numbers."""
     car, m, cg, wide = d["car"], d["main"], d["at_cg"], d["wide"]
     pct = lambda r, k: 100 * (1 - r.design.metrics[k] / r.passive.metrics[k])  # noqa: E731
     lines = [
@@ -177,9 +177,9 @@ def _baselines_lines(d: dict) -> list:
     return lines + [" ".join(notes), ""]
 
 
-def write_half_car_report(out: str, d: dict | None = None, figures: bool = True) -> list:
+def write_position_report(out: str, d: dict | None = None, figures: bool = True) -> list:
     """Write HALF_CAR.md, half_car.json, half_car_speed_sweep.csv (and the two PNGs) into ``out``."""
-    d = compute_half_car() if d is None else d
+    d = compute_position() if d is None else d
     os.makedirs(out, exist_ok=True)  # as write_outputs: a new folder is made, not a traceback after the work
     figs = {"transmissibility": "fig_half_car_transmissibility.png", "speed_sweep": "fig_half_car_speed_sweep.png"}
     m = d["main"]
@@ -201,7 +201,7 @@ def write_half_car_report(out: str, d: dict | None = None, figures: bool = True)
         "at_20": _row(m), "at_cg": _row(d["at_cg"]), "overhang": _row(d["wide"]),
         "formula": {"tmd": m.formula.tmd._asdict(), **{f"{k}_rms": v for k, v in m.formula.metrics.items()}},
         "speed_sweep": rows, "baselines": baselines_json(d.get("baselines") or {}, m.constraints)})
-    write_text(os.path.join(out, "HALF_CAR.md"), half_car_report_text(d, figs))
+    write_text(os.path.join(out, "HALF_CAR.md"), position_report_text(d, figs))
     return files + ["half_car_speed_sweep.csv", "half_car.json", "HALF_CAR.md"]
 
 
