@@ -205,3 +205,25 @@ def test_tests_mirror_the_layout():
     top = {p.stem for p in tests.glob("test_*.py")}
     assert top == {"test_architecture", "test_bad_input", "test_reliability", "test_notebooks", "test_eager_calls",
                    "test_config"}, top
+
+
+def test_nothing_above_the_models_is_named_after_a_family():
+    """No module, public function, class or constant above tmdopt.models carries a registered family's name:
+    the front ends take a family; only its own model modules are named after it."""
+    from tmdopt.models.families import FAMILIES
+
+    above = LAYERS[:LAYERS.index("models")]
+    bad = []
+    for layer in above:
+        for path in sorted((ROOT / layer).rglob("*.py")):
+            words = [path.stem]
+            tree = ast.parse(path.read_text())
+            for node in tree.body:
+                if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+                    words.append(node.name)
+                elif isinstance(node, ast.Assign):
+                    words += [t.id for t in node.targets if isinstance(t, ast.Name)]
+            for w in words:
+                if not w.startswith("_") and any(f in w.lower() for f in FAMILIES):
+                    bad.append(f"{path.relative_to(ROOT)}: {w}")
+    assert not bad, bad
