@@ -54,14 +54,22 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
     Returns:
         The exit code: ``body``'s, or 2 when ``body`` raised :class:`CliError` or
         ``ValueError``; the message is then printed as one line
-        ``prog: error: message`` on stderr, never as a traceback. Ctrl-C: one line, 130; a
+        ``prog: error: message`` on stderr, never as a traceback (a warning, e.g. a probable unit
+        mistake, as one line ``prog: warning: message``). Ctrl-C: one line, 130; a
         closed output pipe (``| head``): one line, 141.
     """
     args = parser.parse_args(argv)
+    import warnings
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        print(f"{prog}: warning: {message}", file=sys.stderr)
+
     try:
-        if compile_cache:
-            enable_for_cli()
-        rc = body(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = one_line  # a warning is one line on stderr, as an error is
+            if compile_cache:
+                enable_for_cli()
+            rc = body(args)
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
     except (CliError, ValueError) as e:
         return _fail(prog, e)

@@ -240,8 +240,37 @@ def load_profile(path: str, units: str | None = None, lateral: float = 0.0) -> M
     if path.lower().endswith(".crg"):
         s, z, units = _read_crg(path, lateral)
     else:
+        stated = units
         s, z, units = _read_text(path, units)
+        if stated is None and not _header_states_units(path):
+            import warnings
+
+            rms = float(np.std(z))
+            hint = (f" (their RMS is {rms:.3g} m: almost surely millimetres)" if rms > 0.05 else "")
+            warnings.warn(f"{path}: neither a header with units (e.g. distance_m,elevation_mm) nor units= says the "
+                          f"elevations' unit: read as metres{hint}; pass units='mm' (--units mm) or add the header",
+                          UserWarning, stacklevel=2)
     return measured_profile(s, z, path, units)
+
+
+def _header_states_units(path: str) -> bool:
+    """Whether the file's header names the elevation's unit (``_m`` / ``_mm`` / ``(m)`` / ``(mm)``)."""
+    try:
+        with open(path, encoding="utf-8-sig") as f:
+            for raw in f:
+                line = raw.strip()
+                if not line or line.startswith(_COMMENT):
+                    continue
+                parts = [p for p in re.split(r"[,;\t ]+", line) if p]
+                try:
+                    [float(p) for p in parts]
+                    return False  # data first: no header
+                except ValueError:
+                    cols = [c for c in re.split(r"[,;\t]+|\s{2,}", line) if c.strip()] or line.split()
+                    return len(cols) > 1 and bool(_MM.search(cols[1]) or _M.search(cols[1]))
+    except (OSError, UnicodeDecodeError):
+        return False
+    return False
 
 
 class ProfilePSD(NamedTuple):

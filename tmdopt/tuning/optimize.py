@@ -44,6 +44,7 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.models.families import DEFAULT_FAMILY, Family, family_of
 from tmdopt.models.plant import Plant, check_speed, excitation_of, metrics_dict
+from tmdopt.models.plausibility import warn_implausible
 from tmdopt.roads.psd import ISO8608, RoadPSD, Sine
 from tmdopt.tuning.starts import box_start_points
 from tmdopt.tuning.undetermined import undetermined_names
@@ -205,6 +206,7 @@ def problem_of(mu: float | None = None, car=None, road=None, *, tune=None, objec
     checks.integer("seed", seed, 0)
     excitation_of(road)
     check_speed(road, speed)
+    warn_implausible(car, road, stacklevel=4)  # a probable unit mistake: a warning, never a refusal
     if isinstance(road, RoadPSD):
         speed = float(road.speed)
     elif speed is not None:
