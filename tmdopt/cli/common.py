@@ -40,8 +40,8 @@ def _one_line(message) -> str:
 def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cache: bool = True) -> int:
     """Parse ``argv`` with ``parser`` and return ``body(args)``.
 
-    argparse's own errors (unknown option, bad type, ``--help``) still exit
-    through ``SystemExit`` (code 2, or 0 for ``--help``), as argparse does.
+    argparse's own errors (unknown option, bad type) exit through ``SystemExit`` with code 2 and one
+    line ``prog: error: message (see --help)``; ``--help`` exits 0.
 
     Args:
         prog: the command as shown in error messages, e.g. ``"python -m tmdopt.validate"``.
@@ -58,6 +58,7 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
         mistake, as one line ``prog: warning: message``). Ctrl-C: one line, 130; a
         closed output pipe (``| head``): one line, 141.
     """
+    one_line_errors(prog, parser)
     args = parser.parse_args(argv)
     import warnings
 
@@ -81,6 +82,15 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
         print(f"{prog}: stopped: the output pipe was closed", file=sys.stderr)
         return 141
     return 0 if rc is None else int(rc)
+
+
+def one_line_errors(prog: str, parser: argparse.ArgumentParser) -> None:
+    """Make argparse's own errors (unknown option, bad choice, missing argument) one line on stderr with exit 2,
+    ``prog: error: message (see --help)``, not the usage block (that is ``--help``'s)."""
+    def error(message):
+        parser.exit(2, f"{prog}: error: {message} (see --help)\n")
+
+    parser.error = error
 
 
 def _quiet_stdout() -> None:
@@ -402,6 +412,7 @@ def run_with_vehicle(prog: str, parser: argparse.ArgumentParser, body, argv=None
     command line still wins; ``body(args)`` finds the resolved :class:`tmdopt.files.vehicles.Vehicle` in
     ``args.vehicle``. A bad vehicle file or override: exit 2, one line naming the file, line and key.
     """
+    one_line_errors(prog, parser)
     pre, _ = parser.parse_known_args(argv)
     try:
         vehicle = load_vehicle(pre.car, pre.overrides)
