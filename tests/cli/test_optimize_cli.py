@@ -112,7 +112,9 @@ def test_a_car_out_of_any_sane_range_is_exit_2_with_one_line(override, capsys):
 
     assert main(["--set", override, "--starts", "2"]) == 2
     cap = capsys.readouterr()
-    assert cap.out == "" and cap.err.count("\n") == 1 and override in cap.err and "not finite" in cap.err, cap.err
+    errors = [ln for ln in cap.err.strip().splitlines() if ": warning: " not in ln]
+    assert cap.out == "" and len(errors) == 1 and override in errors[0] and "not finite" in errors[0], cap.err
+    assert "warning: car: its spring-mass frequencies" in cap.err  # and the probable unit mistake, named first
 
 
 def test_table_numbers_are_for_humans():
