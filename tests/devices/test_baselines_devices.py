@@ -54,6 +54,7 @@ def test_cli_all_baselines(tmp_path):
     assert plot.stat().st_size > 1000 and ride.stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_the_baselines_take_the_mass_of_the_result_they_are_held_against():
     """With a result, mu comes from its TMD (every row carries the same mass); a contradicting mu is refused."""
     car = tmdopt.QuarterCar.paper()

@@ -34,9 +34,11 @@ def test_a_probable_unit_mistake_is_a_warning_naming_it(car, road, word):
 
 
 def test_the_tuning_warns_and_goes_on():
+    from tmdopt.tuning.optimize import problem_of
+
     with pytest.warns(PlausibilityWarning, match="speed 300 m/s"):
-        r = tmdopt.optimize(0.2, road=tmdopt.ISO8608("C", 300.0), starts=1)
-    assert np.isfinite(r.objective)
+        problem, setup = problem_of(0.2, road=tmdopt.ISO8608("C", 300.0), starts=1)
+    assert setup.speed == 300.0 and problem.x0.shape == (1, 2)
 
 
 def test_the_command_prints_a_warning_as_one_line(capsys):

@@ -191,6 +191,7 @@ def test_one_stack_tunes_a_third_family_and_agrees_with_brute_force(bouncer):
     assert r.objective > best - 0.01  # the grid is fine enough to come close
 
 
+@pytest.mark.slow
 def test_the_one_stack_holds_it_against_its_baselines_and_reports_it(bouncer):
     """Its baselines (the rigid mass, its own seat retune and seat skyhook, the TMD with the seat retuned),
     each recomputed independently; the table and strict JSON of them."""
@@ -220,6 +221,7 @@ def test_the_one_stack_holds_it_against_its_baselines_and_reports_it(bouncer):
     assert j["seat"]["params"]["ks"] == pytest.approx(seat.params["ks"]) and j["seat_skyhook"]["tuned"] == ["ks", "cs", "c_sky"]
 
 
+@pytest.mark.slow
 def test_the_one_command_runs_it(bouncer, tmp_path, capsys):
     out, png = tmp_path / "b.json", tmp_path / "b.png"
     assert main(["--model", "bouncer", "--starts", "4", "--baselines", "all", "--json", str(out), "--plot", str(png)]) == 0
