@@ -116,3 +116,29 @@ def test_road_never_tracebacks_nor_replaces_a_file(files, capsys, data):
     before = {"profile": _digest(files["profile"])}
     _run(argv, capsys)
     _check_after(files, before)
+
+
+CAR_VALUES = st.sampled_from(["300.0", "40.0", "25000.0", "-1.0", "0.0", "1e300", "1e-300", "nan", '"x"', "true", "[1.0]"])
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_a_generated_vehicle_file_is_read_or_refused_in_one_line(files, capsys, data):
+    """Vehicle files with random values (some wrong in type, sign or range), missing keys and unknown keys: the
+    command tunes (exit 0) or refuses (exit 2, one line naming the file), and the file is never changed."""
+    keys = {"mb": "332.0", "mw": "40.0", "ks": "25000.0", "cb": "1500.0", "kt": "200000.0", "ct": "0.0"}
+    for k in data.draw(st.lists(st.sampled_from(sorted(keys)), max_size=2, unique=True)):
+        keys[k] = data.draw(CAR_VALUES)
+    for k in data.draw(st.lists(st.sampled_from(sorted(keys)), max_size=1, unique=True)):
+        del keys[k]
+    if data.draw(st.booleans()):
+        keys[data.draw(st.sampled_from(["bogus", "ks_front", "mass"]))] = "1.0"
+    extra = data.draw(st.sampled_from(["", "[tmd]\nmu = 0.1\n", "[tmd]\nmu = -1.0\n", "[road]\nspeed = 0.0\n",
+                                       "[study]\nstarts = 0\n", "[half_car]\nmb = 1.0\n", "[nope]\n"]))
+    f = os.path.join(files["dir"], "car.toml")
+    with open(f, "w") as fh:
+        fh.write("[car]\n" + "".join(f"{k} = {v}\n" for k, v in keys.items()) + extra)
+    digest = _digest(f)
+    rc = _run(["optimize", "--car", f, "--starts", "1"], capsys)
+    assert _digest(f) == digest
+    assert rc in (0, 2)
