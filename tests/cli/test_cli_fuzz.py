@@ -142,3 +142,84 @@ def test_a_generated_vehicle_file_is_read_or_refused_in_one_line(files, capsys, 
     rc = _run(["optimize", "--car", f, "--starts", "1"], capsys)
     assert _digest(f) == digest
     assert rc in (0, 2)
+
+
+PROFILE_ROWS = st.sampled_from(["{s:.3f},{z:.6f}", "{s:.3f};{z:.6f}", "{s:.3f} {z:.6f}", "{s:.3f},nan", "{z:.6f},{s:.3f}",
+                                "{s:.3f}", "x,{z:.6f}", "{s:.3f},{z:.6f},1.0"])
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_a_generated_profile_is_fitted_or_refused_in_one_line(files, capsys, data):
+    """Road profiles with random headers, separators, NaN, swapped or extra columns, too few or reversed samples:
+    `road` fits (exit 0) or refuses (exit 2, one line naming the file), and never changes the file."""
+    import numpy as np
+
+    n = data.draw(st.sampled_from([3, 50, 4000]))
+    dx = data.draw(st.sampled_from([0.05, 0.1, 1.0]))
+    s = np.arange(n) * dx * data.draw(st.sampled_from([1.0, -1.0]))
+    z = 1e-3 * np.sin(s) * data.draw(st.sampled_from([1.0, 1e3, 0.0]))
+    head = data.draw(st.sampled_from(["", "distance_m,elevation_mm\n", "distance_m,elevation_m\n", "a,b,c\n",
+                                      "# comment\n"]))
+    good, bad = "{s:.3f},{z:.6f}", data.draw(PROFILE_ROWS)
+    k = data.draw(st.integers(0, n - 1))
+    rows = [(bad if i == k else good).format(s=a, z=b) for i, (a, b) in enumerate(zip(s, z))]
+    f = os.path.join(files["dir"], "gen.csv")
+    with open(f, "w") as fh:
+        fh.write(head + "\n".join(rows) + "\n")
+    digest = _digest(f)
+    rc = _run(["road", f, "--speed", "20"], capsys)
+    assert rc in (0, 2) and _digest(f) == digest
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_table_and_validate_never_traceback_nor_replace_a_file(files, capsys, data):
+    command = data.draw(st.sampled_from(["table", "validate"]))
+    argv = [command]
+    if command == "table":
+        for opt, vals in (("--speed", ["20", "0", "x"]), ("--road-class", ["C", "Z"]), ("--set", ["car.ks=-1", "car.ks=3e4", "car.ks=1e300"]),
+                          ("--car", ["golden_car", "nope", files["profile"]])):
+            if data.draw(st.booleans()):
+                argv += [opt, data.draw(st.sampled_from(vals))]
+    elif data.draw(st.booleans()):
+        argv += ["--json", data.draw(_outputs(files))]
+    if data.draw(st.booleans()):
+        argv.append(data.draw(st.sampled_from(["--bogus", "--json"])))
+    before = {"profile": _digest(files["profile"])}
+    _run(argv, capsys)
+    _check_after(files, before)
+
+
+class _Ran(Exception):
+    """Raised by the benchmark's stand-in: the options passed every check and the work would start."""
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_bench_checks_its_options_before_any_work(files, capsys, data, monkeypatch):
+    """The benchmark's options are checked before any work: exit 2 in one line, or the run starts (its stand-in
+    stops there: a real run takes minutes) with the sections asked for; its output folder never replaces a file."""
+    import tmdopt.cli.bench as bench_cli
+
+    def stand_in(quick=False, sections=None, log=print):
+        raise _Ran(sections)
+
+    monkeypatch.setattr(bench_cli, "run", stand_in)
+    argv = ["bench"]
+    if data.draw(st.booleans()):
+        argv.append("--quick")
+    sections = data.draw(st.sampled_from([None, "h2", "h2,sweep", "bogus", "", "half_car,cache"]))
+    if sections is not None:
+        argv += ["--sections", sections]
+    if data.draw(st.booleans()):
+        argv += ["--out", data.draw(st.sampled_from([files["dir"], files["profile"], files["link"]]))]
+    before = {"profile": _digest(files["profile"])}
+    try:
+        rc = _run(argv, capsys)
+    except _Ran as e:  # every option was valid: the run got the sections asked for
+        valid = sections is None or (sections and all(x in bench_cli.SECTIONS for x in sections.split(",")))
+        assert valid and (sections is None or e.args[0] == tuple(sections.split(",")))
+    else:
+        assert rc == 2
+    _check_after(files, before)

@@ -123,3 +123,14 @@ def test_table_numbers_are_for_humans():
     assert fmt(1e300, ".1f") == "1e+300" and fmt(-1.5e12, ".2f") == "-1.5e+12"
     assert fmt(25000.0, ".1f") == "25000.0" and fmt(-0.001, ".2f") == "0.00" and fmt(None, ".1f") == "-"
     assert fmt(float("inf"), ".4f") == "inf"
+
+
+def test_the_table_command_refuses_an_overflowing_car_and_prints_numbers_for_humans(capsys):
+    from tmdopt.cli.main import main
+
+    assert main(["table", "--set", "car.ks=1e300"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.count("\n") == 1 and "not finite" in cap.err, cap.err
+    assert main(["table", "--set", "car.ks=1e12"]) == 0
+    out = capsys.readouterr().out
+    assert max(len(w) for w in out.split()) < 20, out  # %g from 1e9 on, not hundreds of digits

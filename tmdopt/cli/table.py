@@ -11,8 +11,9 @@ from __future__ import annotations
 import argparse
 
 import tmdopt
-from tmdopt.cli.common import add_road_options, add_vehicle_options, road_from_args, run_with_vehicle
+from tmdopt.cli.common import CliError, add_road_options, add_vehicle_options, road_from_args, run_with_vehicle
 from tmdopt.files.vehicles import vehicle_text
+from tmdopt.reports.report import fmt
 
 PROG = "python -m tmdopt"
 
@@ -24,6 +25,10 @@ def table(road_class: str = "C", speed: float = 20.0, mus=(0.02, 0.05, 0.10, 0.2
     car = tmdopt.QuarterCar.paper() if car is None else car
     road = tmdopt.ISO8608(road_class, speed=speed) if road is None else road
     passive = tmdopt.metrics_of(car, None, road)
+    bad = {k: v for k, v in passive.items() if k in ("acc", "sws", "dtl") and not v < float("inf")}
+    if bad:
+        raise ValueError(f"car: the passive car's RMS is not finite ({', '.join(f'{k} {v:g}' for k, v in bad.items())}): "
+                         "its values are out of a numerically sane range")
     lines = [
         title or (f"Quarter car (paper Table 1) + TMD on the body, ISO 8608 class {road_class} "
                   f"(Gd(n0) = {road.gd0 * 1e6:g}e-6 m^3, w = 2) at {speed:g} m/s; analytic H2 RMS."),
@@ -38,10 +43,10 @@ def table(road_class: str = "C", speed: float = 20.0, mus=(0.02, 0.05, 0.10, 0.2
         tmd = tmdopt.paper_tmd(mu, car)
         m = tmdopt.metrics_of(car, tmd, road)
         imp = {k: 100.0 * (1.0 - m[k] / passive[k]) for k in ("acc", "sws", "dtl")}
-        lines.append(
-            f"{mu:5.2f} {float(tmd.m):9.2f} {float(tmd.k):10.1f} {float(tmd.c):11.2f} {float(tmd.freq_hz):9.3f} "
-            f"{m['acc']:9.4f} {imp['acc']:6.2f} {1e3 * m['sws']:8.3f} {imp['sws']:6.2f} "
-            f"{m['dtl']:8.1f} {imp['dtl']:6.2f}"
+        lines.append(  # fmt: fixed digits, %g from 1e9 on (never hundreds of digits)
+            f"{mu:5.2f} {fmt(float(tmd.m), '.2f'):>9} {fmt(float(tmd.k), '.1f'):>10} {fmt(float(tmd.c), '.2f'):>11} "
+            f"{fmt(float(tmd.freq_hz), '.3f'):>9} {m['acc']:9.4f} {imp['acc']:6.2f} {1e3 * m['sws']:8.3f} "
+            f"{imp['sws']:6.2f} {m['dtl']:8.1f} {imp['dtl']:6.2f}"
         )
     lines.append("")
     lines.append("(%) = RMS reduction against the passive car (positive = better).")
