@@ -132,5 +132,5 @@ def test_the_table_command_refuses_an_overflowing_car_and_prints_numbers_for_hum
     cap = capsys.readouterr()
     assert cap.out == "" and cap.err.count("\n") == 1 and "not finite" in cap.err, cap.err
     assert main(["table", "--set", "car.ks=1e12"]) == 0
-    out = capsys.readouterr().out
-    assert max(len(w) for w in out.split()) < 20, out  # %g from 1e9 on, not hundreds of digits
+    rows = [ln for ln in capsys.readouterr().out.splitlines() if ln[:5].strip().replace(".", "").isdigit()]
+    assert len(rows) == 5 and max(len(w) for ln in rows for w in ln.split()) < 16, rows  # %g from 1e9 on

@@ -36,8 +36,8 @@ def table(road_class: str = "C", speed: float = 20.0, mus=(0.02, 0.05, 0.10, 0.2
         "",
         f"{'mu':>5} {'M_TMD kg':>9} {'K_TMD N/m':>10} {'C_TMD Ns/m':>11} {'f_TMD Hz':>9} "
         f"{'acc m/s2':>9} {'(%)':>6} {'SWS mm':>8} {'(%)':>6} {'DTL N':>8} {'(%)':>6}",
-        f"{'0':>5} {'-':>9} {'-':>10} {'-':>11} {'-':>9} {passive['acc']:9.4f} {'':>6} "
-        f"{1e3 * passive['sws']:8.3f} {'':>6} {passive['dtl']:8.1f} {'':>6}",
+        f"{'0':>5} {'-':>9} {'-':>10} {'-':>11} {'-':>9} {fmt(passive['acc'], '.4f'):>9} {'':>6} "
+        f"{fmt(1e3 * passive['sws'], '.3f'):>8} {'':>6} {fmt(passive['dtl'], '.1f'):>8} {'':>6}",
     ]
     for mu in mus:
         tmd = tmdopt.paper_tmd(mu, car)
@@ -45,8 +45,8 @@ def table(road_class: str = "C", speed: float = 20.0, mus=(0.02, 0.05, 0.10, 0.2
         imp = {k: 100.0 * (1.0 - m[k] / passive[k]) for k in ("acc", "sws", "dtl")}
         lines.append(  # fmt: fixed digits, %g from 1e9 on (never hundreds of digits)
             f"{mu:5.2f} {fmt(float(tmd.m), '.2f'):>9} {fmt(float(tmd.k), '.1f'):>10} {fmt(float(tmd.c), '.2f'):>11} "
-            f"{fmt(float(tmd.freq_hz), '.3f'):>9} {m['acc']:9.4f} {imp['acc']:6.2f} {1e3 * m['sws']:8.3f} "
-            f"{imp['sws']:6.2f} {m['dtl']:8.1f} {imp['dtl']:6.2f}"
+            f"{fmt(float(tmd.freq_hz), '.3f'):>9} {fmt(m['acc'], '.4f'):>9} {imp['acc']:6.2f} "
+            f"{fmt(1e3 * m['sws'], '.3f'):>8} {imp['sws']:6.2f} {fmt(m['dtl'], '.1f'):>8} {imp['dtl']:6.2f}"
         )
     lines.append("")
     lines.append("(%) = RMS reduction against the passive car (positive = better).")
