@@ -183,7 +183,7 @@ def table(cols: list, names: list, constraints=(), extra_rows=()) -> str:
         label, scale, spec, _ = fam.label(v)
         rows.append((label, [None if (v in device and d.tmd is None) else scale * float(p[v]) for d, p in zip(cols, params)],
                      spec))
-        if v == device[-1:][0] if device else False:
+        if device and v == device[-1]:  # M_b after the device's values, when the masses differ
             if all(hasattr(d.car, "mb") for d in cols) and any(float(d.car.mb) != float(cols[0].car.mb) for d in cols):
                 rows.append(("M_b (kg)", [float(d.car.mb) for d in cols], ".1f"))
     rows += [("TMD frequency (Hz)", [None if d.tmd is None else tmd_ratios(d.tmd)[0] for d in cols], ".4f"),

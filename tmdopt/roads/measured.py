@@ -162,7 +162,7 @@ def _units_from_header(header: str, flag, source: str, line: int) -> tuple:
     head = "mm" if len(cols) > 1 and _MM.search(cols[1]) else ("m" if len(cols) > 1 and _M.search(cols[1]) else None)
     if flag is not None and head is not None and flag != head:
         raise ValueError(f"{source}:{line}: the header says elevation in {head} but units={flag!r} was asked for")
-    return dist_mm, flag or head or "m"
+    return dist_mm, flag or head or "m", head is not None
 
 
 def _read_text(path: str, units):
@@ -171,7 +171,7 @@ def _read_text(path: str, units):
             lines = f.read().splitlines()
     except (OSError, UnicodeDecodeError) as e:
         raise ValueError(f"{path}: cannot read: {e}") from None
-    rows, where, header_seen, dist_mm = [], [], False, False
+    rows, where, header_seen, dist_mm, stated = [], [], False, False, False
     for i, raw in enumerate(lines, start=1):
         line = raw.strip()
         if not line or line.startswith(_COMMENT):
@@ -183,7 +183,7 @@ def _read_text(path: str, units):
             if rows or header_seen:
                 raise ValueError(f"{path}:{i}: expected two numbers (distance, elevation), got {line[:60]!r}") from None
             header_seen = True
-            dist_mm, units = _units_from_header(line, units, path, i)
+            dist_mm, units, stated = _units_from_header(line, units, path, i)
             continue
         if len(vals) != 2:
             raise ValueError(f"{path}:{i}: expected two columns (distance, elevation), got {len(vals)}: {line[:60]!r}")
@@ -200,7 +200,7 @@ def _read_text(path: str, units):
     if len(rows) < MIN_SAMPLES:
         raise ValueError(f"{path}: {len(rows)} samples; a profile needs at least {MIN_SAMPLES}")
     a = np.asarray(rows)
-    return a[:, 0] * (1e-3 if dist_mm else 1.0), a[:, 1], units or "m"
+    return a[:, 0] * (1e-3 if dist_mm else 1.0), a[:, 1], units or "m", stated
 
 
 def _read_crg(path: str, lateral: float):
@@ -240,9 +240,9 @@ def load_profile(path: str, units: str | None = None, lateral: float = 0.0) -> M
     if path.lower().endswith(".crg"):
         s, z, units = _read_crg(path, lateral)
     else:
-        stated = units
-        s, z, units = _read_text(path, units)
-        if stated is None and not _header_states_units(path):
+        given = units
+        s, z, units, in_header = _read_text(path, units)
+        if given is None and not in_header:
             import warnings
 
             rms = float(np.std(z))
@@ -251,26 +251,6 @@ def load_profile(path: str, units: str | None = None, lateral: float = 0.0) -> M
                           f"elevations' unit: read as metres{hint}; pass units='mm' (--units mm) or add the header",
                           UserWarning, stacklevel=2)
     return measured_profile(s, z, path, units)
-
-
-def _header_states_units(path: str) -> bool:
-    """Whether the file's header names the elevation's unit (``_m`` / ``_mm`` / ``(m)`` / ``(mm)``)."""
-    try:
-        with open(path, encoding="utf-8-sig") as f:
-            for raw in f:
-                line = raw.strip()
-                if not line or line.startswith(_COMMENT):
-                    continue
-                parts = [p for p in re.split(r"[,;\t ]+", line) if p]
-                try:
-                    [float(p) for p in parts]
-                    return False  # data first: no header
-                except ValueError:
-                    cols = [c for c in re.split(r"[,;\t]+|\s{2,}", line) if c.strip()] or line.split()
-                    return len(cols) > 1 and bool(_MM.search(cols[1]) or _M.search(cols[1]))
-    except (OSError, UnicodeDecodeError):
-        return False
-    return False
 
 
 class ProfilePSD(NamedTuple):
