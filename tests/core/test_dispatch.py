@@ -18,7 +18,9 @@ CAR = tmdopt.QuarterCar.paper()
 
 
 def _as_arrays(tree):
-    return jax.tree_util.tree_map(lambda x: np.asarray(x, dtype=np.float64), tree)
+    """Every field an array of one entry (a batch of one: the ordinary path; a 0-d value is one number,
+    which takes the packed path)."""
+    return jax.tree_util.tree_map(lambda x: np.asarray([x], dtype=np.float64), tree)
 
 
 @settings(deadline=None, max_examples=10)
@@ -34,24 +36,52 @@ def test_packed_path_equals_array_path(k, c, speed, freq):
         # the same float64 operations; XLA may fuse the two programs differently: over 300 random designs
         # the two paths differed by up to 21 eps (relative) with XLA's default CPU emitters and 8.5 eps with
         # tmdopt.config's fast-compile flag (the 4 eps this test allowed before was hit by one example)
-        np.testing.assert_allclose(np.asarray(fast), np.asarray(slow), rtol=32 * np.finfo(float).eps, atol=0)
+        np.testing.assert_allclose(np.asarray(fast), np.asarray(slow).reshape(np.shape(fast)), rtol=32 * np.finfo(float).eps,
+                                   atol=0)
 
 
-def test_only_python_numbers_take_the_packed_path():
+def test_only_single_concrete_numbers_take_the_packed_path():
     calls = []
 
     def fn(a, b, scale=1.0):
         calls.append(type(a))
         return a * scale + b
 
+    def packed():
+        return len(calls) == 1 and issubclass(calls[0], jax.core.Tracer)  # traced inside the packed jit
+
     assert float(dispatch.scalar_call(fn, 2.0, 3, scale=2.0)) == 7.0
-    assert calls == [jax.core.Tracer] or issubclass(calls[0], jax.core.Tracer)  # traced once inside the packed jit
+    assert packed()
+    # one concrete number of another kind is read as its number and packed too (a new structure-free key:
+    # the same packed program, so no new trace)
+    for a in (np.float32(2.0), np.asarray(2.0), jnp.asarray(2.0), np.int64(2)):
+        calls.clear()
+        assert float(dispatch.scalar_call(fn, a, 3.0)) == 5.0
+        assert calls == [] or packed(), type(a)
     calls.clear()
-    assert float(dispatch.scalar_call(fn, np.float32(2.0), 3.0)) == 5.0  # not a packed type: direct call
-    assert calls == [np.float32]
-    calls.clear()
-    assert float(dispatch.scalar_call(fn, True, 3.0)) == 4.0  # bools keep their type
+    assert float(dispatch.scalar_call(fn, True, 3.0)) == 4.0  # bools keep their type: direct call
     assert calls == [bool]
+    calls.clear()
+    v = np.asarray([2.0])  # an array of one entry is an array, not a number
+    assert float(dispatch.scalar_call(fn, v, 3.0)[0]) == 5.0 and calls == [np.ndarray]
+    calls.clear()
+    jax.jit(lambda x: dispatch.scalar_call(fn, x, 3.0))(2.0)  # a tracer: direct call
+    assert len(calls) == 1 and issubclass(calls[0], jax.core.Tracer)
+
+
+def test_designs_from_the_package_and_0d_values_take_the_fast_path():
+    road = tmdopt.ISO8608("C", 20.0)
+    tmd = tmdopt.paper_tmd(0.2, CAR)
+    assert all(type(v) is float for v in tmd)  # the package's own designs are plain numbers
+    assert all(type(v) is float for v in tmdopt.tmd_from_ratios(0.1, 0.9, 0.1, 332.0, 25000.0))
+    assert not all(type(v) is float for v in tmdopt.paper_tmd(np.asarray([0.1, 0.2]), CAR))  # a batch stays an array
+    ref = tmdopt.h2_metrics(CAR, tmd, road)
+    for t in (TMD(*map(jnp.asarray, tmd)), TMD(*map(np.asarray, tmd)), TMD(*map(np.float64, tmd))):
+        got = tmdopt.h2_metrics(CAR, t, road)
+        assert type(got.acc) is np.float64  # the packed program's numpy scalars, not JAX arrays
+        np.testing.assert_allclose(np.asarray(got), np.asarray(ref), rtol=0, atol=0)
+    with pytest.raises(ValueError, match="TMD.k"):
+        tmdopt.h2_metrics(CAR, TMD(66.4, jnp.asarray(-1.0), 100.0), road)
 
 
 def test_checks_are_kept_and_traced_inputs_work():
@@ -72,7 +102,7 @@ def test_simulate_of_python_floats_matches_arrays_and_keeps_checks():
     tmd = TMD(66.4, 4000.0, 300.0)
     fast = tmdopt.simulate(CAR, tmd, road).rms
     slow = tmdopt.simulate(_as_arrays(CAR), _as_arrays(tmd), road).rms
-    np.testing.assert_allclose(np.asarray(fast), np.asarray(slow), rtol=1e-13, atol=0)
+    np.testing.assert_allclose(np.asarray(fast), np.asarray(slow).reshape(np.shape(fast)), rtol=1e-13, atol=0)
     again = tmdopt.simulate(CAR, tmd, road).rms  # the same road object: its checks are remembered
     assert np.asarray(again).tobytes() == np.asarray(fast).tobytes()
     with pytest.raises(ValueError, match="TMD.c"):
@@ -242,9 +272,9 @@ def test_host_caller_short_path_equals_scalar_call_bitwise(k, c, speed, as_int, 
     n = len(calls)
     call(p, q)
     assert len(calls) == n  # the repeat ran the compiled program without tracing fn
-    arr = call(Pair(np.asarray(p.a, np.float64), p.b), q)  # an array field: the ordinary path
+    arr = call(Pair(np.asarray([p.a], np.float64), p.b), q)  # an array field: the ordinary path
     assert all(isinstance(x, jax.Array) for x in arr)
-    np.testing.assert_allclose(np.asarray(arr), np.asarray(want), rtol=4 * np.finfo(float).eps)
+    np.testing.assert_allclose(np.asarray(arr).reshape(2), np.asarray(want), rtol=4 * np.finfo(float).eps)
     traced = jax.jit(lambda s: s * jnp.stack(call(p, q)))(2.0)  # inside a user's trace: stays traced
     np.testing.assert_allclose(np.asarray(traced), 2.0 * np.asarray(want), rtol=4 * np.finfo(float).eps)
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import tmdopt
-from tmdopt.studies.sweep import _Progress
+from tmdopt.core.progress import counter
 
 # Grid of 5 designs x 3 payloads x 2 roads = 30 points; chunk_size=4 points per device makes
 # several chunks and a padded last chunk on both 1 and 4 devices.
@@ -103,12 +103,12 @@ def test_sweep_reports_unstable_as_inf_and_validates():
 
 def test_progress_bar_text_and_off():
     buf = io.StringIO()
-    bar = _Progress(4, True, stream=buf)
-    for i in range(5):
-        bar.update(i)
+    with counter(4, "sweep", "chunks", True, stream=buf) as done:
+        for i in range(5):
+            done(i)
     text = buf.getvalue()
-    assert "100.0% 4/4 chunks" in text and text.endswith("\n") and "\r" in text
+    assert "sweep" in text and "4/4" in text and "100%" in text
     quiet = io.StringIO()
-    bar = _Progress(4, False, stream=quiet)
-    bar.update(4)
+    with counter(4, "sweep", "chunks", False, stream=quiet) as done:
+        done(4)
     assert quiet.getvalue() == ""

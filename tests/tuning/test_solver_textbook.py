@@ -525,3 +525,31 @@ def test_new_data_values_do_not_recompile():
     # b = 3: λ = (5 - 3)/(4/7) = 7/2, x* = (1, 4) - (1/2)(1, 3) = (1/2, 5/2)
     np.testing.assert_allclose(r.u, (0.5, 2.5), atol=X_TOL)
     assert float(r.multipliers[0]) == pytest.approx(3.5, abs=LAMBDA_TOL)
+
+
+# ---------------------------------------------------------------------------------------------
+# The stall rule: a start whose inner solves keep ending at max_inner stops (not converged)
+# ---------------------------------------------------------------------------------------------
+
+
+def _rosenbrock(u, data):
+    """Rosenbrock's valley, unconstrained: L-BFGS needs ~35 inner iterations from (-1.2, 1)."""
+    return (1.0 - u[0]) ** 2 + 100.0 * (u[1] - u[0] ** 2) ** 2, jnp.zeros((0,))
+
+
+def test_stall_rule_stops_a_start_whose_inner_solves_end_at_max_inner():
+    x0 = jnp.asarray([[-1.2, 1.0], [0.9, 0.8]])
+    tight = SolverOptions(max_inner=3, max_outer=25)  # every inner solve runs out of iterations
+    for stalls, outer in ((2, 2), (5, 5)):
+        r = constrained_minimize(_rosenbrock, x0, None, tight._replace(max_stalls=stalls))
+        assert not np.asarray(r.converged).any()  # stopped, and said so
+        np.testing.assert_array_equal(np.asarray(r.outer_iterations), outer)
+    r = constrained_minimize(_rosenbrock, x0, None, tight._replace(max_stalls=100))
+    assert int(r.outer_iterations[0]) == 25 and int(r.outer_iterations[1]) > 5  # without the rule: up to max_outer
+    # with room to converge the rule never fires: the same bits as with the rule off
+    a = constrained_minimize(_rosenbrock, x0, None, SolverOptions())
+    b = constrained_minimize(_rosenbrock, x0, None, SolverOptions(max_stalls=10 ** 6))
+    assert np.asarray(a.converged).all()
+    np.testing.assert_allclose(np.asarray(a.u), 1.0, atol=1e-6)
+    assert np.asarray(a.u).tobytes() == np.asarray(b.u).tobytes()
+    assert np.asarray(a.evaluations).tobytes() == np.asarray(b.evaluations).tobytes()

@@ -16,13 +16,16 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import stat
 import sys
 import tempfile
+import threading
 
 from tmdopt.core import checks
 from tmdopt.core.compile_cache import enable_for_cli
-from tmdopt.core.fileio import json_text, output_kind, write_text
+from tmdopt.core.fileio import json_text, output_kind, remove_unfinished, write_text
+from tmdopt.core.progress import enable_for_cli as enable_progress_for_cli
 from tmdopt.roads.profiles import DEFAULT_BAND
 from tmdopt.models.plant import SPECTRAL_POINTS
 from tmdopt.roads.psd import ISO8608, RoadPSD, Sine, iso_class
@@ -70,18 +73,62 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
             warnings.showwarning = one_line  # a warning is one line on stderr, as an error is
             if compile_cache:
                 enable_for_cli()
-            rc = body(args)
+            enable_progress_for_cli(prog)
+            rc = interruptible(body, args)
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
     except (CliError, ValueError) as e:
         return _fail(prog, e)
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except _Interrupted:  # the body's thread is still inside a compiled program: stop the process now
+        print(f"{prog}: interrupted", file=sys.stderr, flush=True)
+        remove_unfinished()
+        os._exit(130)
     except BrokenPipeError:
         _quiet_stdout()
         print(f"{prog}: stopped: the output pipe was closed", file=sys.stderr)
         return 141
     return 0 if rc is None else int(rc)
+
+
+class _Interrupted(Exception):
+    """Ctrl-C while the command's body still runs in its thread."""
+
+
+def interruptible(body, *args):
+    """``body(*args)``, run so that Ctrl-C stops the command within a fraction of a second.
+
+    Python handles a signal only between bytecodes of the main thread, and a compiled XLA program
+    (a compile of tens of seconds, a long solve) holds the main thread until it returns. So the body runs
+    in a worker thread while the main thread waits in short joins: Ctrl-C interrupts the wait at once and
+    :func:`run` ends the process (exit 130, one line, unfinished temporary files removed). Elsewhere
+    (not the main thread, or a SIGINT handler other than Python's default) the body runs directly.
+
+    Raises:
+        What ``body`` raises; ``_Interrupted`` on Ctrl-C while it runs.
+    """
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return body(*args)
+    box = {}
+
+    def target():
+        try:
+            box["rc"] = body(*args)
+        except BaseException as e:  # re-raised in the main thread, as if the body ran there
+            box["error"] = e
+
+    worker = threading.Thread(target=target, name="tmdopt-command", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.05)
+    except KeyboardInterrupt:
+        raise _Interrupted() from None
+    if "error" in box:
+        raise box.pop("error")
+    return box.get("rc")
 
 
 def one_line_errors(prog: str, parser: argparse.ArgumentParser) -> None:

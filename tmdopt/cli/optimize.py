@@ -15,6 +15,7 @@ from tmdopt.cli.common import (CliError, add_json_option, add_road_options, add_
                                check_writable, emit_json, option, parse_bound, road_from_args, run_with_vehicle,
                                vehicle_input)
 from tmdopt.cli.road import add_profile_options, profile_from_args, profile_json, profile_text
+from tmdopt.core.progress import steps
 from tmdopt.devices.baselines import baseline_names, baselines, check_baseline_road, parse_baselines, share_of_limit, \
     without_stroke
 from tmdopt.files.vehicles import car_text, vehicle_car, vehicle_json, vehicle_text
@@ -237,20 +238,37 @@ def parse_objective_names(text, metrics=None) -> list:
 
 
 def _solve_all(args, a: dict, fam) -> dict:
-    """The learned design, the device-only / suspension-only split, the speed sweep and the fair baselines."""
+    """The learned design, the device-only / suspension-only split, the speed sweep, the time-domain tuning
+    and the fair baselines, each step shown on stderr (:mod:`tmdopt.core.progress`)."""
     car = a["car"]
     tune, bnd, constraints = a["tune"], a["bounds"], a["constraints"]
     common = dict(car=car, road=a["road"], objective=args.objective, constraints=constraints, starts=args.starts,
                   seed=args.seed, tmd=_fixed_tmd(args, fam, car))
-    r = option("--bound", optimize, args.mu, tune=tune, bounds=bnd or None, **common)
-    _check_passive(args, car, r.passive.metrics)
     fixed = fam.params(car, None)
     susp = tuple(v for v in tune if v in fixed)
+    split = bool(susp) and len(susp) < len(tune)
+    with steps(1 + 2 * split + len(a["speeds"]) + (a["measured"] is not None), "tuning") as step:
+        step(f"learned ({args.starts} starts)")
+        out = _tune(args, a, fam, common, susp, split, step)
+    # each retune or device is one more compiled problem: opt-in
+    out["baselines"] = baselines(args.mu, car, a["road"], which=a["which"], objective=args.objective,
+                                 constraints=constraints, starts=min(args.starts, 16), seed=args.seed, result=out["r"],
+                                 retuned=out["retuned"])
+    return out
+
+
+def _tune(args, a: dict, fam, common: dict, susp: tuple, split: bool, step) -> dict:
+    """The learned design, the device-only / suspension-only split, the speed sweep and the time-domain tuning."""
+    car, tune, bnd, constraints = a["car"], a["tune"], a["bounds"], a["constraints"]
+    r = option("--bound", optimize, args.mu, tune=tune, bounds=bnd or None, **common)
+    _check_passive(args, car, r.passive.metrics)
     out = {"car": car, "r": r, "designs": [r.passive, r.formula, r.design], "names": ["passive", "formula", "learned"],
            "extra_json": {}, "retuned": {}}
-    if susp and len(susp) < len(tune):
+    if split:
+        step("TMD only")
         r_tmd = optimize(args.mu, tune=tuple(v for v in tune if v not in susp),
                          bounds={k: v for k, v in bnd.items() if k not in susp} or None, **common)
+        step("suspension only")
         r_sus = optimize(0.0, tune=susp, bounds={k: v for k, v in bnd.items() if k in susp} or None,
                          **dict(common, objective=without_stroke(args.objective, fam), tmd=None,
                                 constraints=tuple(c for c in constraints if c.metric != "stroke")))
@@ -258,13 +276,12 @@ def _solve_all(args, a: dict, fam) -> dict:
         out["names"] = ["passive", "formula", "TMD only", "susp. only", "learned"]
         out["extra_json"] = {"learned_tmd_only": result_json(r_tmd), "learned_suspension_only": result_json(r_sus)}
         out["retuned"] = {b: r_sus for b, rt in fam.retunes.items() if tuple(rt.tune) == susp}
-    out["sweep"] = [optimize(args.mu, tune=tune, bounds=bnd or None, **dict(common, road=a["road"]._replace(speed=v)))
-                    for v in a["speeds"]]
-    # each retune or device is one more compiled problem: opt-in
-    out["baselines"] = baselines(args.mu, car, a["road"], which=a["which"], objective=args.objective,
-                                 constraints=constraints, starts=min(args.starts, 16), seed=args.seed, result=r,
-                                 retuned=out["retuned"])
+    out["sweep"] = []
+    for v in a["speeds"]:
+        step(f"speed {v:g} m/s")
+        out["sweep"].append(optimize(args.mu, tune=tune, bounds=bnd or None, **dict(common, road=a["road"]._replace(speed=v))))
     if a["measured"] is not None:
+        step(f"time-domain tuning on the profile ({args.td_starts} starts)")
         out["td"] = optimize(args.mu, tune=tune, bounds=bnd or None, **dict(common, road=a["profile"],
                              starts=args.td_starts))
     return out

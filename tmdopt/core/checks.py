@@ -59,9 +59,24 @@ def concrete(value):
     return real("value", value)
 
 
+def one_number(value) -> float | None:
+    """``value`` as a float where it is one concrete real number other than a Python one: a NumPy
+    scalar (not a bool) or a 0-d NumPy or JAX array that is not a tracer; else None."""
+    if isinstance(value, (np.floating, np.integer)):
+        return float(value)
+    if (isinstance(value, (np.ndarray, jax.Array)) and not isinstance(value, jax.core.Tracer)
+            and value.shape == () and np.dtype(value.dtype).kind in "fiu"):
+        return float(value)
+    return None
+
+
 def _require(name: str, value, ok, what: str, scalar: bool = False) -> None:
     if isinstance(value, (int, float)) and not isinstance(value, bool):  # fast path for plain numbers
         if math.isfinite(value) and ok(value):
+            return
+    else:
+        v = one_number(value)  # a NumPy scalar, a concrete 0-d array
+        if v is not None and math.isfinite(v) and ok(v):
             return
     if scalar and (isinstance(value, (bool, np.bool_)) or np.ndim(value) != 0):
         raise ValueError(f"{name} must be one number ({what}), got {value!r}"[:300])
@@ -95,13 +110,18 @@ def nonnegative(name: str, value, scalar: bool = False) -> None:
 
 
 def plain_positive(*values) -> bool:
-    """Whether every value is a Python ``float`` (not an int, bool or numpy scalar), finite and > 0.
+    """Whether every value is a Python ``float`` or one concrete number (:func:`one_number`; not an
+    int or a bool), finite and > 0.
 
     A fast predicate for the all-float designs of the entry points: where it is True,
     :func:`field` and :func:`positive` accept every value, so a ``check`` method may skip them
     (where it is False, the full checks run and raise their usual messages)."""
     for v in values:
-        if type(v) is not float or not 0.0 < v <= _MAX:
+        if type(v) is not float:
+            v = one_number(v)  # a NumPy scalar or a concrete 0-d array: the same checks accept it
+            if v is None:
+                return False
+        if not 0.0 < v <= _MAX:
             return False
     return True
 
@@ -110,7 +130,11 @@ def plain_nonnegative(*values) -> bool:
     """As :func:`plain_positive` with ``>= 0`` (True only where :func:`field` and :func:`nonnegative`
     accept every value)."""
     for v in values:
-        if type(v) is not float or not 0.0 <= v <= _MAX:
+        if type(v) is not float:
+            v = one_number(v)
+            if v is None:
+                return False
+        if not 0.0 <= v <= _MAX:
             return False
     return True
 
@@ -125,7 +149,7 @@ def finite(name: str, value) -> None:
 def field(name: str, value) -> None:
     """Raise ValueError unless ``value`` can be a parameter field: a real number or an array
     (numpy / JAX; not a list, tuple, str, None or complex value)."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
+    if isinstance(value, (int, float)) and not isinstance(value, bool) or one_number(value) is not None:
         return
     if isinstance(value, (list, tuple)):
         raise ValueError(f"{name} must be a real number or an array (numpy / jax), got a {type(value).__name__} "

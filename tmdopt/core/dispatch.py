@@ -24,8 +24,10 @@ program on a 13-element numpy vector with its readback costs ~20-25 µs there, t
 program's arithmetic ~5 µs more, and each Python step after an XLA call runs slower than
 in a tight loop.
 
-Any other leaf (an array, a tracer inside a user's ``jit`` / ``grad`` / ``vmap``, a
-bool) takes the ordinary path, ``fn(*trees, **static)``, which returns what ``fn``
+A concrete 0-d value (a NumPy scalar, a 0-d NumPy or JAX array that is not a tracer) is
+read as its number and packed too: a design built by JAX arithmetic on concrete values
+takes the same path as one typed in. Any other leaf (an array, a tracer inside a user's
+``jit`` / ``grad`` / ``vmap``, a bool) takes the ordinary path, ``fn(*trees, **static)``, which returns what ``fn``
 returns (JAX arrays). The packed program computes the same operations on the same
 float64 values; XLA may fuse the two programs differently, so results agree to an ulp
 or two (the tests compare both paths).
@@ -39,6 +41,8 @@ from itertools import chain
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from tmdopt.core.checks import one_number
 
 _SCALAR_TYPES = (float, int, np.float64)
 _PACKED: dict = {}
@@ -117,7 +121,9 @@ def host_caller(fn, **static):
         if entry is not None:
             jitted, make, whole = entry
             leaves = [*chain.from_iterable(trees)] if whole else [x for t in trees if t is not None for x in t]
-            if _SCALAR_SET.issuperset(map(type, leaves)):
+            if not _SCALAR_SET.issuperset(map(type, leaves)):
+                leaves = _numbers(leaves)  # concrete 0-d values read as numbers, else None
+            if leaves is not None:
                 flat = jitted(np.array(leaves, dtype=np.float64))
                 if not isinstance(flat, jax.core.Tracer):
                     return make(_host_scalars(flat))
@@ -157,11 +163,31 @@ def _flatten(trees):
                 break  # e.g. an array field, or a nested tree: JAX's flattening below
         else:
             return leaves, types
+        leaves = _numbers(leaves)
+        if leaves is not None:
+            return leaves, types
     leaves, treedef = jax.tree_util.tree_flatten(trees)
+    leaves = _numbers(leaves)
+    return (None, None) if leaves is None else (leaves, treedef)
+
+
+def _numbers(leaves):
+    """``leaves`` as numbers when every one is a Python number or one concrete real value (a NumPy
+    scalar, a 0-d NumPy or JAX array, not a tracer: what ``paper_tmd`` of an array input or a value
+    read back from JAX gives), else None. Booleans are not numbers here."""
+    out = []
     for x in leaves:
-        if type(x) not in _SCALAR_TYPES:
-            return None, None
-    return leaves, treedef
+        tp = type(x)
+        if tp in _SCALAR_TYPES:
+            out.append(x)
+            continue
+        if tp is bool or tp is np.bool_ or isinstance(x, jax.core.Tracer):
+            return None
+        v = one_number(x)
+        if v is None:
+            return None
+        out.append(v)
+    return out
 
 
 def _compile(fn, structure, n, static, host):

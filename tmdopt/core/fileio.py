@@ -92,6 +92,7 @@ def atomic_write(path: str, write) -> None:
     folder = os.path.dirname(os.path.abspath(target))
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.splitext(target)[1] or ".tmp")
     os.close(fd)
+    _UNFINISHED.add(tmp)
     try:
         write(tmp)
         os.chmod(tmp, 0o644)
@@ -100,6 +101,8 @@ def atomic_write(path: str, write) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    finally:
+        _UNFINISHED.discard(tmp)
 
 
 def _write_through(path: str, write) -> None:
@@ -108,6 +111,7 @@ def _write_through(path: str, write) -> None:
     into ``path`` opened for writing."""
     fd, tmp = tempfile.mkstemp(prefix="tmdopt-", suffix=os.path.splitext(path)[1] or ".tmp")
     os.close(fd)
+    _UNFINISHED.add(tmp)
     try:
         write(tmp)
         for s in (sys.stdout, sys.stderr):  # text printed before keeps its place on /dev/stdout
@@ -120,6 +124,22 @@ def _write_through(path: str, write) -> None:
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        _UNFINISHED.discard(tmp)
+
+
+_UNFINISHED: set = set()
+"""Temporary files of writes in progress (in any thread)."""
+
+
+def remove_unfinished() -> None:
+    """Remove the temporary files of writes still in progress: for a process that stops at once (Ctrl-C
+    while another thread writes), so that no ``.tmp-*`` file is left beside an output."""
+    for tmp in list(_UNFINISHED):
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        _UNFINISHED.discard(tmp)
 
 
 def write_text(path: str, text: str) -> None:

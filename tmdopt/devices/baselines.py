@@ -38,6 +38,7 @@ from typing import NamedTuple
 import numpy as np
 
 from tmdopt.core import checks
+from tmdopt.core.progress import steps
 from tmdopt.devices.catalog import tune_device
 from tmdopt.devices.lq import lq_limit, state_feedback
 from tmdopt.models.families import family_of
@@ -231,51 +232,60 @@ def baselines(mu: float | None = None, car=None, road=None, *, which="all", obje
     passive_obj = without_stroke(objective, fam)
     labels = baseline_labels(fam)
     out = {}
-    for name in which:
-        gain = None
-        if name == "rigid":
-            if result.rigid_mass is None:
-                continue
-            design, r = result.rigid_mass, None
-        elif name in fam.retunes:
-            r = (retuned or {}).get(name)
-            if r is None:
-                r = optimize(0.0, car, road, tune=fam.retunes[name].tune, objective=passive_obj,
-                             constraints=passive_cons, starts=starts, seed=seed)
-            design = r.design
-        elif name == "tmd_retune":
-            r = (retuned or {}).get(name)
-            if r is None:
-                r = optimize(mu, car, road, tune=fam.variables, objective=objective, constraints=cons, starts=starts,
-                             seed=seed)
-            design = r.design
-        elif name in fam.devices:
-            dev = fam.devices[name]
-            start = out.get(dev.start_from) if dev.start_from else None
-            r = tune_device(name, car, road, mu=mu, tmd=result.design.tmd if dev.with_tmd else None,
-                            objective=objective if dev.with_tmd else passive_obj,
-                            constraints=cons if dev.with_tmd else passive_cons, starts=starts, seed=seed,
-                            retune=None if start is None else start.result)
-            design = r.design
-        else:  # lq, lq_mass
-            if not _lq_applies(fam, road, objective):
-                continue
-            c, cs = car, passive_cons + tuple(Constraint(m) for m in fam.active.body_constraints)
-            if name == "lq_mass":
-                c = car._replace(mb=float(car.mb) * (1.0 + float(mu)))
-                cs = tuple(Constraint(k.metric, b) for k, b in result.constraints if k.metric != "stroke") + tuple(
-                    Constraint(m, result.passive.metrics[m]) for m in fam.active.body_constraints)
-            r = lq_limit(c, road, constraints=cs, starts=min(starts, 8), seed=seed)
-            design, gain = r.design, state_feedback(r)
-        ok, g = feasible_against(design, tuple((k, b) for k, b in result.constraints if k.metric in design.metrics))
-        if r is None:
-            plant, pp = plant_of(design)
-        else:
-            plant, pp = r.plant, dict(r.full_params)
-        out[name] = Baseline(name, labels[name][0], labels[name][1], design, ok, g, r, {} if r is None else dict(r.params),
-                             plant, pp, gain=gain)
+    with steps(len(which), "baselines") as step:
+        for name in which:
+            step(labels[name][0])
+            out.update(_one_baseline(name, fam, car, road, mu, result, retuned, out, labels, objective, cons,
+                                     passive_obj, passive_cons, starts, seed))
     if "lq" in out:
         key = fam.active.objective
         p, lim = result.passive.metrics[key], out["lq"].metrics[key]
         out = {k: b._replace(share=share_of_limit(p, b.metrics[key], lim)) for k, b in out.items()}
     return out
+
+
+def _one_baseline(name, fam, car, road, mu, result, retuned, done, labels, objective, cons, passive_obj, passive_cons,
+                  starts, seed) -> dict:
+    """``{name: Baseline}`` of one row (``{}`` where the row does not apply); ``done``: the rows before it."""
+    gain = None
+    if name == "rigid":
+        if result.rigid_mass is None:
+            return {}
+        design, r = result.rigid_mass, None
+    elif name in fam.retunes:
+        r = (retuned or {}).get(name)
+        if r is None:
+            r = optimize(0.0, car, road, tune=fam.retunes[name].tune, objective=passive_obj,
+                         constraints=passive_cons, starts=starts, seed=seed)
+        design = r.design
+    elif name == "tmd_retune":
+        r = (retuned or {}).get(name)
+        if r is None:
+            r = optimize(mu, car, road, tune=fam.variables, objective=objective, constraints=cons, starts=starts,
+                         seed=seed)
+        design = r.design
+    elif name in fam.devices:
+        dev = fam.devices[name]
+        start = done.get(dev.start_from) if dev.start_from else None
+        r = tune_device(name, car, road, mu=mu, tmd=result.design.tmd if dev.with_tmd else None,
+                        objective=objective if dev.with_tmd else passive_obj,
+                        constraints=cons if dev.with_tmd else passive_cons, starts=starts, seed=seed,
+                        retune=None if start is None else start.result)
+        design = r.design
+    else:  # lq, lq_mass
+        if not _lq_applies(fam, road, objective):
+            return {}
+        c, cs = car, passive_cons + tuple(Constraint(m) for m in fam.active.body_constraints)
+        if name == "lq_mass":
+            c = car._replace(mb=float(car.mb) * (1.0 + float(mu)))
+            cs = tuple(Constraint(k.metric, b) for k, b in result.constraints if k.metric != "stroke") + tuple(
+                Constraint(m, result.passive.metrics[m]) for m in fam.active.body_constraints)
+        r = lq_limit(c, road, constraints=cs, starts=min(starts, 8), seed=seed)
+        design, gain = r.design, state_feedback(r)
+    ok, g = feasible_against(design, tuple((k, b) for k, b in result.constraints if k.metric in design.metrics))
+    if r is None:
+        plant, pp = plant_of(design)
+    else:
+        plant, pp = r.plant, dict(r.full_params)
+    return {name: Baseline(name, labels[name][0], labels[name][1], design, ok, g, r, {} if r is None else dict(r.params),
+                           plant, pp, gain=gain)}

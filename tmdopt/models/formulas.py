@@ -92,17 +92,23 @@ def tmd_from_ratios(mu, f, zeta, m_primary, k_primary) -> TMD:
     m = mu * m_primary
     k = m * f**2 * (k_primary / m_primary)
     tmd = TMD(m=m, k=k, c=2 * zeta * jnp.sqrt(k * m))
-    _finite_result(tmd, "tmd_from_ratios")
-    return tmd
+    return _checked_result(tmd, "tmd_from_ratios")
 
 
-def _finite_result(tmd: TMD, who: str) -> None:
-    """Refuse a TMD whose concrete fields overflowed (huge inputs)."""
+def _checked_result(tmd: TMD, who: str) -> TMD:
+    """Refuse a TMD whose concrete fields overflowed (huge inputs); one design of concrete scalars comes
+    back with Python-float fields, so that the per-call fast path of the metrics
+    (:mod:`tmdopt.core.dispatch`) takes it as it takes a design typed in by hand."""
+    values = []
     for name in TMD._fields:
         v = checks.concrete(getattr(tmd, name))
         if v is not None and not (np.isfinite(v).all() and (v > 0).all()):
             raise ValueError(f"{who}: the inputs give a non-finite or non-positive TMD.{name} ({v.tolist()!r}); "
                              "they are out of range")
+        values.append(v)
+    if all(v is not None and np.ndim(v) == 0 for v in values):
+        return TMD(*(float(v) for v in values))
+    return tmd
 
 
 def paper_k_tmd(mu, ks):
@@ -147,5 +153,4 @@ def paper_tmd(mu, car: QuarterCar | None = None, delta: float = 0.2) -> TMD:
     m = mu * car.mb
     k = paper_k_tmd(mu, car.ks)
     tmd = TMD(m=m, k=k, c=delta * jnp.sqrt(m * k))
-    _finite_result(tmd, "paper_tmd")
-    return tmd
+    return _checked_result(tmd, "paper_tmd")

@@ -8,8 +8,8 @@ processed in chunks; each chunk is one ``jax.Array`` sharded along a 1-D
 PartitionSpec("points"))``), so every device evaluates ``chunk_size`` points of
 the chunk with the same compiled program. Because each device always sees the
 same shard shape, the results are bitwise identical on one device and on
-several (the tests check this on 4 forced CPU devices). A plain-text progress
-bar goes to stderr when it is a terminal (``progress=None``) or when asked.
+several (the tests check this on 4 forced CPU devices). A progress bar (tqdm)
+goes to stderr when it is a terminal (``progress=None``) or when asked.
 
 Memory: the host never builds the full grid of inputs, only one chunk of
 ``chunk_size × n_devices`` points at a time; the output arrays of
@@ -50,14 +50,13 @@ Several machines (multi-host / multi-process)
 from __future__ import annotations
 
 import functools
-import sys
-import time
 
 import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from tmdopt.core import checks
+from tmdopt.core.progress import counter
 from tmdopt.models.analysis import Metrics
 from tmdopt.models.comfort import WkMetrics, wk_metrics_unchecked
 from tmdopt.systems.h2 import road_h2_squared, safe_sqrt
@@ -77,29 +76,6 @@ def _h2_point(car, tmd, road):
 
 def _point(metric, car, tmd, road):
     return _h2_point(car, tmd, road) if metric == "h2" else wk_metrics_unchecked(car, tmd, road)
-
-
-class _Progress:
-    """Plain-text progress bar on stderr (no dependency)."""
-
-    def __init__(self, total: int, enabled: bool, label: str = "sweep", stream=None):
-        self.total, self.enabled, self.label = total, enabled, label
-        self.stream = stream if stream is not None else sys.stderr
-        self.t0 = time.perf_counter()
-
-    def update(self, done: int) -> None:
-        if not self.enabled:
-            return
-        frac = done / self.total if self.total else 1.0
-        width = 30
-        bar = "#" * int(round(frac * width))
-        el = time.perf_counter() - self.t0
-        eta = el / frac - el if frac > 0 else float("nan")
-        self.stream.write(f"\r{self.label} [{bar:<{width}}] {100 * frac:5.1f}% {done}/{self.total} chunks "
-                          f"{el:6.1f} s elapsed, {eta:6.1f} s left")
-        if done >= self.total:
-            self.stream.write("\n")
-        self.stream.flush()
 
 
 def _as_1d(name: str, x) -> np.ndarray:
@@ -135,7 +111,8 @@ def sweep(car: QuarterCar, designs: TMD, payloads, roads: RoadPSD, metric: str =
         metric: ``"h2"`` (:class:`~tmdopt.models.analysis.Metrics`: acc, SWS, DTL) or
             ``"wk"`` (:class:`~tmdopt.models.comfort.WkMetrics`: a_w, acc, SWS, DTL).
         chunk_size: points per device per chunk (the compiled batch size).
-        progress: show the stderr progress bar; ``None`` = only if stderr is a terminal.
+        progress: show the stderr progress bar (tqdm); ``None``: when stderr is a terminal or progress
+            is on (:mod:`tmdopt.core.progress`).
         devices: devices to shard over (default ``jax.devices()``, all processes).
 
     Returns:
@@ -202,19 +179,18 @@ def sweep(car: QuarterCar, designs: TMD, payloads, roads: RoadPSD, metric: str =
 
     fields = WkMetrics._fields if metric == "wk" else Metrics._fields
     result = np.empty((len(fields), total))
-    bar = _Progress(n_chunks, sys.stderr.isatty() if progress is None else bool(progress))
-    bar.update(0)
-    pending = None
-    for k in range(n_chunks + 1):
-        current = (k, kernel(device_chunk(host_chunk(k)))) if k < n_chunks else None  # dispatch (async)
-        if pending is not None:
-            j, out = pending
-            vals = fetch(out)
-            lo, hi = j * per_chunk, min((j + 1) * per_chunk, total)
-            for i, v in enumerate(vals):
-                result[i, lo:hi] = v[: hi - lo]
-            bar.update(j + 1)
-        pending = current
+    with counter(n_chunks, "sweep", "chunks", progress) as done:
+        pending = None
+        for k in range(n_chunks + 1):
+            current = (k, kernel(device_chunk(host_chunk(k)))) if k < n_chunks else None  # dispatch (async)
+            if pending is not None:
+                j, out = pending
+                vals = fetch(out)
+                lo, hi = j * per_chunk, min((j + 1) * per_chunk, total)
+                for i, v in enumerate(vals):
+                    result[i, lo:hi] = v[: hi - lo]
+                done(j + 1)
+            pending = current
     out_type = WkMetrics if metric == "wk" else Metrics
     return out_type(*(r.reshape(shape) for r in result))
 

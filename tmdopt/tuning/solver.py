@@ -21,8 +21,9 @@ exactly one trial point, so that under ``vmap`` the starts advance in lock-step 
 loops.
 
 Stopping rule (``converged``): the last inner solve reached ``gtol`` and the KKT residual
-``max(max_j g_j⁺, max_j |min(-g_j, λ_j)|) <= ctol``. A start that hits ``max_outer`` (or ends
-non-finite) is reported ``converged = False``. ``feasible``: every ``g_j <= feas_tol`` and f
+``max(max_j g_j⁺, max_j |min(-g_j, λ_j)|) <= ctol``. A start that hits ``max_outer``, stalls
+(``max_stalls`` inner solves in a row end at ``max_inner``) or ends non-finite is reported
+``converged = False``. ``feasible``: every ``g_j <= feas_tol`` and f
 finite (an unstable design has ``inf`` metrics, hence ``g = inf``, hence is infeasible).
 """
 
@@ -63,6 +64,10 @@ class SolverOptions(NamedTuple):
         rho0: initial penalty parameter. rho_max: its cap.
         memory_size: L-BFGS memory.
         learning_rate: Adam step (in u units).
+        max_stalls: a start stops, not converged, after this many consecutive inner solves that
+            ended at ``max_inner`` without reaching their tolerance (a flat or roundoff-limited
+            valley, where more outer iterations only crawl: under ``vmap`` every start waits for
+            the slowest, so one such start set the run time of the whole solve).
     """
 
     method: str = "lbfgs"
@@ -76,6 +81,7 @@ class SolverOptions(NamedTuple):
     rho_max: float = 1e9
     memory_size: int = 10
     learning_rate: float = 0.02
+    max_stalls: int = 2
 
 
 class SolveResult(NamedTuple):
@@ -128,6 +134,7 @@ class LoopState(NamedTuple):
         iteration. nin_total: all inner iterations. nev: evaluations. vprev: violation after the
         last outer iteration. tol: current inner tolerance ω_k. done: finished. conv: converged
         at the last outer update. kkt: KKT residual. fresh: the first iteration (evaluates x0).
+        stalls: consecutive inner solves that ended at ``max_inner`` (see ``SolverOptions.max_stalls``).
         hist, vhist: (max_outer + 1,) objective and violation after each outer iteration.
     """
 
@@ -157,6 +164,7 @@ class LoopState(NamedTuple):
     fresh: jnp.ndarray
     hist: jnp.ndarray
     vhist: jnp.ndarray
+    stalls: jnp.ndarray
 
 
 def lagrangian(h, J, lam, rho):
@@ -280,6 +288,7 @@ def _initial_state(u0, opt, m: int, nh: int, o: SolverOptions) -> LoopState:
         lo=z, hi=inf, nls=jnp.int32(0), os=opt.init(u0), k=jnp.int32(0), nin=jnp.int32(0),
         nin_total=jnp.int32(0), nev=jnp.int32(0), vprev=inf, tol=jnp.asarray(o.omega0, u0.dtype),
         done=jnp.bool_(False), conv=jnp.bool_(False), kkt=inf, fresh=jnp.bool_(True), hist=nan, vhist=nan,
+        stalls=jnp.int32(0),
     )
 
 
@@ -359,6 +368,8 @@ def _next_state(s, o, m, ht, xa, ha, Ja, La, dLa, d_new, os_acc, ls, inner_done,
     """Assemble the next :class:`LoopState`: an inner step, or (``inner_done``) an outer update."""
     accept, fresh = ls.accept, s.fresh
     reset = inner_done | accept
+    stalled = inner_done & (s.nin >= o.max_inner) & ~conv_now
+    stalls = jnp.where(inner_done, jnp.where(stalled, s.stalls + 1, 0), s.stalls)
     hist = jnp.where(inner_done, s.hist.at[k_new].set(f), jnp.where(fresh, s.hist.at[0].set(ht[0]), s.hist))
     vhist = jnp.where(inner_done, s.vhist.at[k_new].set(mu.violation),
                       jnp.where(fresh, s.vhist.at[0].set(max_violation(ht[1 : 1 + m])), s.vhist))
@@ -378,11 +389,11 @@ def _next_state(s, o, m, ht, xa, ha, Ja, La, dLa, d_new, os_acc, ls, inner_done,
         nev=s.nev + 1,
         vprev=jnp.where(inner_done, jnp.maximum(mu.violation, o.ctol), s.vprev),
         tol=jnp.where(inner_done, jnp.maximum(o.gtol, s.tol * 0.1), s.tol),
-        done=(inner_done & (conv_now | (k_new >= o.max_outer) | ~ok)),
+        done=(inner_done & (conv_now | (k_new >= o.max_outer) | ~ok | (stalls >= o.max_stalls))),
         conv=jnp.where(inner_done, conv_now, s.conv),
         kkt=jnp.where(inner_done, mu.kkt, s.kkt),
         fresh=jnp.bool_(False),
-        hist=hist, vhist=vhist,
+        hist=hist, vhist=vhist, stalls=stalls,
     )
 
 
