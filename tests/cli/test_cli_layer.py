@@ -274,3 +274,55 @@ def test_closed_pipe_with_a_short_buffered_output_is_one_line():
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141, err
     assert err.strip() == "prog: stopped: the output pipe was closed"
+
+
+def test_the_body_runs_in_a_worker_thread_only_for_the_processs_own_command_line(monkeypatch, capsys):
+    """Ctrl-C may end the process only for `python -m ...` / `tmdopt ...` (argv from sys.argv); a call with
+    an argument list (a notebook, a test) runs the body directly, and errors and exit codes are the same."""
+    import threading
+
+    from tmdopt.cli import common
+
+    seen = []
+
+    def body(args):
+        seen.append(threading.current_thread() is threading.main_thread())
+        if args.fail == "value":
+            raise ValueError("bad --fail")
+        if args.fail == "exit":
+            raise SystemExit(3)
+        return 0
+
+    def parser():
+        ap = argparse.ArgumentParser(prog="prog")
+        ap.add_argument("--fail", default="")
+        return ap
+
+    assert common.run("prog", parser(), body, ["--fail", ""]) == 0 and seen == [True]
+    monkeypatch.setattr("sys.argv", ["prog", "--fail", "value"])
+    assert common.run("prog", parser(), body) == 2 and seen[-1] is False  # the worker thread; the error re-raised
+    assert capsys.readouterr().err == "prog: error: bad --fail\n"
+    monkeypatch.setattr("sys.argv", ["prog", "--fail", "exit"])
+    with pytest.raises(SystemExit) as e:
+        common.run("prog", parser(), body)
+    assert e.value.code == 3 and seen[-1] is False
+
+
+def test_remove_unfinished_removes_the_temporary_files_of_writes_in_progress(tmp_path):
+    from tmdopt.core import fileio
+
+    seen = []
+
+    def write(p):
+        seen.append(p)
+        fileio.remove_unfinished()  # as a process stopped by Ctrl-C does, while this write runs
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        fileio.atomic_write(str(tmp_path / "out.json"), write)
+    assert seen and list(tmp_path.iterdir()) == []
+    t = tmp_path / ".tmp-other"
+    t.write_text("x")
+    fileio.unfinished(str(t))
+    fileio.remove_unfinished()
+    assert not t.exists()

@@ -35,10 +35,15 @@ def test_steps_are_silent_unless_enabled_and_then_one_line_each(restore, capsys)
     assert lines[1].endswith("baselines 2/2: skyhook")
     seen = []
     progress.enable_progress(False)
-    progress.add_step_listener(lambda desc, what: seen.append((desc, what)))
+    listener = lambda desc, what: seen.append((desc, what))  # noqa: E731
+    progress.add_step_listener(listener)
     with progress.steps(1, "tuning") as step:
         step("learned")
-    assert seen == [("tuning", "learned")] and capsys.readouterr().err == ""
+    assert seen == [("tuning", "learned"), ("tuning", None)] and capsys.readouterr().err == ""  # start, end
+    progress.remove_step_listener(seen.append)  # not added: nothing
+    assert len(progress._LISTENERS) == 1
+    progress.remove_step_listener(listener)
+    assert progress._LISTENERS == []
     with pytest.raises(ValueError, match="fn must be callable"):
         progress.add_step_listener(3)
 
@@ -67,6 +72,7 @@ def _env(tmp_path, **kw):
     return {**os.environ, "TMDOPT_CACHE_DIR": str(tmp_path / "cache"), "TMDOPT_CACHE": "1", **kw}
 
 
+@pytest.mark.slow
 def test_the_main_job_shows_its_steps_and_prints_the_same(tmp_path):
     cmd = [sys.executable, "-m", "tmdopt.optimize", "--mu", "0.2"]
     on = subprocess.run(cmd, capture_output=True, text=True, env=_env(tmp_path, TMDOPT_PROGRESS="1"), timeout=600)

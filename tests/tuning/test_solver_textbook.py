@@ -538,18 +538,22 @@ def _rosenbrock(u, data):
 
 
 def test_stall_rule_stops_a_start_whose_inner_solves_end_at_max_inner():
-    x0 = jnp.asarray([[-1.2, 1.0], [0.9, 0.8]])
+    x0 = jnp.asarray([[-1.2, 1.0]])
     tight = SolverOptions(max_inner=3, max_outer=25)  # every inner solve runs out of iterations
-    for stalls, outer in ((2, 2), (5, 5)):
+    for stalls in (1, 3):
         r = constrained_minimize(_rosenbrock, x0, None, tight._replace(max_stalls=stalls))
-        assert not np.asarray(r.converged).any()  # stopped, and said so
-        np.testing.assert_array_equal(np.asarray(r.outer_iterations), outer)
-    r = constrained_minimize(_rosenbrock, x0, None, tight._replace(max_stalls=100))
-    assert int(r.outer_iterations[0]) == 25 and int(r.outer_iterations[1]) > 5  # without the rule: up to max_outer
+        assert not bool(r.converged[0])  # stopped, and said so
+        assert int(r.outer_iterations[0]) == stalls
+    r = constrained_minimize(_rosenbrock, x0, None, tight._replace(max_stalls=25))
+    assert int(r.outer_iterations[0]) == 25  # the rule off: max_outer
     # with room to converge the rule never fires: the same bits as with the rule off
+    x0 = jnp.asarray([[-1.2, 1.0], [0.9, 0.8]])
     a = constrained_minimize(_rosenbrock, x0, None, SolverOptions())
-    b = constrained_minimize(_rosenbrock, x0, None, SolverOptions(max_stalls=10 ** 6))
+    b = constrained_minimize(_rosenbrock, x0, None, SolverOptions(max_stalls=25))
     assert np.asarray(a.converged).all()
     np.testing.assert_allclose(np.asarray(a.u), 1.0, atol=1e-6)
     assert np.asarray(a.u).tobytes() == np.asarray(b.u).tobytes()
     assert np.asarray(a.evaluations).tobytes() == np.asarray(b.evaluations).tobytes()
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="max_stalls must be an integer >= 1"):
+            constrained_minimize(_rosenbrock, x0, None, SolverOptions(max_stalls=bad))

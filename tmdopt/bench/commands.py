@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-__all__ = ["COMMANDS", "PROFILE_SCRIPT", "bench_commands", "write_road_file"]
+__all__ = ["COMMANDS", "PROFILE_SCRIPT", "bench_commands", "markdown_commands", "write_road_file"]
 
 COMMANDS = (
     # key, label, arguments after ``python -m tmdopt.optimize``, cold and warm targets (s)
@@ -53,7 +53,7 @@ def on_step(desc, what):
     now = time.perf_counter()
     rows[-1]["wall"] = now - current["t0"]
     current["t0"] = now
-    rows.append(collections.defaultdict(float, name=f"{desc}: {what}"))
+    rows.append(collections.defaultdict(float, name=f"{desc}: {what}" if what is not None else f"after the {desc}"))
 jax.monitoring.register_event_duration_secs_listener(listen)
 progress.add_step_listener(on_step)
 sys.argv = ["tmdopt.optimize"] + sys.argv[1:]
@@ -98,7 +98,9 @@ def bench_commands(repeats: int, log, keys=None) -> dict:
         identical_stdout, profile}], "repeats"}``.
     """
     out = {"repeats": repeats, "rows": []}
-    env0 = {k: v for k, v in os.environ.items() if k not in ("TMDOPT_CACHE", "TMDOPT_PROGRESS")}
+    # no cache of the user's (JAX's own would make the cold runs warm), no progress lines
+    env0 = {k: v for k, v in os.environ.items()
+            if k not in ("TMDOPT_CACHE", "TMDOPT_PROGRESS", "JAX_COMPILATION_CACHE_DIR")}
     with tempfile.TemporaryDirectory(prefix="tmdopt-bench-commands-") as tmp:
         road = write_road_file(os.path.join(tmp, "road_D.csv"))
         for key, label, args, cold_target, warm_target in COMMANDS:
@@ -151,7 +153,8 @@ def markdown_commands(res) -> list:
         prof = r.get("profile", {})
         if "rows" not in prof:
             continue
-        L += ["", f"Profile of `{r['command']}` (cold, one run; {prof['wall']:.1f} s): seconds per step", "",
+        rc = "" if prof.get("rc", 0) == 0 else f"; **exit code {prof['rc']}**"
+        L += ["", f"Profile of `{r['command']}` (cold, one run; {prof['wall']:.1f} s{rc}): seconds per step", "",
               "| step | trace | lower | compile | run | wall |", "|---|---:|---:|---:|---:|---:|"]
         for s in prof["rows"]:
             L.append(f"| {s['name']} | {s.get('trace', 0):.1f} | {s.get('lower', 0):.1f} | {s.get('compile', 0):.1f} | "

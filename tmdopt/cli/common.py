@@ -26,6 +26,7 @@ from tmdopt.core import checks
 from tmdopt.core.compile_cache import enable_for_cli
 from tmdopt.core.fileio import json_text, output_kind, remove_unfinished, write_text
 from tmdopt.core.progress import enable_for_cli as enable_progress_for_cli
+from tmdopt.core.progress import progress_state, restore_progress
 from tmdopt.roads.profiles import DEFAULT_BAND
 from tmdopt.models.plant import SPECTRAL_POINTS
 from tmdopt.roads.psd import ISO8608, RoadPSD, Sine, iso_class
@@ -65,6 +66,8 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
     args = parser.parse_args(argv)
     import warnings
 
+    saved = progress_state()
+
     def one_line(message, category, filename, lineno, file=None, line=None):
         print(f"{prog}: warning: {message}", file=sys.stderr)
 
@@ -74,7 +77,10 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
             if compile_cache:
                 enable_for_cli()
             enable_progress_for_cli(prog)
-            rc = interruptible(body, args)
+            if argv is None or _PROCESS["command"]:  # the process's own command line: Ctrl-C ends the process
+                rc = interruptible(body, args)
+            else:  # called in-process (a notebook, a test): Ctrl-C is the caller's KeyboardInterrupt
+                rc = body(args)
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
     except (CliError, ValueError) as e:
         return _fail(prog, e)
@@ -82,18 +88,42 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
     except _Interrupted:  # the body's thread is still inside a compiled program: stop the process now
-        print(f"{prog}: interrupted", file=sys.stderr, flush=True)
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()  # what was printed stays printed
+            except (OSError, ValueError):
+                pass
+        clear = "\r\x1b[K" if _isatty(sys.stderr) else ""  # over a progress bar's line
+        print(f"{clear}{prog}: interrupted", file=sys.stderr, flush=True)
         remove_unfinished()
         os._exit(130)
     except BrokenPipeError:
         _quiet_stdout()
         print(f"{prog}: stopped: the output pipe was closed", file=sys.stderr)
         return 141
+    finally:
+        restore_progress(saved)  # a command run in-process leaves the library's progress setting as it was
     return 0 if rc is None else int(rc)
 
 
 class _Interrupted(Exception):
     """Ctrl-C while the command's body still runs in its thread."""
+
+
+_PROCESS = {"command": False}
+
+
+def process_command() -> None:
+    """Say that this process runs a command from its own command line (the ``tmdopt`` dispatcher passes the
+    subcommand its arguments as a list): :func:`run` then lets Ctrl-C end the process at once."""
+    _PROCESS["command"] = True
+
+
+def _isatty(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
 
 
 def interruptible(body, *args):
@@ -102,8 +132,10 @@ def interruptible(body, *args):
     Python handles a signal only between bytecodes of the main thread, and a compiled XLA program
     (a compile of tens of seconds, a long solve) holds the main thread until it returns. So the body runs
     in a worker thread while the main thread waits in short joins: Ctrl-C interrupts the wait at once and
-    :func:`run` ends the process (exit 130, one line, unfinished temporary files removed). Elsewhere
-    (not the main thread, or a SIGINT handler other than Python's default) the body runs directly.
+    :func:`run` ends the process (exit 130, one line, output flushed, unfinished temporary files removed).
+    :func:`run` does this only for the process's own command line (``argv`` None, or
+    :func:`process_command`); elsewhere (not the main thread, or a SIGINT handler other than Python's
+    default) the body runs directly.
 
     Raises:
         What ``body`` raises; ``_Interrupted`` on Ctrl-C while it runs.

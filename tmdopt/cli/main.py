@@ -44,6 +44,7 @@ def main(argv=None, default: str | None = None) -> int:
         default: the command to run when ``argv`` names none (``python -m tmdopt`` runs ``table``);
             ``None``: print the usage and exit 2.
     """
+    own = argv is None  # the process's own command line
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("-h", "--help", "help"):
         print(usage())
@@ -57,4 +58,8 @@ def main(argv=None, default: str | None = None) -> int:
         print(f"tmdopt: error: {what}; choose from {', '.join(COMMANDS)} (tmdopt --help)", file=sys.stderr)
         return 2
     module = importlib.import_module(COMMANDS[name][0])
+    if own:
+        from tmdopt.cli.common import process_command
+
+        process_command()  # Ctrl-C may end the process at once (tmdopt.cli.common.run)
     return module.main(rest)

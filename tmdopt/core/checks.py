@@ -64,8 +64,11 @@ def one_number(value) -> float | None:
     scalar (not a bool) or a 0-d NumPy or JAX array that is not a tracer; else None."""
     if isinstance(value, (np.floating, np.integer)):
         return float(value)
-    if (isinstance(value, (np.ndarray, jax.Array)) and not isinstance(value, jax.core.Tracer)
-            and value.shape == () and np.dtype(value.dtype).kind in "fiu"):
+    if isinstance(value, np.ndarray):
+        return float(value) if value.shape == () and value.dtype.kind in "fiu" else None
+    if (isinstance(value, jax.Array) and not isinstance(value, jax.core.Tracer) and value.shape == ()
+            and getattr(value.dtype, "kind", "") in "fiu" and getattr(value.dtype, "kind", "")
+            and value.is_fully_addressable):
         return float(value)
     return None
 

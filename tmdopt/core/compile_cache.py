@@ -70,6 +70,8 @@ import tempfile
 
 import jax
 
+from tmdopt.core.fileio import finished, unfinished
+
 CACHE_ENV = "TMDOPT_CACHE"
 """Environment variable: ``0``/``off``/``false``/``no`` disables the cache (also for the
 commands), ``1``/``on``/``true``/``yes`` enables it for the library too."""
@@ -172,6 +174,7 @@ class VerifiedFileCache:
     def put(self, key: str, value: bytes) -> None:
         """Store ``value`` under ``key`` (atomically; replaces an invalid entry)."""
         fd, tmp = tempfile.mkstemp(dir=self._path, prefix=".tmp-")
+        unfinished(tmp)  # a process stopped by Ctrl-C removes it (tmdopt.core.fileio.remove_unfinished)
         try:
             with os.fdopen(fd, "wb") as f:
                 f.write(CACHE_MAGIC + _digest(key, value) + value)
@@ -180,6 +183,8 @@ class VerifiedFileCache:
             if os.path.exists(tmp):
                 os.unlink(tmp)
             raise
+        finally:
+            finished(tmp)
 
     def clear(self) -> None:
         """Remove every entry."""

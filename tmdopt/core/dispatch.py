@@ -1,4 +1,4 @@
-"""Fast dispatch of jitted functions on designs given as plain Python numbers.
+"""Fast dispatch of jitted functions on designs given as plain numbers.
 
 Calling a jitted function with a pytree of Python floats costs one host-to-device
 conversion per leaf (a quarter car, a TMD and a road are 13 leaves: ~60-90 µs on a
@@ -54,7 +54,7 @@ MAX_PACKED = 256
 
 def scalar_call(fn, *trees, rest=(), host=False, **static):
     """``fn(*trees, *rest, **static)``, the leaves of ``trees`` packed into one float64 vector
-    when every one of them is a Python number.
+    when every one of them is one concrete number (a Python or NumPy number, a 0-d array).
 
     Args:
         fn: a pure (usually jitted) function.
@@ -99,7 +99,7 @@ def host_caller(fn, **static):
     shorter path for the calls a notebook loop makes.
 
     Once a combination of NamedTuple (or ``None``) argument types has taken the packed path, a
-    later call with those types and every field a Python number goes straight to the packed
+    later call with those types and every field one concrete number goes straight to the packed
     program: no pytree flattening, no cache key of static arguments, the NamedTuple output
     (e.g. :class:`tmdopt.Metrics`) rebuilt with its ``_make``. Measured on the 2-core VM, this
     saves ~7 µs of a ~50 µs :func:`tmdopt.h2_metrics` call (interleaved per-call timings, 10th
@@ -145,7 +145,8 @@ def _host_scalars(flat):
 
 
 def _flatten(trees):
-    """``(leaves, structure)`` of ``trees`` when every leaf is a Python number, else ``(None, None)``.
+    """``(leaves, structure)`` of ``trees`` when every leaf is one concrete number (:func:`_numbers`), else
+    ``(None, None)``.
 
     Trees that are all ``None`` or NamedTuples of numbers (the parameter types) are flattened by
     hand, ``structure`` their types (rebuilt with ``_make``: the same values whatever pytree

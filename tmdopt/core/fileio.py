@@ -131,6 +131,17 @@ _UNFINISHED: set = set()
 """Temporary files of writes in progress (in any thread)."""
 
 
+def unfinished(tmp: str) -> None:
+    """Register ``tmp``, a temporary file being written, for :func:`remove_unfinished`; :func:`finished`
+    takes it off (for writers outside this module, e.g. the compile cache's entries)."""
+    _UNFINISHED.add(tmp)
+
+
+def finished(tmp: str) -> None:
+    """Take ``tmp`` off the list of :func:`unfinished` files."""
+    _UNFINISHED.discard(tmp)
+
+
 def remove_unfinished() -> None:
     """Remove the temporary files of writes still in progress: for a process that stops at once (Ctrl-C
     while another thread writes), so that no ``.tmp-*`` file is left beside an output."""

@@ -19,7 +19,8 @@ import os
 import sys
 import time
 
-__all__ = ["PROGRESS_ENV", "add_step_listener", "counter", "enable_for_cli", "enable_progress", "progress_enabled", "progress_setting", "steps"]
+__all__ = ["PROGRESS_ENV", "add_step_listener", "counter", "enable_for_cli", "enable_progress", "progress_enabled",
+           "progress_setting", "progress_state", "remove_step_listener", "restore_progress", "steps"]
 
 PROGRESS_ENV = "TMDOPT_PROGRESS"
 """Environment variable: ``1``/``on``/``true``/``yes`` shows progress (also for the library and on a
@@ -51,6 +52,17 @@ def enable_progress(on: bool = True, label: str | None = None) -> None:
     _state["on"] = bool(on)
     _state["label"] = label
     _state["t0"] = time.perf_counter()  # the lines show the time since then
+
+
+def progress_state() -> dict:
+    """A copy of the module's settings (:func:`restore_progress` puts them back: a command run in-process
+    leaves the library as it found it)."""
+    return dict(_state)
+
+
+def restore_progress(state: dict) -> None:
+    """Put back settings saved by :func:`progress_state`."""
+    _state.update(state)
 
 
 def enable_for_cli(label: str) -> bool:
@@ -103,7 +115,7 @@ class _Bar:
 
         head = f"{_state['label']}: " if _state["label"] else ""
         self.bar = tqdm(total=total, desc=f"{head}{desc}", file=sys.stderr, leave=False, dynamic_ncols=True,
-                        mininterval=0.2, bar_format="{desc} {n_fmt}/{total_fmt} [{elapsed}] {postfix}")
+                        mininterval=0.2, bar_format="{desc} {n_fmt}/{total_fmt} [{elapsed}]{postfix}")
 
     def start(self, what: str) -> None:
         self.bar.set_postfix_str(what, refresh=True)
@@ -135,7 +147,7 @@ def steps(total: int, desc: str):
     started = [False]
 
     def step(what: str) -> None:
-        for fn in _LISTENERS:
+        for fn in list(_LISTENERS):
             fn(desc, str(what))
         if shown is None:
             return
@@ -151,17 +163,26 @@ def steps(total: int, desc: str):
     finally:
         if shown is not None:
             shown.close()
+        for fn in list(_LISTENERS):
+            fn(desc, None)
 
 
 _LISTENERS: list = []
 
 
 def add_step_listener(fn) -> None:
-    """Call ``fn(desc, what)`` at the start of every step of :func:`steps`, shown or not (a profiler's hook:
-    :mod:`tmdopt.bench.commands` attributes compile and run time to the steps)."""
+    """Call ``fn(desc, what)`` at the start of every step of :func:`steps`, shown or not, and ``fn(desc, None)``
+    when a :func:`steps` block ends (a profiler's hook: :mod:`tmdopt.bench.commands` attributes compile and run
+    time to the steps). An exception of ``fn`` propagates into the computation: keep it simple."""
     if not callable(fn):
         raise ValueError(f"fn must be callable, got {fn!r}")
     _LISTENERS.append(fn)
+
+
+def remove_step_listener(fn) -> None:
+    """Stop calling ``fn`` (added by :func:`add_step_listener`; nothing if it was not)."""
+    while fn in _LISTENERS:
+        _LISTENERS.remove(fn)
 
 
 @contextlib.contextmanager

@@ -232,6 +232,8 @@ def baselines(mu: float | None = None, car=None, road=None, *, which="all", obje
     passive_obj = without_stroke(objective, fam)
     labels = baseline_labels(fam)
     out = {}
+    which = tuple(n for n in which if (n != "rigid" or result.rigid_mass is not None)
+                  and (n not in ("lq", "lq_mass") or _lq_applies(fam, road, objective)))  # the rows that apply
     with steps(len(which), "baselines") as step:
         for name in which:
             step(labels[name][0])

@@ -105,7 +105,7 @@ def h2_metrics(car: QuarterCar, tmd: TMD | None, road: RoadPSD, method: str = "a
     Returns:
         :class:`Metrics` of RMS values (m/s², m, N), batch-shaped; ``inf`` for an
         unstable design. JAX arrays; numpy ``float64`` scalars where every field of
-        ``car``, ``tmd`` and ``road`` is a Python number or numpy ``float64`` (one design,
+        ``car``, ``tmd`` and ``road`` is one concrete number (a Python or NumPy number, a 0-d array; one design,
         one transfer to the host: see :mod:`tmdopt.core.dispatch`).
 
     Raises:
@@ -275,7 +275,7 @@ def sine_metrics(car: QuarterCar, tmd: TMD | None, sine: Sine) -> Metrics:
     Returns ``inf`` for an unstable design (no steady state exists), and, under a user's
     jit/vmap/grad, for a traced non-physical design or sine (e.g. a NaN frequency).
     The :class:`Metrics` hold JAX arrays, or numpy ``float64`` scalars where every field of
-    ``car``, ``tmd`` and ``sine`` is a Python number or numpy ``float64`` (as :func:`h2_metrics`).
+    ``car``, ``tmd`` and ``sine`` is one concrete number (as :func:`h2_metrics`).
     """
     _check(car, tmd, sine, Sine)
     return _SINE_HOST(car, tmd, sine)  # Python floats: as h2_metrics

@@ -22,7 +22,7 @@ loops.
 
 Stopping rule (``converged``): the last inner solve reached ``gtol`` and the KKT residual
 ``max(max_j g_j⁺, max_j |min(-g_j, λ_j)|) <= ctol``. A start that hits ``max_outer``, stalls
-(``max_stalls`` inner solves in a row end at ``max_inner``) or ends non-finite is reported
+(``max_stalls`` inner solves in a row end at ``max_inner`` short of their tolerance) or ends non-finite is reported
 ``converged = False``. ``feasible``: every ``g_j <= feas_tol`` and f
 finite (an unstable design has ``inf`` metrics, hence ``g = inf``, hence is infeasible).
 """
@@ -67,7 +67,10 @@ class SolverOptions(NamedTuple):
         max_stalls: a start stops, not converged, after this many consecutive inner solves that
             ended at ``max_inner`` without reaching their tolerance (a flat or roundoff-limited
             valley, where more outer iterations only crawl: under ``vmap`` every start waits for
-            the slowest, so one such start set the run time of the whole solve).
+            the slowest, so one such start set the run time of the whole solve). A start that would
+            still have converged after such solves is stopped too: it is reported not converged,
+            and the other starts carry the multi-start. At least 1; a value >= ``max_outer``
+            switches the rule off.
     """
 
     method: str = "lbfgs"
@@ -134,7 +137,8 @@ class LoopState(NamedTuple):
         iteration. nin_total: all inner iterations. nev: evaluations. vprev: violation after the
         last outer iteration. tol: current inner tolerance ω_k. done: finished. conv: converged
         at the last outer update. kkt: KKT residual. fresh: the first iteration (evaluates x0).
-        stalls: consecutive inner solves that ended at ``max_inner`` (see ``SolverOptions.max_stalls``).
+        stalls: consecutive inner solves that ended at ``max_inner`` short of their tolerance
+        (``SolverOptions.max_stalls``).
         hist, vhist: (max_outer + 1,) objective and violation after each outer iteration.
     """
 
@@ -260,6 +264,8 @@ def _evaluator(fg, data):
 def _inner_optimizer(o: SolverOptions):
     if o.method not in ("lbfgs", "adam"):
         raise ValueError(f"method must be 'lbfgs' or 'adam', got {o.method!r}")
+    if isinstance(o.max_stalls, bool) or not isinstance(o.max_stalls, int) or o.max_stalls < 1:
+        raise ValueError(f"max_stalls must be an integer >= 1, got {o.max_stalls!r}")
     return optax.scale_by_lbfgs(memory_size=o.memory_size) if o.method == "lbfgs" else optax.adam(o.learning_rate)
 
 
@@ -326,6 +332,8 @@ def solve_one(fg, u0, data, o: SolverOptions) -> SolveResult:
     def body(s: LoopState) -> LoopState:
         gn_x = gnorm(s.x, s.dL)
         pre_done = ((gn_x <= s.tol) | (s.nin >= o.max_inner) | ~jnp.isfinite(gn_x)) & ~s.fresh
+        # a stall: out of inner iterations short of the current tolerance
+        stall = (s.nin >= o.max_inner) & ~(gn_x <= s.tol)
         xt = s.x + s.t * s.d
         ht, Jt = evaluate(xt)
         Lt, dLt = lagrangian(ht[: 1 + m], Jt[: 1 + m], s.lam, s.rho)
@@ -352,7 +360,7 @@ def solve_one(fg, u0, data, o: SolverOptions) -> SolveResult:
         L_o, dL_o = lagrangian(ha[: 1 + m], Ja[: 1 + m], mu.lam, mu.rho)
         d_o, os_o = first_direction(dL_o, xa)
         return _next_state(s, o, m, ht, xa, ha, Ja, La, dLa, d_new, os_acc, ls, inner_done, mu, conv_now, ok,
-                           k_new, L_o, dL_o, d_o, os_o, f)
+                           k_new, L_o, dL_o, d_o, os_o, f, stall)
 
     s = jax.lax.while_loop(cond, body, _tied_to(_initial_state(u0, opt, m, nh, o), u0))
     f, g = s.h[0], s.h[1 : 1 + m]
@@ -364,12 +372,11 @@ def solve_one(fg, u0, data, o: SolverOptions) -> SolveResult:
 
 
 def _next_state(s, o, m, ht, xa, ha, Ja, La, dLa, d_new, os_acc, ls, inner_done, mu, conv_now, ok, k_new,
-                L_o, dL_o, d_o, os_o, f) -> LoopState:
+                L_o, dL_o, d_o, os_o, f, stall) -> LoopState:
     """Assemble the next :class:`LoopState`: an inner step, or (``inner_done``) an outer update."""
     accept, fresh = ls.accept, s.fresh
     reset = inner_done | accept
-    stalled = inner_done & (s.nin >= o.max_inner) & ~conv_now
-    stalls = jnp.where(inner_done, jnp.where(stalled, s.stalls + 1, 0), s.stalls)
+    stalls = jnp.where(inner_done, jnp.where(stall & ~conv_now, s.stalls + 1, 0), s.stalls)
     hist = jnp.where(inner_done, s.hist.at[k_new].set(f), jnp.where(fresh, s.hist.at[0].set(ht[0]), s.hist))
     vhist = jnp.where(inner_done, s.vhist.at[k_new].set(mu.violation),
                       jnp.where(fresh, s.vhist.at[0].set(max_violation(ht[1 : 1 + m])), s.vhist))
