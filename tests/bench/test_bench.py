@@ -170,3 +170,34 @@ def test_compile_mode_table_from_a_result():
     assert all(line.rstrip().endswith("| 0.50 |") for line in rows)
     assert "in effect in the first column: yes, in the second: no" in md
     assert "printed the same in every run: yes" in md
+
+
+@pytest.mark.slow
+def test_half_car_section_runs_and_agrees_with_scipy():
+    """The half-car section (not in the quick run): its H2 agrees with scipy's variances and its tuning with SLSQP's."""
+    from tmdopt.bench.delayed import bench_delayed
+
+    res = bench_delayed(1, lambda s: None, quick=True)
+    assert res["h2"]["max_rel_diff_vs_scipy"] < 1e-9 and _pos(res["h2"]["us_per_design"])
+    assert _pos(res["tuning"]["run_s"]) and _pos(res["tuning"]["slsqp_run_s"])
+
+
+def test_commands_table_and_profile_from_a_result():
+    """The commands section's Markdown: one row per command with its targets, and each profile's steps."""
+    from tmdopt.bench import commands, common, markdown
+
+    def spread(v):
+        return {"median": v, "min": v, "max": v, "repeats": 1}
+
+    prof = {"rc": 0, "wall": 3.0, "rows": [{"name": "tuning: learned (64 starts)", "trace": 0.5, "lower": 0.25,
+                                           "compile": 2.0, "run": 0.25, "wall": 3.0}]}
+    rows = [{"key": k, "label": label, "command": "python -m tmdopt.optimize " + " ".join(a), "cold_s": spread(cold),
+             "warm_s": spread(warm * 2), "target_cold_s": cold, "target_warm_s": warm, "met_cold": True,
+             "met_warm": False, "identical_stdout": True, "profile": prof} for k, label, a, cold, warm in commands.COMMANDS]
+    res = {"quick": False, "machine": common.machine_info(), "total_s": 1.0, "sections": ["commands"],
+           "commands": {"repeats": 1, "rows": rows}}
+    md = markdown.to_markdown(res)
+    table = [line for line in md.splitlines() if any(line.startswith(f"| {r['label']} |") for r in rows)]
+    assert len(table) == len(commands.COMMANDS)
+    assert all("met" in line and "**not met**" in line for line in table)  # cold met, warm not, as given
+    assert md.count("| tuning: learned (64 starts) | 0.5 | 0.2 | 2.0 | 0.2 | 3.0 |") == len(commands.COMMANDS)

@@ -90,7 +90,7 @@ def _tuning_row(starts: int) -> dict:
         key = z.tobytes()
         if key not in cache:
             cache.clear()
-            ss = ss_of(half_car_params(car, HalfCarTMD(setup.m_tmd, float(np.exp(z[0])), float(np.exp(z[1])), float(z[2]))))
+            ss = ss_of(half_car_params(car, HalfCarTMD(float(setup.tmd.m), float(np.exp(z[0])), float(np.exp(z[1])), float(z[2]))))
             cache[key] = _scipy_variances(ss, tau, W)
         return cache[key]
 
