@@ -16,11 +16,35 @@ a wrong parameter type never reaches a traceback from deep inside).
 from __future__ import annotations
 
 import math
+import os
 import sys
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+
+SWITCH_ON = ("1", "on", "true", "yes")
+"""The values of an environment switch that mean on (case and surrounding spaces ignored)."""
+SWITCH_OFF = ("0", "off", "false", "no")
+"""The values that mean off."""
+
+
+def env_switch(name: str) -> bool | None:
+    """``True``/``False`` when environment variable ``name`` says on/off (:data:`SWITCH_ON`, :data:`SWITCH_OFF`),
+    ``None`` when it is unset or empty.
+
+    Raises:
+        ValueError: any other value (naming the variable and the value).
+    """
+    raw = os.environ.get(name, "").strip().lower()
+    if not raw:
+        return None
+    if raw in SWITCH_ON:
+        return True
+    if raw in SWITCH_OFF:
+        return False
+    raise ValueError(f"{name} must be one of {'/'.join(SWITCH_ON + SWITCH_OFF)}, got {os.environ[name]!r}")
 
 
 def traced(value) -> bool:

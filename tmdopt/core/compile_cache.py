@@ -70,6 +70,7 @@ import tempfile
 
 import jax
 
+from tmdopt.core.checks import env_switch
 from tmdopt.core.fileio import finished, unfinished
 
 CACHE_ENV = "TMDOPT_CACHE"
@@ -82,8 +83,6 @@ CACHE_MAGIC = b"TMDOPTC1"
 CACHE_SUFFIX = "-tmdopt"
 """File name suffix of an entry (``<JAX key>-tmdopt``; JAX's own files end in ``-cache``)."""
 
-_ON = ("1", "on", "true", "yes")
-_OFF = ("0", "off", "false", "no")
 _state = {"path": None, "verified": False, "rejected": 0, "bypass": False, "programs": False}
 
 
@@ -93,14 +92,7 @@ def cache_setting() -> bool | None:
     Raises:
         ValueError: any other value (naming the variable and the value).
     """
-    raw = os.environ.get(CACHE_ENV, "").strip().lower()
-    if not raw:
-        return None
-    if raw in _ON:
-        return True
-    if raw in _OFF:
-        return False
-    raise ValueError(f"{CACHE_ENV} must be one of {'/'.join(_ON + _OFF)}, got {os.environ[CACHE_ENV]!r}")
+    return env_switch(CACHE_ENV)
 
 
 def cache_root() -> str:

@@ -15,9 +15,10 @@ Only stderr is written: stdout (tables, JSON on ``/dev/stdout``) is never touche
 from __future__ import annotations
 
 import contextlib
-import os
 import sys
 import time
+
+from tmdopt.core.checks import env_switch
 
 __all__ = ["PROGRESS_ENV", "add_step_listener", "counter", "enable_for_cli", "enable_progress", "progress_enabled",
            "progress_setting", "progress_state", "remove_step_listener", "restore_progress", "steps"]
@@ -26,8 +27,6 @@ PROGRESS_ENV = "TMDOPT_PROGRESS"
 """Environment variable: ``1``/``on``/``true``/``yes`` shows progress (also for the library and on a
 non-terminal), ``0``/``off``/``false``/``no`` never."""
 
-_ON = ("1", "on", "true", "yes")
-_OFF = ("0", "off", "false", "no")
 _state = {"on": False, "label": None, "t0": time.perf_counter()}
 
 
@@ -37,14 +36,7 @@ def progress_setting() -> bool | None:
     Raises:
         ValueError: any other value (naming the variable and the value).
     """
-    raw = os.environ.get(PROGRESS_ENV, "").strip().lower()
-    if not raw:
-        return None
-    if raw in _ON:
-        return True
-    if raw in _OFF:
-        return False
-    raise ValueError(f"{PROGRESS_ENV} must be one of {'/'.join(_ON + _OFF)}, got {os.environ[PROGRESS_ENV]!r}")
+    return env_switch(PROGRESS_ENV)
 
 
 def enable_progress(on: bool = True, label: str | None = None) -> None:
