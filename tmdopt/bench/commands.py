@@ -77,12 +77,11 @@ def write_road_file(path: str, length: float = 500.0, dx: float = 0.05, road_cla
     import jax
 
     import tmdopt
-    from tmdopt.core.fileio import write_text
+    from tmdopt.core.fileio import write_csv
 
     p = tmdopt.random_profile(jax.random.PRNGKey(seed), tmdopt.ISO8608(road_class, 1.0), length=length, dt=dx)
     z = np.asarray(p.x0)
-    text = "distance_m,elevation_m\n" + "".join(f"{i * dx:.4f},{v:.9e}\n" for i, v in enumerate(z))
-    write_text(path, text)
+    write_csv(path, ("distance_m", "elevation_m"), zip(np.arange(z.size) * dx, z))
     return path
 
 

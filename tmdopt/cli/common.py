@@ -26,7 +26,7 @@ from tmdopt.core import checks
 from tmdopt.core.compile_cache import enable_for_cli
 from tmdopt.core.fileio import json_text, output_kind, remove_unfinished, write_text
 from tmdopt.core.progress import enable_for_cli as enable_progress_for_cli
-from tmdopt.core.progress import progress_state, restore_progress
+from tmdopt.core.progress import progress_state, restore_progress, stderr_is_terminal
 from tmdopt.roads.profiles import DEFAULT_BAND
 from tmdopt.models.plant import SPECTRAL_POINTS
 from tmdopt.roads.psd import ISO8608, RoadPSD, Sine, iso_class
@@ -93,7 +93,7 @@ def run(prog: str, parser: argparse.ArgumentParser, body, argv=None, compile_cac
                 stream.flush()  # what was printed stays printed
             except (OSError, ValueError):
                 pass
-        clear = "\r\x1b[K" if _isatty(sys.stderr) else ""  # over a progress bar's line
+        clear = "\r\x1b[K" if stderr_is_terminal() else ""  # over a progress bar's line
         print(f"{clear}{prog}: interrupted", file=sys.stderr, flush=True)
         remove_unfinished()
         os._exit(130)
@@ -117,13 +117,6 @@ def process_command() -> None:
     """Say that this process runs a command from its own command line (the ``tmdopt`` dispatcher passes the
     subcommand its arguments as a list): :func:`run` then lets Ctrl-C end the process at once."""
     _PROCESS["command"] = True
-
-
-def _isatty(stream) -> bool:
-    try:
-        return stream.isatty()
-    except (AttributeError, ValueError):
-        return False
 
 
 def interruptible(body, *args):

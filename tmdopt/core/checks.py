@@ -91,8 +91,7 @@ def one_number(value) -> float | None:
     if isinstance(value, np.ndarray):
         return float(value) if value.shape == () and value.dtype.kind in "fiu" else None
     if (isinstance(value, jax.Array) and not isinstance(value, jax.core.Tracer) and value.shape == ()
-            and getattr(value.dtype, "kind", "") in "fiu" and getattr(value.dtype, "kind", "")
-            and value.is_fully_addressable):
+            and getattr(value.dtype, "kind", None) in ("f", "i", "u") and value.is_fully_addressable):
         return float(value)
     return None
 

@@ -173,18 +173,12 @@ def _flatten(trees):
 
 
 def _numbers(leaves):
-    """``leaves`` as numbers when every one is a Python number or one concrete real value (a NumPy
-    scalar, a 0-d NumPy or JAX array, not a tracer: what ``paper_tmd`` of an array input or a value
-    read back from JAX gives), else None. Booleans are not numbers here."""
+    """``leaves`` as numbers when every one is a Python number or one concrete real value
+    (:func:`tmdopt.core.checks.one_number`: a NumPy scalar, a 0-d NumPy or JAX array, not a tracer),
+    else None. Booleans are not numbers here."""
     out = []
     for x in leaves:
-        tp = type(x)
-        if tp in _SCALAR_TYPES:
-            out.append(x)
-            continue
-        if tp is bool or tp is np.bool_ or isinstance(x, jax.core.Tracer):
-            return None
-        v = one_number(x)
+        v = x if type(x) in _SCALAR_TYPES else one_number(x)
         if v is None:
             return None
         out.append(v)

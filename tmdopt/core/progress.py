@@ -21,7 +21,8 @@ import time
 from tmdopt.core.checks import env_switch
 
 __all__ = ["PROGRESS_ENV", "add_step_listener", "counter", "enable_for_cli", "enable_progress", "progress_enabled",
-           "progress_setting", "progress_state", "remove_step_listener", "restore_progress", "steps"]
+           "progress_setting", "progress_state", "remove_step_listener", "restore_progress", "stderr_is_terminal",
+           "steps"]
 
 PROGRESS_ENV = "TMDOPT_PROGRESS"
 """Environment variable: ``1``/``on``/``true``/``yes`` shows progress (also for the library and on a
@@ -64,7 +65,7 @@ def enable_for_cli(label: str) -> bool:
         Whether progress is shown.
     """
     setting = progress_setting()
-    on = _isatty() if setting is None else setting
+    on = stderr_is_terminal() if setting is None else setting
     enable_progress(on, label)
     return on
 
@@ -74,7 +75,8 @@ def progress_enabled() -> bool:
     return _state["on"]
 
 
-def _isatty() -> bool:
+def stderr_is_terminal() -> bool:
+    """Whether stderr is a terminal (a person watching; False where it cannot tell)."""
     try:
         return sys.stderr.isatty()
     except (AttributeError, ValueError):
@@ -135,7 +137,7 @@ def steps(total: int, desc: str):
     if total <= 0 or not (_state["on"] or _LISTENERS):
         yield lambda what: None
         return
-    shown = (_Bar if _isatty() else _Lines)(int(total), desc) if _state["on"] else None
+    shown = (_Bar if stderr_is_terminal() else _Lines)(int(total), desc) if _state["on"] else None
     started = [False]
 
     def step(what: str) -> None:
@@ -190,7 +192,7 @@ def counter(total: int, desc: str, unit: str, show: bool | None = None, stream=N
     Yields:
         ``done(k: int) -> None``.
     """
-    on = (_state["on"] or _isatty()) if show is None else bool(show)
+    on = (_state["on"] or stderr_is_terminal()) if show is None else bool(show)
     if not on:
         yield lambda k: None
         return

@@ -237,8 +237,8 @@ def baselines(mu: float | None = None, car=None, road=None, *, which="all", obje
     with steps(len(which), "baselines") as step:
         for name in which:
             step(labels[name][0])
-            out.update(_one_baseline(name, fam, car, road, mu, result, retuned, out, labels, objective, cons,
-                                     passive_obj, passive_cons, starts, seed))
+            out[name] = _one_baseline(name, fam, car, road, mu, result, retuned, out, labels, objective, cons,
+                                      passive_obj, passive_cons, starts, seed)
     if "lq" in out:
         key = fam.active.objective
         p, lim = result.passive.metrics[key], out["lq"].metrics[key]
@@ -247,12 +247,10 @@ def baselines(mu: float | None = None, car=None, road=None, *, which="all", obje
 
 
 def _one_baseline(name, fam, car, road, mu, result, retuned, done, labels, objective, cons, passive_obj, passive_cons,
-                  starts, seed) -> dict:
-    """``{name: Baseline}`` of one row (``{}`` where the row does not apply); ``done``: the rows before it."""
+                  starts, seed) -> Baseline:
+    """The :class:`Baseline` of one row that applies; ``done``: the rows before it."""
     gain = None
     if name == "rigid":
-        if result.rigid_mass is None:
-            return {}
         design, r = result.rigid_mass, None
     elif name in fam.retunes:
         r = (retuned or {}).get(name)
@@ -275,8 +273,6 @@ def _one_baseline(name, fam, car, road, mu, result, retuned, done, labels, objec
                         retune=None if start is None else start.result)
         design = r.design
     else:  # lq, lq_mass
-        if not _lq_applies(fam, road, objective):
-            return {}
         c, cs = car, passive_cons + tuple(Constraint(m) for m in fam.active.body_constraints)
         if name == "lq_mass":
             c = car._replace(mb=float(car.mb) * (1.0 + float(mu)))
@@ -289,5 +285,5 @@ def _one_baseline(name, fam, car, road, mu, result, retuned, done, labels, objec
         plant, pp = plant_of(design)
     else:
         plant, pp = r.plant, dict(r.full_params)
-    return {name: Baseline(name, labels[name][0], labels[name][1], design, ok, g, r, {} if r is None else dict(r.params),
-                           plant, pp, gain=gain)}
+    return Baseline(name, labels[name][0], labels[name][1], design, ok, g, r, {} if r is None else dict(r.params),
+                    plant, pp, gain=gain)
