@@ -6,6 +6,7 @@ numpy, sharing no code with tmdopt.
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.signal
 from hypothesis import strategies as st
 
 
@@ -124,3 +125,41 @@ def golden_toml(tmp_path, extra=""):
     body = "\n".join(f"{k} = {v!r}" for k, v in GOLDEN.items())
     p.write_text(f'name = "golden_file"\n\n[car]\n{body}\n{extra}')
     return str(p)
+
+
+def wk_sections():
+    """The four sections of Wk (ISO 8041) as ``(b, a)`` polynomials in s, highest power first (written
+    here independently of tmdopt): high-pass, low-pass, acceleration-velocity transition, upward step."""
+    w1, w2, w3, w4, w5, w6 = (2 * np.pi * f for f in (0.4, 100.0, 12.5, 12.5, 2.37, 3.35))
+    q4, q5, q6 = 0.63, 0.91, 0.91
+    return [
+        ([1, 0, 0], [1, np.sqrt(2) * w1, w1**2]),  # high-pass
+        ([w2**2], [1, np.sqrt(2) * w2, w2**2]),  # low-pass
+        ([1 / w3, 1], [1 / w4**2, 1 / (q4 * w4), 1]),  # a-v transition
+        (np.multiply((w5 / w6) ** 2, [1 / w5**2, 1 / (q5 * w5), 1]), [1 / w6**2, 1 / (q6 * w6), 1]),  # step
+    ]
+
+
+def wk_polynomials():
+    """Wk as one rational function b(s)/a(s), multiplied out from :func:`wk_sections`."""
+    b, a = np.array([1.0]), np.array([1.0])
+    for bi, ai in wk_sections():
+        b, a = np.polymul(b, bi), np.polymul(a, ai)
+    return b / a[0], a / a[0]
+
+
+def scipy_wk_ss():
+    """Wk as the series connection of its sections, each by scipy's tf2ss (better conditioned than one
+    canonical form of the 8th-order product)."""
+    A, B, C, D = None, None, None, None
+    for b, a in wk_sections():
+        a2, b2, c2, d2 = scipy.signal.tf2ss(np.asarray(b, float) / a[0], np.asarray(a, float) / a[0])
+        if A is None:
+            A, B, C, D = a2, b2, c2, d2
+            continue
+        n, m = A.shape[0], a2.shape[0]
+        A = np.block([[A, np.zeros((n, m))], [b2 @ C, a2]])
+        B = np.concatenate([B, b2 @ D])
+        C = np.concatenate([d2 @ C, c2], axis=1)
+        D = d2 @ D
+    return A, B, C, D

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 import tmdopt
 from tmdopt.models import comfort
-from reference import cars, qc_relative_ss, qc_road_response, tmd_from, tmd_ratios
+from reference import cars, qc_relative_ss, qc_road_response, scipy_wk_ss, tmd_from, tmd_ratios, wk_polynomials
 import tmdopt.models.quarter_car
 
 ROAD = tmdopt.ISO8608("C", speed=20.0)
@@ -29,27 +29,6 @@ ISO2631_TABLE3_WK = {
     16.0: 768.0, 20.0: 636.0, 25.0: 513.0, 31.5: 405.0, 40.0: 314.0, 50.0: 246.0, 63.0: 186.0,
     80.0: 132.0, 100.0: 88.7,
 }
-
-
-def wk_polynomials():
-    """Wk as one rational function b(s)/a(s), multiplied out from the four sections of
-    ISO 8041 (written here independently of tmdopt)."""
-    w1, w2, w3, w4, w5, w6 = (2 * np.pi * f for f in (0.4, 100.0, 12.5, 12.5, 2.37, 3.35))
-    q4, q5, q6 = 0.63, 0.91, 0.91
-    sections = [
-        ([1, 0, 0], [1, np.sqrt(2) * w1, w1**2]),  # high-pass
-        ([w2**2], [1, np.sqrt(2) * w2, w2**2]),  # low-pass
-        ([1 / w3, 1], [1 / w4**2, 1 / (q4 * w4), 1]),  # a-v transition
-        (np.multiply((w5 / w6) ** 2, [1 / w5**2, 1 / (q5 * w5), 1]), [1 / w6**2, 1 / (q6 * w6), 1]),  # step
-    ]
-    b, a = np.array([1.0]), np.array([1.0])
-    for bi, ai in sections:
-        b, a = np.polymul(b, bi), np.polymul(a, ai)
-    return b / a[0], a / a[0]
-
-
-def scipy_wk_ss():
-    return scipy.signal.tf2ss(*wk_polynomials())
 
 
 @pytest.mark.parametrize("f", sorted(ISO2631_TABLE3_WK))

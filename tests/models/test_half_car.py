@@ -17,7 +17,7 @@ from tmdopt.models.half_car import (HALF_CAR_METRICS, HalfCar, HalfCarTMD, half_
                              half_car_plant, half_car_simulate)
 from tmdopt.systems.h2 import delayed_h2_squared
 from tmdopt.models.plant import delayed_profile
-from reference import half_car_fields, scipy_delayed_variances
+from reference import half_car_fields, scipy_delayed_variances, scipy_wk_ss
 import tmdopt.models.plant
 import tmdopt.tuning.optimize
 
@@ -277,4 +277,41 @@ def test_one_result_type_carries_the_road_and_speed_of_the_tuning():
     assert (r.family, q.family) == ("half_car", "quarter_car")
     assert r.speed == q.speed == 30.0 and r.road.speed == 30.0
     assert r.delay == pytest.approx((car.a + car.b) / 30.0) and q.delay is None
-    assert set(r.design.metrics) == set(HALF_CAR_METRICS) and "stroke" not in r.passive.metrics
+    assert set(r.design.metrics) == set(HALF_CAR_METRICS) - {"wk_acc"} and "stroke" not in r.passive.metrics
+
+
+def _weighted_seat_variance(ss, tau):
+    """The seat output in series with Wk (scipy, from the ISO 8041 sections written in the tests),
+    then the delayed variance from scipy's Lyapunov, Sylvester and expm."""
+    A, B, C, D = (np.asarray(x) for x in ss)
+    Af, Bf, Cf, Df = scipy_wk_ss()
+    n, nf = A.shape[0], Af.shape[0]
+    Aa = np.block([[A, np.zeros((n, nf))], [Bf @ C[:1], Af]])
+    Ba = np.concatenate([B[:, :2], Bf @ D[:1, :2]])
+    Ca = np.concatenate([Df @ C[:1], Cf], axis=1)
+    return scipy_delayed_variances((Aa, Ba, Ca, np.zeros((1, 2))), tau)[0]
+
+
+@given(cars, tmds, st.floats(5.0, 40.0))
+def test_wk_seat_acceleration_is_exact_with_the_delay(car, tmd, speed):
+    """The half car's a_w (ISO 2631-1 Wk on the seat) on a random road, with the wheelbase delay, against an
+    independent Wk realisation and scipy's delayed Gramian; passive and with a TMD."""
+    road = tmdopt.ISO8608("C", speed)
+    for tmds_ in ((), tmd):
+        got = half_car_metrics(car, road, tmds_, wk=True)["wk_acc"]
+        ss = half_car_plant(1 if tmds_ else 0).state_space(half_car_params(car, tmds_))
+        want = np.sqrt(_weighted_seat_variance(ss, car.delay(speed)) * float(road.velocity_intensity))
+        np.testing.assert_allclose(got, want, rtol=1e-8)
+
+
+def test_wk_seat_acceleration_matches_quadrature_and_is_tunable():
+    """a_w by quadrature of |Wk H_seat|² G (a waviness just off 2: the band-limited route) agrees with the exact
+    value; the tuning layer takes wk_acc as the half car's objective (it refused it before)."""
+    car, tmd = HalfCar.example(), HalfCarTMD(66.4, 5000.0, 300.0, 0.5)
+    road = tmdopt.ISO8608("C", 20.0)
+    exact = half_car_metrics(car, road, tmd, wk=True)["wk_acc"]
+    near = half_car_metrics(car, road._replace(waviness=2.0 + 1e-6), tmd, wk=True, band=(1e-3, 3e3))["wk_acc"]
+    np.testing.assert_allclose(near, exact, rtol=1e-4)
+    assert "wk_acc" not in half_car_metrics(car, road, tmd)
+    r = tmdopt.optimize(0.1, car, road, objective="wk_acc", starts=2)
+    assert r.design.metrics["wk_acc"] <= r.passive.metrics["wk_acc"] and np.isfinite(r.design.metrics["wk_acc"])

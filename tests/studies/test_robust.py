@@ -122,7 +122,7 @@ def test_robust_tuning_of_another_family_agrees_with_its_metrics_at_each_payload
     hc = tmdopt.HalfCar.example()
     road = tmdopt.ISO8608("C", 20.0)
     r = robust_optimize(None, hc, road, masses=[hc.mb, 1.25 * hc.mb], starts=4)
-    assert r.feasible and r.tune == ("k_tmd", "c_tmd", "s_tmd") and set(r.metrics) == set(HALF_CAR_METRICS)
+    assert r.feasible and r.tune == ("k_tmd", "c_tmd", "s_tmd") and set(r.metrics) == set(HALF_CAR_METRICS) - {"wk_acc"}
     for i, mb in enumerate(r.mb):
         got = tmdopt.half_car_metrics(hc._replace(mb=mb), road, r.design.tmd)
         passive = tmdopt.half_car_metrics(hc._replace(mb=mb), road)

@@ -341,9 +341,7 @@ def _half_car_apply(car: HalfCar, tmd: HalfCarTMD | None, p: Mapping) -> tuple:
 
 
 def _half_car_metrics(car, tmd, road, *, speed=None, t_start: float = 0.0, band=None, wk: bool = False) -> dict:
-    if wk:
-        raise ValueError("wk_acc is not available for the half car")
-    return half_car_metrics(car, road, () if tmd is None else tmd, speed=speed, band=band)
+    return half_car_metrics(car, road, () if tmd is None else tmd, speed=speed, band=band, wk=wk)
 
 
 HALF_CAR = register(Family(
@@ -368,7 +366,7 @@ HALF_CAR = register(Family(
             "pitch_acc": ("pitch acc RMS (rad/s^2)", 1.0, ".4f", "pitch acc"),
             **{k: (f"SWS {k[4:]} RMS (mm)", 1e3, ".4f", f"SWS {k[4:]}") for k in ("sws_front", "sws_rear")},
             **{k: (f"DTL {k[4:]} RMS (N)", 1.0, ".2f", f"DTL {k[4:]}") for k in ("dtl_front", "dtl_rear")},
-            "stroke": ("TMD stroke RMS (mm)", 1e3, ".3f")},
+            "stroke": ("TMD stroke RMS (mm)", 1e3, ".3f"), "wk_acc": ("seat a_w RMS, ISO 2631 Wk", 1.0, ".4f", "a_w")},
     plotted=(("seat_acc", "seat acceleration (m/s²)/m"), ("pitch_acc", "pitch acceleration (rad/s²)/m"),
              ("sws_front", "front SWS m/m"), ("dtl_front", "front DTL N/m")),
     formula_text="Eq. 11 stiffness, C_TMD = 0.2 sqrt(M_TMD K_TMD), on the heave-equivalent quarter car, at the CG",

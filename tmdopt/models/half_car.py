@@ -51,12 +51,13 @@ SUSPENSION = ("ks_front", "ks_rear", "cb_front", "cb_rear")
 ROADS = ("road_front", "road_rear")
 """The half car's two road inputs (front, rear); the rear is the front delayed by the wheelbase."""
 
-HALF_CAR_METRICS = ("seat_acc", "acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear", "stroke")
+HALF_CAR_METRICS = ("seat_acc", "acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear", "stroke", "wk_acc")
 """Half-car metric names (RMS): the body's vertical acceleration at the seat and at the CG (m/s²), pitch
-acceleration (rad/s²), front/rear SWS (m), front/rear dynamic tire load (N), TMD stroke (m)."""
+acceleration (rad/s²), front/rear SWS (m), front/rear dynamic tire load (N), TMD stroke (m), and the
+ISO 2631-1 Wk-weighted seat acceleration a_w (m/s², computed only where asked for)."""
 
 HALF_CAR_UNITS = {"seat_acc": "m/s^2", "acc": "m/s^2", "pitch_acc": "rad/s^2", "sws_front": "m", "sws_rear": "m",
-                  "dtl_front": "N", "dtl_rear": "N", "stroke": "m", "k_tmd": "N/m", "c_tmd": "N*s/m", "s_tmd": "m",
+                  "dtl_front": "N", "dtl_rear": "N", "stroke": "m", "wk_acc": "m/s^2", "k_tmd": "N/m", "c_tmd": "N*s/m", "s_tmd": "m",
                   "ks_front": "N/m", "ks_rear": "N/m", "cb_front": "N*s/m", "cb_rear": "N*s/m"}
 """SI unit of every half-car metric and tunable parameter."""
 
@@ -181,7 +182,7 @@ def half_car_plant(n_tmd: int = 1) -> Plant:
     ``(a, x_rear)`` (rear road delayed by ``(a + b)/V``), the TMD stroke normalised by the front SWS."""
     names = HALF_CAR_METRICS[:7] + (("stroke",) if n_tmd else ())
     return Plant(half_car_model(n_tmd), half_car_outputs(n_tmd), names, metrics=HALF_CAR_METRICS,
-                 wheelbase=("a", "x_rear"), scale_as=(("stroke", "sws_front"),))
+                 wheelbase=("a", "x_rear"), scale_as=(("stroke", "sws_front"),), comfort="seat_acc")
 
 
 def half_car_params(car: HalfCar, tmds=()) -> dict:
@@ -220,7 +221,7 @@ def _checked(car, tmds):
     return params, n
 
 
-def half_car_metrics(car: HalfCar, road, tmds=(), *, speed=None, band=None) -> dict:
+def half_car_metrics(car: HalfCar, road, tmds=(), *, speed=None, band=None, wk: bool = False) -> dict:
     """RMS metrics of the half car (+ TMDs) on ``road``, with the rear road delayed by ``(a + b)/V``.
 
     Args:
@@ -231,9 +232,13 @@ def half_car_metrics(car: HalfCar, road, tmds=(), *, speed=None, band=None) -> d
             shifted by τ).
         speed: m/s, for a Sine or a Profile (a RoadPSD carries its own).
         band: (lo, hi) Hz for a RoadPSD of waviness ≠ 2 (default ISO 8608's 0.011–2.83 cycles/m).
+        wk: also compute ``wk_acc``, the ISO 2631-1 Wk-weighted seat acceleration (random road: exact, with
+            the delay and the weighting's states; other waviness: quadrature; Sine: steady state; not for a
+            Profile).
 
     Returns:
-        ``{metric: float}`` over :data:`HALF_CAR_METRICS` (``stroke`` only with a TMD; not for a Profile).
+        ``{metric: float}`` over :data:`HALF_CAR_METRICS` (``stroke`` only with a TMD; not for a Profile;
+        ``wk_acc`` only with ``wk``).
 
     Raises:
         ValueError: bad car, TMD, road or speed.
@@ -249,14 +254,19 @@ def half_car_metrics(car: HalfCar, road, tmds=(), *, speed=None, band=None) -> d
         if speed is None:
             raise ValueError(f"speed (m/s) is needed for a {type(road).__name__} input")
         checks.positive("speed", speed)
+    checks.instance("wk", wk, (bool, np.bool_), "True or False")
+    wk = bool(wk)
     if excitation == "profile":
+        if wk:
+            raise ValueError("wk_acc is not available for a Profile (use tmdopt.models.comfort.weighted_rms on the seat "
+                             "acceleration's history)")
         x0, dt = road.x0, float(road.dt)
         if np.ndim(x0) != 1:
             raise ValueError(f"road.x0 must be one profile of shape (N,), got {np.shape(x0)}")
         vec = _metric_vector(plant, params, "profile", jnp.asarray(x0, jnp.float64), dt=dt, speed=speed)
     else:
         b = spectral_band(road, band) if excitation == "spectral" else None
-        vec = _metric_vector(plant, params, excitation, road, band=b, speed=speed)
+        vec = _metric_vector(plant, params, excitation, road, band=b, speed=speed, wk_acc=wk)
     if checks.traced((car, tmds, road, speed)):  # under a user's jit / vmap / grad: arrays; non-physical -> inf
         ok = _valid(car, tmds) & (road.valid() if hasattr(road, "valid") else True)
         if speed is not None:
@@ -268,6 +278,8 @@ def half_car_metrics(car: HalfCar, road, tmds=(), *, speed=None, band=None) -> d
         out = dict(zip(HALF_CAR_METRICS, map(float, np.asarray(vec))))
     if not n or excitation == "profile":
         out.pop("stroke")
+    if not wk:
+        out.pop("wk_acc")
     return out
 
 

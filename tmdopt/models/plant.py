@@ -17,8 +17,9 @@ import jax.numpy as jnp
 import numpy as np
 from tmdopt.core import checks
 from tmdopt.systems.builder import GROUND, Model, StateSpace
-from tmdopt.models.comfort import wk, wk_h2_squared
-from tmdopt.systems.h2 import delayed_h2_squared, h2_squared, is_stable, road_h2_squared, safe_sqrt, time_scale, transfer_coefficients
+from tmdopt.models.comfort import append_wk, wk, wk_h2_squared
+from tmdopt.systems.h2 import (delayed_h2_squared, h2_squared, is_stable, road_h2_squared, safe_sqrt, solve_lyapunov_doubling,
+                               time_scale, transfer_coefficients)
 from tmdopt.systems.discretization import road_velocity
 from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
 from tmdopt.roads.profiles import DEFAULT_BAND
@@ -87,6 +88,9 @@ class Plant:
             :func:`tmdopt.devices.lq.lq_closed_loop`) and returns a state space whose inputs are the road
             velocities only. Such a plant (like one with an element to ground) takes the general
             Lyapunov path on a random road.
+        comfort: the output that ``wk_acc`` weights (ISO 2631-1 Wk), e.g. ``"seat_acc"`` where the plant has a
+            seat; default ``"acc"`` where the plant has that output (the quarter car's body), else none
+            (``wk_acc`` is then refused).
     """
 
     model: Model
@@ -96,6 +100,7 @@ class Plant:
     wheelbase: tuple = ()
     scale_as: tuple = tuple(SCALE_AS.items())
     closed_loop: Callable | None = None
+    comfort: str | None = None
 
     def __post_init__(self):
         if len(self.outputs) != len(self.names):
@@ -103,6 +108,10 @@ class Plant:
         for n in self.names:
             if n not in self.metrics or n == "wk_acc":
                 raise ValueError(f"Plant metric names must be among {self.metrics}, got {n!r}")
+        if self.comfort is None and "acc" in self.names:
+            object.__setattr__(self, "comfort", "acc")
+        if self.comfort is not None and self.comfort not in self.names:
+            raise ValueError(f"Plant.comfort must be one of its metric names {self.names}, got {self.comfort!r}")
         if self.wheelbase and (len(self.wheelbase) != 2 or len(self.model.used_roads) != 2):
             raise ValueError("Plant.wheelbase needs (front offset, rear offset) names and a model with two roads")
 
@@ -271,6 +280,25 @@ def _road_variance(plant: Plant, params, road) -> jnp.ndarray:
     return sum(h2_squared(ss, i, method="lyapunov") for i in range(len(plant.model.used_roads))) * W
 
 
+def _wk_variance(plant: Plant, params, road) -> jnp.ndarray:
+    """Variance of the ISO 2631-1 Wk-weighted :attr:`Plant.comfort` output on a waviness-2 RoadPSD, exact:
+    the blockwise Gramian of :func:`tmdopt.models.comfort.wk_h2_squared` for one road, else the plant with the
+    weighting appended as states (:func:`tmdopt.models.comfort.append_wk`) through the same Gramian as its
+    other outputs (with the wheelbase delay where the plant has one)."""
+    ss = plant.state_space(params)
+    i = plant.names.index(plant.comfort)
+    W = road.velocity_intensity
+    if not plant.wheelbase and len(plant.model.used_roads) <= 1:
+        return wk_h2_squared(StateSpace(ss.A, ss.B, ss.C[i:i + 1], ss.D[i:i + 1])) * W
+    A, B, C, D = append_wk(StateSpace(ss.A, ss.B, ss.C[i:i + 1], ss.D[i:i + 1]), 0)
+    weighted = StateSpace(A, B, C[1:], D[1:])
+    stable = is_stable(ss.A)  # block triangular with the (stable) weighting: the vehicle's stability
+    if plant.wheelbase:
+        return delayed_h2_squared(weighted, plant.tau(params, road.speed), stable=stable)[0] * W
+    var = sum(solve_lyapunov_doubling(A, jnp.outer(B[:, k], B[:, k])[None])[0] for k in range(len(plant.model.used_roads)))
+    return jnp.where(stable, jnp.maximum(C[1] @ var @ C[1], 0.0), jnp.inf) * W
+
+
 def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t_start: float = 0.0,
                   wk_acc: bool = False, band=None, num: int = SPECTRAL_POINTS, speed=None) -> jnp.ndarray:
     """(len(plant.metrics),) RMS metrics of one design; 0 for a metric the plant lacks (``wk_acc``
@@ -285,7 +313,8 @@ def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t
             ``dt``: time-domain RMS over ``t >= t_start`` through :func:`tmdopt.simulate_ss`;
             stroke and ``wk_acc`` not available there), or ``"spectral"`` (``inp`` a RoadPSD of
             any waviness: RMS over ``band`` = (lo, hi) Hz by ``num``-point quadrature).
-        wk_acc: also compute the ISO 2631-1 Wk-weighted acceleration of the ``acc`` output.
+        wk_acc: also compute the ISO 2631-1 Wk-weighted acceleration of the :attr:`Plant.comfort` output
+            (exact with the wheelbase delay on a random road).
         speed: vehicle speed, m/s, for a plant with a wheelbase on a Sine or a profile (a
             RoadPSD carries its own).
     """
@@ -293,26 +322,23 @@ def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t
     wk_rms = jnp.zeros((1,), jnp.float64)
     if plant.wheelbase and excitation in ("sine", "profile") and speed is None:
         raise ValueError(f"a plant with a wheelbase needs the speed for a {excitation} input")
-    if plant.wheelbase and wk_acc:
-        raise ValueError("wk_acc is not available for a plant with a wheelbase delay")
+    if wk_acc and plant.comfort is None:
+        raise ValueError(f"wk_acc: this plant has no acceleration output to weight (outputs {names})")
+    comfort = names.index(plant.comfort) if plant.comfort else 0
     if excitation == "random":
         rms = safe_sqrt(_road_variance(plant, params, inp))
         if wk_acc:
-            ss = plant.state_space(params)
-            i = names.index("acc")
-            ss = StateSpace(ss.A, ss.B, ss.C[i:i + 1], ss.D[i:i + 1])
-            wk_rms = safe_sqrt(jnp.reshape(wk_h2_squared(ss), (1,)) * inp.velocity_intensity)
+            wk_rms = safe_sqrt(jnp.reshape(_wk_variance(plant, params, inp), (1,)))
     elif excitation == "sine":
         ss = plant.state_space(params)
         tau = plant.tau(params, speed) if plant.wheelbase else None
         H = _road_frequency_response(ss, jnp.reshape(inp.freq, (1,)), tau)[0] * (2j * jnp.pi * inp.freq)
         rms = jnp.where(is_stable(ss.A), inp.amplitude * jnp.abs(H) / jnp.sqrt(2.0), jnp.inf)
         if wk_acc:
-            wk_rms = jnp.reshape(rms[names.index("acc")] * jnp.abs(wk(2j * jnp.pi * inp.freq)), (1,))
+            wk_rms = jnp.reshape(rms[comfort] * jnp.abs(wk(2j * jnp.pi * inp.freq)), (1,))
     elif excitation == "spectral":
-        idx = names.index("acc") if "acc" in names else 0
         tau = plant.tau(params, inp.speed) if plant.wheelbase else None
-        rms, wk_rms = _spectral_rms(plant.state_space(params), inp, band, num, wk_acc, idx, tau)
+        rms, wk_rms = _spectral_rms(plant.state_space(params), inp, band, num, wk_acc, comfort, tau)
     elif excitation == "profile":
         r = _profile_rms(plant, params, inp, dt, t_start, speed)
         rms = jnp.where(jnp.asarray([n == "stroke" for n in names]), 0.0, r)

@@ -131,7 +131,8 @@ def solve_lyapunov_doubling(A: jnp.ndarray, Qs: jnp.ndarray, doublings: int = DO
     return X
 
 
-def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1, method: str = "doubling") -> jnp.ndarray:
+def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1, method: str = "doubling",
+                       stable=None) -> jnp.ndarray:
     """Output variances per unit white-noise intensity when input ``rear`` is input ``front`` delayed by ``tau``.
 
     For ``x' = A x + B_f w(t) + B_r w(t - τ)`` with ``E[w(t) w(t')] = δ(t - t')``, the stationary
@@ -160,18 +161,22 @@ def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1, metho
         tau: the delay, s (>= 0; may be traced).
         front, rear: the input columns (static ints).
         method: ``"doubling"``, ``"lyapunov"`` or ``"astrom"``.
+        stable: whether ``A`` is stable, where the caller knows it better than a Routh–Hurwitz test of the
+            whole ``A`` (e.g. a vehicle with a stable weighting filter appended: block triangular, its
+            stability that of the vehicle); default: tested here.
 
     Returns:
         (q,) variances; ``inf`` for an unstable system or an output fed through (D ≠ 0) by either input.
     """
     A, B, C, D = ss
     bf, br = B[:, front], B[:, rear]
+    stable = is_stable(A) if stable is None else stable
     if method in ("lyapunov", "doubling"):
         Qs = jnp.stack([jnp.outer(bf, bf) + jnp.outer(br, br), jnp.outer(bf, br)])
         Psum, X = solve_lyapunov_many(A, Qs) if method == "lyapunov" else solve_lyapunov_doubling(A, Qs)
         E = expm(A * tau) @ X
         val = jnp.einsum("qi,ij,qj->q", C, Psum + E + E.T, C)
-        val = jnp.where(is_stable(A), jnp.maximum(val, 0.0), jnp.inf)
+        val = jnp.where(stable, jnp.maximum(val, 0.0), jnp.inf)
     elif method == "astrom":
         q = C.shape[0]
         w = time_scale(A)
@@ -181,7 +186,7 @@ def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1, metho
         val, _ = astrom_integral(den, jnp.concatenate([nf, nr, n1 + nr, n1 - nr], axis=1))
         pf, pr, plus, minus = val[:q], val[q:2 * q], val[2 * q:3 * q], val[3 * q:]
         val = jnp.maximum(pf + pr + 0.5 * (plus - minus), 0.0)
-        val = jnp.where(jnp.isfinite(pf), val, jnp.inf)
+        val = jnp.where(jnp.isfinite(pf) & stable, val, jnp.inf)
     else:
         raise ValueError(f"method must be 'doubling', 'astrom' or 'lyapunov', got {method!r}")
     return jnp.where((D[:, front] != 0) | (D[:, rear] != 0), jnp.inf, val)

@@ -291,8 +291,6 @@ def _check_metrics_available(plant: Plant, excitation: str, weights, constraints
         raise ValueError("the TMD stroke is not available for a Profile (time-domain) objective")
     if excitation == "profile" and "wk_acc" in used:
         raise ValueError("wk_acc is not available for a Profile (time-domain) objective; use a RoadPSD or Sine")
-    if plant.wheelbase and "wk_acc" in used:
-        raise ValueError("wk_acc is not available for a plant with a wheelbase delay (the half car); use acc")
 
 
 
