@@ -11,6 +11,9 @@ baselines, reports and the commands take a family and never ask which one it is.
 * :data:`QUARTER_CAR`: :class:`~tmdopt.models.quarter_car.QuarterCar` + :class:`~tmdopt.models.quarter_car.TMD`.
 * :data:`HALF_CAR`: :class:`~tmdopt.models.half_car.HalfCar` + :class:`~tmdopt.models.half_car.HalfCarTMD`
   (pitch, the rear road delayed by the wheelbase, the TMD's position ``s_tmd`` tuned on a linear scale).
+* :data:`FULL_CAR`: :class:`~tmdopt.models.full_car.FullCar` + :class:`~tmdopt.models.full_car.FullCarTMD`
+  (pitch and roll, four corners, a two-track road with left/right coherence, the TMD's position
+  ``(s_tmd, y_tmd)`` in the plane tuned on a linear scale).
 
 :func:`family_of` finds the family of a car; :func:`register` adds one (a new family needs nothing
 outside its own module and this call).
@@ -27,6 +30,9 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.core.sequences import MAX_POINTS, halton
 from tmdopt.models.devices import Active
+from tmdopt.models.full_car import (CORNERS, FULL_CAR_METRICS, FULL_CAR_UNITS, FullCar, FullCarTMD, footprint,
+                                    full_car_default_bounds, full_car_metrics, full_car_params, full_car_plant)
+from tmdopt.models.full_car import FULL_CAR_SUSPENSION, heave_equivalent as full_car_heave_equivalent
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.models.half_car_devices import HALF_CAR_ACTIVE, HALF_CAR_DEVICES, HALF_CAR_RETUNES
 from tmdopt.models.half_car import (HALF_CAR_METRICS, HALF_CAR_UNITS, SUSPENSION, HalfCar, HalfCarTMD,
@@ -37,7 +43,7 @@ from tmdopt.models.quarter_car_devices import QUARTER_CAR_ACTIVE, QUARTER_CAR_DE
 from tmdopt.models.quarter_car import TMD, QuarterCar, invariant_points, quarter_car_default_bounds, quarter_car_params
 
 __all__ = [
-    "DEFAULT_FAMILY", "FAMILIES", "Family", "HALF_CAR", "HALF_CAR_VARIABLES", "QUARTER_CAR", "QUARTER_CAR_VARIABLES", "family_of",
+    "DEFAULT_FAMILY", "FAMILIES", "Family", "FULL_CAR", "FULL_CAR_VARIABLES", "full_car_start_points", "HALF_CAR", "HALF_CAR_VARIABLES", "QUARTER_CAR", "QUARTER_CAR_VARIABLES", "family_of",
     "half_car_default_bounds", "half_car_start_points", "heave_equivalent", "quarter_car_default_bounds",
     "quarter_car_start_points", "register",
 ]
@@ -373,3 +379,108 @@ HALF_CAR = register(Family(
 ))
 """The half car: body heave and pitch, two axles, the rear road delayed by the wheelbase; a TMD at a
 tuned position along the body."""
+
+
+# ---------------------------------------------------------------------------------------------
+# The full car (+ TMD at a position in the plane of the body)
+# ---------------------------------------------------------------------------------------------
+
+FULL_CAR_VARIABLES = ("k_tmd", "c_tmd", "s_tmd", "y_tmd") + FULL_CAR_SUSPENSION
+"""Tunable full-car parameters in canonical order (N/m, N·s/m, m, m, then per axle N/m, N/m, N·s/m, N·s/m,
+anti-roll bars N/m, N/m)."""
+
+_FULL_CAR_LINEAR = ("s_tmd", "y_tmd")
+
+
+def full_car_start_points(n: int, car: FullCar, m_tmd: float | None, tune: Sequence[str], seed: int = 0,
+                          bounds=None) -> np.ndarray:
+    """(n, len(tune)) starts, SI: start 0 the formula TMD at the CG with the car's suspension; the rest
+    scrambled Halton points (TMD frequency ¼ heave mode … 1.5× wheel hop, damping ratio 0.02–1, position
+    uniform over its bounds, suspension 0.5–2× the car's). ``m_tmd`` None: no TMD (the suspension alone)."""
+    n = checks.integer("starts", n, 1, MAX_POINTS, "MAX_POINTS")
+    tune = _names("tune", tune, FULL_CAR_VARIABLES)
+    q = full_car_heave_equivalent(car)
+    if m_tmd is None:
+        bad = [v for v in tune if v not in FULL_CAR_SUSPENSION]
+        if bad:
+            raise ValueError(f"tune: {bad[0]!r} needs a TMD (mu > 0); without one choose from {', '.join(FULL_CAR_SUSPENSION)}")
+    else:
+        checks.positive("m_tmd", m_tmd, scalar=True)
+    bounds = full_car_default_bounds(car, 1.0 if m_tmd is None else m_tmd) if bounds is None else bounds
+    h = halton(n, 4 + len(FULL_CAR_SUSPENSION), seed)
+    form, pts = {}, {}
+    for j, name in enumerate(FULL_CAR_SUSPENSION):
+        v = float(getattr(car, name))
+        lo, hi = bounds.get(name) or (v / 4, v * 4)
+        v = v if v > 0 else math.sqrt(lo * hi)
+        pts[name], form[name] = v * 2.0 ** (2 * h[:, 4 + j] - 1), v
+    if m_tmd is not None:
+        fb = math.sqrt(q.ks / q.mb) / (2 * math.pi)
+        fw = math.sqrt((car.ks_front + car.kt_front) / car.mw_front) / (2 * math.pi)
+        f = np.exp(np.log(fb / 4) + h[:, 0] * np.log(1.5 * fw / (fb / 4)))
+        z = np.exp(np.log(0.02) + h[:, 1] * np.log(1 / 0.02))
+        k = m_tmd * (2 * np.pi * f) ** 2
+        pts.update(k_tmd=k, c_tmd=2 * z * np.sqrt(k * m_tmd))
+        for col, name in ((2, "s_tmd"), (3, "y_tmd")):
+            lo, hi = bounds.get(name) or footprint(car)[col - 2]
+            pts[name] = lo + (hi - lo) * (0.02 + 0.96 * h[:, col])
+            form[name] = min(max(0.0, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+        t = paper_tmd(m_tmd / float(car.mb), q)
+        form.update(k_tmd=float(t.k), c_tmd=float(t.c))
+    X = np.stack([pts[v] for v in tune], axis=1) if tune else np.zeros((n, 0))
+    X[0] = [form[v] for v in tune]
+    for j, v in enumerate(tune):
+        if bounds.get(v) is not None and v not in _FULL_CAR_LINEAR:
+            a, b = np.log(bounds[v][0]), np.log(bounds[v][1])
+            X[:, j] = np.exp(np.clip(np.log(X[:, j]), a + 1e-3 * (b - a), b - 1e-3 * (b - a)))
+    return X
+
+
+def _full_car_formula(mu: float, car: FullCar) -> FullCarTMD:
+    t = paper_tmd(float(mu), full_car_heave_equivalent(car))
+    return FullCarTMD(float(mu) * float(car.mb), float(t.k), float(t.c), 0.0, 0.0)
+
+
+def _full_car_apply(car: FullCar, tmd: FullCarTMD | None, p: Mapping) -> tuple:
+    car = car._replace(**{k: p[k] for k in FULL_CAR_SUSPENSION if k in p})
+    if tmd is None:
+        return car, None
+    return car, FullCarTMD(tmd.m, p.get("k_tmd", tmd.k), p.get("c_tmd", tmd.c), p.get("s_tmd", tmd.s), p.get("y_tmd", tmd.y))
+
+
+def _full_car_metrics(car, tmd, road, *, speed=None, t_start: float = 0.0, band=None, wk: bool = False) -> dict:
+    return full_car_metrics(car, road, () if tmd is None else tmd, speed=speed, band=band, wk=wk)
+
+
+_CORNER_LABEL = {"front_left": "FL", "front_right": "FR", "rear_left": "RL", "rear_right": "RR"}
+
+FULL_CAR = register(Family(
+    name="full_car", car_type=FullCar, tmd_type=FullCarTMD, example=FullCar.example,
+    variables=FULL_CAR_VARIABLES, linear=_FULL_CAR_LINEAR, default_tune=("k_tmd", "c_tmd", "s_tmd", "y_tmd"),
+    default_objective="seat_acc", metrics=FULL_CAR_METRICS, units=FULL_CAR_UNITS,
+    constraints=tuple(f"{m}_{c}" for m in ("sws", "dtl") for c in CORNERS),
+    passive_metrics=tuple(m for m in FULL_CAR_METRICS if m != "stroke"), profile_omits=("stroke",),
+    solver={"rho0": 1e3},  # as the half car's (the same delayed-road penalty scale)
+    default_mu=0.1, needs_device=False, default_starts=16, plant=lambda n: full_car_plant(n),
+    params=lambda car, tmd: {k: float(v) for k, v in full_car_params(car, () if tmd is None else tmd).items()},
+    device_mass=lambda mu, car: float(mu) * float(car.mb),
+    formula=_full_car_formula, default_bounds=full_car_default_bounds, start_points=full_car_start_points,
+    apply=_full_car_apply, design_metrics=_full_car_metrics, companions=lambda car, m: {},
+    formula_is_start=False,
+    labels={"k_tmd": ("K_TMD (N/m)", 1.0, ".1f"), "c_tmd": ("C_TMD (N*s/m)", 1.0, ".2f"),
+            "s_tmd": ("s_TMD (m, forward)", 1.0, "+.4f"), "y_tmd": ("y_TMD (m, left)", 1.0, "+.4f"),
+            **{k: (f"K_s {k[3:]} (N/m)", 1.0, ".1f") for k in FULL_CAR_SUSPENSION[:2]},
+            **{k: (f"C_b {k[3:]} (N*s/m)", 1.0, ".1f") for k in FULL_CAR_SUSPENSION[2:4]},
+            **{k: (f"ARB {k[4:]} (N/m)", 1.0, ".1f") for k in FULL_CAR_SUSPENSION[4:]},
+            "seat_acc": ("seat acc RMS (m/s^2)", 1.0, ".4f", "seat acc"), "acc": ("CG acc RMS (m/s^2)", 1.0, ".4f", "CG acc"),
+            "pitch_acc": ("pitch acc RMS (rad/s^2)", 1.0, ".4f", "pitch acc"),
+            "roll_acc": ("roll acc RMS (rad/s^2)", 1.0, ".4f", "roll acc"),
+            **{f"sws_{c}": (f"SWS {s} RMS (mm)", 1e3, ".4f", f"SWS {s}") for c, s in _CORNER_LABEL.items()},
+            **{f"dtl_{c}": (f"DTL {s} RMS (N)", 1.0, ".2f", f"DTL {s}") for c, s in _CORNER_LABEL.items()},
+            "stroke": ("TMD stroke RMS (mm)", 1e3, ".3f"), "wk_acc": ("seat a_w RMS, ISO 2631 Wk", 1.0, ".4f", "a_w")},
+    plotted=(("seat_acc", "seat acceleration (m/s²)/m"), ("roll_acc", "roll acceleration (rad/s²)/m"),
+             ("sws_front_left", "front-left SWS m/m"), ("dtl_front_left", "front-left DTL N/m")),
+    formula_text="Eq. 11 stiffness, C_TMD = 0.2 sqrt(M_TMD K_TMD), on the heave-equivalent quarter car, at the CG",
+))
+"""The full car: body heave, pitch and roll on four corners, a two-track road with left/right coherence, the
+rear tracks delayed by the wheelbase; a TMD at a tuned position in the plane of the body."""

@@ -22,6 +22,7 @@ from tmdopt.systems.h2 import (delayed_h2_squared, h2_squared, is_stable, road_h
                                time_scale, transfer_coefficients)
 from tmdopt.systems.discretization import road_velocity
 from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
+from tmdopt.roads.coherence import rational_coherence
 from tmdopt.roads.profiles import DEFAULT_BAND
 from tmdopt.roads.psd import RoadPSD, Sine
 from tmdopt.systems.simulate import simulate_ss
@@ -88,6 +89,10 @@ class Plant:
             :func:`tmdopt.devices.lq.lq_closed_loop`) and returns a state space whose inputs are the road
             velocities only. Such a plant (like one with an element to ground) takes the general
             Lyapunov path on a random road.
+        tracks: ``None``, or a :class:`~tmdopt.models.full_car.TwoTrack` road model (hashable) for a model
+            whose four roads are two tracks on two axles (front left, front right, rear left, rear right):
+            the two-track road of :mod:`tmdopt.roads.coherence` (shaping-filter states, exact H2 with the
+            delay on a random road; left/right coherence in the quadrature), with the wheelbase.
         comfort: the output that ``wk_acc`` weights (ISO 2631-1 Wk), e.g. ``"seat_acc"`` where the plant has a
             seat; default ``"acc"`` where the plant has that output (the quarter car's body), else none
             (``wk_acc`` is then refused).
@@ -101,6 +106,7 @@ class Plant:
     scale_as: tuple = tuple(SCALE_AS.items())
     closed_loop: Callable | None = None
     comfort: str | None = None
+    tracks: object = None
 
     def __post_init__(self):
         if len(self.outputs) != len(self.names):
@@ -112,8 +118,11 @@ class Plant:
             object.__setattr__(self, "comfort", "acc")
         if self.comfort is not None and self.comfort not in self.names:
             raise ValueError(f"Plant.comfort must be one of its metric names {self.names}, got {self.comfort!r}")
-        if self.wheelbase and (len(self.wheelbase) != 2 or len(self.model.used_roads) != 2):
-            raise ValueError("Plant.wheelbase needs (front offset, rear offset) names and a model with two roads")
+        roads = 4 if self.tracks is not None else 2
+        if self.wheelbase and (len(self.wheelbase) != 2 or len(self.model.used_roads) != roads):
+            raise ValueError(f"Plant.wheelbase needs (front offset, rear offset) names and a model with {roads} roads")
+        if self.tracks is not None and not self.wheelbase:
+            raise ValueError("Plant.tracks needs the wheelbase (the rear tracks are the front ones delayed)")
 
     def tau(self, params, speed):
         """The rear road's delay ``(x_front - x_rear) / V``, s (0 without a wheelbase)."""
@@ -130,6 +139,12 @@ class Plant:
         """State space with the metric outputs, in ``names`` order (closed by :attr:`closed_loop` if set)."""
         ss = self.model.state_space(params, self.outputs)
         return ss if self.closed_loop is None else self.closed_loop(ss, params)
+
+    def white_state_space(self, params, speed) -> StateSpace:
+        """A two-track plant's state space driven by unit white noises (the road's shaping filters
+        appended, :meth:`~tmdopt.models.full_car.TwoTrack.compose`), at ``speed`` m/s."""
+        ss = self.state_space(params)
+        return self.tracks.compose(ss, self.model.road_rows(params, self.outputs), params, speed)
 
     @property
     def closed_form(self) -> bool:
@@ -228,6 +243,21 @@ def _road_frequency_response(ss: StateSpace, f, tau=None):
     return H[:, :, 0] + H[:, :, 1] * jnp.exp(-2j * jnp.pi * f * tau)[:, None]
 
 
+def track_responses(plant: Plant, params, f, speed) -> jnp.ndarray:
+    """(nf, q, 2) response of a two-track plant's outputs per metre of the left and right front tracks'
+    displacement at ``f`` Hz, each rear track the front one delayed: ``jω (H_f + H_r e^{-jωτ}) + R_f + R_r
+    e^{-jωτ}`` per side, with the road rows ``R`` of the static warp
+    (:meth:`~tmdopt.systems.builder.Model.road_rows`)."""
+    A, B, C, D = plant.state_space(params)
+    R = plant.model.road_rows(params, plant.outputs)
+    w = 2 * jnp.pi * jnp.asarray(f, jnp.float64)
+    n = A.shape[0]
+    X = jnp.linalg.solve(1j * w[:, None, None] * jnp.eye(n)[None] - A[None], jnp.broadcast_to(B[:, :4], (w.shape[0], n, 4)))
+    H = (jnp.einsum("qi,fip->fqp", C, X) + D[None, :, :4]) * (1j * w)[:, None, None] + R[None]  # (nf, q, 4) per metre
+    e = jnp.exp(-1j * w * plant.tau(params, speed))[:, None]
+    return jnp.stack([H[:, :, 0] + H[:, :, 2] * e, H[:, :, 1] + H[:, :, 3] * e], axis=-1)
+
+
 def road_transmissibility(plant: Plant, params, f, speed=None) -> jnp.ndarray:
     """(nf, q) complex response of the plant's outputs per unit road *displacement* at ``f`` Hz
     (input 0: ``H_x0 = H_v0 · 2πjf``), e.g. body acceleration in (m/s²)/m; for a plant with a wheelbase
@@ -248,6 +278,8 @@ def road_transmissibility(plant: Plant, params, f, speed=None) -> jnp.ndarray:
     if plant.wheelbase:
         checks.positive("speed", speed, scalar=True)
         tau = plant.tau(params, float(speed))
+    if plant.tracks is not None:  # both tracks alike (γ = 1)
+        return jnp.sum(track_responses(plant, params, f, float(speed)), axis=-1)
     return _road_frequency_response(plant.state_space(params), f, tau) * (2j * jnp.pi * f)[:, None]
 
 
@@ -268,10 +300,41 @@ def _spectral_rms(ss, road, band, num: int, wk_acc: bool, acc_index: int, tau=No
     return rms, wk_rms
 
 
+def _track_spectral_rms(plant: Plant, params, road, band, num: int, wk_acc: bool, comfort: int):
+    """Band-limited RMS of a two-track plant: ``∫ G(f) [|H_L|² + |H_R|² + 2 γ Re(H_L H_R*)] df`` with
+    :func:`track_responses` and the exact model's coherence ``γ = 1/(1 + (n/n_c)²)``, ``n = f/V``."""
+    lf = jnp.linspace(jnp.log(band[0]), jnp.log(band[1]), num)
+    f = jnp.exp(lf)
+    H = track_responses(plant, params, f, road.speed)
+    mode = plant.tracks.mode
+    g = jnp.ones_like(f) if mode == "coherent" else rational_coherence(f / road.speed, params[plant.tracks.nc])
+    if mode == "difference":  # the difference part alone: spectra G (1 - γ)/2 each, cross-spectrum -G (1 - γ)/2
+        gl, gc = (1 - g) / 2, -(1 - g) / 2
+    elif mode == "coherent":
+        gl, gc = g, g
+    else:
+        gl, gc = jnp.ones_like(g), g
+    S = (gl[:, None] * (jnp.abs(H[..., 0]) ** 2 + jnp.abs(H[..., 1]) ** 2)
+         + 2 * gc[:, None] * jnp.real(H[..., 0] * jnp.conj(H[..., 1])))
+    G = road.temporal_psd(f) * f
+    S = S * G[:, None]
+    ok = is_stable(plant.state_space(params).A)
+    rms = jnp.where(ok, jnp.sqrt(jnp.maximum(jnp.trapezoid(S, lf, axis=0), 0.0)), jnp.inf)
+    wk_rms = jnp.zeros((1,), rms.dtype)
+    if wk_acc:
+        Sw = S[:, comfort] * jnp.abs(wk(2j * jnp.pi * f)) ** 2
+        wk_rms = jnp.reshape(jnp.where(ok, jnp.sqrt(jnp.trapezoid(Sw, lf)), jnp.inf), (1,))
+    return rms, wk_rms
+
+
 def _road_variance(plant: Plant, params, road) -> jnp.ndarray:
     """(q,) output variances on a waviness-2 RoadPSD: the closed-form fast path for simple models,
     the delayed-input Gramian for a plant with a wheelbase, the Lyapunov Gramian otherwise."""
     W = road.velocity_intensity
+    if plant.tracks is not None:
+        ssw = plant.white_state_space(params, road.speed)
+        stable = is_stable(plant.state_space(params).A)
+        return delayed_h2_squared(ssw, plant.tau(params, road.speed), *plant.tracks.channels, stable=stable) * W
     if plant.closed_form:
         return road_h2_squared(plant.model, params, plant.outputs) * W
     ss = plant.state_space(params)
@@ -288,6 +351,11 @@ def _wk_variance(plant: Plant, params, road) -> jnp.ndarray:
     ss = plant.state_space(params)
     i = plant.names.index(plant.comfort)
     W = road.velocity_intensity
+    if plant.tracks is not None:
+        A, B, C, D = plant.white_state_space(params, road.speed)
+        A, B, C, D = append_wk(StateSpace(A, B, C[i:i + 1], D[i:i + 1]), 0)
+        return delayed_h2_squared(StateSpace(A, B, C[1:], D[1:]), plant.tau(params, road.speed), *plant.tracks.channels,
+                                  stable=is_stable(ss.A))[0] * W
     if not plant.wheelbase and len(plant.model.used_roads) <= 1:
         return wk_h2_squared(StateSpace(ss.A, ss.B, ss.C[i:i + 1], ss.D[i:i + 1])) * W
     A, B, C, D = append_wk(StateSpace(ss.A, ss.B, ss.C[i:i + 1], ss.D[i:i + 1]), 0)
@@ -329,6 +397,15 @@ def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t
         rms = safe_sqrt(_road_variance(plant, params, inp))
         if wk_acc:
             wk_rms = safe_sqrt(jnp.reshape(_wk_variance(plant, params, inp), (1,)))
+    elif excitation == "sine" and plant.tracks is not None:  # the same sine on both tracks
+        H = jnp.sum(track_responses(plant, params, jnp.reshape(inp.freq, (1,)), speed)[0], axis=-1)
+        rms = jnp.where(is_stable(plant.state_space(params).A), inp.amplitude * jnp.abs(H) / jnp.sqrt(2.0), jnp.inf)
+        if wk_acc:
+            wk_rms = jnp.reshape(rms[comfort] * jnp.abs(wk(2j * jnp.pi * inp.freq)), (1,))
+    elif excitation == "spectral" and plant.tracks is not None:
+        rms, wk_rms = _track_spectral_rms(plant, params, inp, band, num, wk_acc, comfort)
+    elif excitation == "profile" and plant.tracks is not None:
+        raise ValueError("a sampled profile is not yet available for a two-track plant (the full car); use a RoadPSD")
     elif excitation == "sine":
         ss = plant.state_space(params)
         tau = plant.tau(params, speed) if plant.wheelbase else None

@@ -23,18 +23,27 @@ Conventions
   it enters the mass matrix (``M += b (e_a - e_b)(e_a - e_b)ᵀ``). An inerter to a road is
   rejected (it would feed the road *acceleration* through, infinite on a random road).
 * A :class:`RigidBody` has two degrees of freedom: heave at its centre of gravity (node ``name``,
-  m) and pitch (node ``name + "_pitch"``, rad, positive nose up). A :class:`Point` is a location
+  m) and pitch (node ``name + "_pitch"``, rad, positive nose up); with a roll inertia, a third:
+  roll (node ``name + "_roll"``, rad, positive left side up). A :class:`Point` is a location
   on a rigid body at signed distance ``d = params[offset]`` (m, positive forward) from its centre
-  of gravity, with small-angle vertical displacement ``x = x_cg + d θ``; springs, dampers,
-  inerters, forces and outputs may attach to points as to nodes, and ``d`` is a parameter like
-  any other (differentiable: a TMD's position along a body can be tuned).
+  of gravity and, on a rolling body, lateral distance ``y = params[lateral]`` (m, positive to the
+  left), with small-angle vertical displacement ``x = x_cg + d θ + y φ`` (axes x forward, y left,
+  z up); springs, dampers, inerters, forces and outputs may attach to points as to nodes, and ``d``
+  and ``y`` are parameters like any other (differentiable: a TMD's position on a body can be tuned).
+* An :class:`AntiRollBar` is a spring on the *difference* of two relative displacements (two
+  suspension deflections, left and right): force ``k ((x_a1 - x_b1) - (x_a2 - x_b2))`` (N), ``k``
+  (N/m) its rate at one wheel with the other held.
 * State vector ``[z; v]`` with ``z_i = x_i - x_0`` (displacement relative to the
   road) and ``v_i = dx_i/dt`` (absolute velocity). Without a road, ``z = x``. With
   several roads, ``z = x - Σ_k s_k x_0k``, where ``s_k`` is the static displacement of every
   degree of freedom when road ``k`` alone rises by 1 m (``K s_k = Kr_k``; for one road and no
   rigid body ``s = 1``): the deviation from static equilibrium, finite on a random road.
   The model must be statically determinate with respect to its roads (each ``s_k`` a force-free,
-  rigid motion, as for a half car on two axles); :meth:`Model.check_params` checks it.
+  rigid motion, as for a half car on two axles); :meth:`Model.check_params` checks it, unless the
+  model is declared ``indeterminate`` (e.g. a body on four wheels: a warped road stretches the
+  springs statically). An indeterminate model's displacement and force outputs then also depend on
+  the road *displacements* ``x_0``: ``y = C x + D u + R x_0`` with ``R`` from :meth:`Model.road_rows`
+  (zero for every rigid road motion), which the caller supplies (e.g. from a road model's states).
 * Inputs ``u = [v_0, F_1, ..., F_m]``: the road *velocity* ``v_0 = dx_0/dt``
   (m/s) of each road the model uses (in ``Model.roads`` order), then the point forces
   (N) in declaration order. Using road velocity as the input is what makes the ISO 8608 road with
@@ -81,25 +90,39 @@ class Mass(NamedTuple):
     param: str
 
 
+ROLL = "_roll"
+"""Suffix of a rigid body's roll node (a body with a roll inertia): ``"body_roll"`` (rad, left side up)."""
+
+
 class RigidBody(NamedTuple):
-    """A rigid body: heave at its centre of gravity (node ``name``) and pitch (node ``name + PITCH``).
+    """A rigid body: heave at its centre of gravity (node ``name``), pitch (node ``name + PITCH``) and,
+    with ``roll_inertia``, roll (node ``name + ROLL``).
 
     ``params[mass]`` is its mass (kg), ``params[inertia]`` its pitch moment of inertia about
-    the centre of gravity (kg·m²).
+    the centre of gravity (kg·m²), ``params[roll_inertia]`` its roll moment of inertia (kg·m²; ``""``:
+    the body does not roll).
     """
 
     name: str
     mass: str
     inertia: str
+    roll_inertia: str = ""
+
+    @property
+    def dofs(self) -> tuple:
+        """The body's degree-of-freedom node names: heave, pitch[, roll]."""
+        return (self.name, self.name + PITCH) + ((self.name + ROLL,) if self.roll_inertia else ())
 
 
 class Point(NamedTuple):
     """Location ``name`` on rigid body ``body`` at signed distance ``params[offset]`` (m, positive
-    forward) from its centre of gravity: vertical displacement ``x_cg + d θ`` (small angles)."""
+    forward) from its centre of gravity and, on a rolling body, ``params[lateral]`` (m, positive to the
+    left; ``""``: on the centre line): vertical displacement ``x_cg + d θ + y φ`` (small angles)."""
 
     name: str
     body: str
     offset: str
+    lateral: str = ""
 
 
 class Spring(NamedTuple):
@@ -117,6 +140,22 @@ class Damper(NamedTuple):
     name: str
     a: str
     b: str
+    param: str
+
+
+class AntiRollBar(NamedTuple):
+    """A spring on the difference of two relative displacements: force ``k ((x_a1 - x_b1) - (x_a2 - x_b2))``
+    (N) with ``k = params[param]`` (N/m, >= 0: 0 is no bar), pushing the two pairs towards equal deflection.
+
+    For an axle's anti-roll bar, ``(a1, b1)`` is the left suspension (body point, wheel), ``(a2, b2)`` the
+    right: ``k`` is the bar's rate at one wheel with the other held. No end may be a road or ground.
+    """
+
+    name: str
+    a1: str
+    b1: str
+    a2: str
+    b2: str
     param: str
 
 
@@ -223,6 +262,9 @@ class Model:
         joints: massless nodes (degrees of freedom after the masses, before the bodies) whose only
             inertia comes from the inerters attached to them, e.g. the node between an inerter and a
             damper in series. Each joint needs an inerter (else the mass matrix is singular).
+        bars: anti-roll bars (:class:`AntiRollBar`), stiffness on the difference of two deflections.
+        indeterminate: the model may be statically indeterminate with respect to its roads (see the
+            module notes: its outputs then depend on the road displacements, :meth:`road_rows`).
 
     Raises:
         ValueError: on duplicate or unknown nodes / element names, an element
@@ -239,10 +281,12 @@ class Model:
     inerters: tuple[Inerter, ...] = ()
     roads: tuple[str, ...] = (ROAD,)
     joints: tuple[str, ...] = ()
+    bars: tuple[AntiRollBar, ...] = ()
+    indeterminate: bool = False
 
     def __post_init__(self):
         for field, kind in (("masses", Mass), ("springs", Spring), ("dampers", Damper), ("forces", Force),
-                            ("bodies", RigidBody), ("points", Point), ("inerters", Inerter)):
+                            ("bodies", RigidBody), ("points", Point), ("inerters", Inerter), ("bars", AntiRollBar)):
             object.__setattr__(self, field, _as_tuple(kind, getattr(self, field)))
         object.__setattr__(self, "roads", tuple(self.roads))
         object.__setattr__(self, "joints", tuple(self.joints))
@@ -263,11 +307,19 @@ class Model:
         for p in self.points:
             if p.body not in [b.name for b in self.bodies]:
                 raise ValueError(f"point {p.name!r}: body {p.body!r} is not a rigid body of the model")
-        elements = self.springs + self.dampers + self.inerters
+            if p.lateral and not next(b for b in self.bodies if b.name == p.body).roll_inertia:
+                raise ValueError(f"point {p.name!r}: a lateral offset needs a body that rolls (a roll inertia)")
+        for bar in self.bars:
+            for end in (bar.a1, bar.b1, bar.a2, bar.b2):
+                if end not in locations:
+                    raise ValueError(f"anti-roll bar {bar.name!r}: end {end!r} is not a mass node or point")
+        elements = self.springs + self.dampers + self.inerters + self.bars
         names = [e.name for e in elements]
         if len(set(names)) != len(names):
             raise ValueError(f"duplicate element name in {names}")
         for e in elements:
+            if isinstance(e, AntiRollBar):
+                continue
             if e.a not in locations:
                 raise ValueError(f"element {e.name!r}: node a={e.a!r} is not a mass node or point")
             if e.b not in locations and e.b not in self.reserved:
@@ -299,12 +351,11 @@ class Model:
     @property
     def nodes(self) -> tuple[str, ...]:
         """Degree-of-freedom node names, in state order: point masses, then (heave, pitch) per body."""
-        return tuple(m.node for m in self.masses) + self.joints + tuple(
-            n for b in self.bodies for n in (b.name, b.name + PITCH))
+        return tuple(m.node for m in self.masses) + self.joints + tuple(n for b in self.bodies for n in b.dofs)
 
     @property
     def n_dof(self) -> int:
-        return len(self.masses) + len(self.joints) + 2 * len(self.bodies)
+        return len(self.nodes)
 
     @property
     def used_roads(self) -> tuple[str, ...]:
@@ -319,7 +370,7 @@ class Model:
     @property
     def simple(self) -> bool:
         """Point masses on (at most) one road, no rigid body, no inerter: the closed-form fast paths apply."""
-        return not (self.bodies or self.points or self.inerters or self.joints) and len(self.used_roads) <= 1
+        return not (self.bodies or self.points or self.inerters or self.joints or self.bars) and len(self.used_roads) <= 1
 
     @property
     def inputs(self) -> tuple[str, ...]:
@@ -333,8 +384,9 @@ class Model:
     def param_names(self) -> tuple[str, ...]:
         seen = []
         params = [m.param for m in self.masses]
-        params += [x for b in self.bodies for x in (b.mass, b.inertia)] + [p.offset for p in self.points]
-        params += [e.param for e in self.springs + self.dampers + self.inerters]
+        params += [x for b in self.bodies for x in (b.mass, b.inertia, b.roll_inertia) if x]
+        params += [x for p in self.points for x in (p.offset, p.lateral) if x]
+        params += [e.param for e in self.springs + self.dampers + self.inerters + self.bars]
         for p in params:
             if p not in seen:
                 seen.append(p)
@@ -349,8 +401,8 @@ class Model:
 
     _index = index  # the historical name
 
-    def element(self, name: str) -> Spring | Damper | Inerter:
-        for e in self.springs + self.dampers + self.inerters:
+    def element(self, name: str) -> Spring | Damper | Inerter | AntiRollBar:
+        for e in self.springs + self.dampers + self.inerters + self.bars:
             if e.name == name:
                 return e
         raise ValueError(f"unknown element {name!r}")
@@ -364,7 +416,8 @@ class Model:
             return ()
         for p in self.points:
             if p.name == location:
-                return ((self.index(p.body), 1.0), (self.index(p.body + PITCH), params[p.offset]))
+                out = ((self.index(p.body), 1.0), (self.index(p.body + PITCH), params[p.offset]))
+                return out + (((self.index(p.body + ROLL), params[p.lateral]),) if p.lateral else ())
         return ((self.index(location), 1.0),)
 
     def location_vector(self, location: str, params: Params) -> jnp.ndarray:
@@ -380,7 +433,7 @@ class Model:
         and >= 0), broadcast over batched values: what :meth:`check_params` checks on concrete values."""
         ok = True
         for names, lo_ok in (([m.param for m in self.masses] + [s.param for s in self.springs], jnp.greater),
-                             ([d.param for d in self.dampers], jnp.greater_equal)):
+                             ([d.param for d in self.dampers + self.bars], jnp.greater_equal)):
             for n in names:
                 x = jnp.asarray(params[n])
                 ok = ok & jnp.isfinite(x) & lo_ok(x, 0.0)
@@ -397,15 +450,17 @@ class Model:
         for p in self.param_names:
             if p not in params:
                 raise ValueError(f"missing parameter {p!r}; model needs {self.param_names}")
-        for name in [m.param for m in self.masses] + [x for b in self.bodies for x in (b.mass, b.inertia)]:
+        for name in [m.param for m in self.masses] + [x for b in self.bodies for x in (b.mass, b.inertia, b.roll_inertia) if x]:
             checks.positive(name, params[name])
         for s in self.springs:
             checks.positive(s.param, params[s.param])
-        for d in self.dampers + self.inerters:
+        for d in self.dampers + self.inerters + self.bars:
             checks.nonnegative(d.param, params[d.param])
         for p in self.points:
-            checks.finite(p.offset, params[p.offset])
-        if len(self.used_roads) > 1:
+            for x in (p.offset, p.lateral):
+                if x:
+                    checks.finite(x, params[x])
+        if len(self.used_roads) > 1 and not self.indeterminate:
             self._check_determinate(params)
 
     def _check_determinate(self, params: Params) -> None:
@@ -422,8 +477,21 @@ class Model:
                                  f"is stretched {ext.tolist()} m when one road rises 1 m")
 
     def element_row(self, e, params: Params) -> jnp.ndarray:
-        """(n,) row ``T_a - T_b`` of an element: its extension is ``row · x`` (minus the road, if ``b`` is one)."""
+        """(n,) row ``T_a - T_b`` of an element (``T_a1 - T_b1 - T_a2 + T_b2`` of a bar): its extension is
+        ``row · x`` (minus the road, if ``b`` is one)."""
+        if isinstance(e, AntiRollBar):
+            return (self.location_vector(e.a1, params) - self.location_vector(e.b1, params)
+                    - self.location_vector(e.a2, params) + self.location_vector(e.b2, params))
         return self.location_vector(e.a, params) - self.location_vector(e.b, params)
+
+    def _element_terms(self, e, p) -> tuple:
+        """``(terms of the element's row, terms of its end a)``: ``((dof, coefficient), ...)`` each."""
+        if isinstance(e, AntiRollBar):
+            row = (list(self.terms(e.a1, p)) + [(j, -c) for j, c in self.terms(e.b1, p)]
+                   + [(j, -c) for j, c in self.terms(e.a2, p)] + list(self.terms(e.b2, p)))
+            return row, ()
+        ta, tb = self.terms(e.a, p), self.terms(e.b, p)
+        return list(ta) + [(j, -c) for j, c in tb], ta
 
     def _assemble(self, elements, p, n):
         """Σ value · (T_a − T_b)(T_a − T_b)ᵀ and the road columns Σ value · T_a per road."""
@@ -432,14 +500,13 @@ class Model:
         road = jnp.zeros((n, max(len(roads), 1)))
         for e in elements:
             v = p[e.param]
-            ta, tb = self.terms(e.a, p), self.terms(e.b, p)
-            row = list(ta) + [(j, -c) for j, c in tb]
+            row, ta = self._element_terms(e, p)
             for i, ci in row:
                 for j, cj in row:
                     w = v if (isinstance(ci, float) and isinstance(cj, float) and ci * cj == 1.0) else (
                         -v if (isinstance(ci, float) and isinstance(cj, float) and ci * cj == -1.0) else v * ci * cj)
                     Kmat = Kmat.at[i, j].add(w)
-            if e.b in roads:
+            if getattr(e, "b", None) in roads:
                 k = roads.index(e.b)
                 for i, ci in ta:
                     road = road.at[i, k].add(v if isinstance(ci, float) and ci == 1.0 else v * ci)
@@ -467,13 +534,13 @@ class Model:
         for body in self.bodies:
             out[body.mass][0][self.index(body.name), self.index(body.name)] += 1.0
             out[body.inertia][0][self.index(body.name + PITCH), self.index(body.name + PITCH)] += 1.0
-        for which, elements in ((0, self.inerters), (1, self.dampers), (2, self.springs)):
+            if body.roll_inertia:
+                out[body.roll_inertia][0][self.index(body.name + ROLL), self.index(body.name + ROLL)] += 1.0
+        for which, elements in ((0, self.inerters), (1, self.dampers), (2, self.springs + self.bars)):
             for e in elements:
                 row = np.zeros(n)
-                for i, c in self.terms(e.a, {}):
+                for i, c in self._element_terms(e, {})[0]:
                     row[i] += c
-                for i, c in self.terms(e.b, {}):
-                    row[i] -= c
                 out[e.param][which][...] += np.outer(row, row)
         return out
 
@@ -490,11 +557,11 @@ class Model:
         p = {k: jnp.asarray(params[k], dtype=jnp.float64) for k in self.param_names}
         zero = jnp.zeros((), jnp.float64)
         diag = [p[m.param] for m in self.masses] + [zero] * len(self.joints) + [
-            p[x] for b in self.bodies for x in (b.mass, b.inertia)]
+            p[x] for b in self.bodies for x in (b.mass, b.inertia, b.roll_inertia) if x]
         M = jnp.diag(jnp.stack(diag))
         if self.inerters:
             M = M + self._assemble(self.inerters, p, n)[0]
-        K, Kr = self._assemble(self.springs, p, n)
+        K, Kr = self._assemble(self.springs + self.bars, p, n)
         C, Cr = self._assemble(self.dampers, p, n)
         if any(f.node in [q.name for q in self.points] for f in self.forces):
             Bf = jnp.stack([self.location_vector(f.node, p) for f in self.forces], axis=1)
@@ -506,9 +573,9 @@ class Model:
         return Matrices(M, C, K, Kr, Cr, Bf)
 
     def translation(self) -> np.ndarray:
-        """(n,) rigid translation by 1 m: 1 on every heave / point-mass node, 0 on pitch nodes."""
-        return np.array([0.0 if n.endswith(PITCH) and n[: -len(PITCH)] in [b.name for b in self.bodies] else 1.0
-                         for n in self.nodes])
+        """(n,) rigid translation by 1 m: 1 on every heave / point-mass node, 0 on pitch and roll nodes."""
+        angles = {n for b in self.bodies for n in b.dofs[1:]}
+        return np.array([0.0 if n in angles else 1.0 for n in self.nodes])
 
     def road_shapes(self, params: Params, mats: Matrices | None = None) -> jnp.ndarray:
         """(n, r) static displacement ``s_k`` of every node when road ``k`` alone rises 1 m (``K s_k = Kr_k``).
@@ -577,6 +644,32 @@ class Model:
         Dm = jnp.stack(Drows) if Drows else jnp.zeros((0, n_in))
         return StateSpace(A, B, Cm, Dm)
 
+    def road_rows(self, params: Params, outputs: tuple[Output, ...]) -> jnp.ndarray:
+        """(q, r) matrix ``R`` of an :attr:`indeterminate` model: the outputs' dependence on the road
+        displacements ``x_0`` (m, one column per used road), ``y = C x + D u + R x_0``.
+
+        The static stretch of relative displacements (:func:`rel`) and spring and bar forces
+        (:func:`force`) under a road shape that is not a rigid motion (a warp); ``R x_0 = 0`` for every
+        rigid road motion. Accelerations, velocities, damper and inerter forces and :func:`disp` (the
+        deviation from static equilibrium) have none. A determinate model's ``R`` is zero.
+        """
+        r = len(self.used_roads)
+        S = self.road_shapes(params)
+        rows = []
+        for o in outputs:
+            row = jnp.zeros(r)
+            if o.kind in ("rel", "force"):
+                e = self.element(o.a) if o.kind == "force" else None
+                if e is None or isinstance(e, (Spring, AntiRollBar)):
+                    ends = (o.a, o.b) if e is None else (None, None) if isinstance(e, AntiRollBar) else (e.a, e.b)
+                    ext = (self.element_row(e, params) if ends[0] is None else
+                           self.location_vector(ends[0], params) - self.location_vector(ends[1], params)) @ S
+                    if ends[1] in self.used_roads:
+                        ext = ext.at[self.used_roads.index(ends[1])].add(-1.0)
+                    row = ext if e is None else jnp.asarray(params[e.param], jnp.float64) * ext
+            rows.append(row)
+        return jnp.stack(rows) if rows else jnp.zeros((0, r))
+
     def _row(self, location, params, offset, n):
         c = jnp.zeros(2 * n)
         for i, k in self.terms(location, params):
@@ -613,6 +706,8 @@ class Model:
         if isinstance(e, Inerter):
             t = self._row(e.a, params, n, n) - self._row(e.b, params, n, n)
             return v * (t @ A), v * (t @ B)
+        if isinstance(e, AntiRollBar):
+            return v * jnp.concatenate([self.element_row(e, params), jnp.zeros(n)]), zd
         off = n if isinstance(e, Damper) else 0
         c = v * (self._row(e.a, params, off, n) - self._row(e.b, params, off, n))
         d = zd

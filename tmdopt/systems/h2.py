@@ -20,11 +20,9 @@ JAX has no ``solve_continuous_lyapunov``. tmdopt offers two exact methods:
     tests compare it with ``scipy.linalg.solve_continuous_lyapunov`` to 1e-9.
 
 ``method="lyapunov"``
-    Solves ``A P + P Aᵀ + Q = 0`` directly as the n²×n² Kronecker system
-    ``(I ⊗ A + A ⊗ I) vec P = -vec Q`` by pivoted Gaussian elimination (:func:`gauss_solve`); O(n⁶), fine
-    for n <= ~12, also exact and differentiable (the adjoint of the solve is
-    another Lyapunov equation, handled by JAX's linear-solve rule). Kept as
-    the general reference and for Gramians (:func:`solve_lyapunov`).
+    Solves ``A P + P Aᵀ + Q = 0`` as the n²×n² Kronecker system by pivoted Gaussian elimination
+    (:func:`gauss_solve`); O(n⁶), fine for n <= ~12, exact and differentiable. The general reference
+    and for Gramians (:func:`solve_lyapunov`).
 
 ``road_h2_squared(model, params, outputs)`` (fast path)
     For road-excited builder models (no element to ground), e.g. the quarter
@@ -35,13 +33,11 @@ JAX has no ``solve_continuous_lyapunov``. tmdopt offers two exact methods:
     scaling, same stability test, same inf conventions. :func:`tmdopt.h2_metrics`
     uses it; the tests compare it with the generic path and with scipy to 1e-9.
 
-Convention (as python-control / MATLAB ``lyap``): ``A X + X Aᵀ + Q = 0``.
-SciPy's ``solve_continuous_lyapunov(A, Q)`` solves ``A X + X Aᴴ = Q`` — pass
-``-Q`` to it.
+Convention (as python-control / MATLAB ``lyap``): ``A X + X Aᵀ + Q = 0``; SciPy's
+``solve_continuous_lyapunov(A, Q)`` solves ``A X + X Aᴴ = Q`` (pass ``-Q``).
 
-Unstable or marginally stable systems give ``inf`` (never a finite number),
-and so does an output with direct feedthrough (``D ≠ 0``), whose H2 norm is
-infinite.
+Unstable or marginally stable systems give ``inf`` (never a finite number), and so does an output
+with direct feedthrough (``D ≠ 0``), whose H2 norm is infinite.
 """
 
 from __future__ import annotations
@@ -144,40 +140,43 @@ def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1, metho
     since ``E[x xᵀ]``'s cross term is ``∫_0^∞ e^{A(s+τ)} B_f B_rᵀ e^{Aᵀ s} ds``. The variance of
     output i is ``C_i P C_iᵀ``, the same as ``(1/2π) ∫ |H_f(jω) + H_r(jω) e^{-jωτ}|² dω``.
 
-    ``method="doubling"`` (default) solves the two equations (``P_f + P_r`` is one Lyapunov
-    solve, the equation being linear in Q; X a second) by :func:`solve_lyapunov_doubling`: agrees
-    with the Kronecker solve to ~1e-14 at a fraction of its cost. ``method="lyapunov"``: the same
-    equations by one Kronecker elimination (:func:`solve_lyapunov_many`, the reference).
-    ``method="astrom"`` (no matrix equation; ~1e-10 relative, too noisy for tight optimizer
-    tolerances on 10+ states) uses that the cross term
-    ``C_i e^{Aτ} X C_iᵀ`` is the L2 inner product of the impulse responses ``C_i e^{A(t+τ)} b_f``
-    and ``C_i e^{At} b_r``, two systems with the same denominator ``det(sI - A)``: with the
-    numerators ``N_1`` (output row ``C_i e^{Aτ}``, input f) and ``N_r`` (row ``C_i``, input r),
-    polarisation gives ``⟨g_1, g_r⟩ = (‖(N_1 + N_r)/a‖² - ‖(N_1 - N_r)/a‖²)/4``, each an exact
-    Åström integral as in :func:`h2_squared`.
+    ``method="doubling"`` (default) solves the two equations (``P_f + P_r`` as one) by
+    :func:`solve_lyapunov_doubling` (~1e-14 from the Kronecker solve, far cheaper);
+    ``method="lyapunov"`` by one Kronecker elimination (:func:`solve_lyapunov_many`, the reference).
+    ``method="astrom"`` (no matrix equation; ~1e-10 relative, too noisy for tight optimizer tolerances
+    on 10+ states): the cross term ``C_i e^{Aτ} X C_iᵀ`` is the L2 inner product of the impulse responses
+    ``C_i e^{A(t+τ)} b_f`` and ``C_i e^{At} b_r`` (one denominator ``det(sI - A)``), by polarisation
+    ``(‖(N_1 + N_r)/a‖² - ‖(N_1 - N_r)/a‖²)/4`` of exact Åström integrals as in :func:`h2_squared`.
 
     Args:
         ss: state space with at least two inputs (unbatched; vmap for batches).
         tau: the delay, s (>= 0; may be traced).
-        front, rear: the input columns (static ints).
+        front, rear: the input columns (static ints), or equal-length tuples of them: independent unit
+            noises ``w_k`` into ``front[k]`` and, delayed, ``rear[k]`` (e.g. a two-track road's common and
+            difference parts; ``B_f B_rᵀ`` sums over them). ``"astrom"`` takes one noise.
         method: ``"doubling"``, ``"lyapunov"`` or ``"astrom"``.
-        stable: whether ``A`` is stable, where the caller knows it better than a Routh–Hurwitz test of the
-            whole ``A`` (e.g. a vehicle with a stable weighting filter appended: block triangular, its
-            stability that of the vehicle); default: tested here.
+        stable: whether ``A`` is stable, where the caller knows better than a Routh–Hurwitz test of all of
+            ``A`` (a vehicle with stable filters appended: its own); default: tested here.
 
     Returns:
         (q,) variances; ``inf`` for an unstable system or an output fed through (D ≠ 0) by either input.
     """
     A, B, C, D = ss
-    bf, br = B[:, front], B[:, rear]
+    front, rear = ((front,), (rear,)) if isinstance(front, int) else (list(front), list(rear))
+    if len(front) != len(rear) or not front:
+        raise ValueError(f"front and rear must be as many input columns, got {front} and {rear}")
+    Bf, Br = B[:, list(front)], B[:, list(rear)]
+    bf, br = Bf[:, 0], Br[:, 0]
     stable = is_stable(A) if stable is None else stable
     if method in ("lyapunov", "doubling"):
-        Qs = jnp.stack([jnp.outer(bf, bf) + jnp.outer(br, br), jnp.outer(bf, br)])
+        Qs = jnp.stack([Bf @ Bf.T + Br @ Br.T, Bf @ Br.T])
         Psum, X = solve_lyapunov_many(A, Qs) if method == "lyapunov" else solve_lyapunov_doubling(A, Qs)
         E = expm(A * tau) @ X
         val = jnp.einsum("qi,ij,qj->q", C, Psum + E + E.T, C)
         val = jnp.where(stable, jnp.maximum(val, 0.0), jnp.inf)
     elif method == "astrom":
+        if len(front) != 1:
+            raise ValueError("method 'astrom' takes one noise (front and rear single columns)")
         q = C.shape[0]
         w = time_scale(A)
         rows = jnp.concatenate([C, C @ expm(A * tau)])
@@ -189,7 +188,7 @@ def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1, metho
         val = jnp.where(jnp.isfinite(pf) & stable, val, jnp.inf)
     else:
         raise ValueError(f"method must be 'doubling', 'astrom' or 'lyapunov', got {method!r}")
-    return jnp.where((D[:, front] != 0) | (D[:, rear] != 0), jnp.inf, val)
+    return jnp.where(jnp.any(D[:, list(front) + list(rear)] != 0, axis=1), jnp.inf, val)
 
 
 def time_scale(A: jnp.ndarray) -> jnp.ndarray:
