@@ -84,7 +84,7 @@ def coherence_values(coherence, n) -> np.ndarray:
     bad = ~np.isfinite(g) | (g < 0) | (g > 1)
     if bad.any():
         i = int(np.argmax(bad))
-        raise ValueError(f"coherence must be in [0, 1], got {g[i]!r} at n = {n[i]:g} cycles/m")
+        raise ValueError(f"coherence must be in [0, 1], got {float(g[i]):g} at n = {float(n[i]):g} cycles/m")
     return g
 
 

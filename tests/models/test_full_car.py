@@ -1,0 +1,273 @@
+"""Full car: exact H2 on the two-track road against quadrature of h S hᴴ with the full 4×4 cross-spectral
+matrix (coherence and delay in it) of an independent Newton's-law model; the coherent symmetric car against
+the half car; the difference part alone; rigid road motions; position gradients against finite differences;
+the tuned position against scipy; the coherence model against scipy's Bessel function."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import scipy.optimize
+import scipy.special
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tmdopt
+from tmdopt.models.full_car import (FULL_CAR_METRICS, FullCar, FullCarTMD, full_car_metrics, full_car_model,
+                                    full_car_params, full_car_plant)
+from tmdopt.models.half_car import HalfCar, HalfCarTMD, half_car_metrics
+from tmdopt.models.plant import metric_vector
+from tmdopt.roads import coherence
+from reference import wk_polynomials
+
+CORNER_XY = lambda car: [(car.a, car.track_front / 2), (car.a, -car.track_front / 2),  # noqa: E731
+                         (-car.b, car.track_rear / 2), (-car.b, -car.track_rear / 2)]
+
+full_cars = st.builds(
+    FullCar, mb=st.floats(900, 2200), iy=st.floats(1000, 4000), ix=st.floats(250, 900), a=st.floats(0.9, 1.6),
+    b=st.floats(1.0, 1.8), track_front=st.floats(1.3, 1.7), track_rear=st.floats(1.3, 1.7),
+    ks_front=st.floats(1.5e4, 5e4), ks_rear=st.floats(1.5e4, 5e4), cb_front=st.floats(800, 4000),
+    cb_rear=st.floats(800, 4000), mw_front=st.floats(25, 70), mw_rear=st.floats(25, 70),
+    kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
+    arb_front=st.floats(0, 3e4), arb_rear=st.floats(0, 2e4), x_seat=st.floats(-0.5, 0.8), y_seat=st.floats(-0.5, 0.5),
+    coherence_nc=st.floats(0.03, 0.5))
+full_tmds = st.builds(FullCarTMD, m=st.floats(20, 200), k=st.floats(2e3, 4e4), c=st.floats(50, 1500),
+                      s=st.floats(-0.8, 0.8), y=st.floats(-0.6, 0.6))
+
+
+def newton_mck(car, tmd):
+    """M, C, K and the road matrices Kr, Cr (n × 4) of the full car from Newton's law, written here: DOFs
+    [z, θ, φ, wheel FL, FR, RL, RR(, tmd)], a body point at (x, y) moves z + x θ + y φ."""
+    n = 7 + (tmd is not None)
+    M = np.diag([car.mb, car.iy, car.ix, car.mw_front, car.mw_front, car.mw_rear, car.mw_rear] + ([tmd.m] if tmd else []))
+    K, C, Kr, Cr = (np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, 4)), np.zeros((n, 4)))
+
+    def body(x, y):
+        r = np.zeros(n)
+        r[:3] = 1.0, x, y
+        return r
+
+    def unit(i):
+        r = np.zeros(n)
+        r[i] = 1.0
+        return r
+
+    axle = ["front", "front", "rear", "rear"]
+    defl = []
+    for i, ((x, y), ax) in enumerate(zip(CORNER_XY(car), axle)):
+        r = body(x, y) - unit(3 + i)  # suspension deflection
+        defl.append(r)
+        K += getattr(car, f"ks_{ax}") * np.outer(r, r)
+        C += getattr(car, f"cb_{ax}") * np.outer(r, r)
+        w = unit(3 + i)  # tire: wheel against road track i
+        K += getattr(car, f"kt_{ax}") * np.outer(w, w)
+        C += getattr(car, f"ct_{ax}") * np.outer(w, w)
+        Kr[:, i] = getattr(car, f"kt_{ax}") * w
+        Cr[:, i] = getattr(car, f"ct_{ax}") * w
+    for (l, r), k in (((0, 1), car.arb_front), ((2, 3), car.arb_rear)):
+        d = defl[l] - defl[r]
+        K += k * np.outer(d, d)
+    if tmd is not None:
+        d = unit(7) - body(tmd.s, tmd.y)
+        K += tmd.k * np.outer(d, d)
+        C += tmd.c * np.outer(d, d)
+    return M, C, K, Kr, Cr, defl
+
+
+def newton_outputs(car, tmd, X, w):
+    """Outputs (metric order) per road-displacement column from absolute displacement amplitudes X (nf, n, 4)."""
+    M, C, K, Kr, Cr, defl = newton_mck(car, tmd)
+    acc = -(w ** 2)[:, None, None]
+    seat = np.array([1.0, car.x_seat, car.y_seat] + [0.0] * (X.shape[1] - 3))
+    rows = [acc[:, 0] * np.einsum("i,fip->fp", seat, X), acc[:, 0] * X[:, 0], acc[:, 0] * X[:, 1], acc[:, 0] * X[:, 2]]
+    rows += [np.einsum("i,fip->fp", d, X) for d in defl]
+    for i, ax in enumerate(["front", "front", "rear", "rear"]):
+        e = np.zeros(4)
+        e[i] = 1.0
+        rows.append(getattr(car, f"kt_{ax}") * (X[:, 3 + i] - e[None]))
+    if tmd is not None:
+        rows.append(X[:, 7] - np.einsum("i,fip->fp", np.array([1.0, tmd.s, tmd.y] + [0.0] * 5), X))
+    return np.stack(rows, axis=1)  # (nf, q, 4)
+
+
+def quadrature_metrics(car, tmd, road, f=None, mode="two_track"):
+    """RMS by quadrature of h S hᴴ, S the 4×4 cross-spectral matrix of the tracks [FL, FR, RL, RR]: each
+    track the ISO PSD, left/right coherence γ(n) = 1/(1 + (n/n_c)²), the rear ones delayed by (a + b)/V."""
+    f = np.geomspace(1e-4, 1e6, 60001) if f is None else f
+    w = 2 * np.pi * f
+    M, C, K, Kr, Cr, _ = newton_mck(car, tmd)
+    Z = K[None] - (w ** 2)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
+    X = np.linalg.solve(Z, (Kr[None] + 1j * w[:, None, None] * Cr[None]))
+    h = newton_outputs(car, tmd, X, w)
+    V = road.speed
+    G = road.gd0 * (f / V / road.n0) ** -2 / V  # temporal displacement PSD of one track, m²/Hz
+    g = 1.0 / (1.0 + (f / V / car.coherence_nc) ** 2) if mode == "two_track" else np.ones_like(f)
+    e = np.exp(1j * w * car.delay(V))  # E[X_front X_rear*] = S e^{+jωτ}
+    one = np.ones_like(f)
+    S = np.stack([np.stack([one, g, e, g * e], -1), np.stack([g, one, g * e, e], -1),
+                  np.stack([np.conj(e), g * np.conj(e), one, g], -1), np.stack([g * np.conj(e), np.conj(e), g, one], -1)], -2)
+    S = S * G[:, None, None]
+    var = np.real(np.einsum("fqi,fij,fqj->fq", h, S, np.conj(h)))
+    b, a = wk_polynomials()
+    wk2 = np.abs(np.polyval(b, 1j * w) / np.polyval(a, 1j * w)) ** 2
+    rms = np.sqrt(np.trapezoid(var * f[:, None], np.log(f), axis=0))
+    aw = math.sqrt(np.trapezoid(var[:, 0] * wk2 * f, np.log(f)))
+    return rms, aw
+
+
+@settings(max_examples=12)
+@given(full_cars, full_tmds, st.floats(8.0, 35.0))
+def test_exact_h2_matches_quadrature_of_the_four_track_cross_spectrum(car, tmd, speed):
+    """Every metric and the Wk-weighted seat a_w, exact (filters, warp term, delay) against an independent
+    Newton's-law model integrated with the full 4×4 cross-spectral matrix, to the quadrature's accuracy."""
+    road = tmdopt.ISO8608("C", speed)
+    got = full_car_metrics(car, road, tmd, wk=True)
+    want, aw = quadrature_metrics(car, tmd, road)
+    names = FULL_CAR_METRICS[:13]
+    np.testing.assert_allclose([got[k] for k in names], want, rtol=2e-5)
+    np.testing.assert_allclose(got["wk_acc"], aw, rtol=2e-5)
+
+
+@pytest.mark.slow
+def test_band_limited_route_matches_the_cross_spectrum_at_another_waviness():
+    """The quadrature route of a waviness ≠ 2 (2×2 track cross-spectrum inside tmdopt) against the 4×4 one."""
+    car, tmd = FullCar(), FullCarTMD(100.0, 8000.0, 400.0, 0.5, 0.3)
+    road = tmdopt.ISO8608("C", 20.0)._replace(waviness=2.0 + 1e-9)
+    band = (0.2, 60.0)
+    got = full_car_metrics(car, road, tmd, band=band)
+    f = np.geomspace(*band, 200001)
+    want, _ = quadrature_metrics(car, tmd, road, f=f)
+    np.testing.assert_allclose([got[k] for k in FULL_CAR_METRICS[:13]], want, rtol=1e-5)
+
+
+@settings(max_examples=8)
+@given(full_cars, st.floats(20, 150), st.floats(3e3, 3e4), st.floats(100, 1200), st.floats(-0.8, 0.8), st.floats(8.0, 35.0))
+def test_coherent_symmetric_car_is_the_half_car_with_axles_doubled(car, m, k, c, s, speed):
+    """γ = 1, a symmetric car (seat and TMD on the centre line): no roll, and heave, pitch, seat, SWS and
+    stroke equal the half car's with every axle quantity doubled (its DTL is the sum of the two corners)."""
+    car = car._replace(y_seat=0.0)
+    road = tmdopt.ISO8608("C", speed)
+    fc = full_car_metrics(car, road, FullCarTMD(m, k, c, s, 0.0), mode="coherent", wk=True)
+    hc = half_car_metrics(HalfCar(mb=car.mb, iy=car.iy, a=car.a, b=car.b, ks_front=2 * car.ks_front,
+                                  ks_rear=2 * car.ks_rear, cb_front=2 * car.cb_front, cb_rear=2 * car.cb_rear,
+                                  mw_front=2 * car.mw_front, mw_rear=2 * car.mw_rear, kt_front=2 * car.kt_front,
+                                  kt_rear=2 * car.kt_rear, ct_front=2 * car.ct_front, ct_rear=2 * car.ct_rear,
+                                  x_seat=car.x_seat), road, HalfCarTMD(m, k, c, s), wk=True)
+    pairs = [("seat_acc", "seat_acc", 1), ("acc", "acc", 1), ("pitch_acc", "pitch_acc", 1), ("stroke", "stroke", 1),
+             ("wk_acc", "wk_acc", 1)]
+    pairs += [(f"sws_{ax}_{side}", f"sws_{ax}", 1) for ax in ("front", "rear") for side in ("left", "right")]
+    pairs += [(f"dtl_{ax}_{side}", f"dtl_{ax}", 0.5) for ax in ("front", "rear") for side in ("left", "right")]
+    np.testing.assert_allclose([fc[a] for a, _, _ in pairs], [hc[b] * x for _, b, x in pairs], rtol=1e-8)
+    assert fc["roll_acc"] < 1e-6 * fc["pitch_acc"]
+
+
+@settings(max_examples=8)
+@given(full_cars, st.floats(8.0, 35.0))
+def test_difference_part_alone_moves_no_heave_or_pitch_on_a_symmetric_car(car, speed):
+    car = car._replace(y_seat=0.0)
+    d = full_car_metrics(car, tmdopt.ISO8608("C", speed), FullCarTMD(100.0, 8000.0, 400.0, 0.3, 0.0), mode="difference")
+    for k in ("seat_acc", "acc", "pitch_acc", "stroke"):
+        assert d[k] < 1e-7 * d["roll_acc"], k
+    assert d["roll_acc"] > 0 and d["sws_front_left"] > 0 and d["dtl_rear_right"] > 0
+
+
+@given(full_cars, st.floats(-0.1, 0.1), st.floats(-0.05, 0.05), st.floats(-0.05, 0.05))
+def test_rigid_road_motions_stretch_nothing_and_a_warp_does(car, z, pitch, roll):
+    """A road plane (heave z, pitch, roll) rising under the car: the static shape follows it rigidly, every
+    deflection and tire load of the static solution is zero, the road rows vanish on it; a warp deflects."""
+    model, plant = full_car_model(1), full_car_plant(1)
+    params = full_car_params(car, FullCarTMD(100.0, 8000.0, 400.0, 0.2, 0.1))
+    x0 = np.array([z + x * pitch + y * roll for x, y in CORNER_XY(car)])
+    R = np.asarray(model.road_rows(params, plant.outputs))
+    scale = np.abs(R).max()
+    assert np.abs(R @ x0).max() <= 1e-10 * scale * max(np.abs(x0).max(), 1e-3)
+    M, C, K, Kr, Cr, defl = newton_mck(car, FullCarTMD(100.0, 8000.0, 400.0, 0.2, 0.1))
+    X = np.linalg.solve(K, Kr @ x0)  # the independent model's static solution
+    assert max(abs(d @ X) for d in defl) <= 1e-9 * max(np.abs(x0).max(), 1e-6)
+    warp = np.array([1.0, -1.0, -1.0, 1.0]) * 0.01
+    Xw = np.linalg.solve(K, Kr @ warp)
+    assert max(abs(d @ Xw) for d in defl) > 1e-5
+    # the builder's road rows give the independent model's static deflections under the warp
+    sws = R[4:8] @ warp
+    np.testing.assert_allclose(sws, [d @ Xw for d in defl], rtol=1e-9, atol=1e-13)
+
+
+@pytest.mark.slow
+def test_position_gradient_equals_finite_differences():
+    car, road = FullCar(), tmdopt.ISO8608("C", 20.0)
+    plant = full_car_plant(1)
+    base = full_car_params(car, FullCarTMD(120.0, 9000.0, 500.0, 0.4, 0.2))
+
+    def seat(sy):
+        p = dict(base, s_tmd=sy[0], y_tmd=sy[1])
+        return metric_vector(plant, p, "random", road, wk_acc=True)[jnp.asarray([0, 3, 13])]
+
+    x = jnp.asarray([0.4, 0.2])
+    J = np.asarray(jax.jit(jax.jacfwd(seat))(x))
+    f = jax.jit(seat)
+    h = 1e-5
+    fd = np.stack([(np.asarray(f(x + h * e)) - np.asarray(f(x - h * e))) / (2 * h) for e in np.eye(2)], axis=1)
+    np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-9)
+    assert np.abs(J).min() > 0  # both coordinates move the seat, the roll and a_w
+
+
+@pytest.mark.slow
+def test_tuned_position_agrees_with_scipy_on_the_exact_objective():
+    """The gradient tuning of (s, y) alone (k, c fixed, no constraints) against scipy's L-BFGS-B with finite
+    differences on the same exact objective; both in the body's footprint."""
+    car, road = FullCar(), tmdopt.ISO8608("C", 20.0)
+    r = tmdopt.optimize(0.1, car, road, tune=("s_tmd", "y_tmd"), constraints=(), starts=4)
+    tmd = r.design.tmd
+
+    def obj(sy):
+        return full_car_metrics(car, road, tmd._replace(s=float(sy[0]), y=float(sy[1])))["seat_acc"]
+
+    (xl, xh), (yl, yh) = tmdopt.models.full_car.footprint(car)
+    best = min((scipy.optimize.minimize(obj, x0, method="L-BFGS-B", bounds=[(xl, xh), (yl, yh)]) for x0 in
+                ([0.0, 0.0], [0.8, 0.4], [-1.0, -0.5])), key=lambda o: o.fun)
+    assert r.design.metrics["seat_acc"] <= best.fun * (1 + 1e-7)
+    np.testing.assert_allclose([tmd.s, tmd.y], best.x, atol=2e-3)
+
+
+def test_isotropic_coherence_and_the_fit():
+    x = np.geomspace(1e-3, 40.0, 60)
+    np.testing.assert_allclose(coherence.isotropic_coherence(x / (2 * np.pi * 1.5), 1.5), x * scipy.special.k1(x),
+                               rtol=1e-10)
+    n = np.geomspace(0.011, 2.83, 300)
+    for nc in (0.02, 0.1, 0.7):
+        assert coherence.fit_nc(n, coherence.rational_coherence(n, nc)) == pytest.approx(nc, rel=1e-6)
+    # the default: the isotropic road's best rational fit, inversely proportional to the track width
+    assert coherence.default_nc(2.0) == pytest.approx(coherence.default_nc(1.0) / 2)
+    iso = coherence.isotropic_coherence(n, 1.55)
+    err = np.abs(coherence.rational_coherence(n, coherence.default_nc(1.55)) - iso).max()
+    assert err < 0.05
+    assert FullCar().coherence_nc == pytest.approx(coherence.default_nc(1.55))
+
+
+@pytest.mark.parametrize("bad, match", [
+    (lambda n: 1.5 * np.ones_like(n), r"coherence must be in \[0, 1\], got 1.5"),
+    (lambda n: np.ones(3), "one value per frequency"),
+    ("0.5", "coherence must be a function of n"),
+])
+def test_bad_coherence_is_refused(bad, match):
+    with pytest.raises(ValueError, match=match):
+        coherence.coherence_values(bad, np.geomspace(0.02, 2.0, 50))
+    if callable(bad):
+        with pytest.raises(ValueError, match=match):
+            coherence.fit_nc(np.geomspace(0.02, 2.0, 50), bad)
+
+
+@pytest.mark.parametrize("change, match", [
+    (dict(ix=-1.0), "FullCar.ix"), (dict(track_rear=0.0), "FullCar.track_rear"), (dict(arb_front=-5.0), "FullCar.arb_front"),
+    (dict(coherence_nc=0.0), "FullCar.coherence_nc"), (dict(y_seat=2.0), "seat at .* outside the body's footprint"),
+])
+def test_bad_full_car_is_refused(change, match):
+    with pytest.raises(ValueError, match=match):
+        full_car_metrics(FullCar()._replace(**change), tmdopt.ISO8608("C", 20.0))
+
+
+def test_tmd_outside_the_footprint_is_refused():
+    with pytest.raises(ValueError, match=r"tmd at \(x, y\) = \(2, 0\) m is outside the body's footprint"):
+        full_car_metrics(FullCar(), tmdopt.ISO8608("C", 20.0), FullCarTMD(100.0, 8000.0, 400.0, 2.0, 0.0))
