@@ -16,6 +16,7 @@ Quick start::
 from tmdopt import config  # noqa: F401  (must come first: enables float64)
 from tmdopt.models.quarter_car import QuarterCar, SDOF, TMD
 from tmdopt.models.half_car import half_car_metrics, HalfCar, HalfCarTMD
+from tmdopt.models.full_car import full_car_metrics, FullCar, FullCarTMD
 from tmdopt.models.presets import Seat, seat_metrics
 from tmdopt.files.vehicles import load_vehicle, Vehicle, vehicle_names
 from tmdopt.roads.psd import ISO8608, iso_class, RoadPSD, Sine
@@ -42,7 +43,7 @@ from tmdopt.models.simulate import simulate, Simulation
 from tmdopt.systems.simulate import simulate_ss
 from tmdopt.models.nonlinear import NonlinearSpring, SemiActiveSkyhook, simulate_nonlinear, simulate_semi_active
 from tmdopt.systems.builder import (
-    acc, Damper, disp, Force, force, Inerter, Mass, Model, Point, rel, RigidBody, Spring, StateSpace, vel,
+    acc, AntiRollBar, Damper, disp, Force, force, Inerter, Mass, Model, Point, rel, RigidBody, Spring, StateSpace, vel,
 )
 from tmdopt.systems.h2 import h2_squared
 from tmdopt.core.compile_cache import enable_compile_cache
@@ -53,9 +54,9 @@ __version__ = "0.1.0"
 _enable_from_env()  # TMDOPT_CACHE=1: the persistent compilation cache for library use too (see tmdopt.core.compile_cache)
 
 __all__ = [
-    'acc', 'Baseline', 'baselines', 'comfort_label', 'Constraint', 'Damper', 'den_hartog', 'disp',
+    'acc', 'AntiRollBar', 'Baseline', 'baselines', 'comfort_label', 'Constraint', 'Damper', 'den_hartog', 'disp',
     'enable_compile_cache', 'epsilon_front', 'fit_iso8608', 'Force', 'force', 'freq_response', 'h2_metrics',
-    'h2_squared', 'half_car_metrics', 'HalfCar', 'HalfCarTMD',
+    'full_car_metrics', 'FullCar', 'FullCarTMD', 'h2_squared', 'half_car_metrics', 'HalfCar', 'HalfCarTMD',
     'harmonic_optimize', 'history_psd', 'improvement', 'Inerter', 'ISO8608', 'iso_class', 'load_profile',
     'load_vehicle', 'lq_limit', 'Mass', 'measured_profile', 'Metrics', 'metrics_of', 'Model', 'NonlinearSpring',
     'optimize', 'OptimizeResult', 'output_psd', 'paper_tmd', 'Point',

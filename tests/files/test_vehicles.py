@@ -281,7 +281,7 @@ def test_the_docs_reference_every_vehicle_file_key_and_their_example_loads(tmp_p
     for section, keys in SCHEMA_KEYS.items():
         for k in keys:
             if section == "":
-                if k in ("car", "half_car", "tmd", "road", "study"):
+                if k in ("car", "half_car", "full_car", "tmd", "road", "study"):
                     continue
                 assert f"`{k}`" in table, k
             else:
@@ -292,3 +292,27 @@ def test_the_docs_reference_every_vehicle_file_key_and_their_example_loads(tmp_p
     f.write_text(toml)
     v = tmdopt.load_vehicle(str(f))
     assert v.half_car == tmdopt.HalfCar.example() and v.tmd["mu"] == 0.1
+
+
+def test_a_full_car_section_loads_checks_and_ships(tmp_path):
+    """[full_car]: the shipped sedan loads as a FullCar (its quarter car the front-left corner's); optional keys
+    default as FullCar's; a bad value or a seat off the body names the file and the key."""
+    v = tmdopt.load_vehicle("sedan")
+    fc = v.full_car
+    assert isinstance(fc, tmdopt.models.full_car.FullCar) and fc.ix == 520.0 and fc.arb_front == 15000.0
+    assert v.car.mb == pytest.approx(fc.mb * fc.b / (fc.a + fc.b) / 2) and v.car.ks == fc.ks_front
+    from tmdopt.files.vehicles import vehicle_car
+    assert vehicle_car(v, tmdopt.models.full_car.FullCar) is fc
+    base = "\n".join(f"{k} = {float(getattr(fc, k))!r}" for k in ("mb", "iy", "ix", "a", "b", "track_front", "track_rear",
+                                                                  "ks_front", "ks_rear", "cb_front", "cb_rear", "mw_front",
+                                                                  "mw_rear", "kt_front", "kt_rear"))
+    f = tmp_path / "fc.toml"
+    f.write_text("[full_car]\n" + base + "\n")
+    got = tmdopt.load_vehicle(str(f)).full_car
+    assert got.arb_rear == tmdopt.models.full_car.FullCar().arb_rear and got.y_seat == tmdopt.models.full_car.FullCar().y_seat
+    f.write_text("[full_car]\n" + base.replace("ix = 520.0", "ix = -1.0") + "\n")
+    with pytest.raises(ValueError, match=r"fc.toml:4: full_car.ix: must be finite and > 0, got -1.0"):
+        tmdopt.load_vehicle(str(f))
+    f.write_text("[full_car]\n" + base + "\ny_seat = 3.0\n")
+    with pytest.raises(ValueError, match=r"fc.toml.*full_car.*seat at .* outside the body's footprint"):
+        tmdopt.load_vehicle(str(f))

@@ -30,6 +30,11 @@ A vehicle file holds one study::
     # ct_front, ct_rear (optional, 0), x_seat (optional, m from the CG, + forward)); a file with only
     # [half_car] gets its front axle's quarter car as [car]
 
+    [full_car]                      # optional: a full car for --model full_car (tmdopt.FullCar's fields:
+    # mb, iy, ix, a, b, track_front, track_rear, ks_front, ks_rear, cb_front, cb_rear, mw_front, mw_rear,
+    # kt_front, kt_rear; optional: ct_front, ct_rear, arb_front, arb_rear (0), x_seat, y_seat (m, + forward,
+    # + left), coherence_nc (cycles/m)); a file with only [full_car] gets its front-left corner's quarter car
+
     [study]                         # optional: the tuning study (python -m tmdopt.optimize's options)
     tune = ["k_tmd", "c_tmd"]       # or "k_tmd,c_tmd"
     objective = "acc"               # or {acc = 1.0, sws = 0.5}
@@ -45,7 +50,8 @@ Every key is checked: an unknown or missing key, a wrong type or a non-physical 
 
 Named vehicles ship with the package (:func:`vehicle_names`): ``paper_car`` (the paper's Table 1),
 ``golden_car`` (ASTM E1926's Golden Car, whose ratios are per unit sprung mass, scaled to
-m_s = 250 kg) and ``heavy_truck`` (an illustrative truck axle end with tire damping).
+m_s = 250 kg), ``heavy_truck`` (an illustrative truck axle end with tire damping) and ``sedan`` (an
+illustrative full car, ``--model full_car``).
 :func:`load_vehicle` takes a name or a path and a list of ``"section.key=value"`` overrides
 (the CLIs' ``--set``).
 """
@@ -60,6 +66,7 @@ import tomllib
 from importlib import resources
 from typing import Mapping, NamedTuple
 
+from tmdopt.models.full_car import FullCar
 from tmdopt.models.half_car import HalfCar
 from tmdopt.tuning.starts import MAX_STARTS
 from tmdopt.models.quarter_car import QuarterCar
@@ -71,12 +78,13 @@ __all__ = ["car_text", "vehicle_car", "SCHEMA_KEYS", "Vehicle", "apply_overrides
            "vehicle_names", "vehicle_text"]
 
 SCHEMA_KEYS = {
-    "": ("name", "description", "car", "half_car", "tmd", "road", "study"),
+    "": ("name", "description", "car", "half_car", "full_car", "tmd", "road", "study"),
     "car": ("mb", "mw", "ks", "cb", "kt", "ct"),
     "tmd": ("mu", "m", "k", "c"),
     "road": ("class", "gd0", "waviness", "speed"),
     "study": ("tune", "objective", "constraints", "bounds", "starts", "seed", "baselines"),
     "half_car": tuple(HalfCar._fields),
+    "full_car": tuple(FullCar._fields),
 }
 """The keys a vehicle file may hold, per section (``""``: the top level)."""
 
@@ -99,6 +107,8 @@ class Vehicle(NamedTuple):
         overrides: the ``"section.key=value"`` overrides applied, in order.
         half_car: the ``[half_car]`` section as a :class:`~tmdopt.models.half_car.HalfCar` (``--model half_car``),
             or None. A file with only ``[half_car]`` gets, as ``car``, the quarter car of its front axle.
+        full_car: the ``[full_car]`` section as a :class:`~tmdopt.models.full_car.FullCar` (``--model full_car``),
+            or None. A file with only ``[full_car]`` gets, as ``car``, the quarter car of its front-left corner.
     """
 
     name: str
@@ -110,6 +120,7 @@ class Vehicle(NamedTuple):
     description: str = ""
     overrides: tuple = ()
     half_car: HalfCar | None = None
+    full_car: FullCar | None = None
 
 
 def vehicle_names() -> tuple:
@@ -204,32 +215,52 @@ class _Checker:
                 self.fail(section, None, f"missing key {section + '.' if section else ''}{k}")
 
 
-_REQUIRED_HALF_CAR = tuple(k for k in HalfCar._fields if k not in ("ct_front", "ct_rear", "x_seat"))
+_OPTIONAL = ("ct_front", "ct_rear", "arb_front", "arb_rear", "x_seat", "y_seat", "coherence_nc")
+_SIGNED = {"x_seat": "m from the CG, + forward", "y_seat": "m from the CG, + left"}
+
+
+def _section_car(ck: _Checker, d, section: str, car_type: type):
+    """The ``[section]`` of a multi-axle family as its ``car_type`` (optional keys :data:`_OPTIONAL`; signed
+    positions; dampers and anti-roll bars >= 0; everything else > 0), or None without the section."""
+    if section not in d:
+        return None
+    ck.keys(section, d[section], tuple(k for k in car_type._fields if k not in _OPTIONAL))
+    vals = {}
+    for k, v in d[section].items():
+        if k in _SIGNED:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+                ck.fail(section, k, f"must be a finite number ({_SIGNED[k]}), got {v!r}")
+            vals[k] = float(v)
+        else:
+            vals[k] = ck.number(section, k, v, positive=not k.startswith(("ct_", "arb_")))
+    car = car_type(**vals)
+    try:
+        car.check()  # what the fields cannot say alone (e.g. a seat outside the body's footprint)
+    except ValueError as e:
+        ck.fail(section, None, str(e))
+    return car
 
 
 def _half_car(ck: _Checker, d) -> HalfCar | None:
-    if "half_car" not in d:
-        return None
-    ck.keys("half_car", d["half_car"], _REQUIRED_HALF_CAR)
-    vals = {}
-    for k, v in d["half_car"].items():
-        if k == "x_seat":  # a signed position, m
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-                ck.fail("half_car", k, f"must be a finite number (m from the CG, + forward), got {v!r}")
-            vals[k] = float(v)
-        else:
-            vals[k] = ck.number("half_car", k, v, positive=not k.startswith("ct_"))
-    return HalfCar(**vals)
+    return _section_car(ck, d, "half_car", HalfCar)
 
 
-def _front_axle(h: HalfCar) -> QuarterCar:
-    """The quarter car of the half car's front axle (sprung mass mb·b/(a + b))."""
-    return QuarterCar(h.mb * h.b / (h.a + h.b), h.mw_front, h.ks_front, h.cb_front, h.kt_front, h.ct_front)
+def _full_car(ck: _Checker, d) -> FullCar | None:
+    return _section_car(ck, d, "full_car", FullCar)
+
+
+def _front_axle(h) -> QuarterCar:
+    """The quarter car of a half car's front axle (sprung mass mb·b/(a + b)), or of a full car's front-left
+    corner (half of it)."""
+    share = h.mb * h.b / (h.a + h.b) / (2 if isinstance(h, FullCar) else 1)
+    return QuarterCar(share, h.mw_front, h.ks_front, h.cb_front, h.kt_front, h.ct_front)
 
 
 def _car(ck: _Checker, d) -> QuarterCar:
     if "car" not in d and "half_car" in d:
         return _front_axle(_half_car(ck, d))
+    if "car" not in d and "full_car" in d:
+        return _front_axle(_full_car(ck, d))
     if "car" not in d:
         ck.fail("", None, "missing section [car] (mb, mw, ks, cb, kt, optional ct)")
     ck.keys("car", d["car"], _REQUIRED_CAR)
@@ -346,7 +377,7 @@ def parse_vehicle(data: Mapping, source: str = "<vehicle>", text: str = "", over
     stem = os.path.splitext(os.path.basename(source.split(":", 1)[-1]))[0]
     return Vehicle(name=data.get("name", stem), car=car, tmd=_tmd(ck, data, car), road=_road(ck, data),
                    study=_study(ck, data), source=source, description=data.get("description", ""),
-                   overrides=tuple(overrides), half_car=_half_car(ck, data))
+                   overrides=tuple(overrides), half_car=_half_car(ck, data), full_car=_full_car(ck, data))
 
 
 def _parse_text(text: str, source: str, fmt: str) -> dict:
@@ -439,6 +470,7 @@ def vehicle_json(vehicle: Vehicle) -> dict:
         "name": vehicle.name, "source": vehicle.source, "description": vehicle.description,
         "overrides": list(vehicle.overrides), "car": {k: float(v) for k, v in vehicle.car._asdict().items()},
         "half_car": None if vehicle.half_car is None else {k: float(v) for k, v in vehicle.half_car._asdict().items()},
+        "full_car": None if vehicle.full_car is None else {k: float(v) for k, v in vehicle.full_car._asdict().items()},
         "tmd": dict(vehicle.tmd), "road": dict(vehicle.road),
         "study": {k: (list(v) if isinstance(v, tuple) else ({n: list(b) for n, b in v.items()} if k == "bounds" else v))
                   for k, v in vehicle.study.items()},
@@ -450,8 +482,12 @@ def car_text(car) -> str:
     def unit(k):
         if k.startswith("m"):
             return "kg"
-        if k == "iy":
+        if k in ("iy", "ix"):
             return "kg*m^2"
+        if k == "coherence_nc":
+            return "1/m"
+        if k.startswith("arb_"):
+            return "N/m"
         if k.startswith("k"):
             return "N/m"
         if k.startswith("c"):
@@ -461,10 +497,10 @@ def car_text(car) -> str:
 
 
 def vehicle_car(vehicle: Vehicle, car_type: type):
-    """The vehicle's car of type ``car_type`` (its ``[car]`` or ``[half_car]`` section), or None."""
+    """The vehicle's car of type ``car_type`` (its ``[car]``, ``[half_car]`` or ``[full_car]`` section), or None."""
     if not isinstance(vehicle, Vehicle):
         raise ValueError(f"vehicle must be a Vehicle (load_vehicle / parse_vehicle), got {type(vehicle).__name__}")
-    for c in (vehicle.car, vehicle.half_car):
+    for c in (vehicle.car, vehicle.half_car, vehicle.full_car):
         if isinstance(c, car_type):
             return c
     return None

@@ -152,7 +152,8 @@ def check_on_body(car: FullCar, what: str, x, y) -> None:
     if xv is None or yv is None or np.ndim(xv) or np.ndim(yv):
         return
     (xl, xh), (yl, yh) = footprint(car)
-    if not (xl <= float(xv) <= xh and yl <= float(yv) <= yh):
+    tol = 1e-9 * max(abs(xl), abs(xh), abs(yl), abs(yh))  # a tuned position on its bound, to roundoff
+    if not (xl - tol <= float(xv) <= xh + tol and yl - tol <= float(yv) <= yh + tol):
         raise ValueError(f"{what} at (x, y) = ({float(xv):g}, {float(yv):g}) m is outside the body's footprint "
                          f"x in [{xl:g}, {xh:g}], y in [{yl:g}, {yh:g}] m")
 
