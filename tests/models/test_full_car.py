@@ -271,3 +271,65 @@ def test_bad_full_car_is_refused(change, match):
 def test_tmd_outside_the_footprint_is_refused():
     with pytest.raises(ValueError, match=r"tmd at \(x, y\) = \(2, 0\) m is outside the body's footprint"):
         full_car_metrics(FullCar(), tmdopt.ISO8608("C", 20.0), FullCarTMD(100.0, 8000.0, 400.0, 2.0, 0.0))
+
+
+def test_two_track_profiles_have_the_target_coherence():
+    """Welch coherency Re(S_LR)/sqrt(S_LL S_RR) (scipy) of synthesized tracks, averaged over realizations,
+    follows the target γ(n), for the exact model's n_c and for a user's function; each track keeps the ISO PSD."""
+    import scipy.signal as sig
+    road = tmdopt.ISO8608("C", 20.0)
+    targets = (0.12, lambda n: np.exp(-n / 0.3))
+    for target in targets:
+        p = coherence.two_track_profile(jax.random.PRNGKey(7), road, target, length=2000.0, dt=0.005, num=24)
+        x = np.asarray(p.x0)
+        assert x.shape[:2] == (24, 2)
+        fs = 1 / p.dt
+        f, Sll = sig.welch(x[:, 0], fs, nperseg=1024, axis=-1)
+        _, Srr = sig.welch(x[:, 1], fs, nperseg=1024, axis=-1)
+        _, Slr = sig.csd(x[:, 0], x[:, 1], fs, nperseg=1024, axis=-1)
+        n = f / road.speed
+        sel = (n > 0.03) & (n < 1.5)
+        got = np.real(Slr.mean(0))[sel] / np.sqrt(Sll.mean(0)[sel] * Srr.mean(0)[sel])
+        want = coherence.rational_coherence(n[sel], target) if not callable(target) else target(n[sel])
+        assert np.abs(got - want).mean() < 0.02 and np.abs(got - want).max() < 0.12
+        iso = np.asarray(road.spatial_psd(n[sel])) / road.speed  # the temporal PSD of one track
+        np.testing.assert_allclose(np.median(Sll.mean(0)[sel] / iso), 1.0, rtol=0.05)
+
+
+def test_time_domain_on_two_tracks_matches_scipy_with_the_warp():
+    """The full car on a two-track profile against scipy's dlsim of the independent Newton's-law model in
+    absolute coordinates (road displacements as states, so the static warp is in it), RMS per output."""
+    import scipy.signal as sig
+    car, tmd = FullCar(), FullCarTMD(100.0, 8000.0, 400.0, 0.5, 0.3)
+    speed, dt = 20.0, 2e-3  # τ = 2.6 / 20 = 0.13 s = 65 samples
+    p = coherence.two_track_profile(jax.random.PRNGKey(3), tmdopt.ISO8608("C", speed), car.coherence_nc,
+                                    length=300.0, dt=dt)
+    got = full_car_metrics(car, p, tmd, speed=speed)
+    x0 = np.asarray(p.x0)
+    m = 65
+    rear = [np.concatenate([np.full(m, t[0]), t[:-m]]) for t in x0]
+    tracks = np.stack([x0[0], x0[1], rear[0], rear[1]], axis=1)  # (N, 4)
+    u = np.diff(tracks, axis=0, append=tracks[-1:] + (tracks[-1:] - tracks[-2:-1])) / dt
+    M, C, K, Kr, Cr, defl = newton_mck(car, tmd)
+    n = M.shape[0]
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n), np.zeros((n, 4))], [-Mi @ K, -Mi @ C, Mi @ Kr],
+                  [np.zeros((4, 2 * n + 4))]])
+    B = np.concatenate([np.zeros((n, 4)), Mi @ Cr, np.eye(4)])
+    seat = np.array([1.0, car.x_seat, car.y_seat] + [0.0] * (n - 3))
+    acc_rows = np.concatenate([-Mi @ K, -Mi @ C, Mi @ Kr], axis=1)
+    Crow = [seat @ acc_rows, acc_rows[0], acc_rows[1], acc_rows[2]]
+    Drow = [seat @ Mi @ Cr, (Mi @ Cr)[0], (Mi @ Cr)[1], (Mi @ Cr)[2]]
+    for d in defl:
+        Crow.append(np.concatenate([d, np.zeros(n + 4)]))
+        Drow.append(np.zeros(4))
+    for i, ax in enumerate(["front", "front", "rear", "rear"]):
+        r = np.zeros(2 * n + 4)
+        r[3 + i], r[2 * n + i] = 1.0, -1.0
+        Crow.append(getattr(car, f"kt_{ax}") * r)
+        Drow.append(np.zeros(4))
+    Cm, Dm = np.stack(Crow), np.stack(Drow)
+    x_init = np.concatenate([np.linalg.solve(K, Kr @ tracks[0]), np.zeros(n), tracks[0]])  # at rest on the road
+    _, y, _ = sig.dlsim(sig.cont2discrete((A, B, Cm, Dm), dt, method="zoh"), u, x0=x_init)
+    want = np.sqrt(np.mean(y ** 2, axis=0))
+    np.testing.assert_allclose([got[k] for k in FULL_CAR_METRICS[:12]], want, rtol=1e-7)

@@ -361,7 +361,8 @@ def _vector(plant, params, excitation, road, band, wk_acc):
     return metric_vector(plant, params, excitation, road, band=band, wk_acc=wk_acc, speed=road.speed if excitation != "sine" else None)
 
 
-def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: bool = False, mode: str = "two_track") -> dict:
+def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: bool = False, mode: str = "two_track",
+                     t_start: float = 0.0) -> dict:
     """RMS metrics of the full car (+ TMDs) on a two-track ``road``, the rear tracks delayed by ``(a + b)/V``.
 
     Args:
@@ -369,7 +370,10 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
             :class:`FullCarTMD` or up to two.
         road: a RoadPSD of each track (waviness 2: exact H2 through the shaping filters and the delay; other
             waviness: band-limited quadrature with the 2×2 cross-spectrum of the tracks) or a Sine (the same on
-            both tracks, steady state; needs ``speed``).
+            both tracks, steady state; needs ``speed``) or a :class:`~tmdopt.roads.profiles.Profile` (time domain,
+            ``x0`` (N,) for both tracks or (2, N) left and right, e.g. from
+            :func:`tmdopt.roads.coherence.two_track_profile`; the static warp term included; needs ``speed``;
+            RMS over ``t >= t_start``; the stroke is not simulated there: NaN).
         band: (lo, hi) Hz for a RoadPSD of waviness ≠ 2 (default ISO 8608's band at the road's speed).
         wk: also compute ``wk_acc``, the ISO 2631-1 Wk-weighted seat acceleration.
         mode: the road model, one of :data:`TRACK_MODES` (``"coherent"``: both tracks equal).
@@ -387,12 +391,24 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
     if mode not in TRACK_MODES:
         raise ValueError(f"mode must be one of {', '.join(TRACK_MODES)}, got {mode!r}")
     excitation = excitation_of(road)
-    if excitation == "profile":
-        raise ValueError("full_car_metrics: a sampled profile is not yet available for the full car; use a RoadPSD or Sine")
-    road.check()
+    if excitation != "profile":
+        road.check()
     check_speed(road, speed)
     plant = full_car_plant(n, mode)
-    if excitation == "sine":
+    if excitation == "profile":
+        if speed is None:
+            raise ValueError("speed (m/s) is needed for a Profile input")
+        checks.positive("speed", speed)
+        x0 = jnp.asarray(road.x0, jnp.float64)
+        if x0.ndim not in (1, 2) or (x0.ndim == 2 and x0.shape[0] != 2):
+            raise ValueError(f"road.x0 must be one profile (N,) for both tracks or (2, N) left and right, got shape {x0.shape}")
+        from tmdopt.models.plant import metric_vector
+        vec = jax.jit(metric_vector, static_argnames=("plant", "excitation", "dt", "t_start"))(
+            plant, params, "profile", x0, dt=float(road.dt), t_start=float(t_start), speed=float(speed))
+        vec = jnp.where(jnp.asarray([m == "stroke" for m in FULL_CAR_METRICS]), jnp.nan, vec)
+        if wk:
+            raise ValueError("wk_acc is not available for a Profile (Wk-weight the seat's history instead)")
+    elif excitation == "sine":
         if speed is None:
             raise ValueError("speed (m/s) is needed for a Sine input")
         checks.positive("speed", speed)
@@ -403,7 +419,7 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
         b = np.asarray(spectral_band(road, band)) if excitation == "spectral" else None
         vec = _metric_vector(plant, params, excitation, road, b, bool(wk))
     out = dict(zip(FULL_CAR_METRICS, map(float, np.asarray(vec))))
-    if not n:
+    if not n or excitation == "profile":
         out.pop("stroke")
     if not wk:
         out.pop("wk_acc")

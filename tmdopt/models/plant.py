@@ -201,6 +201,28 @@ def _profile_rms(plant: Plant, params, x0, dt: float, t_start: float, speed=None
     return simulate_ss(ss, road_inputs(plant, params, x0, dt, speed), dt, t_start=t_start).rms
 
 
+def track_profiles(plant: Plant, params, x0, dt: float, speed):
+    """(N, 4) road displacements of a two-track plant's tracks (front left, front right, rear left, rear
+    right) from ``x0``: (N,) one profile for both tracks, or (2, N) left and right; the rear tracks the front
+    ones delayed by :meth:`Plant.tau` (:func:`delayed_profile`)."""
+    x0 = jnp.asarray(x0, jnp.float64)
+    lr = jnp.stack([x0, x0]) if x0.ndim == 1 else x0
+    tau = plant.tau(params, speed)
+    return jnp.stack([lr[0], lr[1], delayed_profile(lr[0], dt, tau), delayed_profile(lr[1], dt, tau)], axis=1)
+
+
+def _track_profile_rms(plant: Plant, params, x0, dt: float, t_start: float, speed):
+    """Time-domain RMS of a two-track plant: the simulated outputs plus the static warp term ``R x_0(t)``
+    of the road rows (:meth:`~tmdopt.systems.builder.Model.road_rows`), over ``t >= t_start``."""
+    tracks = track_profiles(plant, params, x0, dt, speed)
+    u = jnp.concatenate([road_velocity(tracks[:, k], dt) for k in range(4)], axis=1)
+    sim = simulate_ss(plant.state_space(params), u, dt, history=True)
+    y = sim.y + tracks @ plant.model.road_rows(params, plant.outputs).T
+    keep = (jnp.arange(y.shape[0]) * dt >= t_start - 1e-12 * dt)[:, None]
+    rms = jnp.sqrt(jnp.sum(jnp.where(keep, y ** 2, 0.0), axis=0) / jnp.sum(keep))
+    return jnp.where(sim.stable, rms, jnp.inf)
+
+
 SPECTRAL_POINTS = 2001
 """Log-spaced quadrature points of the ``"spectral"`` excitation (trapezoid rule in log f)."""
 
@@ -405,7 +427,8 @@ def metric_vector(plant: Plant, params, excitation: str, inp, dt: float = 0.0, t
     elif excitation == "spectral" and plant.tracks is not None:
         rms, wk_rms = _track_spectral_rms(plant, params, inp, band, num, wk_acc, comfort)
     elif excitation == "profile" and plant.tracks is not None:
-        raise ValueError("a sampled profile is not yet available for a two-track plant (the full car); use a RoadPSD")
+        r = _track_profile_rms(plant, params, inp, dt, t_start, speed)
+        rms = jnp.where(jnp.asarray([n == "stroke" for n in names]), 0.0, r)
     elif excitation == "sine":
         ss = plant.state_space(params)
         tau = plant.tau(params, speed) if plant.wheelbase else None

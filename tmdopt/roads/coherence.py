@@ -33,10 +33,14 @@ from typing import Callable
 
 import numpy as np
 
-from tmdopt.core import checks
-from tmdopt.roads.profiles import DEFAULT_BAND
+import jax
+import jax.numpy as jnp
 
-__all__ = ["coherence_values", "default_nc", "fit_nc", "isotropic_coherence", "rational_coherence", "track_filter"]
+from tmdopt.core import checks
+from tmdopt.roads.profiles import DEFAULT_BAND, PAPER_LENGTH, Profile, harmonics, realization_keys
+
+__all__ = ["coherence_values", "default_nc", "fit_nc", "isotropic_coherence", "rational_coherence", "track_filter",
+           "two_track_profile"]
 
 _NC_PER_TRACK = None  # the fitted constant n_c B of the isotropic road, computed once (see default_nc)
 
@@ -160,3 +164,51 @@ def track_filter(nc, speed):
 
 
 CoherenceFunction = Callable[[np.ndarray], np.ndarray]
+
+
+def two_track_profile(key, road, coherence, length: float = PAPER_LENGTH, dt: float = 1e-3, band=None,
+                      num=None) -> Profile:
+    """Random left and right ISO 8608 tracks with a target coherence, in time at the road's speed.
+
+    Per harmonic ``n_i`` the tracks' 2×2 cross-spectral matrix ``G(n_i) [[1, γ], [γ, 1]]`` is factorized
+    exactly: its eigenvectors are the common and difference parts, so ``h_L = h_c + h_d``, ``h_R = h_c - h_d``
+    with independent random phases and amplitudes ``A_i sqrt((1 ± γ(n_i))/2)`` (``A_i`` those of
+    :func:`tmdopt.roads.profiles.random_profile`). Each track has the ISO PSD and the cross-spectrum is
+    ``γ G`` at every harmonic (in expectation over the phases); Welch's magnitude-squared coherence of the
+    two estimates ``γ²``.
+
+    Args:
+        key: ``jax.random`` key (or array of keys). road: scalar RoadPSD (class, waviness, speed).
+        coherence: ``n_c`` (cycles/m: the exact model's ``1/(1 + (n/n_c)²)``) or a function ``γ(n)`` of the
+            spatial frequency (cycles/m) with values in [0, 1].
+        length, dt, band, num: as :func:`~tmdopt.roads.profiles.random_profile`.
+
+    Returns:
+        :class:`~tmdopt.roads.profiles.Profile` with ``x0`` of shape ``batch + (2, N)``: left, right (m).
+    """
+    checks.positive("dt", dt, scalar=True)
+    h = harmonics(road, length, float(road.speed) * float(dt), band)
+    if callable(coherence):
+        g = coherence_values(coherence, h.n)
+    else:
+        checks.positive("coherence (n_c, cycles/m)", coherence, scalar=True)
+        g = rational_coherence(h.n, float(coherence))
+    dx = float(road.speed) * float(dt)
+    n_pts = int(round(h.length / dx))
+    keys, batch = realization_keys(key, num)
+    idx = jnp.asarray(h.index)
+    amp_c = jnp.asarray(h.amplitude * np.sqrt((1 + g) / 2))
+    amp_d = jnp.asarray(h.amplitude * np.sqrt((1 - g) / 2))
+
+    def part(k, amp):
+        phi = jax.random.uniform(k, (idx.shape[0],), minval=0.0, maxval=2 * jnp.pi, dtype=jnp.float64)
+        z = jnp.fft.irfft(jnp.zeros(n_pts // 2 + 1, jnp.complex128).at[idx].set(0.5 * n_pts * amp * jnp.exp(1j * phi)), n=n_pts)
+        return jnp.concatenate([z, z[:1]])
+
+    def one(k):
+        kc, kd = jax.random.split(k)
+        zc, zd = part(kc, amp_c), part(kd, amp_d)
+        return jnp.stack([zc + zd, zc - zd])
+
+    z = jax.vmap(one)(keys)
+    return Profile(z.reshape(batch + z.shape[1:]), float(dt))

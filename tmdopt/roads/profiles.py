@@ -182,7 +182,9 @@ def harmonics(road: RoadPSD, length: float = PAPER_LENGTH, dx: float = 0.02, ban
     return Harmonics(n=n, dn=dn, amplitude=np.sqrt(2.0 * gd * dn), index=idx, length=L)
 
 
-def _keys(key, num):
+def realization_keys(key, num):
+    """``(keys, batch)``: ``key`` (one key or an array of keys), or ``num`` keys split from it, as a flat array
+    of keys and the batch shape of the realizations they draw."""
     key = jnp.asarray(key) if not isinstance(key, jax.Array) else key
     if num is not None:
         num = checks.integer("num", num, 1, MAX_SAMPLES, "MAX_SAMPLES")
@@ -214,7 +216,7 @@ def spatial_profile(key, road: RoadPSD, length: float = PAPER_LENGTH, dx: float 
     """
     h = harmonics(road, length, dx, band)
     n_pts = int(round(h.length / dx))
-    keys, batch = _keys(key, num)
+    keys, batch = realization_keys(key, num)
     _check_size(float(keys.shape[0]) * (n_pts + 1), f"{keys.shape[0]} realizations of {n_pts + 1} samples")
     idx = jnp.asarray(h.index)
     amp = jnp.asarray(h.amplitude)
