@@ -333,3 +333,33 @@ def test_time_domain_on_two_tracks_matches_scipy_with_the_warp():
     _, y, _ = sig.dlsim(sig.cont2discrete((A, B, Cm, Dm), dt, method="zoh"), u, x0=x_init)
     want = np.sqrt(np.mean(y ** 2, axis=0))
     np.testing.assert_allclose([got[k] for k in FULL_CAR_METRICS[:12]], want, rtol=1e-7)
+
+
+def test_a_measured_two_track_file_is_read_and_its_coherence_fitted(tmp_path):
+    """Synthesized tracks written as a three-column CSV (mm) and as two one-track files: read back, their
+    Welch coherency fitted by fit_nc recovers the n_c they were made with; mismatched files are refused."""
+    from tmdopt.roads.two_track import estimate_coherence, load_two_track
+    road = tmdopt.ISO8608("C", 20.0)
+    p = coherence.two_track_profile(jax.random.PRNGKey(11), road, 0.15, length=20000.0, dt=0.005)
+    x = np.asarray(p.x0)
+    s = np.arange(x.shape[1]) * 0.1
+    f = tmp_path / "tracks.csv"
+    np.savetxt(f, np.c_[s, 1e3 * x[0], 1e3 * x[1]], delimiter=",", header="distance_m,left_mm,right_mm", comments="")
+    tt = load_two_track(str(f))
+    np.testing.assert_allclose(tt.left.elevation, x[0], atol=1e-9)
+    n, g, k = estimate_coherence(tt, band=(0.02, 1.0), segment=100.0)
+    assert k > 100
+    assert coherence.fit_nc(n, np.clip(g, 0, 1), band=(0.02, 1.0)) == pytest.approx(0.15, rel=0.12)
+    assert tt.time_profile(20.0).x0.shape == (2, x.shape[1])
+    for side, col in (("l", 0), ("r", 1)):
+        np.savetxt(tmp_path / f"{side}.csv", np.c_[s, x[col]], delimiter=",", header="distance_m,elevation_m", comments="")
+    assert load_two_track(str(tmp_path / "l.csv"), str(tmp_path / "r.csv")).right.elevation.shape == (x.shape[1],)
+    np.savetxt(tmp_path / "short.csv", np.c_[s[:-5], x[1][:-5]], delimiter=",", header="distance_m,elevation_m", comments="")
+    with pytest.raises(ValueError, match="different lengths"):
+        load_two_track(str(tmp_path / "l.csv"), str(tmp_path / "short.csv"))
+    np.savetxt(tmp_path / "coarse.csv", np.c_[2 * s, x[1]], delimiter=",", header="distance_m,elevation_m", comments="")
+    with pytest.raises(ValueError, match="different spacings"):
+        load_two_track(str(tmp_path / "l.csv"), str(tmp_path / "coarse.csv"))
+    (tmp_path / "bad.csv").write_text("distance_m,left_m,right_m\n0,0,0\n0.1,0.001\n")
+    with pytest.raises(ValueError, match=r"bad.csv:3: expected three columns"):
+        load_two_track(str(tmp_path / "bad.csv"))
