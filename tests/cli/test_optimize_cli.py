@@ -134,3 +134,24 @@ def test_the_table_command_refuses_an_overflowing_car_and_prints_numbers_for_hum
     assert main(["table", "--set", "car.ks=1e12"]) == 0
     rows = [ln for ln in capsys.readouterr().out.splitlines() if ln[:5].strip().replace(".", "").isdigit()]
     assert len(rows) == 5 and max(len(w) for ln in rows for w in ln.split()) < 16, rows  # %g from 1e9 on
+
+
+def test_plan_plot_is_refused_where_the_family_has_no_plan(capsys, tmp_path):
+    rc = main(["--model", "half_car", "--plan-plot", str(tmp_path / "p.png")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "--plan-plot: the half_car has no plan view" in err[0]
+    assert not os.listdir(tmp_path)
+
+
+@pytest.mark.slow
+def test_full_car_command_writes_json_and_the_top_view(tmp_path, capsys):
+    """--model full_car: the same table, JSON with the full car's vocabulary, the top view PNG."""
+    j, p = tmp_path / "r.json", tmp_path / "plan.png"
+    rc = main(["--model", "full_car", "--car", "sedan", "--starts", "2", "--json", str(j), "--plan-plot", str(p)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "roll acc RMS (rad/s^2)" in out and "y_TMD (m, left)" in out
+    d = json.loads(j.read_text())
+    assert d["config"]["model"] == "full_car" and "roll_acc_rms" in d["learned"]["metrics"]
+    assert {"s_tmd", "y_tmd"} <= set(d["learned"]["params"]) and d["config"]["vehicle"]["full_car"]["ix"] == 520.0
+    assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and sorted(os.listdir(tmp_path)) == ["plan.png", "r.json"]

@@ -54,6 +54,7 @@ import time
 
 from tmdopt.bench.commands import bench_commands
 from tmdopt.bench.delayed import bench_delayed
+from tmdopt.bench.two_track import bench_two_track
 
 import jax
 import jax.numpy as jnp
@@ -553,7 +554,8 @@ def bench_sweep(shape, repeats: int, log, multi: bool = True) -> dict:
 
 
 
-SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep", "memory", "cache", "compile_mode", "half_car", "commands")
+SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep", "memory", "cache", "compile_mode", "half_car", "full_car",
+            "commands")
 QUICK_SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep")
 
 
@@ -585,6 +587,8 @@ def run(quick: bool = False, sections=None, log=print) -> dict:
         res["compile_mode"] = bench_compile_mode(repeats=3, log=log)
     if "half_car" in sections:
         res["half_car"] = bench_delayed(repeats=3 if quick else 7, log=log, quick=quick)
+    if "full_car" in sections:
+        res["full_car"] = bench_two_track(repeats=3 if quick else 7, log=log, quick=quick)
     if "commands" in sections:
         res["commands"] = bench_commands(repeats=1 if quick else 3, log=log, keys=("main",) if quick else None)
     res["total_s"] = time.perf_counter() - t0

@@ -21,8 +21,8 @@ from tmdopt.devices.baselines import baseline_names, baselines, check_baseline_r
 from tmdopt.files.vehicles import car_text, vehicle_car, vehicle_json, vehicle_text
 from tmdopt.models.families import DEFAULT_FAMILY, FAMILIES, family_of
 from tmdopt.models.plant import road_transmissibility
-from tmdopt.reports.report import (SCHEMA, baselines_json, design_json, fmt, plot_ride_diagram, plot_transmissibility,
-                                   result_json, table, tmd_ratios, undetermined_text)
+from tmdopt.reports.report import (SCHEMA, baselines_json, design_json, fmt, plot_plan_view, plot_ride_diagram,
+                                   plot_transmissibility, result_json, table, tmd_ratios, undetermined_text)
 from tmdopt.roads.measured import time_profile
 from tmdopt.roads.psd import RoadPSD
 from tmdopt.tuning.optimize import optimize, plant_of, problem_of
@@ -83,6 +83,8 @@ def parser() -> argparse.ArgumentParser:
                     "of every column")
     ap.add_argument("--ride-plot", default=None, metavar="PATH", help="write a PNG ride diagram of every column: the "
                     "family's objective against its first constraint, colour its last (quarter car: acc vs SWS, colour DTL)")
+    ap.add_argument("--plan-plot", default=None, metavar="PATH", help="write a PNG top view of the body with the seat and "
+                    "the formula's and the learned TMD's positions (a family with a plan: the full car)")
     ap.add_argument("--baselines", default=None,
                     help="fair baselines (extra columns and JSON 'baselines'), a comma list of the family's: rigid (the "
                     "TMD mass added rigidly to the body; free; quarter car), ks, ks_cb (quarter car: the passive car "
@@ -162,10 +164,13 @@ def _checked_args(args, fam) -> dict:
         raise CliError(f"--bound: {extra[0]!r} is not tuned (--tune {','.join(tune)})")
     option("--bound", resolve_bounds, bounds, tune, fam.default_bounds(car, fam.device_mass(args.mu, car)), fam.linear)
     road, road_txt = road_from_args(args)
-    for opt, path in (("--json", args.json), ("--plot", args.plot), ("--ride-plot", args.ride_plot)):
+    if args.plan_plot is not None and fam.plan is None:
+        raise CliError(f"--plan-plot: the {fam.name} has no plan view (its device has no position in the plane)")
+    outputs = [("--json", args.json), ("--plot", args.plot), ("--ride-plot", args.ride_plot), ("--plan-plot", args.plan_plot)]
+    for opt, path in outputs:
         if path not in (None, "-"):
             check_writable(opt, path)
-    check_distinct_outputs([("--json", args.json), ("--plot", args.plot), ("--ride-plot", args.ride_plot)],
+    check_distinct_outputs(outputs,
                            vehicle_input(args) + [("--road-file", args.road_file)])
     default = "rigid" if "rigid" in baseline_names(fam) else "none"
     which = option("--baselines", parse_baselines, default if args.baselines is None else args.baselines, fam)
@@ -506,6 +511,13 @@ def _body(args) -> int:
         labels = tuple(fam.label(m)[3] for m in (x, y, c))
         plot_ride_diagram(args.ride_plot, [(n, d.metrics) for d, n in zip(designs, names)], s["r"].passive.metrics,
                           x, y, c, labels)
+    if args.plan_plot:
+        outline, wheels, seat = fam.plan(s["car"])
+        marks = {"seat": seat}
+        for d, n in zip(designs, names):
+            if d.tmd is not None and hasattr(d.tmd, "y"):
+                marks[f"{n} TMD"] = (float(d.tmd.s), float(d.tmd.y))
+        plot_plan_view(args.plan_plot, outline, wheels, marks, title=f"{fam.name.replace('_', ' ')}, top view")
     return 0
 
 

@@ -93,6 +93,9 @@ class Family:
         plot_marks: ``(car) -> {metric: (f_Hz, |H|)}``, points marked on those panels (the quarter
             car's invariant points), or None.
         formula_text: the closed-form start in words (reports, JSON ``config.formula``).
+        plan: ``(car) -> (outline, wheels, seat)`` of a body seen from above (``((x_lo, x_hi), (y_lo, y_hi))``,
+            ``[(x, y), ...]``, ``(x, y)``, m; x forward, y left), or None: the top view with the TMD positions
+            (``--plan-plot``) of a family whose device has a position in the plane.
     """
 
     name: str
@@ -129,6 +132,7 @@ class Family:
     plotted: tuple = ()
     plot_marks: Callable | None = None
     formula_text: str = ""
+    plan: Callable | None = None
 
     def label(self, name: str) -> tuple:
         """``(row label, scale, format spec, short name)`` of a variable or metric in tables (the
@@ -296,42 +300,64 @@ HALF_CAR_VARIABLES = ("k_tmd", "c_tmd", "s_tmd") + SUSPENSION
 _HALF_CAR_LINEAR = ("s_tmd",)
 
 
-def half_car_start_points(n: int, car: HalfCar, m_tmd: float | None, tune: Sequence[str], seed: int = 0,
-                          bounds=None) -> np.ndarray:
-    """(n, len(tune)) starts, SI: start 0 the formula TMD at the CG with the car's suspension; the
-    rest scrambled Halton points (TMD frequency ¼ heave mode … 1.5× wheel hop, damping ratio
-    0.02–1, position uniform over its bounds, suspension 0.5–2× the car's, each value spread whatever
-    else is tuned). ``m_tmd`` None: no TMD (only the suspension is tuned; start 0 the car's)."""
+def _body_start_points(n: int, car, m_tmd: float | None, tune: Sequence[str], seed: int, bounds, *, variables: tuple,
+                       suspension: tuple, positions: tuple, equivalent: Callable, default_bounds: Callable) -> np.ndarray:
+    """Start points of a family whose TMD sits at a tuned position on a rigid body (the half and full cars).
+
+    Halton columns: the TMD frequency (¼ heave mode … 1.5× the front wheel hop, log), its damping ratio (0.02–1,
+    log), each position (uniform over its bounds), each suspension value (0.5–2× the car's, log; a value of 0,
+    e.g. no anti-roll bar, at the geometric mean of its bounds). Row 0: the formula TMD at the CG (on the
+    heave-equivalent quarter car ``equivalent(car)``) with the car's suspension."""
     n = checks.integer("starts", n, 1, MAX_POINTS, "MAX_POINTS")
-    tune = _names("tune", tune, HALF_CAR_VARIABLES)
-    q = heave_equivalent(car)
+    tune = _names("tune", tune, variables)
+    q = equivalent(car)
     if m_tmd is None:
-        bad = [v for v in tune if v not in SUSPENSION]
+        bad = [v for v in tune if v not in suspension]
         if bad:
-            raise ValueError(f"tune: {bad[0]!r} needs a TMD (mu > 0); without one choose from {', '.join(SUSPENSION)}")
+            raise ValueError(f"tune: {bad[0]!r} needs a TMD (mu > 0); without one choose from {', '.join(suspension)}")
     else:
         checks.positive("m_tmd", m_tmd, scalar=True)
-    bounds = half_car_default_bounds(car, 1.0 if m_tmd is None else m_tmd) if bounds is None else bounds
-    h = halton(n, 3 + len(SUSPENSION), seed)  # the first three columns are the same for any number of columns
-    lo, hi = bounds["s_tmd"] if bounds.get("s_tmd") else (-car.b, car.a)
-    pts = {name: float(getattr(car, name)) * 2.0 ** (2 * h[:, 3 + j] - 1) for j, name in enumerate(SUSPENSION)}
-    form = {name: float(getattr(car, name)) for name in SUSPENSION}
+    own = default_bounds(car, 1.0 if m_tmd is None else m_tmd)
+    bounds = own if bounds is None else bounds
+    first = 2 + len(positions)
+    h = halton(n, first + len(suspension), seed)  # the first columns are the same for any number of columns
+    pts, form = {}, {}
+    for j, name in enumerate(suspension):
+        v = float(getattr(car, name))
+        if v <= 0:
+            lo, hi = bounds.get(name) or own[name]
+            v = math.sqrt(lo * hi)
+        pts[name], form[name] = v * 2.0 ** (2 * h[:, first + j] - 1), v
     if m_tmd is not None:
         fb = math.sqrt(q.ks / q.mb) / (2 * math.pi)
         fw = math.sqrt((car.ks_front + car.kt_front) / car.mw_front) / (2 * math.pi)
         f = np.exp(np.log(fb / 4) + h[:, 0] * np.log(1.5 * fw / (fb / 4)))
         z = np.exp(np.log(0.02) + h[:, 1] * np.log(1 / 0.02))
         k = m_tmd * (2 * np.pi * f) ** 2
-        pts.update(k_tmd=k, c_tmd=2 * z * np.sqrt(k * m_tmd), s_tmd=lo + (hi - lo) * (0.02 + 0.96 * h[:, 2]))
-        t = paper_tmd(m_tmd / car.mb, q)
-        form.update(k_tmd=float(t.k), c_tmd=float(t.c), s_tmd=min(max(0.0, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo)))
+        pts.update(k_tmd=k, c_tmd=2 * z * np.sqrt(k * m_tmd))
+        for j, name in enumerate(positions):
+            lo, hi = bounds.get(name) or own[name]
+            pts[name] = lo + (hi - lo) * (0.02 + 0.96 * h[:, 2 + j])
+            form[name] = min(max(0.0, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+        t = paper_tmd(m_tmd / float(car.mb), q)
+        form.update(k_tmd=float(t.k), c_tmd=float(t.c))
     X = np.stack([pts[v] for v in tune], axis=1) if tune else np.zeros((n, 0))
     X[0] = [form[v] for v in tune]
     for j, v in enumerate(tune):
-        if bounds.get(v) is not None and v not in _HALF_CAR_LINEAR:
+        if bounds.get(v) is not None and v not in positions:
             a, b = np.log(bounds[v][0]), np.log(bounds[v][1])
             X[:, j] = np.exp(np.clip(np.log(X[:, j]), a + 1e-3 * (b - a), b - 1e-3 * (b - a)))
     return X
+
+
+def half_car_start_points(n: int, car: HalfCar, m_tmd: float | None, tune: Sequence[str], seed: int = 0,
+                          bounds=None) -> np.ndarray:
+    """(n, len(tune)) starts, SI: start 0 the formula TMD at the CG with the car's suspension; the
+    rest scrambled Halton points (TMD frequency ¼ heave mode … 1.5× wheel hop, damping ratio
+    0.02–1, position uniform over its bounds, suspension 0.5–2× the car's, each value spread whatever
+    else is tuned). ``m_tmd`` None: no TMD (only the suspension is tuned; start 0 the car's)."""
+    return _body_start_points(n, car, m_tmd, tune, seed, bounds, variables=HALF_CAR_VARIABLES, suspension=SUSPENSION,
+                              positions=_HALF_CAR_LINEAR, equivalent=heave_equivalent, default_bounds=half_car_default_bounds)
 
 
 def _half_car_formula(mu: float, car: HalfCar) -> HalfCarTMD:
@@ -397,43 +423,9 @@ def full_car_start_points(n: int, car: FullCar, m_tmd: float | None, tune: Seque
     """(n, len(tune)) starts, SI: start 0 the formula TMD at the CG with the car's suspension; the rest
     scrambled Halton points (TMD frequency ¼ heave mode … 1.5× wheel hop, damping ratio 0.02–1, position
     uniform over its bounds, suspension 0.5–2× the car's). ``m_tmd`` None: no TMD (the suspension alone)."""
-    n = checks.integer("starts", n, 1, MAX_POINTS, "MAX_POINTS")
-    tune = _names("tune", tune, FULL_CAR_VARIABLES)
-    q = full_car_heave_equivalent(car)
-    if m_tmd is None:
-        bad = [v for v in tune if v not in FULL_CAR_SUSPENSION]
-        if bad:
-            raise ValueError(f"tune: {bad[0]!r} needs a TMD (mu > 0); without one choose from {', '.join(FULL_CAR_SUSPENSION)}")
-    else:
-        checks.positive("m_tmd", m_tmd, scalar=True)
-    bounds = full_car_default_bounds(car, 1.0 if m_tmd is None else m_tmd) if bounds is None else bounds
-    h = halton(n, 4 + len(FULL_CAR_SUSPENSION), seed)
-    form, pts = {}, {}
-    for j, name in enumerate(FULL_CAR_SUSPENSION):
-        v = float(getattr(car, name))
-        lo, hi = bounds.get(name) or (v / 4, v * 4)
-        v = v if v > 0 else math.sqrt(lo * hi)
-        pts[name], form[name] = v * 2.0 ** (2 * h[:, 4 + j] - 1), v
-    if m_tmd is not None:
-        fb = math.sqrt(q.ks / q.mb) / (2 * math.pi)
-        fw = math.sqrt((car.ks_front + car.kt_front) / car.mw_front) / (2 * math.pi)
-        f = np.exp(np.log(fb / 4) + h[:, 0] * np.log(1.5 * fw / (fb / 4)))
-        z = np.exp(np.log(0.02) + h[:, 1] * np.log(1 / 0.02))
-        k = m_tmd * (2 * np.pi * f) ** 2
-        pts.update(k_tmd=k, c_tmd=2 * z * np.sqrt(k * m_tmd))
-        for col, name in ((2, "s_tmd"), (3, "y_tmd")):
-            lo, hi = bounds.get(name) or footprint(car)[col - 2]
-            pts[name] = lo + (hi - lo) * (0.02 + 0.96 * h[:, col])
-            form[name] = min(max(0.0, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
-        t = paper_tmd(m_tmd / float(car.mb), q)
-        form.update(k_tmd=float(t.k), c_tmd=float(t.c))
-    X = np.stack([pts[v] for v in tune], axis=1) if tune else np.zeros((n, 0))
-    X[0] = [form[v] for v in tune]
-    for j, v in enumerate(tune):
-        if bounds.get(v) is not None and v not in _FULL_CAR_LINEAR:
-            a, b = np.log(bounds[v][0]), np.log(bounds[v][1])
-            X[:, j] = np.exp(np.clip(np.log(X[:, j]), a + 1e-3 * (b - a), b - 1e-3 * (b - a)))
-    return X
+    return _body_start_points(n, car, m_tmd, tune, seed, bounds, variables=FULL_CAR_VARIABLES,
+                              suspension=FULL_CAR_SUSPENSION, positions=_FULL_CAR_LINEAR,
+                              equivalent=full_car_heave_equivalent, default_bounds=full_car_default_bounds)
 
 
 def _full_car_formula(mu: float, car: FullCar) -> FullCarTMD:
@@ -478,9 +470,12 @@ FULL_CAR = register(Family(
             **{f"sws_{c}": (f"SWS {s} RMS (mm)", 1e3, ".4f", f"SWS {s}") for c, s in _CORNER_LABEL.items()},
             **{f"dtl_{c}": (f"DTL {s} RMS (N)", 1.0, ".2f", f"DTL {s}") for c, s in _CORNER_LABEL.items()},
             "stroke": ("TMD stroke RMS (mm)", 1e3, ".3f"), "wk_acc": ("seat a_w RMS, ISO 2631 Wk", 1.0, ".4f", "a_w")},
-    plotted=(("seat_acc", "seat acceleration (m/s²)/m"), ("roll_acc", "roll acceleration (rad/s²)/m"),
-             ("sws_front_left", "front-left SWS m/m"), ("dtl_front_left", "front-left DTL N/m")),
+    plotted=(("seat_acc", "seat acceleration (m/s²)/m of the left track"), ("roll_acc", "roll acceleration (rad/s²)/m"),
+             ("sws_front_left", "front-left SWS m/m"), ("sws_front_right", "front-right SWS m/m")),
     formula_text="Eq. 11 stiffness, C_TMD = 0.2 sqrt(M_TMD K_TMD), on the heave-equivalent quarter car, at the CG",
+    plan=lambda car: (footprint(car), [(float(car.a), 0.5 * float(car.track_front)), (float(car.a), -0.5 * float(car.track_front)),
+                                       (-float(car.b), 0.5 * float(car.track_rear)), (-float(car.b), -0.5 * float(car.track_rear))],
+                      (float(car.x_seat), float(car.y_seat))),
 ))
 """The full car: body heave, pitch and roll on four corners, a two-track road with left/right coherence, the
 rear tracks delayed by the wheelbase; a TMD at a tuned position in the plane of the body."""

@@ -44,6 +44,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt.core import checks
+from tmdopt.models.plant import Plant, check_speed, excitation_of, metric_vector, spectral_band
+from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.roads.coherence import default_nc
 from tmdopt.systems.builder import AntiRollBar, Damper, Mass, Model, Point, RigidBody, Spring, StateSpace, acc, force, rel
 
@@ -286,7 +288,7 @@ class TwoTrack:
     def compose(self, ss: StateSpace, rows, params, speed) -> StateSpace:
         """The white-noise-driven state space (filter states after the vehicle's)."""
         A, B, C, D = ss
-        n, q = A.shape[0], C.shape[0]
+        n = A.shape[0]
         Br, Bf, Dr, Df = B[:, :4], B[:, 4:], D[:, :4], D[:, 4:]
         if self.mode == "coherent":  # u = w_front on both front tracks, w_rear on both rear ones; no warp
             Mw = jnp.asarray([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
@@ -304,16 +306,14 @@ class TwoTrack:
         B2 = jnp.block([[Br @ Mw, Bf], [jnp.eye(4), jnp.zeros((4, Bf.shape[1]))]])
         C2 = jnp.concatenate([C, Dr @ Ms + rows @ P], axis=1)
         D2 = jnp.concatenate([Dr @ Mw, Df], axis=1)
-        del q
         return StateSpace(A2, B2, C2, D2)
 
 
 @functools.lru_cache(maxsize=None)
-def full_car_plant(n_tmd: int = 1, mode: str = "two_track"):
+def full_car_plant(n_tmd: int = 1, mode: str = "two_track") -> Plant:
     """The full car's :class:`~tmdopt.models.plant.Plant`: metrics :data:`FULL_CAR_METRICS`, wheelbase
     ``(a, x_rear)``, the two-track road (:class:`TwoTrack` of ``mode``), comfort at the seat, the TMD
     stroke normalised by the front-left SWS."""
-    from tmdopt.models.plant import Plant
     names = FULL_CAR_METRICS[:12] + (("stroke",) if n_tmd else ())
     return Plant(full_car_model(n_tmd), full_car_outputs(n_tmd), names, metrics=FULL_CAR_METRICS,
                  wheelbase=("a", "x_rear"), scale_as=(("stroke", "sws_front_left"),), comfort="seat_acc",
@@ -327,7 +327,6 @@ FULL_CAR_SUSPENSION = ("ks_front", "ks_rear", "cb_front", "cb_rear", "arb_front"
 def heave_equivalent(car: FullCar):
     """The quarter car with the full car's body and the sum of its four corners (heave only): the
     reference the paper's formula is applied to."""
-    from tmdopt.models.quarter_car import QuarterCar
     checks.instance("car", car, FullCar)
     car.check()
     return QuarterCar(mb=car.mb, mw=2 * (car.mw_front + car.mw_rear), ks=2 * (car.ks_front + car.ks_rear),
@@ -351,14 +350,7 @@ def full_car_default_bounds(car: FullCar, m_tmd: float) -> dict:
     return out
 
 
-_metric_vector = jax.jit(lambda plant, params, excitation, road, band, wk_acc: _vector(plant, params, excitation, road,
-                                                                                       band, wk_acc),
-                         static_argnums=(0, 2, 5))
-
-
-def _vector(plant, params, excitation, road, band, wk_acc):
-    from tmdopt.models.plant import metric_vector
-    return metric_vector(plant, params, excitation, road, band=band, wk_acc=wk_acc, speed=road.speed if excitation != "sine" else None)
+_jit_vector = jax.jit(metric_vector, static_argnames=("plant", "excitation", "dt", "t_start", "wk_acc", "num"))
 
 
 def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: bool = False, mode: str = "two_track",
@@ -384,7 +376,6 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
     Raises:
         ValueError: bad car, TMD (or a TMD outside the footprint), road, speed or mode.
     """
-    from tmdopt.models.plant import check_speed, excitation_of, spectral_band
     params = full_car_params(car, tmds)
     n = len([k for k in params if k.startswith("m_tmd")])
     checks.instance("wk", wk, (bool, np.bool_), "True or False")
@@ -395,29 +386,23 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
         road.check()
     check_speed(road, speed)
     plant = full_car_plant(n, mode)
-    if excitation == "profile":
+    if excitation in ("profile", "sine"):
         if speed is None:
-            raise ValueError("speed (m/s) is needed for a Profile input")
+            raise ValueError(f"speed (m/s) is needed for a {type(road).__name__} input")
         checks.positive("speed", speed)
+    if excitation == "profile":
+        if wk:
+            raise ValueError("wk_acc is not available for a Profile (Wk-weight the seat's history instead)")
         x0 = jnp.asarray(road.x0, jnp.float64)
         if x0.ndim not in (1, 2) or (x0.ndim == 2 and x0.shape[0] != 2):
             raise ValueError(f"road.x0 must be one profile (N,) for both tracks or (2, N) left and right, got shape {x0.shape}")
-        from tmdopt.models.plant import metric_vector
-        vec = jax.jit(metric_vector, static_argnames=("plant", "excitation", "dt", "t_start"))(
-            plant, params, "profile", x0, dt=float(road.dt), t_start=float(t_start), speed=float(speed))
+        vec = _jit_vector(plant, params, "profile", x0, dt=float(road.dt), t_start=float(t_start), speed=float(speed))
         vec = jnp.where(jnp.asarray([m == "stroke" for m in FULL_CAR_METRICS]), jnp.nan, vec)
-        if wk:
-            raise ValueError("wk_acc is not available for a Profile (Wk-weight the seat's history instead)")
     elif excitation == "sine":
-        if speed is None:
-            raise ValueError("speed (m/s) is needed for a Sine input")
-        checks.positive("speed", speed)
-        from tmdopt.models.plant import metric_vector
-        vec = jax.jit(metric_vector, static_argnames=("plant", "excitation", "wk_acc"))(
-            plant, params, "sine", road, wk_acc=bool(wk), speed=float(speed))
+        vec = _jit_vector(plant, params, "sine", road, wk_acc=bool(wk), speed=float(speed))
     else:
         b = np.asarray(spectral_band(road, band)) if excitation == "spectral" else None
-        vec = _metric_vector(plant, params, excitation, road, b, bool(wk))
+        vec = _jit_vector(plant, params, excitation, road, band=b, wk_acc=bool(wk), speed=road.speed)
     out = dict(zip(FULL_CAR_METRICS, map(float, np.asarray(vec))))
     if not n or excitation == "profile":
         out.pop("stroke")

@@ -283,7 +283,8 @@ def track_responses(plant: Plant, params, f, speed) -> jnp.ndarray:
 def road_transmissibility(plant: Plant, params, f, speed=None) -> jnp.ndarray:
     """(nf, q) complex response of the plant's outputs per unit road *displacement* at ``f`` Hz
     (input 0: ``H_x0 = H_v0 · 2πjf``), e.g. body acceleration in (m/s²)/m; for a plant with a wheelbase
-    the rear road is the front one delayed by the wheelbase at ``speed``.
+    the rear road is the front one delayed by the wheelbase at ``speed``; for a two-track plant, per metre
+    of the left track with the right one level (:func:`track_responses` gives both).
 
     Args:
         plant: :class:`Plant` (with :attr:`Plant.closed_loop` if any). params: its parameters (SI).
@@ -300,8 +301,8 @@ def road_transmissibility(plant: Plant, params, f, speed=None) -> jnp.ndarray:
     if plant.wheelbase:
         checks.positive("speed", speed, scalar=True)
         tau = plant.tau(params, float(speed))
-    if plant.tracks is not None:  # both tracks alike (γ = 1)
-        return jnp.sum(track_responses(plant, params, f, float(speed)), axis=-1)
+    if plant.tracks is not None:  # the left track alone (the right one level): heave, pitch and roll all show
+        return track_responses(plant, params, f, float(speed))[..., 0]
     return _road_frequency_response(plant.state_space(params), f, tau) * (2j * jnp.pi * f)[:, None]
 
 

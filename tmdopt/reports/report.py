@@ -18,7 +18,7 @@ from tmdopt.tuning.optimize import Design, OptimizeResult, distinct_optima, feas
 from tmdopt.tuning.undetermined import UNDETERMINED_RTOL, UNDETERMINED_SPREAD
 
 __all__ = ["FMT_MAX", "SCHEMA", "baseline_json", "baselines_json", "design_json", "fmt", "json_metrics", "plot_designs",
-           "plot_ride_diagram", "plot_transmissibility", "result_json", "table", "tmd_ratios", "undetermined_note",
+           "plot_plan_view", "plot_ride_diagram", "plot_transmissibility", "result_json", "table", "tmd_ratios", "undetermined_note",
            "undetermined_of", "undetermined_text"]
 
 SCHEMA = 3
@@ -282,6 +282,38 @@ def plot_transmissibility(path: str, curves: list, car, f, speed: float | None =
         ax.title.set_fontsize(8)
         ax.grid(True, which="both", lw=0.3)
     axes[0].legend(fontsize=6)
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=80, format="png"))
+    plt.close(fig)
+
+
+def plot_plan_view(path: str, outline, wheels, marks, title: str = "") -> None:
+    """A top view of a body: its outline, the wheels, and marked positions (a seat, TMD positions), x
+    forward (to the right), y to the left (up), the centre of gravity at the origin; metres, equal axes.
+
+    Args:
+        path: PNG path (written atomically). outline: ``((x_lo, x_hi), (y_lo, y_hi))``, m.
+        wheels: ``[(x, y), ...]`` wheel centres, m. marks: ``{label: (x, y)}``, m. title: the figure's title.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    (xl, xh), (yl, yh) = outline
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    ax.add_patch(plt.Rectangle((xl, yl), xh - xl, yh - yl, fill=False, lw=1.2, color="0.3"))
+    for x, y in wheels:
+        ax.add_patch(plt.Rectangle((x - 0.3, y - 0.1), 0.6, 0.2, color="0.55"))
+    ax.plot([0], [0], "k+", ms=12, label="CG")
+    for (label, (x, y)), marker in zip(marks.items(), "osD^v<>p*h"):
+        ax.plot([x], [y], marker, ms=8, label=f"{label} ({x:+.2f}, {y:+.2f}) m")
+    ax.set(xlabel="x (m, forward)", ylabel="y (m, left)", title=title, aspect="equal")
+    ax.set_xlim(xl - 0.5, xh + 0.5)
+    ax.set_ylim(yl - 0.4, yh + 0.4)
+    ax.title.set_fontsize(9)
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
     fig.tight_layout()
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=80, format="png"))
     plt.close(fig)
