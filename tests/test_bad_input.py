@@ -52,6 +52,7 @@ SS = tmdopt.models.quarter_car.quarter_car_state_space(CAR, T)
 PROF = tmdopt.sampled_profile(np.zeros(50), 1e-3)
 HC = tmdopt.HalfCar()
 HT = tmdopt.HalfCarTMD(66.4, 3819.4, 100.7)
+FC = tmdopt.FullCar()
 _D = np.arange(400) * 0.5
 MP = tmdopt.measured_profile(_D, 1e-3 * np.sin(_D))
 MPSD = tmdopt.profile_psd(MP, band=(0.011, 0.9))
@@ -203,6 +204,17 @@ BAD = {
                          (lambda: tmdopt.half_car_metrics(HC, Sine(), speed=-1.0), "speed"),
                          (lambda: tmdopt.half_car_metrics(HC, ROAD, speed=np.nan), "speed"),
                          (lambda: tmdopt.half_car_metrics(HC, ISO8608("C", 20.0, waviness=2.5), band="x"), "band")],
+    # full car (full_car.py)
+    "FullCar": [(lambda: tmdopt.FullCar(ix=-1.0).check(), "FullCar.ix"), (lambda: tmdopt.FullCar(kt_rear=0.0).heave_equivalent(), "FullCar.kt_rear"), (lambda: tmdopt.FullCar(track_front=0.0).check(), "FullCar.track_front"),
+                (lambda: tmdopt.FullCar(arb_rear=np.nan).check(), "FullCar.arb_rear"), (lambda: tmdopt.FullCar(y_seat=5.0).check(), "seat at")],
+    "FullCarTMD": [(lambda: tmdopt.FullCarTMD(-1.0, 1.0, 1.0).check(), "FullCarTMD.m"),
+                   (lambda: tmdopt.FullCarTMD(1.0, 1.0, 1.0, 0.0, np.inf).check(), "FullCarTMD.y")],
+    "full_car_metrics": [(lambda: tmdopt.full_car_metrics(None, ROAD), "car"), (lambda: tmdopt.full_car_metrics(FC, None), "road"),
+                         (lambda: tmdopt.full_car_metrics(FC, ROAD, tmds=(T,)), "tmds"),
+                         (lambda: tmdopt.full_car_metrics(FC, ROAD, tmdopt.FullCarTMD(10.0, 1e3, 50.0, 9.0, 0.0)), "tmd at"),
+                         (lambda: tmdopt.full_car_metrics(FC, Sine(), speed=-1.0), "speed"),
+                         (lambda: tmdopt.full_car_metrics(FC, ROAD, mode="x"), "mode"),
+                         (lambda: tmdopt.full_car_metrics(FC, ROAD, wk="x"), "wk")],
     "half_car_params": [(lambda: tmdopt.models.half_car.half_car_params(CAR), "car"), (lambda: tmdopt.models.half_car.half_car_params(HC, tmds=[HT, HT, HT]), "tmds"),
                         (lambda: tmdopt.models.half_car.half_car_params(HC, tmds=(HT._replace(k=np.nan),)), "TMD.k")],
     "half_car_simulate": [(lambda: tmdopt.models.half_car.half_car_simulate(HC, np.zeros(100), 20.0), "profile"),
@@ -344,7 +356,7 @@ EXEMPT = {
         "ProfilePSD", "Vehicle")},
     **{n: _STATIC for n in ("Structure", "RobustStructure", "HarmonicStructure")},
     **{n: _BUILDER for n in ("acc", "disp", "vel", "rel", "force", "Mass", "Spring", "Damper", "Force", "Output",
-                             "Inerter", "Point", "RigidBody")},
+                             "Inerter", "Point", "RigidBody", "AntiRollBar")},
     **{n: _PURE for n in ("quarter_car_model", "quarter_car_outputs", "quarter_car_plant", "nonlinear_quarter_car_model",
                           "active_quarter_car_model", "lq_plant", "vehicle_names")},
 }

@@ -32,7 +32,7 @@ from tmdopt.core.sequences import MAX_POINTS, halton
 from tmdopt.models.devices import Active
 from tmdopt.models.full_car import (CORNERS, FULL_CAR_METRICS, FULL_CAR_UNITS, FullCar, FullCarTMD, footprint,
                                     full_car_default_bounds, full_car_metrics, full_car_params, full_car_plant)
-from tmdopt.models.full_car import FULL_CAR_SUSPENSION, heave_equivalent as full_car_heave_equivalent
+from tmdopt.models.full_car import FULL_CAR_SUSPENSION
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.models.half_car_devices import HALF_CAR_ACTIVE, HALF_CAR_DEVICES, HALF_CAR_RETUNES
 from tmdopt.models.half_car import (HALF_CAR_METRICS, HALF_CAR_UNITS, SUSPENSION, HalfCar, HalfCarTMD,
@@ -418,6 +418,11 @@ anti-roll bars N/m, N/m)."""
 _FULL_CAR_LINEAR = ("s_tmd", "y_tmd")
 
 
+def _full_car_equivalent(car: FullCar):
+    checks.instance("car", car, FullCar)
+    return car.heave_equivalent()
+
+
 def full_car_start_points(n: int, car: FullCar, m_tmd: float | None, tune: Sequence[str], seed: int = 0,
                           bounds=None) -> np.ndarray:
     """(n, len(tune)) starts, SI: start 0 the formula TMD at the CG with the car's suspension; the rest
@@ -425,11 +430,11 @@ def full_car_start_points(n: int, car: FullCar, m_tmd: float | None, tune: Seque
     uniform over its bounds, suspension 0.5–2× the car's). ``m_tmd`` None: no TMD (the suspension alone)."""
     return _body_start_points(n, car, m_tmd, tune, seed, bounds, variables=FULL_CAR_VARIABLES,
                               suspension=FULL_CAR_SUSPENSION, positions=_FULL_CAR_LINEAR,
-                              equivalent=full_car_heave_equivalent, default_bounds=full_car_default_bounds)
+                              equivalent=_full_car_equivalent, default_bounds=full_car_default_bounds)
 
 
 def _full_car_formula(mu: float, car: FullCar) -> FullCarTMD:
-    t = paper_tmd(float(mu), full_car_heave_equivalent(car))
+    t = paper_tmd(float(mu), car.heave_equivalent())
     return FullCarTMD(float(mu) * float(car.mb), float(t.k), float(t.c), 0.0, 0.0)
 
 

@@ -51,7 +51,7 @@ from tmdopt.systems.builder import AntiRollBar, Damper, Mass, Model, Point, Rigi
 
 __all__ = ["CORNERS", "FULL_CAR_METRICS", "FULL_CAR_UNITS", "FullCar", "FullCarTMD", "TRACK_MODES", "TwoTrack",
            "footprint", "full_car_default_bounds", "full_car_metrics", "full_car_model", "full_car_outputs", "full_car_params",
-           "full_car_plant", "heave_equivalent", "FULL_CAR_ROADS", "FULL_CAR_SUSPENSION"]
+           "full_car_plant", "FULL_CAR_ROADS", "FULL_CAR_SUSPENSION"]
 
 CORNERS = ("front_left", "front_right", "rear_left", "rear_right")
 """The four corners, in the order of every per-corner quantity."""
@@ -129,6 +129,14 @@ class FullCar(NamedTuple):
     def delay(self, speed) -> float:
         """Wheelbase delay ``(a + b) / V``, s."""
         return (self.a + self.b) / speed
+
+    def heave_equivalent(self) -> QuarterCar:
+        """The quarter car with this body and the sum of its four corners (heave only): the reference the
+        paper's formula is applied to."""
+        self.check()
+        return QuarterCar(mb=self.mb, mw=2 * (self.mw_front + self.mw_rear), ks=2 * (self.ks_front + self.ks_rear),
+                          cb=2 * (self.cb_front + self.cb_rear), kt=2 * (self.kt_front + self.kt_rear),
+                          ct=2 * (self.ct_front + self.ct_rear))
 
     def check(self) -> None:
         """Raise ValueError naming the first non-physical field."""
@@ -324,21 +332,12 @@ FULL_CAR_SUSPENSION = ("ks_front", "ks_rear", "cb_front", "cb_rear", "arb_front"
 """The full car's tunable suspension values, per axle (N/m, N/m, N·s/m, N·s/m, N/m, N/m)."""
 
 
-def heave_equivalent(car: FullCar):
-    """The quarter car with the full car's body and the sum of its four corners (heave only): the
-    reference the paper's formula is applied to."""
-    checks.instance("car", car, FullCar)
-    car.check()
-    return QuarterCar(mb=car.mb, mw=2 * (car.mw_front + car.mw_rear), ks=2 * (car.ks_front + car.ks_rear),
-                      cb=2 * (car.cb_front + car.cb_rear), kt=2 * (car.kt_front + car.kt_rear),
-                      ct=2 * (car.ct_front + car.ct_rear))
-
-
 def full_car_default_bounds(car: FullCar, m_tmd: float) -> dict:
     """Box bounds per variable, SI: ``k_tmd`` for 0.1–30 Hz, ``c_tmd`` damping ratio 0.001–20 at the heave
     mode, ``(s_tmd, y_tmd)`` the body's :func:`footprint`, suspension values ¼–4× the car's (an anti-roll
     bar of 0: 0.1–100 kN/m)."""
-    q = heave_equivalent(car)
+    checks.instance("car", car, FullCar)
+    q = car.heave_equivalent()
     checks.positive("m_tmd", m_tmd, scalar=True)
     cref = 2.0 * m_tmd * math.sqrt(q.ks / q.mb)
     (xl, xh), (yl, yh) = footprint(car)
