@@ -144,6 +144,7 @@ def test_plan_plot_is_refused_where_the_family_has_no_plan(capsys, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("full-car-tuning")  # with notebook 08 (tests/test_notebooks.py): the same compiled tuning
 def test_full_car_command_writes_json_and_the_top_view(tmp_path, capsys):
     """--model full_car: the same table, JSON with the full car's vocabulary, the top view PNG."""
     j, p = tmp_path / "r.json", tmp_path / "plan.png"

@@ -202,7 +202,7 @@ def test_position_gradient_equals_finite_differences():
 
     def seat(sy):
         p = dict(base, s_tmd=sy[0], y_tmd=sy[1])
-        return metric_vector(plant, p, "random", road, wk_acc=True)[jnp.asarray([0, 3, 13])]
+        return metric_vector(plant, p, "random", road)[jnp.asarray([0, 3, 4])]
 
     x = jnp.asarray([0.4, 0.2])
     J = np.asarray(jax.jit(jax.jacfwd(seat))(x))
@@ -210,7 +210,7 @@ def test_position_gradient_equals_finite_differences():
     h = 1e-5
     fd = np.stack([(np.asarray(f(x + h * e)) - np.asarray(f(x - h * e))) / (2 * h) for e in np.eye(2)], axis=1)
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-9)
-    assert np.abs(J).min() > 0  # both coordinates move the seat, the roll and a_w
+    assert np.abs(J).min() > 0  # both coordinates move the seat, the roll and the front-left SWS
 
 
 @pytest.mark.slow
@@ -363,3 +363,22 @@ def test_a_measured_two_track_file_is_read_and_its_coherence_fitted(tmp_path):
     (tmp_path / "bad.csv").write_text("distance_m,left_m,right_m\n0,0,0\n0.1,0.001\n")
     with pytest.raises(ValueError, match=r"bad.csv:3: expected three columns"):
         load_two_track(str(tmp_path / "bad.csv"))
+
+
+def test_a_users_coherence_function_through_quadrature():
+    """A user's γ(n): the exact model's own γ agrees with the exact H2 (to the band's truncation), γ = 1 with the
+    coherent road, a published-style exponential form lies between; values outside [0, 1] are refused."""
+    car, tmd = FullCar(), FullCarTMD(100.0, 8000.0, 400.0, 0.5, 0.3)
+    road = tmdopt.ISO8608("C", 20.0)
+    band = (1e-3, 3e3)
+    own = full_car_metrics(car, road, tmd, coherence=lambda n: coherence.rational_coherence(n, car.coherence_nc),
+                           band=band, wk=True)
+    exact = full_car_metrics(car, road, tmd, wk=True)
+    for k in ("seat_acc", "acc", "pitch_acc", "roll_acc", "sws_front_left", "stroke", "wk_acc"):
+        assert own[k] == pytest.approx(exact[k], rel=1e-4), k
+    one = full_car_metrics(car, road, tmd, coherence=lambda n: np.ones_like(n), band=band)
+    assert one["roll_acc"] == pytest.approx(full_car_metrics(car, road, tmd, mode="coherent")["roll_acc"], rel=1e-4)
+    expo = full_car_metrics(car, road, tmd, coherence=lambda n: np.exp(-n / 0.1), band=band)
+    assert 0 < expo["roll_acc"] < full_car_metrics(car, road, tmd, coherence=lambda n: np.zeros_like(n), band=band)["roll_acc"]
+    with pytest.raises(ValueError, match=r"coherence must be in \[0, 1\]"):
+        full_car_metrics(car, road, tmd, coherence=lambda n: 2 * np.ones_like(n))

@@ -44,7 +44,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt.core import checks
-from tmdopt.models.plant import Plant, check_speed, excitation_of, metric_vector, spectral_band
+from tmdopt.models.comfort import wk as wk_weight
+from tmdopt.models.plant import (SPECTRAL_POINTS, Plant, check_speed, excitation_of, metric_vector, spectral_band,
+                                 track_responses)
+from tmdopt.roads.coherence import coherence_values
+from tmdopt.systems.h2 import is_stable
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.roads.coherence import default_nc
 from tmdopt.systems.builder import AntiRollBar, Damper, Mass, Model, Point, RigidBody, Spring, StateSpace, acc, force, rel
@@ -353,7 +357,7 @@ _jit_vector = jax.jit(metric_vector, static_argnames=("plant", "excitation", "dt
 
 
 def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: bool = False, mode: str = "two_track",
-                     t_start: float = 0.0) -> dict:
+                     t_start: float = 0.0, coherence=None) -> dict:
     """RMS metrics of the full car (+ TMDs) on a two-track ``road``, the rear tracks delayed by ``(a + b)/V``.
 
     Args:
@@ -368,6 +372,10 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
         band: (lo, hi) Hz for a RoadPSD of waviness ≠ 2 (default ISO 8608's band at the road's speed).
         wk: also compute ``wk_acc``, the ISO 2631-1 Wk-weighted seat acceleration.
         mode: the road model, one of :data:`TRACK_MODES` (``"coherent"``: both tracks equal).
+        coherence: a function ``γ(n)`` of the spatial frequency (cycles/m, values in [0, 1]) for a RoadPSD of
+            any waviness: band-limited quadrature (:data:`~tmdopt.models.plant.SPECTRAL_POINTS` points in log f
+            over ``band``) with the tracks' 2×2 cross-spectrum ``G [[1, γ], [γ, 1]]`` in place of the exact
+            model's (e.g. a published class-dependent form, or a measured one).
 
     Returns:
         ``{metric: float}`` over :data:`FULL_CAR_METRICS` (``stroke`` only with a TMD, ``wk_acc`` only with ``wk``).
@@ -381,6 +389,11 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
     if mode not in TRACK_MODES:
         raise ValueError(f"mode must be one of {', '.join(TRACK_MODES)}, got {mode!r}")
     excitation = excitation_of(road)
+    if coherence is not None:
+        if excitation not in ("random", "spectral"):
+            raise ValueError(f"coherence: a user's coherence function is for a RoadPSD, got {type(road).__name__}")
+        road.check()
+        return _user_coherence_metrics(full_car_plant(n), params, road, coherence, band, bool(wk), n)
     if excitation != "profile":
         road.check()
     check_speed(road, speed)
@@ -408,3 +421,24 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
     if not wk:
         out.pop("wk_acc")
     return out
+
+
+_jit_track_responses = jax.jit(track_responses, static_argnames=("plant",))
+
+
+def _user_coherence_metrics(plant: Plant, params, road, coherence, band, wk: bool, n_tmd: int) -> dict:
+    """Band-limited RMS with a user's coherence ``γ(n)``: ``∫ G [|H_L|² + |H_R|² + 2 γ Re(H_L H_R*)] df``."""
+    lo, hi = spectral_band(road, band)
+    lf = np.linspace(np.log(lo), np.log(hi), SPECTRAL_POINTS)
+    f = np.exp(lf)
+    g = coherence_values(coherence, f / float(road.speed))
+    H = np.asarray(_jit_track_responses(plant, params, jnp.asarray(f), float(road.speed)))
+    S = np.abs(H[..., 0]) ** 2 + np.abs(H[..., 1]) ** 2 + 2 * g[:, None] * np.real(H[..., 0] * np.conj(H[..., 1]))
+    S = S * (np.asarray(road.temporal_psd(f)) * f)[:, None]
+    stable = bool(is_stable(plant.state_space(params).A))
+    rms = np.sqrt(np.maximum(np.trapezoid(S, lf, axis=0), 0.0)) if stable else np.full(S.shape[1], np.inf)
+    out = dict(zip(plant.names, map(float, rms)))
+    if wk:
+        w2 = np.abs(np.asarray(wk_weight(2j * np.pi * f))) ** 2
+        out["wk_acc"] = float(np.sqrt(np.trapezoid(S[:, 0] * w2, lf))) if stable else math.inf
+    return {k: out[k] for k in FULL_CAR_METRICS if k in out and (k != "stroke" or n_tmd)}
