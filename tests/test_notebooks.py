@@ -52,9 +52,8 @@ def test_committed_executed(path):
 
 
 # 07 runs in the worker of tests/devices/test_baselines_devices.py's `--baselines all` command (same baselines, same
-# settings), 08 in that of tests/cli/test_optimize_cli.py's full-car command (the same tuning, 2 starts): their
-# kernels then read those compiled programs from the session's cache (see conftest).
-GROUPS = {"07_is_the_tmd_worth_it.ipynb": "quarter-car-baselines", "08_full_car.ipynb": "full-car-tuning"}
+# settings): its kernel then reads those compiled programs from the session's cache (see conftest).
+GROUPS = {"07_is_the_tmd_worth_it.ipynb": "quarter-car-baselines"}
 PARAMS = [pytest.param(p, id=os.path.basename(p), marks=[pytest.mark.xdist_group(GROUPS[os.path.basename(p)])]
                        if os.path.basename(p) in GROUPS else []) for p in NOTEBOOKS]
 

@@ -144,11 +144,12 @@ def test_plan_plot_is_refused_where_the_family_has_no_plan(capsys, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("full-car-tuning")  # with notebook 08 (tests/test_notebooks.py): the same compiled tuning
+@pytest.mark.xdist_group("full-car-position")  # the tuning of tests/models/test_full_car.py's scipy check: compiled once
 def test_full_car_command_writes_json_and_the_top_view(tmp_path, capsys):
     """--model full_car: the same table, JSON with the full car's vocabulary, the top view PNG."""
     j, p = tmp_path / "r.json", tmp_path / "plan.png"
-    rc = main(["--model", "full_car", "--car", "sedan", "--starts", "2", "--json", str(j), "--plan-plot", str(p)])
+    rc = main(["--model", "full_car", "--car", "sedan", "--tune", "s_tmd,y_tmd", "--constraint", "none", "--starts", "4",
+               "--json", str(j), "--plan-plot", str(p)])
     assert rc == 0
     out = capsys.readouterr().out
     assert "roll acc RMS (rad/s^2)" in out and "y_TMD (m, left)" in out

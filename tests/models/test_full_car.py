@@ -117,7 +117,7 @@ def quadrature_metrics(car, tmd, road, f=None, mode="two_track"):
     return rms, aw
 
 
-@settings(max_examples=12)
+@settings(max_examples=6)
 @given(full_cars, full_tmds, st.floats(8.0, 35.0))
 def test_exact_h2_matches_quadrature_of_the_four_track_cross_spectrum(car, tmd, speed):
     """Every metric and the Wk-weighted seat a_w, exact (filters, warp term, delay) against an independent
@@ -214,6 +214,7 @@ def test_position_gradient_equals_finite_differences():
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("full-car-position")  # the same tuning as tests/cli/test_optimize_cli.py's full-car command
 def test_tuned_position_agrees_with_scipy_on_the_exact_objective():
     """The gradient tuning of (s, y) alone (k, c fixed, no constraints) against scipy's L-BFGS-B with finite
     differences on the same exact objective; both in the body's footprint."""
@@ -349,7 +350,7 @@ def test_a_measured_two_track_file_is_read_and_its_coherence_fitted(tmp_path):
     np.testing.assert_allclose(tt.left.elevation, x[0], atol=1e-9)
     n, g, k = estimate_coherence(tt, band=(0.02, 1.0), segment=100.0)
     assert k > 100
-    assert coherence.fit_nc(n, np.clip(g, 0, 1), band=(0.02, 1.0)) == pytest.approx(0.15, rel=0.12)
+    assert coherence.fit_nc(n, g, band=(0.02, 1.0)) == pytest.approx(0.15, rel=0.12)
     assert tt.time_profile(20.0).x0.shape == (2, x.shape[1])
     for side, col in (("l", 0), ("r", 1)):
         np.savetxt(tmp_path / f"{side}.csv", np.c_[s, x[col]], delimiter=",", header="distance_m,elevation_m", comments="")

@@ -1,5 +1,5 @@
 """Every family's design metrics (``Family.design_metrics``: the quarter car's ``metrics_of``, the half car's
-``half_car_metrics``) under a user's jit, grad and vmap, at random designs: the same value as the eager call,
+``half_car_metrics``, the full car's ``full_car_metrics`` on a random road) under a user's jit, grad and vmap, at random designs: the same value as the eager call,
 a gradient equal to a central difference, and ``inf`` (never a plausible number) for a non-physical traced
 value."""
 
@@ -28,8 +28,8 @@ def _metric(fam, road, field):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["quarter_car", "half_car"])
-@pytest.mark.parametrize("road", ["random", "sine"])
+@pytest.mark.parametrize("name,road", [(n, r) for n in ("quarter_car", "half_car") for r in ("random", "sine")]
+                         + [("full_car", "random")])
 @settings(max_examples=2, deadline=None)
 @given(scale=st.floats(0.6, 1.6), field=st.sampled_from(["k", "c"]))
 def test_design_metrics_under_jit_grad_and_vmap(name, road, scale, field):

@@ -162,9 +162,10 @@ def footprint(car: FullCar) -> tuple:
 
 def check_on_body(car: FullCar, what: str, x, y) -> None:
     """Refuse a position (m) outside the body's :func:`footprint` (concrete values only)."""
-    xv, yv = checks.concrete(x), checks.concrete(y)
-    if xv is None or yv is None or np.ndim(xv) or np.ndim(yv):
-        return
+    values = [checks.concrete(v) for v in (x, y, car.a, car.b, car.track_front, car.track_rear)]
+    if any(v is None or np.ndim(v) for v in values):
+        return  # traced or batched: a traced position is not inspected
+    xv, yv = values[:2]
     (xl, xh), (yl, yh) = footprint(car)
     tol = 1e-9 * max(abs(xl), abs(xh), abs(yl), abs(yh))  # a tuned position on its bound, to roundoff
     if not (xl - tol <= float(xv) <= xh + tol and yl - tol <= float(yv) <= yh + tol):
@@ -353,6 +354,28 @@ def full_car_default_bounds(car: FullCar, m_tmd: float) -> dict:
     return out
 
 
+def _valid(car: FullCar, tmds) -> jnp.ndarray:
+    """Whether a (traced) full car and its TMDs are physical: what :meth:`FullCar.check` and
+    :meth:`FullCarTMD.check` refuse, as a mask (the footprint is checked on concrete positions only)."""
+    pos = [getattr(car, k) for k in ("mb", "iy", "ix", "a", "b", "track_front", "track_rear", "ks_front", "ks_rear",
+                                      "mw_front", "mw_rear", "kt_front", "kt_rear", "coherence_nc")]
+    nonneg = [getattr(car, k) for k in ("cb_front", "cb_rear", "ct_front", "ct_rear", "arb_front", "arb_rear")]
+    finite = [car.x_seat, car.y_seat]
+    for t in ((tmds,) if isinstance(tmds, FullCarTMD) else tuple(tmds or ())):
+        pos += [t.m, t.k, t.c]
+        finite += [t.s, t.y]
+    ok = jnp.asarray(True)
+    for v in pos:
+        v = jnp.asarray(v, jnp.float64)
+        ok = ok & jnp.isfinite(v) & (v > 0)
+    for v in nonneg:
+        v = jnp.asarray(v, jnp.float64)
+        ok = ok & jnp.isfinite(v) & (v >= 0)
+    for v in finite:
+        ok = ok & jnp.isfinite(jnp.asarray(v, jnp.float64))
+    return ok
+
+
 _jit_vector = jax.jit(metric_vector, static_argnames=("plant", "excitation", "dt", "t_start", "wk_acc", "num"))
 
 
@@ -392,7 +415,10 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
     if coherence is not None:
         if excitation not in ("random", "spectral"):
             raise ValueError(f"coherence: a user's coherence function is for a RoadPSD, got {type(road).__name__}")
+        if mode != "two_track":
+            raise ValueError(f"coherence: a user's coherence function replaces the road model; mode={mode!r} cannot go with it")
         road.check()
+        check_speed(road, speed)
         return _user_coherence_metrics(full_car_plant(n), params, road, coherence, band, bool(wk), n)
     if excitation != "profile":
         road.check()
@@ -402,20 +428,28 @@ def full_car_metrics(car: FullCar, road, tmds=(), *, speed=None, band=None, wk: 
         if speed is None:
             raise ValueError(f"speed (m/s) is needed for a {type(road).__name__} input")
         checks.positive("speed", speed)
+        speed = speed if checks.traced(speed) else float(speed)
     if excitation == "profile":
         if wk:
             raise ValueError("wk_acc is not available for a Profile (Wk-weight the seat's history instead)")
         x0 = jnp.asarray(road.x0, jnp.float64)
         if x0.ndim not in (1, 2) or (x0.ndim == 2 and x0.shape[0] != 2):
             raise ValueError(f"road.x0 must be one profile (N,) for both tracks or (2, N) left and right, got shape {x0.shape}")
-        vec = _jit_vector(plant, params, "profile", x0, dt=float(road.dt), t_start=float(t_start), speed=float(speed))
+        vec = _jit_vector(plant, params, "profile", x0, dt=float(road.dt), t_start=float(t_start), speed=speed)
         vec = jnp.where(jnp.asarray([m == "stroke" for m in FULL_CAR_METRICS]), jnp.nan, vec)
     elif excitation == "sine":
-        vec = _jit_vector(plant, params, "sine", road, wk_acc=bool(wk), speed=float(speed))
+        vec = _jit_vector(plant, params, "sine", road, wk_acc=bool(wk), speed=speed)
     else:
         b = np.asarray(spectral_band(road, band)) if excitation == "spectral" else None
         vec = _jit_vector(plant, params, excitation, road, band=b, wk_acc=bool(wk), speed=road.speed)
-    out = dict(zip(FULL_CAR_METRICS, map(float, np.asarray(vec))))
+    if checks.traced((car, tmds, road, speed)):  # under a user's jit / vmap / grad: arrays; non-physical -> inf
+        ok = _valid(car, tmds) & (road.valid() if hasattr(road, "valid") else True)
+        if speed is not None:
+            ok = ok & jnp.isfinite(jnp.asarray(speed, jnp.float64)) & (jnp.asarray(speed, jnp.float64) > 0)
+        vec = checks.nan_gradient_where_infinite(checks.inf_where_invalid(vec, ok), (car, tmds, road, speed))
+        out = {k: vec[i] for i, k in enumerate(FULL_CAR_METRICS)}
+    else:
+        out = dict(zip(FULL_CAR_METRICS, map(float, np.asarray(vec))))
     if not n or excitation == "profile":
         out.pop("stroke")
     if not wk:
@@ -440,5 +474,6 @@ def _user_coherence_metrics(plant: Plant, params, road, coherence, band, wk: boo
     out = dict(zip(plant.names, map(float, rms)))
     if wk:
         w2 = np.abs(np.asarray(wk_weight(2j * np.pi * f))) ** 2
-        out["wk_acc"] = float(np.sqrt(np.trapezoid(S[:, 0] * w2, lf))) if stable else math.inf
+        i = plant.names.index(plant.comfort)
+        out["wk_acc"] = float(np.sqrt(np.trapezoid(S[:, i] * w2, lf))) if stable else math.inf
     return {k: out[k] for k in FULL_CAR_METRICS if k in out and (k != "stroke" or n_tmd)}

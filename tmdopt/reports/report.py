@@ -8,9 +8,10 @@ version of the JSON written by the CLIs (README says what changed).
 
 from __future__ import annotations
 
-import numpy as np
-
+import itertools
 import math
+
+import numpy as np
 
 from tmdopt.core.fileio import atomic_write
 from tmdopt.models.families import family_of
@@ -306,7 +307,7 @@ def plot_plan_view(path: str, outline, wheels, marks, title: str = "") -> None:
     for x, y in wheels:
         ax.add_patch(plt.Rectangle((x - 0.3, y - 0.1), 0.6, 0.2, color="0.55"))
     ax.plot([0], [0], "k+", ms=12, label="CG")
-    for (label, (x, y)), marker in zip(marks.items(), "osD^v<>p*h"):
+    for (label, (x, y)), marker in zip(marks.items(), itertools.cycle("osD^v<>p*h")):
         ax.plot([x], [y], marker, ms=8, label=f"{label} ({x:+.2f}, {y:+.2f}) m")
     ax.set(xlabel="x (m, forward)", ylabel="y (m, left)", title=title, aspect="equal")
     ax.set_xlim(xl - 0.5, xh + 0.5)

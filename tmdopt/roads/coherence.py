@@ -97,7 +97,9 @@ def fit_nc(n, gamma, band=DEFAULT_BAND) -> float:
     over the points of ``n`` inside ``band`` (cycles/m) with equal weight per decade.
 
     Args:
-        n: (N,) spatial frequencies, cycles/m. gamma: (N,) coherence values there, or a callable of n.
+        n: (N,) spatial frequencies, cycles/m, ascending. gamma: (N,) coherence values there (an estimate, e.g.
+            :func:`tmdopt.roads.two_track.estimate_coherence`'s, may dip below 0 by noise: values in [-1, 1]), or
+            a callable of n (values in [0, 1]).
         band: (lo, hi) cycles/m (default ISO 8608's classification band).
 
     Returns:
@@ -110,7 +112,11 @@ def fit_nc(n, gamma, band=DEFAULT_BAND) -> float:
     gamma = coherence_values(gamma, n) if callable(gamma) else np.asarray(gamma, float)
     if gamma.shape != n.shape or n.ndim != 1:
         raise ValueError(f"fit_nc: n and gamma must be two (N,) arrays, got shapes {n.shape} and {gamma.shape}")
-    coherence_values(lambda _: gamma, n)
+    if not np.all(np.diff(n) > 0):
+        raise ValueError("fit_nc: n must be ascending spatial frequencies (cycles/m)")
+    coherence_values(lambda _: 0.5 * (gamma + 1.0), n)  # in [-1, 1]: an estimate's noise may dip below 0
+    if np.any(gamma < -1) or np.any(gamma > 1):
+        raise ValueError("fit_nc: gamma must be in [-1, 1]")
     keep = (n >= band[0]) & (n <= band[1]) & np.isfinite(n)
     if keep.sum() < 3:
         raise ValueError(f"fit_nc: needs at least 3 frequencies in the band {band} cycles/m, got {int(keep.sum())}")
@@ -187,6 +193,8 @@ def two_track_profile(key, road, coherence, length: float = PAPER_LENGTH, dt: fl
         :class:`~tmdopt.roads.profiles.Profile` with ``x0`` of shape ``batch + (2, N)``: left, right (m).
     """
     checks.positive("dt", dt, scalar=True)
+    if type(road).__name__ != "RoadPSD":
+        raise ValueError(f"road must be a RoadPSD, got {type(road).__name__}")
     h = harmonics(road, length, float(road.speed) * float(dt), band)
     if callable(coherence):
         g = coherence_values(coherence, h.n)

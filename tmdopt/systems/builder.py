@@ -350,7 +350,7 @@ class Model:
 
     @property
     def nodes(self) -> tuple[str, ...]:
-        """Degree-of-freedom node names, in state order: point masses, then (heave, pitch) per body."""
+        """Degree-of-freedom node names, in state order: point masses, joints, then (heave, pitch[, roll]) per body."""
         return tuple(m.node for m in self.masses) + self.joints + tuple(n for b in self.bodies for n in b.dofs)
 
     @property
@@ -648,16 +648,24 @@ class Model:
         """(q, r) matrix ``R`` of an :attr:`indeterminate` model: the outputs' dependence on the road
         displacements ``x_0`` (m, one column per used road), ``y = C x + D u + R x_0``.
 
-        The static stretch of relative displacements (:func:`rel`) and spring and bar forces
-        (:func:`force`) under a road shape that is not a rigid motion (a warp); ``R x_0 = 0`` for every
-        rigid road motion. Accelerations, velocities, damper and inerter forces and :func:`disp` (the
-        deviation from static equilibrium) have none. A determinate model's ``R`` is zero.
+        The static stretch of spring and bar forces (:func:`force`) and of relative displacements
+        (:func:`rel`) across a spring, under a road shape that is not a rigid motion (a warp); across a
+        spring ``R x_0 = 0`` for every rigid road motion, and a determinate model's ``R`` is zero there.
+        Accelerations, velocities, damper and inerter forces and :func:`disp` (the deviation from static
+        equilibrium) have none. A :func:`rel` output between locations no spring joins is refused (its
+        static part would also move with rigid road motions, which the road rows do not carry).
+
+        Raises:
+            ValueError: a :func:`rel` output across no spring.
         """
         r = len(self.used_roads)
         S = self.road_shapes(params)
         rows = []
         for o in outputs:
             row = jnp.zeros(r)
+            if o.kind == "rel" and not any({o.a, o.b} == {e.a, e.b} for e in self.springs):
+                raise ValueError(f"road_rows: rel({o.a!r}, {o.b!r}) is across no spring; an indeterminate model's "
+                                 "relative displacements are reported across springs")
             if o.kind in ("rel", "force"):
                 e = self.element(o.a) if o.kind == "force" else None
                 if e is None or isinstance(e, (Spring, AntiRollBar)):
