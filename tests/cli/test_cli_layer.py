@@ -276,7 +276,18 @@ def test_closed_pipe_with_a_short_buffered_output_is_one_line():
     assert err.strip() == "prog: stopped: the output pipe was closed"
 
 
-def test_the_body_runs_in_a_worker_thread_only_for_the_processs_own_command_line(monkeypatch, capsys):
+@pytest.fixture
+def default_sigint():
+    """SIGINT at Python's default handler for the test, as in a process started from a shell (a test worker may
+    have been started with it ignored), restored afterwards."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_the_body_runs_in_a_worker_thread_only_for_the_processs_own_command_line(monkeypatch, capsys, default_sigint):
     """Ctrl-C may end the process only for `python -m ...` / `tmdopt ...` (argv from sys.argv); a call with
     an argument list (a notebook, a test) runs the body directly, and errors and exit codes are the same."""
     import threading

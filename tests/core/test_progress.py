@@ -90,9 +90,12 @@ def test_ctrl_c_stops_a_long_command_at_once_with_one_line(tmp_path):
     within a second or two, exit 130, one line, and leaves no file behind in its output folder."""
     out = tmp_path / "out"
     out.mkdir()
+    # the command as a shell starts it: SIGINT at its default (a test worker may have inherited it ignored, and a
+    # child inherits an ignored SIGINT: Python then keeps it ignored, as it should)
     p = subprocess.Popen([sys.executable, "-m", "tmdopt.optimize", "--model", "half_car", "--baselines", "all",
                           "--json", str(out / "r.json")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=_env(tmp_path, TMDOPT_CACHE="0", TMDOPT_PROGRESS="1"))
+                         env=_env(tmp_path, TMDOPT_CACHE="0", TMDOPT_PROGRESS="1"),
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.monotonic()
     first = p.stderr.readline()  # the first step has started: the learned design's compile
     assert "tuning 1/1" in first, first
