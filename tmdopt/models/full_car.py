@@ -47,7 +47,7 @@ from tmdopt.core import checks
 from tmdopt.models.comfort import wk as wk_weight
 from tmdopt.models.plant import (SPECTRAL_POINTS, Plant, check_speed, excitation_of, metric_vector, spectral_band,
                                  track_responses)
-from tmdopt.roads.coherence import coherence_values
+from tmdopt.roads.coherence import coherence_values, track_filter
 from tmdopt.systems.h2 import is_stable
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.roads.coherence import default_nc
@@ -306,15 +306,15 @@ class TwoTrack:
         if self.mode == "coherent":  # u = w_front on both front tracks, w_rear on both rear ones; no warp
             Mw = jnp.asarray([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
             return StateSpace(A, jnp.concatenate([Br @ Mw, Bf], axis=1), C, jnp.concatenate([Dr @ Mw, Df], axis=1))
-        a = 2 * jnp.pi * jnp.asarray(params[self.nc], jnp.float64) * speed
-        r = 1 / math.sqrt(2)
-        c1, c0 = (a * (1 - r), r) if self.mode == "two_track" else (jnp.zeros_like(a), 0.0)
+        a, (c1, c0), (h, d1, d0) = track_filter(jnp.asarray(params[self.nc], jnp.float64), speed)
+        if self.mode == "difference":  # the common part removed
+            c1, c0 = jnp.zeros_like(a), 0.0
         zero = jnp.zeros_like(a)
         # filter states s = [ξ_f, η_f, ξ_r, η_r], noises w = [w_cf, w_df, w_cr, w_dr]; track velocities U = Ms s + Mw w
-        Ms = jnp.stack([jnp.stack([c1, -a * r, zero, zero]), jnp.stack([c1, a * r, zero, zero]),
-                        jnp.stack([zero, zero, c1, -a * r]), jnp.stack([zero, zero, c1, a * r])])
-        Mw = jnp.asarray([[c0, r, 0, 0], [c0, -r, 0, 0], [0, 0, c0, r], [0, 0, c0, -r]])
-        P = jnp.asarray([[0, r, 0, 0], [0, -r, 0, 0], [0, 0, 0, r], [0, 0, 0, -r]])  # warp part of the displacements
+        Ms = jnp.stack([jnp.stack([c1, d1, zero, zero]), jnp.stack([c1, -d1, zero, zero]),
+                        jnp.stack([zero, zero, c1, d1]), jnp.stack([zero, zero, c1, -d1])])
+        Mw = jnp.asarray([[c0, d0, 0, 0], [c0, -d0, 0, 0], [0, 0, c0, d0], [0, 0, c0, -d0]])
+        P = jnp.asarray([[0, h, 0, 0], [0, -h, 0, 0], [0, 0, 0, h], [0, 0, 0, -h]])  # warp part of the displacements
         A2 = jnp.block([[A, Br @ Ms], [jnp.zeros((4, n)), -a * jnp.eye(4)]])
         B2 = jnp.block([[Br @ Mw, Bf], [jnp.eye(4), jnp.zeros((4, Bf.shape[1]))]])
         C2 = jnp.concatenate([C, Dr @ Ms + rows @ P], axis=1)

@@ -29,7 +29,6 @@ coherence.
 from __future__ import annotations
 
 import math
-from typing import Callable
 
 import numpy as np
 
@@ -167,9 +166,6 @@ def track_filter(nc, speed):
     a = 2 * math.pi * nc * speed
     r = 1 / math.sqrt(2)
     return a, (a * (1 - r), r), (r, -a * r, r)
-
-
-CoherenceFunction = Callable[[np.ndarray], np.ndarray]
 
 
 def two_track_profile(key, road, coherence, length: float = PAPER_LENGTH, dt: float = 1e-3, band=None,
