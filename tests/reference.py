@@ -163,3 +163,124 @@ def scipy_wk_ss():
         C = np.concatenate([d2 @ C, c2], axis=1)
         D = d2 @ D
     return A, B, C, D
+
+
+# ---------------------------------------------------------------------------------------------
+# The full car, from Newton's law (absolute coordinates), with its devices
+# ---------------------------------------------------------------------------------------------
+
+def full_car_corners(car):
+    """(x, y) of the four corners [FL, FR, RL, RR], m (x forward, y left)."""
+    return [(car.a, car.track_front / 2), (car.a, -car.track_front / 2), (-car.b, car.track_rear / 2),
+            (-car.b, -car.track_rear / 2)]
+
+
+_AXLES4 = ("front", "front", "rear", "rear")
+
+
+def full_car_newton(car, tmd=None, extra=None):
+    """M, C, K, the road matrices Kr, Cr (n × 4), the suspension deflection rows and the actuator columns
+    Fu (n × 4: +u on the corner's body point, −u on its wheel) of the full car from Newton's law.
+
+    DOFs [z, θ, φ, wheel FL, FR, RL, RR(, tmd)(, joint FL, FR, RL, RR)]; a body point at (x, y) moves
+    z + x θ + y φ. ``extra``: per-axle device values b_isd_<axle> (inerter body point ↔ wheel),
+    c_sky_<axle> (damper body point ↔ ground), b_ser_<axle> with c_ser_<axle> (inerter body point ↔
+    massless joint, damper joint ↔ wheel), b_tmdi (inerter TMD ↔ front-left wheel)."""
+    extra = extra or {}
+    series = "b_ser_front" in extra
+    nt = 7 + (tmd is not None)
+    n = nt + 4 * series
+    M = np.zeros((n, n))
+    M[:nt, :nt] = np.diag([car.mb, car.iy, car.ix, car.mw_front, car.mw_front, car.mw_rear, car.mw_rear]
+                          + ([tmd.m] if tmd is not None else []))
+    K, C, Kr, Cr, Fu = (np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4)))
+    e = np.eye(n)
+
+    def body(x, y):
+        r = np.zeros(n)
+        r[:3] = 1.0, x, y
+        return r
+
+    defl = []
+    for i, ((x, y), ax) in enumerate(zip(full_car_corners(car), _AXLES4)):
+        p, w = body(x, y), e[3 + i]
+        r = p - w
+        defl.append(r)
+        K += getattr(car, f"ks_{ax}") * np.outer(r, r)
+        C += getattr(car, f"cb_{ax}") * np.outer(r, r)
+        K += getattr(car, f"kt_{ax}") * np.outer(w, w)
+        C += getattr(car, f"ct_{ax}") * np.outer(w, w)
+        Kr[:, i] = getattr(car, f"kt_{ax}") * w
+        Cr[:, i] = getattr(car, f"ct_{ax}") * w
+        Fu[:, i] = r
+        M += extra.get(f"b_isd_{ax}", 0.0) * np.outer(r, r)
+        C += extra.get(f"c_sky_{ax}", 0.0) * np.outer(p, p)
+        if series:
+            j = e[nt + i]
+            M += extra[f"b_ser_{ax}"] * np.outer(p - j, p - j)
+            C += extra[f"c_ser_{ax}"] * np.outer(j - w, j - w)
+    for (l, r), k in (((0, 1), car.arb_front), ((2, 3), car.arb_rear)):
+        d = defl[l] - defl[r]
+        K += k * np.outer(d, d)
+    if tmd is not None:
+        d = e[7] - body(tmd.s, tmd.y)
+        K += tmd.k * np.outer(d, d)
+        C += tmd.c * np.outer(d, d)
+        if "b_tmdi" in extra:
+            t = e[7] - e[3]
+            M += extra["b_tmdi"] * np.outer(t, t)
+    return M, C, K, Kr, Cr, defl, Fu
+
+
+def full_car_newton_outputs(car, tmd, X, w, extra=None):
+    """Outputs in metric order (seat, CG, pitch, roll acc; SWS ×4; DTL ×4[; TMD stroke]) per column of the
+    absolute displacement amplitudes X (nf, n, p) whose first 4 columns are the road tracks' (1 m each)."""
+    *_, defl, _ = full_car_newton(car, tmd, extra)
+    n = X.shape[1]
+    acc = -(w ** 2)[:, None]
+    seat = np.zeros(n)
+    seat[:3] = 1.0, car.x_seat, car.y_seat
+    rows = [acc * np.einsum("i,fip->fp", seat, X), acc * X[:, 0], acc * X[:, 1], acc * X[:, 2]]
+    rows += [np.einsum("i,fip->fp", d, X) for d in defl]
+    road = np.zeros((4, X.shape[2]))
+    road[:, :4] = np.eye(4)
+    for i, ax in enumerate(_AXLES4):
+        rows.append(getattr(car, f"kt_{ax}") * (X[:, 3 + i] - road[i][None]))
+    if tmd is not None:
+        t = np.zeros(n)
+        t[7], t[:3] = 1.0, (-1.0, -tmd.s, -tmd.y)
+        rows.append(np.einsum("i,fip->fp", t, X))
+    return np.stack(rows, axis=1)
+
+
+def full_car_newton_response(car, tmd, f, extra=None):
+    """(nf, q, 4) outputs per metre of each road track [FL, FR, RL, RR] (and (nf, q, 8) with the four
+    actuator forces, N, after them), from :func:`full_car_newton`."""
+    M, C, K, Kr, Cr, _, Fu = full_car_newton(car, tmd, extra)
+    w = 2 * np.pi * np.asarray(f)
+    Z = K[None] - (w ** 2)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
+    F = np.concatenate([Kr[None] + 1j * w[:, None, None] * Cr[None], np.broadcast_to(Fu, (len(w),) + Fu.shape)], axis=2)
+    X = np.linalg.solve(Z, F)
+    return full_car_newton_outputs(car, tmd, X, w, extra)
+
+
+def four_track_rms(h, f, car, road, mode="two_track"):
+    """RMS per output by quadrature (trapezoid in log f over ``f``) of h S hᴴ, S the 4×4 cross-spectral matrix of
+    the tracks [FL, FR, RL, RR]: each the ISO PSD of ``road`` (waviness 2), left/right coherence
+    γ(n) = 1/(1 + (n/n_c)²) (``mode="coherent"``: γ = 1), the rear tracks the front ones delayed by (a + b)/V.
+    Also the Wk-weighted RMS of output 0 (the seat). ``h``: (nf, q, 4) per metre of track displacement."""
+    w = 2 * np.pi * f
+    V = road.speed
+    G = road.gd0 * (f / V / road.n0) ** -2 / V  # temporal displacement PSD of one track, m²/Hz
+    g = 1.0 / (1.0 + (f / V / car.coherence_nc) ** 2) if mode == "two_track" else np.ones_like(f)
+    d = np.exp(1j * w * (car.a + car.b) / V)  # E[X_front X_rear*] = S e^{+jωτ}
+    one = np.ones_like(f)
+    S = np.stack([np.stack([one, g, d, g * d], -1), np.stack([g, one, g * d, d], -1),
+                  np.stack([np.conj(d), g * np.conj(d), one, g], -1), np.stack([g * np.conj(d), np.conj(d), g, one], -1)], -2)
+    S = S * G[:, None, None]
+    var = np.real(np.einsum("fqi,fij,fqj->fq", h, S, np.conj(h)))
+    b, a = wk_polynomials()
+    wk2 = np.abs(np.polyval(b, 1j * w) / np.polyval(a, 1j * w)) ** 2
+    rms = np.sqrt(np.trapezoid(var * f[:, None], np.log(f), axis=0))
+    aw = float(np.sqrt(np.trapezoid(var[:, 0] * wk2 * f, np.log(f))))
+    return rms, aw

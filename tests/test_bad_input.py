@@ -25,6 +25,7 @@ import tmdopt.files.vehicles
 import tmdopt.models.comfort
 import tmdopt.models.formulas
 import tmdopt.models.half_car
+import tmdopt.models.full_car_devices
 import tmdopt.models.half_car_devices
 import tmdopt.models.quarter_car_devices
 import tmdopt.reports.report
@@ -53,6 +54,7 @@ PROF = tmdopt.sampled_profile(np.zeros(50), 1e-3)
 HC = tmdopt.HalfCar()
 HT = tmdopt.HalfCarTMD(66.4, 3819.4, 100.7)
 FC = tmdopt.FullCar()
+_FC_LQ_REFS = ("seat_acc", "pitch_acc", "roll_acc") + tuple(f"{m}_{c}" for m in ("sws", "dtl") for c in tmdopt.models.full_car.CORNERS)
 _D = np.arange(400) * 0.5
 MP = tmdopt.measured_profile(_D, 1e-3 * np.sin(_D))
 MPSD = tmdopt.profile_psd(MP, band=(0.011, 0.9))
@@ -254,6 +256,18 @@ BAD = {
     "half_car_lq_params": [(lambda: tmdopt.models.half_car_devices.half_car_lq_params(HC, {"acc": 1.0}), "reference"),
                            (lambda: tmdopt.models.half_car_devices.half_car_lq_params(HC, dict.fromkeys(("seat_acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0), q_dtl_rear=np.nan), "q_dtl_rear"),
                            (lambda: tmdopt.models.half_car_devices.half_car_lq_params(None, dict.fromkeys(("seat_acc", "pitch_acc", "sws_front", "sws_rear", "dtl_front", "dtl_rear"), 1.0)), "car")],
+    "full_car_device_bounds": [(lambda: tmdopt.models.full_car_devices.full_car_device_bounds("rigid", FC), "name"),
+                               (lambda: tmdopt.models.full_car_devices.full_car_device_bounds("tmdi", FC, m_tmd=-1.0), "m_tmd"),
+                               (lambda: tmdopt.models.full_car_devices.full_car_device_bounds("isd", HC), "car")],
+    "full_car_device_model": [(lambda: tmdopt.models.full_car_devices.full_car_device_model("rigid"), "name")],
+    "full_car_device_plant": [(lambda: tmdopt.models.full_car_devices.full_car_device_plant(None), "name")],
+    "full_car_device_params": [(lambda: tmdopt.models.full_car_devices.full_car_device_params("isd", HC), "car"),
+                               (lambda: tmdopt.models.full_car_devices.full_car_device_params("isd", FC, b_tmdi=1.0), "b_tmdi"),
+                               (lambda: tmdopt.models.full_car_devices.full_car_device_params("skyhook", FC, c_sky_rear="x"), "c_sky_rear"),
+                               (lambda: tmdopt.models.full_car_devices.full_car_device_params("tmdi", FC, HT), "tmd")],
+    "full_car_lq_params": [(lambda: tmdopt.models.full_car_devices.full_car_lq_params(FC, {"seat_acc": 1.0}), "reference"),
+                           (lambda: tmdopt.models.full_car_devices.full_car_lq_params(FC, dict.fromkeys(_FC_LQ_REFS, 1.0), q_force=np.nan), "q_force"),
+                           (lambda: tmdopt.models.full_car_devices.full_car_lq_params(FC, dict(dict.fromkeys(_FC_LQ_REFS, 1.0), roll_acc=0.0)), "roll_acc")],
     "feasible_against": [(lambda: tmdopt.tuning.optimize.feasible_against(None, ()), "design"), (lambda: tmdopt.tuning.optimize.feasible_against({}, [("sws", 1.0)]), "constraints")],
     "constraint_margins": [(lambda: tmdopt.tuning.spec.constraint_margins([1.0], ()), "metrics"), (lambda: tmdopt.tuning.spec.constraint_margins({}, [("sws", 1.0)]), "constraints"),
                            (lambda: tmdopt.tuning.spec.constraint_margins({}, (), tol=-1e-6), "tol"), (lambda: tmdopt.tuning.spec.constraint_margins({}, (), tol=np.nan), "tol")],
@@ -346,7 +360,7 @@ EXEMPT = {
         "wheel_tmd_model", "wheel_tmd_outputs",
         "solve_lyapunov_doubling", "solve_lyapunov_many", "delayed_h2_squared", "matrix_sign", "care_residual", "lq_gain",
         "lq_gain_of", "lq_closed_loop", "road_inputs", "delayed_profile", "half_car_lq_gain", "half_car_lq_closed_loop", "output_weighted_gain",
-        "half_car_without_joint_positions")},
+        "half_car_without_joint_positions", "full_car_lq_gain", "full_car_lq_closed_loop", "full_car_without_joint_positions")},
     **{n: _RECORD for n in (
         "Baseline", "Design", "Detuning", "Discrete", "Front", "Harmonics", "LineSearchStep", "LoopState", "Matrices", "Metrics",
         "MultiplierUpdate", "OptimizeResult", "PlacementMetrics", "Setup", "RobustResult", "SeatMetrics", "SimOutput",

@@ -20,10 +20,7 @@ from tmdopt.models.full_car import (FULL_CAR_METRICS, FullCar, FullCarTMD, full_
 from tmdopt.models.half_car import HalfCar, HalfCarTMD, half_car_metrics
 from tmdopt.models.plant import metric_vector
 from tmdopt.roads import coherence
-from reference import wk_polynomials
-
-CORNER_XY = lambda car: [(car.a, car.track_front / 2), (car.a, -car.track_front / 2),  # noqa: E731
-                         (-car.b, car.track_rear / 2), (-car.b, -car.track_rear / 2)]
+from reference import four_track_rms, full_car_corners, full_car_newton, full_car_newton_response
 
 full_cars = st.builds(
     FullCar, mb=st.floats(900, 2200), iy=st.floats(1000, 4000), ix=st.floats(250, 900), a=st.floats(0.9, 1.6),
@@ -37,84 +34,10 @@ full_tmds = st.builds(FullCarTMD, m=st.floats(20, 200), k=st.floats(2e3, 4e4), c
                       s=st.floats(-0.8, 0.8), y=st.floats(-0.6, 0.6))
 
 
-def newton_mck(car, tmd):
-    """M, C, K and the road matrices Kr, Cr (n × 4) of the full car from Newton's law, written here: DOFs
-    [z, θ, φ, wheel FL, FR, RL, RR(, tmd)], a body point at (x, y) moves z + x θ + y φ."""
-    n = 7 + (tmd is not None)
-    M = np.diag([car.mb, car.iy, car.ix, car.mw_front, car.mw_front, car.mw_rear, car.mw_rear] + ([tmd.m] if tmd else []))
-    K, C, Kr, Cr = (np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, 4)), np.zeros((n, 4)))
-
-    def body(x, y):
-        r = np.zeros(n)
-        r[:3] = 1.0, x, y
-        return r
-
-    def unit(i):
-        r = np.zeros(n)
-        r[i] = 1.0
-        return r
-
-    axle = ["front", "front", "rear", "rear"]
-    defl = []
-    for i, ((x, y), ax) in enumerate(zip(CORNER_XY(car), axle)):
-        r = body(x, y) - unit(3 + i)  # suspension deflection
-        defl.append(r)
-        K += getattr(car, f"ks_{ax}") * np.outer(r, r)
-        C += getattr(car, f"cb_{ax}") * np.outer(r, r)
-        w = unit(3 + i)  # tire: wheel against road track i
-        K += getattr(car, f"kt_{ax}") * np.outer(w, w)
-        C += getattr(car, f"ct_{ax}") * np.outer(w, w)
-        Kr[:, i] = getattr(car, f"kt_{ax}") * w
-        Cr[:, i] = getattr(car, f"ct_{ax}") * w
-    for (l, r), k in (((0, 1), car.arb_front), ((2, 3), car.arb_rear)):
-        d = defl[l] - defl[r]
-        K += k * np.outer(d, d)
-    if tmd is not None:
-        d = unit(7) - body(tmd.s, tmd.y)
-        K += tmd.k * np.outer(d, d)
-        C += tmd.c * np.outer(d, d)
-    return M, C, K, Kr, Cr, defl
-
-
-def newton_outputs(car, tmd, X, w):
-    """Outputs (metric order) per road-displacement column from absolute displacement amplitudes X (nf, n, 4)."""
-    M, C, K, Kr, Cr, defl = newton_mck(car, tmd)
-    acc = -(w ** 2)[:, None, None]
-    seat = np.array([1.0, car.x_seat, car.y_seat] + [0.0] * (X.shape[1] - 3))
-    rows = [acc[:, 0] * np.einsum("i,fip->fp", seat, X), acc[:, 0] * X[:, 0], acc[:, 0] * X[:, 1], acc[:, 0] * X[:, 2]]
-    rows += [np.einsum("i,fip->fp", d, X) for d in defl]
-    for i, ax in enumerate(["front", "front", "rear", "rear"]):
-        e = np.zeros(4)
-        e[i] = 1.0
-        rows.append(getattr(car, f"kt_{ax}") * (X[:, 3 + i] - e[None]))
-    if tmd is not None:
-        rows.append(X[:, 7] - np.einsum("i,fip->fp", np.array([1.0, tmd.s, tmd.y] + [0.0] * 5), X))
-    return np.stack(rows, axis=1)  # (nf, q, 4)
-
-
 def quadrature_metrics(car, tmd, road, f=None, mode="two_track"):
-    """RMS by quadrature of h S hᴴ, S the 4×4 cross-spectral matrix of the tracks [FL, FR, RL, RR]: each
-    track the ISO PSD, left/right coherence γ(n) = 1/(1 + (n/n_c)²), the rear ones delayed by (a + b)/V."""
+    """RMS and a_w of the independent Newton's-law model by quadrature with the full 4×4 track cross-spectrum."""
     f = np.geomspace(1e-4, 1e6, 60001) if f is None else f
-    w = 2 * np.pi * f
-    M, C, K, Kr, Cr, _ = newton_mck(car, tmd)
-    Z = K[None] - (w ** 2)[:, None, None] * M[None] + 1j * w[:, None, None] * C[None]
-    X = np.linalg.solve(Z, (Kr[None] + 1j * w[:, None, None] * Cr[None]))
-    h = newton_outputs(car, tmd, X, w)
-    V = road.speed
-    G = road.gd0 * (f / V / road.n0) ** -2 / V  # temporal displacement PSD of one track, m²/Hz
-    g = 1.0 / (1.0 + (f / V / car.coherence_nc) ** 2) if mode == "two_track" else np.ones_like(f)
-    e = np.exp(1j * w * car.delay(V))  # E[X_front X_rear*] = S e^{+jωτ}
-    one = np.ones_like(f)
-    S = np.stack([np.stack([one, g, e, g * e], -1), np.stack([g, one, g * e, e], -1),
-                  np.stack([np.conj(e), g * np.conj(e), one, g], -1), np.stack([g * np.conj(e), np.conj(e), g, one], -1)], -2)
-    S = S * G[:, None, None]
-    var = np.real(np.einsum("fqi,fij,fqj->fq", h, S, np.conj(h)))
-    b, a = wk_polynomials()
-    wk2 = np.abs(np.polyval(b, 1j * w) / np.polyval(a, 1j * w)) ** 2
-    rms = np.sqrt(np.trapezoid(var * f[:, None], np.log(f), axis=0))
-    aw = math.sqrt(np.trapezoid(var[:, 0] * wk2 * f, np.log(f)))
-    return rms, aw
+    return four_track_rms(full_car_newton_response(car, tmd, f)[..., :4], f, car, road, mode)
 
 
 @settings(max_examples=6)
@@ -179,11 +102,11 @@ def test_rigid_road_motions_stretch_nothing_and_a_warp_does(car, z, pitch, roll)
     deflection and tire load of the static solution is zero, the road rows vanish on it; a warp deflects."""
     model, plant = full_car_model(1), full_car_plant(1)
     params = full_car_params(car, FullCarTMD(100.0, 8000.0, 400.0, 0.2, 0.1))
-    x0 = np.array([z + x * pitch + y * roll for x, y in CORNER_XY(car)])
+    x0 = np.array([z + x * pitch + y * roll for x, y in full_car_corners(car)])
     R = np.asarray(model.road_rows(params, plant.outputs))
     scale = np.abs(R).max()
     assert np.abs(R @ x0).max() <= 1e-10 * scale * max(np.abs(x0).max(), 1e-3)
-    M, C, K, Kr, Cr, defl = newton_mck(car, FullCarTMD(100.0, 8000.0, 400.0, 0.2, 0.1))
+    M, C, K, Kr, Cr, defl, _ = full_car_newton(car, FullCarTMD(100.0, 8000.0, 400.0, 0.2, 0.1))
     X = np.linalg.solve(K, Kr @ x0)  # the independent model's static solution
     assert max(abs(d @ X) for d in defl) <= 1e-9 * max(np.abs(x0).max(), 1e-6)
     warp = np.array([1.0, -1.0, -1.0, 1.0]) * 0.01
@@ -311,7 +234,7 @@ def test_time_domain_on_two_tracks_matches_scipy_with_the_warp():
     rear = [np.concatenate([np.full(m, t[0]), t[:-m]]) for t in x0]
     tracks = np.stack([x0[0], x0[1], rear[0], rear[1]], axis=1)  # (N, 4)
     u = np.diff(tracks, axis=0, append=tracks[-1:] + (tracks[-1:] - tracks[-2:-1])) / dt
-    M, C, K, Kr, Cr, defl = newton_mck(car, tmd)
+    M, C, K, Kr, Cr, defl, _ = full_car_newton(car, tmd)
     n = M.shape[0]
     Mi = np.linalg.inv(M)
     A = np.block([[np.zeros((n, n)), np.eye(n), np.zeros((n, 4))], [-Mi @ K, -Mi @ C, Mi @ Kr],

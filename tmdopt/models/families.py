@@ -33,6 +33,7 @@ from tmdopt.models.devices import Active
 from tmdopt.models.full_car import (CORNERS, FULL_CAR_METRICS, FULL_CAR_UNITS, FullCar, FullCarTMD, footprint,
                                     full_car_default_bounds, full_car_metrics, full_car_params, full_car_plant)
 from tmdopt.models.full_car import FULL_CAR_SUSPENSION
+from tmdopt.models.full_car_devices import FULL_CAR_ACTIVE, FULL_CAR_DEVICES, FULL_CAR_RETUNES
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.models.half_car_devices import HALF_CAR_ACTIVE, HALF_CAR_DEVICES, HALF_CAR_RETUNES
 from tmdopt.models.half_car import (HALF_CAR_METRICS, HALF_CAR_UNITS, SUSPENSION, HalfCar, HalfCarTMD,
@@ -463,7 +464,7 @@ FULL_CAR = register(Family(
     device_mass=lambda mu, car: float(mu) * float(car.mb),
     formula=_full_car_formula, default_bounds=full_car_default_bounds, start_points=full_car_start_points,
     apply=_full_car_apply, design_metrics=_full_car_metrics, companions=lambda car, m: {},
-    formula_is_start=False,
+    formula_is_start=False, devices=FULL_CAR_DEVICES, retunes=FULL_CAR_RETUNES, active=FULL_CAR_ACTIVE,
     labels={"k_tmd": ("K_TMD (N/m)", 1.0, ".1f"), "c_tmd": ("C_TMD (N*s/m)", 1.0, ".2f"),
             "s_tmd": ("s_TMD (m, forward)", 1.0, "+.4f"), "y_tmd": ("y_TMD (m, left)", 1.0, "+.4f"),
             **{k: (f"K_s {k[3:]} (N/m)", 1.0, ".1f") for k in FULL_CAR_SUSPENSION[:2]},

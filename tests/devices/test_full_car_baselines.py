@@ -1,0 +1,139 @@
+"""Full-car baselines (tmdopt.models.full_car_devices, tuned by tmdopt.devices): every device model against the
+independent Newton's-law full car of tests/reference.py; the LQ full car's gain against scipy's Riccati solver and
+its closed-loop RMS against quadrature with the full 4×4 track cross-spectrum; the tuned rows against each other."""
+
+import json
+
+import jax
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import tmdopt
+from tmdopt.devices.baselines import baseline_names, parse_baselines
+from tmdopt.models.full_car import FULL_CAR_METRICS, FullCar, FullCarTMD, full_car_metrics
+from tmdopt.models.full_car_devices import (FULL_CAR_LQ_VARIABLES, full_car_device_params, full_car_device_plant,
+                                            full_car_lq_gain, full_car_lq_params)
+from tmdopt.models.plant import metric_vector
+from reference import four_track_rms, full_car_newton_response
+
+F = np.geomspace(0.2, 30.0, 7)
+full_cars = st.builds(
+    FullCar, mb=st.floats(900, 2200), iy=st.floats(1000, 4000), ix=st.floats(250, 900), a=st.floats(0.9, 1.6),
+    b=st.floats(1.0, 1.8), track_front=st.floats(1.3, 1.7), track_rear=st.floats(1.3, 1.7),
+    ks_front=st.floats(1.5e4, 5e4), ks_rear=st.floats(1.5e4, 5e4), cb_front=st.floats(800, 4000),
+    cb_rear=st.floats(800, 4000), mw_front=st.floats(25, 70), mw_rear=st.floats(25, 70),
+    kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
+    arb_front=st.floats(0, 3e4), arb_rear=st.floats(0, 2e4), x_seat=st.floats(-0.5, 0.8), y_seat=st.floats(-0.5, 0.5),
+    coherence_nc=st.floats(0.03, 0.5))
+
+
+def builder_response(plant, p, f, ss=None):
+    """(nf, q, m) of the plant's outputs per metre of each track (road rows added) and per newton of each other input."""
+    A, B, C, D = (np.asarray(x) for x in (plant.state_space(p) if ss is None else ss))
+    R = np.asarray(plant.model.road_rows(p, plant.outputs))
+    jw = 2j * np.pi * np.asarray(f)
+    H = C @ np.linalg.solve(jw[:, None, None] * np.eye(A.shape[0]) - A, np.broadcast_to(B, (len(jw),) + B.shape)) + D
+    H[..., :4] = H[..., :4] * jw[:, None, None] + R  # track velocity -> per metre of track displacement, static warp added
+    return H
+
+
+@settings(max_examples=4, deadline=None)
+@given(full_cars, st.floats(0.5, 200.0), st.floats(0.5, 200.0), st.floats(100.0, 2e4), st.floats(100.0, 2e4),
+       st.builds(FullCarTMD, m=st.floats(20, 200), k=st.floats(2e3, 4e4), c=st.floats(50, 1500), s=st.floats(-0.8, 0.8),
+                 y=st.floats(-0.6, 0.6)))
+def test_device_models_equal_the_newton_model(car, bf, br, cf, cr, tmd):
+    cases = {"retune": {}, "isd": {"b_isd_front": bf, "b_isd_rear": br}, "skyhook": {"c_sky_front": cf, "c_sky_rear": cr},
+             "isd_series": {"b_ser_front": bf, "b_ser_rear": br, "c_ser_front": cf, "c_ser_rear": cr},
+             "tmdi": {"b_tmdi": bf}}
+    for name, extra in cases.items():
+        c = car._replace(ct_front=0.0, ct_rear=0.0) if name in ("isd", "tmdi") else car  # an inerter to a wheel passes
+        # the tire damper's road velocity to the body: white-noise feedthrough (inf RMS), so no tire damping there
+        t = tmd if name == "tmdi" else None
+        p = full_car_device_params(name, c, t, **extra)
+        got = builder_response(full_car_device_plant(name), p, F)
+        want = full_car_newton_response(c, t, F, extra)[..., :4]
+        np.testing.assert_allclose(got, want, rtol=1e-8, atol=1e-11 * np.abs(want).max(), err_msg=name)
+    # the active car's open loop: the four tracks, then one actuator per corner (+u body point, −u wheel)
+    plant = full_car_device_plant("lq")
+    p = full_car_device_params("lq", car)
+    A, B, C, D = plant.model.state_space(p, plant.outputs)
+    cols = [B[:, 4 + 2 * i] - B[:, 5 + 2 * i] for i in range(4)]
+    dcols = [D[:, 4 + 2 * i] - D[:, 5 + 2 * i] for i in range(4)]
+    ss = (A, np.concatenate([B[:, :4], np.stack(cols, 1)], 1), C, np.concatenate([D[:, :4], np.stack(dcols, 1)], 1))
+    want = full_car_newton_response(car, None, F)
+    np.testing.assert_allclose(builder_response(plant, p, F, ss), want, rtol=1e-8, atol=1e-11 * np.abs(want).max())
+
+
+_REFS = ("seat_acc", "pitch_acc", "roll_acc") + tuple(f"{m}_{c}" for m in ("sws", "dtl") for c in tmdopt.models.full_car.CORNERS)
+
+
+def scipy_lq(ss, p):
+    """The gain from scipy's ARE for the documented weights, and the closed loop."""
+    A, B, C, D = (np.asarray(x) for x in ss)
+    bu = np.stack([B[:, 4 + 2 * i] - B[:, 5 + 2 * i] for i in range(4)], 1)
+    du = np.stack([D[:, 4 + 2 * i] - D[:, 5 + 2 * i] for i in range(4)], 1)
+    r = {k: p[f"lq_ref_{k}"] for k in _REFS}
+    w = [1 / r["seat_acc"] ** 2, 0.0, p["q_pitch"] / r["pitch_acc"] ** 2, p["q_roll"] / r["roll_acc"] ** 2]
+    w += [p[f"q_{k}"] / r[k] ** 2 for k in _REFS[3:]]
+    W = np.diag(w)
+    Q, N = C.T @ W @ C, C.T @ W @ du
+    R = du.T @ W @ du + np.diag([p["q_force"] / r[f"dtl_{c}"] ** 2 for c in tmdopt.models.full_car.CORNERS])
+    X = sla.solve_continuous_are(A, bu, Q, R, s=N)
+    K = np.linalg.solve(R, bu.T @ X + N.T)
+    return K, (A - bu @ K, B[:, :4], C - du @ K, D[:, :4])
+
+
+@pytest.mark.slow
+@settings(max_examples=3, deadline=None)
+@given(full_cars, st.lists(st.floats(1e-2, 1e2), min_size=11, max_size=11), st.floats(8.0, 35.0))
+def test_lq_full_car_equals_scipy_riccati_and_the_cross_spectrum(car, q, speed):
+    road = tmdopt.ISO8608("C", speed)
+    p = full_car_lq_params(car, full_car_metrics(car, road), **dict(zip(FULL_CAR_LQ_VARIABLES, q)))
+    plant = full_car_device_plant("lq")
+    ss = plant.model.state_space(p, plant.outputs)
+    K_want, cl = scipy_lq(ss, p)
+    np.testing.assert_allclose(np.asarray(full_car_lq_gain(ss, p)), K_want, rtol=1e-7, atol=1e-9 * np.abs(K_want).max())
+    f = np.geomspace(1e-8, 1e9, 80001)  # wide: the static warp's share runs to low f, the tire force's to high f
+    want, aw = four_track_rms(builder_response(plant, p, f, cl), f, car, road)
+    got = np.asarray(jax.jit(lambda p: metric_vector(plant, p, "random", road, wk_acc=True))(p))
+    np.testing.assert_allclose(got[:12], want, rtol=1e-5)
+    np.testing.assert_allclose(got[list(FULL_CAR_METRICS).index("wk_acc")], aw, rtol=2e-5)
+
+
+def test_names_and_bad_input():
+    fc = FullCar()
+    assert baseline_names(fc) == ("retune", "tmd_retune", "isd", "isd_series", "tmdi", "skyhook", "lq", "lq_mass")
+    assert parse_baselines("lq, retune", fc) == ("retune", "lq")
+    with pytest.raises(ValueError, match="rigid"):
+        parse_baselines("rigid", fc)
+    with pytest.raises(ValueError, match="reference"):
+        full_car_lq_params(fc, {"seat_acc": 1.0})
+    with pytest.raises(ValueError, match="q_roll"):
+        full_car_lq_params(fc, dict.fromkeys(_REFS, 1.0), q_roll=-1.0)
+    with pytest.raises(ValueError, match="name"):
+        full_car_device_plant("lqr")
+    with pytest.raises(ValueError, match="tmd is only"):
+        full_car_device_params("isd", fc, FullCarTMD(100.0, 8000.0, 400.0))
+
+
+@pytest.mark.slow
+def test_full_car_cli_baselines(tmp_path, capsys):
+    """``--model full_car --baselines retune,isd``: the table and JSON in the full car's vocabulary; both rows
+    feasible; the ISD (started from the retune with b off) is never worse than the retune."""
+    from tmdopt.cli.optimize import main
+
+    path = tmp_path / "fc.json"
+    assert main(["--model", "full_car", "--starts", "1", "--baselines", "retune,isd", "--json", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "susp. retune" in text and "ISD" in text and "roll acc RMS (rad/s^2)" in text
+    j = json.loads(path.read_text())
+    b = j["baselines"]
+    assert list(b) == ["retune", "isd"]
+    assert all(v["feasible"] for v in b.values()), {k: v["constraint_margin"] for k, v in b.items()}
+    assert set(b["retune"]["metrics"]) == {f"{k}_rms" for k in FULL_CAR_METRICS[:12]}
+    assert {"arb_front", "b_isd_rear"} <= set(b["isd"]["params"])
+    acc = {k: v["metrics"]["seat_acc_rms"] for k, v in b.items()}
+    assert acc["retune"] < j["passive"]["metrics"]["seat_acc_rms"] and acc["isd"] <= acc["retune"] * (1 + 1e-6)
