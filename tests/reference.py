@@ -169,6 +169,17 @@ def scipy_wk_ss():
 # The full car, from Newton's law (absolute coordinates), with its devices
 # ---------------------------------------------------------------------------------------------
 
+full_car_fields = st.fixed_dictionaries(dict(
+    mb=st.floats(900, 2200), iy=st.floats(1000, 4000), ix=st.floats(250, 900), a=st.floats(0.9, 1.6),
+    b=st.floats(1.0, 1.8), track_front=st.floats(1.3, 1.7), track_rear=st.floats(1.3, 1.7),
+    ks_front=st.floats(1.5e4, 5e4), ks_rear=st.floats(1.5e4, 5e4), cb_front=st.floats(800, 4000),
+    cb_rear=st.floats(800, 4000), mw_front=st.floats(25, 70), mw_rear=st.floats(25, 70),
+    kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
+    arb_front=st.floats(0, 3e4), arb_rear=st.floats(0, 2e4), x_seat=st.floats(-0.5, 0.8), y_seat=st.floats(-0.5, 0.5),
+    coherence_nc=st.floats(0.03, 0.5)))
+"""Random full-car fields (SI), a plausible range of each (``FullCar(**d)``)."""
+
+
 def full_car_corners(car):
     """(x, y) of the four corners [FL, FR, RL, RR], m (x forward, y left)."""
     return [(car.a, car.track_front / 2), (car.a, -car.track_front / 2), (-car.b, car.track_rear / 2),

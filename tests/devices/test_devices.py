@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401
 from tmdopt.devices.catalog import device_names, tune_device
-from tmdopt.models.quarter_car_devices import DEVICE_NAMES as DEVICES, device_params, device_plant
+from tmdopt.models.devices import DEVICE_NAMES as DEVICES
+from tmdopt.models.quarter_car_devices import device_params, device_plant
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.tuning.optimize import optimize
 from tmdopt.models.plant import metric_vector

@@ -17,17 +17,11 @@ from tmdopt.models.full_car import FULL_CAR_METRICS, FullCar, FullCarTMD, full_c
 from tmdopt.models.full_car_devices import (FULL_CAR_LQ_VARIABLES, full_car_device_params, full_car_device_plant,
                                             full_car_lq_gain, full_car_lq_params)
 from tmdopt.models.plant import metric_vector
-from reference import four_track_rms, full_car_newton_response
+from reference import four_track_rms, full_car_newton_response, full_car_fields
+
+full_cars = full_car_fields.map(lambda d: FullCar(**d))
 
 F = np.geomspace(0.2, 30.0, 7)
-full_cars = st.builds(
-    FullCar, mb=st.floats(900, 2200), iy=st.floats(1000, 4000), ix=st.floats(250, 900), a=st.floats(0.9, 1.6),
-    b=st.floats(1.0, 1.8), track_front=st.floats(1.3, 1.7), track_rear=st.floats(1.3, 1.7),
-    ks_front=st.floats(1.5e4, 5e4), ks_rear=st.floats(1.5e4, 5e4), cb_front=st.floats(800, 4000),
-    cb_rear=st.floats(800, 4000), mw_front=st.floats(25, 70), mw_rear=st.floats(25, 70),
-    kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
-    arb_front=st.floats(0, 3e4), arb_rear=st.floats(0, 2e4), x_seat=st.floats(-0.5, 0.8), y_seat=st.floats(-0.5, 0.5),
-    coherence_nc=st.floats(0.03, 0.5))
 
 
 def builder_response(plant, p, f, ss=None):

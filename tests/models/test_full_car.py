@@ -3,7 +3,6 @@ matrix (coherence and delay in it) of an independent Newton's-law model; the coh
 the half car; the difference part alone; rigid road motions; position gradients against finite differences;
 the tuned position against scipy; the coherence model against scipy's Bessel function."""
 
-import math
 
 import jax
 import jax.numpy as jnp
@@ -20,16 +19,10 @@ from tmdopt.models.full_car import (FULL_CAR_METRICS, FullCar, FullCarTMD, full_
 from tmdopt.models.half_car import HalfCar, HalfCarTMD, half_car_metrics
 from tmdopt.models.plant import metric_vector
 from tmdopt.roads import coherence
-from reference import four_track_rms, full_car_corners, full_car_newton, full_car_newton_response
+from reference import four_track_rms, full_car_corners, full_car_newton, full_car_newton_response, full_car_fields
 
-full_cars = st.builds(
-    FullCar, mb=st.floats(900, 2200), iy=st.floats(1000, 4000), ix=st.floats(250, 900), a=st.floats(0.9, 1.6),
-    b=st.floats(1.0, 1.8), track_front=st.floats(1.3, 1.7), track_rear=st.floats(1.3, 1.7),
-    ks_front=st.floats(1.5e4, 5e4), ks_rear=st.floats(1.5e4, 5e4), cb_front=st.floats(800, 4000),
-    cb_rear=st.floats(800, 4000), mw_front=st.floats(25, 70), mw_rear=st.floats(25, 70),
-    kt_front=st.floats(1.2e5, 3e5), kt_rear=st.floats(1.2e5, 3e5), ct_front=st.floats(0, 300), ct_rear=st.floats(0, 300),
-    arb_front=st.floats(0, 3e4), arb_rear=st.floats(0, 2e4), x_seat=st.floats(-0.5, 0.8), y_seat=st.floats(-0.5, 0.5),
-    coherence_nc=st.floats(0.03, 0.5))
+full_cars = full_car_fields.map(lambda d: FullCar(**d))
+
 full_tmds = st.builds(FullCarTMD, m=st.floats(20, 200), k=st.floats(2e3, 4e4), c=st.floats(50, 1500),
                       s=st.floats(-0.8, 0.8), y=st.floats(-0.6, 0.6))
 

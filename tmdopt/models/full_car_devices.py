@@ -54,12 +54,12 @@ Rows:
 from __future__ import annotations
 
 import functools
-import math
 
 import jax.numpy as jnp
 
 from tmdopt.core import checks
-from tmdopt.models.devices import B_MIN, Active, Device, Retune, with_values
+from tmdopt.models.devices import (Active, Retune, axle_device_bounds, axle_device_defaults, axle_device_tune,
+                                   checked_lq_reference, checked_lq_weights, device_table, with_values, without_states)
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.models.full_car import (CORNERS, FULL_CAR_METRICS, FULL_CAR_SUSPENSION, FullCar, FullCarTMD, TwoTrack,
                                     full_car_default_bounds, full_car_model, full_car_outputs, full_car_params)
@@ -74,14 +74,9 @@ __all__ = [
     "full_car_without_joint_positions",
 ]
 
-_AXLES = ("front", "rear")
 _AXLE = dict(zip(CORNERS, ("front", "front", "rear", "rear")))
 
-FULL_CAR_DEVICE_TUNE = {
-    "isd": FULL_CAR_SUSPENSION + ("b_isd_front", "b_isd_rear"),
-    "isd_series": FULL_CAR_SUSPENSION + ("b_ser_front", "b_ser_rear", "c_ser_front", "c_ser_rear"),
-    "tmdi": ("k_tmd", "c_tmd", "b_tmdi"),
-    "skyhook": FULL_CAR_SUSPENSION + ("c_sky_front", "c_sky_rear")}
+FULL_CAR_DEVICE_TUNE = axle_device_tune(FULL_CAR_SUSPENSION)
 """Tuned parameters of each passive full-car device."""
 
 FULL_CAR_LQ_VARIABLES = (("q_pitch", "q_roll") + tuple(f"q_sws_{c}" for c in CORNERS)
@@ -92,7 +87,6 @@ FULL_CAR_LQ_BOUNDS = {"q_pitch": (1e-4, 1e4), "q_roll": (1e-4, 1e4), "q_force": 
                       **{q: (1e-6, 1e6) for q in FULL_CAR_LQ_VARIABLES[2:10]}}
 """Box bounds of the LQ weights; the pitch, roll and force weights keep the control weight R regular."""
 
-_LABELS = {"retune": "susp. retune", "isd": "ISD", "isd_series": "ISD series", "tmdi": "TMDI", "skyhook": "skyhook"}
 _DESCRIPTIONS = {
     "retune": "no TMD; ks, cb and the anti-roll bar per axle retuned for the same objective under the same constraints",
     "isd": "an inerter in parallel with each corner's spring and damper (b_isd per axle and the suspension tuned)",
@@ -187,10 +181,7 @@ def full_car_without_joint_positions(ss: StateSpace, params) -> StateSpace:
     """The series ISD's state space without its four joints' displacements (pure integrators no other state
     and no output sees, as :func:`tmdopt.models.half_car_devices.half_car_without_joint_positions`)."""
     m = _device_model("isd_series")
-    drop = {m.index(f"isd_joint_{c}") for c in CORNERS}
-    keep = jnp.asarray([i for i in range(2 * m.n_dof) if i not in drop])
-    A, B, C, D = ss
-    return StateSpace(A[keep][:, keep], B[keep], C[:, keep], D)
+    return without_states(ss, tuple(m.index(f"isd_joint_{c}") for c in CORNERS))
 
 
 def full_car_device_plant(name: str) -> Plant:
@@ -228,15 +219,8 @@ def full_car_device_params(name: str, car: FullCar, tmd: FullCarTMD | None = Non
     elif tmd is not None:
         raise ValueError(f"tmd is only for the 'tmdi' device, got tmd={tmd!r} for {name!r}"[:300])
     p = {k: float(v) for k, v in full_car_params(car, () if tmd is None else (tmd,)).items()}
-    if name == "isd":
-        p.update(b_isd_front=10.0, b_isd_rear=10.0)
-    elif name == "isd_series":
-        p.update(b_ser_front=10.0, b_ser_rear=10.0, c_ser_front=float(car.cb_front), c_ser_rear=float(car.cb_rear))
-    elif name == "tmdi":
-        p["b_tmdi"] = 10.0
-    elif name == "skyhook":
-        p.update(c_sky_front=float(car.cb_front), c_sky_rear=float(car.cb_rear))
-    elif name == "lq":
+    p.update(axle_device_defaults(name, car))
+    if name == "lq":
         p.update({k: 1.0 for k in FULL_CAR_LQ_VARIABLES + _LQ_REFS})
     return with_values(p, values, name)
 
@@ -249,15 +233,9 @@ def full_car_lq_params(car: FullCar, reference: dict, **weights) -> dict:
     Raises:
         ValueError: naming a bad car, reference value or weight.
     """
-    if not isinstance(reference, dict) or not set(_LQ_METRICS) <= set(reference):
-        raise ValueError(f"reference must be a dict with the RMS values {', '.join(_LQ_METRICS)}, got {reference!r}"[:300])
-    for k in _LQ_METRICS:
-        checks.positive(f"reference['{k}']", reference[k], scalar=True)
-    for k, v in weights.items():
-        if k not in FULL_CAR_LQ_VARIABLES:
-            raise ValueError(f"weights must be among {', '.join(FULL_CAR_LQ_VARIABLES)}, got {k!r}")
-        checks.positive(k, v, scalar=True)
-    return full_car_device_params("lq", car, **{f"lq_ref_{k}": float(reference[k]) for k in _LQ_METRICS}, **weights)
+    ref = checked_lq_reference(reference, _LQ_METRICS)
+    checked_lq_weights(weights, FULL_CAR_LQ_VARIABLES)
+    return full_car_device_params("lq", car, **{f"lq_ref_{k}": v for k, v in ref.items()}, **weights)
 
 
 def full_car_device_bounds(name: str, car: FullCar, m_tmd: float | None = None) -> dict:
@@ -275,11 +253,7 @@ def full_car_device_bounds(name: str, car: FullCar, m_tmd: float | None = None) 
     m_tmd = 0.1 * mb if m_tmd is None else m_tmd
     checks.positive("m_tmd", m_tmd, scalar=True)
     d = {k: v for k, v in full_car_default_bounds(car, float(m_tmd)).items() if k in FULL_CAR_SUSPENSION + ("k_tmd", "c_tmd")}
-    d.update(b_tmdi=(B_MIN, 5.0 * mb))
-    for axle in _AXLES:
-        c_crit = 2.0 * math.sqrt(float(getattr(car, f"ks_{axle}")) * mb / 4.0)
-        d[f"c_sky_{axle}"] = d[f"c_ser_{axle}"] = (1e-3 * c_crit, 20.0 * c_crit)
-        d[f"b_isd_{axle}"], d[f"b_ser_{axle}"] = (B_MIN, 5.0 * mb), (0.1, 5.0 * mb)
+    d.update(axle_device_bounds(car, 0.25))
     return {v: d[v] for v in FULL_CAR_DEVICE_TUNE[name]}
 
 
@@ -292,16 +266,11 @@ def _lq_params(car: FullCar, reference: dict) -> dict:
     return full_car_lq_params(car, reference)
 
 
-FULL_CAR_DEVICES = {
-    name: Device(name, _LABELS[name], _DESCRIPTIONS[name], FULL_CAR_DEVICE_TUNE[name],
-                 plant=functools.partial(full_car_device_plant, name),
-                 params=lambda car, tmd, name=name: full_car_device_params(name, car, tmd),
-                 bounds=lambda car, m_tmd, name=name: full_car_device_bounds(name, car, m_tmd),
-                 with_tmd=name == "tmdi", start_from=None if name == "tmdi" else "retune")
-    for name in ("isd", "isd_series", "tmdi", "skyhook")}
+FULL_CAR_DEVICES = device_table(FULL_CAR_DEVICE_TUNE, _DESCRIPTIONS, full_car_device_plant, full_car_device_params,
+                                full_car_device_bounds)
 """The full car's devices (:class:`~tmdopt.models.devices.Device`), in report order."""
 
-FULL_CAR_RETUNES = {"retune": Retune("retune", _LABELS["retune"], _DESCRIPTIONS["retune"], FULL_CAR_SUSPENSION)}
+FULL_CAR_RETUNES = {"retune": Retune("retune", "susp. retune", _DESCRIPTIONS["retune"], FULL_CAR_SUSPENSION)}
 """The full car's passive retune: the six suspension values."""
 
 FULL_CAR_ACTIVE = Active(plant=functools.partial(full_car_device_plant, "lq"), variables=FULL_CAR_LQ_VARIABLES,

@@ -51,12 +51,12 @@ Rows:
 from __future__ import annotations
 
 import functools
-import math
 
 import jax.numpy as jnp
 
 from tmdopt.core import checks
-from tmdopt.models.devices import B_MIN, Active, Device, Retune, with_values
+from tmdopt.models.devices import (Active, Retune, axle_device_bounds, axle_device_defaults, axle_device_tune,
+                                   checked_lq_reference, checked_lq_weights, device_table, with_values, without_states)
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.models.half_car import (HALF_CAR_METRICS, SUSPENSION, HalfCar, HalfCarTMD, half_car_default_bounds,
                                     half_car_model, half_car_outputs, half_car_params, heave_equivalent)
@@ -71,9 +71,7 @@ __all__ = [
     "half_car_without_joint_positions",
 ]
 
-HALF_CAR_DEVICE_TUNE = {"isd": SUSPENSION + ("b_isd_front", "b_isd_rear"),
-                        "isd_series": SUSPENSION + ("b_ser_front", "b_ser_rear", "c_ser_front", "c_ser_rear"),
-                        "tmdi": ("k_tmd", "c_tmd", "b_tmdi"), "skyhook": SUSPENSION + ("c_sky_front", "c_sky_rear")}
+HALF_CAR_DEVICE_TUNE = axle_device_tune(SUSPENSION)
 """Tuned parameters of each passive half-car device."""
 
 HALF_CAR_LQ_VARIABLES = ("q_pitch", "q_sws_front", "q_sws_rear", "q_dtl_front", "q_dtl_rear")
@@ -82,7 +80,6 @@ HALF_CAR_LQ_VARIABLES = ("q_pitch", "q_sws_front", "q_sws_rear", "q_dtl_front", 
 HALF_CAR_LQ_BOUNDS = {"q_pitch": (1e-4, 1e4), **{q: (1e-6, 1e6) for q in HALF_CAR_LQ_VARIABLES[1:]}}
 """Box bounds of the LQ weights; the pitch weight keeps the control weight R regular."""
 
-_LABELS = {"retune": "susp. retune", "isd": "ISD", "isd_series": "ISD series", "tmdi": "TMDI", "skyhook": "skyhook"}
 _DESCRIPTIONS = {
     "retune": "no TMD; ks_front, ks_rear, cb_front, cb_rear retuned for the same objective under the same constraints",
     "isd": "an inerter in parallel with each axle's spring and damper (b_isd_front, b_isd_rear and the suspension tuned)",
@@ -187,10 +184,7 @@ def half_car_without_joint_positions(ss: StateSpace, params) -> StateSpace:
     :func:`tmdopt.models.quarter_car_devices.without_joint_position` for the quarter car); dropping both leaves every
     output exactly as it was and the system Hurwitz."""
     m = _device_model("isd_series")
-    drop = {m.index("isd_joint_front"), m.index("isd_joint_rear")}
-    keep = jnp.asarray([i for i in range(2 * m.n_dof) if i not in drop])
-    A, B, C, D = ss
-    return StateSpace(A[keep][:, keep], B[keep], C[:, keep], D)
+    return without_states(ss, (m.index("isd_joint_front"), m.index("isd_joint_rear")))
 
 
 def half_car_device_params(name: str, car: HalfCar, tmd: HalfCarTMD | None = None, **values) -> dict:
@@ -211,15 +205,8 @@ def half_car_device_params(name: str, car: HalfCar, tmd: HalfCarTMD | None = Non
     elif tmd is not None:
         raise ValueError(f"tmd is only for the 'tmdi' device, got tmd={tmd!r} for {name!r}")
     p = {k: float(v) for k, v in half_car_params(car, () if tmd is None else (tmd,)).items()}
-    if name == "isd":
-        p.update(b_isd_front=10.0, b_isd_rear=10.0)
-    elif name == "isd_series":
-        p.update(b_ser_front=10.0, b_ser_rear=10.0, c_ser_front=float(car.cb_front), c_ser_rear=float(car.cb_rear))
-    elif name == "tmdi":
-        p["b_tmdi"] = 10.0
-    elif name == "skyhook":
-        p.update(c_sky_front=float(car.cb_front), c_sky_rear=float(car.cb_rear))
-    elif name == "lq":
+    p.update(axle_device_defaults(name, car))
+    if name == "lq":
         p.update({k: 1.0 for k in HALF_CAR_LQ_VARIABLES + _LQ_REFS})
     return with_values(p, values, name)
 
@@ -231,16 +218,9 @@ def half_car_lq_params(car: HalfCar, reference: dict, **weights) -> dict:
     Raises:
         ValueError: naming a bad car, reference value or weight.
     """
-    keys = [k[len("lq_ref_"):] for k in _LQ_REFS]
-    if not isinstance(reference, dict) or not set(keys) <= set(reference):
-        raise ValueError(f"reference must be a dict with the RMS values {', '.join(keys)}, got {reference!r}"[:300])
-    for k in keys:
-        checks.positive(f"reference['{k}']", reference[k], scalar=True)
-    for k, v in weights.items():
-        if k not in HALF_CAR_LQ_VARIABLES:
-            raise ValueError(f"weights must be among {', '.join(HALF_CAR_LQ_VARIABLES)}, got {k!r}")
-        checks.positive(k, v, scalar=True)
-    return half_car_device_params("lq", car, **{f"lq_ref_{k}": float(reference[k]) for k in keys}, **weights)
+    ref = checked_lq_reference(reference, tuple(k[len("lq_ref_"):] for k in _LQ_REFS))
+    checked_lq_weights(weights, HALF_CAR_LQ_VARIABLES)
+    return half_car_device_params("lq", car, **{f"lq_ref_{k}": v for k, v in ref.items()}, **weights)
 
 
 def half_car_device_bounds(name: str, car: HalfCar, m_tmd: float | None = None) -> dict:
@@ -258,11 +238,7 @@ def half_car_device_bounds(name: str, car: HalfCar, m_tmd: float | None = None) 
     m_tmd = 0.1 * mb if m_tmd is None else m_tmd
     checks.positive("m_tmd", m_tmd, scalar=True)
     d = {k: v for k, v in half_car_default_bounds(car, float(m_tmd)).items() if k in SUSPENSION + ("k_tmd", "c_tmd")}
-    d.update(b_isd_front=(B_MIN, 5.0 * mb), b_isd_rear=(B_MIN, 5.0 * mb), b_tmdi=(B_MIN, 5.0 * mb),
-             b_ser_front=(0.1, 5.0 * mb), b_ser_rear=(0.1, 5.0 * mb))
-    for axle in ("front", "rear"):
-        c_crit = 2.0 * math.sqrt(float(getattr(car, f"ks_{axle}")) * mb / 2.0)
-        d[f"c_sky_{axle}"] = d[f"c_ser_{axle}"] = (1e-3 * c_crit, 20.0 * c_crit)
+    d.update(axle_device_bounds(car, 0.5))
     return {v: d[v] for v in HALF_CAR_DEVICE_TUNE[name]}
 
 
@@ -275,16 +251,11 @@ def _lq_params(car: HalfCar, reference: dict) -> dict:
     return half_car_lq_params(car, reference)
 
 
-HALF_CAR_DEVICES = {
-    name: Device(name, _LABELS[name], _DESCRIPTIONS[name], HALF_CAR_DEVICE_TUNE[name],
-                 plant=functools.partial(half_car_device_plant, name),
-                 params=lambda car, tmd, name=name: half_car_device_params(name, car, tmd),
-                 bounds=lambda car, m_tmd, name=name: half_car_device_bounds(name, car, m_tmd),
-                 with_tmd=name == "tmdi", start_from=None if name == "tmdi" else "retune")
-    for name in ("isd", "isd_series", "tmdi", "skyhook")}
+HALF_CAR_DEVICES = device_table(HALF_CAR_DEVICE_TUNE, _DESCRIPTIONS, half_car_device_plant, half_car_device_params,
+                                half_car_device_bounds)
 """The half car's devices (:class:`~tmdopt.models.devices.Device`), in report order."""
 
-HALF_CAR_RETUNES = {"retune": Retune("retune", _LABELS["retune"], _DESCRIPTIONS["retune"], SUSPENSION)}
+HALF_CAR_RETUNES = {"retune": Retune("retune", "susp. retune", _DESCRIPTIONS["retune"], SUSPENSION)}
 """The half car's passive retune: the four suspension values."""
 
 HALF_CAR_ACTIVE = Active(plant=functools.partial(half_car_device_plant, "lq"), variables=HALF_CAR_LQ_VARIABLES,

@@ -79,24 +79,21 @@ import math
 import jax.numpy as jnp
 
 from tmdopt.core import checks
-from tmdopt.models.devices import B_MIN, Active, Device, Retune, with_values
+from tmdopt.models.devices import B_MIN, DEVICE_LABELS, DEVICE_NAMES, Active, Device, Retune, with_values, without_states
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.models.plant import Plant
 from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_default_bounds, quarter_car_model, quarter_car_outputs
 from tmdopt.systems.builder import GROUND, Damper, Force, Inerter, Model, StateSpace, acc, force, rel, replace
 from tmdopt.systems.riccati import output_weighted_gain
 
-__all__ = ["DEVICE_NAMES", "LQ_BOUNDS", "LQ_VARIABLES", "QUARTER_CAR_ACTIVE", "QUARTER_CAR_DEVICES", "QUARTER_CAR_RETUNES", "active_quarter_car_model", "device_bounds",
+__all__ = ["LQ_BOUNDS", "LQ_VARIABLES", "QUARTER_CAR_ACTIVE", "QUARTER_CAR_DEVICES", "QUARTER_CAR_RETUNES", "active_quarter_car_model", "device_bounds",
            "device_model", "device_outputs", "device_params", "device_plant", "lq_closed_loop", "lq_gain_of", "lq_params",
            "lq_plant", "without_joint_position"]
 
-DEVICE_NAMES = ("isd", "isd_series", "tmdi", "skyhook")
-"""The quarter car's device names, in report order."""
 
 DEVICE_TUNE = {"isd": ("ks", "cb", "b_isd"), "isd_series": ("ks", "cb", "b_ser", "c_ser"), "tmdi": ("k_tmd", "c_tmd", "b_tmdi"), "skyhook": ("ks", "cb", "c_sky")}
 """Tuned parameters of each device."""
 
-DEVICE_LABELS = {"isd": "ISD", "isd_series": "ISD series", "tmdi": "TMDI", "skyhook": "skyhook"}
 DEVICE_DESCRIPTIONS = {
     "isd": "inerter in parallel with K_s and C_b (ks, cb, b_isd tuned)",
     "isd_series": "inerter and damper in series, in parallel with K_s and C_b (ks, cb, b_ser, c_ser tuned)",
@@ -112,7 +109,7 @@ def _check(name):
 
 @functools.lru_cache(maxsize=None)
 def device_model(name: str) -> Model:
-    """Builder topology of device ``name`` (:data:`DEVICE_NAMES`)."""
+    """Builder topology of device ``name`` (:data:`~tmdopt.models.devices.DEVICE_NAMES`)."""
     _check(name)
     if name == "isd":
         return replace(quarter_car_model(False), inerters=(Inerter("suspension_inerter", "body", "wheel", "b_isd"),))
@@ -136,9 +133,7 @@ def without_joint_position(ss: StateSpace, params) -> StateSpace:
     """The series ISD's state space without the joint's displacement (state 2 of [z_b, z_w, z_j, v_b,
     v_w, v_j]): no spring acts on it, so its column of A and of every output row is 0 and it only
     integrates v_j; dropping it leaves every output exactly as it was and the system Hurwitz."""
-    keep = jnp.asarray([0, 1, 3, 4, 5])
-    A, B, C, D = ss
-    return StateSpace(A[keep][:, keep], B[keep], C[:, keep], D)
+    return without_states(ss, (2,))
 
 
 @functools.lru_cache(maxsize=None)
