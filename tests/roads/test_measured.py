@@ -110,6 +110,28 @@ def test_crg_file_through_pyopencrg(tmp_path):
     np.testing.assert_allclose(p.elevation - p.elevation[0], z - z[0], atol=1e-6)
 
 
+def test_two_track_crg_reads_the_long_sections_at_half_the_track_each_side(tmp_path):
+    """An OpenCRG surface whose left (v > 0) and right sides differ: ``load_two_track(track=)`` returns the long
+    sections at v = +track/2 (left) and −track/2 (right); no track width is refused."""
+    crg = pytest.importorskip("pyopencrg")
+    from tmdopt.roads.two_track import load_two_track
+
+    u = np.arange(500) * 0.1
+    v = np.arange(-1.5, 1.5 + 1e-9, 0.25)
+    zl, zr = 0.01 * np.sin(0.3 * u), 0.004 * np.cos(0.17 * u)
+    w = (v + 0.75) / 1.5  # 0 at the right track (v = -0.75), 1 at the left one (v = +0.75), linear across
+    z = zr[:, None] + (zl - zr)[:, None] * w[None, :]
+    path = str(tmp_path / "tt.crg")
+    crg.generate.CrgRoad(z, u_inc=0.1, v=v).save(path, fmt="LDFI")
+    tt = load_two_track(path, track=1.5)
+    for got, want in ((tt.left, zl), (tt.right, zr)):
+        assert got.n_samples == 500
+        np.testing.assert_allclose(got.dx, 0.1, rtol=1e-9)
+        np.testing.assert_allclose(got.elevation - got.elevation[0], want - want[0], atol=1e-6)
+    with pytest.raises(ValueError, match="track="):
+        load_two_track(path)
+
+
 # ------------------------------------------------------------------ PSD and fit
 
 

@@ -56,7 +56,7 @@ from tmdopt.roads.profiles import DEFAULT_BAND, Profile, from_distance
 from tmdopt.roads.psd import N0, ISO8608_GD0, RoadPSD, iso_class
 from tmdopt.roads.spectra import welch
 
-__all__ = ["MAX_PROFILE_SAMPLES", "MIN_SAMPLES", "Iso8608Fit", "MeasuredProfile", "ProfilePSD", "fit_iso8608", "load_profile",
+__all__ = ["MAX_PROFILE_SAMPLES", "MIN_SAMPLES", "Iso8608Fit", "MeasuredProfile", "ProfilePSD", "fit_iso8608", "load_profile", "numeric_lines",
            "measured_profile", "plot_profile_psd", "profile_psd", "third_octave", "time_profile"]
 
 MIN_SAMPLES = 64
@@ -165,13 +165,19 @@ def _units_from_header(header: str, flag, source: str, line: int) -> tuple:
     return dist_mm, flag or head or "m", head is not None
 
 
-def _read_text(path: str, units):
+def numeric_lines(path: str):
+    """The data and header lines of a text table (CSV, ``;``, tab or space separated; blank lines and comments
+    ``#``, ``%``, ``//`` skipped): yields ``(line number, line, fields, numbers)``, ``numbers`` None where a
+    field is not a number (a header).
+
+    Raises:
+        ValueError: the file cannot be read as UTF-8 text (naming it).
+    """
     try:
         with open(path, encoding="utf-8-sig") as f:
             lines = f.read().splitlines()
     except (OSError, UnicodeDecodeError) as e:
         raise ValueError(f"{path}: cannot read: {e}") from None
-    rows, where, header_seen, dist_mm, stated = [], [], False, False, False
     for i, raw in enumerate(lines, start=1):
         line = raw.strip()
         if not line or line.startswith(_COMMENT):
@@ -180,8 +186,16 @@ def _read_text(path: str, units):
         try:
             vals = [float(p) for p in parts]
         except ValueError:
+            vals = None
+        yield i, line, parts, vals
+
+
+def _read_text(path: str, units):
+    rows, where, header_seen, dist_mm, stated = [], [], False, False, False
+    for i, line, parts, vals in numeric_lines(path):
+        if vals is None:
             if rows or header_seen:
-                raise ValueError(f"{path}:{i}: expected two numbers (distance, elevation), got {line[:60]!r}") from None
+                raise ValueError(f"{path}:{i}: expected two numbers (distance, elevation), got {line[:60]!r}")
             header_seen = True
             dist_mm, units, stated = _units_from_header(line, units, path, i)
             continue

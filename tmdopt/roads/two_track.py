@@ -28,12 +28,12 @@ from typing import NamedTuple
 import numpy as np
 
 from tmdopt.core import checks
-from tmdopt.roads.measured import MIN_SAMPLES, MeasuredProfile, load_profile, measured_profile, time_profile
+from tmdopt.roads.measured import (MAX_PROFILE_SAMPLES, MIN_SAMPLES, MeasuredProfile, load_profile, measured_profile,
+                                   numeric_lines, time_profile)
 from tmdopt.roads.profiles import DEFAULT_BAND, Profile
 
 __all__ = ["TwoTrackProfile", "estimate_coherence", "load_two_track"]
 
-_COMMENT = ("#", "%", "//")
 
 
 class TwoTrackProfile(NamedTuple):
@@ -54,22 +54,11 @@ class TwoTrackProfile(NamedTuple):
 
 
 def _read_three_columns(path: str, units):
-    try:
-        with open(path, encoding="utf-8-sig") as f:
-            lines = f.read().splitlines()
-    except (OSError, UnicodeDecodeError) as e:
-        raise ValueError(f"{path}: cannot read: {e}") from None
     rows, header = [], None
-    for i, raw in enumerate(lines, start=1):
-        line = raw.strip()
-        if not line or line.startswith(_COMMENT):
-            continue
-        parts = [p for p in re.split(r"[,;\t ]+", line) if p]
-        try:
-            vals = [float(p) for p in parts]
-        except ValueError:
+    for i, line, parts, vals in numeric_lines(path):
+        if vals is None:
             if rows or header is not None:
-                raise ValueError(f"{path}:{i}: expected three numbers (distance, left, right), got {line[:60]!r}") from None
+                raise ValueError(f"{path}:{i}: expected three numbers (distance, left, right), got {line[:60]!r}")
             header = line
             continue
         if len(vals) != 3:
@@ -79,6 +68,8 @@ def _read_three_columns(path: str, units):
         if rows and vals[0] <= rows[-1][0]:
             raise ValueError(f"{path}:{i}: distance {parts[0]} is not greater than the previous {rows[-1][0]!r}")
         rows.append(vals)
+        if len(rows) > MAX_PROFILE_SAMPLES:
+            raise ValueError(f"{path}:{i}: more than {MAX_PROFILE_SAMPLES} samples; split the record")
     if len(rows) < MIN_SAMPLES:
         raise ValueError(f"{path}: {len(rows)} samples; a profile needs at least {MIN_SAMPLES}")
     if header is not None:
