@@ -295,3 +295,32 @@ def four_track_rms(h, f, car, road, mode="two_track"):
     rms = np.sqrt(np.trapezoid(var * f[:, None], np.log(f), axis=0))
     aw = float(np.sqrt(np.trapezoid(var[:, 0] * wk2 * f, np.log(f))))
     return rms, aw
+
+
+def qc_sampled_log(car, gd0, speed, fs, duration, noise, seed, tmd=None):
+    """Body and wheel accelerations of the quarter car (+ TMD: (m, k, c)) sampled at ``fs`` on a waviness-2 road
+    (white road velocity of intensity 2π² Gd n0² V), exactly: the state's discrete transition and noise covariance
+    by Van Loan's matrix exponential (scipy), the first state drawn from the stationary covariance; plus white
+    sensor noise of standard deviation ``noise = (body, wheel)``. Returns ``{"body_acc", "wheel_acc"}``."""
+    kw = {} if tmd is None else dict(mt=tmd[0], kd=tmd[1], cd=tmd[2])
+    A, B, _ = qc_relative_ss(car.mb, car.mw, car.ks, car.cb, car.kt, **kw)
+    n = A.shape[0]
+    nd = n // 2
+    q = 2 * np.pi ** 2 * gd0 * 0.1 ** 2 * speed
+    E = sla.expm(np.block([[-A, q * B @ B.T], [np.zeros((n, n)), A.T]]) / fs)
+    Ad = E[n:, n:].T
+    Qd = Ad @ E[:n, n:]
+    rng = np.random.default_rng(seed)
+    N = int(round(duration * fs))
+    def factor(S):  # L Lᵀ = S for a positive semi-definite S (Qd has rank 1: one noise)
+        w, V = np.linalg.eigh(0.5 * (S + S.T))
+        return V * np.sqrt(np.clip(w, 0.0, None))
+
+    x = factor(sla.solve_discrete_lyapunov(Ad, Qd)) @ rng.standard_normal(n)
+    W = rng.standard_normal((N, n)) @ factor(Qd).T
+    X = np.empty((N, n))
+    for k in range(N):
+        X[k] = x
+        x = Ad @ x + W[k]
+    return {"body_acc": X @ A[nd] + noise[0] * rng.standard_normal(N),
+            "wheel_acc": X @ A[nd + 1] + noise[1] * rng.standard_normal(N)}

@@ -77,7 +77,7 @@ def test_no_function_over_100_lines_outside_builder_model():
     assert not long, "\n".join(long)
 
 
-LAYERS = ("cli", "reproduce", "bench", "reports", "devices", "studies", "files", "tuning", "models", "systems",
+LAYERS = ("cli", "reproduce", "bench", "reports", "devices", "studies", "identification", "files", "tuning", "models", "systems",
           "roads", "core")
 """The subpackages, top layer first (pyproject.toml's [tool.importlinter] contract orders them)."""
 

@@ -30,6 +30,7 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.core.sequences import MAX_POINTS, halton
 from tmdopt.models.devices import Active
+from tmdopt.systems.builder import acc, rel
 from tmdopt.models.full_car import (CORNERS, FULL_CAR_METRICS, FULL_CAR_UNITS, FullCar, FullCarTMD, footprint,
                                     full_car_default_bounds, full_car_metrics, full_car_params, full_car_plant)
 from tmdopt.models.full_car import FULL_CAR_SUSPENSION
@@ -97,6 +98,8 @@ class Family:
         plan: ``(car) -> (outline, wheels, seat)`` of a body seen from above (``((x_lo, x_hi), (y_lo, y_hi))``,
             ``[(x, y), ...]``, ``(x, y)``, m; x forward, y left), or None: the top view with the TMD positions
             (``--plan-plot``) of a family whose device has a position in the plane.
+        sensors: ``{channel: Output}``: what a measured log's channels are in the family's model (builder outputs of
+            ``plant(0).model``, SI), for identification (:mod:`tmdopt.identification`); empty: not yet.
     """
 
     name: str
@@ -134,6 +137,7 @@ class Family:
     plot_marks: Callable | None = None
     formula_text: str = ""
     plan: Callable | None = None
+    sensors: Mapping = dataclasses.field(default_factory=dict)
 
     def label(self, name: str) -> tuple:
         """``(row label, scale, format spec, short name)`` of a variable or metric in tables (the
@@ -287,6 +291,7 @@ QUARTER_CAR = register(Family(
     plotted=(("acc", "body acceleration |acc/x0| (1/s^2)"), ("sws", "SWS |(x_b - x_w)/x0|"), ("dtl", "DTL |F_t/x0| (N/m)")),
     plot_marks=lambda car: {k: v for k, v in invariant_points(car).items() if k in ("acc", "sws")},
     formula_text="Eq. 11 stiffness, C_TMD = 0.2 sqrt(M_TMD K_TMD)",
+    sensors={"body_acc": acc("body"), "wheel_acc": acc("wheel"), "sws": rel("body", "wheel")},
 ))
 """The quarter car: body, wheel, tire; a TMD on the body (the paper's model, with correct physics)."""
 

@@ -1,0 +1,340 @@
+"""Output-only identification: the vehicle and the road from a test-drive log, by Whittle likelihood, with intervals.
+
+The road is not measured. The log's channels ``y`` (the family's sensors, :attr:`~tmdopt.models.families.Family.sensors`)
+are the responses of the vehicle's linear model to one road track of ISO 8608 form, ``G_d(n) = Gd(n0) (n/n0)^-w``
+(two parameters), plus white sensor noise of variance ``σ_i²`` per channel. Their spectral matrix, as sampled at
+``fs``, is exact up to the aliasing images kept (:data:`IMAGES` on each side)::
+
+    S(f) = Σ_k G(|f + k fs|) h(f + k fs) h(f + k fs)ᴴ + (2 σ²/fs) I,     G(f) = G_d(f/V)/V (one-sided),
+
+``h`` the model's outputs per metre of road displacement (through the one builder); the images beyond ±IMAGES
+are summed in closed form with ``h`` at its high-frequency limit ``C B`` (a model whose outputs feed the road
+velocity through, e.g. an acceleration with a tire damper, has an unbounded alias sum: a real logger's
+anti-aliasing filter, which this model does not have, bounds it; identify such a car with ``ct`` held at 0). The Fourier coefficients
+``X_j`` of the whole record at the frequencies ``j/T`` in the band are, asymptotically, independent complex
+Gaussian with covariance ``S(f_j)``; averaged over ``m`` adjacent bins (a band of ``resolution`` Hz, where the
+model is flat) their periodogram matrix ``P_b`` is complex Wishart with ``m`` degrees of freedom, and the negative
+log-likelihood (Whittle's) is ::
+
+    ℓ(θ) = Σ_b m [log det S(f_b) + tr(S(f_b)⁻¹ P_b)].
+
+The cross-spectra between channels are in it: what the body and the wheel share is the road, so their ratio
+does not depend on it. ``θ`` holds the logarithms of the freed vehicle parameters, of Gd(n0) and of each σ, and the
+waviness itself; ``ℓ`` is minimised by damped Fisher scoring: the gradient and the Fisher information
+``F_ab = Σ_b m Re tr(S⁻¹ ∂_a S S⁻¹ ∂_b S)`` from the model spectrum's exact derivatives (JAX, forward mode).
+
+**Uncertainty.** The covariance of ``θ̂`` is the inverse Fisher information at the optimum; a 95 % interval is ``exp(θ̂ ± 1.96 se)`` for a log parameter (``θ̂ ± 1.96 se`` for the waviness). A
+parameter is reported **identifiable** when the information is positive definite and its interval spans less than a
+factor 2 (waviness: ±0.2), and a sensor's noise only where it reaches :data:`NOISE_SEEN` of its channel's
+spectrum somewhere in the band; otherwise the log cannot pin it down, and its value is not to be trusted, whatever
+its digits say (e.g. every mass and stiffness freed at once: the accelerations are unchanged when all scale
+together).
+
+**Goodness of fit.** With the model right, each channel's ``P_ii / S_ii`` has mean 1 in every part of the band;
+the band is split into :data:`GOF_BANDS` log-spaced parts and each part's mean is given per channel as a z-score. A large one says the
+model misses something there (an unmodelled TMD, a wrong family, a tire that is not linear).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import NamedTuple, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tmdopt.core import checks
+from tmdopt.core.linalg import gauss_solve
+from tmdopt.identification.log import DriveLog
+from tmdopt.models.families import family_of
+from tmdopt.roads.psd import RoadPSD, iso_class
+
+__all__ = ["GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "whittle_nll"]
+
+IMAGES = 20
+"""Aliasing images kept on each side of the sampled spectrum (``k = −IMAGES … IMAGES``)."""
+
+GOF_BANDS = 24
+"""Log-spaced parts of the band whose mean whitened periodogram the goodness of fit reports."""
+
+NOISE_SEEN = 0.01
+"""A channel's sensor noise is identifiable only where it is at least this share of the channel's model spectrum
+somewhere in the band (a noise far below the signal is not seen, whatever its curvature says)."""
+
+_Z95 = 1.959963984540054
+_FACTOR2 = math.log(2.0) / _Z95  # the largest log-scale se whose 95 % interval spans less than a factor 2
+_WAVINESS_SE = 0.2 / _Z95
+N0 = 0.1
+
+
+class Identification(NamedTuple):
+    """What :func:`identify` found.
+
+    Attributes:
+        car: the vehicle with the estimates in place of the freed values.
+        road: the fitted road (RoadPSD at the log's speed). road_class: its ISO 8608 class.
+        names: the fitted parameters: the freed vehicle fields, ``gd0``, ``waviness`` (if fitted), ``noise_<channel>``.
+        estimate, start: ``{name: value}``, SI (noise: the channel's σ in its SI unit).
+        interval: ``{name: (lo, hi)}``, 95 %. se: ``{name: standard error}`` of log(value) (of the waviness itself).
+        identifiable: ``{name: bool}`` (the module's rule). correlation: (p, p) of the fitted parameters.
+        nll: ``ℓ`` at the optimum. converged: the scoring iteration met its tolerance. iterations: how many.
+        gof: ``[(f_lo, f_hi, {channel: z})]`` per part of the band (z: the z-score of the mean of P_ii/S_ii).
+        freqs, measured, model: (nb,) band centres, Hz, and (nb, q, q) averaged periodogram and model spectra,
+            one-sided, SI²/Hz (for a plot).
+        channels: the channel order.
+    """
+
+    car: object
+    road: RoadPSD
+    road_class: str
+    names: tuple
+    estimate: dict
+    start: dict
+    interval: dict
+    se: dict
+    identifiable: dict
+    correlation: np.ndarray
+    nll: float
+    converged: bool
+    iterations: int
+    gof: list
+    freqs: np.ndarray
+    measured: np.ndarray
+    model: np.ndarray
+    channels: tuple
+
+
+def _band_periodogram(log: DriveLog, channels, band, resolution):
+    """Band centres (nb,), the m-bin averaged periodogram matrices (nb, q, q) (one-sided, SI²/Hz) and m."""
+    y = np.stack([np.asarray(log.channels[c], float) for c in channels])
+    y = y - y.mean(axis=1, keepdims=True)
+    n = y.shape[1]
+    X = np.fft.rfft(y, axis=1)  # (q, n//2 + 1)
+    f = np.arange(X.shape[1]) * log.fs / n
+    sel = np.flatnonzero((f >= band[0]) & (f <= band[1]) & (f > 0) & (f < log.fs / 2))
+    m = max(1, int(resolution * n / log.fs))
+    nb = len(sel) // m
+    if nb < 4:
+        raise ValueError(f"band {band} Hz holds {len(sel)} frequency bins of this {n / log.fs:.3g} s log: too few")
+    sel = sel[:nb * m].reshape(nb, m)
+    Xs = X[:, sel]  # (q, nb, m)
+    P = np.einsum("ibk,jbk->bij", Xs, np.conj(Xs)) * (2.0 / (n * log.fs)) / m
+    return f[sel].mean(axis=1), P, m
+
+
+def _model_spectrum(plant_model, outputs, params, fs, speed, f, gd0, w, sigma):
+    """(nb, q, q) one-sided spectral matrix of the sampled outputs (images ±IMAGES), + white sensor noise."""
+    A, B, C, D = plant_model.state_space(params, outputs)
+    k = jnp.arange(-IMAGES, IMAGES + 1)
+    F = f[:, None] + k[None, :] * fs  # (nb, ni)
+    s = 2j * jnp.pi * F
+    n = A.shape[0]
+    M = s[..., None, None] * jnp.eye(n) - A  # (nb, ni, n, n)
+    solve = jax.vmap(jax.vmap(lambda Mi: gauss_solve(Mi, B[:, 0].astype(Mi.dtype))))  # no batched LAPACK (core.linalg)
+    X = solve(M)  # (nb, ni, n)
+    h = (jnp.einsum("qn,bkn->bkq", C, X) + D[:, 0]) * s[..., None]  # per metre of road displacement
+    nf = jnp.abs(F) / speed
+    G = gd0 * (nf / N0) ** (-w) / speed  # one-sided temporal displacement PSD at |F|
+    S = jnp.einsum("bk,bkq,bkr->bqr", G, h, jnp.conj(h))
+    # the images beyond ±IMAGES, where h is its high-frequency limit C B: Σ_{k>K} G(k fs ± f) by its integral
+    # from K + 1/2 (G ∝ f^-w; midpoint rule)
+    h_inf = C @ B[:, 0]
+    c = gd0 * (N0 * speed) ** w / speed  # G(f) = c f^-w
+    edge = (IMAGES + 0.5) * fs
+    tail = c / (fs * (w - 1.0)) * ((edge + f) ** (1.0 - w) + (edge - f) ** (1.0 - w))
+    S = S + tail[:, None, None] * jnp.outer(h_inf, h_inf)[None]
+    return S + (2.0 * sigma ** 2 / fs)[None, :, None] * jnp.eye(len(sigma))
+
+
+def _logdet(S):
+    """log det of (..., q, q) Hermitian positive definite matrices by an unrolled Cholesky (q small, plain ops)."""
+    q = S.shape[-1]
+    L = [[None] * q for _ in range(q)]
+    out = 0.0
+    for j in range(q):
+        d = jnp.real(S[..., j, j]) - sum(jnp.abs(L[j][k]) ** 2 for k in range(j))
+        L[j][j] = jnp.sqrt(d)
+        out = out + jnp.log(d)
+        for i in range(j + 1, q):
+            L[i][j] = (S[..., i, j] - sum(L[i][k] * jnp.conj(L[j][k]) for k in range(j))) / L[j][j]
+    return out
+
+
+def _inverse(S):
+    q = S.shape[-1]
+    eye = jnp.eye(q, dtype=S.dtype)
+    flat = S.reshape((-1, q, q))
+    return jax.vmap(lambda M: gauss_solve(M, eye))(flat).reshape(S.shape)
+
+
+def whittle_nll(S, P, m):
+    """``Σ_b m [log det S_b + tr(S_b⁻¹ P_b)]`` for (nb, q, q) model spectra ``S`` and averaged periodograms ``P``."""
+    tr = jnp.real(jnp.einsum("bij,bji->b", _inverse(S), P))
+    return m * jnp.sum(_logdet(S) + tr)
+
+
+@functools.lru_cache(maxsize=None)
+def _objective(family_name: str, channels: tuple, free: tuple, fit_waviness: bool):
+    from tmdopt.models.families import FAMILIES
+
+    fam = FAMILIES[family_name]
+    model = fam.plant(0).model
+    outputs = tuple(fam.sensors[c] for c in channels)
+    nv = len(free)
+
+    def unpack(theta, fixed):
+        p = dict(fixed["params"])
+        for i, name in enumerate(free):
+            p[name] = jnp.exp(theta[i])
+        gd0 = jnp.exp(theta[nv])
+        w = theta[nv + 1] if fit_waviness else fixed["waviness"]
+        sigma = jnp.exp(theta[nv + 1 + fit_waviness:])
+        return p, gd0, w, sigma
+
+    def spectrum(theta, fixed, f):
+        p, gd0, w, sigma = unpack(theta, fixed)
+        return _model_spectrum(model, outputs, p, fixed["fs"], fixed["speed"], f, gd0, w, sigma)
+
+    def evaluate(theta, fixed, f, P, m):
+        """ℓ, its gradient and the Fisher information ``m Σ Re tr(S⁻¹ ∂_a S S⁻¹ ∂_b S)`` (from ∂S by forward mode)."""
+        S = spectrum(theta, fixed, f)
+        dS = jax.jacfwd(spectrum)(theta, fixed, f)  # (nb, q, q, p)
+        Si = _inverse(S)
+        Ad = jnp.einsum("bij,bjka->bika", Si, dS)  # S⁻¹ ∂_a S
+        SiP = Si @ P
+        grad = m * jnp.real(jnp.einsum("biia->a", Ad) - jnp.einsum("bija,bji->a", Ad, SiP))
+        fisher = m * jnp.real(jnp.einsum("bija,bjic->ac", Ad, Ad))
+        return m * jnp.sum(_logdet(S) + jnp.real(jnp.einsum("bii->b", SiP))), grad, fisher
+
+    return jax.jit(evaluate), jax.jit(spectrum)
+
+
+def identify(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *, band=(0.5, 30.0),
+             resolution: float = 0.01, waviness: float | None = None, road_start: RoadPSD | None = None,
+             max_iter: int = 100) -> Identification:
+    """Identify the freed parameters of ``car`` and the road from ``log`` (output only; see the module doc).
+
+    Args:
+        log: a :class:`~tmdopt.identification.log.DriveLog` of the car's family's sensors.
+        car: the starting vehicle (any family with sensors); its other fields are held.
+        free: the vehicle fields to fit (positive ones, fitted on a log scale).
+        band: (lo, hi) Hz fitted (below the Nyquist frequency). resolution: width of the averaged periodogram's
+            bands, Hz (narrower than the sharpest resonance).
+        waviness: hold the road's waviness at this value (default: fit it).
+        road_start: the road's starting values (default Gd(n0) = 64e-6 m³, ISO 8608 class B's mean, waviness 2).
+        max_iter: Newton iterations at most.
+
+    Returns:
+        :class:`Identification`.
+
+    Raises:
+        ValueError: naming the bad argument, before any fitting.
+    """
+    fam = family_of(car)
+    checks.instance("log", log, DriveLog)
+    checks.instance("car", car, fam.car_type)
+    car.check()
+    if not fam.sensors:
+        raise ValueError(f"car: the {fam.name} has no sensors described for identification yet")
+    if isinstance(free, str):
+        free = tuple(p.strip() for p in free.split(",") if p.strip())
+    free = tuple(free)
+    fields = car._fields
+    for p in free:
+        if p not in fields or float(getattr(car, p)) <= 0:
+            raise ValueError(f"free: {p!r} is not a positive field of the {fam.name} ({', '.join(fields)})")
+    if len(set(free)) != len(free):
+        raise ValueError(f"free names a field twice: {free}")
+    if (not isinstance(band, (tuple, list)) or len(band) != 2 or not all(np.isfinite(band))
+            or not 0 < band[0] < band[1] < log.fs / 2):
+        raise ValueError(f"band must be (lo, hi) Hz with 0 < lo < hi < fs/2 = {log.fs / 2:g}, got {band!r}")
+    checks.positive("resolution", resolution, scalar=True)
+    if waviness is not None:
+        checks.positive("waviness", waviness, scalar=True)
+    road_start = RoadPSD(64e-6, log.speed) if road_start is None else road_start
+    checks.instance("road_start", road_start, RoadPSD)
+    checks.integer("max_iter", max_iter, 1)
+    channels = tuple(c for c in fam.sensors if c in log.channels)
+    f, P, m = _band_periodogram(log, channels, band, resolution)
+    evaluate, spectrum = _objective(fam.name, channels, free, waviness is None)
+    params = {k: float(v) for k, v in fam.params(car, None).items()}
+    fixed = {"params": params, "fs": float(log.fs), "speed": float(log.speed),
+             "waviness": 2.0 if waviness is None else float(waviness)}
+    sig0 = [0.05 * float(np.std(log.channels[c])) for c in channels]
+    theta = np.array([math.log(params[p]) for p in free] + [math.log(float(road_start.gd0))]
+                     + ([float(road_start.waviness)] if waviness is None else []) + [math.log(s) for s in sig0])
+    names = free + ("gd0",) + (("waviness",) if waviness is None else ()) + tuple(f"noise_{c}" for c in channels)
+    fj, Pj = jnp.asarray(f), jnp.asarray(P)
+    theta, value, H, converged, it = _scoring(lambda th: evaluate(jnp.asarray(th), fixed, fj, Pj, m), theta, max_iter)
+    return _result(fam, car, log, names, theta, value, H, converged, it, free, waviness, channels, f, P, m,
+                   np.asarray(spectrum(jnp.asarray(theta), fixed, fj)))
+
+
+def _scoring(both, theta, max_iter):
+    """Levenberg-damped Fisher scoring on (value, gradient, Fisher information); stops when a step decreases ℓ by
+    less than 1e-9 relative and the gradient is small."""
+    value, g, H = (np.asarray(x) for x in both(theta))
+    lam, converged, it = 1e-6, False, 0
+    for it in range(1, max_iter + 1):
+        d = np.diag(np.abs(np.diag(H))) + 1e-12 * np.eye(len(theta))
+        while True:
+            try:
+                step = -np.linalg.solve(H + lam * d, g)
+            except np.linalg.LinAlgError:
+                step = None
+            if step is not None and np.all(np.isfinite(step)):
+                trial = theta + np.clip(step, -2.0, 2.0)
+                v2, g2, H2 = (np.asarray(x) for x in both(trial))
+                if np.isfinite(v2) and v2 <= value:
+                    break
+            lam *= 10.0
+            if lam > 1e12:
+                return theta, value, H, False, it
+        decrease = value - v2
+        theta, value, g, H = trial, v2, g2, H2
+        lam = max(lam / 10.0, 1e-9)
+        if decrease < 1e-9 * max(1.0, abs(value)) and np.abs(g).max() < 1e-3:
+            converged = True
+            break
+    return theta, float(value), H, converged, it
+
+
+def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness, channels, f, P, m, S):
+    p = len(theta)
+    ev = np.linalg.eigvalsh(0.5 * (H + H.T))
+    definite = ev.min() > 1e-12 * max(ev.max(), 1e-300)
+    cov = np.linalg.pinv(H) if definite else np.full((p, p), np.nan)
+    se = np.sqrt(np.clip(np.diag(cov), 0.0, None)) if definite else np.full(p, np.inf)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(se, se) if definite else np.full((p, p), np.nan)
+    log_param = [n != "waviness" for n in names]
+    est = {n: (math.exp(t) if lg else float(t)) for n, t, lg in zip(names, theta, log_param)}
+    interval = {n: ((math.exp(t - _Z95 * s), math.exp(t + _Z95 * s)) if lg else (t - _Z95 * s, t + _Z95 * s))
+                for n, t, s, lg in zip(names, theta, se, log_param)}
+    ident = {n: bool(definite and s < (_FACTOR2 if lg else _WAVINESS_SE)) for n, s, lg in zip(names, se, log_param)}
+    for i, c in enumerate(channels):  # a sensor's noise the data do not see: below 1 % of the channel's spectrum
+        seen = np.max((2.0 * est[f"noise_{c}"] ** 2 / log.fs) / np.real(S[:, i, i]))
+        ident[f"noise_{c}"] = ident[f"noise_{c}"] and bool(seen >= NOISE_SEEN)
+    start_params = fam.params(car, None)
+    start = {n: float(start_params[n]) for n in free}
+    new_car = car._replace(**{n: est[n] for n in free})
+    road = RoadPSD(est["gd0"], float(log.speed), est.get("waviness", 2.0 if waviness is None else float(waviness)))
+    return Identification(new_car, road, iso_class(road.gd0), names, est, start, interval,
+                          dict(zip(names, map(float, se))), ident, corr, value, converged, it,
+                          _gof(f, P, S, m, channels), f, P, S, channels)
+
+
+def _gof(f, P, S, m, channels):
+    """Per log-spaced part of the band and channel: z-score of the mean of P_ii/S_ii (mean 1, variance 1/m per band)."""
+    r = np.real(np.diagonal(P, axis1=-2, axis2=-1) / np.diagonal(S, axis1=-2, axis2=-1))  # (nb, q)
+    edges = np.geomspace(f[0], f[-1] * (1 + 1e-12), GOF_BANDS + 1)
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        sel = (f >= lo) & (f < hi)
+        k = int(sel.sum())
+        if k:
+            z = (r[sel].mean(axis=0) - 1.0) * math.sqrt(k * m)
+            out.append((float(lo), float(hi), dict(zip(channels, map(float, z)))))
+    return out
