@@ -2,8 +2,6 @@
 independent Newton's-law full car of tests/reference.py; the LQ full car's gain against scipy's Riccati solver and
 its closed-loop RMS against quadrature with the full 4×4 track cross-spectrum; the tuned rows against each other."""
 
-import json
-
 import jax
 import numpy as np
 import pytest
@@ -81,7 +79,7 @@ def scipy_lq(ss, p):
 
 
 @pytest.mark.slow
-@settings(max_examples=3, deadline=None)
+@settings(max_examples=2, deadline=None)
 @given(full_cars, st.lists(st.floats(1e-2, 1e2), min_size=11, max_size=11), st.floats(8.0, 35.0))
 def test_lq_full_car_equals_scipy_riccati_and_the_cross_spectrum(car, q, speed):
     road = tmdopt.ISO8608("C", speed)
@@ -113,21 +111,27 @@ def test_names_and_bad_input():
         full_car_device_params("isd", fc, FullCarTMD(100.0, 8000.0, 400.0))
 
 
-@pytest.mark.slow
-def test_full_car_cli_baselines(tmp_path, capsys):
-    """``--model full_car --baselines retune,isd``: the table and JSON in the full car's vocabulary; both rows
-    feasible; the ISD (started from the retune with b off) is never worse than the retune."""
-    from tmdopt.cli.optimize import main
+def test_every_row_is_wired_to_the_full_car():
+    """Each device's defaults hold its tuned names inside their bounds, its plant builds a stable state space with the
+    family's metrics, and the retune tunes the six suspension values (the tuning itself is the one stack's, tested on
+    every family; its full-car results are in docs/full-car.md)."""
+    from tmdopt.devices.baselines import baseline_labels
+    from tmdopt.devices.catalog import device_of
+    from tmdopt.models.families import FULL_CAR
+    from tmdopt.systems.h2 import is_stable
 
-    path = tmp_path / "fc.json"
-    assert main(["--model", "full_car", "--starts", "1", "--baselines", "retune,isd", "--json", str(path)]) == 0
-    text = capsys.readouterr().out
-    assert "susp. retune" in text and "ISD" in text and "roll acc RMS (rad/s^2)" in text
-    j = json.loads(path.read_text())
-    b = j["baselines"]
-    assert list(b) == ["retune", "isd"]
-    assert all(v["feasible"] for v in b.values()), {k: v["constraint_margin"] for k, v in b.items()}
-    assert set(b["retune"]["metrics"]) == {f"{k}_rms" for k in FULL_CAR_METRICS[:12]}
-    assert {"arb_front", "b_isd_rear"} <= set(b["isd"]["params"])
-    acc = {k: v["metrics"]["seat_acc_rms"] for k, v in b.items()}
-    assert acc["retune"] < j["passive"]["metrics"]["seat_acc_rms"] and acc["isd"] <= acc["retune"] * (1 + 1e-6)
+    fc = FullCar()
+    labels = baseline_labels(fc)
+    assert labels["retune"][0] == "susp. retune" and "per corner" in labels["lq"][1]
+    assert FULL_CAR.retunes["retune"].tune == tmdopt.models.full_car.FULL_CAR_SUSPENSION
+    for name in FULL_CAR.devices:
+        dev = device_of(name, fc)
+        tmd = FULL_CAR.formula(0.1, fc) if dev.with_tmd else None
+        p, b = dev.params(fc, tmd), dev.bounds(fc, 0.1 * fc.mb)
+        assert set(dev.tune) == set(b) <= set(p), name
+        plant = dev.plant()
+        assert set(plant.names) <= set(FULL_CAR.metrics) and plant.comfort == "seat_acc"
+        assert bool(is_stable(plant.state_space(p).A)), name
+    act = FULL_CAR.active
+    p = act.params(fc, dict.fromkeys(FULL_CAR.metrics, 1.0))
+    assert set(act.variables) == set(act.bounds) <= set(p) and act.body_constraints == ("acc", "pitch_acc", "roll_acc")

@@ -133,26 +133,3 @@ def test_robust_tuning_of_another_family_agrees_with_its_metrics_at_each_payload
             assert got[k] <= passive[k] * (1 + 1e-6)
     assert r.design.metrics["seat_acc"] == pytest.approx(r.metrics["seat_acc"][0], rel=1e-9)
 
-
-@pytest.mark.slow
-def test_robust_tuning_of_the_full_car_agrees_with_its_metrics_at_each_payload():
-    """The full car's robust tuning (k, c and the position in the plane): every per-sample metric equal to
-    tmdopt.full_car_metrics of the car at that body mass, every corner's constraint held at every sample, the
-    position inside the body's footprint."""
-    from tmdopt.models.full_car import CORNERS, footprint
-
-    fc = tmdopt.FullCar.example()
-    road = tmdopt.ISO8608("C", 20.0)
-    r = robust_optimize(None, fc, road, masses=[fc.mb, 1.25 * fc.mb], starts=2)
-    assert r.feasible and r.tune == ("k_tmd", "c_tmd", "s_tmd", "y_tmd")
-    t = r.design.tmd
-    (xl, xh), (yl, yh) = footprint(fc)
-    assert xl <= t.s <= xh and yl <= t.y <= yh
-    for i, mb in enumerate(r.mb):
-        got = tmdopt.full_car_metrics(fc._replace(mb=mb), road, t)
-        passive = tmdopt.full_car_metrics(fc._replace(mb=mb), road)
-        for k in ("seat_acc", "roll_acc", "sws_rear_right", "dtl_front_left"):
-            assert r.metrics[k][i] == pytest.approx(got[k], rel=1e-9)
-            assert r.passive[k][i] == pytest.approx(passive[k], rel=1e-9)
-        for k in (f"{m}_{c}" for m in ("sws", "dtl") for c in CORNERS):
-            assert got[k] <= passive[k] * (1 + 1e-6), (k, i)

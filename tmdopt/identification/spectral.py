@@ -51,7 +51,7 @@ from tmdopt.identification.log import DriveLog
 from tmdopt.models.families import family_of
 from tmdopt.roads.psd import RoadPSD, iso_class
 
-__all__ = ["GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "whittle_nll"]
+__all__ = ["GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "identify_many", "whittle_nll"]
 
 IMAGES = 20
 """Aliasing images kept on each side of the sampled spectrum (``k = −IMAGES … IMAGES``)."""
@@ -213,7 +213,7 @@ def _objective(family_name: str, channels: tuple, free: tuple, fit_waviness: boo
 
 def identify(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *, band=(0.5, 30.0),
              resolution: float = 0.01, waviness: float | None = None, road_start: RoadPSD | None = None,
-             max_iter: int = 100) -> Identification:
+             max_iter: int = 200) -> Identification:
     """Identify the freed parameters of ``car`` and the road from ``log`` (output only; see the module doc).
 
     Args:
@@ -224,7 +224,7 @@ def identify(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"),
             bands, Hz (narrower than the sharpest resonance).
         waviness: hold the road's waviness at this value (default: fit it).
         road_start: the road's starting values (default Gd(n0) = 64e-6 m³, ISO 8608 class B's mean, waviness 2).
-        max_iter: Newton iterations at most.
+        max_iter: scoring iterations at most.
 
     Returns:
         :class:`Identification`.
@@ -232,8 +232,24 @@ def identify(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"),
     Raises:
         ValueError: naming the bad argument, before any fitting.
     """
-    fam = family_of(car)
     checks.instance("log", log, DriveLog)
+    return identify_many([log], car, free, band=band, resolution=resolution, waviness=waviness, road_start=road_start,
+                         max_iter=max_iter)[0]
+
+
+def identify_many(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *, band=(0.5, 30.0),
+                  resolution: float = 0.01, waviness: float | None = None, road_start: RoadPSD | None = None,
+                  max_iter: int = 200) -> list:
+    """:func:`identify` of several logs of the same shape (sample rate, length, speed and channels) in one batch:
+    each scoring iteration evaluates every log's likelihood in one vmapped call (e.g. a coverage study)."""
+    fam = family_of(car)
+    if not isinstance(logs, (list, tuple)) or not logs or not all(isinstance(g, DriveLog) for g in logs):
+        raise ValueError(f"logs must be a non-empty list of DriveLog, got {type(logs).__name__}")
+    log = logs[0]
+    shape = (log.fs, log.speed, tuple(log.channels), len(next(iter(log.channels.values()))))
+    for g in logs[1:]:
+        if (g.fs, g.speed, tuple(g.channels), len(next(iter(g.channels.values())))) != shape:
+            raise ValueError(f"logs must share the sample rate, speed, channels and length; {g.source} differs from {log.source}")
     checks.instance("car", car, fam.car_type)
     car.check()
     if not fam.sensors:
@@ -257,48 +273,57 @@ def identify(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"),
     checks.instance("road_start", road_start, RoadPSD)
     checks.integer("max_iter", max_iter, 1)
     channels = tuple(c for c in fam.sensors if c in log.channels)
-    f, P, m = _band_periodogram(log, channels, band, resolution)
+    grams = [_band_periodogram(g, channels, band, resolution) for g in logs]
+    f, m = grams[0][0], grams[0][2]
+    P = np.stack([g[1] for g in grams])
     evaluate, spectrum = _objective(fam.name, channels, free, waviness is None)
     params = {k: float(v) for k, v in fam.params(car, None).items()}
     fixed = {"params": params, "fs": float(log.fs), "speed": float(log.speed),
              "waviness": 2.0 if waviness is None else float(waviness)}
-    sig0 = [0.05 * float(np.std(log.channels[c])) for c in channels]
-    theta = np.array([math.log(params[p]) for p in free] + [math.log(float(road_start.gd0))]
-                     + ([float(road_start.waviness)] if waviness is None else []) + [math.log(s) for s in sig0])
     names = free + ("gd0",) + (("waviness",) if waviness is None else ()) + tuple(f"noise_{c}" for c in channels)
+    theta0 = [[math.log(params[p]) for p in free] + [math.log(float(road_start.gd0))]
+              + ([float(road_start.waviness)] if waviness is None else [])
+              + [math.log(0.05 * float(np.std(g.channels[c])) or 1e-9) for c in channels] for g in logs]
     fj, Pj = jnp.asarray(f), jnp.asarray(P)
-    theta, value, H, converged, it = _scoring(lambda th: evaluate(jnp.asarray(th), fixed, fj, Pj, m), theta, max_iter)
-    return _result(fam, car, log, names, theta, value, H, converged, it, free, waviness, channels, f, P, m,
-                   np.asarray(spectrum(jnp.asarray(theta), fixed, fj)))
+    batch = jax.vmap(evaluate, in_axes=(0, None, None, 0, None))
+    theta, value, H, converged, its = _scoring(lambda th: batch(jnp.asarray(th), fixed, fj, Pj, m),
+                                               np.asarray(theta0, float), max_iter)
+    S = np.asarray(jax.vmap(spectrum, in_axes=(0, None, None))(jnp.asarray(theta), fixed, fj))
+    return [_result(fam, car, g, names, theta[i], value[i], H[i], bool(converged[i]), int(its[i]), free, waviness,
+                    channels, f, P[i], m, S[i]) for i, g in enumerate(logs)]
 
 
 def _scoring(both, theta, max_iter):
-    """Levenberg-damped Fisher scoring on (value, gradient, Fisher information); stops when a step decreases ℓ by
-    less than 1e-9 relative and the gradient is small."""
-    value, g, H = (np.asarray(x) for x in both(theta))
-    lam, converged, it = 1e-6, False, 0
-    for it in range(1, max_iter + 1):
-        d = np.diag(np.abs(np.diag(H))) + 1e-12 * np.eye(len(theta))
-        while True:
-            try:
-                step = -np.linalg.solve(H + lam * d, g)
-            except np.linalg.LinAlgError:
-                step = None
-            if step is not None and np.all(np.isfinite(step)):
-                trial = theta + np.clip(step, -2.0, 2.0)
-                v2, g2, H2 = (np.asarray(x) for x in both(trial))
-                if np.isfinite(v2) and v2 <= value:
-                    break
-            lam *= 10.0
-            if lam > 1e12:
-                return theta, value, H, False, it
-        decrease = value - v2
-        theta, value, g, H = trial, v2, g2, H2
-        lam = max(lam / 10.0, 1e-9)
-        if decrease < 1e-9 * max(1.0, abs(value)) and np.abs(g).max() < 1e-3:
-            converged = True
+    """Levenberg-damped Fisher scoring of a batch, on (values (L,), gradients (L, p), Fisher informations (L, p, p)):
+    each iteration tries one step per unfinished fit; a fit stops when a step lowers ℓ by less than 1e-9 relative with
+    a small gradient (converged), or when its damping exceeds 1e12 (not converged)."""
+    value, g, H = (np.array(x) for x in both(theta))
+    n, p = theta.shape
+    lam = np.full(n, 1e-6)
+    done, converged, its = np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, int)
+    for _ in range(max_iter):
+        active = ~done
+        if not active.any():
             break
-    return theta, float(value), H, converged, it
+        D = np.abs(np.diagonal(H, axis1=1, axis2=2))[:, :, None] * np.eye(p) + 1e-12 * np.eye(p)
+        with np.errstate(all="ignore"):
+            try:
+                step = -np.linalg.solve(H + lam[:, None, None] * D, g[..., None])[..., 0]
+            except np.linalg.LinAlgError:
+                step = np.full_like(theta, np.nan)
+        finite = np.all(np.isfinite(step), axis=1)
+        trial = np.where(finite[:, None], theta + np.clip(np.nan_to_num(step), -2.0, 2.0), theta)
+        v2, g2, H2 = (np.array(x) for x in both(trial))
+        ok = active & finite & np.isfinite(v2) & (v2 <= value)
+        decrease = np.where(ok, value - v2, np.inf)
+        theta = np.where(ok[:, None], trial, theta)
+        value, g, H = np.where(ok, v2, value), np.where(ok[:, None], g2, g), np.where(ok[:, None, None], H2, H)
+        lam = np.where(ok, np.maximum(lam / 10.0, 1e-9), lam * 10.0)
+        its += active
+        conv = ok & (decrease < 1e-9 * np.maximum(1.0, np.abs(value))) & (np.abs(g).max(axis=1) < 1e-3)
+        converged |= conv
+        done |= conv | (active & (lam > 1e12))
+    return theta, value, H, converged, its
 
 
 def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness, channels, f, P, m, S):
