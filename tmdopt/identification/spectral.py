@@ -24,7 +24,8 @@ waviness itself; ``ℓ`` is minimised by damped Fisher scoring: the gradient and
 ``F_ab = Σ_b m Re tr(S⁻¹ ∂_a S S⁻¹ ∂_b S)`` from the model spectrum's exact derivatives (JAX, forward mode).
 
 **Uncertainty.** The covariance of ``θ̂`` is the inverse Fisher information at the optimum; a 95 % interval is ``exp(θ̂ ± 1.96 se)`` for a log parameter (``θ̂ ± 1.96 se`` for the waviness). A
-parameter is reported **identifiable** when the information is positive definite and its interval spans less than a
+parameter is reported **identifiable** when it moves along no flat direction of the information (:data:`FLAT`)
+and its interval spans less than a
 factor 2 (waviness: ±0.2), and a sensor's noise only where it reaches :data:`NOISE_SEEN` of its channel's
 spectrum somewhere in the band; otherwise the log cannot pin it down, and its value is not to be trusted, whatever
 its digits say (e.g. every mass and stiffness freed at once: the accelerations are unchanged when all scale
@@ -51,13 +52,17 @@ from tmdopt.identification.log import DriveLog
 from tmdopt.models.families import family_of
 from tmdopt.roads.psd import RoadPSD, iso_class
 
-__all__ = ["GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "identify_many", "whittle_nll"]
+__all__ = ["FLAT", "GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "identify_many", "whittle_nll"]
 
 IMAGES = 20
 """Aliasing images kept on each side of the sampled spectrum (``k = −IMAGES … IMAGES``)."""
 
 GOF_BANDS = 24
 """Log-spaced parts of the band whose mean whitened periodogram the goodness of fit reports."""
+
+FLAT = 1e-10
+"""Eigenvalues of the Fisher information below this share of the largest are flat directions: the parameters that
+move along one have an infinite standard error (not identifiable); the others' errors come from the rest."""
 
 NOISE_SEEN = 0.01
 """A channel's sensor noise is identifiable only where it is at least this share of the channel's model spectrum
@@ -327,18 +332,20 @@ def _scoring(both, theta, max_iter):
 
 
 def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness, channels, f, P, m, S):
-    p = len(theta)
-    ev = np.linalg.eigvalsh(0.5 * (H + H.T))
-    definite = ev.min() > 1e-12 * max(ev.max(), 1e-300)
-    cov = np.linalg.pinv(H) if definite else np.full((p, p), np.nan)
-    se = np.sqrt(np.clip(np.diag(cov), 0.0, None)) if definite else np.full(p, np.inf)
+    lam, V = np.linalg.eigh(0.5 * (H + H.T))
+    flat = lam <= FLAT * max(lam.max(), 1e-300)  # directions the data do not constrain
+    keep = ~flat
+    cov = (V[:, keep] / lam[keep]) @ V[:, keep].T
+    on_flat = np.abs(V[:, flat]).max(axis=1, initial=0.0) > 1e-3  # a parameter that moves along a flat direction
+    se = np.where(on_flat, np.inf, np.sqrt(np.clip(np.diag(cov), 0.0, None)))
     with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(se, se) if definite else np.full((p, p), np.nan)
+        corr = np.where(on_flat[:, None] | on_flat[None, :], np.nan, cov / np.outer(se, se))
+    definite = ~on_flat
     log_param = [n != "waviness" for n in names]
     est = {n: (math.exp(t) if lg else float(t)) for n, t, lg in zip(names, theta, log_param)}
     interval = {n: ((math.exp(t - _Z95 * s), math.exp(t + _Z95 * s)) if lg else (t - _Z95 * s, t + _Z95 * s))
                 for n, t, s, lg in zip(names, theta, se, log_param)}
-    ident = {n: bool(definite and s < (_FACTOR2 if lg else _WAVINESS_SE)) for n, s, lg in zip(names, se, log_param)}
+    ident = {n: bool(ok and s < (_FACTOR2 if lg else _WAVINESS_SE)) for n, s, lg, ok in zip(names, se, log_param, definite)}
     for i, c in enumerate(channels):  # a sensor's noise the data do not see: below 1 % of the channel's spectrum
         seen = np.max((2.0 * est[f"noise_{c}"] ** 2 / log.fs) / np.real(S[:, i, i]))
         ident[f"noise_{c}"] = ident[f"noise_{c}"] and bool(seen >= NOISE_SEEN)
