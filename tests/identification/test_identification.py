@@ -10,7 +10,7 @@ import pytest
 
 import tmdopt
 from tmdopt.identification import drive_log, identify, load_log
-from tmdopt.identification.spectral import _objective  # noqa: F401  (the test reads the objective's gradient)
+from tmdopt.identification.spectral import _band_periodogram, _objective  # the likelihood itself, for its gradient
 from tmdopt.models.families import QUARTER_CAR
 from reference import qc_sampled_log
 
@@ -48,8 +48,6 @@ def test_a_known_car_and_its_road_are_recovered_within_their_errors(fitted):
 
 
 def test_the_likelihoods_gradient_equals_finite_differences(log, fitted):
-    from tmdopt.identification.spectral import _band_periodogram
-
     channels = ("body_acc", "wheel_acc")
     f, P, m = _band_periodogram(log, channels, KW["band"], KW["resolution"])
     evaluate, _ = _objective("quarter_car", channels, ("ks", "cb", "kt", "mw"), True)

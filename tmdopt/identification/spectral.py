@@ -49,8 +49,8 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.core.linalg import gauss_solve
 from tmdopt.identification.log import DriveLog
-from tmdopt.models.families import family_of
-from tmdopt.roads.psd import RoadPSD, iso_class
+from tmdopt.models.families import FAMILIES, family_of
+from tmdopt.roads.psd import N0, RoadPSD, iso_class
 
 __all__ = ["FLAT", "GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "identify_many", "whittle_nll"]
 
@@ -71,7 +71,6 @@ somewhere in the band (a noise far below the signal is not seen, whatever its cu
 _Z95 = 1.959963984540054
 _FACTOR2 = math.log(2.0) / _Z95  # the largest log-scale se whose 95 % interval spans less than a factor 2
 _WAVINESS_SE = 0.2 / _Z95
-N0 = 0.1
 
 
 class Identification(NamedTuple):
@@ -140,8 +139,7 @@ def _model_spectrum(plant_model, outputs, params, fs, speed, f, gd0, w, sigma):
     solve = jax.vmap(jax.vmap(lambda Mi: gauss_solve(Mi, B[:, 0].astype(Mi.dtype))))  # no batched LAPACK (core.linalg)
     X = solve(M)  # (nb, ni, n)
     h = (jnp.einsum("qn,bkn->bkq", C, X) + D[:, 0]) * s[..., None]  # per metre of road displacement
-    nf = jnp.abs(F) / speed
-    G = gd0 * (nf / N0) ** (-w) / speed  # one-sided temporal displacement PSD at |F|
+    G = RoadPSD(gd0, speed, w).temporal_psd(jnp.abs(F))  # one-sided temporal displacement PSD at |F|
     S = jnp.einsum("bk,bkq,bkr->bqr", G, h, jnp.conj(h))
     # the images beyond ±IMAGES, where h is its high-frequency limit C B: Σ_{k>K} G(k fs ± f) by its integral
     # from K + 1/2 (G ∝ f^-w; midpoint rule)
@@ -182,8 +180,6 @@ def whittle_nll(S, P, m):
 
 @functools.lru_cache(maxsize=None)
 def _objective(family_name: str, channels: tuple, free: tuple, fit_waviness: bool):
-    from tmdopt.models.families import FAMILIES
-
     fam = FAMILIES[family_name]
     model = fam.plant(0).model
     outputs = tuple(fam.sensors[c] for c in channels)

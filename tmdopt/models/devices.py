@@ -15,8 +15,8 @@ import jax.numpy as jnp
 from tmdopt.core import checks
 from tmdopt.systems.builder import StateSpace
 
-__all__ = ["AXLES", "B_MIN", "DEVICE_LABELS", "DEVICE_NAMES", "Active", "Device", "Retune", "axle_device_bounds",
-           "axle_device_defaults", "axle_device_tune", "checked_lq_reference", "checked_lq_weights", "device_table",
+__all__ = ["AXLES", "B_MIN", "DEVICE_LABELS", "DEVICE_NAMES", "Active", "Device", "Retune", "axle_bounds_of", "axle_device_bounds",
+           "axle_device_defaults", "axle_device_tune", "RETUNE_LABEL", "checked_lq_reference", "checked_lq_weights", "device_table",
            "with_values", "without_states"]
 
 B_MIN = 1e-6
@@ -27,6 +27,9 @@ DEVICE_NAMES = ("isd", "isd_series", "tmdi", "skyhook")
 
 DEVICE_LABELS = {"isd": "ISD", "isd_series": "ISD series", "tmdi": "TMDI", "skyhook": "skyhook"}
 """Short column titles of the devices."""
+
+RETUNE_LABEL = "susp. retune"
+"""Column title of a family's passive suspension retune."""
 
 AXLES = ("front", "rear")
 """The axles of a family whose device values are per axle (the half car's and the full car's)."""
@@ -166,6 +169,21 @@ def axle_device_bounds(car, corner_share: float) -> dict:
         d[f"c_sky_{ax}"] = d[f"c_ser_{ax}"] = (1e-3 * c_crit, 20.0 * c_crit)
         d[f"b_isd_{ax}"], d[f"b_ser_{ax}"] = (B_MIN, 5.0 * mb), (0.1, 5.0 * mb)
     return d
+
+
+def axle_bounds_of(tune: tuple, default_bounds, suspension: tuple, car, m_tmd, corner_share: float) -> dict:
+    """``{name: (lo, hi)}`` of the names ``tune`` of a per-axle device: the suspension values and ``k_tmd``,
+    ``c_tmd`` from the family's ``default_bounds(car, m_tmd)`` (``m_tmd`` kg, default 10 % of mb), the device's
+    own from :func:`axle_device_bounds`.
+
+    Raises:
+        ValueError: ``m_tmd`` not positive.
+    """
+    m_tmd = 0.1 * float(car.mb) if m_tmd is None else m_tmd
+    checks.positive("m_tmd", m_tmd, scalar=True)
+    d = {k: v for k, v in default_bounds(car, float(m_tmd)).items() if k in tuple(suspension) + ("k_tmd", "c_tmd")}
+    d.update(axle_device_bounds(car, corner_share))
+    return {v: d[v] for v in tune}
 
 
 def without_states(ss: StateSpace, drop) -> StateSpace:

@@ -53,7 +53,7 @@ from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.roads.coherence import default_nc
 from tmdopt.systems.builder import AntiRollBar, Damper, Mass, Model, Point, RigidBody, Spring, StateSpace, acc, force, rel
 
-__all__ = ["CORNERS", "FULL_CAR_METRICS", "FULL_CAR_UNITS", "FullCar", "FullCarTMD", "TRACK_MODES", "TwoTrack",
+__all__ = ["CORNERS", "CORNER_AXLE", "FULL_CAR_METRICS", "FULL_CAR_UNITS", "FullCar", "FullCarTMD", "TRACK_MODES", "TwoTrack",
            "footprint", "full_car_default_bounds", "full_car_metrics", "full_car_model", "full_car_outputs", "full_car_params",
            "full_car_plant", "FULL_CAR_ROADS", "FULL_CAR_SUSPENSION"]
 
@@ -195,7 +195,8 @@ def _tmd_names(i: int) -> tuple:
     return tuple(f"{p}{suffix}" for p in ("tmd", "m_tmd", "k_tmd", "c_tmd", "s_tmd", "y_tmd"))
 
 
-_AXLE = {"front_left": "front", "front_right": "front", "rear_left": "rear", "rear_right": "rear"}
+CORNER_AXLE = {"front_left": "front", "front_right": "front", "rear_left": "rear", "rear_right": "rear"}
+"""The axle of each corner (per-axle values are the same left and right)."""
 
 
 @functools.lru_cache(maxsize=None)
@@ -210,7 +211,7 @@ def full_car_model(n_tmd: int = 1) -> Model:
         raise ValueError(f"n_tmd must be 0, 1 or 2, got {n_tmd!r}")
     masses, points, springs, dampers = [], [], [], []
     for c, road in zip(CORNERS, FULL_CAR_ROADS):
-        ax = _AXLE[c]
+        ax = CORNER_AXLE[c]
         masses.append(Mass(f"wheel_{c}", f"mw_{ax}"))
         points.append(Point(c, "body", "a" if ax == "front" else "x_rear", f"y_{c}"))
         springs += [Spring(f"suspension_spring_{c}", c, f"wheel_{c}", f"ks_{ax}"),

@@ -58,10 +58,10 @@ import functools
 import jax.numpy as jnp
 
 from tmdopt.core import checks
-from tmdopt.models.devices import (Active, Retune, axle_device_bounds, axle_device_defaults, axle_device_tune,
+from tmdopt.models.devices import (RETUNE_LABEL, Active, Retune, axle_bounds_of, axle_device_defaults, axle_device_tune,
                                    checked_lq_reference, checked_lq_weights, device_table, with_values, without_states)
 from tmdopt.models.formulas import paper_tmd
-from tmdopt.models.full_car import (CORNERS, FULL_CAR_METRICS, FULL_CAR_SUSPENSION, FullCar, FullCarTMD, TwoTrack,
+from tmdopt.models.full_car import (CORNER_AXLE, CORNERS, FULL_CAR_METRICS, FULL_CAR_SUSPENSION, FullCar, FullCarTMD, TwoTrack,
                                     full_car_default_bounds, full_car_model, full_car_outputs, full_car_params)
 from tmdopt.models.plant import Plant
 from tmdopt.systems.builder import GROUND, Damper, Force, Inerter, Model, StateSpace, replace
@@ -74,7 +74,6 @@ __all__ = [
     "full_car_without_joint_positions",
 ]
 
-_AXLE = dict(zip(CORNERS, ("front", "front", "rear", "rear")))
 
 FULL_CAR_DEVICE_TUNE = axle_device_tune(FULL_CAR_SUSPENSION)
 """Tuned parameters of each passive full-car device."""
@@ -121,17 +120,17 @@ def full_car_device_model(name: str) -> Model:
 def _device_model(name: str) -> Model:
     base = full_car_model(0)
     if name == "isd":
-        return replace(base, inerters=tuple(Inerter(f"inerter_{c}", c, f"wheel_{c}", f"b_isd_{_AXLE[c]}") for c in CORNERS))
+        return replace(base, inerters=tuple(Inerter(f"inerter_{c}", c, f"wheel_{c}", f"b_isd_{CORNER_AXLE[c]}") for c in CORNERS))
     if name == "isd_series":
         return replace(base, joints=tuple(f"isd_joint_{c}" for c in CORNERS),
-                       inerters=tuple(Inerter(f"series_inerter_{c}", c, f"isd_joint_{c}", f"b_ser_{_AXLE[c]}")
+                       inerters=tuple(Inerter(f"series_inerter_{c}", c, f"isd_joint_{c}", f"b_ser_{CORNER_AXLE[c]}")
                                       for c in CORNERS),
                        dampers=base.dampers + tuple(Damper(f"series_damper_{c}", f"isd_joint_{c}", f"wheel_{c}",
-                                                           f"c_ser_{_AXLE[c]}") for c in CORNERS))
+                                                           f"c_ser_{CORNER_AXLE[c]}") for c in CORNERS))
     if name == "tmdi":
         return replace(full_car_model(1), inerters=(Inerter("tmdi_inerter", "tmd", "wheel_front_left", "b_tmdi"),))
     if name == "skyhook":
-        return replace(base, dampers=base.dampers + tuple(Damper(f"skyhook_{c}", c, GROUND, f"c_sky_{_AXLE[c]}")
+        return replace(base, dampers=base.dampers + tuple(Damper(f"skyhook_{c}", c, GROUND, f"c_sky_{CORNER_AXLE[c]}")
                                                           for c in CORNERS))
     if name == "lq":
         return replace(base, forces=tuple(f for c in CORNERS for f in (Force(f"actuator_{c}_body", c),
@@ -249,12 +248,7 @@ def full_car_device_bounds(name: str, car: FullCar, m_tmd: float | None = None) 
     car.check()
     if name == "lq":
         return dict(FULL_CAR_LQ_BOUNDS)
-    mb = float(car.mb)
-    m_tmd = 0.1 * mb if m_tmd is None else m_tmd
-    checks.positive("m_tmd", m_tmd, scalar=True)
-    d = {k: v for k, v in full_car_default_bounds(car, float(m_tmd)).items() if k in FULL_CAR_SUSPENSION + ("k_tmd", "c_tmd")}
-    d.update(axle_device_bounds(car, 0.25))
-    return {v: d[v] for v in FULL_CAR_DEVICE_TUNE[name]}
+    return axle_bounds_of(FULL_CAR_DEVICE_TUNE[name], full_car_default_bounds, FULL_CAR_SUSPENSION, car, m_tmd, 0.25)
 
 
 def _lq_gain(full_params) -> jnp.ndarray:
@@ -262,19 +256,15 @@ def _lq_gain(full_params) -> jnp.ndarray:
     return full_car_lq_gain(plant.model.state_space(full_params, plant.outputs), full_params)
 
 
-def _lq_params(car: FullCar, reference: dict) -> dict:
-    return full_car_lq_params(car, reference)
-
-
 FULL_CAR_DEVICES = device_table(FULL_CAR_DEVICE_TUNE, _DESCRIPTIONS, full_car_device_plant, full_car_device_params,
                                 full_car_device_bounds)
 """The full car's devices (:class:`~tmdopt.models.devices.Device`), in report order."""
 
-FULL_CAR_RETUNES = {"retune": Retune("retune", "susp. retune", _DESCRIPTIONS["retune"], FULL_CAR_SUSPENSION)}
+FULL_CAR_RETUNES = {"retune": Retune("retune", RETUNE_LABEL, _DESCRIPTIONS["retune"], FULL_CAR_SUSPENSION)}
 """The full car's passive retune: the six suspension values."""
 
 FULL_CAR_ACTIVE = Active(plant=functools.partial(full_car_device_plant, "lq"), variables=FULL_CAR_LQ_VARIABLES,
-                         bounds=FULL_CAR_LQ_BOUNDS, params=_lq_params, objective="seat_acc", gain=_lq_gain,
+                         bounds=FULL_CAR_LQ_BOUNDS, params=full_car_lq_params, objective="seat_acc", gain=_lq_gain,
                          description=_DESCRIPTIONS["lq"], body_constraints=("acc", "pitch_acc", "roll_acc"))
 """The full car's LQ limit: an actuator per corner; its rows also keep the CG heave, pitch and roll acceleration
 no worse than passive."""

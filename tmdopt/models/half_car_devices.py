@@ -55,7 +55,7 @@ import functools
 import jax.numpy as jnp
 
 from tmdopt.core import checks
-from tmdopt.models.devices import (Active, Retune, axle_device_bounds, axle_device_defaults, axle_device_tune,
+from tmdopt.models.devices import (RETUNE_LABEL, Active, Retune, axle_bounds_of, axle_device_defaults, axle_device_tune,
                                    checked_lq_reference, checked_lq_weights, device_table, with_values, without_states)
 from tmdopt.models.formulas import paper_tmd
 from tmdopt.models.half_car import (HALF_CAR_METRICS, SUSPENSION, HalfCar, HalfCarTMD, half_car_default_bounds,
@@ -234,12 +234,7 @@ def half_car_device_bounds(name: str, car: HalfCar, m_tmd: float | None = None) 
     car.check()
     if name == "lq":
         return dict(HALF_CAR_LQ_BOUNDS)
-    mb = float(car.mb)
-    m_tmd = 0.1 * mb if m_tmd is None else m_tmd
-    checks.positive("m_tmd", m_tmd, scalar=True)
-    d = {k: v for k, v in half_car_default_bounds(car, float(m_tmd)).items() if k in SUSPENSION + ("k_tmd", "c_tmd")}
-    d.update(axle_device_bounds(car, 0.5))
-    return {v: d[v] for v in HALF_CAR_DEVICE_TUNE[name]}
+    return axle_bounds_of(HALF_CAR_DEVICE_TUNE[name], half_car_default_bounds, SUSPENSION, car, m_tmd, 0.5)
 
 
 def _lq_gain(full_params) -> jnp.ndarray:
@@ -247,19 +242,15 @@ def _lq_gain(full_params) -> jnp.ndarray:
     return half_car_lq_gain(plant.model.state_space(full_params, plant.outputs), full_params)
 
 
-def _lq_params(car: HalfCar, reference: dict) -> dict:
-    return half_car_lq_params(car, reference)
-
-
 HALF_CAR_DEVICES = device_table(HALF_CAR_DEVICE_TUNE, _DESCRIPTIONS, half_car_device_plant, half_car_device_params,
                                 half_car_device_bounds)
 """The half car's devices (:class:`~tmdopt.models.devices.Device`), in report order."""
 
-HALF_CAR_RETUNES = {"retune": Retune("retune", "susp. retune", _DESCRIPTIONS["retune"], SUSPENSION)}
+HALF_CAR_RETUNES = {"retune": Retune("retune", RETUNE_LABEL, _DESCRIPTIONS["retune"], SUSPENSION)}
 """The half car's passive retune: the four suspension values."""
 
 HALF_CAR_ACTIVE = Active(plant=functools.partial(half_car_device_plant, "lq"), variables=HALF_CAR_LQ_VARIABLES,
-                         bounds=HALF_CAR_LQ_BOUNDS, params=_lq_params, objective="seat_acc", gain=_lq_gain,
+                         bounds=HALF_CAR_LQ_BOUNDS, params=half_car_lq_params, objective="seat_acc", gain=_lq_gain,
                          description=_DESCRIPTIONS["lq"], body_constraints=("acc", "pitch_acc"))
 """The half car's LQ limit: an actuator per axle; its rows also keep the CG heave and pitch acceleration
 no worse than passive (minimising the seat acceleration alone, the optimum pivots the body about the seat)."""
