@@ -30,6 +30,14 @@ if not os.environ.get("TMDOPT_CACHE_DIR"):
     os.environ["TMDOPT_CACHE_DIR"] = _CACHE
     atexit.register(shutil.rmtree, _CACHE, True)
 
+# The suite compiles well over a thousand programs and runs most of them once, on small inputs: LLVM's optimisation
+# of the generated code would cost more than it saves. The suite (and every process it starts) therefore compiles
+# with XLA's backend optimisation level 0 (about a quarter less time), unless the caller's XLA_FLAGS chose a level.
+# Results agree with the default level to rounding (the last digit or two: XLA keeps strict floating point, and only
+# the generated code's vectorisation differs). The commands and the library keep XLA's default level;
+# `python -m tmdopt.bench` measures them as shipped.
+if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
 
 settings.register_profile(
     "ci",

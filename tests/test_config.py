@@ -27,6 +27,11 @@ def _clean_env(**extra) -> dict:
     """This environment without the flag this test process's import may have added, and without the switch."""
     env = without_fast_compile(os.environ)
     env.pop(FAST_COMPILE_ENV, None)
+    # and without the suite's own optimisation level (conftest), so a fresh process starts as a user's does
+    flags = " ".join(f for f in env.get("XLA_FLAGS", "").split() if not f.startswith("--xla_backend_optimization_level"))
+    env.pop("XLA_FLAGS", None)
+    if flags:
+        env["XLA_FLAGS"] = flags
     env["TMDOPT_CACHE"] = "0"
     env.update(extra)
     return env

@@ -12,6 +12,7 @@ import pytest
 
 import tmdopt
 from tmdopt.core.progress import counter
+from tmdopt.studies.cluster import forced_devices_flags
 
 # Grid of 5 designs x 3 payloads x 2 roads = 30 points; chunk_size=4 points per device makes
 # several chunks and a padded last chunk on both 1 and 4 devices.
@@ -40,7 +41,8 @@ SCRIPT = textwrap.dedent(
 
 
 def run_devices(n):
-    env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n}", JAX_PLATFORMS="cpu")
+    # this process's XLA flags (the suite's, conftest) with the device count: the subprocess compiles as this one does
+    env = dict(os.environ, XLA_FLAGS=forced_devices_flags(os.environ.get("XLA_FLAGS", ""), n), JAX_PLATFORMS="cpu")
     proc = subprocess.run([sys.executable, "-c", WATCHDOG + SCRIPT], env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return json.loads(proc.stdout)

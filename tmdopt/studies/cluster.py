@@ -65,6 +65,13 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def forced_devices_flags(flags: str, devices: int) -> str:
+    """``XLA_FLAGS`` for a process with ``devices`` forced CPU devices that compiles as this one does: ``flags`` (this
+    process's) with any device count replaced, so that a sharded result is bit for bit the one-process one."""
+    keep = [f for f in str(flags).split() if not f.startswith("--xla_force_host_platform_device_count")]
+    return " ".join(keep + [f"--xla_force_host_platform_device_count={int(devices)}"])
+
+
 def local_sweep(spec: dict, processes: int = 2, devices: int = 2, chunk_size: int = 8192, timeout: float = 300.0) -> dict:
     """Run the sweep of ``spec`` in ``processes`` local processes with ``devices`` CPU devices each.
 
@@ -89,7 +96,7 @@ def local_sweep(spec: dict, processes: int = 2, devices: int = 2, chunk_size: in
     with tempfile.TemporaryDirectory(prefix="tmdopt-cluster-") as tmp:
         spec_path, out_path = os.path.join(tmp, "spec.npz"), os.path.join(tmp, "out.npz")
         np.savez(spec_path, **{f: np.asarray(spec[f]) for f in SPEC_FIELDS}, chunk_size=chunk_size)
-        env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={int(devices)}", TMDOPT_CACHE="0")
+        env = dict(os.environ, XLA_FLAGS=forced_devices_flags(os.environ.get("XLA_FLAGS", ""), devices), TMDOPT_CACHE="0")
         port = str(_free_port())
         t0 = time.perf_counter()
         procs = [subprocess.Popen([sys.executable, "-c", _WORKER, spec_path, out_path, str(i), str(processes), port],
