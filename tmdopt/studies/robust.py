@@ -56,12 +56,12 @@ PAYLOAD = (-0.10, 0.40)
 
 @dataclasses.dataclass(frozen=True)
 class RobustStructure(Structure):
-    """A :class:`~tmdopt.tuning.problem.Structure` whose metrics are vmapped over samples of one
-    parameter (``vary``, default the body mass ``mb``: ``data["samples"]`` (P,)), for the
+    """A :class:`~tmdopt.tuning.problem.Structure` whose metrics are vmapped over samples of some car
+    parameters (``vary``, default the body mass ``mb``: ``data["samples"]`` (P, len(vary))), for the
     design and the reference alike; ``mode`` "mean" or "worst" (epigraph variable ``t`` last)."""
 
     mode: str = "mean"
-    vary: str = "mb"
+    vary: tuple = ("mb",)
     n_design: int = 0
 
     def params_of(self, x, data) -> dict:
@@ -69,10 +69,14 @@ class RobustStructure(Structure):
         p.update(zip(self.tune[: self.n_design], [x[i] for i in range(self.n_design)]))
         return p
 
+    def metrics_at(self, x, data):
+        """(P, len(metrics)) metrics of the tuned values ``x`` (SI) at every sample."""
+        params = self.params_of(x, data)
+        return jax.vmap(lambda v: self.evaluate(self.plant, dict(params, **dict(zip(self.vary, v))), data))(data["samples"])
+
     def per_sample(self, u, data):
         x = self.physical(u, data)
-        params = self.params_of(x, data)
-        return x, jax.vmap(lambda v: self.evaluate(self.plant, dict(params, **{self.vary: v}), data))(data["samples"])
+        return x, self.metrics_at(x, data)
 
     def __call__(self, u, data):
         x, m = self.per_sample(u, data)
@@ -93,7 +97,7 @@ class RobustStructure(Structure):
         ref = data["reference"]
 
         def one(v):
-            d, passive = Structure.finalize(self, dict(data, reference=dict(ref, **{self.vary: v})))
+            d, passive = Structure.finalize(self, dict(data, reference=dict(ref, **dict(zip(self.vary, v)))))
             return d["scales"], d["constraint_bounds"], passive
 
         scales, bounds_abs, passive = jax.vmap(one)(data["samples"])
@@ -118,7 +122,7 @@ def _robust_solve(st, X0, data, options):
     U0, d, passive = _robust_prepare(st, X0, data)
     sol = constrained_minimize(st, U0, d, options)  # the generic solver, compiled once per structure
     X = jax.vmap(lambda u: st.physical(u, d))(sol.u)
-    return sol, X, passive, d["constraint_bounds"]
+    return sol, X, passive, d["constraint_bounds"], d
 
 
 class RobustResult(NamedTuple):
@@ -130,12 +134,16 @@ class RobustResult(NamedTuple):
         params: tuned values, ``{name: SI}``.
         objective: expected (mode "mean") or worst-case ("worst") fraction of passive.
         mode: "mean" | "worst". converged, feasible: flags of the best start.
-        mb: (P,) body-mass samples, kg. pweights: (P,) expectation weights.
+        mb: (P,) body-mass samples, kg (the nominal one repeated where the samples leave it).
+        samples: ``{name: (P,)}`` the varied car parameters' samples (SI). pweights: (P,) expectation weights.
         per_sample: (P,) objective f_p at each sample (fraction of passive at that load).
         metrics: ``{name: (P,) array}`` RMS metrics per sample (SI).
         passive: ``{name: (P,) array}`` the passive car's metrics per sample.
         starts: ``{"x": (S, n), "objective": (S,), "feasible": (S,), "converged": (S,)}``.
         tune: tuned variable names. solve: raw :class:`~tmdopt.tuning.optimize.SolveResult`.
+        compared: one entry per design of ``compare``, evaluated the same way: ``{"params", "objective" (mean
+            or worst of its per_sample, as ``mode``), "per_sample" (P,), "metrics" {name: (P,)}, "feasible"}``
+            (feasible: every constraint held at every sample, to 1e-6).
     """
 
     design: Design
@@ -145,6 +153,7 @@ class RobustResult(NamedTuple):
     converged: bool
     feasible: bool
     mb: np.ndarray
+    samples: dict
     pweights: np.ndarray
     per_sample: np.ndarray
     metrics: dict
@@ -152,6 +161,7 @@ class RobustResult(NamedTuple):
     starts: dict
     tune: tuple
     solve: object
+    compared: list = []
 
 
 def payload_masses(car, payload=PAYLOAD, samples: int = 7) -> np.ndarray:
@@ -179,12 +189,13 @@ MAX_PAYLOAD_SAMPLES = 100_000
 """Most payload samples (body masses) of :func:`payload_masses`, :func:`robust_optimize` and :func:`detuning`."""
 
 
-def _masses(name: str, masses) -> np.ndarray:
-    """(P,) body masses, kg, checked: real, finite, > 0, one axis, 1 <= P <= MAX_PAYLOAD_SAMPLES."""
+def _masses(name: str, masses, what: str = "body masses (kg)") -> np.ndarray:
+    """(P,) body masses, kg (or other samples: ``what``), checked: real, finite, > 0, one axis,
+    1 <= P <= MAX_PAYLOAD_SAMPLES."""
     checks.real(name, masses)
     mbs = np.atleast_1d(np.asarray(masses, dtype=float))
     if mbs.ndim != 1 or not 1 <= mbs.shape[0] <= MAX_PAYLOAD_SAMPLES:
-        raise ValueError(f"{name} must be a 1-D (P,) array of body masses (kg) with 1 <= P <= {MAX_PAYLOAD_SAMPLES}, "
+        raise ValueError(f"{name} must be a 1-D (P,) array of {what} with 1 <= P <= {MAX_PAYLOAD_SAMPLES}, "
                          f"got shape {mbs.shape}")
     checks.positive(name, mbs)
     return mbs
@@ -199,7 +210,9 @@ def robust_optimize(
     payload=PAYLOAD,
     samples: int = 7,
     masses=None,
+    parameters=None,
     pweights=None,
+    compare=(),
     tune=None,
     objective=None,
     constraints="passive",
@@ -209,7 +222,8 @@ def robust_optimize(
     x0=None,
     options: SolverOptions | None = None,
 ) -> RobustResult:
-    """Tune for the expected (``mode="mean"``) or worst-case (``"worst"``) objective over payload.
+    """Tune for the expected (``mode="mean"``) or worst-case (``"worst"``) objective over payload, or over samples
+    of any car parameters (e.g. an identified vehicle's, :func:`tmdopt.identification.parameter_samples`).
 
     Args:
         mu: TMD mass ratio to the *nominal* body mass (> 0; default the family's).
@@ -220,7 +234,11 @@ def robust_optimize(
         mode: "mean" (weighted mean over samples) or "worst" (epigraph minimax).
         payload, samples: body-mass range (relative) and number of samples
             (:func:`payload_masses`); or give ``masses`` (P,) in kg directly.
+        parameters: ``{name: (P,) values}`` (SI): samples of any of the car's parameters instead of the payload
+            (sample ``p`` is one car; e.g. ``{"ks": ..., "cb": ...}``); not a tuned one, nor with ``masses``.
         pweights: (P,) nonnegative expectation weights (normalised; default uniform).
+        compare: designs to evaluate on the same samples, each ``{name: value}`` of every tuned name (e.g. the
+            ``params`` of tunings of other cars): :attr:`RobustResult.compared`.
         tune, objective, constraints, bounds, starts, seed, x0, options: as in
             :func:`tmdopt.tuning.optimize.optimize` (default the family's); constraints hold at every
             sample, with "passive" meaning the passive car at the same payload.
@@ -242,23 +260,24 @@ def robust_optimize(
     problem, setup = problem_of(mu, car, road, tune=tune, objective=objective, constraints=constraints,
                                          bounds=bounds, starts=starts, seed=seed, x0=x0, rigid_mass=False)
     car = setup.car
-    mbs, pw = _samples(car, payload, samples, masses, pweights)
     tune, worst, n = problem.tune, mode == "worst", len(problem.tune)
+    vary, values, pw = _samples(car, payload, samples, masses, parameters, pweights, problem.data["params"], tune)
+    compare = _compared(compare, tune, problem.structure.linear)
     base = problem.structure
-    st = RobustStructure(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)}, mode=mode, vary="mb", n_design=n)
-    data = dict(problem.data, pweights=jnp.asarray(pw), samples=jnp.asarray(mbs))
+    st = RobustStructure(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)}, mode=mode, vary=vary, n_design=n)
+    data = dict(problem.data, pweights=jnp.asarray(pw), samples=jnp.asarray(values))
     X0 = problem.x0
     if worst:
         st = dataclasses.replace(st, tune=tune + ("t",), bounded=st.bounded + (False,))
         data.update({k: jnp.concatenate([data[k], jnp.zeros((1,))]) for k in ("log_lo", "log_hi", "log_ref")})
         X0 = np.concatenate([X0, np.ones((X0.shape[0], 1))], axis=1)
-    sol, X, passive, _ = _robust_solve(st, jnp.asarray(X0), data, SolverOptions(**fam.solver) if options is None else options)
+    sol, X, passive, _, d = _robust_solve(st, jnp.asarray(X0), data, SolverOptions(**fam.solver) if options is None else options)
     s = jax.tree_util.tree_map(np.asarray, sol)
     X = np.asarray(X)
     best = pick_best(s.feasible, s.f, s.g)
     params = dict(zip(tune, map(float, X[best, :n])))
     car_b, tmd_b = design_of(setup, tune, X[best, :n])
-    P = mbs.shape[0]
+    P = values.shape[0]
     vocab = st.plant.metrics
     fp, m = s.aux[best][:P], s.aux[best][P:].reshape(P, len(vocab))
     keep = tuple(k for k in vocab if k != "wk_acc" or st.wk_acc)
@@ -266,24 +285,82 @@ def robust_optimize(
     design = Design(car_b, tmd_b, {k: float(nominal[k]) for k in keep})
     return RobustResult(
         design=design, params=params, objective=float(s.f[best]), mode=mode, converged=bool(s.converged[best]),
-        feasible=bool(s.feasible[best]), mb=mbs, pweights=pw, per_sample=fp,
+        feasible=bool(s.feasible[best]), mb=values[:, vary.index("mb")] if "mb" in vary else np.full(P, float(car.mb)),
+        samples={k: values[:, i] for i, k in enumerate(vary)}, pweights=pw, per_sample=fp,
         metrics={k: m[:, vocab.index(k)] for k in keep},
         passive={k: np.asarray(passive)[:, vocab.index(k)] for k in keep},
         starts={"x": X[:, :n], "objective": s.f, "feasible": s.feasible, "converged": s.converged},
-        tune=tune, solve=sol)
+        tune=tune, solve=sol, compared=_evaluate(st, d, compare, tune, keep, mode, pw))
 
 
-def _samples(car, payload, samples, masses, pweights):
-    """(P,) body masses (kg) and (P,) normalised expectation weights, checked."""
-    mbs = payload_masses(car, payload, samples) if masses is None else _masses("masses", masses)
-    P = mbs.shape[0]
+def _samples(car, payload, samples, masses, parameters, pweights, params, tune):
+    """The varied names, their (P, k) samples (SI) and (P,) normalised expectation weights, checked."""
+    if parameters is not None and masses is not None:
+        raise ValueError("give masses or parameters, not both (parameters may hold 'mb')")
+    if parameters is None:
+        vary = ("mb",)
+        values = (payload_masses(car, payload, samples) if masses is None else _masses("masses", masses))[:, None]
+    else:
+        if not isinstance(parameters, dict) or not parameters:
+            raise ValueError(f"parameters must be a non-empty dict {{name: (P,) values}}, got {parameters!r}"[:300])
+        vary = tuple(parameters)
+        for k in vary:
+            if k not in params or k in tune:
+                why = "is tuned" if k in tune else f"is not a parameter of the car ({', '.join(params)})"
+                raise ValueError(f"parameters: {k!r} {why}")
+        cols = [_masses(f"parameters[{k!r}]", parameters[k], "samples (SI)") for k in vary]  # > 0, 1-D, bounded
+        if len({len(c) for c in cols}) != 1:
+            sizes = ", ".join(f"{k}: {len(c)}" for k, c in zip(vary, cols))
+            raise ValueError(f"parameters: every name needs the same number of samples, got {sizes}")
+        values = np.stack(cols, axis=1)
+    P = values.shape[0]
     if pweights is not None:
         checks.real("pweights", pweights)
     pw = np.full(P, 1.0 / P) if pweights is None else np.asarray(pweights, dtype=float)
     checks.nonnegative("pweights", pw)
     if pw.shape != (P,) or not pw.sum() > 0:
         raise ValueError(f"pweights must have shape ({P},) and a positive sum, got {pweights!r}")
-    return mbs, pw / pw.sum()
+    return vary, values, pw / pw.sum()
+
+
+def _compared(compare, tune, linear) -> list:
+    """The designs to compare, each as (len(tune),) tuned values, checked."""
+    if isinstance(compare, dict) or not isinstance(compare, (list, tuple)):
+        raise ValueError(f"compare must be a list of {{name: value}} designs, got {compare!r}"[:300])
+    out = []
+    for c in compare:
+        if not isinstance(c, dict) or set(c) != set(tune):
+            raise ValueError(f"compare: each design must give every tuned name ({', '.join(tune)}), got {c!r}"[:300])
+        for k, lin in zip(tune, linear or (False,) * len(tune)):
+            if lin:
+                checks.finite(f"compare[{k!r}]", c[k])
+            else:
+                checks.positive(f"compare[{k!r}]", c[k], scalar=True)
+        out.append({k: float(c[k]) for k in tune})
+    return out
+
+
+@functools.partial(jax.jit, static_argnames=("st",))
+def _metrics_at(st, X, d):
+    return jax.vmap(lambda x: st.metrics_at(x, d))(X)
+
+
+def _evaluate(st, d, compare, tune, keep, mode, pw) -> list:
+    """Each compared design's per-sample objective, metrics and feasibility (the tuning's own evaluation)."""
+    if not compare:
+        return []
+    X = jnp.asarray([[c[k] for k in tune] for c in compare])
+    m = np.asarray(_metrics_at(st, X, d))  # (C, P, metrics)
+    w, scales = np.asarray(d["weights"]), np.asarray(d["scales"])
+    vocab = st.plant.metrics
+    idx = [vocab.index(c) for c in st.constrained]
+    out = []
+    for c, mc in zip(compare, m):
+        fp = np.sum(w * mc / scales, axis=1)
+        ok = bool(np.all(mc[:, idx] <= np.asarray(d["constraint_bounds"]) * (1 + 1e-6))) if idx else True
+        out.append({"params": c, "objective": float(np.max(fp) if mode == "worst" else np.sum(pw * fp)),
+                    "per_sample": fp, "metrics": {k: mc[:, vocab.index(k)] for k in keep}, "feasible": ok})
+    return out
 
 
 class Detuning(NamedTuple):
