@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import math
 
 import numpy as np
 import pytest
@@ -281,7 +282,7 @@ def test_the_docs_reference_every_vehicle_file_key_and_their_example_loads(tmp_p
     for section, keys in SCHEMA_KEYS.items():
         for k in keys:
             if section == "":
-                if k in ("car", "half_car", "full_car", "tmd", "road", "study"):
+                if k in ("car", "half_car", "full_car", "tmd", "road", "study", "identified"):
                     continue
                 assert f"`{k}`" in table, k
             else:
@@ -316,3 +317,51 @@ def test_a_full_car_section_loads_checks_and_ships(tmp_path):
     f.write_text("[full_car]\n" + base + "\ny_seat = 3.0\n")
     with pytest.raises(ValueError, match=r"fc.toml.*full_car.*seat at .* outside the body's footprint"):
         tmdopt.load_vehicle(str(f))
+
+
+_FAMILY_CARS = {"car": tmdopt.QuarterCar.paper(), "half_car": tmdopt.HalfCar.example(), "full_car": tmdopt.FullCar.example()}
+
+
+@settings(max_examples=10)
+@given(section=st.sampled_from(sorted(_FAMILY_CARS)), scale=st.floats(0.5, 2.0), speed=st.floats(1.0, 40.0),
+       se=st.lists(st.floats(1e-4, 1.0), min_size=2, max_size=2), r=st.floats(-0.99, 0.99))
+def test_a_written_vehicle_file_reads_back_exactly(tmp_path_factory, section, scale, speed, se, r):
+    """vehicle_file_text of any family's car, a road and an [identified] section: load_vehicle reads every value
+    back bit for bit (floats as repr), the section by its family."""
+    from tmdopt.files.vehicles import Identified
+    from tmdopt.files.write import vehicle_file_text, write_vehicle_file
+
+    base = _FAMILY_CARS[section]
+    k = "ks" if section == "car" else "ks_front"
+    car = base._replace(mb=float(base.mb) * scale, **{k: float(getattr(base, k)) / 3.0})  # values with long reprs
+    names = ("mb", k)
+    ident = Identified("drive.csv", section, names, (se[0], math.inf), ((1.0, r), (r, 1.0)), (True, False))
+    road = tmdopt.RoadPSD(64e-6 / 7.0, speed, 2.1)
+    path = tmp_path_factory.mktemp("w") / "fitted.toml"
+    write_vehicle_file(str(path), vehicle_file_text("fitted", car, road=road, identified=ident, comments={"mb": "a note"}))
+    v = load_vehicle(str(path))
+    got = {"car": v.car, "half_car": v.half_car, "full_car": v.full_car}[section]
+    assert got == car and v.identified == ident
+    assert (v.road["gd0"], v.road["waviness"], v.road["speed"]) == (road.gd0, road.waviness, road.speed)
+
+
+@pytest.mark.parametrize("section, words", [
+    ('log = "d.csv"\nsection = "car"\nparameters = ["ks"]\nse_log = [0.1, 0.2]\ncorrelation = [[1.0]]\nidentifiable = [true]',
+     "identified.se_log: must be a list of 1"),
+    ('log = "d.csv"\nsection = "half_car"\nparameters = ["ks"]\nse_log = [0.1]\ncorrelation = [[1.0]]\nidentifiable = [true]',
+     "identified.section"),
+    ('log = "d.csv"\nsection = "car"\nparameters = ["kx"]\nse_log = [0.1]\ncorrelation = [[1.0]]\nidentifiable = [true]',
+     "identified.parameters"),
+    ('log = "d.csv"\nsection = "car"\nparameters = ["ks"]\nse_log = [-0.1]\ncorrelation = [[1.0]]\nidentifiable = [true]',
+     "identified.se_log: must be finite and > 0"),
+    ('log = "d.csv"\nsection = "car"\nparameters = ["ks"]\nse_log = [0.1]\ncorrelation = [1.0]\nidentifiable = [true]',
+     "identified.correlation"),
+    ('log = "d.csv"\nsection = "car"\nparameters = ["ks"]\nse_log = [0.1]\ncorrelation = [[1.0]]\nidentifiable = [1]',
+     "identified.identifiable"),
+    ('log = "d.csv"\nsection = "car"\nparameters = ["ks"]\nse_log = [0.1]\ncorrelation = [[1.0]]', "missing key identified.identifiable"),
+])
+def test_a_bad_identified_section_is_named(tmp_path, section, words):
+    f = tmp_path / "v.toml"
+    f.write_text("[car]\nmb = 300.0\nmw = 40.0\nks = 20000.0\ncb = 1500.0\nkt = 2e5\n\n[identified]\n" + section + "\n")
+    with pytest.raises(ValueError, match=words.replace(".", r"\.").replace("[", r"\[")):
+        load_vehicle(str(f))

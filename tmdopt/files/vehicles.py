@@ -35,6 +35,14 @@ A vehicle file holds one study::
     # kt_front, kt_rear; optional: ct_front, ct_rear, arb_front, arb_rear (0), x_seat, y_seat (m, + forward,
     # + left), coherence_nc (cycles/m)); a file with only [full_car] gets its front-left corner's quarter car
 
+    [identified]                    # optional, written by `tmdopt identify --out`: what a log pinned down
+    log = "drive.csv"               # the log the values were identified from
+    section = "car"                 # the car section they belong to (car, half_car or full_car)
+    parameters = ["ks", "cb"]       # the identified fields (their values: the section's)
+    se_log = [0.012, 0.034]         # standard errors of log(value) (inf: not identifiable)
+    correlation = [[1.0, 0.2], [0.2, 1.0]]   # of log(value) (nan where not identifiable)
+    identifiable = [true, true]
+
     [study]                         # optional: the tuning study (python -m tmdopt.optimize's options)
     tune = ["k_tmd", "c_tmd"]       # or "k_tmd,c_tmd"
     objective = "acc"               # or {acc = 1.0, sws = 0.5}
@@ -74,22 +82,41 @@ from tmdopt.models.families import QUARTER_CAR_VARIABLES
 from tmdopt.tuning.spec import Constraint, canonical_tune, parse_objective
 from tmdopt.roads.psd import ISO8608_GD0
 
-__all__ = ["car_text", "vehicle_car", "SCHEMA_KEYS", "Vehicle", "apply_overrides", "load_vehicle", "parse_vehicle", "vehicle_json",
+__all__ = ["car_text", "field_unit", "vehicle_car", "Identified", "SCHEMA_KEYS", "Vehicle", "apply_overrides", "load_vehicle", "parse_vehicle", "vehicle_json",
            "vehicle_names", "vehicle_text"]
 
 SCHEMA_KEYS = {
-    "": ("name", "description", "car", "half_car", "full_car", "tmd", "road", "study"),
+    "": ("name", "description", "car", "half_car", "full_car", "tmd", "road", "study", "identified"),
     "car": ("mb", "mw", "ks", "cb", "kt", "ct"),
     "tmd": ("mu", "m", "k", "c"),
     "road": ("class", "gd0", "waviness", "speed"),
     "study": ("tune", "objective", "constraints", "bounds", "starts", "seed", "baselines"),
     "half_car": tuple(HalfCar._fields),
     "full_car": tuple(FullCar._fields),
+    "identified": ("log", "section", "parameters", "se_log", "correlation", "identifiable"),
 }
 """The keys a vehicle file may hold, per section (``""``: the top level)."""
 
 _REQUIRED_CAR = ("mb", "mw", "ks", "cb", "kt")
 _POSITIVE = {"car": ("mb", "mw", "ks", "cb", "kt"), "tmd": ("mu", "m", "k", "c"), "road": ("gd0", "waviness", "speed")}
+
+
+class Identified(NamedTuple):
+    """A vehicle file's ``[identified]`` section: the uncertainty of the values a log gave.
+
+    Attributes:
+        log: the log's file. section: the car section the values are in (``car``, ``half_car``, ``full_car``).
+        parameters: the identified fields. se_log: (k,) standard errors of their logarithms (inf: not identifiable).
+        correlation: (k, k) correlations of the logarithms (nan in the rows of one not identifiable).
+        identifiable: (k,) whether each was pinned down (``tmdopt.identification``'s rule).
+    """
+
+    log: str
+    section: str
+    parameters: tuple
+    se_log: tuple
+    correlation: tuple
+    identifiable: tuple
 
 
 class Vehicle(NamedTuple):
@@ -109,6 +136,7 @@ class Vehicle(NamedTuple):
             or None. A file with only ``[half_car]`` gets, as ``car``, the quarter car of its front axle.
         full_car: the ``[full_car]`` section as a :class:`~tmdopt.models.full_car.FullCar` (``--model full_car``),
             or None. A file with only ``[full_car]`` gets, as ``car``, the quarter car of its front-left corner.
+        identified: the ``[identified]`` section (:class:`Identified`), or None.
     """
 
     name: str
@@ -121,6 +149,7 @@ class Vehicle(NamedTuple):
     overrides: tuple = ()
     half_car: HalfCar | None = None
     full_car: FullCar | None = None
+    identified: Identified | None = None
 
 
 def vehicle_names() -> tuple:
@@ -297,6 +326,35 @@ def _road(ck: _Checker, d) -> dict:
     return out
 
 
+def _identified(ck: _Checker, d) -> Identified | None:
+    """The ``[identified]`` section, checked against the car section it names."""
+    if "identified" not in d:
+        return None
+    t = d["identified"]
+    ck.keys("identified", t, SCHEMA_KEYS["identified"])
+    sec = t["section"]
+    if sec not in ("car", "half_car", "full_car") or sec not in d:
+        ck.fail("identified", "section", f"must name a car section of this file (car, half_car, full_car), got {sec!r}")
+    names = t["parameters"]
+    if (not isinstance(names, list) or not names or len(set(names)) != len(names)
+            or not all(isinstance(n, str) and n in d[sec] for n in names)):
+        ck.fail("identified", "parameters", f"must be distinct fields given in [{sec}], got {names!r}")
+    k = len(names)
+    se, corr, ident = t["se_log"], t["correlation"], t["identifiable"]
+    if not isinstance(se, list) or len(se) != k:
+        ck.fail("identified", "se_log", f"must be a list of {k} standard errors, got {se!r}")
+    se = tuple(math.inf if isinstance(v, float) and v == math.inf else ck.number("identified", "se_log", v) for v in se)
+    if (not isinstance(corr, list) or len(corr) != k
+            or not all(isinstance(r, list) and len(r) == k and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                                   for x in r) for r in corr)):
+        ck.fail("identified", "correlation", f"must be a {k} x {k} list of lists of numbers")
+    if not isinstance(ident, list) or len(ident) != k or not all(isinstance(b, bool) for b in ident):
+        ck.fail("identified", "identifiable", f"must be a list of {k} true/false, got {ident!r}")
+    if not isinstance(t["log"], str):
+        ck.fail("identified", "log", f"must be a string, got {t['log']!r}")
+    return Identified(t["log"], sec, tuple(names), se, tuple(tuple(float(x) for x in r) for r in corr), tuple(ident))
+
+
 def _strings(ck: _Checker, key: str, v) -> list:
     if isinstance(v, str):
         return [p.strip() for p in v.split(",") if p.strip()]
@@ -377,7 +435,8 @@ def parse_vehicle(data: Mapping, source: str = "<vehicle>", text: str = "", over
     stem = os.path.splitext(os.path.basename(source.split(":", 1)[-1]))[0]
     return Vehicle(name=data.get("name", stem), car=car, tmd=_tmd(ck, data, car), road=_road(ck, data),
                    study=_study(ck, data), source=source, description=data.get("description", ""),
-                   overrides=tuple(overrides), half_car=_half_car(ck, data), full_car=_full_car(ck, data))
+                   overrides=tuple(overrides), half_car=_half_car(ck, data), full_car=_full_car(ck, data),
+                   identified=_identified(ck, data))
 
 
 def _parse_text(text: str, source: str, fmt: str) -> dict:
@@ -472,28 +531,32 @@ def vehicle_json(vehicle: Vehicle) -> dict:
         "half_car": None if vehicle.half_car is None else {k: float(v) for k, v in vehicle.half_car._asdict().items()},
         "full_car": None if vehicle.full_car is None else {k: float(v) for k, v in vehicle.full_car._asdict().items()},
         "tmd": dict(vehicle.tmd), "road": dict(vehicle.road),
+        "identified": None if vehicle.identified is None else
+        {k: (list(map(list, v)) if k == "correlation" else list(v) if isinstance(v, tuple) else v)
+         for k, v in vehicle.identified._asdict().items()},
         "study": {k: (list(v) if isinstance(v, tuple) else ({n: list(b) for n, b in v.items()} if k == "bounds" else v))
                   for k, v in vehicle.study.items()},
     }
 
 
+def field_unit(name: str) -> str:
+    """The SI unit of a car field of any family: ``"kg"``, ``"kg*m^2"``, ``"N/m"``, ``"N*s/m"``, ``"1/m"`` or ``"m"``."""
+    if name.startswith("m"):
+        return "kg"
+    if name in ("iy", "ix"):
+        return "kg*m^2"
+    if name == "coherence_nc":
+        return "1/m"
+    if name.startswith(("arb_", "k")):
+        return "N/m"
+    if name.startswith("c"):
+        return "N*s/m"
+    return "m"
+
+
 def car_text(car) -> str:
     """``mb 250 kg, mw 37.5 kg, ks 15825 N/m, ...``: any family's car, each field with its SI unit."""
-    def unit(k):
-        if k.startswith("m"):
-            return "kg"
-        if k in ("iy", "ix"):
-            return "kg*m^2"
-        if k == "coherence_nc":
-            return "1/m"
-        if k.startswith("arb_"):
-            return "N/m"
-        if k.startswith("k"):
-            return "N/m"
-        if k.startswith("c"):
-            return "N*s/m"
-        return "m"
-    return ", ".join(f"{k} {float(v):g} {unit(k)}" for k, v in car._asdict().items())
+    return ", ".join(f"{k} {float(v):g} {field_unit(k)}" for k, v in car._asdict().items())
 
 
 def vehicle_car(vehicle: Vehicle, car_type: type):
