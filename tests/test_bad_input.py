@@ -22,6 +22,8 @@ import tmdopt.devices.baselines
 import tmdopt.devices.catalog
 import tmdopt.devices.lq
 import tmdopt.files.vehicles
+import tmdopt.files.write
+import tmdopt.identification.uncertainty
 import tmdopt.models.comfort
 import tmdopt.models.formulas
 import tmdopt.models.half_car
@@ -136,7 +138,19 @@ BAD = {
                    (lambda: tmdopt.tuning.optimize.problem_of(family="half_car", mu=-0.1), "mu"), (lambda: tmdopt.tuning.optimize.problem_of(car="x"), "car"),
                    (lambda: tmdopt.tuning.optimize.problem_of(family="half_car", starts=0), "starts"), (lambda: tmdopt.tuning.optimize.problem_of(family="full"), "model")],
     "robust_optimize": [(lambda: tmdopt.robust_optimize(masses=[]), "masses"), (lambda: tmdopt.robust_optimize(mode="x"), "mode"),
-                        (lambda: tmdopt.robust_optimize(pweights="a"), "pweights")],
+                        (lambda: tmdopt.robust_optimize(pweights="a"), "pweights"),
+                        (lambda: tmdopt.robust_optimize(parameters={"k_tmd": [1.0]}), "parameters: 'k_tmd' is tuned"),
+                        (lambda: tmdopt.robust_optimize(parameters={"kx": [1.0]}), "parameters: 'kx'"),
+                        (lambda: tmdopt.robust_optimize(parameters={"ks": [1.0, np.nan]}), "parameters['ks']"),
+                        (lambda: tmdopt.robust_optimize(parameters={"ks": [1.0, 2.0], "cb": [1.0]}), "same number"),
+                        (lambda: tmdopt.robust_optimize(masses=[300.0], parameters={"ks": [1.0]}), "masses or parameters"),
+                        (lambda: tmdopt.robust_optimize(compare=[{"k_tmd": 1.0}]), "compare"),
+                        (lambda: tmdopt.robust_optimize(compare=[{"k_tmd": -1.0, "c_tmd": 1.0}]), "compare['k_tmd']")],
+    "parameter_samples": [(lambda: tmdopt.identification.uncertainty.parameter_samples(None), "source"),
+                          (lambda: tmdopt.identification.uncertainty.parameter_samples(tmdopt.files.vehicles.load_vehicle()),
+                           "no [identified] section"),
+                          (lambda: tmdopt.identification.uncertainty.parameter_samples(None, n=0), "n")],
+    "vehicle_file_text": [(lambda: tmdopt.files.write.vehicle_file_text("x", None), "car")],
     "detuning": [(lambda: tmdopt.studies.robust.detuning(CAR, None, ROAD), "tmds"), (lambda: tmdopt.studies.robust.detuning(CAR, [T], ROAD, masses=[]), "masses"),
                  (lambda: tmdopt.studies.robust.detuning(None, [T]), "car")],
     "payload_masses": [(lambda: tmdopt.studies.robust.payload_masses(CAR, 0.4), "payload"), (lambda: tmdopt.studies.robust.payload_masses(CAR, samples=2.0), "samples")],

@@ -445,12 +445,13 @@ def emit_json(path, obj, text: str | None = None) -> None:
 _UNSET = object()
 
 
-def add_vehicle_options(ap) -> None:
-    """Add ``--car NAME|PATH`` (default the paper's car) and ``--set SECTION.KEY=VALUE`` (repeatable).
+def add_vehicle_options(ap, aliases=()) -> None:
+    """Add ``--car NAME|PATH`` (default the paper's car; also under the option names ``aliases``, e.g.
+    ``("--vehicle",)``) and ``--set SECTION.KEY=VALUE`` (repeatable).
 
     Commands that take them run through :func:`run_with_vehicle`.
     """
-    ap.add_argument("--car", default=None, metavar="NAME|PATH",
+    ap.add_argument("--car", *aliases, dest="car", default=None, metavar="NAME|PATH",
                     help="vehicle: a named one (golden_car, heavy_truck, paper_car) or a .toml/.json vehicle file "
                     "(see tmdopt.files.vehicles; default paper_car); its [tmd], [road] and [study] become the defaults")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",

@@ -1,6 +1,6 @@
 """The ``tmdopt`` command: one entry point, one subcommand per job.
 
-``tmdopt optimize`` (also ``python -m tmdopt.optimize``), ``tmdopt road``, ``tmdopt validate``,
+``tmdopt optimize`` (also ``python -m tmdopt.optimize``), ``tmdopt road``, ``tmdopt identify``, ``tmdopt validate``,
 ``tmdopt reproduce``, ``tmdopt bench`` and ``tmdopt table`` (the paper's Table 3 with its ride
 metrics; also ``python -m tmdopt`` without a command). Each subcommand is the same program as its
 ``python -m`` form, with the same options, output and exit codes (0 done, 2 a user error in one
@@ -17,6 +17,7 @@ __all__ = ["COMMANDS", "main"]
 COMMANDS = {
     "optimize": ("tmdopt.cli.optimize", "tune a TMD (and the suspension) of a quarter or half car; compare baselines"),
     "road": ("tmdopt.cli.road", "read a measured road profile: PSD, ISO 8608 fit, class"),
+    "identify": ("tmdopt.cli.identify", "identify the vehicle and the road from a test-drive log, with intervals"),
     "validate": ("tmdopt.cli.validate", "recover Warburton's H2 and Den Hartog's TMD rules with the optimizer"),
     "reproduce": ("tmdopt.cli.reproduce", "recompute the paper's tables and figures with correct physics (results/)"),
     "bench": ("tmdopt.cli.bench", "time tmdopt against scipy / python-control (results/benchmarks.md)"),

@@ -83,11 +83,13 @@ class Identification(NamedTuple):
         estimate, start: ``{name: value}``, SI (noise: the channel's σ in its SI unit).
         interval: ``{name: (lo, hi)}``, 95 %. se: ``{name: standard error}`` of log(value) (of the waviness itself).
         identifiable: ``{name: bool}`` (the module's rule). correlation: (p, p) of the fitted parameters.
+        covariance: (p, p) covariance of ``θ̂`` (log values; the waviness itself), the inverse Fisher information
+            (rows and columns of a parameter on a flat direction: inf).
         nll: ``ℓ`` at the optimum. converged: the scoring iteration met its tolerance. iterations: how many.
         gof: ``[(f_lo, f_hi, {channel: z})]`` per part of the band (z: the z-score of the mean of P_ii/S_ii).
         freqs, measured, model: (nb,) band centres, Hz, and (nb, q, q) averaged periodogram and model spectra,
             one-sided, SI²/Hz (for a plot).
-        channels: the channel order.
+        channels: the channel order. bins: periodogram bins averaged per band (m).
     """
 
     car: object
@@ -100,6 +102,7 @@ class Identification(NamedTuple):
     se: dict
     identifiable: dict
     correlation: np.ndarray
+    covariance: np.ndarray
     nll: float
     converged: bool
     iterations: int
@@ -108,6 +111,7 @@ class Identification(NamedTuple):
     measured: np.ndarray
     model: np.ndarray
     channels: tuple
+    bins: int
 
 
 def _band_periodogram(log: DriveLog, channels, band, resolution):
@@ -336,6 +340,7 @@ def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness
     se = np.where(on_flat, np.inf, np.sqrt(np.clip(np.diag(cov), 0.0, None)))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = np.where(on_flat[:, None] | on_flat[None, :], np.nan, cov / np.outer(se, se))
+    cov = np.where(on_flat[:, None] | on_flat[None, :], np.inf, cov)
     definite = ~on_flat
     log_param = [n != "waviness" for n in names]
     est = {n: (math.exp(t) if lg else float(t)) for n, t, lg in zip(names, theta, log_param)}
@@ -350,8 +355,8 @@ def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness
     new_car = car._replace(**{n: est[n] for n in free})
     road = RoadPSD(est["gd0"], float(log.speed), est.get("waviness", 2.0 if waviness is None else float(waviness)))
     return Identification(new_car, road, iso_class(road.gd0), names, est, start, interval,
-                          dict(zip(names, map(float, se))), ident, corr, value, converged, it,
-                          _gof(f, P, S, m, channels), f, P, S, channels)
+                          dict(zip(names, map(float, se))), ident, corr, cov, value, converged, it,
+                          _gof(f, P, S, m, channels), f, P, S, channels, int(m))
 
 
 def _gof(f, P, S, m, channels):
