@@ -4,13 +4,12 @@ differences, a flat direction flagged, and a wrong model shown by the goodness o
 
 import math
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import tmdopt
 from tmdopt.identification import drive_log, identify, load_log
-from tmdopt.identification.spectral import _band_periodogram, _objective  # the likelihood itself, for its gradient
+from tmdopt.identification.spectral import likelihood
 from tmdopt.models.families import QUARTER_CAR
 from reference import qc_sampled_log
 
@@ -48,19 +47,21 @@ def test_a_known_car_and_its_road_are_recovered_within_their_errors(fitted):
 
 
 def test_the_likelihoods_gradient_equals_finite_differences(log, fitted):
-    channels = ("body_acc", "wheel_acc")
-    f, P, m = _band_periodogram(log, channels, KW["band"], KW["resolution"])
-    evaluate, _ = _objective("quarter_car", channels, ("ks", "cb", "kt", "mw"), True)
-    fixed = {"params": {k: float(v) for k, v in QUARTER_CAR.params(CAR, None).items()}, "fs": FS, "speed": SPEED,
-             "waviness": 2.0}
+    evaluate, names = likelihood(log, CAR, ("ks", "cb", "kt", "mw"), **KW)
+    assert names == ("ks", "cb", "kt", "mw", "gd0", "waviness", "noise_body_acc", "noise_wheel_acc")
     theta = np.array([math.log(v) for v in (CAR.ks * 1.1, CAR.cb * 0.9, CAR.kt, CAR.mw)] + [math.log(GD0), 2.1,
                                                                                           math.log(0.03), math.log(0.3)])
-    value = lambda th: float(evaluate(jnp.asarray(th), fixed, jnp.asarray(f), jnp.asarray(P), m)[0])  # noqa: E731
-    _, g, F = evaluate(jnp.asarray(theta), fixed, jnp.asarray(f), jnp.asarray(P), m)
+    value = lambda th: float(evaluate(th)[0])  # noqa: E731
+    _, g, F = evaluate(theta)
     h = 1e-5
     fd = [(value(theta + h * e) - value(theta - h * e)) / (2 * h) for e in np.eye(len(theta))]
     np.testing.assert_allclose(np.asarray(g), fd, rtol=1e-5, atol=1e-4)
     assert np.all(np.linalg.eigvalsh(np.asarray(F)) > 0)
+    # at the fitted values, the likelihood is the fit's own (one objective, not two)
+    th = [math.log(fitted.estimate[n]) if n != "waviness" else fitted.estimate[n] for n in names]
+    start = CAR._replace(ks=CAR.ks * 1.3, cb=CAR.cb * 0.7, kt=CAR.kt * 1.2, mw=CAR.mw * 0.8)
+    np.testing.assert_allclose(float(likelihood(log, start, ("ks", "cb", "kt", "mw"), **KW)[0](th)[0]), fitted.nll,
+                               rtol=1e-12)
 
 
 def test_a_flat_direction_is_flagged(log):

@@ -28,7 +28,7 @@ from tmdopt.models.families import QUARTER_CAR
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.roads.psd import N0
 
-__all__ = ["EXAMPLE", "example_log_path", "example_log_text", "write_example_log"]
+__all__ = ["EXAMPLE", "example_channels", "example_log_path", "example_log_text", "write_example_log"]
 
 EXAMPLE = {"gd0": 64e-6, "speed": 20.0, "fs": 100.0, "duration": 90.0, "settle": 20.0,
            "noise": {"body_acc": 0.02, "wheel_acc": 0.2}, "seed": 2026}
@@ -41,10 +41,13 @@ def example_log_path() -> str:
     return str(resources.files("tmdopt") / "data" / "logs" / "example_drive.csv")
 
 
-def example_log_text() -> str:
-    """The example log's CSV text, computed (see the module doc)."""
+def example_channels(duration: float | None = None, fs: float | None = None, seed: int | None = None) -> dict:
+    """The example's sensor channels ``{"body_acc", "wheel_acc"}`` (m/s², (N,) each), sampled exactly (the module
+    doc); ``duration`` (s), ``fs`` (Hz) and ``seed`` default to :data:`EXAMPLE`'s (the benchmark takes a longer log)."""
     e = EXAMPLE
-    dt = 1.0 / e["fs"]
+    fs = e["fs"] if fs is None else float(fs)
+    duration = e["duration"] if duration is None else float(duration)
+    dt = 1.0 / fs
     car = QuarterCar.paper()
     channels = ("body_acc", "wheel_acc")
     model = QUARTER_CAR.plant(0).model
@@ -60,22 +63,28 @@ def example_log_text() -> str:
     Qd = Ad @ E[:n, n:]
     w, V = np.linalg.eigh(0.5 * (Qd + Qd.T))
     root = V * np.sqrt(np.clip(w, 0.0, None))
-    rng = np.random.default_rng(e["seed"])
-    n_log = int(round(e["duration"] * e["fs"]))
-    skip = int(round(e["settle"] * e["fs"]))  # from rest: the first seconds are dropped
+    rng = np.random.default_rng(e["seed"] if seed is None else seed)
+    n_log = int(round(duration * fs))
+    skip = int(round(e["settle"] * fs))  # from rest: the first seconds are dropped
     W = rng.standard_normal((skip + n_log, n)) @ root.T
     x = np.zeros(n)
     X = np.empty((skip + n_log, n))
-    for k in range(skip + n_log):  # a few thousand steps of a 4-state model, once
+    for k in range(skip + n_log):  # a 4-state model, once per log
         X[k] = x
         x = Ad @ x + W[k]
     y = X[skip:] @ C.T  # (n_log, 2)
-    body = y[:, 0] + e["noise"]["body_acc"] * rng.standard_normal(n_log)
-    wheel = y[:, 1] + e["noise"]["wheel_acc"] * rng.standard_normal(n_log)
+    return {c: y[:, i] + e["noise"][c] * rng.standard_normal(n_log) for i, c in enumerate(channels)}
+
+
+def example_log_text() -> str:
+    """The example log's CSV text, computed (see the module doc)."""
+    ch = example_channels()
+    fs = EXAMPLE["fs"]
     lines = ["# tmdopt example test-drive log: the paper's quarter car at 72 km/h on an ISO 8608 class B road,",
-             "# sampled exactly by tmdopt (python -m tmdopt.identification.example; see that module's doc)",
+             "# sampled exactly by tmdopt (tmdopt.identification.example: its doc says how)",
              "time [s], body_acc [m/s^2], wheel_acc [g], speed [km/h]"]
-    lines += [f"{k / e['fs']:.4f}, {b:.5g}, {w / 9.80665:.5g}, 72" for k, (b, w) in enumerate(zip(body, wheel))]
+    lines += [f"{k / fs:.4f}, {b:.5g}, {w / 9.80665:.5g}, 72"
+              for k, (b, w) in enumerate(zip(ch["body_acc"], ch["wheel_acc"]))]
     return "\n".join(lines) + "\n"
 
 

@@ -52,7 +52,8 @@ from tmdopt.identification.log import DriveLog
 from tmdopt.models.families import FAMILIES, family_of
 from tmdopt.roads.psd import N0, RoadPSD, iso_class
 
-__all__ = ["FLAT", "GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "identify_many", "whittle_nll"]
+__all__ = ["FLAT", "GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "identify_many", "likelihood",
+           "whittle_nll"]
 
 IMAGES = 20
 """Aliasing images kept on each side of the sampled spectrum (``k = −IMAGES … IMAGES``)."""
@@ -296,6 +297,25 @@ def identify_many(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "c
     S = np.asarray(jax.vmap(spectrum, in_axes=(0, None, None))(jnp.asarray(theta), fixed, fj))
     return [_result(fam, car, g, names, theta[i], value[i], H[i], bool(converged[i]), int(its[i]), free, waviness,
                     channels, f, P[i], m, S[i]) for i, g in enumerate(logs)]
+
+
+def likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *, band=(0.5, 30.0),
+               resolution: float = 0.01, waviness: float | None = None):
+    """:func:`identify`'s objective on one log, for a study of it (a benchmark, a profile of the likelihood).
+
+    Returns:
+        ``(evaluate, names)``: ``evaluate(theta) -> (ℓ, gradient (p,), Fisher information (p, p))`` at ``theta``
+        (p,), the logarithms of the ``names``' values (the waviness itself), in :attr:`Identification.names`' order.
+    """
+    fam = family_of(car)
+    channels = tuple(c for c in fam.sensors if c in log.channels)
+    f, P, m = _band_periodogram(log, channels, band, resolution)
+    evaluate, _ = _objective(fam.name, channels, tuple(free), waviness is None)
+    fixed = {"params": {k: float(v) for k, v in fam.params(car, None).items()}, "fs": float(log.fs),
+             "speed": float(log.speed), "waviness": 2.0 if waviness is None else float(waviness)}
+    fj, Pj = jnp.asarray(f), jnp.asarray(P)
+    names = tuple(free) + ("gd0",) + (("waviness",) if waviness is None else ()) + tuple(f"noise_{c}" for c in channels)
+    return (lambda theta: evaluate(jnp.asarray(theta), fixed, fj, Pj, m)), names
 
 
 def _scoring(both, theta, max_iter):
