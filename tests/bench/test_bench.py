@@ -201,3 +201,15 @@ def test_commands_table_and_profile_from_a_result():
     assert len(table) == len(commands.COMMANDS)
     assert all("met" in line and "**not met**" in line for line in table)  # cold met, warm not, as given
     assert md.count("| tuning: learned (64 starts) | 0.5 | 0.2 | 2.0 | 0.2 | 3.0 |") == len(commands.COMMANDS)
+
+
+@pytest.mark.slow
+def test_identification_section_agrees_with_numpy_and_finds_the_car():
+    from tmdopt.bench.identification import bench_identification, markdown_identification
+
+    s = bench_identification(repeats=1, log=lambda m: None, quick=True)
+    assert s["rel_diff_vs_numpy"] < 1e-9 and s["converged"]
+    assert all(0.8 < v < 1.25 for v in s["estimates_over_true"].values()), s["estimates_over_true"]
+    assert _pos(s["first_call_s"]) and _pos(s["again_s"]) and _pos(s["eval_ms"]) and _pos(s["numpy_value_ms"])
+    md = "\n".join(markdown_identification({"identification": s}))
+    assert "## Identification" in md and "first call" in md

@@ -6,6 +6,7 @@ import math
 from tmdopt.bench.commands import markdown_commands
 from tmdopt.bench.delayed import markdown_delayed
 from tmdopt.bench.two_track import markdown_two_track
+from tmdopt.bench.identification import markdown_identification
 from tmdopt.config import FAST_COMPILE_FLAG
 import numpy as np
 from tmdopt.bench.processes import MODE_KEYS
@@ -193,6 +194,7 @@ def to_markdown(res: dict) -> str:
     L += markdown_single(res) + markdown_sweep(res) + markdown_memory_cache(res) + markdown_compile_mode(res)
     L += markdown_delayed(res)
     L += markdown_two_track(res)
+    L += markdown_identification(res)
     L += markdown_commands(res)
     L += ["## Memory of this benchmark process", "", "| after section | max RSS (MiB) | device peak (MiB) |", "|---|---:|---:|"]
     for sec in ("h2", "time_domain", "optimize"):

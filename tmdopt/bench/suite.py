@@ -55,6 +55,7 @@ import time
 from tmdopt.bench.commands import bench_commands
 from tmdopt.bench.delayed import bench_delayed
 from tmdopt.bench.two_track import bench_two_track
+from tmdopt.bench.identification import bench_identification
 
 import jax
 import jax.numpy as jnp
@@ -555,7 +556,7 @@ def bench_sweep(shape, repeats: int, log, multi: bool = True) -> dict:
 
 
 SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep", "memory", "cache", "compile_mode", "half_car", "full_car",
-            "commands")
+            "identification", "commands")
 QUICK_SECTIONS = ("h2", "time_domain", "optimize", "single", "sweep")
 
 
@@ -589,6 +590,8 @@ def run(quick: bool = False, sections=None, log=print) -> dict:
         res["half_car"] = bench_delayed(repeats=3 if quick else 7, log=log, quick=quick)
     if "full_car" in sections:
         res["full_car"] = bench_two_track(repeats=3 if quick else 7, log=log, quick=quick)
+    if "identification" in sections:
+        res["identification"] = bench_identification(repeats=1 if quick else 2, log=log, quick=quick)
     if "commands" in sections:
         res["commands"] = bench_commands(repeats=1 if quick else 3, log=log, keys=("main",) if quick else None)
     res["total_s"] = time.perf_counter() - t0
