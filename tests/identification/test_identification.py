@@ -113,3 +113,33 @@ def test_log_files_are_read_with_their_units_and_checked(tmp_path):
     bad("time [s], body_acc [m/s^2], speed [m/s]\n" + fast + "\n", "speed varies")
     with pytest.raises(ValueError, match="free"):
         identify(drive_log({"body_acc": a}, fs=200.0, speed=20.0, sensors=SENSORS), CAR, free=("kx",))
+
+
+def test_the_sampled_spectrum_equals_a_brute_force_sum_of_aliasing_images(fitted):
+    """The model spectrum of the fit (IMAGES exact images + a closed-form tail) against NumPy summing 4001 images
+    exactly and the road's PSD term by term beyond them, at a spread of the band's frequencies."""
+    from tmdopt.models.families import QUARTER_CAR as QC
+
+    r = fitted
+    idx = np.linspace(0, len(r.freqs) - 1, 12).astype(int)
+    f = r.freqs[idx]
+    p = dict(QC.params(r.car, None))
+    A, B, C, D = (np.asarray(x) for x in QC.plant(0).model.state_space(p, tuple(QC.sensors[c] for c in r.channels)))
+    k = np.arange(-2000, 2001)
+    F = f[:, None] + k[None, :] * FS
+    s = 2j * np.pi * F
+    X = np.linalg.solve(s[..., None, None] * np.eye(A.shape[0]) - A, np.broadcast_to(B[:, :1], F.shape + (A.shape[0], 1)))
+    h = (np.einsum("qn,bkn->bkq", C, X[..., 0]) + D[:, 0]) * s[..., None]
+    road = r.road
+    G = np.asarray(road.temporal_psd(np.abs(F)))
+    S = np.einsum("bk,bkq,bkr->bqr", G, h, np.conj(h))
+    # beyond 2000 images the outputs are at their high-frequency limit C B (to 1e-9); the road's PSD summed there
+    # term by term, out to 10^6 images (the rest is below 1e-6 of the images' sum)
+    far = np.concatenate([np.arange(-10**6, -2000), np.arange(2001, 10**6 + 1)])
+    tail = np.array([np.sum(np.asarray(road.temporal_psd(np.abs(fi + far * FS)))) for fi in f])
+    hinf = C @ B[:, 0]
+    S = S + tail[:, None, None] * np.outer(hinf, hinf)[None]
+    S = S + np.stack([np.diag(2 * np.array([r.estimate[f"noise_{c}"] for c in r.channels]) ** 2 / FS)] * len(f))
+    np.testing.assert_allclose(np.real(np.diagonal(r.model[idx], axis1=1, axis2=2)),
+                               np.real(np.diagonal(S, axis1=1, axis2=2)), rtol=2e-5)
+    np.testing.assert_allclose(r.model[idx], S, rtol=2e-5, atol=1e-7 * np.abs(S).max())

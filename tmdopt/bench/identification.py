@@ -40,7 +40,7 @@ def _numpy_nll(car, channels, theta, fs, speed, f, P, m):
     G = c * np.abs(F) ** -w
     S = np.einsum("bk,bkq,bkr->bqr", G, h, np.conj(h))
     edge = (IMAGES + 0.5) * fs
-    tail = c / (fs * (w - 1.0)) * ((edge + f) ** (1.0 - w) + (edge - f) ** (1.0 - w))
+    tail = sum(c / (fs * (w - 1.0)) * e ** (1.0 - w) - w * c * fs / 24.0 * e ** (-w - 1.0) for e in (edge + f, edge - f))
     hinf = C @ B[:, 0]
     S = S + tail[:, None, None] * np.outer(hinf, hinf) + (2.0 * sigma ** 2 / fs)[None, :, None] * np.eye(len(sigma))
     _, logdet = np.linalg.slogdet(S)

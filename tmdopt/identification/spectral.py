@@ -55,8 +55,12 @@ from tmdopt.roads.psd import N0, RoadPSD, iso_class
 __all__ = ["FLAT", "GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "identify_many", "likelihood",
            "whittle_nll"]
 
-IMAGES = 20
-"""Aliasing images kept on each side of the sampled spectrum (``k = −IMAGES … IMAGES``)."""
+IMAGES = 6
+"""Aliasing images computed exactly on each side of the sampled spectrum (``k = −IMAGES … IMAGES``); the rest are
+summed in closed form with the outputs at their high-frequency limit: within a few parts in 10^6 of the spectrum
+for a car whose modes lie well below the sample rate (tests/identification: against a brute-force sum of a million
+images). The estimates of a 10-minute log moved by under 1e-3 of their standard errors between 4 images (without
+the tail's Euler-Maclaurin term) and 20, at four times the cost."""
 
 GOF_BANDS = 24
 """Log-spaced parts of the band whose mean whitened periodogram the goodness of fit reports."""
@@ -147,11 +151,11 @@ def _model_spectrum(plant_model, outputs, params, fs, speed, f, gd0, w, sigma):
     G = RoadPSD(gd0, speed, w).temporal_psd(jnp.abs(F))  # one-sided temporal displacement PSD at |F|
     S = jnp.einsum("bk,bkq,bkr->bqr", G, h, jnp.conj(h))
     # the images beyond ±IMAGES, where h is its high-frequency limit C B: Σ_{k>K} G(k fs ± f) by its integral
-    # from K + 1/2 (G ∝ f^-w; midpoint rule)
+    # from K + 1/2 and the first Euler-Maclaurin correction of the midpoint rule (G ∝ f^-w)
     h_inf = C @ B[:, 0]
     c = gd0 * (N0 * speed) ** w / speed  # G(f) = c f^-w
     edge = (IMAGES + 0.5) * fs
-    tail = c / (fs * (w - 1.0)) * ((edge + f) ** (1.0 - w) + (edge - f) ** (1.0 - w))
+    tail = sum(c / (fs * (w - 1.0)) * e ** (1.0 - w) - w * c * fs / 24.0 * e ** (-w - 1.0) for e in (edge + f, edge - f))
     S = S + tail[:, None, None] * jnp.outer(h_inf, h_inf)[None]
     return S + (2.0 * sigma ** 2 / fs)[None, :, None] * jnp.eye(len(sigma))
 
