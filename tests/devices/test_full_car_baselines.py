@@ -78,6 +78,10 @@ def scipy_lq(ss, p):
     return K, (A - bu @ K, B[:, :4], C - du @ K, D[:, :4])
 
 
+# one compilation for every example (the road and the parameters traced)
+_LQ_METRICS = jax.jit(lambda p, road: metric_vector(full_car_device_plant("lq"), p, "random", road, wk_acc=True))
+
+
 @pytest.mark.slow
 @settings(max_examples=2, deadline=None)
 @given(full_cars, st.lists(st.floats(1e-2, 1e2), min_size=11, max_size=11), st.floats(8.0, 35.0))
@@ -90,7 +94,7 @@ def test_lq_full_car_equals_scipy_riccati_and_the_cross_spectrum(car, q, speed):
     np.testing.assert_allclose(np.asarray(full_car_lq_gain(ss, p)), K_want, rtol=1e-7, atol=1e-9 * np.abs(K_want).max())
     f = np.geomspace(1e-8, 1e9, 80001)  # wide: the static warp's share runs to low f, the tire force's to high f
     want, aw = four_track_rms(builder_response(plant, p, f, cl), f, car, road)
-    got = np.asarray(jax.jit(lambda p: metric_vector(plant, p, "random", road, wk_acc=True))(p))
+    got = np.asarray(_LQ_METRICS(p, road))
     np.testing.assert_allclose(got[:12], want, rtol=1e-5)
     np.testing.assert_allclose(got[list(FULL_CAR_METRICS).index("wk_acc")], aw, rtol=2e-5)
 

@@ -3,6 +3,8 @@
 a gradient equal to a central difference, and ``inf`` (never a plausible number) for a non-physical traced
 value."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -16,7 +18,9 @@ from tmdopt.models.families import FAMILIES
 ROADS = {"random": tmdopt.ISO8608("C", 20.0), "sine": tmdopt.Sine(0.02, 1.5)}
 
 
-def _metric(fam, road, field):
+@functools.lru_cache(maxsize=None)  # one function per case: the examples share its compilations
+def _metric(name, road_name, field):
+    fam, road = FAMILIES[name], ROADS[road_name]
     car = fam.example()
     base = fam.formula(fam.default_mu, car)
     speed = None if isinstance(road, tmdopt.RoadPSD) or not fam.plant(0).wheelbase else 20.0
@@ -33,8 +37,7 @@ def _metric(fam, road, field):
 @settings(max_examples=2, deadline=None)
 @given(scale=st.floats(0.6, 1.6), field=st.sampled_from(["k", "c"]))
 def test_design_metrics_under_jit_grad_and_vmap(name, road, scale, field):
-    fam = FAMILIES[name]
-    f, v0 = _metric(fam, ROADS[road], field)
+    f, v0 = _metric(name, road, field)
     v = v0 * scale
     eager = float(f(v))
     assert np.isfinite(eager)

@@ -49,9 +49,9 @@ def _numpy_nll(car, channels, theta, fs, speed, f, P, m):
 
 
 def bench_identification(repeats: int, log, quick: bool = False) -> dict:
-    """The section's numbers (see the module docstring); ``quick``: a 1-minute log in 0.05 Hz bands."""
-    duration, fs = (60.0 if quick else 600.0), 200.0
-    kw = {"resolution": 0.05} if quick else {}  # else identify's defaults
+    """The section's numbers (see the module docstring); ``quick``: a 30-second log in 0.1 Hz bands."""
+    duration, fs = (30.0 if quick else 600.0), 200.0
+    kw = {"resolution": 0.1} if quick else {}  # else identify's defaults
     channels = example_channels(duration, fs, seed=1)
     dlog = drive_log(channels, fs=fs, speed=EXAMPLE["speed"], sensors=QUARTER_CAR.sensors)
     car = QuarterCar.paper()
