@@ -135,3 +135,25 @@ def test_half_car_report_quick(tmp_path):
     b = j["baselines"]["retune"]
     assert b["feasible"] and b["metrics"]["seat_acc_rms"] < at20["passive_seat_acc_rms"]
     assert f"| {b['label']} (retune) | {b['metrics']['seat_acc_rms']:.4f} (" in md
+
+
+@pytest.mark.slow
+def test_identification_coverage_study_quick(tmp_path):
+    """python -m tmdopt.reproduce --identification --quick: four 40-second logs, fitted in one batch. Each true value
+    lies in its interval in most of them (intervals ten times too narrow would hold it in almost none); the committed
+    study (results/IDENTIFICATION.md) is what its JSON says."""
+    import json
+
+    from tmdopt.cli.reproduce import main
+    from tmdopt.reproduce.identification import coverage_markdown
+
+    assert main(["--identification", "--quick", "--out", str(tmp_path)]) == 0
+    d = json.loads((tmp_path / "identification_coverage.json").read_text())
+    assert d["config"]["logs"] == 4 and d["converged"] == 1.0
+    for name in ("ks", "cb", "kt", "mw", "gd0", "waviness"):
+        assert d["parameters"][name]["coverage"] >= 0.5 and d["parameters"][name]["z_sd"] < 3.0, (name, d["parameters"][name])
+    with open(os.path.join(RESULTS, "identification_coverage.json")) as f:
+        committed = json.load(f)
+    with open(os.path.join(RESULTS, "IDENTIFICATION.md"), encoding="utf-8") as f:
+        assert f.read() == coverage_markdown(committed)
+    assert committed["config"]["logs"] >= 50
