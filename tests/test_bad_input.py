@@ -23,6 +23,8 @@ import tmdopt.devices.catalog
 import tmdopt.devices.lq
 import tmdopt.files.vehicles
 import tmdopt.files.write
+import tmdopt.identification.example
+import tmdopt.identification.spectral
 import tmdopt.identification.uncertainty
 import tmdopt.models.comfort
 import tmdopt.models.formulas
@@ -151,6 +153,13 @@ BAD = {
                            "no [identified] section"),
                           (lambda: tmdopt.identification.uncertainty.parameter_samples(None, n=0), "n")],
     "vehicle_file_text": [(lambda: tmdopt.files.write.vehicle_file_text("x", None), "car")],
+    "likelihood": [(lambda: tmdopt.identification.spectral.likelihood(None, CAR), "log"),
+                   (lambda: tmdopt.identification.spectral.likelihood(
+                       tmdopt.identification.drive_log({"body_acc": np.sin(np.arange(4000.0))}, fs=200.0, speed=20.0,
+                                                       sensors=tmdopt.models.families.QUARTER_CAR.sensors), CAR, ()),
+                    "free")],
+    "example_channels": [(lambda: tmdopt.identification.example.example_channels(duration=-1.0), "duration"),
+                         (lambda: tmdopt.identification.example.example_channels(fs=0.0), "fs")],
     "detuning": [(lambda: tmdopt.studies.robust.detuning(CAR, None, ROAD), "tmds"), (lambda: tmdopt.studies.robust.detuning(CAR, [T], ROAD, masses=[]), "masses"),
                  (lambda: tmdopt.studies.robust.detuning(None, [T]), "car")],
     "payload_masses": [(lambda: tmdopt.studies.robust.payload_masses(CAR, 0.4), "payload"), (lambda: tmdopt.studies.robust.payload_masses(CAR, samples=2.0), "samples")],

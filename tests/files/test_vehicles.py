@@ -359,6 +359,10 @@ def test_a_written_vehicle_file_reads_back_exactly(tmp_path_factory, section, sc
     ('log = "d.csv"\nsection = "car"\nparameters = ["ks"]\nse_log = [0.1]\ncorrelation = [[1.0]]\nidentifiable = [1]',
      "identified.identifiable"),
     ('log = "d.csv"\nsection = "car"\nparameters = ["ks"]\nse_log = [0.1]\ncorrelation = [[1.0]]', "missing key identified.identifiable"),
+    ('log = "d.csv"\nsection = "car"\nparameters = ["ks", "cb"]\nse_log = [0.1, 0.2]\n'
+     'correlation = [[1.0, 0.5], [0.4, 1.0]]\nidentifiable = [true, true]', "identified.correlation: must be symmetric"),
+    ('log = "d.csv"\nsection = "car"\nparameters = ["ks"]\nse_log = [0.1]\ncorrelation = [[nan]]\n'
+     'identifiable = [true]', "identified.correlation: must be symmetric"),
 ])
 def test_a_bad_identified_section_is_named(tmp_path, section, words):
     f = tmp_path / "v.toml"

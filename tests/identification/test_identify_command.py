@@ -74,6 +74,16 @@ def test_the_fitted_vehicle_file_reads_back_with_its_intervals(run):
     np.testing.assert_array_equal(np.asarray(sec.correlation), C[np.ix_(i, i)])
 
 
+def test_the_fitted_file_starts_another_identification(run, capsys):
+    """Its [road] (speed, waviness) is the fitted road's, not the next log's: the log's speed column and a fitted
+    waviness stand."""
+    d, _ = run
+    capsys.readouterr()
+    assert main([str(d / "drive.csv"), "--vehicle", str(d / "fitted.toml"), *BAND, "--json", "-"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert "waviness" in [p["name"] for p in out["parameters"]] and out["log"]["speed_m_s"] == SPEED
+
+
 def test_vehicle_samples_follow_the_identified_distribution(run):
     """Many samples from the file: the logarithms' mean, standard deviations and correlations are the file's."""
     d, _ = run

@@ -113,6 +113,27 @@ def test_detuning_matches_reference(mbs, f, zeta):
 
 
 @pytest.mark.slow
+@pytest.mark.slow  # the epigraph form's own solver, for the half car
+def test_worst_case_over_parameter_samples_of_another_family():
+    """The half car (k, c and the position s tuned: a linear-scale name beside the epigraph variable) worst case over
+    three cars differing in ks_front and cb_rear: each sample's metrics are that car's own half_car_metrics, the
+    objective is the worst sample's, and the mean-mode design evaluated on the same cars (compare) is no better."""
+    hc = tmdopt.HalfCar.example()
+    road = tmdopt.ISO8608("C", 20.0)
+    cars = {"ks_front": hc.ks_front * np.array([0.8, 1.0, 1.25]), "cb_rear": hc.cb_rear * np.array([1.2, 1.0, 0.8])}
+    mean = robust_optimize(None, hc, road, parameters=cars, starts=4)
+    r = robust_optimize(None, hc, road, mode="worst", parameters=cars, starts=4, compare=[mean.params])
+    assert r.feasible and r.tune == ("k_tmd", "c_tmd", "s_tmd") and r.samples.keys() == cars.keys()
+    assert r.objective == pytest.approx(np.max(r.per_sample), rel=1e-5)
+    for i in range(3):
+        car = hc._replace(ks_front=float(cars["ks_front"][i]), cb_rear=float(cars["cb_rear"][i]))
+        got, passive = tmdopt.half_car_metrics(car, road, r.design.tmd), tmdopt.half_car_metrics(car, road)
+        assert r.metrics["seat_acc"][i] == pytest.approx(got["seat_acc"], rel=1e-9)
+        assert r.per_sample[i] == pytest.approx(got["seat_acc"] / passive["seat_acc"], rel=1e-9)
+    c = r.compared[0]
+    assert c["feasible"] and np.max(c["per_sample"]) >= r.objective * (1 - 1e-6)
+
+
 def test_robust_tuning_of_another_family_agrees_with_its_metrics_at_each_payload():
     """The half car's robust tuning: its vocabulary, its default tuning (k, c, s), every per-sample metric equal to
     tmdopt.half_car_metrics of the car at that body mass (an independent evaluation), every constraint held at every

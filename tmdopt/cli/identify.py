@@ -44,12 +44,15 @@ def parser() -> argparse.ArgumentParser:
                     help="the vehicle family the log is fitted with (default quarter_car)")
     ap.add_argument("--free", default="ks,cb,kt,mw", metavar="NAMES",
                     help="the car's fields to identify (default ks,cb,kt,mw); the others are held at the vehicle's")
-    ap.add_argument("--speed", type=float, default=None, help="the speed, m/s, where the log has no speed column")
+    # own dests: a vehicle file's [road] speed and waviness are not the log's (run_with_vehicle's defaults skip them)
+    ap.add_argument("--speed", dest="log_speed", type=float, default=None,
+                    help="the speed, m/s, where the log has no speed column")
     ap.add_argument("--fs", type=float, default=None, help="the sample rate, Hz, where the log has no time column")
     ap.add_argument("--band", default="0.5:30", metavar="LO:HI", help="fitted band, Hz (default 0.5:30)")
     ap.add_argument("--resolution", type=float, default=0.01, metavar="HZ",
                     help="width of the averaged periodogram's bands, Hz (default 0.01: narrower than a resonance)")
-    ap.add_argument("--waviness", type=float, default=None, metavar="W", help="hold the road's waviness (default: fit it)")
+    ap.add_argument("--waviness", dest="hold_waviness", type=float, default=None, metavar="W",
+                    help="hold the road's waviness (default: fit it)")
     ap.add_argument("--out", default=None, metavar="FITTED.toml",
                     help="write the identified vehicle: its car with the estimates, the fitted road and [identified]")
     ap.add_argument("--plot", default=None, metavar="PATH", help="write a PNG: measured vs model spectra per channel")
@@ -69,10 +72,15 @@ def _body(args) -> int:
         raise ValueError(f"--car: {args.vehicle.source} has no [{fam.name}] section for --model {fam.name}")
     band = option("--band", _hz_band, args.band)
     free = tuple(p.strip() for p in args.free.split(",") if p.strip())
+    if not free:
+        raise ValueError(f"--free: name at least one field to identify, got {args.free!r}")
     for p in free:
-        if p not in car._fields:
-            raise ValueError(f"--free: {p!r} is not a field of the {fam.name} ({', '.join(car._fields)})")
-    for opt, v in (("--speed", args.speed), ("--fs", args.fs), ("--waviness", args.waviness)):
+        if p not in car._fields or not float(getattr(car, p)) > 0:
+            what = "is not a field" if p not in car._fields else "is not a positive field (it is 0 here)"
+            raise ValueError(f"--free: {p!r} {what} of the {fam.name} ({', '.join(car._fields)})")
+    if len(set(free)) != len(free):
+        raise ValueError(f"--free names a field twice: {args.free!r}")
+    for opt, v in (("--speed", args.log_speed), ("--fs", args.fs), ("--waviness", args.hold_waviness)):
         if v is not None:
             option(opt, checks.positive, opt[2:], v, scalar=True)
     option("--resolution", checks.positive, "resolution", args.resolution, scalar=True)
@@ -85,12 +93,12 @@ def _body(args) -> int:
     check_distinct_outputs(outs, [("LOG", args.log)] + vehicle_input(args))
     with steps(2, "identify") as step:
         step("reading the log")
-        log = load_log(args.log, sensors=fam.sensors, fs=args.fs, speed=args.speed, band_low=band[0])
+        log = load_log(args.log, sensors=fam.sensors, fs=args.fs, speed=args.log_speed, band_low=band[0])
         if not band[1] < log.fs / 2:
             raise ValueError(f"--band: the upper edge {band[1]:g} Hz must be below the log's Nyquist frequency "
                              f"{log.fs / 2:g} Hz")
         step("fitting")
-        r = identify(log, car, free, band=band, resolution=args.resolution, waviness=args.waviness)
+        r = identify(log, car, free, band=band, resolution=args.resolution, waviness=args.hold_waviness)
     emit_json(args.json, {"schema": SCHEMA, **identification_json(r, log, band, args)}, identification_text(r, log, band))
     if args.out is not None:
         comments = {n: f"95 % interval {r.interval[n][0]:.5g} to {r.interval[n][1]:.5g}"

@@ -2,9 +2,9 @@
 
 ``tmdopt optimize`` (also ``python -m tmdopt.optimize``), ``tmdopt road``, ``tmdopt identify``, ``tmdopt validate``,
 ``tmdopt reproduce``, ``tmdopt bench`` and ``tmdopt table`` (the paper's Table 3 with its ride
-metrics; also ``python -m tmdopt`` without a command). Each subcommand is the same program as its
-``python -m`` form, with the same options, output and exit codes (0 done, 2 a user error in one
-line, never a traceback).
+metrics; also ``python -m tmdopt`` without a command). Each subcommand but ``identify`` has a ``python -m`` form,
+the same program with the same options, output and exit codes (0 done, 2 a user error in one line, never a
+traceback).
 """
 
 from __future__ import annotations

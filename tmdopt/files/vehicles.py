@@ -39,7 +39,7 @@ A vehicle file holds one study::
     log = "drive.csv"               # the log the values were identified from
     section = "car"                 # the car section they belong to (car, half_car or full_car)
     parameters = ["ks", "cb"]       # the identified fields (their values: the section's)
-    se_log = [0.012, 0.034]         # standard errors of log(value) (inf: not identifiable)
+    se_log = [0.012, 0.034]         # standard errors of log(value) (inf: a flat direction, no interval)
     correlation = [[1.0, 0.2], [0.2, 1.0]]   # of log(value) (nan where not identifiable)
     identifiable = [true, true]
 
@@ -348,6 +348,15 @@ def _identified(ck: _Checker, d) -> Identified | None:
             or not all(isinstance(r, list) and len(r) == k and all(isinstance(x, (int, float)) and not isinstance(x, bool)
                                                                    for x in r) for r in corr)):
         ck.fail("identified", "correlation", f"must be a {k} x {k} list of lists of numbers")
+    R = [[float(x) for x in r] for r in corr]
+    for i in range(k):
+        for j in range(k):
+            defined = math.isfinite(se[i]) and math.isfinite(se[j])
+            x = R[i][j]
+            if defined and (not math.isfinite(x) or abs(x) > 1 + 1e-9 or abs(x - R[j][i]) > 1e-9
+                            or (i == j and abs(x - 1) > 1e-9)):
+                ck.fail("identified", "correlation", f"must be symmetric with unit diagonal and entries in [-1, 1] "
+                        f"where the standard errors are finite, got {x!r} at [{i}][{j}]")
     if not isinstance(ident, list) or len(ident) != k or not all(isinstance(b, bool) for b in ident):
         ck.fail("identified", "identifiable", f"must be a list of {k} true/false, got {ident!r}")
     if not isinstance(t["log"], str):

@@ -23,6 +23,7 @@ import jax
 import jax.scipy.linalg  # noqa: F401  (jax.scipy.linalg.expm)
 import numpy as np
 
+from tmdopt.core import checks
 from tmdopt.core.fileio import write_text
 from tmdopt.models.families import QUARTER_CAR
 from tmdopt.models.quarter_car import QuarterCar
@@ -45,6 +46,11 @@ def example_channels(duration: float | None = None, fs: float | None = None, see
     """The example's sensor channels ``{"body_acc", "wheel_acc"}`` (m/s², (N,) each), sampled exactly (the module
     doc); ``duration`` (s), ``fs`` (Hz) and ``seed`` default to :data:`EXAMPLE`'s (the benchmark takes a longer log)."""
     e = EXAMPLE
+    for name, v in (("duration", duration), ("fs", fs)):
+        if v is not None:
+            checks.positive(name, v, scalar=True)
+    if seed is not None:
+        checks.integer("seed", seed, 0)
     fs = e["fs"] if fs is None else float(fs)
     duration = e["duration"] if duration is None else float(duration)
     dt = 1.0 / fs
@@ -53,7 +59,8 @@ def example_channels(duration: float | None = None, fs: float | None = None, see
     model = QUARTER_CAR.plant(0).model
     A, B, C, D = (np.asarray(x) for x in model.state_space(QUARTER_CAR.params(car, None),
                                                            tuple(QUARTER_CAR.sensors[c] for c in channels)))
-    assert not np.any(D), "the sensors must not feed the road velocity through (no tire damper)"
+    if np.any(D):  # not with the paper's car (no tire damper); a guard should the example change
+        raise ValueError("the example's sensors must not feed the road velocity through (a tire damper)")
     # waviness 2: the road velocity is white, of intensity q; the state sampled at dt is exactly x_{k+1} = Ad x_k + w_k,
     # cov(w) = Qd, both from one matrix exponential (Van Loan)
     n = A.shape[0]

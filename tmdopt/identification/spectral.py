@@ -260,25 +260,7 @@ def identify_many(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "c
     for g in logs[1:]:
         if (g.fs, g.speed, tuple(g.channels), len(next(iter(g.channels.values())))) != shape:
             raise ValueError(f"logs must share the sample rate, speed, channels and length; {g.source} differs from {log.source}")
-    checks.instance("car", car, fam.car_type)
-    car.check()
-    if not fam.sensors:
-        raise ValueError(f"car: the {fam.name} has no sensors described for identification yet")
-    if isinstance(free, str):
-        free = tuple(p.strip() for p in free.split(",") if p.strip())
-    free = tuple(free)
-    fields = car._fields
-    for p in free:
-        if p not in fields or float(getattr(car, p)) <= 0:
-            raise ValueError(f"free: {p!r} is not a positive field of the {fam.name} ({', '.join(fields)})")
-    if len(set(free)) != len(free):
-        raise ValueError(f"free names a field twice: {free}")
-    if (not isinstance(band, (tuple, list)) or len(band) != 2 or not all(np.isfinite(band))
-            or not 0 < band[0] < band[1] < log.fs / 2):
-        raise ValueError(f"band must be (lo, hi) Hz with 0 < lo < hi < fs/2 = {log.fs / 2:g}, got {band!r}")
-    checks.positive("resolution", resolution, scalar=True)
-    if waviness is not None:
-        checks.positive("waviness", waviness, scalar=True)
+    free = _checked(fam, car, free, band, resolution, waviness, log.fs)
     road_start = RoadPSD(64e-6, log.speed) if road_start is None else road_start
     checks.instance("road_start", road_start, RoadPSD)
     checks.integer("max_iter", max_iter, 1)
@@ -303,15 +285,49 @@ def identify_many(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "c
                     channels, f, P[i], m, S[i]) for i, g in enumerate(logs)]
 
 
+def _checked(fam, car, free, band, resolution, waviness, fs) -> tuple:
+    """The freed names as a tuple, after checking the car, them, the band (Hz), the resolution (Hz) and the waviness."""
+    checks.instance("car", car, fam.car_type)
+    car.check()
+    if not fam.sensors:
+        raise ValueError(f"car: the {fam.name} has no sensors described for identification yet")
+    if isinstance(free, str):
+        free = tuple(p.strip() for p in free.split(",") if p.strip())
+    if not isinstance(free, (tuple, list)) or not free or not all(isinstance(p, str) for p in free):
+        raise ValueError(f"free must name at least one field of the {fam.name}, got {free!r}"[:300])
+    free = tuple(free)
+    fields = car._fields
+    for p in free:
+        if p not in fields or float(getattr(car, p)) <= 0:
+            raise ValueError(f"free: {p!r} is not a positive field of the {fam.name} ({', '.join(fields)})")
+    if len(set(free)) != len(free):
+        raise ValueError(f"free names a field twice: {free}")
+    if (not isinstance(band, (tuple, list)) or len(band) != 2 or not all(np.isfinite(band))
+            or not 0 < band[0] < band[1] < fs / 2):
+        raise ValueError(f"band must be (lo, hi) Hz with 0 < lo < hi < fs/2 = {fs / 2:g}, got {band!r}")
+    checks.positive("resolution", resolution, scalar=True)
+    if waviness is not None:
+        checks.positive("waviness", waviness, scalar=True)
+    return free
+
+
 def likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *, band=(0.5, 30.0),
                resolution: float = 0.01, waviness: float | None = None):
     """:func:`identify`'s objective on one log, for a study of it (a benchmark, a profile of the likelihood).
 
+    Args:
+        log, car, free, band, resolution, waviness: as :func:`identify` (band and resolution in Hz).
+
     Returns:
         ``(evaluate, names)``: ``evaluate(theta) -> (ℓ, gradient (p,), Fisher information (p, p))`` at ``theta``
         (p,), the logarithms of the ``names``' values (the waviness itself), in :attr:`Identification.names`' order.
+
+    Raises:
+        ValueError: naming the bad argument.
     """
+    checks.instance("log", log, DriveLog)
     fam = family_of(car)
+    free = _checked(fam, car, free, band, resolution, waviness, log.fs)
     channels = tuple(c for c in fam.sensors if c in log.channels)
     f, P, m = _band_periodogram(log, channels, band, resolution)
     evaluate, _ = _objective(fam.name, channels, tuple(free), waviness is None)

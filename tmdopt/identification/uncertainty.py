@@ -3,8 +3,10 @@ the identified vehicles for a robust tuning (:func:`tmdopt.studies.robust.robust
 
 The estimates' logarithms are, asymptotically, jointly Gaussian with the inverse Fisher information as covariance
 (:mod:`~tmdopt.identification.spectral`); :func:`parameter_samples` draws vehicles from that distribution (log-normal
-values, correlations kept). A parameter the log did not pin down has no distribution to draw from: it is refused,
-by name, rather than sampled from a made-up one.
+values, correlations kept). A parameter on a flat direction of the information (no finite standard error) has no
+distribution to draw from: it is refused, by name, rather than sampled from a made-up one. One merely flagged not
+identifiable (its interval spans more than a factor 2) is sampled from its wide distribution: that is what a
+robust tuning should see.
 """
 
 from __future__ import annotations
@@ -62,7 +64,7 @@ def parameter_samples(source, n: int = 16, seed: int = 0) -> dict:
         vehicle (correlations kept).
 
     Raises:
-        ValueError: a source with a parameter the log did not pin down (named), or a bad argument.
+        ValueError: a source with a parameter without a finite standard error (named), or a bad argument.
     """
     n = checks.integer("n", n, 1, MAX_VEHICLE_SAMPLES, "MAX_VEHICLE_SAMPLES")
     seed = checks.integer("seed", seed, 0)

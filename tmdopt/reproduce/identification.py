@@ -6,7 +6,8 @@ quarter car on a class B road, sampled exactly, two accelerometers with sensor n
 identification starts 20-30 % off and frees K_s, C_b, K_t, M_w, the road's level and waviness and both noises.
 All logs are fitted in one batch (:func:`tmdopt.identification.spectral.identify_many`: one vmapped evaluation per
 scoring iteration). With honest intervals each coverage is a binomial share around 0.95 and each parameter's
-z-score ``(estimate − true) / se`` has standard deviation 1.
+z-score ``(estimate − true) / se`` has standard deviation 1. A fit whose parameter has no finite error (a flat
+direction) gives no interval: it is counted apart, not as one that holds the truth.
 """
 
 from __future__ import annotations
@@ -47,18 +48,20 @@ def compute_coverage(logs: int | None = None, duration: float | None = None) -> 
     fitted = time.perf_counter() - t0
     rows = {}
     for name, v in true.items():
-        inside, z, ident = [], [], []
+        inside, z, ident, flat = [], [], [], 0
         for r in fits:
+            ident.append(r.identifiable[name])
+            if not math.isfinite(r.se[name]):  # no interval: counted apart, not as covering the truth
+                flat += 1
+                continue
             lo, hi = r.interval[name]
             inside.append(lo <= v <= hi)
             est = r.estimate[name]
             z.append(((math.log(est) - math.log(v)) if name != "waviness" else (est - v)) / r.se[name])
-            ident.append(r.identifiable[name])
         z = np.asarray(z)
-        finite = np.isfinite(z)
-        rows[name] = {"true": v, "coverage": float(np.mean(inside)), "z_sd": float(np.std(z[finite])) if finite.any()
-                      else math.inf, "z_mean": float(np.mean(z[finite])) if finite.any() else math.inf,
-                      "identifiable": float(np.mean(ident))}
+        rows[name] = {"true": v, "coverage": float(np.mean(inside)) if inside else math.nan,
+                      "z_sd": float(np.std(z)) if z.size else math.nan, "z_mean": float(np.mean(z)) if z.size else math.nan,
+                      "identifiable": float(np.mean(ident)), "no_interval": flat}
     n = c["logs"]
     return {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in c.items()}, "parameters": rows,
             "converged": float(np.mean([r.converged for r in fits])), "binomial_sd": math.sqrt(0.95 * 0.05 / n),
@@ -77,11 +80,11 @@ def coverage_markdown(d: dict) -> str:
          f"batch ({d['seconds']['identification']:.0f} s on this machine; {100 * d['converged']:.0f} % converged).", "",
          f"With honest 95 % intervals each coverage is 0.95 give or take {d['binomial_sd']:.3f} (binomial, {n} logs: "
          f"{lo:.2f} to {hi:.2f} at two standard deviations), and the z-scores have mean 0 and standard deviation 1.", "",
-         "| parameter | true | coverage of the 95 % interval | z mean | z sd | reported identifiable |",
-         "|---|---:|---:|---:|---:|---:|"]
+         "| parameter | true | coverage of the 95 % interval | z mean | z sd | reported identifiable | no interval |",
+         "|---|---:|---:|---:|---:|---:|---:|"]
     for name, r in d["parameters"].items():
         L.append(f"| {name} | {r['true']:.4g} | {r['coverage']:.2f} | {r['z_mean']:+.2f} | {r['z_sd']:.2f} | "
-                 f"{100 * r['identifiable']:.0f} % |")
+                 f"{100 * r['identifiable']:.0f} % | {r['no_interval']} |")
     L += ["", "A coverage well below the band, or a z sd well above 1, means intervals too narrow to trust. The vehicle's "
           "and the road's parameters are inside the band. The wheel's sensor noise is not: it is far below the wheel's "
           "own signal, its estimate runs high and its interval is too narrow (it is reported identifiable in few logs). "

@@ -268,7 +268,8 @@ def robust_optimize(
     data = dict(problem.data, pweights=jnp.asarray(pw), samples=jnp.asarray(values))
     X0 = problem.x0
     if worst:
-        st = dataclasses.replace(st, tune=tune + ("t",), bounded=st.bounded + (False,))
+        st = dataclasses.replace(st, tune=tune + ("t",), bounded=st.bounded + (False,),
+                                 linear=st.linear + (False,) if st.linear else ())  # t on a log scale
         data.update({k: jnp.concatenate([data[k], jnp.zeros((1,))]) for k in ("log_lo", "log_hi", "log_ref")})
         X0 = np.concatenate([X0, np.ones((X0.shape[0], 1))], axis=1)
     sol, X, passive, _, d = _robust_solve(st, jnp.asarray(X0), data, SolverOptions(**fam.solver) if options is None else options)
@@ -332,6 +333,8 @@ def _compared(compare, tune, linear) -> list:
         if not isinstance(c, dict) or set(c) != set(tune):
             raise ValueError(f"compare: each design must give every tuned name ({', '.join(tune)}), got {c!r}"[:300])
         for k, lin in zip(tune, linear or (False,) * len(tune)):
+            if lin and not (isinstance(c[k], (int, float)) and not isinstance(c[k], bool)):
+                raise ValueError(f"compare[{k!r}] must be one number (a position, m), got {c[k]!r}"[:300])
             if lin:
                 checks.finite(f"compare[{k!r}]", c[k])
             else:
