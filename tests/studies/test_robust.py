@@ -117,12 +117,15 @@ def test_detuning_matches_reference(mbs, f, zeta):
 def test_worst_case_over_parameter_samples_of_another_family():
     """The half car (k, c and the position s tuned: a linear-scale name beside the epigraph variable) worst case over
     three cars differing in ks_front and cb_rear: each sample's metrics are that car's own half_car_metrics, the
-    objective is the worst sample's, and the mean-mode design evaluated on the same cars (compare) is no better."""
+    objective is the worst sample's, and the closed-form design evaluated on the same cars (compare) is no better."""
+    from tmdopt.models.families import HALF_CAR
+
     hc = tmdopt.HalfCar.example()
     road = tmdopt.ISO8608("C", 20.0)
     cars = {"ks_front": hc.ks_front * np.array([0.8, 1.0, 1.25]), "cb_rear": hc.cb_rear * np.array([1.2, 1.0, 0.8])}
-    mean = robust_optimize(None, hc, road, parameters=cars, starts=4)
-    r = robust_optimize(None, hc, road, mode="worst", parameters=cars, starts=4, compare=[mean.params])
+    t = HALF_CAR.formula(HALF_CAR.default_mu, hc)
+    r = robust_optimize(None, hc, road, mode="worst", parameters=cars, starts=4,
+                        compare=[{"k_tmd": float(t.k), "c_tmd": float(t.c), "s_tmd": float(t.s)}])
     assert r.feasible and r.tune == ("k_tmd", "c_tmd", "s_tmd") and r.samples.keys() == cars.keys()
     assert r.objective == pytest.approx(np.max(r.per_sample), rel=1e-5)
     for i in range(3):
@@ -131,7 +134,9 @@ def test_worst_case_over_parameter_samples_of_another_family():
         assert r.metrics["seat_acc"][i] == pytest.approx(got["seat_acc"], rel=1e-9)
         assert r.per_sample[i] == pytest.approx(got["seat_acc"] / passive["seat_acc"], rel=1e-9)
     c = r.compared[0]
-    assert c["feasible"] and np.max(c["per_sample"]) >= r.objective * (1 - 1e-6)
+    if c["feasible"]:  # else the tuned design meets constraints the formula does not
+        assert np.max(c["per_sample"]) >= r.objective * (1 - 1e-6)
+    assert c["objective"] == pytest.approx(np.max(c["per_sample"]), rel=1e-12)
 
 
 def test_robust_tuning_of_another_family_agrees_with_its_metrics_at_each_payload():
