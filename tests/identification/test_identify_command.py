@@ -2,6 +2,7 @@
 fitted vehicle file, the plot, refusals), the ``[identified]`` section read back, and the vehicle samples drawn
 from it (their distribution against the intervals they come from)."""
 
+import contextlib
 import json
 import math
 
@@ -112,19 +113,11 @@ def test_refusals_are_one_line_before_any_fit(run, tmp_path, capsys):
              ([log, "--car", start, "--model", "half_car"], "invalid choice")]
     for argv, match in cases:
         capsys.readouterr()
-        with pytest.raises(SystemExit) if "--model" in argv else _nothing():
+        with pytest.raises(SystemExit) if "--model" in argv else contextlib.nullcontext():
             assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and match in err and "Traceback" not in err, (argv, err)
     assert sorted(p.name for p in tmp_path.iterdir()) == []
-
-
-class _nothing:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 def test_a_parameter_the_log_cannot_pin_down_is_not_sampled(channels):

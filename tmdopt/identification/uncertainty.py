@@ -17,6 +17,7 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.files.vehicles import Identified, Vehicle
+from tmdopt.files.write import SECTIONS
 from tmdopt.identification.spectral import Identification
 
 __all__ = ["MAX_VEHICLE_SAMPLES", "identified_section", "parameter_samples"]
@@ -43,7 +44,7 @@ def identified_section(ident: Identification, log: str) -> Identified:
     """
     checks.instance("ident", ident, Identification)
     names, _, _ = _vehicle_block(ident)
-    section = {"QuarterCar": "car", "HalfCar": "half_car", "FullCar": "full_car"}[type(ident.car).__name__]
+    section = SECTIONS[type(ident.car)]
     idx = [ident.names.index(n) for n in names]
     corr = np.asarray(ident.correlation)[np.ix_(idx, idx)]
     return Identified(str(log), section, names, tuple(float(ident.se[n]) for n in names),
