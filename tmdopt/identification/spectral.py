@@ -24,7 +24,7 @@ waviness itself; ``ℓ`` is minimised by damped Fisher scoring: the gradient and
 ``F_ab = Σ_b m Re tr(S⁻¹ ∂_a S S⁻¹ ∂_b S)`` from the model spectrum's exact derivatives (JAX, forward mode).
 
 **Uncertainty.** The covariance of ``θ̂`` is the inverse Fisher information at the optimum; a 95 % interval is ``exp(θ̂ ± 1.96 se)`` for a log parameter (``θ̂ ± 1.96 se`` for the waviness). A
-parameter is reported **identifiable** when it moves along no flat direction of the information (:data:`FLAT`)
+parameter is reported **identifiable** when it moves along no flat direction of the information (:data:`~tmdopt.identification.fitting.FLAT`)
 and its interval spans less than a
 factor 2 (waviness: ±0.2), and a sensor's noise only where it reaches :data:`NOISE_SEEN` of its channel's
 spectrum somewhere in the band; otherwise the log cannot pin it down, and its value is not to be trusted, whatever
@@ -32,7 +32,7 @@ its digits say (e.g. every mass and stiffness freed at once: the accelerations a
 together).
 
 **Goodness of fit.** With the model right, each channel's ``P_ii / S_ii`` has mean 1 in every part of the band;
-the band is split into :data:`GOF_BANDS` log-spaced parts and each part's mean is given per channel as a z-score. A large one says the
+the band is split into :data:`~tmdopt.identification.fitting.GOF_BANDS` log-spaced parts and each part's mean is given per channel as a z-score. A large one says the
 model misses something there (an unmodelled TMD, a wrong family, a tire that is not linear).
 """
 
@@ -48,11 +48,12 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.core.linalg import gauss_solve
+from tmdopt.identification.fitting import Z95, band_periodogram, damped_scoring, goodness_of_fit, uncertainty
 from tmdopt.identification.log import DriveLog
 from tmdopt.models.families import FAMILIES, family_of
 from tmdopt.roads.psd import N0, RoadPSD, iso_class
 
-__all__ = ["FLAT", "GOF_BANDS", "IMAGES", "NOISE_SEEN", "Identification", "identify", "identify_many", "likelihood",
+__all__ = ["IMAGES", "NOISE_SEEN", "Identification", "identify", "identify_many", "likelihood",
            "whittle_nll"]
 
 IMAGES = 6
@@ -62,20 +63,12 @@ for a car whose modes lie well below the sample rate (tests/identification: agai
 images). The estimates of a 10-minute log moved by under 1e-3 of their standard errors between 4 images (without
 the tail's Euler-Maclaurin term) and 20, at four times the cost."""
 
-GOF_BANDS = 24
-"""Log-spaced parts of the band whose mean whitened periodogram the goodness of fit reports."""
-
-FLAT = 1e-10
-"""Eigenvalues of the Fisher information below this share of the largest are flat directions: the parameters that
-move along one have an infinite standard error (not identifiable); the others' errors come from the rest."""
-
 NOISE_SEEN = 0.01
 """A channel's sensor noise is identifiable only where it is at least this share of the channel's model spectrum
 somewhere in the band (a noise far below the signal is not seen, whatever its curvature says)."""
 
-_Z95 = 1.959963984540054
-_FACTOR2 = math.log(2.0) / _Z95  # the largest log-scale se whose 95 % interval spans less than a factor 2
-_WAVINESS_SE = 0.2 / _Z95
+_FACTOR2 = math.log(2.0) / Z95  # the largest log-scale se whose 95 % interval spans less than a factor 2
+_WAVINESS_SE = 0.2 / Z95
 
 
 class Identification(NamedTuple):
@@ -121,20 +114,7 @@ class Identification(NamedTuple):
 
 def _band_periodogram(log: DriveLog, channels, band, resolution):
     """Band centres (nb,), the m-bin averaged periodogram matrices (nb, q, q) (one-sided, SI²/Hz) and m."""
-    y = np.stack([np.asarray(log.channels[c], float) for c in channels])
-    y = y - y.mean(axis=1, keepdims=True)
-    n = y.shape[1]
-    X = np.fft.rfft(y, axis=1)  # (q, n//2 + 1)
-    f = np.arange(X.shape[1]) * log.fs / n
-    sel = np.flatnonzero((f >= band[0]) & (f <= band[1]) & (f > 0) & (f < log.fs / 2))
-    m = max(1, int(resolution * n / log.fs))
-    nb = len(sel) // m
-    if nb < 4:
-        raise ValueError(f"band {band} Hz holds {len(sel)} frequency bins of this {n / log.fs:.3g} s log: too few")
-    sel = sel[:nb * m].reshape(nb, m)
-    Xs = X[:, sel]  # (q, nb, m)
-    P = np.einsum("ibk,jbk->bij", Xs, np.conj(Xs)) * (2.0 / (n * log.fs)) / m
-    return f[sel].mean(axis=1), P, m
+    return band_periodogram(np.stack([np.asarray(log.channels[c], float) for c in channels]), log.fs, band, resolution)
 
 
 def _model_spectrum(plant_model, outputs, params, fs, speed, f, gd0, w, sigma):
@@ -278,7 +258,7 @@ def identify_many(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "c
               + [math.log(0.05 * float(np.std(g.channels[c])) or 1e-9) for c in channels] for g in logs]
     fj, Pj = jnp.asarray(f), jnp.asarray(P)
     batch = jax.vmap(evaluate, in_axes=(0, None, None, 0, None))
-    theta, value, H, converged, its = _scoring(lambda th: batch(jnp.asarray(th), fixed, fj, Pj, m),
+    theta, value, H, converged, its = damped_scoring(lambda th: batch(jnp.asarray(th), fixed, fj, Pj, m),
                                                np.asarray(theta0, float), max_iter)
     S = np.asarray(jax.vmap(spectrum, in_axes=(0, None, None))(jnp.asarray(theta), fixed, fj))
     return [_result(fam, car, g, names, theta[i], value[i], H[i], bool(converged[i]), int(its[i]), free, waviness,
@@ -338,53 +318,12 @@ def likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"
     return (lambda theta: evaluate(jnp.asarray(theta), fixed, fj, Pj, m)), names
 
 
-def _scoring(both, theta, max_iter):
-    """Levenberg-damped Fisher scoring of a batch, on (values (L,), gradients (L, p), Fisher informations (L, p, p)):
-    each iteration tries one step per unfinished fit; a fit stops when a step lowers ℓ by less than 1e-9 relative with
-    a small gradient (converged), or when its damping exceeds 1e12 (not converged)."""
-    value, g, H = (np.array(x) for x in both(theta))
-    n, p = theta.shape
-    lam = np.full(n, 1e-6)
-    done, converged, its = np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, int)
-    for _ in range(max_iter):
-        active = ~done
-        if not active.any():
-            break
-        D = np.abs(np.diagonal(H, axis1=1, axis2=2))[:, :, None] * np.eye(p) + 1e-12 * np.eye(p)
-        with np.errstate(all="ignore"):
-            try:
-                step = -np.linalg.solve(H + lam[:, None, None] * D, g[..., None])[..., 0]
-            except np.linalg.LinAlgError:
-                step = np.full_like(theta, np.nan)
-        finite = np.all(np.isfinite(step), axis=1)
-        trial = np.where(finite[:, None], theta + np.clip(np.nan_to_num(step), -2.0, 2.0), theta)
-        v2, g2, H2 = (np.array(x) for x in both(trial))
-        ok = active & finite & np.isfinite(v2) & (v2 <= value)
-        decrease = np.where(ok, value - v2, np.inf)
-        theta = np.where(ok[:, None], trial, theta)
-        value, g, H = np.where(ok, v2, value), np.where(ok[:, None], g2, g), np.where(ok[:, None, None], H2, H)
-        lam = np.where(ok, np.maximum(lam / 10.0, 1e-9), lam * 10.0)
-        its += active
-        conv = ok & (decrease < 1e-9 * np.maximum(1.0, np.abs(value))) & (np.abs(g).max(axis=1) < 1e-3)
-        converged |= conv
-        done |= conv | (active & (lam > 1e12))
-    return theta, value, H, converged, its
-
-
 def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness, channels, f, P, m, S):
-    lam, V = np.linalg.eigh(0.5 * (H + H.T))
-    flat = lam <= FLAT * max(lam.max(), 1e-300)  # directions the data do not constrain
-    keep = ~flat
-    cov = (V[:, keep] / lam[keep]) @ V[:, keep].T
-    on_flat = np.abs(V[:, flat]).max(axis=1, initial=0.0) > 1e-3  # a parameter that moves along a flat direction
-    se = np.where(on_flat, np.inf, np.sqrt(np.clip(np.diag(cov), 0.0, None)))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = np.where(on_flat[:, None] | on_flat[None, :], np.nan, cov / np.outer(se, se))
-    cov = np.where(on_flat[:, None] | on_flat[None, :], np.inf, cov)
+    cov, se, corr, on_flat = uncertainty(H)
     definite = ~on_flat
     log_param = [n != "waviness" for n in names]
     est = {n: (math.exp(t) if lg else float(t)) for n, t, lg in zip(names, theta, log_param)}
-    interval = {n: ((math.exp(t - _Z95 * s), math.exp(t + _Z95 * s)) if lg else (t - _Z95 * s, t + _Z95 * s))
+    interval = {n: ((math.exp(t - Z95 * s), math.exp(t + Z95 * s)) if lg else (t - Z95 * s, t + Z95 * s))
                 for n, t, s, lg in zip(names, theta, se, log_param)}
     ident = {n: bool(ok and s < (_FACTOR2 if lg else _WAVINESS_SE)) for n, s, lg, ok in zip(names, se, log_param, definite)}
     for i, c in enumerate(channels):  # a sensor's noise the data do not see: below 1 % of the channel's spectrum
@@ -396,18 +335,4 @@ def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness
     road = RoadPSD(est["gd0"], float(log.speed), est.get("waviness", 2.0 if waviness is None else float(waviness)))
     return Identification(new_car, road, iso_class(road.gd0), names, est, start, interval,
                           dict(zip(names, map(float, se))), ident, corr, cov, value, converged, it,
-                          _gof(f, P, S, m, channels), f, P, S, channels, int(m))
-
-
-def _gof(f, P, S, m, channels):
-    """Per log-spaced part of the band and channel: z-score of the mean of P_ii/S_ii (mean 1, variance 1/m per band)."""
-    r = np.real(np.diagonal(P, axis1=-2, axis2=-1) / np.diagonal(S, axis1=-2, axis2=-1))  # (nb, q)
-    edges = np.geomspace(f[0], f[-1] * (1 + 1e-12), GOF_BANDS + 1)
-    out = []
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        sel = (f >= lo) & (f < hi)
-        k = int(sel.sum())
-        if k:
-            z = (r[sel].mean(axis=0) - 1.0) * math.sqrt(k * m)
-            out.append((float(lo), float(hi), dict(zip(channels, map(float, z)))))
-    return out
+                          goodness_of_fit(f, P, S, m, channels), f, P, S, channels, int(m))
