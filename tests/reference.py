@@ -324,3 +324,36 @@ def qc_sampled_log(car, gd0, speed, fs, duration, noise, seed, tmd=None):
         x = Ad @ x + W[k]
     return {"body_acc": X @ A[nd] + noise[0] * rng.standard_normal(N),
             "wheel_acc": X @ A[nd + 1] + noise[1] * rng.standard_normal(N)}
+
+
+def qc_sampled_drive(car, gd0, speed, fs, duration, noise, seed, tmd=None):
+    """:func:`qc_sampled_log` with the road measured: the state carries the road displacement ``x0`` (``x0' = v0``,
+    the white road velocity), sampled with the rest exactly (Van Loan, scipy), ``x0`` from 0 and the car's state
+    from its stationary covariance. Returns ``({"body_acc", "wheel_acc"}, road (N,))``."""
+    kw = {} if tmd is None else dict(mt=tmd[0], kd=tmd[1], cd=tmd[2])
+    A, B, _ = qc_relative_ss(car.mb, car.mw, car.ks, car.cb, car.kt, **kw)
+    n = A.shape[0]
+    Aa = np.zeros((n + 1, n + 1))
+    Aa[:n, :n] = A
+    Ba = np.vstack([B, [[1.0]]])
+    q = 2 * np.pi ** 2 * gd0 * 0.1 ** 2 * speed
+    E = sla.expm(np.block([[-Aa, q * Ba @ Ba.T], [np.zeros((n + 1, n + 1)), Aa.T]]) / fs)
+    Ad = E[n + 1:, n + 1:].T
+    Qd = Ad @ E[:n + 1, n + 1:]
+
+    def factor(S):
+        w, V = np.linalg.eigh(0.5 * (S + S.T))
+        return V * np.sqrt(np.clip(w, 0.0, None))
+
+    rng = np.random.default_rng(seed)
+    N = int(round(duration * fs))
+    x = np.zeros(n + 1)
+    x[:n] = factor(sla.solve_discrete_lyapunov(Ad[:n, :n], Qd[:n, :n])) @ rng.standard_normal(n)
+    W = rng.standard_normal((N, n + 1)) @ factor(Qd).T
+    X = np.empty((N, n + 1))
+    for k in range(N):
+        X[k] = x
+        x = Ad @ x + W[k]
+    nd = n // 2
+    return ({"body_acc": X[:, :n] @ A[nd] + noise[0] * rng.standard_normal(N),
+             "wheel_acc": X[:, :n] @ A[nd + 1] + noise[1] * rng.standard_normal(N)}, X[:, n])

@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 
-__all__ = ["FLAT", "GOF_BANDS", "Z95", "band_periodogram", "damped_scoring", "goodness_of_fit", "uncertainty"]
+__all__ = ["FLAT", "GOF_BANDS", "Z95", "band_periodogram", "damped_scoring", "goodness_of_fit", "image_tail",
+           "uncertainty"]
 
 GOF_BANDS = 24
 """Log-spaced parts of the band whose mean whitened periodogram the goodness of fit reports."""
@@ -48,6 +49,14 @@ def band_periodogram(y, fs: float, band, resolution: float):
     Xs = X[:, sel]  # (q, nb, m)
     P = np.einsum("ibk,jbk->bij", Xs, np.conj(Xs)) * (2.0 / (n * fs)) / m
     return f[sel].mean(axis=1), P, m
+
+
+def image_tail(f, fs, c, w, images: int):
+    """``Σ_{k > images} [G(k fs + f) + G(k fs - f)]`` of a power law ``G(F) = c F^-w`` (w > 1): the aliasing images
+    beyond ±``images`` of a sampled spectrum at ``f`` (0 < f < fs/2), by the integral from ``images + 1/2`` and the
+    first Euler-Maclaurin correction of the midpoint rule. Plain arithmetic: NumPy or JAX arrays alike."""
+    edge = (images + 0.5) * fs
+    return sum(c / (fs * (w - 1.0)) * e ** (1.0 - w) - w * c * fs / 24.0 * e ** (-w - 1.0) for e in (edge + f, edge - f))
 
 
 def damped_scoring(both, theta, max_iter: int):

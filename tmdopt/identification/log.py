@@ -5,14 +5,17 @@ A log is a uniformly sampled record of a vehicle's measured outputs on a road dr
 **CSV** (``,``, ``;``, tab or space separated; ``#`` / ``%`` / ``//`` comments): one header line naming the
 columns with their units in brackets or parentheses, then one row per sample::
 
-    time [s], body_acc [m/s^2], wheel_acc [g], sws [mm], speed [km/h]
+    time [s], body_acc [m/s^2], wheel_acc [g], sws [mm], speed [km/h], road [mm]
 
 **NumPy** ``.npz``: one array per column in SI units (``time`` in s, or a scalar ``fs`` in Hz; ``speed`` a
 scalar or a column).
 
 Columns: ``time`` (s or ms; or ``fs=`` / the npz's ``fs`` instead), ``speed`` (m/s or km/h; or ``speed=``), and
 the vehicle family's sensor channels (:attr:`tmdopt.models.families.Family.sensors`; the quarter car's:
-``body_acc`` and ``wheel_acc`` in m/s² or g, ``sws`` in m or mm). ``body_acc`` is required.
+``body_acc`` and ``wheel_acc`` in m/s² or g, ``sws`` in m or mm). ``body_acc`` is required. ``road`` (m or mm),
+optional: the measured profile's height under the wheel at each sample (a profile measured against distance,
+resampled at ``x = V t``), for identification with a measured road
+(:func:`~tmdopt.identification.measured_road.identify_with_road`).
 
 Refused, with one line naming the file and the problem: an unknown column or unit, a missing ``body_acc`` or
 time base, non-uniform sampling (a spread of the time steps over 1e-6 of their mean), NaN or infinite values
@@ -38,7 +41,7 @@ UNITS = {"time": {"s": 1.0, "ms": 1e-3}, "speed": {"m/s": 1.0, "km/h": 1 / 3.6},
          "acc": {"m/s^2": 1.0, "m/s2": 1.0, "g": 9.80665}, "displacement": {"m": 1.0, "mm": 1e-3}}
 """Accepted units of each kind of column and their factor to SI."""
 
-_KIND = {"time": "time", "speed": "speed"}
+_KIND = {"time": "time", "speed": "speed", "road": "displacement"}
 
 CLIP_RUN = 5
 """Consecutive samples at a channel's extreme value that mark it as clipped."""
@@ -60,12 +63,14 @@ class DriveLog(NamedTuple):
         fs: sample rate, Hz. speed: the constant speed, m/s.
         channels: ``{sensor: (N,) array}`` of the vehicle family's sensor channels, SI.
         source: where it came from (a path, or ``"arrays"``).
+        road: ``(N,)`` the measured road's height under the wheel at each sample, m, or None (not measured).
     """
 
     fs: float
     speed: float
     channels: Mapping
     source: str = "arrays"
+    road: object = None
 
     @property
     def duration(self) -> float:
@@ -81,7 +86,8 @@ def _kind(name: str, sensors) -> str:
     return ""
 
 
-def drive_log(channels: Mapping, *, fs: float, speed, sensors, source: str = "arrays", band_low: float = 0.5) -> DriveLog:
+def drive_log(channels: Mapping, *, fs: float, speed, sensors, source: str = "arrays", band_low: float = 0.5,
+              road=None) -> DriveLog:
     """A :class:`DriveLog` from arrays in SI units, checked as the module says.
 
     Args:
@@ -89,6 +95,7 @@ def drive_log(channels: Mapping, *, fs: float, speed, sensors, source: str = "ar
         speed: m/s, one value or an (N,) column (constant within :data:`SPEED_SPREAD`).
         sensors: the vehicle family's sensors (:attr:`~tmdopt.models.families.Family.sensors`, ``{name: Output}``).
         source: named in errors. band_low: the lowest frequency the log will be fitted over, Hz (its length check).
+        road: ``(N,)`` the measured road's height under the wheel at each sample, m (optional).
 
     Raises:
         ValueError: naming the source and the problem.
@@ -129,7 +136,15 @@ def drive_log(channels: Mapping, *, fs: float, speed, sensors, source: str = "ar
     if spread > SPEED_SPREAD:
         raise ValueError(f"{source}: the speed varies by {100 * spread:.1f} % (from {sp.min():.3g} to {sp.max():.3g} m/s); "
                          f"the model is for one constant speed (at most {100 * SPEED_SPREAD:g} %): cut a steady section")
-    return DriveLog(float(fs), float(sp.mean()), out, source)
+    if road is not None:
+        road = np.asarray(road, dtype=float)
+        if road.shape != (n,):
+            raise ValueError(f"{source}: the road column must have one value per sample ({n}), got shape {road.shape}")
+        bad = np.flatnonzero(~np.isfinite(road))
+        if bad.size:
+            raise ValueError(f"{source}: the road has a non-finite value at sample {bad[0]} ({road[bad[0]]!r}); "
+                             "cut the record or fill the gap first")
+    return DriveLog(float(fs), float(sp.mean()), out, source, road)
 
 
 def _check_clipping(a, name, source):
@@ -161,7 +176,7 @@ def load_log(path, *, sensors, fs: float | None = None, speed: float | None = No
     cols = _read_npz(path) if path.lower().endswith(".npz") else _read_csv(path, sensors)
     for k in cols:
         if k not in sensors and k not in _KIND and k != "fs":
-            raise ValueError(f"{path}: unknown column {k!r} (known: time, speed, {', '.join(sensors)})")
+            raise ValueError(f"{path}: unknown column {k!r} (known: time, speed, road, {', '.join(sensors)})")
     t = cols.pop("time", None)
     if "fs" in cols:
         fs = float(np.asarray(cols.pop("fs")))
@@ -180,7 +195,8 @@ def load_log(path, *, sensors, fs: float | None = None, speed: float | None = No
         sp = speed
     elif speed is not None:
         raise ValueError(f"{path}: has a speed column; speed={speed!r} would contradict it")
-    return drive_log(cols, fs=fs, speed=sp, sensors=sensors, source=path, band_low=band_low)
+    road = cols.pop("road", None)
+    return drive_log(cols, fs=fs, speed=sp, sensors=sensors, source=path, band_low=band_low, road=road)
 
 
 def _read_npz(path: str) -> dict:
@@ -205,7 +221,7 @@ def _read_csv(path: str, sensors) -> dict:
                 name, unit = m.group(1), m.group(2)
                 kind = _kind(name, sensors)
                 if not kind:
-                    raise ValueError(f"{path}:{i}: unknown column {name!r} (known: time, speed, {', '.join(sensors)})")
+                    raise ValueError(f"{path}:{i}: unknown column {name!r} (known: time, speed, road, {', '.join(sensors)})")
                 if unit not in UNITS[kind]:
                     raise ValueError(f"{path}:{i}: column {name!r} in {unit!r}: use one of {', '.join(UNITS[kind])}")
                 names.append(name)

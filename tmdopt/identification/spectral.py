@@ -48,7 +48,8 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.core.linalg import gauss_solve
-from tmdopt.identification.fitting import Z95, band_periodogram, damped_scoring, goodness_of_fit, uncertainty
+from tmdopt.identification.fitting import (Z95, band_periodogram, damped_scoring, goodness_of_fit, image_tail,
+                                          uncertainty)
 from tmdopt.identification.log import DriveLog
 from tmdopt.models.families import FAMILIES, family_of
 from tmdopt.roads.psd import N0, RoadPSD, iso_class
@@ -88,6 +89,8 @@ class Identification(NamedTuple):
         freqs, measured, model: (nb,) band centres, Hz, and (nb, q, q) averaged periodogram and model spectra,
             one-sided, SI²/Hz (for a plot).
         channels: the channel order. bins: periodogram bins averaged per band (m).
+        method: ``"output-only"`` (:func:`identify`) or ``"measured road"``
+            (:func:`~tmdopt.identification.measured_road.identify_with_road`).
     """
 
     car: object
@@ -110,6 +113,7 @@ class Identification(NamedTuple):
     model: np.ndarray
     channels: tuple
     bins: int
+    method: str = "output-only"
 
 
 def _band_periodogram(log: DriveLog, channels, band, resolution):
@@ -134,9 +138,7 @@ def _model_spectrum(plant_model, outputs, params, fs, speed, f, gd0, w, sigma):
     # from K + 1/2 and the first Euler-Maclaurin correction of the midpoint rule (G ∝ f^-w)
     h_inf = C @ B[:, 0]
     c = gd0 * (N0 * speed) ** w / speed  # G(f) = c f^-w
-    edge = (IMAGES + 0.5) * fs
-    tail = sum(c / (fs * (w - 1.0)) * e ** (1.0 - w) - w * c * fs / 24.0 * e ** (-w - 1.0) for e in (edge + f, edge - f))
-    S = S + tail[:, None, None] * jnp.outer(h_inf, h_inf)[None]
+    S = S + image_tail(f, fs, c, w, IMAGES)[:, None, None] * jnp.outer(h_inf, h_inf)[None]
     return S + (2.0 * sigma ** 2 / fs)[None, :, None] * jnp.eye(len(sigma))
 
 
@@ -240,7 +242,7 @@ def identify_many(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "c
     for g in logs[1:]:
         if (g.fs, g.speed, tuple(g.channels), len(next(iter(g.channels.values())))) != shape:
             raise ValueError(f"logs must share the sample rate, speed, channels and length; {g.source} differs from {log.source}")
-    free = _checked(fam, car, free, band, resolution, waviness, log.fs)
+    free = check_free(fam, car, free, band, resolution, waviness, log.fs)
     road_start = RoadPSD(64e-6, log.speed) if road_start is None else road_start
     checks.instance("road_start", road_start, RoadPSD)
     checks.integer("max_iter", max_iter, 1)
@@ -265,8 +267,8 @@ def identify_many(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "c
                     channels, f, P[i], m, S[i]) for i, g in enumerate(logs)]
 
 
-def _checked(fam, car, free, band, resolution, waviness, fs) -> tuple:
-    """The freed names as a tuple, after checking the car, them, the band (Hz), the resolution (Hz) and the waviness."""
+def check_free(fam, car, free, band, resolution, waviness, fs) -> tuple:
+    """An identification's freed names as a tuple, after checking the car, them, the band (Hz), the resolution (Hz) and the waviness."""
     checks.instance("car", car, fam.car_type)
     car.check()
     if not fam.sensors:
@@ -307,7 +309,7 @@ def likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"
     """
     checks.instance("log", log, DriveLog)
     fam = family_of(car)
-    free = _checked(fam, car, free, band, resolution, waviness, log.fs)
+    free = check_free(fam, car, free, band, resolution, waviness, log.fs)
     channels = tuple(c for c in fam.sensors if c in log.channels)
     f, P, m = _band_periodogram(log, channels, band, resolution)
     evaluate, _ = _objective(fam.name, channels, tuple(free), waviness is None)

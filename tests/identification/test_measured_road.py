@@ -1,0 +1,126 @@
+"""Identification with a measured road: the steady-state Kalman predictor's Riccati solution against scipy at random
+systems; a known quarter car, its sensors' noise and its road recovered within their intervals from a drive made by
+an independent exact sampler (tests/reference.py, scipy) that also samples the road; agreement with the output-only
+route on the same drive; the likelihood's gradient against finite differences; a wrong model shown by the goodness
+of fit; and the checks made before any fitting."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from hypothesis import given, settings, strategies as st
+
+import jax.numpy as jnp
+
+import tmdopt
+from tmdopt.identification import drive_log, identify, identify_with_road, load_log
+from tmdopt.identification.measured_road import road_likelihood, steady_kalman
+from tmdopt.models.families import FAMILIES, QUARTER_CAR
+from reference import qc_sampled_drive
+
+SENSORS = QUARTER_CAR.sensors
+CAR = tmdopt.QuarterCar.paper()
+GD0, SPEED, FS = 64e-6, 20.0, 100.0
+NOISE = {"noise_body_acc": 0.02, "noise_wheel_acc": 0.2}
+START = CAR._replace(ks=CAR.ks * 1.3, cb=CAR.cb * 0.7, kt=CAR.kt * 1.2, mw=CAR.mw * 0.85)
+KW = dict(band=(0.5, 25.0), resolution=0.05)
+
+
+@pytest.fixture(scope="module")
+def drive():
+    ch, road = qc_sampled_drive(CAR, GD0, SPEED, FS, 150.0, tuple(NOISE.values()), seed=11)
+    return drive_log(ch, fs=FS, speed=SPEED, sensors=SENSORS, road=road)
+
+
+@pytest.fixture(scope="module")
+def fitted(drive):
+    return identify_with_road(drive, START, **KW)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2 ** 32 - 1), st.integers(2, 6), st.integers(1, 3))
+def test_the_predictors_riccati_solution_equals_scipys(seed, n, q):
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n))
+    A *= rng.uniform(0.3, 0.995) / max(abs(np.linalg.eigvals(A)))
+    C = rng.standard_normal((q, n))
+    L = rng.standard_normal((n, rng.integers(1, n + 1)))
+    R = np.diag(rng.uniform(0.05, 2.0, q))
+    P = np.asarray(steady_kalman(jnp.asarray(A), jnp.asarray(C), jnp.asarray(L @ L.T), jnp.asarray(R)))
+    X = sla.solve_discrete_are(A.T, C.T, L @ L.T, R)
+    np.testing.assert_allclose(P, X, rtol=1e-8, atol=1e-10 * np.abs(X).max())
+
+
+def test_a_known_car_its_noise_and_its_road_are_recovered_within_their_errors(fitted):
+    r = fitted
+    assert r.converged and r.method == "measured road"
+    true = {"ks": CAR.ks, "cb": CAR.cb, "kt": CAR.kt, "mw": CAR.mw, "gd0": GD0, "waviness": 2.0, **NOISE}
+    assert set(r.names) == set(true)
+    for k, v in true.items():
+        z = ((math.log(r.estimate[k]) - math.log(v)) if k != "waviness" else (r.estimate[k] - v)) / r.se[k]
+        assert abs(z) < 4.0, (k, r.estimate[k], v, r.se[k])
+        assert r.identifiable[k], k
+        assert r.interval[k][0] < r.estimate[k] < r.interval[k][1]
+    # a measured road pins the car far better than the outputs alone, and the sensors' noise too
+    assert max(r.se[k] for k in ("ks", "cb", "kt", "mw")) < 0.005
+    assert r.road_class == "B" and r.car.kt == r.estimate["kt"]
+    assert max(abs(z) for *_, zs in r.gof for z in zs.values()) < 4.0  # white prediction errors: the model is right
+    assert np.allclose(r.correlation, r.correlation.T, equal_nan=True)
+
+
+def test_the_output_only_route_agrees_on_the_same_drive(drive, fitted):
+    spectral = identify(drive, START, **KW)
+    for k in ("ks", "cb", "kt", "mw", "gd0", "waviness"):
+        d = spectral.estimate[k] - fitted.estimate[k] if k == "waviness" else math.log(spectral.estimate[k] / fitted.estimate[k])
+        assert abs(d) < 3.0 * math.hypot(spectral.se[k], fitted.se[k]), (k, spectral.estimate[k], fitted.estimate[k])
+
+
+def test_the_likelihoods_gradient_equals_finite_differences(drive, fitted):
+    evaluate, names = road_likelihood(drive, START, **KW)
+    assert names == ("ks", "cb", "kt", "mw", "noise_body_acc", "noise_wheel_acc")
+    theta = np.log([CAR.ks * 1.05, CAR.cb * 0.95, CAR.kt * 1.02, CAR.mw * 0.97, 0.03, 0.25])
+    _, g, F = evaluate(theta)
+    h = 1e-6
+    fd = [(evaluate(theta + h * e)[0] - evaluate(theta - h * e)[0]) / (2 * h) for e in np.eye(len(theta))]
+    np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-3)
+    assert np.all(np.linalg.eigvalsh(F) > 0)
+    at_fit = np.log([fitted.estimate[n] for n in names])
+    value, g_fit, _ = evaluate(at_fit)
+    assert np.abs(g_fit).max() < 1e-2  # the fit's optimum is this likelihood's
+    n_used = fitted.nll  # the fit's ℓ includes the Gaussian constant; the likelihood's does not
+    assert value < n_used
+
+
+def test_a_wrong_model_shows_in_the_goodness_of_fit():
+    """A drive of the car carrying a TMD (10 % of the body mass, near the body mode), fitted as the car without."""
+    m = 0.1 * CAR.mb
+    k = m * (2 * math.pi * 1.15) ** 2
+    ch, road = qc_sampled_drive(CAR, GD0, SPEED, FS, 150.0, tuple(NOISE.values()), seed=12,
+                                tmd=(m, k, 2 * 0.1 * math.sqrt(k * m)))
+    r = identify_with_road(drive_log(ch, fs=FS, speed=SPEED, sensors=SENSORS, road=road), CAR, **KW)
+    assert max(abs(z) for *_, zs in r.gof for z in zs.values()) > 6.0, r.gof
+
+
+def test_a_road_column_is_read_and_the_route_refuses_what_it_cannot_do(tmp_path, drive):
+    rows = "\n".join(f"{k / FS:.4f}, {b:.6g}, {x * 1e3:.6g}" for k, (b, x) in
+                     enumerate(zip(drive.channels["body_acc"][:2500], drive.road[:2500])))
+    path = tmp_path / "drive.csv"
+    path.write_text("time [s], body_acc [m/s^2], road [mm]\n" + rows + "\n")
+    log = load_log(path, sensors=SENSORS, speed=SPEED)
+    np.testing.assert_allclose(log.road, drive.road[:2500], rtol=1e-5, atol=1e-9)
+    bare = drive._replace(road=None)
+    with pytest.raises(ValueError, match="no road column"):
+        identify_with_road(bare, CAR)
+    with pytest.raises(ValueError, match="hold ct at 0"):
+        identify_with_road(drive, CAR._replace(ct=50.0))
+    with pytest.raises(ValueError, match="settle"):
+        identify_with_road(drive, CAR, settle=120.0)
+    with pytest.raises(ValueError, match="one value per sample"):
+        drive_log(drive.channels, fs=FS, speed=SPEED, sensors=SENSORS, road=drive.road[:-1])
+    nan = drive.road.copy()
+    nan[5] = np.nan
+    with pytest.raises(ValueError, match="road has a non-finite value at sample 5"):
+        drive_log(drive.channels, fs=FS, speed=SPEED, sensors=SENSORS, road=nan)
+    with pytest.raises(ValueError, match="half_car"):
+        identify_with_road(drive, FAMILIES["half_car"].example())
