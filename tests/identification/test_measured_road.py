@@ -124,3 +124,48 @@ def test_a_road_column_is_read_and_the_route_refuses_what_it_cannot_do(tmp_path,
         drive_log(drive.channels, fs=FS, speed=SPEED, sensors=SENSORS, road=nan)
     with pytest.raises(ValueError, match="half_car"):
         identify_with_road(drive, FAMILIES["half_car"].example())
+
+
+def test_the_command_uses_the_logs_road_column(tmp_path, drive, fitted, capsys):
+    from tmdopt.cli.identify import main
+
+    n = len(drive.road)
+    t = np.arange(n) / FS
+    np.savetxt(tmp_path / "drive.csv", np.c_[t, drive.channels["body_acc"], drive.channels["wheel_acc"], drive.road * 1e3],
+               delimiter=",", header="time [s], body_acc [m/s^2], wheel_acc [m/s^2], road [mm]", comments="", fmt="%.12g")
+    start = "".join(f"{k} = {float(v)!r}\n" for k, v in START._asdict().items())
+    (tmp_path / "start.toml").write_text("[car]\n" + start)
+    argv = [str(tmp_path / "drive.csv"), "--vehicle", str(tmp_path / "start.toml"), "--speed", str(SPEED),
+            "--band", "0.5:25", "--resolution", "0.05", "--json", str(tmp_path / "fit.json"),
+            "--out", str(tmp_path / "fitted.toml"), "--plot", str(tmp_path / "response.png")]
+    assert main(argv) == 0
+    assert 0 < (tmp_path / "response.png").stat().st_size < 300_000
+    out = capsys.readouterr().out
+    assert "fitted with the measured road" in out and "noise_wheel_acc" in out
+    doc = __import__("json").loads((tmp_path / "fit.json").read_text())
+    assert doc["fit"]["route"] == "measured road"
+    got = {p["name"]: p["estimate"] for p in doc["parameters"]}
+    for k in fitted.names:  # the CSV's 12 digits: the API's fit
+        assert math.isclose(got[k], fitted.estimate[k], rel_tol=1e-6), k
+    fitted_file = tmdopt.load_vehicle(str(tmp_path / "fitted.toml"))
+    assert math.isclose(fitted_file.car.kt, fitted.estimate["kt"], rel_tol=1e-6)
+    assert main(argv[:3] + ["--settle", "-1"]) == 2
+    assert "--settle" in capsys.readouterr().err
+
+
+def test_the_response_to_the_road_is_measured_and_modelled_as_sampled(fitted):
+    """The model's response in ``transfer`` equals scipy's zero-order-hold discretization of the reference quarter car
+    at the estimates (on the road's straight-line velocity), and the log's H1 estimate agrees with it."""
+    from scipy.signal import cont2discrete
+    from reference import qc_relative_ss
+
+    f, measured, model = fitted.transfer
+    c = fitted.car
+    A, B, _ = qc_relative_ss(c.mb, c.mw, c.ks, c.cb, c.kt)
+    C = A[[2, 3]]  # body and wheel accelerations
+    Ad, Bd, *_ = cont2discrete((A, B, C, np.zeros((2, 1))), 1.0 / FS, method="zoh")
+    z = np.exp(2j * np.pi * f / FS)
+    ref = np.stack([C @ np.linalg.solve(zi * np.eye(4) - Ad, Bd[:, 0]) * (zi - 1.0) * FS for zi in z])
+    np.testing.assert_allclose(model, ref, rtol=1e-9)
+    ratio = np.abs(measured) / np.abs(model)
+    assert np.all(np.abs(np.median(ratio, axis=0) - 1.0) < 0.03), np.median(ratio, axis=0)

@@ -1,5 +1,6 @@
 """``tmdopt identify LOG --car START --free ks,cb,kt,mw [--speed V] [--json PATH|-] [--out FITTED.toml]
-[--plot SPECTRA.png]``: the vehicle and the road from a test-drive log (output only), with 95 % intervals.
+[--plot SPECTRA.png]``: the vehicle and the road from a test-drive log, with 95 % intervals: output only, or with
+the measured road where the log has a ``road`` column (:func:`tmdopt.identification.identify_with_road`).
 
 Prints a table (parameter, start, estimate, interval, identifiable?), the road's ISO 8608 fit and class, and a
 goodness-of-fit line; ``--out`` writes the identified vehicle as a vehicle file carrying its intervals
@@ -19,7 +20,7 @@ from tmdopt.core import checks
 from tmdopt.core.progress import steps
 from tmdopt.files.vehicles import field_unit, vehicle_car
 from tmdopt.files.write import vehicle_file_text, write_vehicle_file
-from tmdopt.identification import identify, load_log
+from tmdopt.identification import identify, identify_with_road, load_log
 from tmdopt.identification.uncertainty import identified_section
 from tmdopt.models.families import FAMILIES
 from tmdopt.reports.report import SCHEMA
@@ -35,10 +36,11 @@ GOF_LIMIT = 4.0
 def parser() -> argparse.ArgumentParser:
     """The command's argument parser."""
     ap = argparse.ArgumentParser(prog=PROG, description="Identify a vehicle's parameters and the road (ISO 8608 level "
-                                 "and waviness) from a test-drive log of measured accelerations, output only (the road "
-                                 "is not measured), with 95 %% intervals.")
+                                 "and waviness) from a test-drive log of measured accelerations, with 95 %% intervals: "
+                                 "output only, or with the measured road where the log has a road column (then the "
+                                 "sensors' noise too).")
     ap.add_argument("log", help="the log: CSV with a header of 'name [unit]' columns (time [s], body_acc [m/s^2], "
-                    "wheel_acc [g], sws [mm], speed [km/h]) or .npz in SI (see tmdopt.identification.log)")
+                    "wheel_acc [g], sws [mm], speed [km/h], road [mm]) or .npz in SI (see tmdopt.identification.log)")
     add_vehicle_options(ap, ("--vehicle",))
     ap.add_argument("--model", default="quarter_car", choices=[n for n, f in FAMILIES.items() if f.sensors],
                     help="the vehicle family the log is fitted with (default quarter_car)")
@@ -53,6 +55,11 @@ def parser() -> argparse.ArgumentParser:
                     help="width of the averaged periodogram's bands, Hz (default 0.01: narrower than a resonance)")
     ap.add_argument("--waviness", dest="hold_waviness", type=float, default=None, metavar="W",
                     help="hold the road's waviness (default: fit it)")
+    ap.add_argument("--output-only", action="store_true",
+                    help="ignore the log's road column: identify from the outputs alone")
+    ap.add_argument("--settle", type=float, default=None, metavar="S",
+                    help="with a measured road: seconds left out at the start (default: 8 time constants of the "
+                    "starting car's slowest mode)")
     ap.add_argument("--out", default=None, metavar="FITTED.toml",
                     help="write the identified vehicle: its car with the estimates, the fitted road and [identified]")
     ap.add_argument("--plot", default=None, metavar="PATH", help="write a PNG: measured vs model spectra per channel")
@@ -84,6 +91,8 @@ def _body(args) -> int:
         if v is not None:
             option(opt, checks.positive, opt[2:], v, scalar=True)
     option("--resolution", checks.positive, "resolution", args.resolution, scalar=True)
+    if args.settle is not None:
+        option("--settle", checks.nonnegative, "settle", args.settle, scalar=True)
     outs = [("--json", args.json), ("--out", args.out), ("--plot", args.plot)]
     for opt, path in outs:
         if path is not None and not (opt == "--json" and path == "-"):
@@ -97,8 +106,13 @@ def _body(args) -> int:
         if not band[1] < log.fs / 2:
             raise ValueError(f"--band: the upper edge {band[1]:g} Hz must be below the log's Nyquist frequency "
                              f"{log.fs / 2:g} Hz")
-        step("fitting")
-        r = identify(log, car, free, band=band, resolution=args.resolution, waviness=args.hold_waviness)
+        if log.road is not None and not args.output_only:
+            step("fitting with the measured road")
+            r = identify_with_road(log, car, free, settle=args.settle, band=band, resolution=args.resolution,
+                                   waviness=args.hold_waviness)
+        else:
+            step("fitting (output only)")
+            r = identify(log, car, free, band=band, resolution=args.resolution, waviness=args.hold_waviness)
     emit_json(args.json, {"schema": SCHEMA, **identification_json(r, log, band, args)}, identification_text(r, log, band))
     if args.out is not None:
         comments = {n: f"95 % interval {r.interval[n][0]:.5g} to {r.interval[n][1]:.5g}"
@@ -140,8 +154,10 @@ def identification_text(r, log, band) -> str:
     """The table of :func:`tmdopt.identification.identify`'s result, the road and the goodness of fit."""
     lines = [f"log {log.source}: {log.duration:.4g} s at {log.fs:g} Hz, {log.speed:g} m/s; channels "
              f"{', '.join(r.channels)}",
-             f"fitted {band[0]:g}-{band[1]:g} Hz ({len(r.freqs)} bands of {r.bins} bins): "
-             f"{r.iterations} scoring iterations, " + ("converged" if r.converged else "NOT converged"),
+             (f"fitted with the measured road (road and goodness of fit {band[0]:g}-{band[1]:g} Hz): "
+              if r.method == "measured road" else
+              f"fitted output only, {band[0]:g}-{band[1]:g} Hz ({len(r.freqs)} bands of {r.bins} bins): ")
+             + f"{r.iterations} scoring iterations, " + ("converged" if r.converged else "NOT converged"),
              "", f"{'parameter':<20}{'start':>12}{'estimate':>12}{'95 % interval':>27}  identifiable"]
     for n in r.names:
         u = _unit(n)
@@ -166,6 +182,14 @@ def identification_text(r, log, band) -> str:
     return "\n".join(lines)
 
 
+_METHODS = {
+    "output-only": "Whittle likelihood of the averaged periodogram matrices, exact sampled spectrum, damped Fisher "
+                   "scoring; intervals from the inverse Fisher information",
+    "measured road": "exact likelihood of the steady-state Kalman predictor on the measured road (the road between "
+                     "samples as process noise), damped Fisher scoring; the road's level and waviness by Whittle "
+                     "likelihood of the profile's differences; intervals from the inverse Fisher information"}
+
+
 def identification_json(r, log, band, args=None) -> dict:
     """The identification as JSON-able data (``parameters``: one entry per fitted name)."""
     z, c, flo, fhi = _worst_gof(r)
@@ -173,8 +197,7 @@ def identification_json(r, log, band, args=None) -> dict:
         "log": {"file": log.source, "fs_hz": log.fs, "duration_s": log.duration, "speed_m_s": log.speed,
                 "channels": list(r.channels)},
         "fit": {"band_hz": list(band), "bands": len(r.freqs), "bins_per_band": r.bins, "converged": r.converged,
-                "iterations": r.iterations, "nll": r.nll, "method": "Whittle likelihood of the averaged periodogram "
-                "matrices, exact sampled spectrum, damped Fisher scoring; intervals from the inverse Fisher information"},
+                "iterations": r.iterations, "nll": r.nll, "route": r.method, "method": _METHODS[r.method]},
         "parameters": [{"name": n, "unit": _unit(n), "start": r.start.get(n), "estimate": r.estimate[n],
                         "interval95": list(r.interval[n]), "se": r.se[n],
                         "se_of": "value" if n == "waviness" else "log(value)", "identifiable": r.identifiable[n]}

@@ -58,10 +58,11 @@ from tmdopt.identification.log import DriveLog
 from tmdopt.identification.spectral import IMAGES, Identification, check_free
 from tmdopt.models.families import FAMILIES, family_of
 from tmdopt.roads.psd import N0, RoadPSD, iso_class
-from tmdopt.systems.discretization import MAX_EIG_DT, Discrete, expm
+from tmdopt.systems.builder import StateSpace
+from tmdopt.systems.discretization import MAX_EIG_DT, Discrete, discretize, expm
 from tmdopt.systems.simulate import run_blocks
 
-__all__ = ["RICCATI_DOUBLINGS", "SETTLE_DECAYS", "identify_with_road", "road_likelihood", "steady_kalman"]
+__all__ = ["RICCATI_DOUBLINGS", "SETTLE_DECAYS", "TRANSFER_BINS", "identify_with_road", "road_likelihood", "steady_kalman"]
 
 SETTLE_DECAYS = 8.0
 """By default the first ``SETTLE_DECAYS`` time constants of the starting car's slowest mode are left out of the
@@ -219,9 +220,32 @@ def identify_with_road(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "k
     start = {nm: params[nm] for nm in free}
     new_car = car._replace(**{nm: est[nm] for nm in free})
     nll = float(value[0]) + 0.5 * int(used.sum()) * len(channels) * math.log(2.0 * math.pi)
+    transfer = _transfer(prep, new_car, log.fs, band, resolution)
     return Identification(new_car, road, iso_class(road.gd0), names, est, start, interval, dict(zip(names, map(float, se))),
                           ident, corr, cov, nll, bool(converged[0]), int(its[0]), goodness_of_fit(f, Pe, floor, m, channels),
-                          f, P, Pp + floor, channels, int(m), "measured road")
+                          f, P, Pp + floor, channels, int(m), "measured road", transfer)
+
+
+TRANSFER_BINS = 16
+"""Periodogram bins averaged at least per band of the measured response (H1) of :attr:`Identification.transfer`."""
+
+
+def _transfer(prep, car, fs, band, resolution):
+    """``(f, measured H1 (nt, q), model H (nt, q))`` per metre of road displacement (``Identification.transfer``)."""
+    fam, channels, used, y, u = prep["fam"], prep["channels"], prep["used"], prep["y"], prep["u"]
+    n = int(used.sum())
+    data = np.concatenate([y[:-1][used], u[used][:, None]], axis=1).T  # (q + 1, n): outputs, road velocity
+    f, P, _ = band_periodogram(data, fs, band, max(resolution, TRANSFER_BINS * fs / n))
+    q = len(channels)
+    z = np.exp(2j * np.pi * f / fs)  # U = X (z - 1) / dt for the velocity of the samples' straight lines
+    measured = P[:, :q, q] / np.real(P[:, q, q])[:, None] * ((z - 1.0) * fs)[:, None]
+    A, B, C, D = fam.plant(0).model.state_space({k: float(v) for k, v in fam.params(car, None).items()},
+                                                 tuple(fam.sensors[c] for c in channels))
+    # the model sampled as the likelihood has it (the road straight between samples: what the samples predict)
+    Ad, Bd, C, _ = (np.asarray(x) for x in discretize(StateSpace(A, B[:, :1], C, D[:, :1]), 1.0 / fs))
+    X = np.linalg.solve(z[:, None, None] * np.eye(Ad.shape[0]) - Ad, np.broadcast_to(Bd, (len(f),) + Bd.shape))
+    model = np.einsum("qn,bn->bq", C, X[..., 0]) * ((z - 1.0) * fs)[:, None]
+    return f, measured, model
 
 
 def _prepared(log, car, free, settle, band, resolution, waviness):
@@ -269,7 +293,7 @@ def _prepared(log, car, free, settle, band, resolution, waviness):
     theta0 = np.array([math.log(params[p]) for p in free] + [math.log(0.05 * float(np.std(y[:, i])) or 1e-9)
                                                               for i in range(len(channels))])
     return dict(fam=fam, free=free, channels=channels, params=params, road=road, road_theta=road_theta,
-                road_cov=road_cov, road_names=road_names, y=y, used=used,
+                road_cov=road_cov, road_names=road_names, y=y, u=u, used=used,
                 errors=lambda th: evaluate(jnp.asarray(th), pj, data, q), theta0=theta0)
 
 

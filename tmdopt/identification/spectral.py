@@ -91,6 +91,10 @@ class Identification(NamedTuple):
         channels: the channel order. bins: periodogram bins averaged per band (m).
         method: ``"output-only"`` (:func:`identify`) or ``"measured road"``
             (:func:`~tmdopt.identification.measured_road.identify_with_road`).
+        transfer: with a measured road, ``(f (nt,) Hz, measured (nt, q), model (nt, q))``: each channel's complex
+            response per metre of road displacement, measured (H1: the log's cross-spectrum with the road over the
+            road's spectrum, averaged over bands) and the identified model's (exact, sampled with the road straight
+            between samples: what the samples predict); None output only.
     """
 
     car: object
@@ -114,6 +118,7 @@ class Identification(NamedTuple):
     channels: tuple
     bins: int
     method: str = "output-only"
+    transfer: tuple | None = None
 
 
 def _band_periodogram(log: DriveLog, channels, band, resolution):
