@@ -55,7 +55,8 @@ def test_the_predictors_riccati_solution_equals_scipys(seed, n, q):
 def test_a_known_car_its_noise_and_its_road_are_recovered_within_their_errors(fitted):
     r = fitted
     assert r.converged and r.method == "measured road"
-    true = {"ks": CAR.ks, "cb": CAR.cb, "kt": CAR.kt, "mw": CAR.mw, "gd0": GD0, "waviness": 2.0, **NOISE}
+    true = {"ks": CAR.ks, "cb": CAR.cb, "kt": CAR.kt, "mw": CAR.mw, "gd0": GD0, "waviness": 2.0, **NOISE,
+            "road_q": 2 * math.pi ** 2 * GD0 * 0.1 ** 2 * SPEED}  # the road velocity's white intensity
     assert set(r.names) == set(true)
     for k, v in true.items():
         z = ((math.log(r.estimate[k]) - math.log(v)) if k != "waviness" else (r.estimate[k] - v)) / r.se[k]
@@ -78,18 +79,17 @@ def test_the_output_only_route_agrees_on_the_same_drive(drive, fitted):
 
 def test_the_likelihoods_gradient_equals_finite_differences(drive, fitted):
     evaluate, names = road_likelihood(drive, START, **KW)
-    assert names == ("ks", "cb", "kt", "mw", "noise_body_acc", "noise_wheel_acc")
-    theta = np.log([CAR.ks * 1.05, CAR.cb * 0.95, CAR.kt * 1.02, CAR.mw * 0.97, 0.03, 0.25])
+    assert names == ("ks", "cb", "kt", "mw", "noise_body_acc", "noise_wheel_acc", "road_q")
+    theta = np.log([CAR.ks * 1.05, CAR.cb * 0.95, CAR.kt * 1.02, CAR.mw * 0.97, 0.03, 0.25, 3e-4])
     _, g, F = evaluate(theta)
     h = 1e-6
     fd = [(evaluate(theta + h * e)[0] - evaluate(theta - h * e)[0]) / (2 * h) for e in np.eye(len(theta))]
     np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-3)
     assert np.all(np.linalg.eigvalsh(F) > 0)
     at_fit = np.log([fitted.estimate[n] for n in names])
-    value, g_fit, _ = evaluate(at_fit)
-    assert np.abs(g_fit).max() < 1e-2  # the fit's optimum is this likelihood's
-    n_used = fitted.nll  # the fit's ℓ includes the Gaussian constant; the likelihood's does not
-    assert value < n_used
+    _, g_fit, F_fit = evaluate(at_fit)
+    step = np.linalg.solve(F_fit, g_fit)  # the fit's optimum is this likelihood's: nothing left to step
+    assert np.all(np.abs(step) < 1e-3 * np.sqrt(np.diag(np.linalg.inv(F_fit)))), step
 
 
 def test_a_wrong_model_shows_in_the_goodness_of_fit():

@@ -139,7 +139,7 @@ def test_half_car_report_quick(tmp_path):
 
 @pytest.mark.slow
 def test_identification_coverage_study_quick(tmp_path):
-    """python -m tmdopt.reproduce --identification --quick: four 40-second logs, fitted in one batch. Each true value
+    """python -m tmdopt.reproduce --identification --quick: four 40-second logs per route, fitted in one batch. Each true value
     lies in its interval in most of them (intervals ten times too narrow would hold it in almost none); the committed
     study (results/IDENTIFICATION.md) is what its JSON says."""
     import json
@@ -150,10 +150,15 @@ def test_identification_coverage_study_quick(tmp_path):
     assert main(["--identification", "--quick", "--out", str(tmp_path)]) == 0
     d = json.loads((tmp_path / "identification_coverage.json").read_text())
     assert d["config"]["logs"] == 4 and d["converged"] == 1.0
-    for name in ("ks", "cb", "kt", "mw", "gd0", "waviness"):
-        assert d["parameters"][name]["coverage"] >= 0.5 and d["parameters"][name]["z_sd"] < 3.0, (name, d["parameters"][name])
+    road = d["measured_road"]
+    assert road["logs"] == 4 and road["converged"] == 1.0
+    for rows, names in ((d["parameters"], ("ks", "cb", "kt", "mw", "gd0", "waviness")),
+                        (road["parameters"], ("ks", "cb", "kt", "mw", "gd0", "waviness", "noise_body_acc",
+                                              "noise_wheel_acc", "road_q"))):
+        for name in names:
+            assert rows[name]["coverage"] >= 0.5 and rows[name]["z_sd"] < 3.0, (name, rows[name])
     with open(os.path.join(RESULTS, "identification_coverage.json")) as f:
         committed = json.load(f)
     with open(os.path.join(RESULTS, "IDENTIFICATION.md"), encoding="utf-8") as f:
         assert f.read() == coverage_markdown(committed)
-    assert committed["config"]["logs"] >= 50
+    assert committed["logs"] >= 50 and committed["measured_road"]["logs"] >= 50

@@ -140,6 +140,8 @@ def _unit(name: str) -> str:
         return "m^3"
     if name == "waviness":
         return ""
+    if name == "road_q":
+        return "m^2/s"
     if name.startswith("noise_"):
         return "m" if name == "noise_sws" else "m/s^2"
     return field_unit(name)

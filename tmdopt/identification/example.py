@@ -29,7 +29,7 @@ from tmdopt.models.families import QUARTER_CAR
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.roads.psd import N0
 
-__all__ = ["EXAMPLE", "example_channels", "example_log_path", "example_log_text", "write_example_log"]
+__all__ = ["EXAMPLE", "example_channels", "example_drive", "example_log_path", "example_log_text", "write_example_log"]
 
 EXAMPLE = {"gd0": 64e-6, "speed": 20.0, "fs": 100.0, "duration": 90.0, "settle": 20.0,
            "noise": {"body_acc": 0.02, "wheel_acc": 0.2}, "seed": 2026}
@@ -45,6 +45,19 @@ def example_log_path() -> str:
 def example_channels(duration: float | None = None, fs: float | None = None, seed: int | None = None) -> dict:
     """The example's sensor channels ``{"body_acc", "wheel_acc"}`` (m/s², (N,) each), sampled exactly (the module
     doc); ``duration`` (s), ``fs`` (Hz) and ``seed`` default to :data:`EXAMPLE`'s (the benchmark takes a longer log)."""
+    return _sampled(duration, fs, seed, road=False)[0]
+
+
+def example_drive(duration: float | None = None, fs: float | None = None, seed: int | None = None) -> tuple:
+    """The example's car on the same kind of road with the road measured: ``(channels, road)``, the sensor channels
+    as :func:`example_channels` and the road's height under the wheel at each sample (m, (N,)), all sampled exactly
+    (the road displacement is one more state, the integral of the white road velocity). A drive for
+    :func:`~tmdopt.identification.measured_road.identify_with_road`; its random draws differ from
+    :func:`example_channels`' for the same seed."""
+    return _sampled(duration, fs, seed, road=True)
+
+
+def _sampled(duration, fs, seed, road: bool):
     e = EXAMPLE
     for name, v in (("duration", duration), ("fs", fs)):
         if v is not None:
@@ -61,6 +74,10 @@ def example_channels(duration: float | None = None, fs: float | None = None, see
                                                            tuple(QUARTER_CAR.sensors[c] for c in channels)))
     if np.any(D):  # not with the paper's car (no tire damper); a guard should the example change
         raise ValueError("the example's sensors must not feed the road velocity through (a tire damper)")
+    if road:  # the road displacement x0' = v0 as one more state
+        A = np.block([[A, np.zeros((len(A), 1))], [np.zeros((1, len(A) + 1))]])
+        B = np.vstack([B[:, :1], [[1.0]]])
+        C = np.hstack([C, np.zeros((len(C), 1))])
     # waviness 2: the road velocity is white, of intensity q; the state sampled at dt is exactly x_{k+1} = Ad x_k + w_k,
     # cov(w) = Qd, both from one matrix exponential (Van Loan)
     n = A.shape[0]
@@ -76,11 +93,12 @@ def example_channels(duration: float | None = None, fs: float | None = None, see
     W = rng.standard_normal((skip + n_log, n)) @ root.T
     x = np.zeros(n)
     X = np.empty((skip + n_log, n))
-    for k in range(skip + n_log):  # a 4-state model, once per log
+    for k in range(skip + n_log):  # a 4- or 5-state model, once per log
         X[k] = x
         x = Ad @ x + W[k]
     y = X[skip:] @ C.T  # (n_log, 2)
-    return {c: y[:, i] + e["noise"][c] * rng.standard_normal(n_log) for i, c in enumerate(channels)}
+    out = {c: y[:, i] + e["noise"][c] * rng.standard_normal(n_log) for i, c in enumerate(channels)}
+    return out, (X[skip:, -1] if road else None)
 
 
 def example_log_text() -> str:

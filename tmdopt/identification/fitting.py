@@ -67,7 +67,8 @@ def damped_scoring(both, theta, max_iter: int):
         theta: (L, p) starts. max_iter: iterations at most.
 
     Each iteration tries one step per unfinished fit; a fit stops when a step lowers the objective by less than
-    1e-9 relative with a small gradient (converged), or when its damping exceeds 1e12 (not converged).
+    1e-9 relative with a small gradient (largest component under 1e-3, or a step times gradient below that 1e-9
+    relative: nothing left to gain) (converged), or when its damping exceeds 1e12 (not converged).
 
     Returns:
         ``(theta, value, information, converged, iterations)``, per fit.
@@ -95,7 +96,10 @@ def damped_scoring(both, theta, max_iter: int):
         value, g, H = np.where(ok, v2, value), np.where(ok[:, None], g2, g), np.where(ok[:, None, None], H2, H)
         lam = np.where(ok, np.maximum(lam / 10.0, 1e-9), lam * 10.0)
         its += active
-        conv = ok & (decrease < 1e-9 * np.maximum(1.0, np.abs(value))) & (np.abs(g).max(axis=1) < 1e-3)
+        tol = 1e-9 * np.maximum(1.0, np.abs(value))
+        # a small gradient, or a Newton decrement below the objective's precision (a steep, well-pinned direction)
+        flat_enough = (np.abs(g).max(axis=1) < 1e-3) | (np.abs(np.sum(np.nan_to_num(step) * g2, axis=1)) < tol)
+        conv = ok & (decrease < tol) & flat_enough
         converged |= conv
         done |= conv | (active & (lam > 1e12))
     return theta, value, H, converged, its

@@ -19,14 +19,16 @@ block method) are white with covariance ``S``, and ::
     ℓ(θ) = ½ Σ_k [log det S + ε̃_kᵀ S⁻¹ ε̃_k],
 
 summed after the first ``settle`` seconds (the predictor starts at rest, the car did not). ``θ`` holds the
-logarithms of the freed vehicle parameters and of each channel's ``σ_i``; ``ℓ`` is minimised by damped Fisher
+logarithms of the freed vehicle parameters, of each channel's ``σ_i`` and of ``q`` (``road_q``: the outputs see
+the road between samples, and share their residual between it and the sensors' noise; it starts from the fitted
+profile's road velocity at the Nyquist frequency, exact for waviness 2); ``ℓ`` is minimised by damped Fisher
 scoring with the prediction errors' exact derivatives (JAX, forward mode): the information
-``Σ_k ∂_a ε̃ᵀ S⁻¹ ∂_b ε̃ + (n/2) tr(S⁻¹ ∂_a S S⁻¹ ∂_b S)``. The road's ``q`` is the fitted profile's (below), at the
-Nyquist frequency where the waviness is not 2. The car may not feed the road velocity through to a sensor (a tire
-damper to an accelerometer): hold ``ct`` at 0.
+``Σ_k ∂_a ε̃ᵀ S⁻¹ ∂_b ε̃ + (n/2) tr(S⁻¹ ∂_a S S⁻¹ ∂_b S)``. The car may not feed the road velocity through to a
+sensor (a tire damper to an accelerometer): hold ``ct`` at 0.
 
-**Uncertainty.** The covariance of ``θ̂`` is the inverse information at the optimum; a parameter on a flat
-direction is not identifiable, as in :mod:`~tmdopt.identification.spectral`.
+**Uncertainty.** The covariance of ``θ̂`` is the inverse information at the optimum (the sensors' noise and ``q``
+share the residual: their errors and correlation come with it); a parameter on a flat direction is not
+identifiable, as in :mod:`~tmdopt.identification.spectral`.
 
 **Goodness of fit.** With the model right the prediction errors are white: their averaged periodogram over
 ``2 S_ii / fs`` has mean 1 in every part of the band, given per channel as a z-score
@@ -36,8 +38,8 @@ wrong family, an unmodelled TMD, a road that is not the one the wheel met).
 **The road.** Its ISO 8608 level and waviness are fitted to the measured profile itself, by Whittle likelihood of
 the spectrum of its first differences (a road of waviness near 2 is a random walk, whose own periodogram leaks from
 the record's ends; its differences are stationary): ``S(f) = (2 fs sin(π f/fs))² Σ_k G(|f + k fs|)``, the images
-as in :mod:`~tmdopt.identification.spectral`. It is independent of the vehicle's fit (zero correlation). A
-profile's own measurement noise is not modelled.
+as in :mod:`~tmdopt.identification.spectral`. Its parameters are not the outputs' (``p(y, x0) = p(y | x0) p(x0)``),
+so it is fitted alone and is uncorrelated with the rest. A profile's own measurement noise is not modelled.
 """
 
 from __future__ import annotations
@@ -62,7 +64,8 @@ from tmdopt.systems.builder import StateSpace
 from tmdopt.systems.discretization import MAX_EIG_DT, Discrete, discretize, expm
 from tmdopt.systems.simulate import run_blocks
 
-__all__ = ["RICCATI_DOUBLINGS", "SETTLE_DECAYS", "TRANSFER_BINS", "identify_with_road", "road_likelihood", "steady_kalman"]
+__all__ = ["RICCATI_DOUBLINGS", "SETTLE_DECAYS", "TRANSFER_BINS", "identify_many_with_road", "identify_with_road",
+           "road_likelihood", "steady_kalman"]
 
 SETTLE_DECAYS = 8.0
 """By default the first ``SETTLE_DECAYS`` time constants of the starting car's slowest mode are left out of the
@@ -106,16 +109,18 @@ def _objective(family_name: str, channels: tuple, free: tuple, dt: float):
     fam = FAMILIES[family_name]
     model = fam.plant(0).model
     outputs = tuple(fam.sensors[c] for c in channels)
-    nv = len(free)
+    nv, nq = len(free), len(channels)
 
-    def errors(theta, params, data, q):
-        """The steady-state predictor's errors (N − 1, q) on ``data = [y_k, u_k]`` (N − 1, q + 1) and their S."""
+    def errors(theta, params, data):
+        """The steady-state predictor's errors (N − 1, q) on ``data = [y_k, u_k]`` (N − 1, q + 1) and their S, at
+        ``theta = [log freed fields, log σ, log q]``."""
         p = dict(params)
         for i, name in enumerate(free):
             p[name] = jnp.exp(theta[i])
-        sigma = jnp.exp(theta[nv:])
+        sigma = jnp.exp(theta[nv:nv + nq])
+        q = jnp.exp(theta[nv + nq])  # the road velocity's white intensity between samples, m²/s
         A, B, C, D = model.state_space(p, outputs)
-        n, nq = A.shape[0], C.shape[0]
+        n = A.shape[0]
         z = jnp.zeros
         E = expm(jnp.block([[A, B[:, :1]], [z((1, n)), z((1, 1))]]) * dt)
         Ad, Bd = E[:n, :n], E[:n, n:]
@@ -131,25 +136,32 @@ def _objective(family_name: str, channels: tuple, free: tuple, dt: float):
         _, _, e = run_blocks(filt, data, 0, True, "blocked", 16, 64)
         return e, S
 
-    def evaluate(theta, params, data, q):
+    def evaluate(theta, params, data):
         """``(e, S, ∂e (N − 1, q, p), ∂S (q, q, p))`` at ``theta``."""
-        (e, S), (de, dS) = errors(theta, params, data, q), jax.jacfwd(errors)(theta, params, data, q)
+        (e, S), (de, dS) = errors(theta, params, data), jax.jacfwd(errors)(theta, params, data)
         return e, S, de, dS
 
     return jax.jit(evaluate)
 
 
 def _scores(e, S, de, dS, w):
-    """ℓ, its gradient and the Fisher information (module doc) from the errors and their derivatives (NumPy)."""
-    e, de = e[w], de[w]
-    n = e.shape[0]
+    """ℓ, its gradient and the Fisher information (module doc) of a batch of fits from their errors and derivatives:
+    ``e`` (L, N, q), ``S`` (L, q, q), ``de`` (L, N, q, p), ``dS`` (L, q, q, p); ``w`` (N,) the samples used (NumPy)."""
+    e, de = e[:, w], de[:, w]
+    n = e.shape[1]
+    with np.errstate(all="ignore"):  # a trial step to an unstable car: non-finite, which the scoring refuses
+        return _scores_of(e, S, de, dS, n)
+
+
+def _scores_of(e, S, de, dS, n):
     Si = np.linalg.inv(S)
-    Se = e @ Si  # (n, q): rows S⁻¹ e_k
-    value = 0.5 * (n * np.linalg.slogdet(S)[1] + np.einsum("kq,kq->", Se, e))
-    SdS = np.einsum("ij,jka->ika", Si, dS)  # S⁻¹ ∂_a S
-    grad = (0.5 * n * np.einsum("iia->a", SdS) - 0.5 * np.einsum("ki,ija,kj->a", Se, dS, Se)
-            + np.einsum("kqa,kq->a", de, Se))
-    info = np.einsum("kqa,qr,krb->ab", de, Si, de) + 0.5 * n * np.einsum("ija,jib->ab", SdS, SdS)
+    Se = np.einsum("lkq,lqr->lkr", e, Si)  # rows S⁻¹ e_k
+    value = 0.5 * (n * np.linalg.slogdet(S)[1] + np.einsum("lkq,lkq->l", Se, e))
+    SdS = np.einsum("lij,ljka->lika", Si, dS)  # S⁻¹ ∂_a S
+    grad = (0.5 * n * np.einsum("liia->la", SdS) - 0.5 * np.einsum("lki,lija,lkj->la", Se, dS, Se)
+            + np.einsum("lkqa,lkq->la", de, Se))
+    info = (np.einsum("lkqa,lqr,lkrb->lab", de, Si, de, optimize=True)
+            + 0.5 * n * np.einsum("lija,ljib->lab", SdS, SdS))
     return value, grad, info
 
 
@@ -173,69 +185,78 @@ def identify_with_road(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "k
 
     Returns:
         :class:`~tmdopt.identification.spectral.Identification` with ``method == "measured road"``: the freed
-        fields, ``gd0`` and ``waviness`` (of the measured profile) and ``noise_<channel>``, each with its interval;
+        fields, ``gd0`` and ``waviness`` (of the measured profile), ``noise_<channel>`` and ``road_q`` (the road
+        velocity's intensity between samples, m²/s), each with its interval;
         ``measured`` / ``model``: the averaged periodograms of the log and of the predictor's one-step predictions
-        plus its error spectrum ``2 S / fs``.
+        plus its error spectrum ``2 S / fs``; ``transfer``: the response to the road, measured and modelled.
 
     Raises:
         ValueError: naming the bad argument, before any fitting.
     """
+    checks.instance("log", log, DriveLog)
+    return identify_many_with_road([log], car, free, settle=settle, band=band, resolution=resolution,
+                                   waviness=waviness, max_iter=max_iter)[0]
+
+
+def identify_many_with_road(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *,
+                            settle: float | None = None, band=(0.5, 30.0), resolution: float = 0.01,
+                            waviness: float | None = None, max_iter: int = 100) -> list:
+    """:func:`identify_with_road` of several logs of the same shape (sample rate, length, speed and channels) in one
+    batch: each scoring iteration evaluates every log's likelihood in one vmapped call (e.g. a coverage study)."""
     checks.integer("max_iter", max_iter, 1)
-    prep = _prepared(log, car, free, settle, band, resolution, waviness)
-    free, channels, params, road, y, used = (prep[k] for k in ("free", "channels", "params", "road", "y", "used"))
-    road_theta, road_cov, road_names = prep["road_theta"], prep["road_cov"], prep["road_names"]
-
-    def both(th):
-        return tuple(np.asarray(x)[None] for x in _scores(*(np.asarray(x) for x in prep["errors"](th[0])), used))
-
-    theta, value, H, converged, its = damped_scoring(both, prep["theta0"][None], max_iter)
-    theta, H = theta[0], H[0]
-    e, S = (np.asarray(x) for x in prep["errors"](theta)[:2])
-    cov_v, se_v, corr_v, flat_v = uncertainty(H)
-    pv, pr = len(theta), len(road_names)
-    names = free + road_names + tuple(f"noise_{c}" for c in channels)
-    order = list(range(len(free))) + list(range(pv, pv + pr)) + list(range(len(free), pv))  # vehicle, road, noise
-    p = pv + pr
-    cov = np.zeros((p, p))
-    cov[:pv, :pv] = cov_v
-    cov[pv:, pv:] = road_cov
-    flat = np.concatenate([flat_v, np.zeros(pr, bool)])
-    cov = np.where(flat[:, None] | flat[None, :], np.inf, cov)
-    se = np.where(flat, np.inf, np.sqrt(np.clip(np.diag(cov), 0.0, None)))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = np.where(flat[:, None] | flat[None, :], np.nan, cov / np.outer(se, se))
-    all_theta = np.concatenate([theta, road_theta])[order]
-    cov, se, corr, flat = cov[np.ix_(order, order)], se[order], corr[np.ix_(order, order)], flat[order]
+    prep = _prepared(logs, car, free, settle, band, resolution, waviness)
+    free, channels, params, used, road_names = (prep[k] for k in ("free", "channels", "params", "used", "road_names"))
+    theta, value, H, converged, its = damped_scoring(prep["both"], prep["theta0"], max_iter)
+    e_all, S_all = (np.asarray(x) for x in prep["errors"](theta)[:2])
+    road_theta = prep["road_theta"]
+    _, _, road_H = prep["road_score"](road_theta)
+    nv, nq, nr = len(free), len(channels), len(road_names)
+    names = free + road_names + tuple(f"noise_{c}" for c in channels) + ("road_q",)
+    # θ: vehicle, noise, q (the outputs' likelihood), then the road's (the profile's, independent of it)
+    order = list(range(nv)) + list(range(nv + nq + 1, nv + nq + 1 + nr)) + list(range(nv, nv + nq + 1))
     log_param = [nm != "waviness" for nm in names]
-    est = {nm: (math.exp(t) if lg else float(t)) for nm, t, lg in zip(names, all_theta, log_param)}
-    interval = {nm: ((math.exp(t - Z95 * s), math.exp(t + Z95 * s)) if lg else (t - Z95 * s, t + Z95 * s))
-                for nm, t, s, lg in zip(names, all_theta, se, log_param)}
-    ident = {nm: bool(not fl and s < (_FACTOR2 if lg else _WAVINESS_SE))
-             for nm, s, lg, fl in zip(names, se, log_param, flat)}
-    yu = y[:-1][used]
-    f, P, m = band_periodogram(yu.T, log.fs, band, resolution)
-    _, Pp, _ = band_periodogram((yu - e[used]).T, log.fs, band, resolution)
-    _, Pe, _ = band_periodogram(e[used].T, log.fs, band, resolution)
-    floor = np.broadcast_to(2.0 * S / log.fs, Pe.shape)
-    start = {nm: params[nm] for nm in free}
-    new_car = car._replace(**{nm: est[nm] for nm in free})
-    nll = float(value[0]) + 0.5 * int(used.sum()) * len(channels) * math.log(2.0 * math.pi)
-    transfer = _transfer(prep, new_car, log.fs, band, resolution)
-    return Identification(new_car, road, iso_class(road.gd0), names, est, start, interval, dict(zip(names, map(float, se))),
-                          ident, corr, cov, nll, bool(converged[0]), int(its[0]), goodness_of_fit(f, Pe, floor, m, channels),
-                          f, P, Pp + floor, channels, int(m), "measured road", transfer)
+    out = []
+    for i, log in enumerate(prep["logs"]):  # the results, one log at a time (no more fitting)
+        p = nv + nq + 1 + nr
+        Hi = np.zeros((p, p))
+        Hi[:nv + nq + 1, :nv + nq + 1] = H[i]
+        Hi[nv + nq + 1:, nv + nq + 1:] = road_H[i]
+        cov, se, corr, flat = uncertainty(Hi)
+        th = np.concatenate([theta[i], road_theta[i]])
+        th, cov, se, corr, flat = th[order], cov[np.ix_(order, order)], se[order], corr[np.ix_(order, order)], flat[order]
+        est = {nm: (math.exp(t) if lg else float(t)) for nm, t, lg in zip(names, th, log_param)}
+        interval = {nm: ((math.exp(t - Z95 * s), math.exp(t + Z95 * s)) if lg else (t - Z95 * s, t + Z95 * s))
+                    for nm, t, s, lg in zip(names, th, se, log_param)}
+        ident = {nm: bool(not fl and s < (_FACTOR2 if lg else _WAVINESS_SE))
+                 for nm, s, lg, fl in zip(names, se, log_param, flat)}
+        road = RoadPSD(est["gd0"], prep["speed"], est.get("waviness", prep["w_held"]))
+        y, e, S = prep["y"][i], e_all[i], S_all[i]
+        yu = y[:-1][used]
+        f, P, m = band_periodogram(yu.T, log.fs, band, resolution)
+        _, Pp, _ = band_periodogram((yu - e[used]).T, log.fs, band, resolution)
+        _, Pe, _ = band_periodogram(e[used].T, log.fs, band, resolution)
+        floor = np.broadcast_to(2.0 * S / log.fs, Pe.shape)
+        start = {nm: params[nm] for nm in free}
+        new_car = car._replace(**{nm: est[nm] for nm in free})
+        nll = float(value[i]) + 0.5 * int(used.sum()) * nq * math.log(2.0 * math.pi)
+        transfer = _transfer(prep["fam"], channels, yu, prep["u"][i][used], new_car, log.fs, band, resolution)
+        out.append(Identification(new_car, road, iso_class(road.gd0), names, est, start, interval,
+                                  dict(zip(names, map(float, se))), ident, corr, cov, nll, bool(converged[i]),
+                                  int(its[i]), goodness_of_fit(f, Pe, floor, m, channels), f, P, Pp + floor, channels,
+                                  int(m), "measured road", transfer))
+    return out
 
 
 TRANSFER_BINS = 16
 """Periodogram bins averaged at least per band of the measured response (H1) of :attr:`Identification.transfer`."""
 
 
-def _transfer(prep, car, fs, band, resolution):
-    """``(f, measured H1 (nt, q), model H (nt, q))`` per metre of road displacement (``Identification.transfer``)."""
-    fam, channels, used, y, u = prep["fam"], prep["channels"], prep["used"], prep["y"], prep["u"]
-    n = int(used.sum())
-    data = np.concatenate([y[:-1][used], u[used][:, None]], axis=1).T  # (q + 1, n): outputs, road velocity
-    f, P, _ = band_periodogram(data, fs, band, max(resolution, TRANSFER_BINS * fs / n))
+def _transfer(fam, channels, y, u, car, fs, band, resolution):
+    """``(f, measured H1 (nt, q), model H (nt, q))`` per metre of road displacement (``Identification.transfer``)
+    from the outputs ``y`` (n, q) and the road velocity ``u`` (n,) used."""
+    n = len(u)
+    f, P, _ = band_periodogram(np.concatenate([y, u[:, None]], axis=1).T, fs, band,
+                               max(resolution, TRANSFER_BINS * fs / n))
     q = len(channels)
     z = np.exp(2j * np.pi * f / fs)  # U = X (z - 1) / dt for the velocity of the samples' straight lines
     measured = P[:, :q, q] / np.real(P[:, q, q])[:, None] * ((z - 1.0) * fs)[:, None]
@@ -248,14 +269,25 @@ def _transfer(prep, car, fs, band, resolution):
     return f, measured, model
 
 
-def _prepared(log, car, free, settle, band, resolution, waviness):
-    """Everything a fit or a likelihood needs, after checking every argument (``identify_with_road``'s)."""
-    checks.instance("log", log, DriveLog)
+def _prepared(logs, car, free, settle, band, resolution, waviness):
+    """Everything a batch of fits or a likelihood needs, after checking every argument (``identify_with_road``'s)."""
     fam = family_of(car)
+    if not isinstance(logs, (list, tuple)) or not logs or not all(isinstance(g, DriveLog) for g in logs):
+        raise ValueError(f"logs must be a non-empty list of DriveLog, got {type(logs).__name__}")
+    log = logs[0]
+
+    def shape(g):
+        return g.fs, g.speed, tuple(g.channels), len(next(iter(g.channels.values())))
+
+    for g in logs[1:]:
+        if shape(g) != shape(log):
+            raise ValueError(f"logs must share the sample rate, speed, channels and length; {g.source} differs from "
+                             f"{log.source}")
     free = check_free(fam, car, free, band, resolution, waviness, log.fs)
-    if log.road is None:
-        raise ValueError(f"log: {log.source} has no road column: identify it output only (identify), or add the "
-                         "measured profile under the wheel as 'road [m]'")
+    for g in logs:
+        if g.road is None:
+            raise ValueError(f"log: {g.source} has no road column: identify it output only (identify), or add the "
+                             "measured profile under the wheel as 'road [m]'")
     model = fam.plant(0).model
     if len(model.roads) != 1:
         raise ValueError(f"car: identification with a measured road covers a family with one road track (the "
@@ -274,27 +306,37 @@ def _prepared(log, car, free, settle, band, resolution, waviness):
     if settle is None:
         settle = min(SETTLE_DECAYS / max(-lam.real.max(), 1e-9), log.duration / 4)
     checks.nonnegative("settle", settle, scalar=True)
-    x0 = np.asarray(log.road, float)
-    n_all = len(x0) - 1  # the predictor's steps: sample k with the road's k-th interval
+    n_all = len(log.road) - 1  # the predictor's steps: sample k with the road's k-th interval
     k0 = int(math.ceil(float(settle) * log.fs))
     if n_all - k0 < 0.5 * n_all:
         raise ValueError(f"settle={settle!r} s leaves under half of the {log.duration:.3g} s record")
     used = np.arange(n_all) >= k0
-    road, road_theta, road_cov, road_names = _road_fit(x0, log.fs, log.speed, band, resolution, waviness)
-    # the inter-sample road's white velocity: its one-sided PSD 2q at the Nyquist frequency (exact for waviness 2)
-    f_ny = log.fs / 2.0
-    q = 0.5 * (2.0 * math.pi * f_ny) ** 2 * float(road.temporal_psd(f_ny))
-    y = np.stack([np.asarray(log.channels[c], float) for c in channels], axis=1)
-    y = y - y[k0:].mean(axis=0)  # a sensor's offset
-    u = np.diff(x0) / dt
-    data = jnp.asarray(np.concatenate([y[:-1], u[:, None]], axis=1))
-    evaluate = _objective(fam.name, channels, free, dt)
+    x0 = np.stack([np.asarray(g.road, float) for g in logs])  # (L, N)
+    road_theta, road_names, road_score = _road_fits(x0, log.fs, log.speed, band, resolution, waviness)
+    y = np.stack([np.stack([np.asarray(g.channels[c], float) for c in channels], axis=1) for g in logs])  # (L, N, q)
+    y = y - y[:, k0:].mean(axis=1, keepdims=True)  # a sensor's offset
+    u = np.diff(x0, axis=1) / dt
+    data = jnp.asarray(np.concatenate([y[:, :-1], u[..., None]], axis=2))
+    batch = jax.vmap(_objective(fam.name, channels, free, dt), in_axes=(0, None, 0))
     pj = {k: jnp.asarray(v) for k, v in params.items()}
-    theta0 = np.array([math.log(params[p]) for p in free] + [math.log(0.05 * float(np.std(y[:, i])) or 1e-9)
-                                                              for i in range(len(channels))])
-    return dict(fam=fam, free=free, channels=channels, params=params, road=road, road_theta=road_theta,
-                road_cov=road_cov, road_names=road_names, y=y, u=u, used=used,
-                errors=lambda th: evaluate(jnp.asarray(th), pj, data, q), theta0=theta0)
+    w_held = 2.0 if waviness is None else float(waviness)
+    # q's start: the fitted profile's road velocity at the Nyquist frequency (its one-sided PSD there is 2q)
+    f_ny = 0.5 * log.fs
+    q0 = [0.5 * (2.0 * math.pi * f_ny) ** 2 * float(RoadPSD(math.exp(t[0]), log.speed, t[1] if waviness is None
+                                                             else w_held).temporal_psd(f_ny)) for t in road_theta]
+    theta0 = np.array([[math.log(params[p]) for p in free]
+                       + [math.log(0.05 * float(np.std(yl[:, i])) or 1e-9) for i in range(len(channels))]
+                       + [math.log(q)] for yl, q in zip(y, q0)])
+
+    def errors(th):
+        return batch(jnp.asarray(th), pj, data)
+
+    def both(th):
+        return _scores(*(np.asarray(x) for x in errors(th)), used)
+
+    return dict(fam=fam, logs=list(logs), free=free, channels=channels, params=params, road_names=road_names, y=y,
+                u=u, used=used, errors=errors, both=both, theta0=theta0, speed=float(log.speed), w_held=w_held,
+                road_theta=road_theta, road_score=road_score)
 
 
 def road_likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *, settle: float | None = None,
@@ -305,19 +347,21 @@ def road_likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt",
         log, car, free, settle, band, resolution, waviness: as :func:`identify_with_road`.
 
     Returns:
-        ``(evaluate, names)``: ``evaluate(theta) -> (ℓ, gradient (p,), Fisher information (p, p))`` at ``theta``
-        (p,), the logarithms of the ``names``' values: the freed fields and ``noise_<channel>`` (the road's ``q``
-        held at the measured profile's).
+        ``(evaluate, names)``: ``evaluate(theta) -> (ℓ, gradient (p,), Fisher information (p, p))`` of the outputs
+        given the road, at ``theta`` (p,), the logarithms of the ``names``' values: the freed fields,
+        ``noise_<channel>`` and ``road_q``.
 
     Raises:
         ValueError: naming the bad argument.
     """
-    prep = _prepared(log, car, free, settle, band, resolution, waviness)
+    checks.instance("log", log, DriveLog)
+    prep = _prepared([log], car, free, settle, band, resolution, waviness)
 
     def evaluate(theta):
-        return _scores(*(np.asarray(x) for x in prep["errors"](np.asarray(theta, float))), prep["used"])
+        v, g, F = prep["both"](np.asarray(theta, float)[None])
+        return v[0], g[0], F[0]
 
-    return evaluate, prep["free"] + tuple(f"noise_{c}" for c in prep["channels"])
+    return evaluate, prep["free"] + tuple(f"noise_{c}" for c in prep["channels"]) + ("road_q",)
 
 
 @functools.lru_cache(maxsize=None)
@@ -336,26 +380,26 @@ def _road_objective(fit_waviness: bool):
         ratio = P * jnp.exp(-ls)
         return m * jnp.sum(ls + ratio), m * jnp.einsum("b,ba->a", 1.0 - ratio, d), m * d.T @ d
 
-    return jax.jit(evaluate)
+    return jax.jit(jax.vmap(evaluate, in_axes=(0, None, 0, None, None, None, None)))
 
 
-def _road_fit(x0, fs, speed, band, resolution, waviness):
-    """The ISO 8608 road of a measured profile (module doc): ``(RoadPSD, θ̂, covariance, names)``."""
-    d = np.diff(x0) * fs
-    f, P, m = band_periodogram(d[None, :], fs, band, resolution)
+def _road_fits(x0, fs, speed, band, resolution, waviness):
+    """The ISO 8608 roads of measured profiles ``x0`` (L, N) (module doc), fitted alone in one batch (the joint fit's
+    start): ``(θ̂ (L, pr), names, score)``, ``score(θ (L, pr)) -> (ℓ (L,), gradients, informations)`` the profiles'
+    Whittle likelihood."""
+    grams = [band_periodogram(np.diff(x)[None, :] * fs, fs, band, resolution) for x in x0]
+    f, m = grams[0][0], grams[0][2]
+    P = np.stack([np.real(g[1][:, 0, 0]) for g in grams])  # (L, nb)
     fit_w = waviness is None
     evaluate = _road_objective(fit_w)
-    fj, Pj = jnp.asarray(f), jnp.asarray(np.real(P[:, 0, 0]))
+    fj, Pj = jnp.asarray(f), jnp.asarray(P)
     w_held = 2.0 if fit_w else float(waviness)
-    # start from the level of a waviness-2 road with the mean of the differences' spectrum at the band's centre
-    g0 = float(np.mean(np.real(P[:, 0, 0]))) / (4.0 * np.pi ** 2 * (N0 * speed) ** 2 / speed)
-    theta0 = np.array([[math.log(max(g0, 1e-12))] + ([2.0] if fit_w else [])])
+    # start from the level of a waviness-2 road with the mean of the differences' spectrum
+    g0 = P.mean(axis=1) / (4.0 * np.pi ** 2 * (N0 * speed) ** 2 / speed)
+    theta0 = np.stack([np.log(np.maximum(g0, 1e-12))] + ([np.full(len(g0), 2.0)] if fit_w else []), axis=1)
 
-    def both(th):
-        return tuple(np.asarray(x)[None] for x in evaluate(jnp.asarray(th[0]), fj, Pj, m, fs, speed, w_held))
+    def score(th):
+        return tuple(np.array(x) for x in evaluate(jnp.asarray(th), fj, Pj, m, fs, speed, w_held))
 
-    theta, _, H, _, _ = damped_scoring(both, theta0, 200)
-    cov, _, _, _ = uncertainty(H[0])
-    th = theta[0]
-    road = RoadPSD(math.exp(th[0]), float(speed), float(th[1]) if fit_w else w_held)
-    return road, th, cov, ("gd0", "waviness") if fit_w else ("gd0",)
+    theta = damped_scoring(score, theta0, 200)[0]
+    return theta, ("gd0", "waviness") if fit_w else ("gd0",), score

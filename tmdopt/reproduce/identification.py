@@ -5,7 +5,8 @@ The logs are the shipped example's kind (:func:`tmdopt.identification.example.ex
 quarter car on a class B road, sampled exactly, two accelerometers with sensor noise), each with its own seed; the
 identification starts 20-30 % off and frees K_s, C_b, K_t, M_w, the road's level and waviness and both noises.
 All logs are fitted in one batch (:func:`tmdopt.identification.spectral.identify_many`: one vmapped evaluation per
-scoring iteration). With honest intervals each coverage is a binomial share around 0.95 and each parameter's
+scoring iteration). The same study is made with the road measured (:func:`tmdopt.identification.example.example_drive`,
+fitted by :func:`tmdopt.identification.measured_road.identify_many_with_road`, again in one batch). With honest intervals each coverage is a binomial share around 0.95 and each parameter's
 z-score ``(estimate − true) / se`` has standard deviation 1. A fit whose parameter has no finite error (a flat
 direction) gives no interval: it is counted apart, not as one that holds the truth.
 """
@@ -20,34 +21,56 @@ import numpy as np
 
 from tmdopt.core.fileio import json_text, write_text
 from tmdopt.identification import drive_log, identify_many
-from tmdopt.identification.example import EXAMPLE, example_channels
+from tmdopt.identification.example import EXAMPLE, example_channels, example_drive
+from tmdopt.identification.measured_road import identify_many_with_road
 from tmdopt.models.families import QUARTER_CAR
 from tmdopt.models.quarter_car import QuarterCar
+from tmdopt.roads.psd import N0
 
 __all__ = ["COVERAGE", "compute_coverage", "coverage_markdown", "write_coverage_report"]
 
-COVERAGE = {"logs": 50, "duration": 180.0, "fs": 200.0, "band": (0.5, 25.0), "resolution": 0.05, "seed": 100}
-"""The study's defaults: logs, their length (s) and rate (Hz), the fitted band (Hz), resolution (Hz), first seed."""
+COVERAGE = {"logs": 50, "road_logs": 100, "duration": 180.0, "fs": 200.0, "band": (0.5, 25.0), "resolution": 0.05,
+            "seed": 100}
+"""The study's defaults: logs (output only; with the road measured, a cheaper fit: ``road_logs``), their length (s)
+and rate (Hz), the fitted band (Hz), resolution (Hz), first seed."""
 
 FREE = ("ks", "cb", "kt", "mw")
 
 
 def compute_coverage(logs: int | None = None, duration: float | None = None) -> dict:
-    """The study (see the module doc); ``logs`` and ``duration`` override :data:`COVERAGE`'s (a quick run)."""
-    c = dict(COVERAGE, **{k: v for k, v in (("logs", logs), ("duration", duration)) if v is not None})
+    """The study (see the module doc); ``logs`` (both routes) and ``duration`` override :data:`COVERAGE`'s (a quick
+    run)."""
+    c = dict(COVERAGE, **{k: v for k, v in (("logs", logs), ("road_logs", logs), ("duration", duration))
+                          if v is not None})
     car = QuarterCar.paper()
     true = {**{k: float(getattr(car, k)) for k in FREE}, "gd0": EXAMPLE["gd0"], "waviness": 2.0,
             **{f"noise_{k}": v for k, v in EXAMPLE["noise"].items()}}
-    t0 = time.perf_counter()
-    dlogs = [drive_log(example_channels(c["duration"], c["fs"], seed=c["seed"] + i), fs=c["fs"], speed=EXAMPLE["speed"],
-                       sensors=QUARTER_CAR.sensors) for i in range(c["logs"])]
-    made = time.perf_counter() - t0
     start = car._replace(ks=car.ks * 1.3, cb=car.cb * 0.7, kt=car.kt * 1.2, mw=car.mw * 0.8)
-    t0 = time.perf_counter()
-    fits = identify_many(dlogs, start, FREE, band=c["band"], resolution=c["resolution"])
-    fitted = time.perf_counter() - t0
+    kw = dict(band=c["band"], resolution=c["resolution"])
+    out = {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in c.items()}}
+
+    def study(n, make, fit):
+        t0 = time.perf_counter()
+        dlogs = [drive_log(ch, fs=c["fs"], speed=EXAMPLE["speed"], sensors=QUARTER_CAR.sensors, road=road)
+                 for ch, road in map(make, range(n))]
+        made = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        fits = fit(dlogs, start, FREE, **kw)
+        return {"logs": n, "parameters": _rows(fits, true), "converged": float(np.mean([r.converged for r in fits])),
+                "binomial_sd": math.sqrt(0.95 * 0.05 / n), "seconds": {"logs": made, "identification": time.perf_counter() - t0}}
+
+    out.update(study(c["logs"], lambda i: (example_channels(c["duration"], c["fs"], seed=c["seed"] + i), None),
+                     identify_many))
+    # the road velocity's white intensity between samples (a parameter of the measured-road route only)
+    true["road_q"] = 2.0 * math.pi ** 2 * EXAMPLE["gd0"] * N0 ** 2 * EXAMPLE["speed"]
+    out["measured_road"] = study(c["road_logs"], lambda i: example_drive(c["duration"], c["fs"], seed=c["seed"] + i),
+                                 identify_many_with_road)
+    return out
+
+
+def _rows(fits, true) -> dict:
     rows = {}
-    for name, v in true.items():
+    for name, v in ((k, v) for k, v in true.items() if k in fits[0].names):
         inside, z, ident, flat = [], [], [], 0
         for r in fits:
             ident.append(r.identifiable[name])
@@ -62,35 +85,57 @@ def compute_coverage(logs: int | None = None, duration: float | None = None) -> 
         rows[name] = {"true": v, "coverage": float(np.mean(inside)) if inside else math.nan,
                       "z_sd": float(np.std(z)) if z.size else math.nan, "z_mean": float(np.mean(z)) if z.size else math.nan,
                       "identifiable": float(np.mean(ident)), "no_interval": flat}
-    n = c["logs"]
-    return {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in c.items()}, "parameters": rows,
-            "converged": float(np.mean([r.converged for r in fits])), "binomial_sd": math.sqrt(0.95 * 0.05 / n),
-            "seconds": {"logs": made, "identification": fitted}}
+    return rows
 
 
 def coverage_markdown(d: dict) -> str:
     """The study as Markdown."""
-    c, n = d["config"], d["config"]["logs"]
-    lo, hi = 0.95 - 2 * d["binomial_sd"], min(1.0, 0.95 + 2 * d["binomial_sd"])
+    c, n = d["config"], d["logs"]
     L = ["# Are the identification's intervals honest?", "",
          "Generated by `python -m tmdopt.reproduce --identification` (`tmdopt/reproduce/identification.py`).", "",
          f"{n} synthetic logs of the paper's quarter car on an ISO 8608 class B road at 20 m/s, {c['duration']:g} s at "
          f"{c['fs']:g} Hz each (body and wheel accelerometers with white noise; sampled exactly, a seed each), "
          f"identified output-only over {c['band'][0]:g}-{c['band'][1]:g} Hz from a start 20-30 % off, all in one "
          f"batch ({d['seconds']['identification']:.0f} s on this machine; {100 * d['converged']:.0f} % converged).", "",
-         f"With honest 95 % intervals each coverage is 0.95 give or take {d['binomial_sd']:.3f} (binomial, {n} logs: "
-         f"{lo:.2f} to {hi:.2f} at two standard deviations), and the z-scores have mean 0 and standard deviation 1.", "",
-         "| parameter | true | coverage of the 95 % interval | z mean | z sd | reported identifiable | no interval |",
-         "|---|---:|---:|---:|---:|---:|---:|"]
-    for name, r in d["parameters"].items():
-        L.append(f"| {name} | {r['true']:.4g} | {r['coverage']:.2f} | {r['z_mean']:+.2f} | {r['z_sd']:.2f} | "
-                 f"{100 * r['identifiable']:.0f} % | {r['no_interval']} |")
-    L += ["", "A coverage well below the band, or a z sd well above 1, means intervals too narrow to trust. The vehicle's "
-          "and the road's parameters are inside the band. The wheel's sensor noise is not: it is far below the wheel's "
-          "own signal, its estimate runs high and its interval is too narrow (it is reported identifiable in few logs). "
-          "A likely cause, not yet checked, is the untapered periodogram's leakage from the record's ends into the "
-          "weak low-frequency part of the wheel's spectrum, which the fit can only explain as noise.", ""]
+         "With honest 95 % intervals each coverage is a binomial share around 0.95 and the z-scores "
+         "(estimate − true) / se have mean 0 and standard deviation 1. A coverage below the band, or a z sd well "
+         "above 1, means intervals too narrow to trust.", "", *_table(d), ""]
+    if d["parameters"].get("noise_wheel_acc", {}).get("coverage", 1.0) < _band(d)[0]:
+        L += ["Output only, the wheel's sensor noise is far below the wheel's own signal: its estimate runs high and "
+              "its interval is too narrow (it is reported identifiable in few logs). A likely cause, not yet checked, is "
+              "the untapered periodogram's leakage from the record's ends into the weak low-frequency part of the "
+              "wheel's spectrum, which the fit can only explain as noise. With the road measured (below) it is seen "
+              "directly.", ""]
+    if "measured_road" in d:
+        r = d["measured_road"]
+        L += ["## With the road measured", "",
+              f"The same car, road, sensors and start, {r['logs']} drives of the same length with the road's height "
+              "under the wheel logged at each sample, identified by the exact likelihood of the steady-state Kalman "
+              "predictor (`identify_many_with_road`: the road between samples as process noise of intensity `road_q`; "
+              f"the road's level and waviness from the profile itself), all in one batch "
+              f"({r['seconds']['identification']:.0f} s; {100 * r['converged']:.0f} % converged).", "", *_table(r), ""]
     return "\n".join(L)
+
+
+def _band(d) -> tuple:
+    """The two-standard-deviation binomial band of a study's coverages."""
+    return 0.95 - 2 * d["binomial_sd"], min(1.0, 0.95 + 2 * d["binomial_sd"])
+
+
+def _table(d) -> list:
+    lo, hi = _band(d)
+    out = [f"Band for {d['logs']} logs: {lo:.2f} to {hi:.2f} (0.95 give or take {d['binomial_sd']:.3f}).", "",
+           "| parameter | true | coverage of the 95 % interval | z mean | z sd | reported identifiable | no interval |",
+           "|---|---:|---:|---:|---:|---:|---:|"]
+    outside = []
+    for name, r in d["parameters"].items():
+        out.append(f"| {name} | {r['true']:.4g} | {r['coverage']:.2f} | {r['z_mean']:+.2f} | {r['z_sd']:.2f} | "
+                   f"{100 * r['identifiable']:.0f} % | {r['no_interval']} |")
+        if not lo <= r["coverage"] or not r["coverage"] == r["coverage"]:
+            outside.append(f"{name} ({r['coverage']:.2f})")
+    out += ["", "Every coverage is within the band." if not outside else
+            f"Below the band: {', '.join(outside)}; the others are within it."]
+    return out
 
 
 def write_coverage_report(out: str, d: dict) -> list:
