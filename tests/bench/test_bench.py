@@ -211,5 +211,9 @@ def test_identification_section_agrees_with_numpy_and_finds_the_car():
     assert s["rel_diff_vs_numpy"] < 1e-9 and s["converged"]
     assert all(0.8 < v < 1.25 for v in s["estimates_over_true"].values()), s["estimates_over_true"]
     assert _pos(s["first_call_s"]) and _pos(s["again_s"]) and _pos(s["eval_ms"]) and _pos(s["numpy_value_ms"])
+    r = s["measured_road"]
+    assert r["rel_diff_vs_scipy"] < 1e-9 and r["converged"]
+    assert all(0.9 < v < 1.1 for v in r["estimates_over_true"].values()), r["estimates_over_true"]
+    assert _pos(r["first_call_s"]) and _pos(r["again_s"]) and _pos(r["eval_ms"]) and _pos(r["scipy_value_ms"])
     md = "\n".join(markdown_identification({"identification": s}))
-    assert "## Identification" in md and "first call" in md
+    assert "## Identification" in md and "first call" in md and "With the road measured" in md
