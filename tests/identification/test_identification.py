@@ -143,3 +143,15 @@ def test_the_sampled_spectrum_equals_a_brute_force_sum_of_aliasing_images(fitted
     np.testing.assert_allclose(np.real(np.diagonal(r.model[idx], axis1=1, axis2=2)),
                                np.real(np.diagonal(S, axis1=1, axis2=2)), rtol=2e-5)
     np.testing.assert_allclose(r.model[idx], S, rtol=2e-5, atol=1e-7 * np.abs(S).max())
+
+
+def test_a_sensor_noise_standing_out_of_its_channel_is_identified_and_one_below_the_aliased_floor_is_not():
+    """A body accelerometer 15 times noisier than the fixture's stands out above the body's high-frequency spectrum
+    and its aliased floor: reported identifiable, and its interval holds the truth. The wheel's, below the wheel's
+    floor of aliased road, is not claimed."""
+    ch = qc_sampled_log(CAR, GD0, SPEED, FS, 180.0, (0.3, 0.2), seed=9)
+    r = identify(drive_log(ch, fs=FS, speed=SPEED, sensors=SENSORS), CAR, **KW)
+    assert r.identifiable["noise_body_acc"], (r.estimate["noise_body_acc"], r.interval["noise_body_acc"])
+    lo, hi = r.interval["noise_body_acc"]
+    assert lo < 0.3 < hi
+    assert not r.identifiable["noise_wheel_acc"]

@@ -26,8 +26,8 @@ waviness itself; ``ℓ`` is minimised by damped Fisher scoring: the gradient and
 **Uncertainty.** The covariance of ``θ̂`` is the inverse Fisher information at the optimum; a 95 % interval is ``exp(θ̂ ± 1.96 se)`` for a log parameter (``θ̂ ± 1.96 se`` for the waviness). A
 parameter is reported **identifiable** when it moves along no flat direction of the information (:data:`~tmdopt.identification.fitting.FLAT`)
 and its interval spans less than a
-factor 2 (waviness: ±0.2), and a sensor's noise only where it reaches :data:`NOISE_SEEN` of its channel's
-spectrum somewhere in the band; otherwise the log cannot pin it down, and its value is not to be trusted, whatever
+factor 2 (waviness: ±0.2), and a sensor's noise only where, at its interval's low end, it stands out of its
+channel's spectrum and of its aliased floor (:data:`NOISE_SEEN`); otherwise the log cannot pin it down, and its value is not to be trusted, whatever
 its digits say (e.g. every mass and stiffness freed at once: the accelerations are unchanged when all scale
 together).
 
@@ -64,9 +64,13 @@ for a car whose modes lie well below the sample rate (tests/identification: agai
 images). The estimates of a 10-minute log moved by under 1e-3 of their standard errors between 4 images (without
 the tail's Euler-Maclaurin term) and 20, at four times the cost."""
 
-NOISE_SEEN = 0.01
-"""A channel's sensor noise is identifiable only where it is at least this share of the channel's model spectrum
-somewhere in the band (a noise far below the signal is not seen, whatever its curvature says)."""
+NOISE_SEEN = 0.1
+"""A channel's sensor noise is identifiable only where, at the low end of its 95 % interval, it is at least this
+share of the channel's model spectrum somewhere in the band, and above the channel's white-like floor of aliased road
+somewhere (a white noise below a near-white floor differs from it only in shape). A noise far below the signal is
+not seen, whatever its curvature says: judged by its own estimate against 1 % of the spectrum (the rule before), the
+wheel's noise was claimed in the coverage study (results/IDENTIFICATION.md) exactly by the fits that overestimated
+it, every one of them wrong."""
 
 _FACTOR2 = math.log(2.0) / Z95  # the largest log-scale se whose 95 % interval spans less than a factor 2
 _WAVINESS_SE = 0.2 / Z95
@@ -126,10 +130,11 @@ def _band_periodogram(log: DriveLog, channels, band, resolution):
     return band_periodogram(np.stack([np.asarray(log.channels[c], float) for c in channels]), log.fs, band, resolution)
 
 
-def _model_spectrum(plant_model, outputs, params, fs, speed, f, gd0, w, sigma):
-    """(nb, q, q) one-sided spectral matrix of the sampled outputs (images ±IMAGES), + white sensor noise."""
+def _model_spectrum(plant_model, outputs, params, fs, speed, f, gd0, w, sigma, images: int = IMAGES):
+    """(nb, q, q) one-sided spectral matrix of the sampled outputs (images ±IMAGES), + white sensor noise; with
+    ``images=0`` the outputs' own spectrum, without aliasing or noise."""
     A, B, C, D = plant_model.state_space(params, outputs)
-    k = jnp.arange(-IMAGES, IMAGES + 1)
+    k = jnp.arange(-images, images + 1)
     F = f[:, None] + k[None, :] * fs  # (nb, ni)
     s = 2j * jnp.pi * F
     n = A.shape[0]
@@ -139,6 +144,8 @@ def _model_spectrum(plant_model, outputs, params, fs, speed, f, gd0, w, sigma):
     h = (jnp.einsum("qn,bkn->bkq", C, X) + D[:, 0]) * s[..., None]  # per metre of road displacement
     G = RoadPSD(gd0, speed, w).temporal_psd(jnp.abs(F))  # one-sided temporal displacement PSD at |F|
     S = jnp.einsum("bk,bkq,bkr->bqr", G, h, jnp.conj(h))
+    if not images:
+        return S
     # the images beyond ±IMAGES, where h is its high-frequency limit C B: Σ_{k>K} G(k fs ± f) by its integral
     # from K + 1/2 and the first Euler-Maclaurin correction of the midpoint rule (G ∝ f^-w)
     h_inf = C @ B[:, 0]
@@ -194,6 +201,10 @@ def _objective(family_name: str, channels: tuple, free: tuple, fit_waviness: boo
         p, gd0, w, sigma = unpack(theta, fixed)
         return _model_spectrum(model, outputs, p, fixed["fs"], fixed["speed"], f, gd0, w, sigma)
 
+    def unaliased(theta, fixed, f):
+        p, gd0, w, sigma = unpack(theta, fixed)
+        return _model_spectrum(model, outputs, p, fixed["fs"], fixed["speed"], f, gd0, w, sigma, images=0)
+
     def evaluate(theta, fixed, f, P, m):
         """ℓ, its gradient and the Fisher information ``m Σ Re tr(S⁻¹ ∂_a S S⁻¹ ∂_b S)`` (from ∂S by forward mode)."""
         S = spectrum(theta, fixed, f)
@@ -205,7 +216,7 @@ def _objective(family_name: str, channels: tuple, free: tuple, fit_waviness: boo
         fisher = m * jnp.real(jnp.einsum("bija,bjic->ac", Ad, Ad))
         return m * jnp.sum(_logdet(S) + jnp.real(jnp.einsum("bii->b", SiP))), grad, fisher
 
-    return jax.jit(evaluate), jax.jit(spectrum)
+    return jax.jit(evaluate), jax.jit(spectrum), jax.jit(unaliased)
 
 
 def identify(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *, band=(0.5, 30.0),
@@ -255,7 +266,7 @@ def identify_many(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "c
     grams = [_band_periodogram(g, channels, band, resolution) for g in logs]
     f, m = grams[0][0], grams[0][2]
     P = np.stack([g[1] for g in grams])
-    evaluate, spectrum = _objective(fam.name, channels, free, waviness is None)
+    evaluate, spectrum, unaliased = _objective(fam.name, channels, free, waviness is None)
     params = {k: float(v) for k, v in fam.params(car, None).items()}
     fixed = {"params": params, "fs": float(log.fs), "speed": float(log.speed),
              "waviness": 2.0 if waviness is None else float(waviness)}
@@ -268,8 +279,9 @@ def identify_many(logs: Sequence[DriveLog], car, free: Sequence[str] = ("ks", "c
     theta, value, H, converged, its = damped_scoring(lambda th: batch(jnp.asarray(th), fixed, fj, Pj, m),
                                                np.asarray(theta0, float), max_iter)
     S = np.asarray(jax.vmap(spectrum, in_axes=(0, None, None))(jnp.asarray(theta), fixed, fj))
+    S0 = np.asarray(jax.vmap(unaliased, in_axes=(0, None, None))(jnp.asarray(theta), fixed, fj))
     return [_result(fam, car, g, names, theta[i], value[i], H[i], bool(converged[i]), int(its[i]), free, waviness,
-                    channels, f, P[i], m, S[i]) for i, g in enumerate(logs)]
+                    channels, f, P[i], m, S[i], S0[i]) for i, g in enumerate(logs)]
 
 
 def check_free(fam, car, free, band, resolution, waviness, fs) -> tuple:
@@ -317,7 +329,7 @@ def likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"
     free = check_free(fam, car, free, band, resolution, waviness, log.fs)
     channels = tuple(c for c in fam.sensors if c in log.channels)
     f, P, m = _band_periodogram(log, channels, band, resolution)
-    evaluate, _ = _objective(fam.name, channels, tuple(free), waviness is None)
+    evaluate = _objective(fam.name, channels, tuple(free), waviness is None)[0]
     fixed = {"params": {k: float(v) for k, v in fam.params(car, None).items()}, "fs": float(log.fs),
              "speed": float(log.speed), "waviness": 2.0 if waviness is None else float(waviness)}
     fj, Pj = jnp.asarray(f), jnp.asarray(P)
@@ -325,7 +337,7 @@ def likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"
     return (lambda theta: evaluate(jnp.asarray(theta), fixed, fj, Pj, m)), names
 
 
-def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness, channels, f, P, m, S):
+def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness, channels, f, P, m, S, S0):
     cov, se, corr, on_flat = uncertainty(H)
     definite = ~on_flat
     log_param = [n != "waviness" for n in names]
@@ -333,9 +345,11 @@ def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness
     interval = {n: ((math.exp(t - Z95 * s), math.exp(t + Z95 * s)) if lg else (t - Z95 * s, t + Z95 * s))
                 for n, t, s, lg in zip(names, theta, se, log_param)}
     ident = {n: bool(ok and s < (_FACTOR2 if lg else _WAVINESS_SE)) for n, s, lg, ok in zip(names, se, log_param, definite)}
-    for i, c in enumerate(channels):  # a sensor's noise the data do not see: below 1 % of the channel's spectrum
-        seen = np.max((2.0 * est[f"noise_{c}"] ** 2 / log.fs) / np.real(S[:, i, i]))
-        ident[f"noise_{c}"] = ident[f"noise_{c}"] and bool(seen >= NOISE_SEEN)
+    for i, c in enumerate(channels):  # a sensor's noise the data do not see (NOISE_SEEN, at its interval's low end)
+        floor = 2.0 * interval[f"noise_{c}"][0] ** 2 / log.fs
+        alias = np.real(S[:, i, i] - S0[:, i, i]) - 2.0 * est[f"noise_{c}"] ** 2 / log.fs  # the aliased road
+        seen = np.max(floor / np.real(S[:, i, i])) >= NOISE_SEEN and np.max(floor / np.maximum(alias, 1e-300)) >= 1.0
+        ident[f"noise_{c}"] = ident[f"noise_{c}"] and bool(seen)
     start_params = fam.params(car, None)
     start = {n: float(start_params[n]) for n in free}
     new_car = car._replace(**{n: est[n] for n in free})

@@ -71,7 +71,7 @@ def compute_coverage(logs: int | None = None, duration: float | None = None) -> 
 def _rows(fits, true) -> dict:
     rows = {}
     for name, v in ((k, v) for k, v in true.items() if k in fits[0].names):
-        inside, z, ident, flat = [], [], [], 0
+        inside, z, ident, flat, claimed = [], [], [], 0, []
         for r in fits:
             ident.append(r.identifiable[name])
             if not math.isfinite(r.se[name]):  # no interval: counted apart, not as covering the truth
@@ -79,12 +79,16 @@ def _rows(fits, true) -> dict:
                 continue
             lo, hi = r.interval[name]
             inside.append(lo <= v <= hi)
+            if r.identifiable[name]:
+                claimed.append(lo <= v <= hi)
             est = r.estimate[name]
             z.append(((math.log(est) - math.log(v)) if name != "waviness" else (est - v)) / r.se[name])
         z = np.asarray(z)
         rows[name] = {"true": v, "coverage": float(np.mean(inside)) if inside else math.nan,
                       "z_sd": float(np.std(z)) if z.size else math.nan, "z_mean": float(np.mean(z)) if z.size else math.nan,
-                      "identifiable": float(np.mean(ident)), "no_interval": flat}
+                      "identifiable": float(np.mean(ident)), "no_interval": flat,
+                      "coverage_where_identifiable": float(np.mean(claimed)) if claimed else math.nan,
+                      "identifiable_fits": len(claimed)}
     return rows
 
 
@@ -100,12 +104,14 @@ def coverage_markdown(d: dict) -> str:
          "With honest 95 % intervals each coverage is a binomial share around 0.95 and the z-scores "
          "(estimate − true) / se have mean 0 and standard deviation 1. A coverage below the band, or a z sd well "
          "above 1, means intervals too narrow to trust.", "", *_table(d), ""]
-    if d["parameters"].get("noise_wheel_acc", {}).get("coverage", 1.0) < _band(d)[0]:
-        L += ["Output only, the wheel's sensor noise is far below the wheel's own signal: its estimate runs high and "
-              "its interval is too narrow (it is reported identifiable in few logs). A likely cause, not yet checked, is "
-              "the untapered periodogram's leakage from the record's ends into the weak low-frequency part of the "
-              "wheel's spectrum, which the fit can only explain as noise. With the road measured (below) it is seen "
-              "directly.", ""]
+    wheel = d["parameters"].get("noise_wheel_acc", {})
+    if wheel.get("coverage", 1.0) < _band(d)[0]:
+        L += ["Output only, the wheel's sensor noise lies far below a white-like floor of aliased road in the sampled "
+              "wheel acceleration, from which it differs only in shape: the likelihood hardly depends on it, the "
+              "estimate of a variance that small runs high and the interval from the curvature is not to be trusted. "
+              "The fit's identifiable flag says so: it is raised for it in "
+              f"{100 * wheel['identifiable']:.0f} % of the fits (\"coverage there\" counts those). With the road "
+              "measured (below) the noise is seen directly.", ""]
     if "measured_road" in d:
         r = d["measured_road"]
         L += ["## With the road measured", "",
@@ -125,16 +131,22 @@ def _band(d) -> tuple:
 def _table(d) -> list:
     lo, hi = _band(d)
     out = [f"Band for {d['logs']} logs: {lo:.2f} to {hi:.2f} (0.95 give or take {d['binomial_sd']:.3f}).", "",
-           "| parameter | true | coverage of the 95 % interval | z mean | z sd | reported identifiable | no interval |",
-           "|---|---:|---:|---:|---:|---:|---:|"]
-    outside = []
+           "| parameter | true | coverage of the 95 % interval | z mean | z sd | reported identifiable | coverage there "
+           "| no interval |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    outside, claimed = [], []
     for name, r in d["parameters"].items():
+        r = {k: (math.nan if v is None else v) for k, v in r.items()}  # JSON writes NaN as null
+        there = r["coverage_where_identifiable"]
         out.append(f"| {name} | {r['true']:.4g} | {r['coverage']:.2f} | {r['z_mean']:+.2f} | {r['z_sd']:.2f} | "
-                   f"{100 * r['identifiable']:.0f} % | {r['no_interval']} |")
+                   f"{100 * r['identifiable']:.0f} % | " + (f"{there:.2f} of {r['identifiable_fits']}" if there == there
+                                                            else "–") + f" | {r['no_interval']} |")
         if not lo <= r["coverage"] or not r["coverage"] == r["coverage"]:
             outside.append(f"{name} ({r['coverage']:.2f})")
+            if there == there and r["identifiable_fits"] < d["logs"]:
+                claimed.append(f"{name}: {there:.2f} of the {r['identifiable_fits']} fits that report it identifiable")
     out += ["", "Every coverage is within the band." if not outside else
-            f"Below the band: {', '.join(outside)}; the others are within it."]
+            f"Below the band: {', '.join(outside)}; the others are within it."
+            + (f" Where the fit claims it ({'; '.join(claimed)})." if claimed else "")]
     return out
 
 
