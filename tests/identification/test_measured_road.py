@@ -169,3 +169,21 @@ def test_the_response_to_the_road_is_measured_and_modelled_as_sampled(fitted):
     np.testing.assert_allclose(model, ref, rtol=1e-9)
     ratio = np.abs(measured) / np.abs(model)
     assert np.all(np.abs(np.median(ratio, axis=0) - 1.0) < 0.03), np.median(ratio, axis=0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("duration, noise", [(60.0, (0.05, 0.5)), (300.0, (0.01, 0.1))], ids=["short-noisy", "long-quiet"])
+def test_both_routes_recover_the_car_at_other_noise_levels_and_record_lengths(duration, noise):
+    """A one-minute drive with noisier sensors and a five-minute drive with quieter ones: the vehicle's true values
+    lie within 4 standard errors on both routes, and the measured road's intervals are the narrower."""
+    ch, road = qc_sampled_drive(CAR, GD0, SPEED, FS, duration, noise, seed=21)
+    log = drive_log(ch, fs=FS, speed=SPEED, sensors=SENSORS, road=road)
+    with_road, spectral = identify_with_road(log, START, **KW), identify(log, START, **KW)
+    assert with_road.converged and spectral.converged
+    for r in (with_road, spectral):
+        for k in ("ks", "cb", "kt", "mw"):
+            z = (math.log(r.estimate[k]) - math.log(getattr(CAR, k))) / r.se[k]
+            assert abs(z) < 4.0 and r.identifiable[k], (r.method, k, r.estimate[k], r.se[k])
+    for k, v in zip(("noise_body_acc", "noise_wheel_acc"), noise):
+        assert abs(math.log(with_road.estimate[k] / v)) < 4.0 * with_road.se[k], (k, with_road.estimate[k])
+    assert all(with_road.se[k] < spectral.se[k] for k in ("ks", "cb", "kt", "mw"))
