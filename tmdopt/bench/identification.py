@@ -79,6 +79,19 @@ def _scipy_road_nll(car, channels, theta, fs, y, x0):
     return 0.5 * (len(e) * np.linalg.slogdet(S)[1] + np.einsum("ki,ij,kj->", e, np.linalg.inv(S), e))
 
 
+def _timed_fits(fit, dlog, start, kw, repeats):
+    """``(result, first call s, [again s])``: the fit timed on its first call in the process and ``repeats`` more."""
+    t0 = time.perf_counter()
+    r = fit(dlog, start, FREE, **kw)
+    first = time.perf_counter() - t0
+    again = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fit(dlog, start, FREE, **kw)
+        again.append(time.perf_counter() - t0)
+    return r, first, again
+
+
 def bench_identification(repeats: int, log, quick: bool = False) -> dict:
     """The section's numbers (see the module docstring); ``quick``: a 30-second log in 0.1 Hz bands."""
     duration, fs = (30.0 if quick else 600.0), 200.0
@@ -87,14 +100,7 @@ def bench_identification(repeats: int, log, quick: bool = False) -> dict:
     dlog = drive_log(channels, fs=fs, speed=EXAMPLE["speed"], sensors=QUARTER_CAR.sensors)
     car = QuarterCar.paper()
     start = car._replace(ks=car.ks * 1.3, cb=car.cb * 0.7, kt=car.kt * 1.2, mw=car.mw * 0.8)
-    t0 = time.perf_counter()
-    r = identify(dlog, start, FREE, **kw)
-    first = time.perf_counter() - t0
-    again = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        identify(dlog, start, FREE, **kw)
-        again.append(time.perf_counter() - t0)
+    r, first, again = _timed_fits(identify, dlog, start, kw, repeats)
     evaluate, names = likelihood(dlog, car, FREE, **kw)
     theta = np.array([math.log(r.estimate[k]) if k != "waviness" else r.estimate[k] for k in names])
     value = float(evaluate(theta)[0].block_until_ready())
@@ -122,14 +128,7 @@ def bench_identification(repeats: int, log, quick: bool = False) -> dict:
 def _bench_measured_road(repeats, log, duration, fs, start, car, kw) -> dict:
     channels, road = example_drive(duration, fs, seed=1)
     dlog = drive_log(channels, fs=fs, speed=EXAMPLE["speed"], sensors=QUARTER_CAR.sensors, road=road)
-    t0 = time.perf_counter()
-    r = identify_with_road(dlog, start, FREE, **kw)
-    first = time.perf_counter() - t0
-    again = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        identify_with_road(dlog, start, FREE, **kw)
-        again.append(time.perf_counter() - t0)
+    r, first, again = _timed_fits(identify_with_road, dlog, start, kw, repeats)
     evaluate, names = road_likelihood(dlog, car, FREE, settle=0.0, **kw)
     theta = np.log([r.estimate[k] for k in names])
     value = float(evaluate(theta)[0])
