@@ -165,9 +165,9 @@ def _scores_of(e, S, de, dS, n):
     return value, grad, info
 
 
-def identify_with_road(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *, settle: float | None = None,
-                       band=(0.5, 30.0), resolution: float = 0.01, waviness: float | None = None,
-                       max_iter: int = 100) -> Identification:
+def identify_with_road(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"), *,
+                       settle: float | None = None, band=(0.5, 30.0), resolution: float = 0.01,
+                       waviness: float | None = None, max_iter: int = 100) -> Identification:
     """Identify the freed parameters of ``car`` and each sensor's noise from ``log`` and the measured road it carries
     (see the module doc).
 
@@ -223,7 +223,8 @@ def identify_many_with_road(logs: Sequence[DriveLog], car, free: Sequence[str] =
         Hi[nv + nq + 1:, nv + nq + 1:] = road_H[i]
         cov, se, corr, flat = uncertainty(Hi)
         th = np.concatenate([theta[i], road_theta[i]])
-        th, cov, se, corr, flat = th[order], cov[np.ix_(order, order)], se[order], corr[np.ix_(order, order)], flat[order]
+        ix = np.ix_(order, order)
+        th, cov, se, corr, flat = th[order], cov[ix], se[order], corr[ix], flat[order]
         est = {nm: (math.exp(t) if lg else float(t)) for nm, t, lg in zip(names, th, log_param)}
         interval = {nm: ((math.exp(t - Z95 * s), math.exp(t + Z95 * s)) if lg else (t - Z95 * s, t + Z95 * s))
                     for nm, t, s, lg in zip(names, th, se, log_param)}

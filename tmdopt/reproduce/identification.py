@@ -6,7 +6,8 @@ quarter car on a class B road, sampled exactly, two accelerometers with sensor n
 identification starts 20-30 % off and frees K_s, C_b, K_t, M_w, the road's level and waviness and both noises.
 All logs are fitted in one batch (:func:`tmdopt.identification.spectral.identify_many`: one vmapped evaluation per
 scoring iteration). The same study is made with the road measured (:func:`tmdopt.identification.example.example_drive`,
-fitted by :func:`tmdopt.identification.measured_road.identify_many_with_road`, again in one batch). With honest intervals each coverage is a binomial share around 0.95 and each parameter's
+fitted by :func:`tmdopt.identification.measured_road.identify_many_with_road`, again in one batch). With honest
+intervals each coverage is a binomial share around 0.95 and each parameter's
 z-score ``(estimate − true) / se`` has standard deviation 1. A fit whose parameter has no finite error (a flat
 direction) gives no interval: it is counted apart, not as one that holds the truth.
 """
@@ -57,7 +58,8 @@ def compute_coverage(logs: int | None = None, duration: float | None = None) -> 
         t0 = time.perf_counter()
         fits = fit(dlogs, start, FREE, **kw)
         return {"logs": n, "parameters": _rows(fits, true), "converged": float(np.mean([r.converged for r in fits])),
-                "binomial_sd": math.sqrt(0.95 * 0.05 / n), "seconds": {"logs": made, "identification": time.perf_counter() - t0}}
+                "binomial_sd": math.sqrt(0.95 * 0.05 / n),
+                "seconds": {"logs": made, "identification": time.perf_counter() - t0}}
 
     out.update(study(c["logs"], lambda i: (example_channels(c["duration"], c["fs"], seed=c["seed"] + i), None),
                      identify_many))
