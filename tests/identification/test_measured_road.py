@@ -187,3 +187,51 @@ def test_both_routes_recover_the_car_at_other_noise_levels_and_record_lengths(du
     for k, v in zip(("noise_body_acc", "noise_wheel_acc"), noise):
         assert abs(math.log(with_road.estimate[k] / v)) < 4.0 * with_road.se[k], (k, with_road.estimate[k])
     assert all(with_road.se[k] < spectral.se[k] for k in ("ks", "cb", "kt", "mw"))
+
+
+def test_a_batch_fits_each_log_as_alone_and_the_information_matches_the_curvature(drive, fitted):
+    """``identify_many_with_road`` of the fixture's drive and another gives the fixture's fit for the first (the
+    reordering and the covariance assembly per log), and the Fisher information at the optimum is close to the
+    likelihood's curvature (finite differences of its exact gradient)."""
+    from tmdopt.identification.measured_road import identify_many_with_road
+
+    ch, road = qc_sampled_drive(CAR, GD0, SPEED, FS, 150.0, tuple(NOISE.values()), seed=13)
+    other = drive_log(ch, fs=FS, speed=SPEED, sensors=SENSORS, road=road)
+    first, second = identify_many_with_road([drive, other], START, **KW)
+    for k in fitted.names:
+        assert math.isclose(first.estimate[k], fitted.estimate[k], rel_tol=1e-6), k
+        assert math.isclose(first.se[k], fitted.se[k], rel_tol=1e-4), k
+    np.testing.assert_allclose(first.covariance, fitted.covariance, rtol=1e-4, atol=1e-14)
+    assert second.converged and second.estimate["kt"] != first.estimate["kt"]
+    evaluate, names = road_likelihood(drive, START, **KW)
+    theta = np.log([fitted.estimate[n] for n in names])
+    _, _, F = evaluate(theta)
+    h = 1e-4
+    curvature = np.array([(evaluate(theta + h * e)[1] - evaluate(theta - h * e)[1]) / (2 * h) for e in np.eye(len(theta))])
+    np.testing.assert_allclose(np.diag(curvature), np.diag(F), rtol=0.25)
+
+
+def test_refusals_come_before_any_fitting(drive, capsys):
+    from tmdopt.cli.identify import main
+    from tmdopt.identification import DriveLog
+
+    with pytest.raises(ValueError, match="road is constant"):
+        identify_with_road(drive._replace(road=np.zeros_like(drive.road)), CAR)
+    with pytest.raises(ValueError, match="one finite value per sample"):
+        identify_with_road(DriveLog(drive.fs, drive.speed, drive.channels, "arrays", drive.road[:-3]), CAR)
+    with pytest.raises(ValueError, match="a fit needs at least"):
+        identify_with_road(drive, CAR, settle=0.5)
+    with pytest.raises(ValueError, match="too narrow for the response to the road"):
+        identify_with_road(drive, CAR, band=(0.5, 0.8))
+    path = __import__("tmdopt.identification.example", fromlist=["x"]).example_log_path()
+    assert main([path, "--vehicle", "paper_car", "--settle", "10"]) == 2
+    assert "--settle: only for a fit with the measured road" in capsys.readouterr().err
+
+
+def test_the_model_spectrum_on_the_measured_road_matches_the_logs(fitted):
+    """``model`` (the innovations form on the measured road) against ``measured``: their ratio averages 1 within
+    its sampling error over each channel's lower and upper band."""
+    r = np.real(np.diagonal(fitted.measured, axis1=1, axis2=2) / np.diagonal(fitted.model, axis1=1, axis2=2))
+    for part in (fitted.freqs < 3.0, fitted.freqs >= 3.0):
+        mean, k = r[part].mean(axis=0), part.sum() * fitted.bins
+        assert np.all(np.abs(mean - 1.0) < 4.0 / np.sqrt(k)), mean

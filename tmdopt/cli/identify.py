@@ -106,6 +106,9 @@ def _body(args) -> int:
         if not band[1] < log.fs / 2:
             raise ValueError(f"--band: the upper edge {band[1]:g} Hz must be below the log's Nyquist frequency "
                              f"{log.fs / 2:g} Hz")
+        if args.settle is not None and (log.road is None or args.output_only):
+            raise ValueError("--settle: only for a fit with the measured road (" + ("--output-only is given)"
+                             if args.output_only else "the log has no road column)"))
         if log.road is not None and not args.output_only:
             step("fitting with the measured road")
             r = identify_with_road(log, car, free, settle=args.settle, band=band, resolution=args.resolution,
@@ -178,7 +181,7 @@ def identification_text(r, log, band) -> str:
                f"the model misses something at {flo:.3g}-{fhi:.3g} Hz in {c}: another family, a device, a nonlinearity?")
     lines.append(f"goodness of fit: largest |z| {z:.2f} over {len(r.gof)} bands x {len(r.channels)} channels "
                  f"(limit {GOF_LIMIT:g}): {verdict}")
-    if not all(r.identifiable[n] for n in r.names if not n.startswith("noise_")):
+    if not all(r.identifiable[n] for n in r.names if n in r.car._fields):
         lines.append("NOT identifiable: the log cannot pin these down; hold them at known values (leave them out of "
                      "--free) or log more (longer, more channels)")
     return "\n".join(lines)

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-__all__ = ["FLAT", "GOF_BANDS", "Z95", "band_periodogram", "damped_scoring", "goodness_of_fit", "image_tail",
+__all__ = ["FLAT", "GOF_BANDS", "NEWTON_GAIN", "Z95", "band_periodogram", "damped_scoring", "goodness_of_fit", "image_tail",
            "uncertainty"]
 
 GOF_BANDS = 24
@@ -17,6 +17,10 @@ GOF_BANDS = 24
 FLAT = 1e-10
 """Eigenvalues of the information below this share of the largest are flat directions: the parameters that
 move along one have an infinite standard error (not identifiable); the others' errors come from the rest."""
+
+NEWTON_GAIN = 1e-8
+"""A fit whose gradient is not small has still converged when a full Newton step ``gᵀ H⁻¹ g`` (the information's
+metric) could gain less than this in the objective (a log-likelihood)."""
 
 Z95 = 1.959963984540054
 """The standard normal's 97.5 % quantile: a 95 % interval is the estimate ± Z95 standard errors."""
@@ -67,8 +71,8 @@ def damped_scoring(both, theta, max_iter: int):
         theta: (L, p) starts. max_iter: iterations at most.
 
     Each iteration tries one step per unfinished fit; a fit stops when a step lowers the objective by less than
-    1e-9 relative with a small gradient (largest component under 1e-3, or a step times gradient below that 1e-9
-    relative: nothing left to gain) (converged), or when its damping exceeds 1e12 (not converged).
+    1e-9 relative with a small gradient (largest component under 1e-3, or a full Newton step that could gain less
+    than :data:`NEWTON_GAIN`) (converged), or when its damping exceeds 1e12 (not converged).
 
     Returns:
         ``(theta, value, information, converged, iterations)``, per fit.
@@ -97,8 +101,10 @@ def damped_scoring(both, theta, max_iter: int):
         lam = np.where(ok, np.maximum(lam / 10.0, 1e-9), lam * 10.0)
         its += active
         tol = 1e-9 * np.maximum(1.0, np.abs(value))
-        # a small gradient, or a Newton decrement below the objective's precision (a steep, well-pinned direction)
-        flat_enough = (np.abs(g).max(axis=1) < 1e-3) | (np.abs(np.sum(np.nan_to_num(step) * g2, axis=1)) < tol)
+        with np.errstate(all="ignore"):  # the undamped Newton decrement gᵀ H⁻¹ g: what a full step could still gain
+            newton = np.abs(np.einsum("la,lab,lb->l", g, np.linalg.pinv(np.nan_to_num(H)), g))
+        # a small gradient, or (a steep, well-pinned direction) nothing left for a full Newton step to gain
+        flat_enough = (np.abs(g).max(axis=1) < 1e-3) | (np.nan_to_num(newton, nan=np.inf) < NEWTON_GAIN)
         conv = ok & (decrease < tol) & flat_enough
         converged |= conv
         done |= conv | (active & (lam > 1e12))

@@ -10,7 +10,8 @@ exponential per parameter set, Van Loan)::
     x_{k+1} = Ad x_k + Bd u_k + e_k,    u_k = (x0_{k+1} − x0_k)/dt,    cov(e_k) = q (Qw − Bd Bdᵀ/dt),
     y_k = C x_k + ε_k,                   cov(ε_k) = diag(σ_i²),
 
-with ``Qw = ∫ e^{As} B Bᵀ e^{Aᵀs} ds`` over one step. Ignoring the deviation (plain output error) leaves a residual
+with ``Qw = ∫ e^{As} B Bᵀ e^{Aᵀs} ds`` over one step (for a waviness other than 2, and a profile measured with noise
+of its own, ``q`` is an effective level and the bridge an approximation). Ignoring the deviation (plain output error) leaves a residual
 far above a wheel accelerometer's noise at 100–200 Hz and intervals that miss the truth; with it the likelihood is
 exact. It is evaluated by the steady-state Kalman predictor (its Riccati equation solved by doubling): the one-step
 prediction errors ``ε̃_k`` (an exactly discretized linear filter of the log and the road, run by the simulator's
@@ -64,8 +65,11 @@ from tmdopt.systems.builder import StateSpace
 from tmdopt.systems.discretization import MAX_EIG_DT, Discrete, discretize, expm
 from tmdopt.systems.simulate import run_blocks
 
-__all__ = ["RICCATI_DOUBLINGS", "SETTLE_DECAYS", "TRANSFER_BINS", "identify_many_with_road", "identify_with_road",
+__all__ = ["MIN_SETTLE_DECAYS", "RICCATI_DOUBLINGS", "SETTLE_DECAYS", "TRANSFER_BINS", "identify_many_with_road", "identify_with_road",
            "road_likelihood", "steady_kalman"]
+
+MIN_SETTLE_DECAYS = 5.0
+"""A fit's ``settle`` is at least this many time constants of the starting car's slowest mode (e^-5 < 1 %)."""
 
 SETTLE_DECAYS = 8.0
 """By default the first ``SETTLE_DECAYS`` time constants of the starting car's slowest mode are left out of the
@@ -111,9 +115,9 @@ def _objective(family_name: str, channels: tuple, free: tuple, dt: float):
     outputs = tuple(fam.sensors[c] for c in channels)
     nv, nq = len(free), len(channels)
 
-    def errors(theta, params, data):
-        """The steady-state predictor's errors (N − 1, q) on ``data = [y_k, u_k]`` (N − 1, q + 1) and their S, at
-        ``theta = [log freed fields, log σ, log q]``."""
+    def predictor(theta, params):
+        """``(Ad, Bd, C, K, S)`` of the steady-state predictor at ``theta = [log freed fields, log σ, log q]``:
+        ``x̂_{k+1} = Ad x̂_k + Bd u_k + K e_k``, ``y_k = C x̂_k + e_k``, ``cov e = S``."""
         p = dict(params)
         for i, name in enumerate(free):
             p[name] = jnp.exp(theta[i])
@@ -131,8 +135,13 @@ def _objective(family_name: str, channels: tuple, free: tuple, dt: float):
         P = steady_kalman(Ad, C, 0.5 * (Q + Q.T), R)
         S = C @ P @ C.T + R
         K = Ad @ P @ C.T @ gauss_solve(S, jnp.eye(nq, dtype=S.dtype))  # predictor gain
+        return Ad, Bd, C, K, S
+
+    def errors(theta, params, data):
+        """The steady-state predictor's errors (N − 1, q) on ``data = [y_k, u_k]`` (N − 1, q + 1) and their S."""
+        Ad, Bd, C, K, S = predictor(theta, params)
         filt = Discrete(Ad - K @ C, jnp.concatenate([K, Bd], axis=1), -C,
-                        jnp.concatenate([jnp.eye(nq), z((nq, 1))], axis=1))
+                        jnp.concatenate([jnp.eye(nq), jnp.zeros((nq, 1))], axis=1))
         _, _, e = run_blocks(filt, data, 0, True, "blocked", 16, 64)
         return e, S
 
@@ -141,7 +150,7 @@ def _objective(family_name: str, channels: tuple, free: tuple, dt: float):
         (e, S), (de, dS) = errors(theta, params, data), jax.jacfwd(errors)(theta, params, data)
         return e, S, de, dS
 
-    return jax.jit(evaluate)
+    return jax.jit(evaluate), jax.jit(predictor)
 
 
 def _scores(e, S, de, dS, w):
@@ -187,8 +196,8 @@ def identify_with_road(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "k
         :class:`~tmdopt.identification.spectral.Identification` with ``method == "measured road"``: the freed
         fields, ``gd0`` and ``waviness`` (of the measured profile), ``noise_<channel>`` and ``road_q`` (the road
         velocity's intensity between samples, m²/s), each with its interval;
-        ``measured`` / ``model``: the averaged periodograms of the log and of the predictor's one-step predictions
-        plus its error spectrum ``2 S / fs``; ``transfer``: the response to the road, measured and modelled.
+        ``measured`` / ``model``: the log's averaged periodogram and the model's spectrum of it on the measured road
+        (innovations form); ``transfer``: the response to the road, measured and modelled.
 
     Raises:
         ValueError: naming the bad argument, before any fitting.
@@ -217,11 +226,13 @@ def identify_many_with_road(logs: Sequence[DriveLog], car, free: Sequence[str] =
     log_param = [nm != "waviness" for nm in names]
     out = []
     for i, log in enumerate(prep["logs"]):  # the results, one log at a time (no more fitting)
-        p = nv + nq + 1 + nr
-        Hi = np.zeros((p, p))
-        Hi[:nv + nq + 1, :nv + nq + 1] = H[i]
-        Hi[nv + nq + 1:, nv + nq + 1:] = road_H[i]
-        cov, se, corr, flat = uncertainty(Hi)
+        blocks = [uncertainty(H[i]), uncertainty(road_H[i])]  # each with its own flatness scale
+        po = nv + nq + 1
+        cov, corr = np.zeros((po + nr, po + nr)), np.zeros((po + nr, po + nr))
+        for sl, b in ((slice(0, po), blocks[0]), (slice(po, po + nr), blocks[1])):
+            cov[sl, sl], corr[sl, sl] = b[0], b[2]
+        se = np.concatenate([blocks[0][1], blocks[1][1]])
+        flat = np.concatenate([blocks[0][3], blocks[1][3]])
         th = np.concatenate([theta[i], road_theta[i]])
         ix = np.ix_(order, order)
         th, cov, se, corr, flat = th[order], cov[ix], se[order], corr[ix], flat[order]
@@ -234,18 +245,33 @@ def identify_many_with_road(logs: Sequence[DriveLog], car, free: Sequence[str] =
         y, e, S = prep["y"][i], e_all[i], S_all[i]
         yu = y[:-1][used]
         f, P, m = band_periodogram(yu.T, log.fs, band, resolution)
-        _, Pp, _ = band_periodogram((yu - e[used]).T, log.fs, band, resolution)
         _, Pe, _ = band_periodogram(e[used].T, log.fs, band, resolution)
         floor = np.broadcast_to(2.0 * S / log.fs, Pe.shape)
+        model = _output_spectrum(prep["predictor"](theta[i]), prep["u"][i][used], f, log.fs, band, resolution)
         start = {nm: params[nm] for nm in free}
         new_car = car._replace(**{nm: est[nm] for nm in free})
         nll = float(value[i]) + 0.5 * int(used.sum()) * nq * math.log(2.0 * math.pi)
         transfer = _transfer(prep["fam"], channels, yu, prep["u"][i][used], new_car, log.fs, band, resolution)
         out.append(Identification(new_car, road, iso_class(road.gd0), names, est, start, interval,
                                   dict(zip(names, map(float, se))), ident, corr, cov, nll, bool(converged[i]),
-                                  int(its[i]), goodness_of_fit(f, Pe, floor, m, channels), f, P, Pp + floor, channels,
+                                  int(its[i]), goodness_of_fit(f, Pe, floor, m, channels), f, P, model, channels,
                                   int(m), "measured road", transfer))
     return out
+
+
+def _output_spectrum(predictor, u, f, fs, band, resolution):
+    """(nb, q, q) the model's spectrum of the outputs on the measured road (innovations form): the road's part
+    ``G_u P_uu G_uᴴ`` from the road velocity's averaged periodogram, and the prediction errors' ``H_e (2 S/fs) H_eᴴ``,
+    ``G_u = C (zI − Ad)⁻¹ Bd``, ``H_e = I + C (zI − Ad)⁻¹ K``."""
+    Ad, Bd, C, K, S = predictor
+    _, Pu, _ = band_periodogram(u[None, :], fs, band, resolution)
+    z = np.exp(2j * np.pi * f / fs)
+    X = np.linalg.solve(z[:, None, None] * np.eye(Ad.shape[0]) - Ad, np.broadcast_to(np.hstack([Bd, K]),
+                                                                                     (len(f), Ad.shape[0], 1 + len(S))))
+    G = np.einsum("qn,bnr->bqr", C, X)  # (nb, q, 1 + q)
+    Gu, He = G[:, :, :1], G[:, :, 1:] + np.eye(len(S))
+    return (np.einsum("bqa,b,bra->bqr", Gu, np.real(Pu[:, 0, 0]), np.conj(Gu))
+            + np.einsum("bqa,ac,brc->bqr", He, 2.0 * S / fs, np.conj(He)))
 
 
 TRANSFER_BINS = 16
@@ -270,8 +296,9 @@ def _transfer(fam, channels, y, u, car, fs, band, resolution):
     return f, measured, model
 
 
-def _prepared(logs, car, free, settle, band, resolution, waviness):
-    """Everything a batch of fits or a likelihood needs, after checking every argument (``identify_with_road``'s)."""
+def _prepared(logs, car, free, settle, band, resolution, waviness, fitting: bool = True):
+    """Everything a batch of fits or a likelihood needs, after checking every argument (``identify_with_road``'s;
+    ``fitting``: a fit's settling time is at least :data:`MIN_SETTLE_DECAYS` time constants)."""
     fam = family_of(car)
     if not isinstance(logs, (list, tuple)) or not logs or not all(isinstance(g, DriveLog) for g in logs):
         raise ValueError(f"logs must be a non-empty list of DriveLog, got {type(logs).__name__}")
@@ -289,10 +316,20 @@ def _prepared(logs, car, free, settle, band, resolution, waviness):
         if g.road is None:
             raise ValueError(f"log: {g.source} has no road column: identify it output only (identify), or add the "
                              "measured profile under the wheel as 'road [m]'")
+        road = np.asarray(g.road, float)
+        if road.shape != (shape(g)[3],) or not np.all(np.isfinite(road)):
+            raise ValueError(f"log: {g.source}'s road must be one finite value per sample ({shape(g)[3]}), got "
+                             f"shape {road.shape}" + ("" if np.all(np.isfinite(road)) else " with non-finite values"))
+        if not np.std(np.diff(road)) > 0:
+            raise ValueError(f"log: {g.source}'s road is constant: a measured road must move (or identify the log "
+                             "output only)")
+        for c, v in g.channels.items():
+            if not np.all(np.isfinite(np.asarray(v, float))):
+                raise ValueError(f"log: {g.source}'s channel {c!r} has non-finite values")
     model = fam.plant(0).model
     if len(model.roads) != 1:
         raise ValueError(f"car: identification with a measured road covers a family with one road track (the "
-                         f"quarter car), not the {fam.name}")
+                         f"quarter car), not the {fam.name}; identify it output only (--output-only)")
     channels = tuple(c for c in fam.sensors if c in log.channels)
     params = {k: float(v) for k, v in fam.params(car, None).items()}
     A, B, C, D = (np.asarray(x) for x in model.state_space(params, tuple(fam.sensors[c] for c in channels)))
@@ -304,21 +341,34 @@ def _prepared(logs, car, free, settle, band, resolution, waviness):
     if dt * np.abs(lam).max() > MAX_EIG_DT:
         raise ValueError(f"log: {log.fs:g} Hz is too slow for the starting car's fastest mode ({np.abs(lam).max():.3g} "
                          f"1/s): the simulation needs fs >= {np.abs(lam).max() / MAX_EIG_DT:.3g} Hz")
+    decay = max(-lam.real.max(), 1e-9)
     if settle is None:
-        settle = min(SETTLE_DECAYS / max(-lam.real.max(), 1e-9), log.duration / 4)
+        settle = min(SETTLE_DECAYS / decay, log.duration / 4)
     checks.nonnegative("settle", settle, scalar=True)
+    if fitting and settle < MIN_SETTLE_DECAYS / decay:
+        raise ValueError(f"settle={settle!r} s: a fit needs at least {MIN_SETTLE_DECAYS / decay:.3g} s "
+                         f"({MIN_SETTLE_DECAYS:g} time constants of the starting car's slowest mode): before that the "
+                         "predictor's start from rest dominates the small sensor noise")
     n_all = len(log.road) - 1  # the predictor's steps: sample k with the road's k-th interval
     k0 = int(math.ceil(float(settle) * log.fs))
     if n_all - k0 < 0.5 * n_all:
         raise ValueError(f"settle={settle!r} s leaves under half of the {log.duration:.3g} s record")
     used = np.arange(n_all) >= k0
+    n_used = int(used.sum())
+    for what, res in (("its spectra", resolution), ("the response to the road", max(resolution, TRANSFER_BINS * log.fs
+                                                                                       / n_used))):
+        bins = int((min(band[1], log.fs / 2) - band[0]) * n_used / log.fs)
+        if bins // max(1, int(res * n_used / log.fs)) < 4:
+            raise ValueError(f"band {tuple(band)} Hz is too narrow for {what} over the {n_used / log.fs:.3g} s used of "
+                             "this log (fewer than 4 bands): widen it or log longer")
     x0 = np.stack([np.asarray(g.road, float) for g in logs])  # (L, N)
     road_theta, road_names, road_score = _road_fits(x0, log.fs, log.speed, band, resolution, waviness)
     y = np.stack([np.stack([np.asarray(g.channels[c], float) for c in channels], axis=1) for g in logs])  # (L, N, q)
     y = y - y[:, k0:].mean(axis=1, keepdims=True)  # a sensor's offset
     u = np.diff(x0, axis=1) / dt
     data = jnp.asarray(np.concatenate([y[:, :-1], u[..., None]], axis=2))
-    batch = jax.vmap(_objective(fam.name, channels, free, dt), in_axes=(0, None, 0))
+    evaluate, predictor = _objective(fam.name, channels, free, dt)
+    batch = jax.vmap(evaluate, in_axes=(0, None, 0))
     pj = {k: jnp.asarray(v) for k, v in params.items()}
     w_held = 2.0 if waviness is None else float(waviness)
     # q's start: the fitted profile's road velocity at the Nyquist frequency (its one-sided PSD there is 2q)
@@ -337,6 +387,7 @@ def _prepared(logs, car, free, settle, band, resolution, waviness):
 
     return dict(fam=fam, logs=list(logs), free=free, channels=channels, params=params, road_names=road_names, y=y,
                 u=u, used=used, errors=errors, both=both, theta0=theta0, speed=float(log.speed), w_held=w_held,
+                predictor=lambda th: tuple(np.asarray(x) for x in predictor(jnp.asarray(th), pj)),
                 road_theta=road_theta, road_score=road_score)
 
 
@@ -356,7 +407,7 @@ def road_likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt",
         ValueError: naming the bad argument.
     """
     checks.instance("log", log, DriveLog)
-    prep = _prepared([log], car, free, settle, band, resolution, waviness)
+    prep = _prepared([log], car, free, settle, band, resolution, waviness, fitting=False)
 
     def evaluate(theta):
         v, g, F = prep["both"](np.asarray(theta, float)[None])

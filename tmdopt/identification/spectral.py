@@ -88,7 +88,8 @@ class Identification(NamedTuple):
         identifiable: ``{name: bool}`` (the module's rule). correlation: (p, p) of the fitted parameters.
         covariance: (p, p) covariance of ``θ̂`` (log values; the waviness itself), the inverse Fisher information
             (rows and columns of a parameter on a flat direction: inf).
-        nll: ``ℓ`` at the optimum. converged: the scoring iteration met its tolerance. iterations: how many.
+        nll: ``ℓ`` at the optimum (with a measured road: the outputs' given the road, the profile's own term apart).
+        converged: the scoring iteration met its tolerance. iterations: how many.
         gof: ``[(f_lo, f_hi, {channel: z})]`` per part of the band (z: the z-score of the mean of P_ii/S_ii).
         freqs, measured, model: (nb,) band centres, Hz, and (nb, q, q) averaged periodogram and model spectra,
             one-sided, SI²/Hz (for a plot).
@@ -348,7 +349,7 @@ def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness
     for i, c in enumerate(channels):  # a sensor's noise the data do not see (NOISE_SEEN, at its interval's low end)
         floor = 2.0 * interval[f"noise_{c}"][0] ** 2 / log.fs
         alias = np.real(S[:, i, i] - S0[:, i, i]) - 2.0 * est[f"noise_{c}"] ** 2 / log.fs  # the aliased road
-        seen = np.max(floor / np.real(S[:, i, i])) >= NOISE_SEEN and np.max(floor / np.maximum(alias, 1e-300)) >= 1.0
+        seen = np.any((floor >= NOISE_SEEN * np.real(S[:, i, i])) & (floor >= alias))  # both at one frequency
         ident[f"noise_{c}"] = ident[f"noise_{c}"] and bool(seen)
     start_params = fam.params(car, None)
     start = {n: float(start_params[n]) for n in free}
