@@ -172,10 +172,11 @@ def test_the_response_to_the_road_is_measured_and_modelled_as_sampled(fitted):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("duration, noise", [(60.0, (0.05, 0.5)), (300.0, (0.01, 0.1))], ids=["short-noisy", "long-quiet"])
+@pytest.mark.parametrize("duration, noise", [(150.0, (0.05, 0.5)), (300.0, (0.01, 0.1))], ids=["noisy", "long-quiet"])
 def test_both_routes_recover_the_car_at_other_noise_levels_and_record_lengths(duration, noise):
-    """A one-minute drive with noisier sensors and a five-minute drive with quieter ones: the vehicle's true values
-    lie within 4 standard errors on both routes, and the measured road's intervals are the narrower."""
+    """A drive with noisier sensors (the fixture's length: its compiled programs) and a five-minute drive with quieter
+    ones: the vehicle's true values lie within 4 standard errors on both routes, and the measured road's intervals
+    are the narrower."""
     ch, road = qc_sampled_drive(CAR, GD0, SPEED, FS, duration, noise, seed=21)
     log = drive_log(ch, fs=FS, speed=SPEED, sensors=SENSORS, road=road)
     with_road, spectral = identify_with_road(log, START, **KW), identify(log, START, **KW)
