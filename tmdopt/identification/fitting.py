@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 __all__ = ["FLAT", "GOF_BANDS", "NEWTON_GAIN", "Z95", "band_periodogram", "damped_scoring", "goodness_of_fit", "image_tail",
-           "uncertainty"]
+           "summary", "uncertainty"]
 
 GOF_BANDS = 24
 """Log-spaced parts of the band whose mean whitened periodogram the goodness of fit reports."""
@@ -129,6 +129,32 @@ def uncertainty(H):
         corr = np.where(on_flat[:, None] | on_flat[None, :], np.nan, cov / np.outer(se, se))
     cov = np.where(on_flat[:, None] | on_flat[None, :], np.inf, cov)
     return cov, se, corr, on_flat
+
+
+_FACTOR2 = math.log(2.0) / Z95  # the largest log-scale se whose 95 % interval spans less than a factor 2
+_WAVINESS_SE = 0.2 / Z95
+
+
+def summary(names, theta, se, on_flat):
+    """Estimates, 95 % intervals and identifiability of fitted parameters.
+
+    Args:
+        names: (p,) their names; ``"waviness"`` is fitted as itself, every other one as its logarithm.
+        theta: (p,) the fitted values (logarithms but the waviness). se: (p,) their standard errors.
+        on_flat: (p,) which move along a flat direction of the information.
+
+    Returns:
+        ``(estimate, interval, identifiable)``, ``{name: ...}`` each: the value, ``(lo, hi)`` and whether it moves
+        along no flat direction with an interval spanning less than a factor 2 (the waviness: ±0.2).
+    """
+    est, interval, ident = {}, {}, {}
+    for n, t, s, flat in zip(names, theta, se, on_flat):
+        if n == "waviness":
+            est[n], interval[n], ident[n] = float(t), (t - Z95 * s, t + Z95 * s), bool(not flat and s < _WAVINESS_SE)
+        else:
+            est[n], interval[n] = math.exp(t), (math.exp(t - Z95 * s), math.exp(t + Z95 * s))
+            ident[n] = bool(not flat and s < _FACTOR2)
+    return est, interval, ident
 
 
 def goodness_of_fit(f, P, S, m, channels):

@@ -55,14 +55,13 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.core.linalg import gauss_solve
-from tmdopt.identification.fitting import (Z95, band_periodogram, damped_scoring, goodness_of_fit, image_tail,
+from tmdopt.identification.fitting import (band_periodogram, damped_scoring, goodness_of_fit, image_tail, summary,
                                            uncertainty)
 from tmdopt.identification.log import DriveLog
 from tmdopt.identification.spectral import IMAGES, Identification, check_free
 from tmdopt.models.families import FAMILIES, family_of
 from tmdopt.roads.psd import N0, RoadPSD, iso_class
-from tmdopt.systems.builder import StateSpace
-from tmdopt.systems.discretization import MAX_EIG_DT, Discrete, discretize, expm
+from tmdopt.systems.discretization import MAX_EIG_DT, Discrete, expm
 from tmdopt.systems.simulate import run_blocks
 
 __all__ = ["MIN_SETTLE_DECAYS", "RICCATI_DOUBLINGS", "SETTLE_DECAYS", "TRANSFER_BINS", "identify_many_with_road", "identify_with_road",
@@ -78,8 +77,6 @@ likelihood (the predictor's start from rest has decayed to e^-8 ≈ 3e-4 of itse
 RICCATI_DOUBLINGS = 40
 """Doubling steps of the predictor's Riccati equation: step k covers 2^k samples, far beyond any car's slowest mode."""
 
-_FACTOR2 = math.log(2.0) / Z95
-_WAVINESS_SE = 0.2 / Z95
 
 
 def steady_kalman(Ad, C, Q, R, doublings: int = RICCATI_DOUBLINGS):
@@ -223,7 +220,6 @@ def identify_many_with_road(logs: Sequence[DriveLog], car, free: Sequence[str] =
     names = free + road_names + tuple(f"noise_{c}" for c in channels) + ("road_q",)
     # θ: vehicle, noise, q (the outputs' likelihood), then the road's (the profile's, independent of it)
     order = list(range(nv)) + list(range(nv + nq + 1, nv + nq + 1 + nr)) + list(range(nv, nv + nq + 1))
-    log_param = [nm != "waviness" for nm in names]
     out = []
     for i, log in enumerate(prep["logs"]):  # the results, one log at a time (no more fitting)
         blocks = [uncertainty(H[i]), uncertainty(road_H[i])]  # each with its own flatness scale
@@ -236,22 +232,19 @@ def identify_many_with_road(logs: Sequence[DriveLog], car, free: Sequence[str] =
         th = np.concatenate([theta[i], road_theta[i]])
         ix = np.ix_(order, order)
         th, cov, se, corr, flat = th[order], cov[ix], se[order], corr[ix], flat[order]
-        est = {nm: (math.exp(t) if lg else float(t)) for nm, t, lg in zip(names, th, log_param)}
-        interval = {nm: ((math.exp(t - Z95 * s), math.exp(t + Z95 * s)) if lg else (t - Z95 * s, t + Z95 * s))
-                    for nm, t, s, lg in zip(names, th, se, log_param)}
-        ident = {nm: bool(not fl and s < (_FACTOR2 if lg else _WAVINESS_SE))
-                 for nm, s, lg, fl in zip(names, se, log_param, flat)}
+        est, interval, ident = summary(names, th, se, flat)
         road = RoadPSD(est["gd0"], prep["speed"], est.get("waviness", prep["w_held"]))
         y, e, S = prep["y"][i], e_all[i], S_all[i]
         yu = y[:-1][used]
         f, P, m = band_periodogram(yu.T, log.fs, band, resolution)
         _, Pe, _ = band_periodogram(e[used].T, log.fs, band, resolution)
         floor = np.broadcast_to(2.0 * S / log.fs, Pe.shape)
-        model = _output_spectrum(prep["predictor"](theta[i]), prep["u"][i][used], f, log.fs, band, resolution)
+        predictor = prep["predictor"](theta[i])
+        model = _output_spectrum(predictor, prep["u"][i][used], f, log.fs, band, resolution)
         start = {nm: params[nm] for nm in free}
         new_car = car._replace(**{nm: est[nm] for nm in free})
         nll = float(value[i]) + 0.5 * int(used.sum()) * nq * math.log(2.0 * math.pi)
-        transfer = _transfer(prep["fam"], channels, yu, prep["u"][i][used], new_car, log.fs, band, resolution)
+        transfer = _transfer(predictor, yu, prep["u"][i][used], log.fs, band, resolution)
         out.append(Identification(new_car, road, iso_class(road.gd0), names, est, start, interval,
                                   dict(zip(names, map(float, se))), ident, corr, cov, nll, bool(converged[i]),
                                   int(its[i]), goodness_of_fit(f, Pe, floor, m, channels), f, P, model, channels,
@@ -278,19 +271,17 @@ TRANSFER_BINS = 16
 """Periodogram bins averaged at least per band of the measured response (H1) of :attr:`Identification.transfer`."""
 
 
-def _transfer(fam, channels, y, u, car, fs, band, resolution):
+def _transfer(predictor, y, u, fs, band, resolution):
     """``(f, measured H1 (nt, q), model H (nt, q))`` per metre of road displacement (``Identification.transfer``)
-    from the outputs ``y`` (n, q) and the road velocity ``u`` (n,) used."""
+    from the outputs ``y`` (n, q) and the road velocity ``u`` (n,) used, and the fitted predictor's sampled model
+    (the road straight between samples: what the samples predict)."""
     n = len(u)
     f, P, _ = band_periodogram(np.concatenate([y, u[:, None]], axis=1).T, fs, band,
                                max(resolution, TRANSFER_BINS * fs / n))
-    q = len(channels)
+    Ad, Bd, C, _, _ = predictor
+    q = C.shape[0]
     z = np.exp(2j * np.pi * f / fs)  # U = X (z - 1) / dt for the velocity of the samples' straight lines
     measured = P[:, :q, q] / np.real(P[:, q, q])[:, None] * ((z - 1.0) * fs)[:, None]
-    A, B, C, D = fam.plant(0).model.state_space({k: float(v) for k, v in fam.params(car, None).items()},
-                                                 tuple(fam.sensors[c] for c in channels))
-    # the model sampled as the likelihood has it (the road straight between samples: what the samples predict)
-    Ad, Bd, C, _ = (np.asarray(x) for x in discretize(StateSpace(A, B[:, :1], C, D[:, :1]), 1.0 / fs))
     X = np.linalg.solve(z[:, None, None] * np.eye(Ad.shape[0]) - Ad, np.broadcast_to(Bd, (len(f),) + Bd.shape))
     model = np.einsum("qn,bn->bq", C, X[..., 0]) * ((z - 1.0) * fs)[:, None]
     return f, measured, model

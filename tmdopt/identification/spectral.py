@@ -48,7 +48,7 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.core.linalg import gauss_solve
-from tmdopt.identification.fitting import (Z95, band_periodogram, damped_scoring, goodness_of_fit, image_tail,
+from tmdopt.identification.fitting import (band_periodogram, damped_scoring, goodness_of_fit, image_tail, summary,
                                           uncertainty)
 from tmdopt.identification.log import DriveLog
 from tmdopt.models.families import FAMILIES, family_of
@@ -72,8 +72,6 @@ not seen, whatever its curvature says: judged by its own estimate against 1 % of
 wheel's noise was claimed in the coverage study (results/IDENTIFICATION.md) exactly by the fits that overestimated
 it, every one of them wrong."""
 
-_FACTOR2 = math.log(2.0) / Z95  # the largest log-scale se whose 95 % interval spans less than a factor 2
-_WAVINESS_SE = 0.2 / Z95
 
 
 class Identification(NamedTuple):
@@ -340,12 +338,7 @@ def likelihood(log: DriveLog, car, free: Sequence[str] = ("ks", "cb", "kt", "mw"
 
 def _result(fam, car, log, names, theta, value, H, converged, it, free, waviness, channels, f, P, m, S, S0):
     cov, se, corr, on_flat = uncertainty(H)
-    definite = ~on_flat
-    log_param = [n != "waviness" for n in names]
-    est = {n: (math.exp(t) if lg else float(t)) for n, t, lg in zip(names, theta, log_param)}
-    interval = {n: ((math.exp(t - Z95 * s), math.exp(t + Z95 * s)) if lg else (t - Z95 * s, t + Z95 * s))
-                for n, t, s, lg in zip(names, theta, se, log_param)}
-    ident = {n: bool(ok and s < (_FACTOR2 if lg else _WAVINESS_SE)) for n, s, lg, ok in zip(names, se, log_param, definite)}
+    est, interval, ident = summary(names, theta, se, on_flat)
     for i, c in enumerate(channels):  # a sensor's noise the data do not see (NOISE_SEEN, at its interval's low end)
         floor = 2.0 * interval[f"noise_{c}"][0] ** 2 / log.fs
         alias = np.real(S[:, i, i] - S0[:, i, i]) - 2.0 * est[f"noise_{c}"] ** 2 / log.fs  # the aliased road
