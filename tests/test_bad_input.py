@@ -375,7 +375,7 @@ EXEMPT = {
         "line_search_step", "multiplier_update", "max_violation", "solve_one", "road_h2_squared", "road_rms_unchecked",
         "wk_metrics_unchecked", "wk_h2_squared", "expm", "discretize", "spectral_radius", "spectral_radius_bound",
         "quarter_car_state_matrix", "road_velocity", "batch_shape", "broadcast_map", "chunked_elementwise", "design_road_grid",
-        "is_stable", "h2_squared", "freq_response", "wk", "metric_vector", "quarter_car_metric_vector", "weighted_h2_squared",
+        "is_stable", "characteristic_polynomial", "hurwitz", "h2_squared", "freq_response", "wk", "metric_vector", "quarter_car_metric_vector", "weighted_h2_squared",
         "append_wk", "wk_state_space", "constrained_minimize", "valid_design", "empty_simulation", "mask_simulation",
         "quarter_car_params", "quarter_car_state_space", "sdof_params", "seat_params", "two_tmd_params", "wheel_tmd_params",
         "finalize", "pick_best", "metrics_dict", "design_of", "quarter_car_default_bounds", "result_of", "register", "at_bound", "distinct_optima",

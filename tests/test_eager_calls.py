@@ -54,7 +54,7 @@ CASES = {
     "solve_lyapunov_doubling": lambda s: tmdopt.systems.h2.solve_lyapunov_doubling(_system(s)[0], _system(s)[2][None]),
     "gauss_solve": lambda s: tmdopt.systems.h2.gauss_solve(_system(s)[0], np.ones(4)),
     "expm": lambda s: tmdopt.systems.discretization.expm(0.01 * _system(s)[0]),
-    "is_stable": lambda s: tmdopt.systems.h2.is_stable(_system(s)[0]),
+    "is_stable": lambda s: tmdopt.systems.stability.is_stable(_system(s)[0]),
     "delayed_profile": lambda s: tmdopt.models.plant.delayed_profile(np.sin(np.arange(40.0) + s), 0.01, 0.013 + 0.01 * s),
     "h2_metrics": lambda s: tmdopt.h2_metrics(tmdopt.QuarterCar.paper(), tmdopt.paper_tmd(0.05 + 0.01 * s),
                                               tmdopt.ISO8608("C", 20.0)),

@@ -124,7 +124,7 @@ def test_road_is_stable_matches_eigenvalues(k, c, cb):
         return  # a mode on the imaginary axis: either answer is a rounding
     got = bool(tmdopt.systems.h2.road_is_stable(tmdopt.models.quarter_car.quarter_car_model(True), tmdopt.models.quarter_car.quarter_car_params(car, tmd)))
     assert got == bool(np.all(re < 0))
-    assert got == bool(tmdopt.systems.h2.is_stable(jnp.asarray(A)))
+    assert got == bool(tmdopt.systems.stability.is_stable(jnp.asarray(A)))
 
 
 def test_sine_metrics_of_an_unstable_traced_design_is_inf():

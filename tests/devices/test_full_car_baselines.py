@@ -122,7 +122,7 @@ def test_every_row_is_wired_to_the_full_car():
     from tmdopt.devices.baselines import baseline_labels
     from tmdopt.devices.catalog import device_of
     from tmdopt.models.families import FULL_CAR
-    from tmdopt.systems.h2 import is_stable
+    from tmdopt.systems.stability import is_stable
 
     fc = FullCar()
     labels = baseline_labels(fc)

@@ -83,14 +83,14 @@ def test_unstable_gives_inf_not_a_number(shift):
     ss = tmdopt.StateSpace(jnp.array(A), jnp.ones((4, 1)), jnp.ones((1, 4)), jnp.zeros((1, 1)))
     for method in ("astrom", "lyapunov"):
         assert np.isinf(tmdopt.h2_squared(ss, method=method)).all()
-    assert not bool(tmdopt.systems.h2.is_stable(jnp.array(A)))
-    assert bool(tmdopt.systems.h2.is_stable(jnp.array(A) - (shift + 0.1) * jnp.eye(4)))
+    assert not bool(tmdopt.systems.stability.is_stable(jnp.array(A)))
+    assert bool(tmdopt.systems.stability.is_stable(jnp.array(A) - (shift + 0.1) * jnp.eye(4)))
 
 
 def test_marginally_stable_is_inf():
     A = jnp.array([[0.0, 1.0], [-4.0, 0.0]])  # undamped oscillator: poles on the imaginary axis
     ss = tmdopt.StateSpace(A, jnp.array([[0.0], [1.0]]), jnp.eye(2), jnp.zeros((2, 1)))
-    assert np.isinf(tmdopt.h2_squared(ss)).all() and not bool(tmdopt.systems.h2.is_stable(A))
+    assert np.isinf(tmdopt.h2_squared(ss)).all() and not bool(tmdopt.systems.stability.is_stable(A))
 
 
 def test_unstable_quarter_car_is_inf():

@@ -48,7 +48,7 @@ from tmdopt.models.comfort import wk as wk_weight
 from tmdopt.models.plant import (SPECTRAL_POINTS, Plant, check_speed, excitation_of, metric_vector, spectral_band,
                                  track_responses)
 from tmdopt.roads.coherence import coherence_values, track_filter
-from tmdopt.systems.h2 import is_stable
+from tmdopt.systems.stability import is_stable
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.roads.coherence import default_nc
 from tmdopt.systems.builder import AntiRollBar, Damper, Mass, Model, Point, RigidBody, Spring, StateSpace, acc, force, rel

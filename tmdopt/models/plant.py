@@ -18,8 +18,9 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.systems.builder import GROUND, Model, StateSpace
 from tmdopt.models.comfort import append_wk, wk, wk_h2_squared
-from tmdopt.systems.h2 import (delayed_h2_squared, h2_squared, is_stable, road_h2_squared, safe_sqrt, solve_lyapunov_doubling,
-                               time_scale, transfer_coefficients)
+from tmdopt.systems.h2 import (delayed_h2_squared, h2_squared, road_h2_squared, safe_sqrt, solve_lyapunov_doubling,
+                               transfer_coefficients)
+from tmdopt.systems.stability import is_stable, time_scale
 from tmdopt.systems.discretization import road_velocity
 from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params
 from tmdopt.roads.coherence import rational_coherence
@@ -140,10 +141,11 @@ class Plant:
         ss = self.model.state_space(params, self.outputs)
         return ss if self.closed_loop is None else self.closed_loop(ss, params)
 
-    def white_state_space(self, params, speed) -> StateSpace:
+    def white_state_space(self, params, speed, ss: StateSpace | None = None) -> StateSpace:
         """A two-track plant's state space driven by unit white noises (the road's shaping filters
-        appended, :meth:`~tmdopt.models.full_car.TwoTrack.compose`), at ``speed`` m/s."""
-        ss = self.state_space(params)
+        appended, :meth:`~tmdopt.models.full_car.TwoTrack.compose`), at ``speed`` m/s; ``ss``: the plant's
+        own :meth:`state_space` at ``params`` where the caller has it already."""
+        ss = self.state_space(params) if ss is None else ss
         return self.tracks.compose(ss, self.model.road_rows(params, self.outputs), params, speed)
 
     @property
@@ -355,9 +357,9 @@ def _road_variance(plant: Plant, params, road) -> jnp.ndarray:
     the delayed-input Gramian for a plant with a wheelbase, the Lyapunov Gramian otherwise."""
     W = road.velocity_intensity
     if plant.tracks is not None:
-        ssw = plant.white_state_space(params, road.speed)
-        stable = is_stable(plant.state_space(params).A)
-        return delayed_h2_squared(ssw, plant.tau(params, road.speed), *plant.tracks.channels, stable=stable) * W
+        ss = plant.state_space(params)
+        ssw = plant.white_state_space(params, road.speed, ss)
+        return delayed_h2_squared(ssw, plant.tau(params, road.speed), *plant.tracks.channels, stable=is_stable(ss.A)) * W
     if plant.closed_form:
         return road_h2_squared(plant.model, params, plant.outputs) * W
     ss = plant.state_space(params)
@@ -375,7 +377,7 @@ def _wk_variance(plant: Plant, params, road) -> jnp.ndarray:
     i = plant.names.index(plant.comfort)
     W = road.velocity_intensity
     if plant.tracks is not None:
-        A, B, C, D = plant.white_state_space(params, road.speed)
+        A, B, C, D = plant.white_state_space(params, road.speed, ss)
         A, B, C, D = append_wk(StateSpace(A, B, C[i:i + 1], D[i:i + 1]), 0)
         return delayed_h2_squared(StateSpace(A, B, C[1:], D[1:]), plant.tau(params, road.speed), *plant.tracks.channels,
                                   stable=is_stable(ss.A))[0] * W

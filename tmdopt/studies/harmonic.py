@@ -37,7 +37,7 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.models.analysis import MAX_POINTS, freq_response, h2_metrics, sine_metrics
 from tmdopt.models.families import family_of
-from tmdopt.systems.h2 import is_stable
+from tmdopt.systems.stability import is_stable
 from tmdopt.models.quarter_car import QuarterCar
 from tmdopt.tuning.optimize import Design
 from tmdopt.tuning.problem import Structure, finalize, pick_best

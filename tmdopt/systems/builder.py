@@ -422,10 +422,7 @@ class Model:
 
     def location_vector(self, location: str, params: Params) -> jnp.ndarray:
         """(n,) row ``T`` with displacement of ``location`` = ``T x`` (zeros for ground and roads)."""
-        t = jnp.zeros(self.n_dof)
-        for i, c in self.terms(location, params):
-            t = t.at[i].add(c)
-        return t
+        return jnp.asarray(self._dense(self.terms(location, params), self.n_dof), jnp.float64)
 
     # ------------------------------------------------------------------ numbers
     def valid_params(self, params: Params):
@@ -493,23 +490,50 @@ class Model:
         ta, tb = self.terms(e.a, p), self.terms(e.b, p)
         return list(ta) + [(j, -c) for j, c in tb], ta
 
+    @staticmethod
+    def _dense(terms, size: int, offset: int = 0):
+        """``(size,)`` vector with ``Σ coefficient`` at ``offset + dof`` for each ``(dof, coefficient)`` of
+        ``terms``: a numpy constant where every coefficient is a number, else one ``jnp.stack`` (no scatter ops:
+        the element loops below would otherwise trace one scatter per term into every compiled program)."""
+        entries: dict = {}
+        for i, c in terms:
+            entries[offset + i] = entries[offset + i] + c if offset + i in entries else c
+        if all(isinstance(c, (int, float)) for c in entries.values()):
+            row = np.zeros(size)
+            for i, c in entries.items():
+                row[i] = c
+            return row
+        zero = jnp.zeros((), jnp.float64)
+        return jnp.stack([jnp.asarray(entries[i], jnp.float64) if i in entries else zero for i in range(size)])
+
+    @staticmethod
+    def _stack(rows):
+        """Rows from :meth:`_dense` as one (k, size) array (numpy where all are constants)."""
+        if all(isinstance(r, np.ndarray) for r in rows):
+            return np.stack(rows)
+        return jnp.stack([jnp.asarray(r, jnp.float64) for r in rows])
+
     def _assemble(self, elements, p, n):
-        """Σ value · (T_a − T_b)(T_a − T_b)ᵀ and the road columns Σ value · T_a per road."""
-        Kmat = jnp.zeros((n, n))
+        """Σ value · (T_a − T_b)(T_a − T_b)ᵀ and the road columns Σ value · T_a per road, as two contractions
+        over the elements' stacked rows."""
         roads = self.used_roads
-        road = jnp.zeros((n, max(len(roads), 1)))
-        for e in elements:
-            v = p[e.param]
+        nr = max(len(roads), 1)
+        if not elements:
+            return jnp.zeros((n, n)), (jnp.zeros(n) if len(roads) <= 1 else jnp.zeros((n, nr)))
+        rows, ends, sel = [], [], np.zeros((len(elements), nr))
+        for k, e in enumerate(elements):
             row, ta = self._element_terms(e, p)
-            for i, ci in row:
-                for j, cj in row:
-                    w = v if (isinstance(ci, float) and isinstance(cj, float) and ci * cj == 1.0) else (
-                        -v if (isinstance(ci, float) and isinstance(cj, float) and ci * cj == -1.0) else v * ci * cj)
-                    Kmat = Kmat.at[i, j].add(w)
-            if getattr(e, "b", None) in roads:
-                k = roads.index(e.b)
-                for i, ci in ta:
-                    road = road.at[i, k].add(v if isinstance(ci, float) and ci == 1.0 else v * ci)
+            rows.append(self._dense(row, n))
+            b = getattr(e, "b", None)
+            if b in roads:
+                sel[k, roads.index(b)] = 1.0
+                ends.append(self._dense(ta, n))
+            else:
+                ends.append(np.zeros(n))
+        v = jnp.stack([p[e.param] for e in elements])
+        R = self._stack(rows)
+        Kmat = jnp.einsum("ei,e,ej->ij", R, v, R)
+        road = jnp.einsum("ei,e,ek->ik", self._stack(ends), v, sel)
         return Kmat, (road[:, 0] if len(roads) <= 1 else road)
 
     def linear_structure(self) -> dict:
@@ -679,10 +703,7 @@ class Model:
         return jnp.stack(rows) if rows else jnp.zeros((0, r))
 
     def _row(self, location, params, offset, n):
-        c = jnp.zeros(2 * n)
-        for i, k in self.terms(location, params):
-            c = c.at[offset + i].add(k)
-        return c
+        return jnp.asarray(self._dense(self.terms(location, params), 2 * n, offset), jnp.float64)
 
     def _output_row(self, o: Output, A, B, n, n_in, params):
         zd = jnp.zeros(n_in)

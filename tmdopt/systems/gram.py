@@ -251,7 +251,7 @@ def _gram_cut_blocks(total, O, hf, U, X, starts, cut, k_start: int, N: int, L: i
 
 
 def _is_stable_dl(A):
-    """:func:`tmdopt.systems.h2.is_stable` for designs-last ``A`` (n, n, G): Routh–Hurwitz (Åström's
+    """:func:`tmdopt.systems.stability.is_stable` for designs-last ``A`` (n, n, G): Routh–Hurwitz (Åström's
     table) on the Faddeev–LeVerrier characteristic polynomial, its roots scaled to unit
     geometric mean. Returns ``(G,)`` booleans."""
     n, _, G = A.shape

@@ -14,10 +14,9 @@ JAX has no ``solve_continuous_lyapunov``. tmdopt offers two exact methods:
     ``ω_s = |det A|^(1/n)`` (which keeps every coefficient O(1)). The same
     Routh array decides stability: the system is asymptotically stable iff
     every pivot is positive. The result is a sum of squares over positive
-    pivots, so it can never come out negative, and the square root is guarded.
-    Only elementwise arithmetic and tiny matmuls: it vmaps over 10^5 designs and
-    differentiates cleanly. It is exact (no quadrature, no iteration); the
-    tests compare it with ``scipy.linalg.solve_continuous_lyapunov`` to 1e-9.
+    pivots, so it can never come out negative, and the square root is guarded. Only elementwise
+    arithmetic and tiny matmuls: it vmaps over 10^5 designs and differentiates cleanly. It is exact
+    (no quadrature, no iteration); the tests compare it with ``scipy.linalg.solve_continuous_lyapunov``.
 
 ``method="lyapunov"``
     Solves ``A P + P Aᵀ + Q = 0`` as the n²×n² Kronecker system by pivoted Gaussian elimination
@@ -54,6 +53,7 @@ from tmdopt.systems.builder import Damper as _Damper
 from tmdopt.systems.builder import StateSpace
 from tmdopt.core.linalg import gauss_solve
 from tmdopt.systems.discretization import expm
+from tmdopt.systems.stability import is_stable, time_scale
 
 
 @_functools.partial(jax.jit, inline=True)
@@ -191,14 +191,6 @@ def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1, metho
     return jnp.where(jnp.any(D[:, list(front) + list(rear)] != 0, axis=1), jnp.inf, val)
 
 
-def time_scale(A: jnp.ndarray) -> jnp.ndarray:
-    """ω_s = |det A|^(1/n), or 1 where A is singular."""
-    n = A.shape[-1]
-    sign, logdet = jnp.linalg.slogdet(A)
-    ok = (sign != 0) & jnp.isfinite(logdet)
-    return jnp.where(ok, jnp.exp(jnp.where(ok, logdet, 0.0) / n), 1.0)
-
-
 def transfer_coefficients(A: jnp.ndarray, B: jnp.ndarray, C: jnp.ndarray):
     """Polynomial coefficients of ``C (sI - A)^-1 B`` (Faddeev–LeVerrier).
 
@@ -253,15 +245,6 @@ def astrom_integral(den: jnp.ndarray, num: jnp.ndarray):
         a = [ext[i + 1] if i % 2 == 0 else ext[i + 1] - alpha * ext[i + 2] for i in range(k)]
         b = [b[j] if j % 2 == 1 else b[j] - beta * ext[j + 1] for j in range(1, k)]
     return jnp.where(stable, total, jnp.inf), stable
-
-
-@_functools.partial(jax.jit, inline=True)
-def is_stable(A: jnp.ndarray) -> jnp.ndarray:
-    """True iff every eigenvalue of A has negative real part (Routh–Hurwitz)."""
-    A = A / time_scale(A)
-    den, _ = transfer_coefficients(A, jnp.zeros((A.shape[-1], 1), A.dtype), jnp.zeros((1, A.shape[-1]), A.dtype))
-    _, stable = astrom_integral(den, jnp.zeros((den.shape[0] - 1,), A.dtype))
-    return stable
 
 
 def h2_squared(ss: StateSpace, input_index: int = 0, method: str = "astrom") -> jnp.ndarray:

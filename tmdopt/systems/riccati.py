@@ -33,7 +33,7 @@ safe under ``vmap`` inside the tuning solver's while-loop); the sign iteration i
 ``lax.while_loop`` (at most :data:`SIGN_MAX_ITER` steps). ``jit``, ``vmap`` and ``grad`` apply.
 A system that is not stabilisable/detectable (Hamiltonian eigenvalues on the imaginary axis)
 gives a non-finite or non-stabilising X: :func:`care_residual` and
-:func:`tmdopt.systems.h2.is_stable` of ``A − B K`` tell.
+:func:`tmdopt.systems.stability.is_stable` of ``A − B K`` tell.
 """
 
 from __future__ import annotations

@@ -102,7 +102,7 @@ from tmdopt.systems.discretization import (
     grid_shape,
     spectral_radius_bound,
 )
-from tmdopt.systems.h2 import is_stable
+from tmdopt.systems.stability import is_stable
 from tmdopt.systems.gram import rms_kernel
 
 __all__ = [
