@@ -111,11 +111,11 @@ def solve_lyapunov_doubling(A: jnp.ndarray, Qs: jnp.ndarray, doublings: int = DO
     p = time_scale(A)
     Am = A - p * I
     k = Qs.shape[0]
-    rhs = jnp.concatenate([A + p * I] + [Qs[i] for i in range(k)], axis=1)
-    sol = gauss_solve(Am, rhs)  # (A - pI)⁻¹ [A + pI, Q_1, ..., Q_k]
+    rhs = jnp.concatenate([A + p * I] + [Qs[i] for i in range(k)] + [I], axis=1)
+    sol = gauss_solve(Am, rhs)  # (A - pI)⁻¹ [A + pI, Q_1, ..., Q_k, I]: one elimination
     Ah = sol[:, :n]
     Y = jnp.stack([sol[:, n * (i + 1):n * (i + 2)] for i in range(k)])  # (A - pI)⁻¹ Q_i
-    AmInvT = gauss_solve(Am, I).T
+    AmInvT = sol[:, n * (k + 1):].T
     X = 2.0 * p * jnp.einsum("kij,jl->kil", Y, AmInvT)
 
     def step(carry, _):

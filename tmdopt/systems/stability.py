@@ -25,7 +25,12 @@ __all__ = ["characteristic_polynomial", "hurwitz", "is_stable", "time_scale"]
 
 
 def time_scale(A: jnp.ndarray) -> jnp.ndarray:
-    """ω_s = |det A|^(1/n), or 1 where A is singular."""
+    """ω_s = |det A|^(1/n), or 1 where A is singular.
+
+    A scale that the results of its callers do not depend on (it only keeps their arithmetic O(1)): it goes through
+    ``stop_gradient``, so that a jvp traces no derivative of the determinant (with LAPACK solves under ``vmap``).
+    """
+    A = jax.lax.stop_gradient(A)
     n = A.shape[-1]
     sign, logdet = jnp.linalg.slogdet(A)
     ok = (sign != 0) & jnp.isfinite(logdet)
