@@ -17,6 +17,8 @@ import tmdopt
 import tmdopt.models.plant
 import tmdopt.systems.discretization
 import tmdopt.systems.h2
+import tmdopt.systems.lyapunov
+import tmdopt.systems.stability
 import tmdopt.systems.riccati
 
 _COMPILES = [0]
@@ -49,9 +51,9 @@ CASES = {
     "lq_gain": lambda s: tmdopt.systems.riccati.lq_gain(*_system(s)),
     "matrix_sign": lambda s: tmdopt.systems.riccati.matrix_sign(_system(s)[0]),
     "care_residual": lambda s: tmdopt.systems.riccati.care_residual(_care_x(s), *_system(s)),
-    "solve_lyapunov": lambda s: tmdopt.systems.h2.solve_lyapunov(_system(s)[0], _system(s)[2]),
-    "solve_lyapunov_many": lambda s: tmdopt.systems.h2.solve_lyapunov_many(_system(s)[0], _system(s)[2][None]),
-    "solve_lyapunov_doubling": lambda s: tmdopt.systems.h2.solve_lyapunov_doubling(_system(s)[0], _system(s)[2][None]),
+    "solve_lyapunov": lambda s: tmdopt.systems.lyapunov.solve_lyapunov(_system(s)[0], _system(s)[2]),
+    "solve_lyapunov_many": lambda s: tmdopt.systems.lyapunov.solve_lyapunov_many(_system(s)[0], _system(s)[2][None]),
+    "solve_lyapunov_doubling": lambda s: tmdopt.systems.lyapunov.solve_lyapunov_doubling(_system(s)[0], _system(s)[2][None]),
     "gauss_solve": lambda s: tmdopt.systems.h2.gauss_solve(_system(s)[0], np.ones(4)),
     "expm": lambda s: tmdopt.systems.discretization.expm(0.01 * _system(s)[0]),
     "is_stable": lambda s: tmdopt.systems.stability.is_stable(_system(s)[0]),

@@ -72,7 +72,7 @@ def test_generic_h2_random_systems(n):
         ss = tmdopt.StateSpace(jnp.array(A), jnp.array(B), jnp.array(C), jnp.zeros((2, 1)))
         for method in ("astrom", "lyapunov"):
             np.testing.assert_allclose(tmdopt.h2_squared(ss, method=method), np.diag(C @ P @ C.T), rtol=1e-9)
-        np.testing.assert_allclose(tmdopt.systems.h2.solve_lyapunov(jnp.array(A), jnp.array(B @ B.T)), P, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(tmdopt.systems.lyapunov.solve_lyapunov(jnp.array(A), jnp.array(B @ B.T)), P, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("shift", [1e-6, 1e-3, 0.5])

@@ -9,7 +9,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import tmdopt  # noqa: F401  (float64)
-from tmdopt.systems.h2 import solve_lyapunov
+from tmdopt.systems.lyapunov import solve_lyapunov
 from tmdopt.systems.stability import is_stable
 from tmdopt.systems.riccati import care_residual, lq_gain, matrix_sign, solve_care
 

@@ -60,7 +60,8 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.systems.builder import StateSpace
 from tmdopt.core.linalg import gauss_solve
-from tmdopt.systems.h2 import safe_sqrt, solve_lyapunov
+from tmdopt.systems.h2 import safe_sqrt
+from tmdopt.systems.lyapunov import solve_lyapunov
 from tmdopt.systems.stability import is_stable
 from tmdopt.models.quarter_car import TMD, QuarterCar, check_design, quarter_car_state_space, valid_design
 from tmdopt.roads.psd import RoadPSD

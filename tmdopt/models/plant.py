@@ -18,8 +18,8 @@ import numpy as np
 from tmdopt.core import checks
 from tmdopt.systems.builder import GROUND, Model, StateSpace
 from tmdopt.models.comfort import append_wk, wk, wk_h2_squared
-from tmdopt.systems.h2 import (delayed_h2_squared, h2_squared, road_h2_squared, safe_sqrt, solve_lyapunov_doubling,
-                               transfer_coefficients)
+from tmdopt.systems.h2 import delayed_h2_squared, h2_squared, road_h2_squared, safe_sqrt, transfer_coefficients
+from tmdopt.systems.lyapunov import solve_lyapunov_doubling
 from tmdopt.systems.stability import is_stable, time_scale
 from tmdopt.systems.discretization import road_velocity
 from tmdopt.models.quarter_car import TMD, QuarterCar, quarter_car_model, quarter_car_outputs, quarter_car_params

@@ -53,78 +53,8 @@ from tmdopt.systems.builder import Damper as _Damper
 from tmdopt.systems.builder import StateSpace
 from tmdopt.core.linalg import gauss_solve
 from tmdopt.systems.discretization import expm
+from tmdopt.systems.lyapunov import solve_lyapunov, solve_lyapunov_doubling, solve_lyapunov_many
 from tmdopt.systems.stability import is_stable, time_scale
-
-
-@_functools.partial(jax.jit, inline=True)
-def solve_lyapunov(A: jnp.ndarray, Q: jnp.ndarray) -> jnp.ndarray:
-    """Solve ``A X + X Aᵀ + Q = 0`` for X (Kronecker method).
-
-    Args:
-        A: (n, n) matrix, assumed Hurwitz.
-        Q: (n, n) matrix.
-
-    Returns:
-        (n, n) solution X.
-    """
-    n = A.shape[-1]
-    I = jnp.eye(n, dtype=A.dtype)
-    L = jnp.kron(I, A) + jnp.kron(A, I)
-    # vec in column-major order: vec(A X) = (I ⊗ A) vec X, vec(X Aᵀ) = (A ⊗ I) vec X
-    x = gauss_solve(L, -Q.T.reshape(-1))
-    return x.reshape(n, n).T
-
-
-@_functools.partial(jax.jit, inline=True)
-def solve_lyapunov_many(A: jnp.ndarray, Qs: jnp.ndarray) -> jnp.ndarray:
-    """Solve ``A X_i + X_i Aᵀ + Q_i = 0`` for several ``Q_i`` with one elimination (Kronecker method).
-
-    ``Q_i`` need not be symmetric: with ``Q = B_f B_rᵀ`` this is the Sylvester equation of a
-    cross-Gramian. Args: A (n, n), Hurwitz; Qs (k, n, n). Returns (k, n, n).
-    """
-    n = A.shape[-1]
-    I = jnp.eye(n, dtype=A.dtype)
-    L = jnp.kron(I, A) + jnp.kron(A, I)
-    rhs = -jnp.swapaxes(Qs, -1, -2).reshape(Qs.shape[0], -1).T  # (n², k), column-major vec per Q
-    x = gauss_solve(L, rhs)
-    return jnp.swapaxes(x.T.reshape(Qs.shape[0], n, n), -1, -2)
-
-
-DOUBLINGS = 48
-"""Doubling steps of :func:`solve_lyapunov_doubling`: sums ``2^48`` terms of the Smith series, enough
-for a Cayley-transformed spectral radius up to ``1 - 1e-12`` (damping ratios far below any physical TMD)."""
-
-
-@_functools.partial(jax.jit, static_argnames="doublings", inline=True)
-def solve_lyapunov_doubling(A: jnp.ndarray, Qs: jnp.ndarray, doublings: int = DOUBLINGS) -> jnp.ndarray:
-    """Solve ``A X_i + X_i Aᵀ + Q_i = 0`` by the Cayley transform and Smith's doubling.
-
-    With a shift ``p > 0`` (the geometric mean of |eigenvalues|, :func:`time_scale`),
-    ``Â = (A - pI)⁻¹(A + pI)`` has spectral radius < 1 for a Hurwitz A and
-    ``X = Â X Âᵀ + 2p (A - pI)⁻¹ Q (A - pI)⁻ᵀ``, whose series ``X = Σ_k Â^k Q̂ (Âᵀ)^k`` the doubling
-    ``X ← X + Â X Âᵀ, Â ← Â²`` sums in ``doublings`` steps of n×n products: no n²×n² system, a
-    fixed-length scan that vmaps and forward-differentiates cheaply. ``Q_i`` need not be symmetric
-    (a cross-Gramian). Args: A (n, n), Hurwitz; Qs (k, n, n). Returns (k, n, n).
-    """
-    n = A.shape[-1]
-    I = jnp.eye(n, dtype=A.dtype)
-    p = time_scale(A)
-    Am = A - p * I
-    k = Qs.shape[0]
-    rhs = jnp.concatenate([A + p * I] + [Qs[i] for i in range(k)] + [I], axis=1)
-    sol = gauss_solve(Am, rhs)  # (A - pI)⁻¹ [A + pI, Q_1, ..., Q_k, I]: one elimination
-    Ah = sol[:, :n]
-    Y = jnp.stack([sol[:, n * (i + 1):n * (i + 2)] for i in range(k)])  # (A - pI)⁻¹ Q_i
-    AmInvT = sol[:, n * (k + 1):].T
-    X = 2.0 * p * jnp.einsum("kij,jl->kil", Y, AmInvT)
-
-    def step(carry, _):
-        X, Ah = carry
-        X = X + jnp.einsum("ij,kjl,ml->kim", Ah, X, Ah)
-        return (X, Ah @ Ah), None
-
-    (X, _), _ = jax.lax.scan(step, (X, Ah), None, length=doublings)
-    return X
 
 
 def delayed_h2_squared(ss: StateSpace, tau, front: int = 0, rear: int = 1, method: str = "doubling",

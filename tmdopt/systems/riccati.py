@@ -20,7 +20,7 @@ Method
    initial gain is needed).
 3. **Newton–Kleinman polish** (D. L. Kleinman, IEEE TAC 13, 1968): ``NEWTON_STEPS`` steps
    ``A_k = Ã − G X_k``, ``A_kᵀ X_{k+1} + X_{k+1} A_k + Q̃ + X_k G X_k = 0`` over the
-   Kronecker Lyapunov solver :func:`tmdopt.systems.h2.solve_lyapunov`; quadratic convergence takes
+   Kronecker Lyapunov solver :func:`tmdopt.systems.lyapunov.solve_lyapunov`; quadratic convergence takes
    the sign-function answer to roundoff.
 4. **Implicit derivative** (``jax.custom_jvp``): differentiating the equation at the solution,
    ``A_clᵀ Ẋ + Ẋ A_cl + Ȧᵀ X + X Ȧ − X Ġ X + Q̇ = 0`` with ``A_cl = Ã − G X`` — one more
@@ -45,7 +45,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from tmdopt.core import checks
-from tmdopt.systems.h2 import gauss_solve, solve_lyapunov
+from tmdopt.core.linalg import gauss_solve
+from tmdopt.systems.lyapunov import solve_lyapunov
 
 __all__ = ["NEWTON_STEPS", "SIGN_MAX_ITER", "SIGN_TOL", "care_residual", "lq_gain", "matrix_sign", "output_weighted_gain", "solve_care"]
 
