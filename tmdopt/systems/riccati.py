@@ -19,16 +19,16 @@ Method
    (normal equations). This finds the stabilising solution from nothing (no stabilising
    initial gain is needed).
 3. **Newton–Kleinman polish** (D. L. Kleinman, IEEE TAC 13, 1968): ``NEWTON_STEPS`` steps
-   ``A_k = Ã − G X_k``, ``A_kᵀ X_{k+1} + X_{k+1} A_k + Q̃ + X_k G X_k = 0`` over the
-   Kronecker Lyapunov solver :func:`tmdopt.systems.lyapunov.solve_lyapunov`; quadratic convergence takes
-   the sign-function answer to roundoff.
+   ``A_k = Ã − G X_k``, ``A_kᵀ X_{k+1} + X_{k+1} A_k + Q̃ + X_k G X_k = 0`` by the doubling Lyapunov
+   solver :func:`tmdopt.systems.lyapunov.solve_lyapunov_doubling` (O(n³) per step where the Kronecker
+   system was O(n⁶)); quadratic convergence takes the sign-function answer to roundoff.
 4. **Implicit derivative** (``jax.custom_jvp``): differentiating the equation at the solution,
    ``A_clᵀ Ẋ + Ẋ A_cl + Ȧᵀ X + X Ȧ − X Ġ X + Q̇ = 0`` with ``A_cl = Ã − G X`` — one more
-   Lyapunov equation, posed as ``jax.lax.custom_linear_solve`` whose transpose is the
-   Lyapunov equation of ``A_clᵀ``, so forward and reverse mode both work and neither
+   Lyapunov equation, by the same doubling (a ``jax.lax.custom_linear_solve`` whose transpose is the
+   Lyapunov equation of ``A_cl``), so forward and reverse mode both work and neither
    differentiates through the iterations.
 
-Every linear solve is :func:`tmdopt.systems.h2.gauss_solve` (plain XLA ops, no LAPACK custom calls:
+Every linear solve is :func:`tmdopt.core.linalg.gauss_solve` (plain XLA ops, no LAPACK custom calls:
 safe under ``vmap`` inside the tuning solver's while-loop); the sign iteration is a
 ``lax.while_loop`` (at most :data:`SIGN_MAX_ITER` steps). ``jit``, ``vmap`` and ``grad`` apply.
 A system that is not stabilisable/detectable (Hamiltonian eigenvalues on the imaginary axis)
@@ -46,7 +46,7 @@ import numpy as np
 
 from tmdopt.core import checks
 from tmdopt.core.linalg import gauss_solve
-from tmdopt.systems.lyapunov import solve_lyapunov
+from tmdopt.systems.lyapunov import solve_lyapunov_doubling
 
 __all__ = ["NEWTON_STEPS", "SIGN_MAX_ITER", "SIGN_TOL", "care_residual", "lq_gain", "matrix_sign", "output_weighted_gain", "solve_care"]
 
@@ -121,7 +121,7 @@ def _care_primal(A, G, Q):
 
     def newton(_, X):
         Ak = A - G @ X
-        Xn = solve_lyapunov(Ak.T, Q + X @ G @ X)
+        Xn = solve_lyapunov_doubling(Ak.T, (Q + X @ G @ X)[None])[0]
         return 0.5 * (Xn + Xn.T)
 
     return jax.lax.fori_loop(0, NEWTON_STEPS, newton, X)
@@ -139,17 +139,7 @@ def _care_jvp(primals, tangents):
     X = _care(A, G, Q)
     Acl = A - G @ X
     S = dA.T @ X + X @ dA - X @ dG @ X + dQ
-
-    def matvec(Y):
-        return Acl.T @ Y + Y @ Acl
-
-    def solve(_, b):
-        return solve_lyapunov(Acl.T, -b)
-
-    def transpose_solve(_, b):
-        return solve_lyapunov(Acl, -b)
-
-    dX = jax.lax.custom_linear_solve(matvec, -S, solve, transpose_solve)
+    dX = solve_lyapunov_doubling(Acl.T, S[None])[0]  # linear in S, transposable: reverse mode works too
     return X, 0.5 * (dX + dX.T)
 
 
