@@ -268,9 +268,11 @@ def test_a_measured_two_track_file_is_read_and_its_coherence_fitted(tmp_path):
     assert k > 100
     assert coherence.fit_nc(n, g, band=(0.02, 1.0)) == pytest.approx(0.15, rel=0.12)
     assert tt.time_profile(20.0).x0.shape == (2, x.shape[1])
+    s, x = s[:2000], x[:, :2000]  # the two-file reading and its refusals need no long record
     for side, col in (("l", 0), ("r", 1)):
         np.savetxt(tmp_path / f"{side}.csv", np.c_[s, x[col]], delimiter=",", header="distance_m,elevation_m", comments="")
-    assert load_two_track(str(tmp_path / "l.csv"), str(tmp_path / "r.csv")).right.elevation.shape == (x.shape[1],)
+    two = load_two_track(str(tmp_path / "l.csv"), str(tmp_path / "r.csv"))
+    np.testing.assert_allclose(two.right.elevation, x[1], atol=1e-12)
     np.savetxt(tmp_path / "short.csv", np.c_[s[:-5], x[1][:-5]], delimiter=",", header="distance_m,elevation_m", comments="")
     with pytest.raises(ValueError, match="different lengths"):
         load_two_track(str(tmp_path / "l.csv"), str(tmp_path / "short.csv"))

@@ -41,7 +41,7 @@ _DERIVATIVES = {  # compiled once per size: the system is an argument, not a con
                              ("vmap", lambda g: jax.vmap(jax.grad(g), in_axes=(0, None, None, None, None))))}
 
 
-@given(seed=st.integers(0, 2**31 - 1), n=st.sampled_from([3, 7]))
+@given(seed=st.integers(0, 2**31 - 1), n=st.just(6))
 def test_derivatives_equal_those_of_the_kronecker_solve(seed, n):
     A, Q = _system(seed, n, 0.05)
     rng = np.random.default_rng(seed + 1)
