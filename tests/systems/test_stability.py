@@ -65,3 +65,13 @@ def test_no_tangent_goes_through_the_test():
 @pytest.mark.parametrize("A", [np.zeros((1, 1)), np.array([[0.0, 1.0], [-4.0, 0.0]]), -np.eye(3)])
 def test_edges(A):
     assert bool(is_stable(jnp.asarray(A))) == bool(np.max(np.linalg.eigvals(A).real) < 0)
+
+
+@given(seed=st.integers(0, 2**31 - 1), n=st.sampled_from([1, 5, 14]))
+def test_time_scale_is_the_geometric_mean_of_the_eigenvalues_moduli(seed, n):
+    """|det A|^(1/n) by elimination in plain XLA ops (no LAPACK: see its docstring), against numpy's slogdet; 1 for a
+    singular A."""
+    A = _system(seed, n, -0.1)
+    _, logdet = np.linalg.slogdet(A)
+    assert float(time_scale(jnp.asarray(A))) == pytest.approx(np.exp(logdet / n), rel=1e-10)
+    assert float(time_scale(jnp.zeros((n, n)))) == 1.0
