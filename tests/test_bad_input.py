@@ -371,7 +371,7 @@ _PURE = "a constant-like constructor without arguments to validate (or only bool
 
 EXEMPT = {
     **{n: _KERNEL for n in (
-        "astrom_integral", "gauss_solve", "safe_sqrt", "solve_lyapunov", "time_scale", "transfer_coefficients", "lagrangian",
+        "astrom_integral", "gauss_solve", "log_abs_det", "safe_sqrt", "solve_lyapunov", "time_scale", "transfer_coefficients", "lagrangian",
         "line_search_step", "multiplier_update", "max_violation", "solve_one", "road_h2_squared", "road_rms_unchecked",
         "wk_metrics_unchecked", "wk_h2_squared", "expm", "discretize", "spectral_radius", "spectral_radius_bound",
         "quarter_car_state_matrix", "road_velocity", "batch_shape", "broadcast_map", "chunked_elementwise", "design_road_grid",

@@ -562,9 +562,7 @@ class Model:
                 out[body.roll_inertia][0][self.index(body.name + ROLL), self.index(body.name + ROLL)] += 1.0
         for which, elements in ((0, self.inerters), (1, self.dampers), (2, self.springs + self.bars)):
             for e in elements:
-                row = np.zeros(n)
-                for i, c in self._element_terms(e, {})[0]:
-                    row[i] += c
+                row = self._dense(self._element_terms(e, {})[0], n)
                 out[e.param][which][...] += np.outer(row, row)
         return out
 

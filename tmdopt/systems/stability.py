@@ -21,6 +21,8 @@ import functools
 import jax
 import jax.numpy as jnp
 
+from tmdopt.core.linalg import log_abs_det
+
 __all__ = ["characteristic_polynomial", "hurwitz", "is_stable", "time_scale"]
 
 
@@ -28,34 +30,14 @@ def time_scale(A: jnp.ndarray) -> jnp.ndarray:
     """ω_s = |det A|^(1/n), or 1 where A is singular.
 
     A scale that the results of its callers do not depend on (it only keeps their arithmetic O(1)): it goes through
-    ``stop_gradient``, so that a jvp traces no derivative of the determinant (with LAPACK solves under ``vmap``).
+    ``stop_gradient``, so that a jvp traces no derivative of the determinant (compiled, then dropped, for nothing).
     """
     A = jax.lax.stop_gradient(A)
     n = A.shape[-1]
-    logdet = _log_abs_det(A)
+    logdet = log_abs_det(A)  # plain XLA ops: slogdet's batched LAPACK LU hangs under vmap of 10⁴ designs
     ok = jnp.isfinite(logdet)
     return jnp.where(ok, jnp.exp(jnp.where(ok, logdet, 0.0) / n), 1.0)
 
-
-def _log_abs_det(A: jnp.ndarray) -> jnp.ndarray:
-    """``log |det A|`` (``-inf`` when singular) by Gaussian elimination with partial pivoting in plain XLA ops: no
-    LAPACK custom call (``jnp.linalg.slogdet``'s batched LU waits forever for itself under ``vmap`` of 10⁴ designs
-    on 2 cores, as :func:`tmdopt.core.linalg.gauss_solve` explains)."""
-    n = A.shape[-1]
-    rows = jnp.arange(n)
-
-    def elim(k, carry):
-        M, total = carry
-        col = jnp.where(rows >= k, jnp.abs(M[:, k]), -1.0)
-        p = jnp.argmax(col)
-        rk, rp = M[k], M[p]
-        M = M.at[k].set(rp).at[p].set(rk)
-        piv = M[k, k]
-        safe = jnp.where(piv == 0, 1.0, piv)
-        f = jnp.where(rows > k, M[:, k] / safe, 0.0)
-        return M - f[:, None] * M[k][None, :], total + jnp.log(jnp.abs(piv))
-
-    return jax.lax.fori_loop(0, n, elim, (A, jnp.zeros((), A.dtype)))[1]
 
 
 def characteristic_polynomial(A: jnp.ndarray) -> jnp.ndarray:
